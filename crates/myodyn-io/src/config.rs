@@ -1,0 +1,411 @@
+//! The run configuration: one TOML file per run. Every table rejects unknown keys, so a typo
+//! is an error naming the key and the file, never a silent default. Every path is relative to
+//! the configuration file. Each key is documented in `docs/configuration.md`.
+
+use crate::error::{Error, Result};
+use serde::Deserialize;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    #[serde(default)]
+    pub run: RunSection,
+    #[serde(default)]
+    pub subject: Option<SubjectSection>,
+    #[serde(default)]
+    pub emg: EmgSection,
+    #[serde(default)]
+    pub activation: Option<ActivationSection>,
+    #[serde(default)]
+    pub muscle: Option<MuscleSection>,
+    #[serde(default, rename = "trial")]
+    pub trials: Vec<TrialSection>,
+    #[serde(default)]
+    pub calibration: Option<CalibrationSection>,
+    pub output: OutputSection,
+    /// Folder of the configuration file; every relative path was resolved against it.
+    #[serde(skip)]
+    pub base_dir: PathBuf,
+    #[serde(skip)]
+    pub source: PathBuf,
+}
+
+/// What a run does.
+#[derive(Debug, Clone, Copy, Default, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Mode {
+    /// Condition the EMG of every trial and write envelopes and signal quality.
+    #[default]
+    Emg,
+    /// EMG → activation → muscle forces → joint moments, compared with inverse dynamics.
+    EmgDriven,
+    /// Activations chosen by a criterion under the inverse-dynamics moment constraint.
+    StaticOptimization,
+    /// Close to the EMG while enforcing the inverse-dynamics moments.
+    EmgAssisted,
+}
+
+impl Mode {
+    pub fn name(self) -> &'static str {
+        match self {
+            Mode::Emg => "emg",
+            Mode::EmgDriven => "emg_driven",
+            Mode::StaticOptimization => "static_optimization",
+            Mode::EmgAssisted => "emg_assisted",
+        }
+    }
+}
+
+#[derive(Debug, Clone, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct RunSection {
+    /// A name for the run (default: the configuration file's stem).
+    pub name: Option<String>,
+    #[serde(default)]
+    pub mode: Mode,
+}
+
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SubjectSection {
+    /// The subject file (TOML): degrees of freedom, muscles, excitation map.
+    pub file: PathBuf,
+}
+
+/// Whether the EMG files hold raw signals (volts) or already-processed envelopes.
+#[derive(Debug, Clone, Copy, Default, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum EmgInput {
+    #[default]
+    Raw,
+    Envelope,
+}
+
+#[derive(Debug, Clone, Copy, Default, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum OffsetRemoval {
+    #[default]
+    Mean,
+    None,
+}
+
+#[derive(Debug, Clone, Copy, Default, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Envelope {
+    /// Centred moving RMS window of `rms_window_s`.
+    #[default]
+    Rms,
+    /// Zero-phase Butterworth low-pass at `lowpass_hz` of the rectified signal.
+    Lowpass,
+}
+
+#[derive(Debug, Clone, Copy, Default, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Normalisation {
+    /// Each channel ÷ the peak of its processed MVC trial(s).
+    #[default]
+    Mvc,
+    /// Each channel ÷ its peak over every trial of the session (MVC trials included).
+    SessionPeak,
+    /// No normalisation (envelopes already normalised, or volts wanted).
+    None,
+}
+
+/// The `[emg]` table. Defaults are the seed protocol (Vilimek 2007): offset removal, band-pass
+/// 20–500 Hz (`butter(2, ...)`, applied zero-phase), full-wave rectification, 75 ms RMS, ÷ MVC.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct EmgSection {
+    #[serde(default)]
+    pub input: EmgInput,
+    /// Channels to process (labels in the EMG files). Empty: every channel of the first trial.
+    #[serde(default)]
+    pub channels: Vec<String>,
+    #[serde(default)]
+    pub offset: OffsetRemoval,
+    /// Band-pass corner frequencies (Hz); `[]` for no band-pass.
+    #[serde(default = "default_band")]
+    pub band_hz: Vec<f64>,
+    /// Butterworth prototype order N as in `scipy.signal.butter(N, ...)`.
+    #[serde(default = "default_order")]
+    pub order: usize,
+    /// Mains frequency to notch out (Hz), e.g. 50 or 60; absent for no notch.
+    pub notch_hz: Option<f64>,
+    /// How many multiples of `notch_hz` to notch (1 = the fundamental only).
+    #[serde(default = "default_harmonics")]
+    pub notch_harmonics: usize,
+    /// Width of each notch (Hz): a band-stop from f − w/2 to f + w/2.
+    #[serde(default = "default_notch_width")]
+    pub notch_width_hz: f64,
+    #[serde(default)]
+    pub envelope: Envelope,
+    #[serde(default = "default_rms_window")]
+    pub rms_window_s: f64,
+    #[serde(default = "default_lowpass")]
+    pub lowpass_hz: f64,
+    /// Butterworth order N of the envelope low-pass.
+    #[serde(default = "default_order")]
+    pub lowpass_order: usize,
+    #[serde(default)]
+    pub normalisation: Normalisation,
+    /// Accept empty or NaN cells in EMG files (they are then an error only if used).
+    #[serde(default)]
+    pub allow_gaps: bool,
+}
+
+fn default_band() -> Vec<f64> {
+    vec![20.0, 500.0]
+}
+fn default_order() -> usize {
+    2
+}
+fn default_harmonics() -> usize {
+    1
+}
+fn default_notch_width() -> f64 {
+    2.0
+}
+fn default_rms_window() -> f64 {
+    0.075
+}
+fn default_lowpass() -> f64 {
+    6.0
+}
+
+impl Default for EmgSection {
+    fn default() -> Self {
+        EmgSection {
+            input: EmgInput::default(),
+            channels: Vec::new(),
+            offset: OffsetRemoval::default(),
+            band_hz: default_band(),
+            order: default_order(),
+            notch_hz: None,
+            notch_harmonics: default_harmonics(),
+            notch_width_hz: default_notch_width(),
+            envelope: Envelope::default(),
+            rms_window_s: default_rms_window(),
+            lowpass_hz: default_lowpass(),
+            lowpass_order: default_order(),
+            normalisation: Normalisation::default(),
+            allow_gaps: false,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ActivationSection {
+    /// vilimek | first_order | degroote2016 | recursive
+    pub model: String,
+}
+
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct MuscleSection {
+    /// vilimek | thelen2003 | degroote2016
+    pub family: String,
+}
+
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct TrialSection {
+    pub name: String,
+    /// EMG file (C3D, .sto/.mot or CSV): raw EMG or envelopes, per `[emg] input`.
+    pub emg: PathBuf,
+    /// MVC trials for normalisation (same channel labels as `emg`).
+    #[serde(default)]
+    pub mvc: Vec<PathBuf>,
+    /// Time column of the EMG file if it is not the first column named `time`.
+    pub time_column: Option<String>,
+    /// Inverse-dynamics file (.sto/.mot/CSV).
+    pub inverse_dynamics: Option<PathBuf>,
+    /// Degree of freedom → its column in the inverse-dynamics file.
+    #[serde(default)]
+    pub dofs: BTreeMap<String, String>,
+    /// Muscle-tendon lengths (m), one column per muscle (OpenSim MuscleAnalysis layout).
+    pub muscle_tendon_lengths: Option<PathBuf>,
+    /// Muscle-tendon lengthening speeds (m/s), one column per muscle.
+    pub muscle_tendon_velocities: Option<PathBuf>,
+    /// Degree of freedom → moment-arm file (m), one column per muscle.
+    #[serde(default)]
+    pub moment_arms: BTreeMap<String, PathBuf>,
+    /// Start and stop of the analysed window (s); default: the whole overlap of the files.
+    pub start_s: Option<f64>,
+    pub stop_s: Option<f64>,
+}
+
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct CalibrationSection {
+    /// Names of the trials used for calibration; the others are validation trials.
+    pub trials: Vec<String>,
+}
+
+#[derive(Debug, Clone, Copy, Default, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum TableFormat {
+    #[default]
+    Sto,
+    Csv,
+    Both,
+}
+
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct OutputSection {
+    /// Folder the run writes into (created if missing).
+    pub dir: PathBuf,
+    #[serde(default)]
+    pub format: TableFormat,
+}
+
+impl Config {
+    /// Read and check a configuration file, resolving its paths against its folder.
+    pub fn load(path: &Path) -> Result<Config> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, &e))?;
+        Config::parse(&text, path)
+    }
+
+    pub fn parse(text: &str, path: &Path) -> Result<Config> {
+        let mut config: Config = toml::from_str(text).map_err(|e| {
+            let location = e.span().map(|span| {
+                let line = text[..span.start.min(text.len())].matches('\n').count() + 1;
+                format!("line {line}")
+            });
+            let message = e.message().trim().to_string();
+            let err = Error::in_file(path, message);
+            match location {
+                Some(l) => err.with_location(l),
+                None => err,
+            }
+        })?;
+        let base = path
+            .parent()
+            .map(Path::to_path_buf)
+            .unwrap_or_else(|| PathBuf::from("."));
+        config.resolve_paths(&base);
+        config.base_dir = base;
+        config.source = path.to_path_buf();
+        config.validate()?;
+        Ok(config)
+    }
+
+    fn resolve_paths(&mut self, base: &Path) {
+        let join = |p: &mut PathBuf| {
+            if p.is_relative() {
+                *p = base.join(&*p);
+            }
+        };
+        if let Some(s) = &mut self.subject {
+            join(&mut s.file);
+        }
+        join(&mut self.output.dir);
+        for trial in &mut self.trials {
+            join(&mut trial.emg);
+            trial.mvc.iter_mut().for_each(join);
+            if let Some(p) = &mut trial.inverse_dynamics {
+                join(p);
+            }
+            if let Some(p) = &mut trial.muscle_tendon_lengths {
+                join(p);
+            }
+            if let Some(p) = &mut trial.muscle_tendon_velocities {
+                join(p);
+            }
+            trial.moment_arms.values_mut().for_each(join);
+        }
+    }
+
+    /// Checks that need no data: names unique, windows ordered, values in range.
+    fn validate(&self) -> Result<()> {
+        let err = |key: &str, message: String| {
+            Error::in_file(&self.source, message).with_location(format!("key {key}"))
+        };
+        if self.trials.is_empty() {
+            return Err(err(
+                "trial",
+                "no [[trial]] tables: a run needs at least one trial".into(),
+            ));
+        }
+        for (i, trial) in self.trials.iter().enumerate() {
+            if self.trials[..i].iter().any(|t| t.name == trial.name) {
+                return Err(err(
+                    "trial.name",
+                    format!("trial name '{}' is used twice", trial.name),
+                ));
+            }
+            if let (Some(start), Some(stop)) = (trial.start_s, trial.stop_s) {
+                if stop <= start {
+                    return Err(err(
+                        "trial.stop_s",
+                        format!(
+                            "trial '{}': stop_s = {stop} is not after start_s = {start}",
+                            trial.name
+                        ),
+                    ));
+                }
+            }
+        }
+        let emg = &self.emg;
+        match emg.band_hz.as_slice() {
+            [] => {}
+            [low, high] if *low > 0.0 && high > low => {}
+            other => {
+                return Err(err(
+                    "emg.band_hz",
+                    format!("band_hz = {other:?}: expected [low, high] with 0 < low < high, or [] for no band-pass"),
+                ))
+            }
+        }
+        if emg.order == 0 || emg.lowpass_order == 0 {
+            return Err(err("emg.order", "filter orders must be at least 1".into()));
+        }
+        if emg.rms_window_s <= 0.0 {
+            return Err(err(
+                "emg.rms_window_s",
+                format!("rms_window_s = {} must be positive", emg.rms_window_s),
+            ));
+        }
+        if emg.lowpass_hz <= 0.0 {
+            return Err(err(
+                "emg.lowpass_hz",
+                format!("lowpass_hz = {} must be positive", emg.lowpass_hz),
+            ));
+        }
+        if let Some(f) = emg.notch_hz {
+            if f <= 0.0
+                || emg.notch_harmonics == 0
+                || emg.notch_width_hz <= 0.0
+                || emg.notch_width_hz >= f
+            {
+                return Err(err(
+                    "emg.notch_hz",
+                    format!("notch_hz = {f}, notch_width_hz = {}, notch_harmonics = {}: expected a positive frequency, a width below it and at least one harmonic", emg.notch_width_hz, emg.notch_harmonics),
+                ));
+            }
+        }
+        if let Some(calibration) = &self.calibration {
+            for name in &calibration.trials {
+                if !self.trials.iter().any(|t| &t.name == name) {
+                    return Err(err(
+                        "calibration.trials",
+                        format!("calibration trial '{name}' is not one of the [[trial]] names"),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    pub fn run_name(&self) -> String {
+        self.run.name.clone().unwrap_or_else(|| {
+            self.source
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "run".into())
+        })
+    }
+}

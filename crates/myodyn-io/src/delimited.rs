@@ -1,0 +1,69 @@
+//! CSV tables: a header row, then one row per sample. The time column is the first column
+//! named `time` (any case) unless the caller names another.
+
+use crate::atomic::write_atomic;
+use crate::error::{Error, Result};
+use crate::table::Table;
+use crate::text::{build_table, ReadOptions, Row};
+use std::path::Path;
+
+pub fn read_csv(path: &Path, options: &ReadOptions) -> Result<Table> {
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, &e))?;
+    if bytes.iter().all(|b| b.is_ascii_whitespace()) {
+        return Err(Error::in_file(path, "the file is empty"));
+    }
+    let mut reader = csv::ReaderBuilder::new()
+        .has_headers(false)
+        .flexible(true)
+        .trim(csv::Trim::All)
+        .from_reader(bytes.as_slice());
+    let mut records = reader.byte_records();
+    let header = match records.next() {
+        Some(Ok(r)) => r,
+        Some(Err(e)) => {
+            return Err(Error::in_file(
+                path,
+                format!("cannot read the header row: {e}"),
+            ))
+        }
+        None => return Err(Error::in_file(path, "the file is empty")),
+    };
+    let labels: Vec<String> = header
+        .iter()
+        .map(|c| String::from_utf8_lossy(c).trim().to_string())
+        .collect();
+    let mut rows = Vec::new();
+    for record in records {
+        let record = record.map_err(|e| Error::in_file(path, format!("malformed CSV: {e}")))?;
+        let line = record.position().map(|p| p.line() as usize).unwrap_or(0);
+        if record.iter().all(|c| c.is_empty()) {
+            continue;
+        }
+        rows.push(Row {
+            line,
+            cells: record
+                .iter()
+                .map(|c| String::from_utf8_lossy(c).into_owned())
+                .collect(),
+        });
+    }
+    build_table(path, labels, rows, options)
+}
+
+pub fn format_csv(table: &Table) -> Result<String> {
+    let mut header = csv::WriterBuilder::new().from_writer(Vec::new());
+    let mut labels = vec!["time".to_string()];
+    labels.extend(table.labels().iter().cloned());
+    header
+        .write_record(&labels)
+        .map_err(|e| Error::new(e.to_string()))?;
+    let mut out = String::from_utf8(header.into_inner().map_err(|e| Error::new(e.to_string()))?)
+        .map_err(|e| Error::new(e.to_string()))?;
+    crate::sto::write_rows(table, ',', &mut out)?;
+    Ok(out)
+}
+
+pub fn write_csv(path: &Path, table: &Table) -> Result<()> {
+    let text = format_csv(table).map_err(|e| e.with_path(path))?;
+    write_atomic(path, text.as_bytes())
+}

@@ -1,0 +1,73 @@
+//! # myodyn-io — tables in, tables out
+//!
+//! Stage of the myodyn flow that owns files: reading and writing tables (CSV, OpenSim
+//! `.sto`/`.mot`, C3D analog channels) and parsing the run configuration. Every other stage
+//! works on the [`Table`] this crate produces and never touches a file itself.
+//!
+//! The format follows the file's extension: `.csv`, `.sto`, `.mot`, `.c3d`.
+
+mod atomic;
+mod c3d;
+pub mod config;
+mod delimited;
+mod error;
+mod sto;
+mod table;
+mod text;
+
+pub use atomic::write_atomic;
+pub use c3d::{parse_c3d_analogs, read_c3d_analogs};
+pub use delimited::{format_csv, read_csv, write_csv};
+pub use error::{Error, Result};
+pub use sto::{format_sto, parse_sto, read_sto, write_sto};
+pub use table::Table;
+pub use text::ReadOptions;
+
+use std::path::Path;
+
+/// The file formats myodyn reads and writes, chosen by extension.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Format {
+    Csv,
+    Storage,
+    C3d,
+}
+
+impl Format {
+    pub fn of(path: &Path) -> Result<Format> {
+        let extension = path
+            .extension()
+            .map(|e| e.to_string_lossy().to_ascii_lowercase())
+            .unwrap_or_default();
+        match extension.as_str() {
+            "csv" => Ok(Format::Csv),
+            "sto" | "mot" => Ok(Format::Storage),
+            "c3d" => Ok(Format::C3d),
+            _ => Err(Error::in_file(
+                path,
+                format!("unknown file type '.{extension}': expected .csv, .sto, .mot or .c3d"),
+            )),
+        }
+    }
+}
+
+/// Read a table, choosing the reader by the file's extension.
+pub fn read_table(path: &Path, options: &ReadOptions) -> Result<Table> {
+    match Format::of(path)? {
+        Format::Csv => read_csv(path, options),
+        Format::Storage => read_sto(path, options),
+        Format::C3d => read_c3d_analogs(path),
+    }
+}
+
+/// Write a table as CSV or OpenSim storage, by the file's extension (atomically).
+pub fn write_table(path: &Path, table: &Table) -> Result<()> {
+    match Format::of(path)? {
+        Format::Csv => write_csv(path, table),
+        Format::Storage => write_sto(path, table),
+        Format::C3d => Err(Error::in_file(
+            path,
+            "writing C3D is not supported: write .sto or .csv",
+        )),
+    }
+}

@@ -1,0 +1,187 @@
+//! OpenSim storage files (`.sto`, `.mot`): a header block ending in `endheader`, a label row,
+//! then one row per frame, tab- or space-separated.
+
+use crate::atomic::write_atomic;
+use crate::error::{Error, Result};
+use crate::table::Table;
+use crate::text::{build_table, split_fields, ReadOptions, Row};
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// What the header block says.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct StoHeader {
+    pub name: Option<String>,
+    pub version: Option<i64>,
+    pub n_rows: Option<usize>,
+    pub n_columns: Option<usize>,
+    pub in_degrees: bool,
+}
+
+pub fn read_sto(path: &Path, options: &ReadOptions) -> Result<Table> {
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, &e))?;
+    parse_sto(path, &String::from_utf8_lossy(&bytes), options)
+}
+
+pub fn parse_sto(path: &Path, text: &str, options: &ReadOptions) -> Result<Table> {
+    if text.trim().is_empty() {
+        return Err(Error::in_file(path, "the file is empty"));
+    }
+    let lines: Vec<&str> = text.lines().collect();
+    let end = lines
+        .iter()
+        .position(|l| l.trim().eq_ignore_ascii_case("endheader"))
+        .ok_or_else(|| {
+            Error::in_file(
+                path,
+                "no 'endheader' line: an OpenSim .sto/.mot file needs a header block ending in 'endheader'",
+            )
+        })?;
+    let header = parse_header(path, &lines[..end])?;
+    let mut next = end + 1;
+    while next < lines.len() && lines[next].trim().is_empty() {
+        next += 1;
+    }
+    if next >= lines.len() {
+        return Err(Error::in_file(
+            path,
+            "nothing after 'endheader': expected a column-label row starting with 'time'",
+        ));
+    }
+    let labels = split_fields(lines[next]);
+    let rows: Vec<Row> = lines
+        .iter()
+        .enumerate()
+        .skip(next + 1)
+        .filter(|(_, l)| !l.trim().is_empty())
+        .map(|(i, l)| Row {
+            line: i + 1,
+            cells: split_fields(l),
+        })
+        .collect();
+    let n_labels = labels.len();
+    let mut table = build_table(path, labels, rows, options)?;
+    if let Some(n_rows) = header.n_rows {
+        if n_rows != table.n_rows() {
+            return Err(Error::in_file(
+                path,
+                format!(
+                    "the header says nRows={n_rows} but {} data rows follow (truncated file?)",
+                    table.n_rows()
+                ),
+            ));
+        }
+    }
+    if let Some(n_columns) = header.n_columns {
+        if n_columns != n_labels {
+            // Real OpenSim outputs carry wrong nColumns (e.g. Moco's coordinates.sto); the label
+            // row is what the data follows, so trust it and say so.
+            table.notes.push(format!(
+                "header says nColumns={n_columns} but the label row has {n_labels} labels; the labels were used"
+            ));
+        }
+    }
+    if let Some(name) = header.name {
+        table.name = name;
+    }
+    table.in_degrees = header.in_degrees;
+    Ok(table)
+}
+
+fn parse_header(path: &Path, lines: &[&str]) -> Result<StoHeader> {
+    let mut header = StoHeader::default();
+    for (i, raw) in lines.iter().enumerate() {
+        let line = raw.trim();
+        if line.is_empty() {
+            continue;
+        }
+        let Some((key, value)) = line.split_once('=') else {
+            if i == 0 {
+                header.name = Some(line.to_string());
+            }
+            continue;
+        };
+        let key = key.trim();
+        let value = value.trim();
+        let bad = |what: &str| {
+            Error::at(
+                path,
+                format!("line {}", i + 1),
+                format!("header value '{line}': {what}"),
+            )
+        };
+        match key.to_ascii_lowercase().as_str() {
+            "version" => {
+                header.version = Some(value.parse().map_err(|_| bad("expected an integer"))?)
+            }
+            "nrows" | "datarows" => {
+                header.n_rows = Some(value.parse().map_err(|_| bad("expected a row count"))?)
+            }
+            "ncolumns" | "datacolumns" => {
+                header.n_columns = Some(value.parse().map_err(|_| bad("expected a column count"))?)
+            }
+            "indegrees" => {
+                header.in_degrees = match value.to_ascii_lowercase().as_str() {
+                    "yes" | "true" => true,
+                    "no" | "false" => false,
+                    _ => return Err(bad("expected yes or no")),
+                }
+            }
+            _ => {} // free text such as "Units are S.I. units (second, meters, Newtons, ...)"
+        }
+    }
+    Ok(header)
+}
+
+/// Render a table as an OpenSim 4 storage file.
+pub fn format_sto(table: &Table) -> Result<String> {
+    let mut out = String::new();
+    let name = if table.name.is_empty() {
+        "myodyn"
+    } else {
+        table.name.as_str()
+    };
+    let _ = writeln!(out, "{name}");
+    let _ = writeln!(out, "version=1");
+    let _ = writeln!(out, "nRows={}", table.n_rows());
+    let _ = writeln!(out, "nColumns={}", table.n_columns() + 1);
+    let _ = writeln!(
+        out,
+        "inDegrees={}",
+        if table.in_degrees { "yes" } else { "no" }
+    );
+    let _ = writeln!(out, "endheader");
+    out.push_str("time");
+    for label in table.labels() {
+        out.push('\t');
+        out.push_str(label);
+    }
+    out.push('\n');
+    write_rows(table, '\t', &mut out)?;
+    Ok(out)
+}
+
+/// Write every row as `time<sep>v1<sep>v2...`, refusing non-finite values so that no NaN
+/// ever reaches an output file.
+pub(crate) fn write_rows(table: &Table, separator: char, out: &mut String) -> Result<()> {
+    for (i, &t) in table.time().iter().enumerate() {
+        let _ = write!(out, "{t:?}");
+        for (label, column) in table.labels().iter().zip(table.columns()) {
+            let v = column[i];
+            if !v.is_finite() {
+                return Err(Error::new(format!(
+                    "refusing to write {v} in column '{label}' at t = {t} s (row {})",
+                    i + 1
+                )));
+            }
+            let _ = write!(out, "{separator}{v:?}");
+        }
+        out.push('\n');
+    }
+    Ok(())
+}
+
+pub fn write_sto(path: &Path, table: &Table) -> Result<()> {
+    let text = format_sto(table).map_err(|e| e.with_path(path))?;
+    write_atomic(path, text.as_bytes())
+}

@@ -1,0 +1,354 @@
+//! The table every stage exchanges: a time column (s) plus named columns of f64.
+
+use crate::error::{Error, Result};
+use std::path::PathBuf;
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Table {
+    /// A name for the table (the first header line of an OpenSim file, or the file stem).
+    pub name: String,
+    /// Label of the time column as found in the file ("time" when there was none).
+    pub time_label: String,
+    time: Vec<f64>,
+    labels: Vec<String>,
+    columns: Vec<Vec<f64>>,
+    /// `inDegrees=yes` in an OpenSim header: rotational columns are in degrees.
+    pub in_degrees: bool,
+    /// Physical unit per column, where the file says (C3D analogs).
+    pub units: Vec<Option<String>>,
+    /// The file the table came from, for error messages of later stages.
+    pub source: Option<PathBuf>,
+    /// Things a reader tolerated but a user should know (e.g. a wrong nColumns in a header).
+    pub notes: Vec<String>,
+}
+
+impl Table {
+    /// Build a table, checking that every column has one value per time, labels are unique
+    /// and time strictly increases.
+    pub fn new(time: Vec<f64>, labels: Vec<String>, columns: Vec<Vec<f64>>) -> Result<Table> {
+        if labels.len() != columns.len() {
+            return Err(Error::new(format!(
+                "{} labels for {} columns",
+                labels.len(),
+                columns.len()
+            )));
+        }
+        for (label, column) in labels.iter().zip(&columns) {
+            if column.len() != time.len() {
+                return Err(Error::new(format!(
+                    "column '{label}' has {} values but the time column has {}",
+                    column.len(),
+                    time.len()
+                )));
+            }
+        }
+        check_unique_labels(&labels)?;
+        check_time(&time)?;
+        let units = vec![None; labels.len()];
+        Ok(Table {
+            name: String::new(),
+            time_label: "time".to_string(),
+            time,
+            labels,
+            columns,
+            in_degrees: false,
+            units,
+            source: None,
+            notes: Vec::new(),
+        })
+    }
+
+    pub fn time(&self) -> &[f64] {
+        &self.time
+    }
+
+    pub fn labels(&self) -> &[String] {
+        &self.labels
+    }
+
+    pub fn columns(&self) -> &[Vec<f64>] {
+        &self.columns
+    }
+
+    pub fn n_rows(&self) -> usize {
+        self.time.len()
+    }
+
+    pub fn n_columns(&self) -> usize {
+        self.labels.len()
+    }
+
+    fn described(&self, err: Error) -> Error {
+        match &self.source {
+            Some(path) => err.with_path(path),
+            None => err,
+        }
+    }
+
+    /// Index of a column by its label; the error lists the labels that do exist.
+    pub fn index_of(&self, label: &str) -> Result<usize> {
+        self.labels.iter().position(|l| l == label).ok_or_else(|| {
+            self.described(Error::new(format!(
+                "no column '{label}'; the columns are: {}",
+                self.labels.join(", ")
+            )))
+        })
+    }
+
+    /// The values of a column by its label.
+    pub fn column(&self, label: &str) -> Result<&[f64]> {
+        Ok(&self.columns[self.index_of(label)?])
+    }
+
+    pub fn column_mut(&mut self, label: &str) -> Result<&mut Vec<f64>> {
+        let index = self.index_of(label)?;
+        Ok(&mut self.columns[index])
+    }
+
+    /// Append a column; its label must be new and it must have one value per row.
+    pub fn push_column(&mut self, label: impl Into<String>, values: Vec<f64>) -> Result<()> {
+        let label = label.into();
+        if self.labels.contains(&label) {
+            return Err(self.described(Error::new(format!("duplicate column label '{label}'"))));
+        }
+        if values.len() != self.time.len() {
+            return Err(self.described(Error::new(format!(
+                "column '{label}' has {} values but the table has {} rows",
+                values.len(),
+                self.time.len()
+            ))));
+        }
+        self.labels.push(label);
+        self.columns.push(values);
+        self.units.push(None);
+        Ok(())
+    }
+
+    /// The sampling rate (Hz) if the time steps are uniform within `relative_tolerance` of
+    /// the mean step; otherwise an error naming the first irregular row (1-based data row).
+    pub fn uniform_rate(&self, relative_tolerance: f64) -> Result<f64> {
+        if self.time.len() < 2 {
+            return Err(self.described(Error::new(format!(
+                "a sampling rate needs at least 2 rows, the table has {}",
+                self.time.len()
+            ))));
+        }
+        let n = self.time.len();
+        let mean_step = (self.time[n - 1] - self.time[0]) / (n - 1) as f64;
+        for i in 1..n {
+            let step = self.time[i] - self.time[i - 1];
+            if (step - mean_step).abs() > relative_tolerance * mean_step {
+                return Err(self.described(
+                    Error::new(format!(
+                        "time step {step} s between data rows {i} and {} differs from the mean step {mean_step} s by more than {:.3} %: the sampling is not uniform",
+                        i + 1,
+                        relative_tolerance * 100.0
+                    ))
+                    .with_location(format!("data row {}", i + 1)),
+                ));
+            }
+        }
+        Ok(1.0 / mean_step)
+    }
+
+    /// The rows with `start <= time <= stop` (an error if none).
+    pub fn slice_time(&self, start: f64, stop: f64) -> Result<Table> {
+        let first = self.time.partition_point(|&t| t < start);
+        let end = self.time.partition_point(|&t| t <= stop);
+        if first >= end {
+            return Err(self.described(Error::new(format!(
+                "no rows in the time window [{start}, {stop}] s; the table covers [{}, {}] s",
+                self.time.first().copied().unwrap_or(f64::NAN),
+                self.time.last().copied().unwrap_or(f64::NAN)
+            ))));
+        }
+        let mut sliced = self.clone();
+        sliced.time = self.time[first..end].to_vec();
+        sliced.columns = self
+            .columns
+            .iter()
+            .map(|c| c[first..end].to_vec())
+            .collect();
+        Ok(sliced)
+    }
+
+    /// Linear interpolation of every column onto `times`, which must lie inside the table's
+    /// time range (no extrapolation: a time outside is an error naming it).
+    pub fn interpolate_onto(&self, times: &[f64]) -> Result<Table> {
+        check_time(times)?;
+        let (t0, t1) = match (self.time.first(), self.time.last()) {
+            (Some(&a), Some(&b)) => (a, b),
+            _ => return Err(self.described(Error::new("cannot interpolate an empty table"))),
+        };
+        // A tolerance of a millionth of a step absorbs clocks printed with rounded digits.
+        let slack = if self.time.len() > 1 {
+            1e-6 * (t1 - t0) / (self.time.len() - 1) as f64
+        } else {
+            0.0
+        };
+        if let Some(&bad) = times.iter().find(|&&t| t < t0 - slack || t > t1 + slack) {
+            return Err(self.described(Error::new(format!(
+                "cannot interpolate at t = {bad} s: the table covers only [{t0}, {t1}] s"
+            ))));
+        }
+        let weights: Vec<(usize, f64)> = times
+            .iter()
+            .map(|&t| interpolation_weight(&self.time, t))
+            .collect();
+        let columns = self
+            .columns
+            .iter()
+            .map(|column| {
+                weights
+                    .iter()
+                    .map(|&(i, w)| {
+                        if w == 0.0 {
+                            column[i]
+                        } else {
+                            column[i] + w * (column[i + 1] - column[i])
+                        }
+                    })
+                    .collect()
+            })
+            .collect();
+        let mut out = self.clone();
+        out.time = times.to_vec();
+        out.columns = columns;
+        Ok(out)
+    }
+
+    /// Convert the columns for which `is_rotational(label)` holds from degrees to radians and
+    /// clear `in_degrees`. Translations (e.g. `pelvis_tx`) must be excluded by the caller.
+    pub fn degrees_to_radians(&mut self, is_rotational: impl Fn(&str) -> bool) {
+        if !self.in_degrees {
+            return;
+        }
+        for (label, column) in self.labels.iter().zip(self.columns.iter_mut()) {
+            if is_rotational(label) {
+                column.iter_mut().for_each(|v| *v = v.to_radians());
+            }
+        }
+        self.in_degrees = false;
+    }
+
+    /// Keep only the named columns, in the order given.
+    pub fn select(&self, labels: &[String]) -> Result<Table> {
+        let indices = labels
+            .iter()
+            .map(|l| self.index_of(l))
+            .collect::<Result<Vec<_>>>()?;
+        let mut out = self.clone();
+        out.labels = labels.to_vec();
+        out.columns = indices.iter().map(|&i| self.columns[i].clone()).collect();
+        out.units = indices.iter().map(|&i| self.units[i].clone()).collect();
+        Ok(out)
+    }
+}
+
+/// Index `i` and weight `w` such that the value at `t` is `y[i] + w (y[i+1] - y[i])`.
+fn interpolation_weight(time: &[f64], t: f64) -> (usize, f64) {
+    let n = time.len();
+    if n == 1 || t <= time[0] {
+        return (0, 0.0);
+    }
+    if t >= time[n - 1] {
+        return (n - 1, 0.0);
+    }
+    let upper = time.partition_point(|&x| x <= t);
+    let i = upper - 1;
+    if time[i] == t {
+        return (i, 0.0);
+    }
+    (i, (t - time[i]) / (time[i + 1] - time[i]))
+}
+
+fn check_unique_labels(labels: &[String]) -> Result<()> {
+    for (i, label) in labels.iter().enumerate() {
+        if let Some(j) = labels[..i].iter().position(|l| l == label) {
+            return Err(Error::new(format!(
+                "duplicate column label '{label}' (columns {} and {})",
+                j + 2,
+                i + 2
+            )));
+        }
+    }
+    Ok(())
+}
+
+fn check_time(time: &[f64]) -> Result<()> {
+    for (i, &t) in time.iter().enumerate() {
+        if !t.is_finite() {
+            return Err(Error::new(format!("time value {t} is not a finite number"))
+                .with_location(format!("data row {}", i + 1)));
+        }
+        if i > 0 && t <= time[i - 1] {
+            let what = if t == time[i - 1] {
+                "repeats"
+            } else {
+                "goes back from"
+            };
+            return Err(Error::new(format!(
+                "time {t} s {what} the previous row's {} s: time must increase strictly",
+                time[i - 1]
+            ))
+            .with_location(format!("data row {}", i + 1)));
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn table() -> Table {
+        Table::new(
+            vec![0.0, 0.1, 0.2, 0.3],
+            vec!["a".into(), "b".into()],
+            vec![vec![0.0, 1.0, 2.0, 3.0], vec![5.0, 5.0, 6.0, 8.0]],
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn lookup_lists_existing_labels() {
+        let err = table().column("c").unwrap_err();
+        assert!(err.message.contains("no column 'c'"));
+        assert!(err.message.contains("a, b"));
+    }
+
+    #[test]
+    fn rate_and_irregular_row() {
+        assert!((table().uniform_rate(1e-6).unwrap() - 10.0).abs() < 1e-9);
+        let t = Table::new(vec![0.0, 0.1, 0.25, 0.3], vec![], vec![]).unwrap();
+        let err = t.uniform_rate(0.01).unwrap_err();
+        assert_eq!(err.location.as_deref(), Some("data row 3"));
+    }
+
+    #[test]
+    fn interpolation_is_exact_at_samples_and_linear_between() {
+        let t = table();
+        let same = t.interpolate_onto(t.time()).unwrap();
+        assert_eq!(same.columns(), t.columns());
+        let mid = t.interpolate_onto(&[0.05, 0.25]).unwrap();
+        assert!((mid.column("a").unwrap()[0] - 0.5).abs() < 1e-12);
+        assert!((mid.column("b").unwrap()[1] - 7.0).abs() < 1e-12);
+        assert!(t.interpolate_onto(&[0.31]).is_err());
+    }
+
+    #[test]
+    fn slicing_and_time_checks() {
+        let s = table().slice_time(0.1, 0.2).unwrap();
+        assert_eq!(s.time(), &[0.1, 0.2]);
+        assert!(table().slice_time(1.0, 2.0).is_err());
+        let err = Table::new(vec![0.0, 0.1, 0.1], vec![], vec![]).unwrap_err();
+        assert!(err.message.contains("repeats"));
+        let err = Table::new(
+            vec![0.0],
+            vec!["x".into(), "x".into()],
+            vec![vec![1.0], vec![2.0]],
+        )
+        .unwrap_err();
+        assert!(err.message.contains("duplicate column label 'x'"));
+    }
+}
