@@ -1,0 +1,349 @@
+//! The conditioning chain, one small function per step, and [`EmgChain`] that runs them in
+//! the protocol's order on many channels in parallel.
+
+use crate::design::{butter, FilterKind, Section};
+use crate::filter::sosfiltfilt;
+use crate::EmgError;
+use rayon::prelude::*;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Offset {
+    Mean,
+    None,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NotchSettings {
+    /// Mains frequency (Hz).
+    pub frequency_hz: f64,
+    /// Number of multiples of the mains frequency to remove (1 = fundamental only).
+    pub harmonics: usize,
+    /// Width of each band-stop (Hz).
+    pub width_hz: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum EnvelopeSettings {
+    /// Centred RMS over a window of `window_s` seconds (2·round(w·fs/2) + 1 samples).
+    Rms { window_s: f64 },
+    /// Zero-phase Butterworth low-pass of prototype order `order` at `cutoff_hz`.
+    Lowpass { cutoff_hz: f64, order: usize },
+    /// No envelope: the rectified signal.
+    None,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GapPolicy {
+    /// A NaN sample is an error naming its index.
+    Error,
+    /// Interior NaN runs are bridged linearly; leading and trailing runs hold the nearest value.
+    Interpolate,
+}
+
+/// Everything that defines a chain, independent of the sampling rate.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ChainSettings {
+    pub offset: Offset,
+    /// Band-pass corners (Hz), or none.
+    pub band_hz: Option<(f64, f64)>,
+    /// Butterworth prototype order N (scipy's `butter(N, ...)`); the band-pass has order 2N
+    /// and twice that again after forward–backward filtering.
+    pub order: usize,
+    pub notch: Option<NotchSettings>,
+    pub rectify: bool,
+    pub envelope: EnvelopeSettings,
+    pub gaps: GapPolicy,
+}
+
+impl Default for ChainSettings {
+    /// The seed protocol (Vilimek 2007): offset, band-pass 20–500 Hz, rectify, 75 ms RMS.
+    fn default() -> Self {
+        ChainSettings {
+            offset: Offset::Mean,
+            band_hz: Some((20.0, 500.0)),
+            order: 2,
+            notch: None,
+            rectify: true,
+            envelope: EnvelopeSettings::Rms { window_s: 0.075 },
+            gaps: GapPolicy::Error,
+        }
+    }
+}
+
+/// A chain designed for one sampling rate.
+#[derive(Debug, Clone)]
+pub struct EmgChain {
+    pub settings: ChainSettings,
+    pub sampling_rate: f64,
+    band: Option<Vec<Section>>,
+    notches: Vec<Vec<Section>>,
+    /// Notch centre frequencies actually applied (harmonics at or above Nyquist are skipped).
+    pub notch_frequencies_hz: Vec<f64>,
+    envelope_lowpass: Option<Vec<Section>>,
+}
+
+impl EmgChain {
+    /// Design every filter of the chain for `sampling_rate` (Hz).
+    pub fn new(settings: &ChainSettings, sampling_rate: f64) -> Result<EmgChain, EmgError> {
+        if !(sampling_rate.is_finite() && sampling_rate > 0.0) {
+            return Err(EmgError::Design(format!(
+                "sampling rate {sampling_rate} Hz is not positive"
+            )));
+        }
+        let band = settings
+            .band_hz
+            .map(|(low, high)| {
+                butter(
+                    settings.order,
+                    FilterKind::Bandpass(low, high),
+                    sampling_rate,
+                )
+            })
+            .transpose()?;
+        let mut notches = Vec::new();
+        let mut notch_frequencies_hz = Vec::new();
+        if let Some(notch) = settings.notch {
+            for k in 1..=notch.harmonics {
+                let centre = notch.frequency_hz * k as f64;
+                let band = (centre - notch.width_hz / 2.0, centre + notch.width_hz / 2.0);
+                if k > 1 && band.1 >= sampling_rate / 2.0 {
+                    break;
+                }
+                notches.push(butter(
+                    2,
+                    FilterKind::Bandstop(band.0, band.1),
+                    sampling_rate,
+                )?);
+                notch_frequencies_hz.push(centre);
+            }
+        }
+        let envelope_lowpass = match settings.envelope {
+            EnvelopeSettings::Lowpass { cutoff_hz, order } => Some(butter(
+                order,
+                FilterKind::Lowpass(cutoff_hz),
+                sampling_rate,
+            )?),
+            _ => None,
+        };
+        Ok(EmgChain {
+            settings: settings.clone(),
+            sampling_rate,
+            band,
+            notches,
+            notch_frequencies_hz,
+            envelope_lowpass,
+        })
+    }
+
+    /// Run the chain on one signal: offset → band-pass → notch → rectify → envelope.
+    pub fn process(&self, signal: &[f64]) -> Result<Vec<f64>, EmgError> {
+        let mut x = fill_gaps(signal, self.settings.gaps)?;
+        if self.settings.offset == Offset::Mean {
+            remove_mean(&mut x);
+        }
+        if let Some(band) = &self.band {
+            x = sosfiltfilt(band, &x)?;
+        }
+        for notch in &self.notches {
+            x = sosfiltfilt(notch, &x)?;
+        }
+        if self.settings.rectify {
+            rectify(&mut x);
+        }
+        match self.settings.envelope {
+            EnvelopeSettings::Rms { window_s } => {
+                Ok(rms_envelope(&x, self.sampling_rate, window_s))
+            }
+            EnvelopeSettings::Lowpass { .. } => {
+                sosfiltfilt(self.envelope_lowpass.as_ref().expect("designed in new"), &x)
+            }
+            EnvelopeSettings::None => Ok(x),
+        }
+    }
+
+    /// Run the chain on named channels in parallel; an error names its channel.
+    pub fn process_channels(&self, channels: &[(&str, &[f64])]) -> Result<Vec<Vec<f64>>, EmgError> {
+        if channels.is_empty() {
+            return Err(EmgError::NoChannels);
+        }
+        channels
+            .par_iter()
+            .map(|(name, signal)| {
+                self.process(signal).map_err(|e| EmgError::Channel {
+                    channel: name.to_string(),
+                    sampling_rate: self.sampling_rate,
+                    source: Box::new(e),
+                })
+            })
+            .collect()
+    }
+}
+
+/// Design a chain, naming the channel in a design error (a cutoff above Nyquist, say).
+pub fn chain_for_channel(
+    settings: &ChainSettings,
+    sampling_rate: f64,
+    channel: &str,
+) -> Result<EmgChain, EmgError> {
+    EmgChain::new(settings, sampling_rate).map_err(|e| EmgError::Channel {
+        channel: channel.to_string(),
+        sampling_rate,
+        source: Box::new(e),
+    })
+}
+
+/// Apply the gap policy: an error at the first NaN, or linear bridging of NaN runs.
+pub fn fill_gaps(signal: &[f64], policy: GapPolicy) -> Result<Vec<f64>, EmgError> {
+    let first_gap = signal.iter().position(|v| !v.is_finite());
+    let Some(first_gap) = first_gap else {
+        return Ok(signal.to_vec());
+    };
+    if policy == GapPolicy::Error {
+        return Err(EmgError::Gap { index: first_gap });
+    }
+    let known: Vec<usize> = (0..signal.len())
+        .filter(|&i| signal[i].is_finite())
+        .collect();
+    if known.is_empty() {
+        return Err(EmgError::NoData);
+    }
+    let mut out = signal.to_vec();
+    for (i, value) in out.iter_mut().enumerate() {
+        if value.is_finite() {
+            continue;
+        }
+        let after = known.partition_point(|&k| k < i);
+        *value = match (
+            after.checked_sub(1).map(|b| known[b]),
+            known.get(after).copied(),
+        ) {
+            (Some(a), Some(b)) => {
+                signal[a] + (signal[b] - signal[a]) * (i - a) as f64 / (b - a) as f64
+            }
+            (Some(a), None) => signal[a],
+            (None, Some(b)) => signal[b],
+            (None, None) => unreachable!("known is not empty"),
+        };
+    }
+    Ok(out)
+}
+
+pub fn remove_mean(signal: &mut [f64]) {
+    if signal.is_empty() {
+        return;
+    }
+    let mean = signal.iter().sum::<f64>() / signal.len() as f64;
+    signal.iter_mut().for_each(|v| *v -= mean);
+}
+
+/// Full-wave rectification.
+pub fn rectify(signal: &mut [f64]) {
+    signal.iter_mut().for_each(|v| *v = v.abs());
+}
+
+/// Number of samples in the RMS window: 2·round(w·fs/2) + 1 (round half away from zero).
+pub fn rms_window_samples(sampling_rate: f64, window_s: f64) -> usize {
+    2 * (window_s * sampling_rate / 2.0).round() as usize + 1
+}
+
+/// Centred moving RMS. At the ends the window is cut to the samples that exist and the mean is
+/// over those.
+pub fn rms_envelope(signal: &[f64], sampling_rate: f64, window_s: f64) -> Vec<f64> {
+    let n = signal.len();
+    let half = (rms_window_samples(sampling_rate, window_s) - 1) / 2;
+    let mut out = Vec::with_capacity(n);
+    // A running sum of squares, recomputed from scratch every block so that the rounding of
+    // additions and subtractions cannot accumulate over a long recording.
+    const BLOCK: usize = 2048;
+    let mut sum = 0.0;
+    for i in 0..n {
+        let lo = i.saturating_sub(half);
+        let hi = (i + half).min(n - 1);
+        if i % BLOCK == 0 {
+            sum = signal[lo..=hi].iter().map(|v| v * v).sum();
+        } else {
+            if i + half < n {
+                sum += signal[hi] * signal[hi];
+            }
+            if i > half {
+                let leaving = signal[i - half - 1];
+                sum -= leaving * leaving;
+            }
+        }
+        let count = (hi - lo + 1) as f64;
+        out.push((sum.max(0.0) / count).sqrt());
+    }
+    out
+}
+
+/// Peak of an envelope (the MVC reference of one trial).
+pub fn peak(envelope: &[f64]) -> f64 {
+    envelope.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+}
+
+/// How often and how far a normalised envelope went above 1.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Exceedance {
+    pub samples_above_one: usize,
+    pub peak: f64,
+}
+
+/// Divide by the MVC peak; report samples above 1 rather than clipping them.
+pub fn normalise(envelope: &mut [f64], mvc_peak: f64) -> Exceedance {
+    let mut report = Exceedance::default();
+    for v in envelope.iter_mut() {
+        *v /= mvc_peak;
+        if *v > 1.0 {
+            report.samples_above_one += 1;
+        }
+        report.peak = report.peak.max(*v);
+    }
+    report
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rms_of_constant_is_the_constant_and_ends_are_cut() {
+        let x = vec![2.0; 50];
+        let env = rms_envelope(&x, 100.0, 0.1);
+        assert!(env.iter().all(|v| (v - 2.0).abs() < 1e-15));
+        let y: Vec<f64> = (0..5).map(|i| i as f64).collect();
+        // window 3 at 10 Hz and 0.2 s: first sample averages samples 0 and 1.
+        let env = rms_envelope(&y, 10.0, 0.2);
+        assert!((env[0] - (0.5f64).sqrt()).abs() < 1e-15);
+        assert!((env[2] - ((1.0 + 4.0 + 9.0) / 3.0f64).sqrt()).abs() < 1e-15);
+    }
+
+    #[test]
+    fn gaps_error_or_bridge() {
+        let x = [1.0, f64::NAN, 3.0, f64::NAN];
+        assert_eq!(
+            fill_gaps(&x, GapPolicy::Error),
+            Err(EmgError::Gap { index: 1 })
+        );
+        assert_eq!(
+            fill_gaps(&x, GapPolicy::Interpolate).unwrap(),
+            vec![1.0, 2.0, 3.0, 3.0]
+        );
+    }
+
+    #[test]
+    fn normalisation_reports_exceedance() {
+        let mut x = vec![0.5, 1.5, 2.0];
+        let r = normalise(&mut x, 1.0);
+        assert_eq!(r.samples_above_one, 2);
+        assert_eq!(r.peak, 2.0);
+    }
+
+    #[test]
+    fn nyquist_error_names_the_channel_and_largest_cutoff() {
+        let e = chain_for_channel(&ChainSettings::default(), 960.0, "VL").unwrap_err();
+        let text = e.to_string();
+        assert!(text.contains("'VL'"), "{text}");
+        assert!(text.contains("960 Hz"), "{text}");
+        assert!(text.contains("below 480 Hz"), "{text}");
+    }
+}

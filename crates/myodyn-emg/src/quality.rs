@@ -1,0 +1,218 @@
+//! Signal quality of one raw EMG channel, as data for the report and `myodyn emg --qa`.
+//!
+//! The spectrum is Welch's (as `scipy.signal.welch(x, fs, window='hann', nperseg=n,
+//! noverlap=n // 2, detrend='constant', scaling='density')`) with 1 s segments, so that bins
+//! are 1 Hz wide and the ±1 Hz mains band is resolved.
+
+use rustfft::num_complex::Complex64;
+use rustfft::FftPlanner;
+use std::f64::consts::PI;
+
+/// Power spectral density on a one-sided frequency grid.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Spectrum {
+    pub frequency_hz: Vec<f64>,
+    /// V²/Hz for a signal in volts.
+    pub density: Vec<f64>,
+}
+
+/// Welch PSD with a periodic Hann window of `segment` samples and 50 % overlap.
+pub fn welch(signal: &[f64], sampling_rate: f64, segment: usize) -> Spectrum {
+    let segment = segment.min(signal.len()).max(1);
+    let step = segment - segment / 2;
+    let window: Vec<f64> = (0..segment)
+        .map(|k| 0.5 - 0.5 * (2.0 * PI * k as f64 / segment as f64).cos())
+        .collect();
+    let window_power: f64 = window.iter().map(|w| w * w).sum();
+    let scale = 1.0 / (sampling_rate * window_power);
+    let n_bins = segment / 2 + 1;
+    let mut density = vec![0.0; n_bins];
+    let fft = FftPlanner::new().plan_fft_forward(segment);
+    let mut buffer = vec![Complex64::new(0.0, 0.0); segment];
+    let n_segments = if signal.len() >= segment {
+        (signal.len() - segment) / step + 1
+    } else {
+        0
+    };
+    for s in 0..n_segments {
+        let part = &signal[s * step..s * step + segment];
+        let mean = part.iter().sum::<f64>() / segment as f64;
+        for (b, (x, w)) in buffer.iter_mut().zip(part.iter().zip(&window)) {
+            *b = Complex64::new((x - mean) * w, 0.0);
+        }
+        fft.process(&mut buffer);
+        for (d, b) in density.iter_mut().zip(&buffer) {
+            *d += b.norm_sqr();
+        }
+    }
+    for (k, d) in density.iter_mut().enumerate() {
+        *d *= scale / n_segments.max(1) as f64;
+        let is_nyquist = segment % 2 == 0 && k == n_bins - 1;
+        if k != 0 && !is_nyquist {
+            *d *= 2.0;
+        }
+    }
+    let frequency_hz = (0..n_bins)
+        .map(|k| k as f64 * sampling_rate / segment as f64)
+        .collect();
+    Spectrum {
+        frequency_hz,
+        density,
+    }
+}
+
+impl Spectrum {
+    /// Sum of the density over bins with `low <= f <= high`, times the bin width.
+    pub fn band_power(&self, low: f64, high: f64) -> f64 {
+        let width = self.bin_width();
+        self.frequency_hz
+            .iter()
+            .zip(&self.density)
+            .filter(|(f, _)| **f >= low && **f <= high)
+            .map(|(_, d)| d * width)
+            .sum()
+    }
+
+    fn bin_width(&self) -> f64 {
+        if self.frequency_hz.len() > 1 {
+            self.frequency_hz[1] - self.frequency_hz[0]
+        } else {
+            1.0
+        }
+    }
+
+    /// Power-weighted mean frequency over `[low, high]`.
+    pub fn mean_frequency(&self, low: f64, high: f64) -> f64 {
+        let (mut weighted, mut total) = (0.0, 0.0);
+        for (f, d) in self.frequency_hz.iter().zip(&self.density) {
+            if *f >= low && *f <= high {
+                weighted += f * d;
+                total += d;
+            }
+        }
+        weighted / total
+    }
+
+    /// The first frequency in `[low, high]` at which the cumulative power reaches half.
+    pub fn median_frequency(&self, low: f64, high: f64) -> f64 {
+        let total: f64 = self
+            .frequency_hz
+            .iter()
+            .zip(&self.density)
+            .filter(|(f, _)| **f >= low && **f <= high)
+            .map(|(_, d)| d)
+            .sum();
+        let mut cumulative = 0.0;
+        for (f, d) in self.frequency_hz.iter().zip(&self.density) {
+            if *f >= low && *f <= high {
+                cumulative += d;
+                if cumulative >= total / 2.0 {
+                    return *f;
+                }
+            }
+        }
+        f64::NAN
+    }
+}
+
+/// The quality figures of one channel.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ChannelQuality {
+    pub samples: usize,
+    /// Fraction of samples at the channel's minimum or maximum (within 1e-6 of the range).
+    pub clipped_fraction: f64,
+    /// More than two samples sit on a rail: the converter range was probably reached.
+    pub clipped: bool,
+    /// The channel carries no signal (standard deviation 0, or below 1e-12 of its magnitude).
+    pub flat: bool,
+    /// Mains frequency with the larger ratio (50 or 60 Hz).
+    pub mains_hz: f64,
+    /// Power within ±1 Hz of the mains frequency over power in the EMG band.
+    pub mains_ratio: f64,
+    /// None for a flat channel (no spectrum to speak of).
+    pub mean_frequency_hz: Option<f64>,
+    pub median_frequency_hz: Option<f64>,
+    /// RMS of the quietest 100 ms windows (10th percentile), offset removed, in signal units.
+    pub baseline_noise: f64,
+    /// Whole-channel RMS (offset removed) over the baseline noise.
+    pub signal_to_noise: f64,
+}
+
+/// The EMG band for spectral figures: 20–500 Hz, cut to just below Nyquist.
+pub fn emg_band(sampling_rate: f64) -> (f64, f64) {
+    (20.0, 500.0_f64.min(sampling_rate / 2.0 - 1.0))
+}
+
+pub fn channel_quality(signal: &[f64], sampling_rate: f64) -> ChannelQuality {
+    let n = signal.len();
+    let finite: Vec<f64> = signal.iter().copied().filter(|v| v.is_finite()).collect();
+    let min = finite.iter().copied().fold(f64::INFINITY, f64::min);
+    let max = finite.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let mean = finite.iter().sum::<f64>() / finite.len().max(1) as f64;
+    let variance =
+        finite.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / finite.len().max(1) as f64;
+    let std = variance.sqrt();
+    let flat = finite.is_empty() || std <= 1e-12 * max.abs().max(min.abs()) || std == 0.0;
+
+    let range = max - min;
+    let tolerance = 1e-6 * range;
+    let at_max = finite.iter().filter(|&&v| v >= max - tolerance).count();
+    let at_min = finite.iter().filter(|&&v| v <= min + tolerance).count();
+    let clipped = !flat && (at_max > 2 || at_min > 2);
+    let clipped_fraction = if flat || n == 0 {
+        0.0
+    } else {
+        (at_max + at_min) as f64 / n as f64
+    };
+
+    let centred: Vec<f64> = finite.iter().map(|v| v - mean).collect();
+    let spectrum = welch(&centred, sampling_rate, sampling_rate.round() as usize);
+    let (low, high) = emg_band(sampling_rate);
+    let band_power = spectrum.band_power(low, high);
+    let (mains_hz, mains_ratio) = [50.0, 60.0]
+        .iter()
+        .map(|&f| (f, spectrum.band_power(f - 1.0, f + 1.0) / band_power))
+        .fold((50.0, f64::NEG_INFINITY), |best, x| {
+            if x.1 > best.1 {
+                x
+            } else {
+                best
+            }
+        });
+    let (mean_frequency_hz, median_frequency_hz) = if flat {
+        (None, None)
+    } else {
+        (
+            Some(spectrum.mean_frequency(low, high)),
+            Some(spectrum.median_frequency(low, high)),
+        )
+    };
+
+    let window = ((0.1 * sampling_rate).round() as usize).max(1);
+    let mut window_rms: Vec<f64> = centred
+        .chunks(window)
+        .filter(|c| c.len() == window)
+        .map(|c| (c.iter().map(|v| v * v).sum::<f64>() / window as f64).sqrt())
+        .collect();
+    window_rms.sort_by(|a, b| a.partial_cmp(b).unwrap_or(std::cmp::Ordering::Equal));
+    let baseline_noise = window_rms
+        .get(window_rms.len() / 10)
+        .copied()
+        .unwrap_or(std);
+    ChannelQuality {
+        samples: n,
+        clipped_fraction,
+        clipped,
+        flat,
+        mains_hz,
+        mains_ratio: if flat { 0.0 } else { mains_ratio },
+        mean_frequency_hz,
+        median_frequency_hz,
+        baseline_noise,
+        signal_to_noise: if baseline_noise > 0.0 {
+            std / baseline_noise
+        } else {
+            0.0
+        },
+    }
+}
