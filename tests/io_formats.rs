@@ -1,0 +1,307 @@
+//! myodyn-io on the shipped real files, against ezc3d for C3D, and on bad input: every error
+//! must name the file and the place.
+
+use myodyn_io::{read_table, write_sto, ReadOptions, Table};
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+
+fn data(rel: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("data").join(rel)
+}
+
+fn read(rel: &str) -> Table {
+    read_table(&data(rel), &ReadOptions::default()).unwrap()
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("io_formats");
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+fn read_text(name: &str, text: &str) -> Result<Table, myodyn_io::Error> {
+    let path = scratch(name);
+    std::fs::write(&path, text).unwrap();
+    read_table(&path, &ReadOptions::default())
+}
+
+#[test]
+fn arm26_kinematics_in_degrees() {
+    let t = read("arm26/arm26_InverseKinematics.mot");
+    assert_eq!((t.n_rows(), t.n_columns()), (121, 2));
+    assert!(t.in_degrees);
+    assert_eq!(t.labels(), &["r_shoulder_elev", "r_elbow_flex"]);
+    assert_eq!(t.time()[0], 0.0);
+    assert_eq!(t.time()[120], 1.0);
+    assert_eq!(t.column("r_elbow_flex").unwrap()[1], 0.01417949);
+    let mut radians = t.clone();
+    radians.degrees_to_radians(|_| true);
+    assert!(
+        (radians.column("r_elbow_flex").unwrap()[1] - 0.01417949f64.to_radians()).abs() < 1e-15
+    );
+    assert!(!radians.in_degrees);
+}
+
+#[test]
+fn arm26_inverse_dynamics() {
+    let t = read("arm26/arm26_InverseDynamics_filtered.sto");
+    assert_eq!((t.n_rows(), t.n_columns()), (121, 2));
+    assert!(!t.in_degrees);
+    assert_eq!(t.time()[0], -0.0000002);
+    assert_eq!(t.time()[120], 0.9999994);
+    assert_eq!(t.column("r_elbow_flex_moment").unwrap()[1], 0.096113);
+    assert!((t.uniform_rate(1e-3).unwrap() - 120.0).abs() < 1e-3);
+}
+
+#[test]
+fn lower_limb_envelopes_with_nonstandard_header() {
+    let t = read("gait_lowerlimb/walk36/emgFilt.sto");
+    assert_eq!((t.n_rows(), t.n_columns()), (6097, 9));
+    assert_eq!(t.labels()[0], "soleus_r");
+    assert_eq!(t.labels()[8], "vas_med_r");
+    assert_eq!(t.time()[6096], 60.96);
+    assert_eq!(t.column("soleus_r").unwrap()[0], 0.070021);
+    assert_eq!(t.column("vas_med_r").unwrap()[1], 0.006499);
+}
+
+#[test]
+fn lower_limb_inverse_dynamics() {
+    let t = read("gait_lowerlimb/walk36/id.sto");
+    assert_eq!((t.n_rows(), t.n_columns()), (6097, 23));
+    assert_eq!(t.time()[0], 0.0);
+    assert_eq!(t.time()[6096], 60.96);
+    assert!(t.column("ankle_angle_r_moment").is_ok());
+    assert!((t.uniform_rate(1e-6).unwrap() - 100.0).abs() < 1e-6);
+}
+
+#[test]
+fn c3d_analogs_match_ezc3d() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/c3d_ezc3d.json");
+    let fixture: Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    for file in fixture["files"].as_array().unwrap() {
+        let name = file["file"].as_str().unwrap();
+        let t = read(&format!("c3d/{name}"));
+        let samples = file["samples"].as_u64().unwrap() as usize;
+        let rate = file["rate_hz"].as_f64().unwrap();
+        assert_eq!(t.n_rows(), samples, "{name}");
+        assert!(
+            (t.uniform_rate(1e-9).unwrap() - rate).abs() < 1e-6,
+            "{name}"
+        );
+        let labels = file["labels"].as_array().unwrap();
+        assert_eq!(t.n_columns(), labels.len(), "{name}");
+        let units = file["units"].as_array().unwrap();
+        let indices: Vec<usize> = file["sample_indices"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_u64().unwrap() as usize)
+            .collect();
+        for (ch, expected) in file["values"].as_array().unwrap().iter().enumerate() {
+            let label = labels[ch].as_str().unwrap();
+            let ours = &t.columns()[ch];
+            if !label.is_empty() {
+                assert_eq!(t.labels()[ch], label);
+            }
+            for (k, &i) in indices.iter().enumerate() {
+                let reference = expected[k].as_f64().unwrap();
+                assert!(
+                    (ours[i] - reference).abs() <= 1e-12 * reference.abs().max(1e-6),
+                    "{name} {label} sample {i}: {} vs ezc3d {reference}",
+                    ours[i]
+                );
+            }
+            let unit = units.get(ch).and_then(|u| u.as_str()).unwrap_or("");
+            if !unit.is_empty() {
+                assert_eq!(t.units[ch].as_deref(), Some(unit), "{name} {label} unit");
+            }
+        }
+    }
+    // The degree sign of mega.c3d is a Latin-1 byte: it must come out as '°'.
+    let mega = read("c3d/mega.c3d");
+    assert_eq!(mega.units[2].as_deref(), Some("°"));
+    assert_eq!(mega.units[0].as_deref(), Some("uV"));
+}
+
+#[test]
+fn sto_round_trips_exactly_with_opensim_header() {
+    let t = read("gait_lowerlimb/walk36/id.sto");
+    let out = scratch("roundtrip.sto");
+    write_sto(&out, &t).unwrap();
+    let text = std::fs::read_to_string(&out).unwrap();
+    let header: Vec<&str> = text.lines().take(7).collect();
+    assert_eq!(header[1], "version=1");
+    assert_eq!(header[2], "nRows=6097");
+    assert_eq!(header[3], "nColumns=24");
+    assert_eq!(header[4], "inDegrees=no");
+    assert_eq!(header[5], "endheader");
+    assert!(header[6].starts_with("time\tpelvis_tilt_moment\t"));
+    let back = read_table(&out, &ReadOptions::default()).unwrap();
+    assert_eq!(back.time(), t.time());
+    assert_eq!(back.columns(), t.columns());
+    assert_eq!(back.labels(), t.labels());
+    // CSV too.
+    let csv = scratch("roundtrip.csv");
+    myodyn_io::write_table(&csv, &t).unwrap();
+    let back = read_table(&csv, &ReadOptions::default()).unwrap();
+    assert_eq!(back.columns(), t.columns());
+}
+
+#[test]
+fn writers_refuse_nan_and_leave_the_old_file() {
+    let out = scratch("keep.sto");
+    let good = Table::new(vec![0.0, 1.0], vec!["a".into()], vec![vec![1.0, 2.0]]).unwrap();
+    write_sto(&out, &good).unwrap();
+    let before = std::fs::read_to_string(&out).unwrap();
+    let bad = Table::new(vec![0.0, 1.0], vec!["a".into()], vec![vec![1.0, f64::NAN]]).unwrap();
+    let err = write_sto(&out, &bad).unwrap_err().to_string();
+    assert!(
+        err.contains("keep.sto") && err.contains("column 'a'"),
+        "{err}"
+    );
+    assert_eq!(std::fs::read_to_string(&out).unwrap(), before);
+}
+
+fn assert_error(result: Result<Table, myodyn_io::Error>, file: &str, needles: &[&str]) {
+    let text = result.expect_err("expected an error").to_string();
+    assert!(text.contains(file), "'{text}' does not name {file}");
+    for n in needles {
+        assert!(text.contains(n), "'{text}' does not say '{n}'");
+    }
+}
+
+const HEADER: &str = "x\nversion=1\ninDegrees=no\nendheader\n";
+
+#[test]
+fn bad_storage_files_are_named_with_the_place() {
+    assert_error(read_text("empty.sto", ""), "empty.sto", &["empty"]);
+    assert_error(
+        read_text("norows.sto", &format!("{HEADER}time\ta\n")),
+        "norows.sto",
+        &["no data rows"],
+    );
+    assert_error(
+        read_text(
+            "ragged.sto",
+            &format!("{HEADER}time\ta\tb\n0\t1\t2\n0.1\t1\n"),
+        ),
+        "ragged.sto",
+        &["line 7", "2 values", "3 column labels"],
+    );
+    assert_error(
+        read_text(
+            "text.sto",
+            &format!("{HEADER}time\ta\tb\n0\t1\t2\n0.1\t1\tabc\n"),
+        ),
+        "text.sto",
+        &["line 7", "column 'b'", "'abc' is not a number"],
+    );
+    assert_error(
+        read_text("nan.sto", &format!("{HEADER}time\ta\n0\tNaN\n")),
+        "nan.sto",
+        &["line 6", "column 'a'", "allow_gaps"],
+    );
+    assert_error(
+        read_text("inf.sto", &format!("{HEADER}time\ta\n0\tinf\n")),
+        "inf.sto",
+        &["line 6", "infinite"],
+    );
+    assert_error(
+        read_text("dup.sto", &format!("{HEADER}time\ta\ta\n0\t1\t2\n")),
+        "dup.sto",
+        &["duplicate column label 'a'"],
+    );
+    assert_error(
+        read_text(
+            "back.sto",
+            &format!("{HEADER}time\ta\n0\t1\n0.2\t1\n0.1\t1\n"),
+        ),
+        "back.sto",
+        &["line 8", "goes back"],
+    );
+    assert_error(
+        read_text("repeat.sto", &format!("{HEADER}time\ta\n0\t1\n0\t1\n")),
+        "repeat.sto",
+        &["line 7", "repeats"],
+    );
+    assert_error(
+        read_text("noend.sto", "x\nversion=1\ntime\ta\n0\t1\n"),
+        "noend.sto",
+        &["endheader"],
+    );
+    assert_error(
+        read_text("short.sto", "x\nnRows=3\nendheader\ntime\ta\n0\t1\n"),
+        "short.sto",
+        &["nRows=3", "1 data rows"],
+    );
+    // Gaps allowed: NaN kept for the gap policy downstream.
+    let path = scratch("gap.sto");
+    std::fs::write(&path, format!("{HEADER}time\ta\n0\tNaN\n0.1\t2\n")).unwrap();
+    let t = read_table(
+        &path,
+        &ReadOptions {
+            allow_gaps: true,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    assert!(t.column("a").unwrap()[0].is_nan());
+}
+
+#[test]
+fn bad_csv_and_c3d_files_are_named() {
+    assert_error(read_text("empty.csv", "\n"), "empty.csv", &["empty"]);
+    assert_error(
+        read_text("ragged.csv", "time,a\n0,1\n0.1\n"),
+        "ragged.csv",
+        &["line 3", "1 values"],
+    );
+    assert_error(
+        read_text("word.csv", "time,a\n0,x\n"),
+        "word.csv",
+        &["line 2", "column 'a'"],
+    );
+    assert_error(
+        read_text("notime.csv", "t,a\n0,1\n"),
+        "notime.csv",
+        &["no column named 'time'", "t, a"],
+    );
+    let ok = read_text("Time.csv", "Frame,TIME,a\n1,0,5\n2,0.5,6\n").unwrap();
+    assert_eq!(ok.labels(), &["Frame", "a"]);
+    assert_eq!(ok.time(), &[0.0, 0.5]);
+    let named = scratch("named.csv");
+    std::fs::write(&named, "t_s,a\n0,1\n1,2\n").unwrap();
+    let t = read_table(
+        &named,
+        &ReadOptions {
+            time_column: Some("t_s".into()),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    assert_eq!(t.column("a").unwrap(), &[1.0, 2.0]);
+
+    assert_error(
+        read_text("fake.c3d", "this is not a c3d file at all"),
+        "fake.c3d",
+        &["not a C3D file"],
+    );
+    let bytes = std::fs::read(data("c3d/mega.c3d")).unwrap();
+    let truncated = scratch("truncated.c3d");
+    std::fs::write(&truncated, &bytes[..bytes.len() / 2]).unwrap();
+    assert_error(
+        read_table(&truncated, &ReadOptions::default()),
+        "truncated.c3d",
+        &["truncated"],
+    );
+    assert_error(
+        read_table(&data("does/not/exist.sto"), &ReadOptions::default()),
+        "exist.sto",
+        &["does not exist"],
+    );
+    assert_error(
+        read_text("table.xlsx", "x"),
+        "table.xlsx",
+        &["unknown file type"],
+    );
+}
