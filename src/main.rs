@@ -1,1 +1,260 @@
-fn main() {}
+//! The `myodyn` command: a thin layer over the pipeline and the stage crates.
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use myodyn::emg_stage;
+use myodyn::pipeline;
+use myodyn_emg::{ChainSettings, EnvelopeSettings, GapPolicy, NotchSettings, Offset};
+use myodyn_io::config::{Config, EmgInput};
+use myodyn_io::{read_table, write_table, Error, ReadOptions};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "myodyn",
+    version,
+    about = "EMG-driven musculoskeletal modelling: from lab recordings to muscle forces",
+    long_about = "myodyn conditions EMG, drives Hill-type muscles with it, calibrates subject-specific \
+models against inverse dynamics and reports the agreement. A run is described by one TOML \
+configuration file (see docs/configuration.md); paths in it are relative to the file."
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a configuration: conditions the EMG of every trial and writes the run folder.
+    Run {
+        /// The run's TOML configuration file.
+        config: PathBuf,
+    },
+    /// Calibrate a subject against inverse dynamics (not yet supported in this version).
+    Calibrate {
+        /// The run's TOML configuration file.
+        config: PathBuf,
+    },
+    /// Validate a configuration and its data without running: files exist and parse, named
+    /// columns exist, rates and time windows are compatible. Prints a summary.
+    Check {
+        /// The run's TOML configuration file.
+        config: PathBuf,
+    },
+    /// Condition EMG from one file: offset → band-pass → notch → rectify → envelope → ÷ MVC.
+    Emg(EmgArgs),
+    /// Write the normalised muscle curves of a family as CSV (not yet supported in this version).
+    Curves {
+        #[arg(long)]
+        family: String,
+        #[arg(long, default_value_t = 200)]
+        points: usize,
+        #[arg(short, long)]
+        output: PathBuf,
+    },
+    /// Rebuild the report of a run folder (not yet supported in this version).
+    Report {
+        /// A run folder written by `myodyn run`.
+        run_dir: PathBuf,
+    },
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum OffsetArg {
+    Mean,
+    None,
+}
+
+#[derive(Args)]
+#[command(group(clap::ArgGroup::new("envelope").args(["rms_ms", "lowpass"])))]
+struct EmgArgs {
+    /// Raw EMG: C3D, OpenSim .sto/.mot or CSV (with a `time` column).
+    input: PathBuf,
+    /// Output table, .sto or .csv by extension: time plus one column per channel.
+    #[arg(short, long, required_unless_present = "qa")]
+    output: Option<PathBuf>,
+    /// Channels to process, comma-separated (default: every channel of INPUT).
+    #[arg(long, value_delimiter = ',')]
+    channels: Vec<String>,
+    /// Offset removal before filtering.
+    #[arg(long, value_enum, default_value_t = OffsetArg::Mean)]
+    offset: OffsetArg,
+    /// Band-pass corners in Hz, LOW,HIGH (default 20,500; the high corner is lowered to
+    /// 0.95 × Nyquist, with a note, when the rate does not allow 500 Hz).
+    #[arg(long, value_delimiter = ',')]
+    band: Option<Vec<f64>>,
+    /// No band-pass at all.
+    #[arg(long, conflicts_with = "band")]
+    no_band: bool,
+    /// Butterworth prototype order N, as scipy.signal.butter(N, ...): the band-pass has order
+    /// 2N, doubled again by zero-phase filtering.
+    #[arg(long, default_value_t = 2)]
+    order: usize,
+    /// Mains frequency to notch out (Hz), e.g. 50 or 60.
+    #[arg(long)]
+    notch: Option<f64>,
+    /// Number of mains harmonics to notch (1 = the fundamental only).
+    #[arg(long, default_value_t = 1)]
+    notch_harmonics: usize,
+    /// Centred RMS envelope over this window in ms (default: 75 ms, the seed protocol).
+    #[arg(long)]
+    rms_ms: Option<f64>,
+    /// Linear envelope: zero-phase Butterworth low-pass at this cutoff (Hz).
+    #[arg(long)]
+    lowpass: Option<f64>,
+    /// Order N of the envelope low-pass.
+    #[arg(long, default_value_t = 2)]
+    lowpass_order: usize,
+    /// MVC trial(s) processed the same way; each channel is divided by its largest peak.
+    /// Repeat the option for several MVC files.
+    #[arg(long)]
+    mvc: Vec<PathBuf>,
+    /// Time column of a CSV input if it is not the first column named `time`.
+    #[arg(long)]
+    time_column: Option<String>,
+    /// Interpolate across NaN or empty samples instead of stopping with an error.
+    #[arg(long)]
+    allow_gaps: bool,
+    /// Print the signal quality of every channel (clipping, flat, mains noise, mean and median
+    /// frequency, baseline noise).
+    #[arg(long)]
+    qa: bool,
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Run { config } => Config::load(&config).and_then(|c| pipeline::run(&c)),
+        Command::Check { config } => Config::load(&config).and_then(|c| pipeline::check(&c)),
+        Command::Calibrate { config } => Config::load(&config).and_then(|c| {
+            Err(Error::in_file(
+                &c.source,
+                "calibration is not yet supported by this version of myodyn",
+            ))
+        }),
+        Command::Emg(args) => emg_command(args),
+        Command::Curves { .. } => Err(Error::new(
+            "myodyn curves is not yet supported by this version of myodyn",
+        )),
+        Command::Report { run_dir } => Err(Error::in_file(
+            &run_dir,
+            "myodyn report is not yet supported by this version of myodyn",
+        )),
+    };
+    match result {
+        Ok(text) => {
+            print!("{text}");
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn emg_command(args: EmgArgs) -> Result<String, Error> {
+    let options = ReadOptions {
+        time_column: args.time_column.clone(),
+        allow_gaps: args.allow_gaps,
+    };
+    let table = read_table(&args.input, &options)?;
+    let channels = emg_stage::channels_of(&table, &args.channels)?;
+    let rate = table
+        .select(&channels)?
+        .uniform_rate(emg_stage::RATE_TOLERANCE)?;
+    let mut notes = String::new();
+    let band_hz = if args.no_band {
+        None
+    } else {
+        match &args.band {
+            Some(b) if b.len() == 2 && b[0] > 0.0 && b[0] < b[1] => Some((b[0], b[1])),
+            Some(b) => {
+                return Err(Error::new(format!(
+                    "--band {b:?}: expected LOW,HIGH in Hz with 0 < LOW < HIGH, e.g. --band 20,500"
+                )))
+            }
+            None => {
+                let high = if 500.0 < rate / 2.0 {
+                    500.0
+                } else {
+                    let lowered = (0.95 * rate / 2.0 * 10.0).floor() / 10.0;
+                    notes.push_str(&format!(
+                        "note: 500 Hz is not below the Nyquist frequency of this {rate} Hz file; band-pass 20–{lowered} Hz used instead (choose with --band)\n"
+                    ));
+                    lowered
+                };
+                Some((20.0, high))
+            }
+        }
+    };
+    let envelope = match (args.rms_ms, args.lowpass) {
+        (_, Some(cutoff_hz)) => EnvelopeSettings::Lowpass {
+            cutoff_hz,
+            order: args.lowpass_order,
+        },
+        (Some(ms), None) => EnvelopeSettings::Rms {
+            window_s: ms / 1000.0,
+        },
+        (None, None) => EnvelopeSettings::Rms { window_s: 0.075 },
+    };
+    let settings = ChainSettings {
+        offset: match args.offset {
+            OffsetArg::Mean => Offset::Mean,
+            OffsetArg::None => Offset::None,
+        },
+        band_hz,
+        order: args.order,
+        notch: args.notch.map(|frequency_hz| NotchSettings {
+            frequency_hz,
+            harmonics: args.notch_harmonics,
+            width_hz: 2.0,
+        }),
+        rectify: true,
+        envelope,
+        gaps: if args.allow_gaps {
+            GapPolicy::Interpolate
+        } else {
+            GapPolicy::Error
+        },
+    };
+    let mut out = String::new();
+    if args.qa {
+        out.push_str(&format!("{} ({} Hz)\n", args.input.display(), rate));
+        out.push_str(&emg_stage::format_quality(&emg_stage::quality_of(
+            &table, &channels,
+        )?));
+    }
+    let Some(output) = args.output else {
+        eprint!("{notes}");
+        return Ok(out);
+    };
+    let (mut envelopes, _) = emg_stage::condition(&table, &channels, &settings, EmgInput::Raw)?;
+    if !args.mvc.is_empty() {
+        let mvc = args
+            .mvc
+            .iter()
+            .map(|p| read_table(p, &options))
+            .collect::<Result<Vec<_>, _>>()?;
+        let peaks = emg_stage::mvc_peaks(&args.input, &mvc, &channels, &settings, EmgInput::Raw)?;
+        let exceedances = emg_stage::normalise_table(&mut envelopes, &peaks)?;
+        for (c, e) in channels.iter().zip(&exceedances) {
+            if e.samples_above_one > 0 {
+                notes.push_str(&format!(
+                    "note: channel '{c}' exceeds its MVC peak on {} samples (peak {:.3} × MVC); values were kept, not clipped\n",
+                    e.samples_above_one, e.peak
+                ));
+            }
+        }
+    }
+    envelopes.name = "myodyn emg envelopes".into();
+    write_table(&output, &envelopes)?;
+    eprint!("{notes}");
+    out.push_str(&format!(
+        "wrote {}: {} channel(s), {} samples at {rate} Hz\n",
+        output.display(),
+        channels.len(),
+        envelopes.n_rows()
+    ));
+    Ok(out)
+}

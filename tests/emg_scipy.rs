@@ -202,8 +202,11 @@ fn quality_flags_the_clipped_and_flat_channels_of_gait_emg() {
     let q = |label: &str| quality::channel_quality(table.column(label).unwrap(), fs);
     // The data README: RGAS reaches ±10 V on 13 samples, RTIB on 2; channels 21–32 are zero.
     assert!(q("RGAS").clipped);
+    assert!(q("RTIB").clipped);
     assert!(!q("RVAS").clipped);
-    assert!(!q("LGAS").clipped);
+    for clean in ["RLAT", "LVAS", "LLAT", "LGAS", "LTIB"] {
+        assert!(!q(clean).clipped, "{clean}");
+    }
     assert!(q("analog_21").flat);
     assert!(!q("RVAS").flat);
     let vas = q("RVAS");

@@ -47,7 +47,7 @@ pub fn welch(signal: &[f64], sampling_rate: f64, segment: usize) -> Spectrum {
     }
     for (k, d) in density.iter_mut().enumerate() {
         *d *= scale / n_segments.max(1) as f64;
-        let is_nyquist = segment % 2 == 0 && k == n_bins - 1;
+        let is_nyquist = segment.is_multiple_of(2) && k == n_bins - 1;
         if k != 0 && !is_nyquist {
             *d *= 2.0;
         }
@@ -121,7 +121,7 @@ pub struct ChannelQuality {
     pub samples: usize,
     /// Fraction of samples at the channel's minimum or maximum (within 1e-6 of the range).
     pub clipped_fraction: f64,
-    /// More than two samples sit on a rail: the converter range was probably reached.
+    /// Consecutive samples sit on the minimum or maximum: the converter range was reached.
     pub clipped: bool,
     /// The channel carries no signal (standard deviation 0, or below 1e-12 of its magnitude).
     pub flat: bool,
@@ -158,7 +158,13 @@ pub fn channel_quality(signal: &[f64], sampling_rate: f64) -> ChannelQuality {
     let tolerance = 1e-6 * range;
     let at_max = finite.iter().filter(|&&v| v >= max - tolerance).count();
     let at_min = finite.iter().filter(|&&v| v <= min + tolerance).count();
-    let clipped = !flat && (at_max > 2 || at_min > 2);
+    // A converter rail shows as a flat top: consecutive samples at the extreme value. A single
+    // extreme sample, or a quantised peak hit twice apart, is normal signal.
+    let flat_top = finite.windows(2).any(|w| {
+        (w[0] >= max - tolerance && w[1] >= max - tolerance)
+            || (w[0] <= min + tolerance && w[1] <= min + tolerance)
+    });
+    let clipped = !flat && flat_top;
     let clipped_fraction = if flat || n == 0 {
         0.0
     } else {

@@ -248,15 +248,13 @@ pub fn parse_c3d_analogs(path: &Path, bytes: &[u8]) -> Result<Table> {
         .collect();
 
     let mut notes = Vec::new();
+    let mut unlabeled: Vec<usize> = Vec::new();
     let mut unique_labels: Vec<String> = Vec::with_capacity(n_channels);
     for (i, label) in labels.iter().enumerate() {
         let mut name = label.trim().to_string();
         if name.is_empty() {
             name = format!("analog_{}", i + 1);
-            notes.push(format!(
-                "analog channel {} has no label; named it '{name}'",
-                i + 1
-            ));
+            unlabeled.push(i + 1);
         }
         if unique_labels.contains(&name) {
             let renamed = format!("{name}_{}", i + 1);
@@ -267,6 +265,13 @@ pub fn parse_c3d_analogs(path: &Path, bytes: &[u8]) -> Result<Table> {
             name = renamed;
         }
         unique_labels.push(name);
+    }
+    if !unlabeled.is_empty() {
+        let list: Vec<String> = unlabeled.iter().map(|i| i.to_string()).collect();
+        notes.push(format!(
+            "analog channel(s) {} have no label; named analog_<number>",
+            list.join(", ")
+        ));
     }
     let mut table = Table::new(time, unique_labels, columns).map_err(|e| e.with_path(path))?;
     table.units = units

@@ -296,7 +296,7 @@ impl Config {
     fn resolve_paths(&mut self, base: &Path) {
         let join = |p: &mut PathBuf| {
             if p.is_relative() {
-                *p = base.join(&*p);
+                *p = normalise_lexically(&base.join(&*p));
             }
         };
         if let Some(s) = &mut self.subject {
@@ -408,4 +408,27 @@ impl Config {
                 .unwrap_or_else(|| "run".into())
         })
     }
+}
+
+/// `configs/../data/x` → `data/x`, without touching the file system (so that a missing file
+/// is still reported with the path the user wrote, only tidier).
+fn normalise_lexically(path: &Path) -> PathBuf {
+    use std::path::Component;
+    let mut out: Vec<Component> = Vec::new();
+    for c in path.components() {
+        match c {
+            Component::CurDir => {}
+            Component::ParentDir => match out.last() {
+                Some(Component::Normal(_)) => {
+                    out.pop();
+                }
+                _ => out.push(c),
+            },
+            other => out.push(other),
+        }
+    }
+    if out.is_empty() {
+        return PathBuf::from(".");
+    }
+    out.iter().collect()
 }

@@ -1,0 +1,223 @@
+//! The EMG stage as the pipeline and `myodyn emg` use it: tables in, conditioned and
+//! normalised envelope tables out, with errors that name the file and the channel.
+
+use myodyn_emg::chain::{chain_for_channel, fill_gaps, normalise, peak, Exceedance};
+use myodyn_emg::quality::{channel_quality, ChannelQuality};
+use myodyn_emg::{ChainSettings, EmgError, EnvelopeSettings, GapPolicy, NotchSettings, Offset};
+use myodyn_io::config::{EmgInput, EmgSection, Envelope, OffsetRemoval};
+use myodyn_io::{Error, Result, Table};
+use std::path::Path;
+
+/// Tolerance on the time step when deciding a file is uniformly sampled: files print times
+/// with a few digits (OpenSim: 8 decimals), so 0.1 % of a step.
+pub const RATE_TOLERANCE: f64 = 1e-3;
+
+pub fn chain_settings(emg: &EmgSection) -> ChainSettings {
+    ChainSettings {
+        offset: match emg.offset {
+            OffsetRemoval::Mean => Offset::Mean,
+            OffsetRemoval::None => Offset::None,
+        },
+        band_hz: match emg.band_hz.as_slice() {
+            [low, high] => Some((*low, *high)),
+            _ => None,
+        },
+        order: emg.order,
+        notch: emg.notch_hz.map(|frequency_hz| NotchSettings {
+            frequency_hz,
+            harmonics: emg.notch_harmonics,
+            width_hz: emg.notch_width_hz,
+        }),
+        rectify: true,
+        envelope: match emg.envelope {
+            Envelope::Rms => EnvelopeSettings::Rms {
+                window_s: emg.rms_window_s,
+            },
+            Envelope::Lowpass => EnvelopeSettings::Lowpass {
+                cutoff_hz: emg.lowpass_hz,
+                order: emg.lowpass_order,
+            },
+        },
+        gaps: if emg.allow_gaps {
+            GapPolicy::Interpolate
+        } else {
+            GapPolicy::Error
+        },
+    }
+}
+
+pub fn emg_error(path: Option<&Path>, e: EmgError) -> Error {
+    let err = Error::new(e.to_string());
+    match path {
+        Some(p) => err.with_path(p),
+        None => err,
+    }
+}
+
+/// Channels to process: the configured ones, or every column of the table.
+pub fn channels_of(table: &Table, configured: &[String]) -> Result<Vec<String>> {
+    if configured.is_empty() {
+        if table.n_columns() == 0 {
+            return Err(Error::new("the EMG file has no channels"));
+        }
+        return Ok(table.labels().to_vec());
+    }
+    for c in configured {
+        table.index_of(c)?;
+    }
+    Ok(configured.to_vec())
+}
+
+/// Condition the named channels of a raw-EMG table (or take envelopes as they are): a table
+/// of envelopes on the same clock, plus the sampling rate.
+pub fn condition(
+    table: &Table,
+    channels: &[String],
+    settings: &ChainSettings,
+    input: EmgInput,
+) -> Result<(Table, f64)> {
+    let source = table.source.as_deref();
+    if channels.is_empty() {
+        return Err(emg_error(source, EmgError::NoChannels));
+    }
+    let selected = table.select(channels)?;
+    let rate = selected.uniform_rate(RATE_TOLERANCE)?;
+    if input == EmgInput::Envelope {
+        let mut out = selected.clone();
+        for label in selected.labels() {
+            let column = out.column_mut(label)?;
+            *column = fill_gaps(column, settings.gaps).map_err(|e| {
+                emg_error(
+                    source,
+                    EmgError::Channel {
+                        channel: label.clone(),
+                        sampling_rate: rate,
+                        source: Box::new(e),
+                    },
+                )
+            })?;
+        }
+        return Ok((out, rate));
+    }
+    let chain =
+        chain_for_channel(settings, rate, &channels[0]).map_err(|e| emg_error(source, e))?;
+    let inputs: Vec<(&str, &[f64])> = selected
+        .labels()
+        .iter()
+        .zip(selected.columns())
+        .map(|(l, c)| (l.as_str(), c.as_slice()))
+        .collect();
+    let envelopes = chain
+        .process_channels(&inputs)
+        .map_err(|e| emg_error(source, e))?;
+    let mut out = Table::new(
+        selected.time().to_vec(),
+        selected.labels().to_vec(),
+        envelopes,
+    )?;
+    out.name = format!("{} envelopes", selected.name);
+    out.source = table.source.clone();
+    Ok((out, rate))
+}
+
+/// Per-channel peaks of the processed MVC trials (the largest over all of them). A channel
+/// missing from an MVC file is an error naming both files.
+pub fn mvc_peaks(
+    trial_file: &Path,
+    mvc_tables: &[Table],
+    channels: &[String],
+    settings: &ChainSettings,
+    input: EmgInput,
+) -> Result<Vec<f64>> {
+    let mut peaks = vec![f64::NEG_INFINITY; channels.len()];
+    for mvc in mvc_tables {
+        let mvc_path = mvc.source.clone().unwrap_or_default();
+        for c in channels {
+            if mvc.index_of(c).is_err() {
+                return Err(Error::in_file(
+                    &mvc_path,
+                    format!(
+                        "MVC file has no channel '{c}' that the EMG file {} uses; its channels are: {}",
+                        trial_file.display(),
+                        mvc.labels().join(", ")
+                    ),
+                ));
+            }
+        }
+        let (envelopes, _) = condition(mvc, channels, settings, input)?;
+        for (p, column) in peaks.iter_mut().zip(envelopes.columns()) {
+            *p = p.max(peak(column));
+        }
+    }
+    for (c, p) in channels.iter().zip(&peaks) {
+        if !(p.is_finite() && *p > 0.0) {
+            return Err(Error::new(format!(
+                "channel '{c}': the MVC peak is {p}; a channel needs a positive MVC peak to be normalised (is the MVC channel flat?)"
+            )));
+        }
+    }
+    Ok(peaks)
+}
+
+/// Divide each channel by its peak; the exceedances (samples above 1) per channel.
+pub fn normalise_table(table: &mut Table, peaks: &[f64]) -> Result<Vec<Exceedance>> {
+    let labels = table.labels().to_vec();
+    let mut reports = Vec::with_capacity(labels.len());
+    for (label, &p) in labels.iter().zip(peaks) {
+        reports.push(normalise(table.column_mut(label)?, p));
+    }
+    Ok(reports)
+}
+
+/// Quality figures of the named raw channels.
+pub fn quality_of(table: &Table, channels: &[String]) -> Result<Vec<(String, ChannelQuality)>> {
+    let rate = table.uniform_rate(RATE_TOLERANCE)?;
+    channels
+        .iter()
+        .map(|c| Ok((c.clone(), channel_quality(table.column(c)?, rate))))
+        .collect()
+}
+
+/// A plain-text quality table, one row per channel, with the channels that need attention
+/// marked.
+pub fn format_quality(quality: &[(String, ChannelQuality)]) -> String {
+    let width = quality
+        .iter()
+        .map(|(c, _)| c.len())
+        .max()
+        .unwrap_or(7)
+        .max(7);
+    let mut out = format!(
+        "{:width$}  {:>8}  {:>8}  {:>10}  {:>9}  {:>9}  {:>11}  {:>6}  attention\n",
+        "channel", "clipped%", "mains Hz", "mains ratio", "mean Hz", "median Hz", "baseline", "SNR"
+    );
+    for (c, q) in quality {
+        let mut attention = Vec::new();
+        if q.flat {
+            attention.push("flat");
+        }
+        if q.clipped {
+            attention.push("clipped");
+        }
+        if q.mains_ratio > 0.1 {
+            attention.push("mains noise");
+        }
+        if !q.flat && q.signal_to_noise < 2.0 {
+            attention.push("low SNR");
+        }
+        let frequency =
+            |f: Option<f64>| f.map(|v| format!("{v:.1}")).unwrap_or_else(|| "n/a".into());
+        out.push_str(&format!(
+            "{c:width$}  {:>8.3}  {:>8}  {:>10.4}  {:>9}  {:>9}  {:>11.4e}  {:>6.1}  {}\n",
+            100.0 * q.clipped_fraction,
+            q.mains_hz,
+            q.mains_ratio,
+            frequency(q.mean_frequency_hz),
+            frequency(q.median_frequency_hz),
+            q.baseline_noise,
+            q.signal_to_noise,
+            attention.join(", ")
+        ));
+    }
+    out
+}
