@@ -178,9 +178,20 @@ fn full_chain_on_real_c3d_emg_matches_scipy() {
             other => panic!("{other}"),
         };
         let chain = EmgChain::new(&settings, fs).unwrap();
-        for (channel, reference) in run["channels"].as_object().unwrap() {
+        // All channels at once (side by side in lanes) and one at a time must agree exactly.
+        let names: Vec<&String> = run["channels"].as_object().unwrap().keys().collect();
+        let inputs: Vec<(&str, &[f64])> = names
+            .iter()
+            .map(|n| (n.as_str(), table.column(n).unwrap()))
+            .collect();
+        let together = chain.process_channels(&inputs).unwrap();
+        for (k, (channel, reference)) in run["channels"].as_object().unwrap().iter().enumerate() {
             let x = table.column(channel).unwrap();
             let ours = chain.process(x).unwrap();
+            assert_eq!(
+                ours, together[k],
+                "{channel}: lanes differ from the single-channel path"
+            );
             let indices: Vec<usize> = reference["indices"]
                 .as_array()
                 .unwrap()

@@ -2,9 +2,11 @@
 //! the protocol's order on many channels in parallel.
 
 use crate::design::{butter, FilterKind, Section};
-use crate::filter::sosfiltfilt;
+use crate::filter::{interleave_into, lane, sosfiltfilt_interleaved, Interleaved, LANES};
 use crate::EmgError;
 use rayon::prelude::*;
+use std::borrow::Cow;
+use std::cell::RefCell;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Offset {
@@ -137,45 +139,100 @@ impl EmgChain {
 
     /// Run the chain on one signal: offset → band-pass → notch → rectify → envelope.
     pub fn process(&self, signal: &[f64]) -> Result<Vec<f64>, EmgError> {
-        let mut x = fill_gaps(signal, self.settings.gaps)?;
-        if self.settings.offset == Offset::Mean {
-            remove_mean(&mut x);
-        }
-        if let Some(band) = &self.band {
-            x = sosfiltfilt(band, &x)?;
-        }
-        for notch in &self.notches {
-            x = sosfiltfilt(notch, &x)?;
-        }
-        if self.settings.rectify {
-            rectify(&mut x);
-        }
-        match self.settings.envelope {
-            EnvelopeSettings::Rms { window_s } => {
-                Ok(rms_envelope(&x, self.sampling_rate, window_s))
-            }
-            EnvelopeSettings::Lowpass { .. } => {
-                sosfiltfilt(self.envelope_lowpass.as_ref().expect("designed in new"), &x)
-            }
-            EnvelopeSettings::None => Ok(x),
-        }
+        Ok(self.process_lanes(&[signal]).map_err(|(_, e)| e)?.remove(0))
     }
 
-    /// Run the chain on named channels in parallel; an error names its channel.
+    /// The chain on up to [`LANES`] signals of equal length, filtered side by side. A failing
+    /// lane is returned with the error.
+    fn process_lanes(&self, signals: &[&[f64]]) -> Result<Vec<Vec<f64>>, (usize, EmgError)> {
+        let filled: Vec<Cow<[f64]>> = signals
+            .iter()
+            .enumerate()
+            .map(|(l, s)| {
+                if s.iter().all(|v| v.is_finite()) {
+                    Ok(Cow::Borrowed(*s))
+                } else {
+                    fill_gaps(s, self.settings.gaps)
+                        .map(Cow::Owned)
+                        .map_err(|e| (l, e))
+                }
+            })
+            .collect::<Result<_, _>>()?;
+        let views: Vec<&[f64]> = filled.iter().map(|c| c.as_ref()).collect();
+        let offsets: Vec<f64> = match self.settings.offset {
+            Offset::Mean => views.iter().map(|s| mean(s)).collect(),
+            Offset::None => vec![0.0; views.len()],
+        };
+        // Large working buffers are kept per thread: allocating megabytes per call costs more
+        // in page faults than the filtering itself.
+        thread_local! {
+            static BUFFERS: RefCell<(Interleaved, Interleaved, Vec<f64>)> = RefCell::default();
+        }
+        BUFFERS.with(|buffers| {
+            let (data, scratch, one_lane) = &mut *buffers.borrow_mut();
+            interleave_into(&views, &offsets, data);
+            for sections in self.band.iter().chain(&self.notches) {
+                sosfiltfilt_interleaved(sections, data, scratch).map_err(|e| (0, e))?;
+            }
+            if self.settings.rectify {
+                data.iter_mut()
+                    .for_each(|v| v.iter_mut().for_each(|x| *x = x.abs()));
+            }
+            let lanes = 0..signals.len();
+            match self.settings.envelope {
+                EnvelopeSettings::Rms { window_s } => Ok(lanes
+                    .map(|l| {
+                        one_lane.clear();
+                        one_lane.extend(data.iter().map(|v| v[l]));
+                        rms_envelope(one_lane, self.sampling_rate, window_s)
+                    })
+                    .collect()),
+                EnvelopeSettings::Lowpass { .. } => {
+                    let sections = self.envelope_lowpass.as_ref().expect("designed in new");
+                    sosfiltfilt_interleaved(sections, data, scratch).map_err(|e| (0, e))?;
+                    Ok(lanes.map(|l| lane(data, l)).collect())
+                }
+                EnvelopeSettings::None => Ok(lanes.map(|l| lane(data, l)).collect()),
+            }
+        })
+    }
+
+    /// Run the chain on named channels, [`LANES`] at a time and groups in parallel; an error
+    /// names its channel.
     pub fn process_channels(&self, channels: &[(&str, &[f64])]) -> Result<Vec<Vec<f64>>, EmgError> {
         if channels.is_empty() {
             return Err(EmgError::NoChannels);
         }
-        channels
+        let named = |name: &str, e: EmgError| EmgError::Channel {
+            channel: name.to_string(),
+            sampling_rate: self.sampling_rate,
+            source: Box::new(e),
+        };
+        let mut groups: Vec<Vec<usize>> = Vec::new();
+        for (i, (_, signal)) in channels.iter().enumerate() {
+            match groups
+                .iter_mut()
+                .find(|g| g.len() < LANES && channels[g[0]].1.len() == signal.len())
+            {
+                Some(g) => g.push(i),
+                None => groups.push(vec![i]),
+            }
+        }
+        let results: Vec<Vec<Vec<f64>>> = groups
             .par_iter()
-            .map(|(name, signal)| {
-                self.process(signal).map_err(|e| EmgError::Channel {
-                    channel: name.to_string(),
-                    sampling_rate: self.sampling_rate,
-                    source: Box::new(e),
-                })
+            .map(|g| {
+                let signals: Vec<&[f64]> = g.iter().map(|&i| channels[i].1).collect();
+                self.process_lanes(&signals)
+                    .map_err(|(lane, e)| named(channels[g[lane]].0, e))
             })
-            .collect()
+            .collect::<Result<_, _>>()?;
+        let mut out = vec![Vec::new(); channels.len()];
+        for (g, r) in groups.iter().zip(results) {
+            for (&i, values) in g.iter().zip(r) {
+                out[i] = values;
+            }
+        }
+        Ok(out)
     }
 }
 
@@ -228,11 +285,12 @@ pub fn fill_gaps(signal: &[f64], policy: GapPolicy) -> Result<Vec<f64>, EmgError
     Ok(out)
 }
 
+fn mean(signal: &[f64]) -> f64 {
+    signal.iter().sum::<f64>() / signal.len().max(1) as f64
+}
+
 pub fn remove_mean(signal: &mut [f64]) {
-    if signal.is_empty() {
-        return;
-    }
-    let mean = signal.iter().sum::<f64>() / signal.len() as f64;
+    let mean = mean(signal);
     signal.iter_mut().for_each(|v| *v -= mean);
 }
 
@@ -251,27 +309,38 @@ pub fn rms_window_samples(sampling_rate: f64, window_s: f64) -> usize {
 pub fn rms_envelope(signal: &[f64], sampling_rate: f64, window_s: f64) -> Vec<f64> {
     let n = signal.len();
     let half = (rms_window_samples(sampling_rate, window_s) - 1) / 2;
-    let mut out = Vec::with_capacity(n);
-    // A running sum of squares, recomputed from scratch every block so that the rounding of
-    // additions and subtractions cannot accumulate over a long recording.
-    const BLOCK: usize = 2048;
-    let mut sum = 0.0;
-    for i in 0..n {
-        let lo = i.saturating_sub(half);
-        let hi = (i + half).min(n - 1);
-        if i % BLOCK == 0 {
-            sum = signal[lo..=hi].iter().map(|v| v * v).sum();
-        } else {
-            if i + half < n {
-                sum += signal[hi] * signal[hi];
-            }
-            if i > half {
-                let leaving = signal[i - half - 1];
-                sum -= leaving * leaving;
-            }
+    let window_sum = |i: usize| -> f64 {
+        let (lo, hi) = (i.saturating_sub(half), (i + half).min(n - 1));
+        signal[lo..=hi].iter().map(|v| v * v).sum()
+    };
+    let count = |i: usize| ((i + half).min(n - 1) - i.saturating_sub(half) + 1) as f64;
+    if n <= 2 * half + 2 {
+        return (0..n).map(|i| (window_sum(i) / count(i)).sqrt()).collect();
+    }
+    // Interior: the window sum moves by one square in and one out. The running sum restarts
+    // from an exact sum every block so that rounding cannot accumulate over a long recording.
+    const BLOCK: usize = 4096;
+    let mut out = vec![0.0; n];
+    let interior = half + 1..n - half;
+    let mut i = interior.start;
+    while i < interior.end {
+        let block_end = (i + BLOCK).min(interior.end);
+        let mut sum = window_sum(i);
+        out[i] = sum;
+        let entering = &signal[i + 1 + half..block_end + half];
+        let leaving = &signal[i - half..block_end - half - 1];
+        for ((o, e), l) in out[i + 1..block_end].iter_mut().zip(entering).zip(leaving) {
+            sum += e * e - l * l;
+            *o = sum;
         }
-        let count = (hi - lo + 1) as f64;
-        out.push((sum.max(0.0) / count).sqrt());
+        i = block_end;
+    }
+    let inverse_full = 1.0 / (2 * half + 1) as f64;
+    for o in &mut out[interior.clone()] {
+        *o = (o.max(0.0) * inverse_full).sqrt();
+    }
+    for i in (0..interior.start).chain(interior.end..n) {
+        out[i] = (window_sum(i) / count(i)).sqrt();
     }
     out
 }

@@ -102,3 +102,161 @@ pub fn sosfiltfilt(sections: &[Section], signal: &[f64]) -> Result<Vec<f64>, Emg
     extended.reverse();
     Ok(extended[pad..pad + n].to_vec())
 }
+
+/// Channels filtered side by side: the IIR recursion is serial along time, so independent
+/// channels interleaved in one loop keep the floating-point units busy (and vectorise).
+pub const LANES: usize = 4;
+
+/// Samples of up to [`LANES`] channels side by side: `data[i][lane]`.
+pub type Interleaved = Vec<[f64; LANES]>;
+
+/// Interleave up to [`LANES`] equal-length signals, subtracting `offsets[lane]` from each
+/// (unused lanes are zero).
+pub fn interleave(signals: &[&[f64]], offsets: &[f64]) -> Interleaved {
+    let mut data = Vec::new();
+    interleave_into(signals, offsets, &mut data);
+    data
+}
+
+/// [`interleave`] into a buffer that is reused.
+pub fn interleave_into(signals: &[&[f64]], offsets: &[f64], data: &mut Interleaved) {
+    assert!(signals.len() <= LANES && !signals.is_empty());
+    let n = signals[0].len();
+    assert!(
+        signals.iter().all(|s| s.len() == n),
+        "lanes must have equal length"
+    );
+    let offset = |lane: usize| offsets.get(lane).copied().unwrap_or(0.0);
+    data.clear();
+    data.extend((0..n).map(|i| {
+        std::array::from_fn(|lane| match signals.get(lane) {
+            Some(s) => s[i] - offset(lane),
+            None => 0.0,
+        })
+    }));
+}
+
+/// One lane of an interleaved buffer as a signal.
+pub fn lane(data: &[[f64; LANES]], lane: usize) -> Vec<f64> {
+    data.iter().map(|v| v[lane]).collect()
+}
+
+/// [`sosfiltfilt`] of up to [`LANES`] signals of equal length at once. The arithmetic is the
+/// same, in the same order, as the single-signal path, so the results are identical.
+pub fn sosfiltfilt_lanes(
+    sections: &[Section],
+    signals: &[&[f64]],
+) -> Result<Vec<Vec<f64>>, EmgError> {
+    let mut data = interleave(signals, &[]);
+    let mut scratch = Vec::new();
+    sosfiltfilt_interleaved(sections, &mut data, &mut scratch)?;
+    Ok((0..signals.len()).map(|l| lane(&data, l)).collect())
+}
+
+/// Zero-phase filtering of an interleaved buffer in place, as `sosfiltfilt` per lane;
+/// `scratch` is reused between calls to avoid allocating the padded copy each time.
+pub fn sosfiltfilt_interleaved(
+    sections: &[Section],
+    data: &mut [[f64; LANES]],
+    scratch: &mut Interleaved,
+) -> Result<(), EmgError> {
+    let n = data.len();
+    let pad = default_pad_length(sections);
+    if n <= pad {
+        return Err(EmgError::TooShort {
+            samples: n,
+            needed: pad + 1,
+        });
+    }
+    let total = n + 2 * pad;
+    scratch.clear();
+    scratch.reserve(total);
+    let (first, last) = (data[0], data[n - 1]);
+    let odd = |edge: [f64; LANES], v: [f64; LANES]| -> [f64; LANES] {
+        std::array::from_fn(|l| 2.0 * edge[l] - v[l])
+    };
+    scratch.extend((1..=pad).rev().map(|i| odd(first, data[i])));
+    scratch.extend_from_slice(data);
+    scratch.extend((1..=pad).map(|i| odd(last, data[n - 1 - i])));
+    let zi = sosfilt_zi(sections);
+    let coefficients: Vec<[f64; 5]> = sections
+        .iter()
+        .map(|s| {
+            [
+                s[0] / s[3],
+                s[1] / s[3],
+                s[2] / s[3],
+                s[4] / s[3],
+                s[5] / s[3],
+            ]
+        })
+        .collect();
+    let initial = |x0: &[f64; LANES]| -> Vec<[[f64; LANES]; 2]> {
+        zi.iter()
+            .map(|z| {
+                [
+                    std::array::from_fn(|l| z[0] * x0[l]),
+                    std::array::from_fn(|l| z[1] * x0[l]),
+                ]
+            })
+            .collect()
+    };
+    let forward_start = initial(&scratch[0]);
+    run_lanes(&coefficients, forward_start, scratch.iter_mut());
+    let backward_start = initial(&scratch[total - 1]);
+    run_lanes(&coefficients, backward_start, scratch.iter_mut().rev());
+    data.copy_from_slice(&scratch[pad..pad + n]);
+    Ok(())
+}
+
+/// The cascade over interleaved samples. Common section counts get a fixed-size state array
+/// so that the whole state lives in registers.
+fn run_lanes<'a>(
+    coefficients: &[[f64; 5]],
+    state: Vec<[[f64; LANES]; 2]>,
+    samples: impl Iterator<Item = &'a mut [f64; LANES]>,
+) {
+    fn fixed<'a, const S: usize>(
+        coefficients: &[[f64; 5]],
+        state: Vec<[[f64; LANES]; 2]>,
+        samples: impl Iterator<Item = &'a mut [f64; LANES]>,
+    ) {
+        let c: [[f64; 5]; S] = coefficients.try_into().expect("S sections");
+        let mut s: [[[f64; LANES]; 2]; S] = state.try_into().expect("S sections");
+        for v in samples {
+            for k in 0..S {
+                let [b0, b1, b2, a1, a2] = c[k];
+                for lane in 0..LANES {
+                    let x = v[lane];
+                    let out = s[k][0][lane] + b0 * x;
+                    s[k][0][lane] = s[k][1][lane] + b1 * x - a1 * out;
+                    s[k][1][lane] = b2 * x - a2 * out;
+                    v[lane] = out;
+                }
+            }
+        }
+    }
+    match coefficients.len() {
+        1 => fixed::<1>(coefficients, state, samples),
+        2 => fixed::<2>(coefficients, state, samples),
+        3 => fixed::<3>(coefficients, state, samples),
+        4 => fixed::<4>(coefficients, state, samples),
+        5 => fixed::<5>(coefficients, state, samples),
+        6 => fixed::<6>(coefficients, state, samples),
+        _ => {
+            let mut s = state;
+            for v in samples {
+                for (k, c) in coefficients.iter().enumerate() {
+                    let [b0, b1, b2, a1, a2] = *c;
+                    for lane in 0..LANES {
+                        let x = v[lane];
+                        let out = s[k][0][lane] + b0 * x;
+                        s[k][0][lane] = s[k][1][lane] + b1 * x - a1 * out;
+                        s[k][1][lane] = b2 * x - a2 * out;
+                        v[lane] = out;
+                    }
+                }
+            }
+        }
+    }
+}
