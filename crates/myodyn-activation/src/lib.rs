@@ -1,1 +1,718 @@
-//! myodyn-activation
+//! # myodyn-activation — excitation → activation
+//!
+//! Stage of the myodyn flow between the EMG envelope and the muscle. Models (REFERENCES §2):
+//!
+//! - [`Dynamics::Vilimek`]: ȧ = (u² − u·a)/τ_rise + (u − a)/τ_fall (Vilimek 2007, eq. 7);
+//! - [`Dynamics::FirstOrder`]: OpenSim / Thelen 2003, ȧ = (u − a)/τ with
+//!   τ = τ_a(0.5 + 1.5a) when u > a, τ_d/(0.5 + 1.5a) otherwise, and a ≥ a_min;
+//! - [`Dynamics::DeGroote2016`]: the tanh-smoothed blend of the two time constants;
+//! - [`Dynamics::Recursive`]: Lloyd & Besier (2003) / CEINMS,
+//!   u(t) = α·e(t) − β₁·u(t−1) − β₂·u(t−2), β₁ = C1 + C2, β₂ = C1·C2, α = 1 + β₁ + β₂.
+//!
+//! then an optional nonlinear [`Shape`] (exponential, or Manal & Buchanan's piecewise) and an
+//! electromechanical delay: the activation at time t comes from the excitation at t − d.
+//!
+//! **Sampling-rate independence.** Every model runs on an internal clock of at most
+//! [`Activation::max_step_s`] (default 0.5 ms), with the excitation interpolated linearly
+//! between its samples (each internal step uses the excitation at its end), and is read back
+//! at the input's times. The first-order models use an
+//! exact exponential update over each internal step (the time constant held at the step's
+//! start), which stays between the current activation and the excitation for any step. The
+//! recursive filter's C1, C2 are per-sample coefficients *at `reference_rate_hz`*: they are
+//! converted to the two time constants τᵢ = −Δt_ref / ln(−Cᵢ) and rediscretised at the internal
+//! step, so a configured filter gives the same activation whatever the EMG rate.
+
+use std::f64::consts::FRAC_1_SQRT_2;
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ActivationError {
+    #[error("activation parameter {name} = {value}: {expected}")]
+    Parameter {
+        name: &'static str,
+        value: f64,
+        expected: &'static str,
+    },
+    #[error("excitation sample {index} is {value}: expected a finite number")]
+    NonFinite { index: usize, value: f64 },
+    #[error("sampling rate {0} Hz is not positive")]
+    Rate(f64),
+}
+
+/// The activation dynamics.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Dynamics {
+    /// No dynamics: activation = excitation (then shape and delay).
+    None,
+    Vilimek {
+        rise_time_constant_s: f64,
+        fall_time_constant_s: f64,
+    },
+    FirstOrder {
+        activation_time_constant_s: f64,
+        deactivation_time_constant_s: f64,
+        minimum_activation: f64,
+    },
+    DeGroote2016 {
+        activation_time_constant_s: f64,
+        deactivation_time_constant_s: f64,
+        /// The tanh smoothing b (0.1 in the paper's table; 10 recommended).
+        smoothing: f64,
+    },
+    Recursive {
+        c1: f64,
+        c2: f64,
+        /// Rate at which C1 and C2 are per-sample coefficients.
+        reference_rate_hz: f64,
+    },
+}
+
+impl Dynamics {
+    /// OpenSim's Thelen2003Muscle defaults.
+    pub fn first_order_default() -> Dynamics {
+        Dynamics::FirstOrder {
+            activation_time_constant_s: 0.015,
+            deactivation_time_constant_s: 0.050,
+            minimum_activation: 0.01,
+        }
+    }
+}
+
+/// The nonlinear excitation-to-activation shape applied after the dynamics.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Shape {
+    Linear,
+    /// a = (e^{A·u} − 1)/(e^{A} − 1), A ∈ (−3, 0) (CEINMS shape factor).
+    Exponential {
+        shape_factor: f64,
+    },
+    /// Manal & Buchanan (2003), A ∈ (0, 0.12]: logarithmic below x₀ = 0.3085 − A·cos 45°,
+    /// linear from (x₀, y₀ = 0.3085 + A·sin 45°) to (1, 1); value and slope continuous at x₀.
+    Piecewise {
+        shape_factor: f64,
+    },
+}
+
+impl Shape {
+    pub fn validate(&self) -> Result<(), ActivationError> {
+        match *self {
+            Shape::Linear => Ok(()),
+            Shape::Exponential { shape_factor } => {
+                if shape_factor.is_finite() && shape_factor < 0.0 && shape_factor > -3.0 - 1e-12 {
+                    Ok(())
+                } else {
+                    Err(ActivationError::Parameter {
+                        name: "shape_factor",
+                        value: shape_factor,
+                        expected: "the exponential shape factor A must lie in [-3, 0)",
+                    })
+                }
+            }
+            Shape::Piecewise { shape_factor } => {
+                if shape_factor > 0.0 && shape_factor <= 0.12 {
+                    Ok(())
+                } else {
+                    Err(ActivationError::Parameter {
+                        name: "shape_factor",
+                        value: shape_factor,
+                        expected: "the piecewise shape factor A must lie in (0, 0.12]",
+                    })
+                }
+            }
+        }
+    }
+
+    /// Apply the shape to a neural activation u ∈ [0, 1].
+    pub fn apply(&self, u: f64) -> f64 {
+        match *self {
+            Shape::Linear => u,
+            Shape::Exponential { shape_factor: a } => (a * u).exp_m1() / a.exp_m1(),
+            Shape::Piecewise { shape_factor } => {
+                let p = PiecewiseShape::new(shape_factor);
+                p.apply(u)
+            }
+        }
+    }
+}
+
+/// The Manal & Buchanan curve's constants for one shape factor.
+#[derive(Debug, Clone, Copy)]
+struct PiecewiseShape {
+    x0: f64,
+    slope: f64,
+    intercept: f64,
+    log_scale: f64,
+    log_rate: f64,
+}
+
+impl PiecewiseShape {
+    fn new(shape_factor: f64) -> Self {
+        let x0 = 0.3085 - shape_factor * FRAC_1_SQRT_2;
+        let y0 = 0.3085 + shape_factor * FRAC_1_SQRT_2;
+        let slope = (1.0 - y0) / (1.0 - x0);
+        let intercept = 1.0 - slope;
+        // Log part d·ln(c·u + 1) through (x0, y0) with slope m there:
+        // d·c/(c·x0 + 1) = m and d·ln(c·x0 + 1) = y0  ⇒  y0·c = m·(c·x0 + 1)·ln(c·x0 + 1).
+        // Solve for c by bisection (the left side minus the right is monotone in c > 0).
+        let residual = |c: f64| m_ln(c, x0, slope) - y0 * c;
+        let (mut lo, mut hi) = (1e-9, 1.0);
+        while residual(hi) < 0.0 && hi < 1e12 {
+            hi *= 2.0;
+        }
+        for _ in 0..200 {
+            let mid = 0.5 * (lo + hi);
+            if residual(mid) < 0.0 {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        let c = 0.5 * (lo + hi);
+        let d = y0 / (c * x0).ln_1p();
+        PiecewiseShape {
+            x0,
+            slope,
+            intercept,
+            log_scale: d,
+            log_rate: c,
+        }
+    }
+
+    fn apply(&self, u: f64) -> f64 {
+        if u < self.x0 {
+            self.log_scale * (self.log_rate * u).ln_1p()
+        } else {
+            self.slope * u + self.intercept
+        }
+    }
+}
+
+fn m_ln(c: f64, x0: f64, m: f64) -> f64 {
+    m * (c * x0 + 1.0) * (c * x0).ln_1p()
+}
+
+/// A configured activation model.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Activation {
+    pub dynamics: Dynamics,
+    pub shape: Shape,
+    /// Electromechanical delay d (s): activation at t comes from excitation at t − d.
+    pub delay_s: f64,
+    /// Longest internal integration step (s).
+    pub max_step_s: f64,
+}
+
+impl Default for Activation {
+    fn default() -> Self {
+        Activation {
+            dynamics: Dynamics::first_order_default(),
+            shape: Shape::Linear,
+            delay_s: 0.0,
+            max_step_s: 0.0005,
+        }
+    }
+}
+
+fn positive(name: &'static str, value: f64) -> Result<(), ActivationError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(ActivationError::Parameter {
+            name,
+            value,
+            expected: "must be a positive number",
+        })
+    }
+}
+
+impl Activation {
+    pub fn validate(&self) -> Result<(), ActivationError> {
+        self.shape.validate()?;
+        if !(self.delay_s.is_finite() && self.delay_s >= 0.0) {
+            return Err(ActivationError::Parameter {
+                name: "delay_s",
+                value: self.delay_s,
+                expected: "the electromechanical delay must be ≥ 0 s",
+            });
+        }
+        positive("max_step_s", self.max_step_s)?;
+        match self.dynamics {
+            Dynamics::None => Ok(()),
+            Dynamics::Vilimek {
+                rise_time_constant_s,
+                fall_time_constant_s,
+            } => {
+                positive("rise_time_constant_s", rise_time_constant_s)?;
+                positive("fall_time_constant_s", fall_time_constant_s)
+            }
+            Dynamics::FirstOrder {
+                activation_time_constant_s,
+                deactivation_time_constant_s,
+                minimum_activation,
+            } => {
+                positive("activation_time_constant_s", activation_time_constant_s)?;
+                positive("deactivation_time_constant_s", deactivation_time_constant_s)?;
+                if (0.0..1.0).contains(&minimum_activation) {
+                    Ok(())
+                } else {
+                    Err(ActivationError::Parameter {
+                        name: "minimum_activation",
+                        value: minimum_activation,
+                        expected: "must lie in [0, 1)",
+                    })
+                }
+            }
+            Dynamics::DeGroote2016 {
+                activation_time_constant_s,
+                deactivation_time_constant_s,
+                smoothing,
+            } => {
+                positive("activation_time_constant_s", activation_time_constant_s)?;
+                positive("deactivation_time_constant_s", deactivation_time_constant_s)?;
+                positive("smoothing", smoothing)
+            }
+            Dynamics::Recursive {
+                c1,
+                c2,
+                reference_rate_hz,
+            } => {
+                for (name, c) in [("c1", c1), ("c2", c2)] {
+                    if !(c > -1.0 && c < 0.0) {
+                        return Err(ActivationError::Parameter {
+                            name,
+                            value: c,
+                            expected:
+                                "C1 and C2 must lie in (-1, 0) (CEINMS bounds: [-0.95, -0.05])",
+                        });
+                    }
+                }
+                positive("reference_rate_hz", reference_rate_hz)
+            }
+        }
+    }
+
+    /// Activation at the times of `excitation`, sampled uniformly at `rate_hz`. The state starts
+    /// at rest with the first excitation (steady state), so there is no start-up transient.
+    pub fn simulate(&self, excitation: &[f64], rate_hz: f64) -> Result<Vec<f64>, ActivationError> {
+        self.validate()?;
+        if !(rate_hz.is_finite() && rate_hz > 0.0) {
+            return Err(ActivationError::Rate(rate_hz));
+        }
+        if let Some((index, &value)) = excitation.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+            return Err(ActivationError::NonFinite { index, value });
+        }
+        let n = excitation.len();
+        if n == 0 {
+            return Ok(Vec::new());
+        }
+        let sample_step = 1.0 / rate_hz;
+        let substeps = (sample_step / self.max_step_s).ceil().max(1.0) as usize;
+        let h = sample_step / substeps as f64;
+        // Excitation at time t (seconds from the first sample), delayed and held at the ends.
+        let delayed = |t: f64| -> f64 {
+            let x = (t - self.delay_s) * rate_hz;
+            if x <= 0.0 {
+                return excitation[0];
+            }
+            let i = x.floor() as usize;
+            if i + 1 >= n {
+                return excitation[n - 1];
+            }
+            let w = x - i as f64;
+            excitation[i] + w * (excitation[i + 1] - excitation[i])
+        };
+        let mut state = State::rest(&self.dynamics, delayed(0.0));
+        let mut out = Vec::with_capacity(n);
+        out.push(self.shape.apply(state.activation()));
+        for k in 1..n {
+            for s in 0..substeps {
+                // The excitation at the end of the internal step, as the CEINMS recursion uses
+                // e(t) for u(t): at its reference rate the recursive model is CEINMS's exactly.
+                let t = (k - 1) as f64 * sample_step + (s + 1) as f64 * h;
+                state.advance(&self.dynamics, delayed(t), h);
+            }
+            out.push(self.shape.apply(state.activation()));
+        }
+        Ok(out)
+    }
+}
+
+/// Integration state of one model.
+#[derive(Debug, Clone, Copy)]
+enum State {
+    Activation(f64),
+    /// Two cascaded first-order lags: the continuous form of the recursive filter.
+    Recursive {
+        first: f64,
+        second: f64,
+    },
+}
+
+impl State {
+    fn rest(dynamics: &Dynamics, u: f64) -> State {
+        match *dynamics {
+            Dynamics::Recursive { .. } => State::Recursive {
+                first: u,
+                second: u,
+            },
+            Dynamics::FirstOrder {
+                minimum_activation, ..
+            } => State::Activation(u.max(minimum_activation)),
+            _ => State::Activation(u),
+        }
+    }
+
+    fn activation(&self) -> f64 {
+        match *self {
+            State::Activation(a) => a,
+            State::Recursive { second, .. } => second,
+        }
+    }
+
+    fn advance(&mut self, dynamics: &Dynamics, u: f64, h: f64) {
+        // All first-order forms are ȧ = (target − a)/τ over the step, integrated exactly with τ
+        // held: a ← target + (a − target)·exp(−h/τ).
+        let relax = |a: f64, target: f64, tau: f64| target + (a - target) * (-h / tau).exp();
+        *self = match (*self, *dynamics) {
+            (State::Activation(_), Dynamics::None) => State::Activation(u),
+            (
+                State::Activation(a),
+                Dynamics::Vilimek {
+                    rise_time_constant_s: rise,
+                    fall_time_constant_s: fall,
+                },
+            ) => {
+                // ȧ = (u²/τr + u/τf) − a·(u/τr + 1/τf): linear in a, steady state u.
+                let rate = u / rise + 1.0 / fall;
+                State::Activation(relax(a, u, 1.0 / rate))
+            }
+            (
+                State::Activation(a),
+                Dynamics::FirstOrder {
+                    activation_time_constant_s: ta,
+                    deactivation_time_constant_s: td,
+                    minimum_activation,
+                },
+            ) => {
+                let target = u.max(minimum_activation);
+                let z = 0.5 + 1.5 * a;
+                let tau = if target > a { ta * z } else { td / z };
+                State::Activation(relax(a, target, tau).max(minimum_activation))
+            }
+            (
+                State::Activation(a),
+                Dynamics::DeGroote2016 {
+                    activation_time_constant_s: ta,
+                    deactivation_time_constant_s: td,
+                    smoothing,
+                },
+            ) => {
+                let f = 0.5 * (smoothing * (u - a)).tanh();
+                let z = 0.5 + 1.5 * a;
+                let rate = (f + 0.5) / (ta * z) + (0.5 - f) * z / td;
+                State::Activation(relax(a, u, 1.0 / rate))
+            }
+            (
+                State::Recursive { first, second },
+                Dynamics::Recursive {
+                    c1,
+                    c2,
+                    reference_rate_hz,
+                },
+            ) => {
+                let tau = |c: f64| -1.0 / (reference_rate_hz * (-c).ln());
+                let first = relax(first, u, tau(c1));
+                let second = relax(second, first, tau(c2));
+                State::Recursive { first, second }
+            }
+            (state, _) => state,
+        }
+    }
+}
+
+/// The CEINMS recursive filter exactly as published, per sample at the data's own rate (no
+/// rate conversion): for comparison with CEINMS, and to show why myodyn converts C1, C2.
+pub fn recursive_filter_per_sample(excitation: &[f64], c1: f64, c2: f64) -> Vec<f64> {
+    let beta1 = c1 + c2;
+    let beta2 = c1 * c2;
+    let alpha = 1.0 + beta1 + beta2;
+    let mut out = Vec::with_capacity(excitation.len());
+    let (mut u1, mut u2) = match excitation.first() {
+        Some(&e) => (e, e),
+        None => return out,
+    };
+    for &e in excitation {
+        let u = alpha * e - beta1 * u1 - beta2 * u2;
+        out.push(u);
+        u2 = u1;
+        u1 = u;
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn step_input(rate: f64, seconds: f64, on_at: f64) -> Vec<f64> {
+        (0..(rate * seconds) as usize)
+            .map(|i| if i as f64 / rate >= on_at { 1.0 } else { 0.0 })
+            .collect()
+    }
+
+    #[test]
+    fn ceinms_exponential_shape_value() {
+        let a = Shape::Exponential { shape_factor: -1.0 }.apply(0.5);
+        assert!((a - 0.6224593312).abs() < 1e-10, "{a}");
+    }
+
+    #[test]
+    fn piecewise_shape_is_continuous_and_ends_at_one() {
+        let shape = Shape::Piecewise { shape_factor: 0.1 };
+        let p = PiecewiseShape::new(0.1);
+        let below = shape.apply(p.x0 - 1e-9);
+        let above = shape.apply(p.x0 + 1e-9);
+        assert!((below - above).abs() < 1e-7);
+        let slope_below = (shape.apply(p.x0 - 1e-6) - shape.apply(p.x0 - 2e-6)) / 1e-6;
+        assert!((slope_below - p.slope).abs() < 1e-4);
+        assert!((shape.apply(1.0) - 1.0).abs() < 1e-12);
+        assert!(shape.apply(0.0).abs() < 1e-12);
+        assert!(
+            shape.apply(0.2) > 0.2,
+            "a positive A lifts small excitations"
+        );
+    }
+
+    #[test]
+    fn vilimek_step_response_is_exponential_with_rate_one_over_rise_plus_fall() {
+        // u = 1 from rest: ȧ = (1 − a)(1/τr + 1/τf): a(t) = 1 − exp(−t (1/τr + 1/τf)).
+        let (rise, fall) = (0.02, 0.04);
+        let model = Activation {
+            dynamics: Dynamics::Vilimek {
+                rise_time_constant_s: rise,
+                fall_time_constant_s: fall,
+            },
+            ..Activation::default()
+        };
+        let rate = 1000.0;
+        let u = step_input(rate, 0.3, 0.0);
+        let mut u = u;
+        u[0] = 0.0;
+        let a = model.simulate(&u, rate).unwrap();
+        for (i, &ai) in a.iter().enumerate().skip(1) {
+            let t = i as f64 / rate;
+            let exact = 1.0 - (-t * (1.0 / rise + 1.0 / fall)).exp();
+            // The excitation is linearly interpolated from 0 to 1 over the first sample.
+            assert!(
+                (ai - exact).abs() < 0.03 * (-t / 0.02f64).exp() + 1e-12,
+                "t = {t}: {ai} vs {exact}"
+            );
+        }
+        // Falling from 1 with u = 0: ȧ = −a/τf.
+        let mut down = vec![1.0; 301];
+        for v in down.iter_mut().skip(1) {
+            *v = 0.0;
+        }
+        let a = model.simulate(&down, rate).unwrap();
+        let t = 0.2;
+        assert!((a[200] - (-t / fall).exp()).abs() < 0.02 * (-t / fall).exp());
+    }
+
+    #[test]
+    fn first_order_deactivation_from_full_matches_its_analytic_solution() {
+        // With u = 0 below a: ȧ = −a(0.5 + 1.5a)/τd, whose solution is
+        // t(a) = τd/0.5 · ln[(a0 (0.5 + 1.5 a))/(a (0.5 + 1.5 a0))]. Minimum activation 0 here.
+        let td = 0.05;
+        let model = Activation {
+            dynamics: Dynamics::FirstOrder {
+                activation_time_constant_s: 0.015,
+                deactivation_time_constant_s: td,
+                minimum_activation: 0.0,
+            },
+            max_step_s: 1e-5,
+            ..Activation::default()
+        };
+        let rate = 1000.0;
+        let mut u = vec![0.0; 200];
+        u[0] = 1.0;
+        let a = model.simulate(&u, rate).unwrap();
+        for &i in &[20usize, 50, 100, 199] {
+            let ai = a[i];
+            let t_exact = td / 0.5 * ((1.0 * (0.5 + 1.5 * ai)) / (ai * (0.5 + 1.5))).ln();
+            // The excitation ramps from 1 to 0 over the first millisecond.
+            let t = i as f64 / rate - 0.0005;
+            assert!(
+                (t - t_exact).abs() < 2e-5,
+                "a = {ai}: t = {t}, analytic {t_exact}"
+            );
+        }
+    }
+
+    #[test]
+    fn recursive_at_its_reference_rate_is_ceinms_exactly() {
+        let (c1, c2) = (-0.5, -0.3);
+        let model = Activation {
+            dynamics: Dynamics::Recursive {
+                c1,
+                c2,
+                reference_rate_hz: 100.0,
+            },
+            max_step_s: 0.01,
+            ..Activation::default()
+        };
+        let e: Vec<f64> = (0..200)
+            .map(|i| (0.5 + 0.5 * (i as f64 * 0.13).sin()).powi(2))
+            .collect();
+        let ours = model.simulate(&e, 100.0).unwrap();
+        let ceinms = recursive_filter_per_sample(&e, c1, c2);
+        for (a, b) in ours.iter().zip(&ceinms) {
+            assert!((a - b).abs() < 1e-12, "{a} vs {b}");
+        }
+    }
+
+    fn smooth_excitation(rate: f64) -> Vec<f64> {
+        (0..(rate * 2.0) as usize)
+            .map(|i| {
+                let t = i as f64 / rate;
+                0.45 + 0.4
+                    * (2.0 * std::f64::consts::PI * 1.5 * t).sin()
+                    * (2.0 * std::f64::consts::PI * 0.4 * t).cos()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn same_excitation_at_100_and_2000_hz_gives_the_same_activation() {
+        let models = [
+            Dynamics::Vilimek {
+                rise_time_constant_s: 0.02,
+                fall_time_constant_s: 0.04,
+            },
+            Dynamics::first_order_default(),
+            Dynamics::DeGroote2016 {
+                activation_time_constant_s: 0.015,
+                deactivation_time_constant_s: 0.06,
+                smoothing: 10.0,
+            },
+            Dynamics::Recursive {
+                c1: -0.6,
+                c2: -0.4,
+                reference_rate_hz: 100.0,
+            },
+        ];
+        for dynamics in models {
+            let model = Activation {
+                dynamics,
+                shape: Shape::Exponential { shape_factor: -1.5 },
+                delay_s: 0.03,
+                ..Activation::default()
+            };
+            let slow = model.simulate(&smooth_excitation(100.0), 100.0).unwrap();
+            let fast = model.simulate(&smooth_excitation(2000.0), 2000.0).unwrap();
+            let worst = slow
+                .iter()
+                .enumerate()
+                .map(|(i, a)| (a - fast[i * 20]).abs())
+                .fold(0.0, f64::max);
+            assert!(worst < 1e-3, "{dynamics:?}: {worst}");
+        }
+    }
+
+    #[test]
+    fn activation_stays_in_range_for_any_excitation_in_range() {
+        let mut seed = 0x2545F4914F6CDD1Du64;
+        let mut random = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for trial in 0..200 {
+            let rate = [50.0, 100.0, 1000.0, 2000.0][trial % 4];
+            let jumpy = trial % 2 == 0;
+            let e: Vec<f64> = (0..300)
+                .map(|_| {
+                    let x = random();
+                    if jumpy {
+                        x.round()
+                    } else {
+                        x
+                    }
+                })
+                .collect();
+            let dynamics = [
+                Dynamics::Vilimek {
+                    rise_time_constant_s: 0.01 + 0.05 * random(),
+                    fall_time_constant_s: 0.01 + 0.05 * random(),
+                },
+                Dynamics::first_order_default(),
+                Dynamics::DeGroote2016 {
+                    activation_time_constant_s: 0.015,
+                    deactivation_time_constant_s: 0.06,
+                    smoothing: 0.1 + 10.0 * random(),
+                },
+                Dynamics::Recursive {
+                    c1: -0.05 - 0.9 * random(),
+                    c2: -0.05 - 0.9 * random(),
+                    reference_rate_hz: 100.0,
+                },
+            ][trial % 4 + (trial / 4) % 1];
+            for shape in [
+                Shape::Linear,
+                Shape::Exponential {
+                    shape_factor: -3.0 * random().max(0.01),
+                },
+                Shape::Piecewise {
+                    shape_factor: 0.12 * random().max(0.01),
+                },
+            ] {
+                let model = Activation {
+                    dynamics,
+                    shape,
+                    delay_s: 0.05 * random(),
+                    ..Activation::default()
+                };
+                for a in model.simulate(&e, rate).unwrap() {
+                    assert!(
+                        (0.0..=1.0 + 1e-12).contains(&a),
+                        "{dynamics:?} {shape:?}: {a}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn delay_shifts_the_activation_later() {
+        let model = Activation {
+            dynamics: Dynamics::None,
+            delay_s: 0.1,
+            ..Activation::default()
+        };
+        let e: Vec<f64> = (0..100).map(|i| i as f64 / 100.0).collect();
+        let a = model.simulate(&e, 100.0).unwrap();
+        assert!(
+            (a[50] - e[40]).abs() < 1e-12,
+            "activation at t comes from excitation at t − d"
+        );
+        assert_eq!(a[5], e[0]);
+    }
+
+    #[test]
+    fn bad_parameters_are_named() {
+        let model = Activation {
+            dynamics: Dynamics::Recursive {
+                c1: 0.2,
+                c2: -0.3,
+                reference_rate_hz: 100.0,
+            },
+            ..Activation::default()
+        };
+        let e = model.simulate(&[0.0, 1.0], 100.0).unwrap_err().to_string();
+        assert!(e.contains("c1") && e.contains("0.2"), "{e}");
+        let e = Activation::default()
+            .simulate(&[0.0, f64::NAN], 100.0)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("sample 1"), "{e}");
+    }
+}
