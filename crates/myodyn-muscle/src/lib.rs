@@ -1,1 +1,20 @@
-//! myodyn-muscle
+//! # myodyn-muscle — one Hill-type muscle-tendon unit
+//!
+//! Stage of the myodyn flow from activation to force: given activation, muscle-tendon length
+//! and lengthening speed, [`MuscleTendonUnit::evaluate`] returns the whole state — fibre length
+//! and velocity, pennation, active, passive and total fibre force, tendon force and the unit's
+//! stiffness dF/dl_MT — with flags for what went wrong (no equilibrium, a fibre length outside
+//! the curves' range, a negative-stiffness region), never a silent zero.
+//!
+//! F_MT = gain · F_max · [a · f_L(l̃) · f_V(ṽ) + f_P(l̃) + β·ṽ] · cos φ   (Zajac 1989; Vilimek eq. 5)
+//!
+//! Curve families in [`curves`] (REFERENCES §3); every parameter can be overridden per muscle.
+
+pub mod curves;
+mod unit;
+
+pub use curves::{Curves, DeGrooteCurves, ThelenCurves, VilimekCurves};
+pub use unit::{
+    max_isometric_force_from_pcsa, MuscleError, MuscleFlags, MuscleParameters, MuscleState,
+    MuscleTendonUnit, Pennation, Tendon, DEFAULT_SPECIFIC_TENSION_N_PER_CM2,
+};

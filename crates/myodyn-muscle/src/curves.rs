@@ -1,0 +1,353 @@
+//! Normalised muscle curves: active and passive force–length, force–velocity and tendon
+//! force–length, in three families (REFERENCES §3). Lengths are normalised by the optimal fibre
+//! length (l̃) or the tendon slack length; velocities by v_max·l_opt, lengthening positive.
+
+use std::f64::consts::E;
+
+/// Vilimek (2007): parabolic active curve, exponential passive curve, Hill concentric and
+/// (ours) hyperbolic eccentric force–velocity. No tendon curve.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct VilimekCurves {
+    /// Half-width of the parabolic active curve (f_L = 0 beyond 1 ± w).
+    pub active_half_width: f64,
+    /// Hill's a/F_max (concentric curvature).
+    pub hill_curvature: f64,
+    /// Eccentric plateau f_ecc.
+    pub eccentric_plateau: f64,
+    /// Eccentric curvature k_e.
+    pub eccentric_curvature: f64,
+}
+
+impl Default for VilimekCurves {
+    fn default() -> Self {
+        VilimekCurves {
+            active_half_width: 0.5,
+            hill_curvature: 0.25,
+            eccentric_plateau: 1.8,
+            eccentric_curvature: 0.08,
+        }
+    }
+}
+
+/// OpenSim Thelen2003Muscle (property names as in OpenSim).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ThelenCurves {
+    /// Tendon strain at one maximum isometric force (e0_T).
+    pub fmax_tendon_strain: f64,
+    /// Passive fibre strain at one maximum isometric force (e0).
+    pub fmax_muscle_strain: f64,
+    /// Width γ of the Gaussian active curve.
+    pub kshape_active: f64,
+    /// Exponential shape k_PE of the passive curve.
+    pub kshape_passive: f64,
+    /// Force–velocity shape A_f.
+    pub af: f64,
+    /// Maximum normalised eccentric force F_len.
+    pub flen: f64,
+    /// Fraction of F_len past which the force–velocity curve is extrapolated linearly.
+    pub fv_linear_extrap_threshold: f64,
+}
+
+impl Default for ThelenCurves {
+    fn default() -> Self {
+        ThelenCurves {
+            fmax_tendon_strain: 0.04,
+            fmax_muscle_strain: 0.6,
+            kshape_active: 0.45,
+            kshape_passive: 5.0,
+            af: 0.25,
+            flen: 1.4,
+            fv_linear_extrap_threshold: 0.95,
+        }
+    }
+}
+
+/// OpenSim DeGrooteFregly2016Muscle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DeGrooteCurves {
+    /// Passive fibre strain at one maximum isometric force.
+    pub passive_fiber_strain_at_one_norm_force: f64,
+    /// Passive curve exponential shape k_PE.
+    pub passive_shape: f64,
+    /// Tendon strain at one maximum isometric force (0.049 gives k_T = ln 6 / 0.049).
+    pub tendon_strain_at_one_norm_force: f64,
+}
+
+impl Default for DeGrooteCurves {
+    fn default() -> Self {
+        DeGrooteCurves {
+            passive_fiber_strain_at_one_norm_force: 0.6,
+            passive_shape: 4.0,
+            tendon_strain_at_one_norm_force: 0.049,
+        }
+    }
+}
+
+const DEGROOTE_B: [[f64; 4]; 3] = [
+    [
+        0.8150671134243542,
+        1.055033428970575,
+        0.162384573599574,
+        0.063303448465465,
+    ],
+    [
+        0.433004984392647,
+        0.716775413397760,
+        -0.029947116970696,
+        0.200356847296188,
+    ],
+    [0.1, 1.0, 0.353553390593274, 0.0],
+];
+const DEGROOTE_D: [f64; 4] = [-0.3211346127989808, -8.149, -0.374, 0.8825327733249912];
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Curves {
+    Vilimek(VilimekCurves),
+    Thelen2003(ThelenCurves),
+    DeGroote2016(DeGrooteCurves),
+}
+
+impl Curves {
+    pub fn family_name(&self) -> &'static str {
+        match self {
+            Curves::Vilimek(_) => "vilimek",
+            Curves::Thelen2003(_) => "thelen2003",
+            Curves::DeGroote2016(_) => "degroote2016",
+        }
+    }
+
+    /// A family by name with its default parameters.
+    pub fn by_name(name: &str) -> Option<Curves> {
+        match name {
+            "vilimek" => Some(Curves::Vilimek(VilimekCurves::default())),
+            "thelen2003" => Some(Curves::Thelen2003(ThelenCurves::default())),
+            "degroote2016" => Some(Curves::DeGroote2016(DeGrooteCurves::default())),
+            _ => None,
+        }
+    }
+
+    /// Normalised fibre lengths over which the family's curves are meant to be used.
+    pub fn normalized_fiber_length_range(&self) -> (f64, f64) {
+        match self {
+            Curves::Vilimek(c) => (1.0 - c.active_half_width, 1.0 + c.active_half_width),
+            Curves::Thelen2003(_) | Curves::DeGroote2016(_) => (0.4, 1.8),
+        }
+    }
+
+    pub fn active_force_length(&self, l: f64) -> f64 {
+        match self {
+            Curves::Vilimek(c) => {
+                let x = (l - 1.0) / c.active_half_width;
+                if x.abs() <= 1.0 {
+                    1.0 - x * x
+                } else {
+                    0.0
+                }
+            }
+            Curves::Thelen2003(c) => (-(l - 1.0).powi(2) / c.kshape_active).exp(),
+            Curves::DeGroote2016(_) => DEGROOTE_B
+                .iter()
+                .map(|b| {
+                    let width = b[2] + b[3] * l;
+                    b[0] * (-0.5 * (l - b[1]).powi(2) / (width * width)).exp()
+                })
+                .sum(),
+        }
+    }
+
+    pub fn passive_force_length(&self, l: f64) -> f64 {
+        match self {
+            Curves::Vilimek(_) => l.powi(3) * (8.0 * l - 12.9).exp(),
+            Curves::Thelen2003(c) => {
+                if l > 1.0 {
+                    ((c.kshape_passive * (l - 1.0) / c.fmax_muscle_strain).exp() - 1.0)
+                        / (c.kshape_passive.exp() - 1.0)
+                } else {
+                    0.0
+                }
+            }
+            Curves::DeGroote2016(c) => {
+                let k = c.passive_shape;
+                let e0 = c.passive_fiber_strain_at_one_norm_force;
+                let offset = (k * (0.2 - 1.0) / e0).exp();
+                ((k * (l - 1.0) / e0).exp() - offset) / (k.exp() - offset)
+            }
+        }
+    }
+
+    /// Force–velocity multiplier at normalised fibre velocity `v` (lengthening positive). The
+    /// Thelen curve depends on activation (its maximum shortening velocity is
+    /// (0.25 + 0.75a)·v_max).
+    pub fn force_velocity(&self, v: f64, activation: f64) -> f64 {
+        match self {
+            Curves::Vilimek(c) => {
+                if v <= -1.0 {
+                    0.0
+                } else if v <= 0.0 {
+                    (1.0 + v) / (1.0 - v / c.hill_curvature)
+                } else {
+                    let f = c.eccentric_plateau;
+                    f - (f - 1.0) * c.eccentric_curvature / (c.eccentric_curvature + v)
+                }
+            }
+            Curves::Thelen2003(c) => thelen_force_velocity(c, v, activation),
+            Curves::DeGroote2016(_) => {
+                let [d1, d2, d3, d4] = DEGROOTE_D;
+                let t = d2 * v + d3;
+                d1 * (t + (t * t + 1.0).sqrt()).ln() + d4
+            }
+        }
+    }
+
+    /// Tendon force over maximum isometric force at normalised tendon length l_T/l_TS;
+    /// `None` for a family without a tendon curve.
+    pub fn tendon_force_length(&self, normalized_tendon_length: f64) -> Option<f64> {
+        match self {
+            Curves::Vilimek(_) => None,
+            Curves::Thelen2003(c) => {
+                let strain = normalized_tendon_length - 1.0;
+                let (toe_strain, linear_stiffness) = thelen_tendon_constants(c.fmax_tendon_strain);
+                Some(if strain > toe_strain {
+                    linear_stiffness * (strain - toe_strain) + 0.33
+                } else if strain > 0.0 {
+                    0.33 / (E.powi(3) - 1.0) * ((3.0 * strain / toe_strain).exp() - 1.0)
+                } else {
+                    0.0
+                })
+            }
+            Curves::DeGroote2016(c) => {
+                let k = 6f64.ln() / c.tendon_strain_at_one_norm_force;
+                Some(0.2 * (k * (normalized_tendon_length - 1.0)).exp() - 0.2)
+            }
+        }
+    }
+}
+
+/// Thelen's toe strain ε_toe = 99·e0·e³/(166·e³ − 67) and linear stiffness 0.67/(e0 − ε_toe).
+pub fn thelen_tendon_constants(fmax_tendon_strain: f64) -> (f64, f64) {
+    let e3 = E.powi(3);
+    let toe = 99.0 * fmax_tendon_strain * e3 / (166.0 * e3 - 67.0);
+    (toe, 0.67 / (fmax_tendon_strain - toe))
+}
+
+/// Thelen's force–velocity curve is published as its inverse, ṽ(F); solved here for the force
+/// multiplier given ṽ (F = a·f_L·f_V, so f_V = F/(a·f_L) does not depend on f_L).
+fn thelen_force_velocity(c: &ThelenCurves, v: f64, activation: f64) -> f64 {
+    let k = 0.25 + 0.75 * activation;
+    if v <= 0.0 {
+        // Concentric: ṽ = k(f − 1)/(1 + f/A_f)  ⇒  f = (k + ṽ)/(k − ṽ/A_f).
+        if v <= -k {
+            return 0.0;
+        }
+        return (k + v) / (k - v / c.af);
+    }
+    // Eccentric: ṽ = k(f − 1)(F_len − 1)/((2 + 2/A_f)(F_len − f)) up to f0 = threshold·F_len,
+    // then linear in f with the slope at f0.
+    let g = (2.0 + 2.0 / c.af) / (c.flen - 1.0);
+    let f0 = c.fv_linear_extrap_threshold * c.flen;
+    let v0 = k * (f0 - 1.0) / (g * (c.flen - f0));
+    if v <= v0 {
+        let q = v * g;
+        (k + q * c.flen) / (k + q)
+    } else {
+        let slope = k * (c.flen - 1.0) / (g * (c.flen - f0).powi(2));
+        f0 + (v - v0) / slope
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn close(a: f64, b: f64) {
+        assert!((a - b).abs() <= 1e-9, "{a} vs {b}");
+    }
+
+    #[test]
+    fn reference_values_of_references_section_3() {
+        let v = Curves::Vilimek(VilimekCurves::default());
+        close((v.passive_force_length(1.0) * 1e6).round() / 1e6, 0.007447);
+        close((v.passive_force_length(1.5) * 1e4).round() / 1e4, 1.3722);
+        close(v.active_force_length(1.0), 1.0);
+        close(v.active_force_length(1.6), 0.0);
+        close(v.force_velocity(0.0, 1.0), 1.0);
+        close(v.force_velocity(-1.0, 1.0), 0.0);
+        // The eccentric slope at 0⁺ is twice the concentric slope at 0⁻ (Katz 1939).
+        let h = 1e-7;
+        let concentric = (v.force_velocity(0.0, 1.0) - v.force_velocity(-h, 1.0)) / h;
+        let eccentric = (v.force_velocity(h, 1.0) - v.force_velocity(0.0, 1.0)) / h;
+        assert!((eccentric / concentric - 2.0).abs() < 1e-5);
+
+        let d = Curves::DeGroote2016(DeGrooteCurves::default());
+        close(d.active_force_length(1.0), 1.0);
+        close(d.active_force_length(0.5), 0.0541121530);
+        close(d.active_force_length(0.75), 0.7781125487);
+        close(d.active_force_length(1.25), 0.6895534689);
+        close(d.active_force_length(1.5), 0.2261486279);
+        close(d.passive_force_length(1.0), 0.0182288238);
+        close(d.passive_force_length(1.4), 0.2635320145);
+        close(d.passive_force_length(1.6), 1.0);
+        close(d.force_velocity(-1.0, 1.0), 0.0);
+        close(d.force_velocity(-0.5, 1.0), 0.2340363935);
+        close(d.force_velocity(0.5, 1.0), 1.5884234012);
+        close(d.force_velocity(1.0, 1.0), 1.7943429636);
+        close(d.tendon_force_length(1.02).unwrap(), 0.2155686246);
+        close(d.tendon_force_length(1.049).unwrap(), 1.0);
+
+        let t = Curves::Thelen2003(ThelenCurves::default());
+        close(t.active_force_length(1.5), 0.5737534207);
+        close(t.passive_force_length(1.4), 0.1833732148);
+        close(t.passive_force_length(1.6), 1.0);
+        let (toe, k) = thelen_tendon_constants(0.04);
+        close(toe, 0.0243446215);
+        close(k, 42.7967934882);
+        close(t.tendon_force_length(1.02).unwrap(), 0.1860275578);
+        let arm26 = Curves::Thelen2003(ThelenCurves {
+            kshape_active: 0.5,
+            kshape_passive: 4.0,
+            fmax_tendon_strain: 0.033,
+            af: 0.3,
+            flen: 1.8,
+            ..ThelenCurves::default()
+        });
+        close(arm26.active_force_length(1.5), 0.6065306597);
+        close(arm26.passive_force_length(1.4), 0.2498578045);
+    }
+
+    #[test]
+    fn properties_of_every_family() {
+        for c in [
+            Curves::Vilimek(VilimekCurves::default()),
+            Curves::Thelen2003(ThelenCurves::default()),
+            Curves::DeGroote2016(DeGrooteCurves::default()),
+        ] {
+            for a in [0.05, 0.5, 1.0] {
+                assert!((c.force_velocity(0.0, a) - 1.0).abs() < 1e-12, "{c:?}");
+            }
+            let mut previous = f64::NEG_INFINITY;
+            for i in 0..=1400 {
+                let l = 0.4 + i as f64 * 0.001;
+                let p = c.passive_force_length(l);
+                assert!(
+                    p >= previous - 1e-15 && p.is_finite(),
+                    "{c:?} passive at {l}"
+                );
+                previous = p;
+                assert!(c.active_force_length(l) >= 0.0);
+            }
+            let mut previous = f64::NEG_INFINITY;
+            for i in 0..=200 {
+                let v = -1.0 + i as f64 * 0.01;
+                let f = c.force_velocity(v, 1.0);
+                assert!(
+                    f >= previous - 1e-12 && f >= 0.0 && f.is_finite(),
+                    "{c:?} f_V at {v}"
+                );
+                previous = f;
+            }
+            if let Some(t0) = c.tendon_force_length(1.0) {
+                assert!(t0.abs() < 1e-12);
+            }
+        }
+    }
+}

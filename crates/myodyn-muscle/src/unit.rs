@@ -1,0 +1,562 @@
+//! The muscle-tendon unit: geometry (pennation), tendon (rigid or elastic) and forces.
+
+use crate::curves::Curves;
+
+/// The seed's specific tension (Vilimek 2007): F_max = PCSA · 31.8 N/cm².
+pub const DEFAULT_SPECIFIC_TENSION_N_PER_CM2: f64 = 31.8;
+
+pub fn max_isometric_force_from_pcsa(pcsa_cm2: f64, specific_tension_n_per_cm2: f64) -> f64 {
+    pcsa_cm2 * specific_tension_n_per_cm2
+}
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum MuscleError {
+    #[error("muscle '{muscle}': {parameter} = {value}: {expected}")]
+    Parameter {
+        muscle: String,
+        parameter: &'static str,
+        value: f64,
+        expected: &'static str,
+    },
+    #[error("muscle '{muscle}': the {family} family has no tendon force-length curve; use a rigid tendon or the thelen2003 or degroote2016 family")]
+    NoTendonCurve {
+        muscle: String,
+        family: &'static str,
+    },
+}
+
+/// How the fibre's angle to the tendon changes with its length.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Pennation {
+    /// Constant muscle thickness h = l_opt·sin φ₀, φ = asin(h/l_M) (OpenSim's model).
+    ConstantThickness,
+    /// φ = φ₀ at every length (Vilimek eq. 5).
+    ConstantAngle,
+    /// φ = 0.
+    None,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Tendon {
+    /// Tendon length = tendon slack length.
+    Rigid,
+    /// Tendon force = fibre force · cos φ, solved for the fibre length.
+    Elastic,
+}
+
+/// Everything that defines one muscle-tendon unit. Lengths in m, forces in N, angles in rad.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MuscleParameters {
+    pub name: String,
+    pub max_isometric_force: f64,
+    pub optimal_fiber_length: f64,
+    pub tendon_slack_length: f64,
+    pub pennation_angle_at_optimal: f64,
+    /// Maximum contraction velocity in optimal fibre lengths per second.
+    pub max_contraction_velocity: f64,
+    /// Scales F_max (calibration tunes it).
+    pub strength_gain: f64,
+    pub curves: Curves,
+    pub pennation: Pennation,
+    pub tendon: Tendon,
+    /// Fibre damping β (force per F_max per unit normalised velocity); 0 for none.
+    pub fiber_damping: f64,
+    /// Pennation cap (OpenSim: acos 0.1 = 84.26°).
+    pub maximum_pennation_angle: f64,
+}
+
+impl MuscleParameters {
+    pub fn new(name: &str, curves: Curves) -> MuscleParameters {
+        MuscleParameters {
+            name: name.to_string(),
+            max_isometric_force: 1000.0,
+            optimal_fiber_length: 0.1,
+            tendon_slack_length: 0.2,
+            pennation_angle_at_optimal: 0.0,
+            max_contraction_velocity: 10.0,
+            strength_gain: 1.0,
+            curves,
+            pennation: Pennation::ConstantThickness,
+            tendon: Tendon::Rigid,
+            fiber_damping: 0.0,
+            maximum_pennation_angle: 0.1f64.acos(),
+        }
+    }
+}
+
+/// Problems of one evaluation, reported rather than hidden.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct MuscleFlags {
+    /// The elastic-tendon equilibrium was not found to tolerance.
+    pub not_converged: bool,
+    /// The normalised fibre length is outside the family's range.
+    pub fiber_length_out_of_range: bool,
+    /// The muscle-tendon unit is shorter than its tendon slack length plus the minimum
+    /// projected fibre length: the tendon is slack and no force is transmitted.
+    pub slack: bool,
+    /// dF/dl_MT < 0: a negative-stiffness region (the descending-limb dip).
+    pub negative_stiffness: bool,
+    /// |ṽ| > 1, or shortening too fast for the force–velocity curve to give force.
+    pub fiber_velocity_beyond_max: bool,
+}
+
+impl MuscleFlags {
+    pub fn any(&self) -> bool {
+        self.not_converged
+            || self.fiber_length_out_of_range
+            || self.slack
+            || self.negative_stiffness
+            || self.fiber_velocity_beyond_max
+    }
+}
+
+/// The state of a unit at one instant.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct MuscleState {
+    pub fiber_length: f64,
+    pub normalized_fiber_length: f64,
+    /// m/s, lengthening positive.
+    pub fiber_velocity: f64,
+    pub normalized_fiber_velocity: f64,
+    pub pennation_angle: f64,
+    pub tendon_length: f64,
+    /// N, along the fibre.
+    pub active_fiber_force: f64,
+    pub passive_fiber_force: f64,
+    pub fiber_force: f64,
+    /// N, along the tendon: the force the unit applies.
+    pub tendon_force: f64,
+    /// dF_tendon/dl_MT (N/m) at constant activation and velocity.
+    pub stiffness: f64,
+    pub flags: MuscleFlags,
+}
+
+/// A validated muscle-tendon unit.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MuscleTendonUnit {
+    pub parameters: MuscleParameters,
+    /// h = l_opt·sin φ₀ (constant-thickness pennation).
+    thickness: f64,
+    minimum_fiber_length: f64,
+}
+
+const EQUILIBRIUM_TOLERANCE: f64 = 1e-12;
+
+impl MuscleTendonUnit {
+    pub fn new(parameters: MuscleParameters) -> Result<MuscleTendonUnit, MuscleError> {
+        let p = &parameters;
+        let check = |parameter: &'static str, value: f64, ok: bool, expected: &'static str| {
+            if ok && value.is_finite() {
+                Ok(())
+            } else {
+                Err(MuscleError::Parameter {
+                    muscle: p.name.clone(),
+                    parameter,
+                    value,
+                    expected,
+                })
+            }
+        };
+        check(
+            "max_isometric_force",
+            p.max_isometric_force,
+            p.max_isometric_force > 0.0,
+            "must be positive (N)",
+        )?;
+        check(
+            "optimal_fiber_length",
+            p.optimal_fiber_length,
+            p.optimal_fiber_length > 0.0,
+            "must be positive (m)",
+        )?;
+        check(
+            "tendon_slack_length",
+            p.tendon_slack_length,
+            p.tendon_slack_length >= 0.0,
+            "must be zero or positive (m)",
+        )?;
+        check(
+            "pennation_angle_at_optimal",
+            p.pennation_angle_at_optimal,
+            (0.0..std::f64::consts::FRAC_PI_2).contains(&p.pennation_angle_at_optimal),
+            "must lie in [0, π/2) rad",
+        )?;
+        check(
+            "maximum_pennation_angle",
+            p.maximum_pennation_angle,
+            p.maximum_pennation_angle > p.pennation_angle_at_optimal
+                && p.maximum_pennation_angle < std::f64::consts::FRAC_PI_2,
+            "must lie between the pennation at optimal length and π/2 rad",
+        )?;
+        check(
+            "max_contraction_velocity",
+            p.max_contraction_velocity,
+            p.max_contraction_velocity > 0.0,
+            "must be positive (optimal fibre lengths per s)",
+        )?;
+        check(
+            "strength_gain",
+            p.strength_gain,
+            p.strength_gain > 0.0,
+            "must be positive",
+        )?;
+        check(
+            "fiber_damping",
+            p.fiber_damping,
+            p.fiber_damping >= 0.0,
+            "must be zero or positive",
+        )?;
+        if p.tendon == Tendon::Elastic && p.curves.tendon_force_length(1.0).is_none() {
+            return Err(MuscleError::NoTendonCurve {
+                muscle: p.name.clone(),
+                family: p.curves.family_name(),
+            });
+        }
+        let thickness = p.optimal_fiber_length * p.pennation_angle_at_optimal.sin();
+        let minimum_fiber_length = match p.pennation {
+            Pennation::ConstantThickness if thickness > 0.0 => {
+                (thickness / p.maximum_pennation_angle.sin()).max(0.01 * p.optimal_fiber_length)
+            }
+            _ => 0.01 * p.optimal_fiber_length,
+        };
+        Ok(MuscleTendonUnit {
+            thickness,
+            minimum_fiber_length,
+            parameters,
+        })
+    }
+
+    fn max_force(&self) -> f64 {
+        self.parameters.strength_gain * self.parameters.max_isometric_force
+    }
+
+    /// cos φ at fibre length l_M.
+    fn cos_pennation(&self, fiber_length: f64) -> f64 {
+        match self.parameters.pennation {
+            Pennation::ConstantThickness => {
+                let sin = (self.thickness / fiber_length)
+                    .min(self.parameters.maximum_pennation_angle.sin());
+                (1.0 - sin * sin).sqrt()
+            }
+            Pennation::ConstantAngle => self.parameters.pennation_angle_at_optimal.cos(),
+            Pennation::None => 1.0,
+        }
+    }
+
+    /// Fibre length whose projection on the tendon is `projected` (m).
+    fn fiber_length_from_projection(&self, projected: f64) -> f64 {
+        match self.parameters.pennation {
+            Pennation::ConstantThickness => {
+                (self.thickness * self.thickness + projected * projected).sqrt()
+            }
+            Pennation::ConstantAngle => {
+                projected / self.parameters.pennation_angle_at_optimal.cos()
+            }
+            Pennation::None => projected,
+        }
+    }
+
+    /// (active, passive, damping) fibre force per F_max at a normalised length and velocity.
+    fn fiber_force_components(
+        &self,
+        activation: f64,
+        normalized_length: f64,
+        normalized_velocity: f64,
+    ) -> (f64, f64, f64) {
+        let c = &self.parameters.curves;
+        let active = activation
+            * c.active_force_length(normalized_length)
+            * c.force_velocity(normalized_velocity, activation);
+        let passive = c.passive_force_length(normalized_length);
+        (
+            active,
+            passive,
+            self.parameters.fiber_damping * normalized_velocity,
+        )
+    }
+
+    /// Evaluate the unit at activation `activation` (0–1), muscle-tendon length `length` (m)
+    /// and lengthening speed `velocity` (m/s).
+    pub fn evaluate(&self, activation: f64, length: f64, velocity: f64) -> MuscleState {
+        let mut state = self.force_state(activation, length, velocity);
+        // Stiffness by a central difference of the whole evaluation (it includes the pennation
+        // and, for an elastic tendon, the equilibrium).
+        let step = 1e-6 * self.parameters.optimal_fiber_length;
+        let ahead = self
+            .force_state(activation, length + step, velocity)
+            .tendon_force;
+        let behind = self
+            .force_state(activation, length - step, velocity)
+            .tendon_force;
+        state.stiffness = (ahead - behind) / (2.0 * step);
+        state.flags.negative_stiffness = state.stiffness < 0.0;
+        state
+    }
+
+    /// Only the tendon force (N): the fast path for optimisation loops.
+    pub fn tendon_force(&self, activation: f64, length: f64, velocity: f64) -> f64 {
+        self.force_state(activation, length, velocity).tendon_force
+    }
+
+    fn force_state(&self, activation: f64, length: f64, velocity: f64) -> MuscleState {
+        match self.parameters.tendon {
+            Tendon::Rigid => self.rigid(activation, length, velocity),
+            Tendon::Elastic => self.elastic(activation, length, velocity),
+        }
+    }
+
+    fn finish(
+        &self,
+        activation: f64,
+        fiber_length: f64,
+        fiber_velocity: f64,
+        tendon_length: f64,
+        mut flags: MuscleFlags,
+    ) -> MuscleState {
+        let p = &self.parameters;
+        let normalized_fiber_length = fiber_length / p.optimal_fiber_length;
+        let normalized_fiber_velocity =
+            fiber_velocity / (p.max_contraction_velocity * p.optimal_fiber_length);
+        let (active, passive, damping) = self.fiber_force_components(
+            activation,
+            normalized_fiber_length,
+            normalized_fiber_velocity,
+        );
+        let f_max = self.max_force();
+        let cos = self.cos_pennation(fiber_length);
+        let fiber_force = f_max * (active + passive + damping);
+        let (low, high) = p.curves.normalized_fiber_length_range();
+        flags.fiber_length_out_of_range |= !(low..=high).contains(&normalized_fiber_length);
+        // Beyond v_max, or shortening so fast that the curve gives no force (Thelen's maximum
+        // shortening speed falls with activation: (0.25 + 0.75a)·v_max).
+        flags.fiber_velocity_beyond_max |= normalized_fiber_velocity.abs() > 1.0
+            || (normalized_fiber_velocity < 0.0
+                && p.curves
+                    .force_velocity(normalized_fiber_velocity, activation)
+                    == 0.0);
+        MuscleState {
+            fiber_length,
+            normalized_fiber_length,
+            fiber_velocity,
+            normalized_fiber_velocity,
+            pennation_angle: cos.acos(),
+            tendon_length,
+            active_fiber_force: f_max * active,
+            passive_fiber_force: f_max * passive,
+            fiber_force,
+            tendon_force: fiber_force * cos,
+            stiffness: 0.0,
+            flags,
+        }
+    }
+
+    fn slack_state(&self, length: f64) -> MuscleState {
+        MuscleState {
+            fiber_length: self.minimum_fiber_length,
+            normalized_fiber_length: self.minimum_fiber_length
+                / self.parameters.optimal_fiber_length,
+            tendon_length: length,
+            flags: MuscleFlags {
+                slack: true,
+                fiber_length_out_of_range: true,
+                ..MuscleFlags::default()
+            },
+            ..MuscleState::default()
+        }
+    }
+
+    fn rigid(&self, activation: f64, length: f64, velocity: f64) -> MuscleState {
+        let p = &self.parameters;
+        let projected = length - p.tendon_slack_length;
+        let fiber_length = self.fiber_length_from_projection(projected.max(0.0));
+        if projected <= 0.0 || fiber_length < self.minimum_fiber_length {
+            return self.slack_state(length);
+        }
+        let cos = self.cos_pennation(fiber_length);
+        // d(l_M)/dt: constant thickness v_MT·cos φ; constant angle v_MT / cos φ₀.
+        let fiber_velocity = match p.pennation {
+            Pennation::ConstantAngle => velocity / cos,
+            _ => velocity * cos,
+        };
+        self.finish(
+            activation,
+            fiber_length,
+            fiber_velocity,
+            p.tendon_slack_length,
+            MuscleFlags::default(),
+        )
+    }
+
+    /// Equilibrium residual F_T(l_T) − F_fibre(l_M)·cos φ (N) at fibre length l_M.
+    fn residual(
+        &self,
+        activation: f64,
+        length: f64,
+        fiber_length: f64,
+        normalized_velocity: f64,
+    ) -> f64 {
+        let p = &self.parameters;
+        let cos = self.cos_pennation(fiber_length);
+        let tendon_length = length - fiber_length * cos;
+        let tendon = p
+            .curves
+            .tendon_force_length(tendon_length / p.tendon_slack_length)
+            .expect("checked in new");
+        let (active, passive, damping) = self.fiber_force_components(
+            activation,
+            fiber_length / p.optimal_fiber_length,
+            normalized_velocity,
+        );
+        self.max_force() * (tendon - (active + passive + damping) * cos)
+    }
+
+    fn elastic(&self, activation: f64, length: f64, velocity: f64) -> MuscleState {
+        let p = &self.parameters;
+        let projected = length - p.tendon_slack_length;
+        let upper = self.fiber_length_from_projection(projected.max(0.0));
+        let lower = self.minimum_fiber_length;
+        if projected <= 0.0 || upper <= lower {
+            return self.slack_state(length);
+        }
+        // The fibre's share of the lengthening speed: quasi-static, by the series stiffnesses
+        // (k_T and the fibre's along the tendon), refined twice; exact at zero speed.
+        let mut normalized_velocity = 0.0;
+        let mut solution = (upper, false);
+        let passes = if velocity == 0.0 { 1 } else { 3 };
+        for _ in 0..passes {
+            solution =
+                self.solve_fiber_length(activation, length, lower, upper, normalized_velocity);
+            if velocity == 0.0 {
+                break;
+            }
+            let fiber_length = solution.0;
+            let cos = self.cos_pennation(fiber_length);
+            let h = 1e-7 * p.optimal_fiber_length;
+            let tendon_length = length - fiber_length * cos;
+            let tendon_force = |l_t: f64| {
+                p.curves
+                    .tendon_force_length(l_t / p.tendon_slack_length)
+                    .expect("checked")
+            };
+            let k_tendon =
+                (tendon_force(tendon_length + h) - tendon_force(tendon_length - h)) / (2.0 * h);
+            let fiber_along = |l_m: f64| {
+                let (a, ps, _) = self.fiber_force_components(
+                    activation,
+                    l_m / p.optimal_fiber_length,
+                    normalized_velocity,
+                );
+                (a + ps) * self.cos_pennation(l_m)
+            };
+            let d_projection = (fiber_length + h) * self.cos_pennation(fiber_length + h)
+                - (fiber_length - h) * self.cos_pennation(fiber_length - h);
+            let k_fiber =
+                (fiber_along(fiber_length + h) - fiber_along(fiber_length - h)) / d_projection;
+            let share = if k_tendon + k_fiber.max(0.0) > 0.0 {
+                k_tendon / (k_tendon + k_fiber.max(0.0))
+            } else {
+                1.0
+            };
+            let fiber_velocity = velocity * share / cos;
+            normalized_velocity =
+                fiber_velocity / (p.max_contraction_velocity * p.optimal_fiber_length);
+        }
+        let (fiber_length, converged) = solution;
+        let cos = self.cos_pennation(fiber_length);
+        let flags = MuscleFlags {
+            not_converged: !converged,
+            ..MuscleFlags::default()
+        };
+        let fiber_velocity =
+            normalized_velocity * p.max_contraction_velocity * p.optimal_fiber_length;
+        self.finish(
+            activation,
+            fiber_length,
+            fiber_velocity,
+            length - fiber_length * cos,
+            flags,
+        )
+    }
+
+    /// Brent's method on [lower, upper] for the residual's root: (fibre length, converged).
+    fn solve_fiber_length(
+        &self,
+        activation: f64,
+        length: f64,
+        lower: f64,
+        upper: f64,
+        normalized_velocity: f64,
+    ) -> (f64, bool) {
+        let f = |l: f64| self.residual(activation, length, l, normalized_velocity);
+        let tolerance = EQUILIBRIUM_TOLERANCE * self.max_force();
+        let (mut a, mut b) = (lower, upper);
+        let (mut fa, mut fb) = (f(a), f(b));
+        if fb.abs() <= tolerance {
+            return (b, true);
+        }
+        if fa.abs() <= tolerance {
+            return (a, true);
+        }
+        if fa * fb > 0.0 {
+            // No sign change: the tendon cannot balance the fibre anywhere in the range.
+            return (if fa.abs() < fb.abs() { a } else { b }, false);
+        }
+        let (mut c, mut fc) = (a, fa);
+        let mut d = b - a;
+        let mut e = d;
+        for _ in 0..200 {
+            if fb * fc > 0.0 {
+                c = a;
+                fc = fa;
+                d = b - a;
+                e = d;
+            }
+            if fc.abs() < fb.abs() {
+                a = b;
+                b = c;
+                c = a;
+                fa = fb;
+                fb = fc;
+                fc = fa;
+            }
+            let tol = 2.0 * f64::EPSILON * b.abs() + 1e-15 * self.parameters.optimal_fiber_length;
+            let m = 0.5 * (c - b);
+            if fb.abs() <= tolerance || m.abs() <= tol {
+                return (b, true);
+            }
+            if e.abs() >= tol && fa.abs() > fb.abs() {
+                let s = fb / fa;
+                let (mut p, mut q);
+                if a == c {
+                    p = 2.0 * m * s;
+                    q = 1.0 - s;
+                } else {
+                    let qa = fa / fc;
+                    let r = fb / fc;
+                    p = s * (2.0 * m * qa * (qa - r) - (b - a) * (r - 1.0));
+                    q = (qa - 1.0) * (r - 1.0) * (s - 1.0);
+                }
+                if p > 0.0 {
+                    q = -q;
+                } else {
+                    p = -p;
+                }
+                if 2.0 * p < (3.0 * m * q - (tol * q).abs()).min((e * q).abs()) {
+                    e = d;
+                    d = p / q;
+                } else {
+                    d = m;
+                    e = m;
+                }
+            } else {
+                d = m;
+                e = m;
+            }
+            a = b;
+            fa = fb;
+            b += if d.abs() > tol { d } else { tol.copysign(m) };
+            fb = f(b);
+        }
+        (b, false)
+    }
+}

@@ -1,0 +1,200 @@
+//! myodyn-muscle against OpenSim 4.6: De Groote curves on a grid and arm26's Thelen muscles at
+//! static equilibrium. Fixture: tests/fixtures/make_opensim_fixtures.py.
+
+use myodyn_muscle::{
+    Curves, DeGrooteCurves, MuscleParameters, MuscleTendonUnit, Pennation, Tendon, ThelenCurves,
+};
+use serde_json::Value;
+use std::path::Path;
+
+fn fixture() -> Value {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/opensim_muscles.json");
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+fn floats(v: &Value) -> Vec<f64> {
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect()
+}
+
+#[test]
+fn degroote_curves_match_opensim_on_a_grid() {
+    let data = fixture();
+    let d = &data["degroote2016"];
+    let c = Curves::DeGroote2016(DeGrooteCurves::default());
+    let check = |xs: &str, ys: &str, f: &dyn Fn(f64) -> f64| {
+        for (x, y) in floats(&d[xs]).iter().zip(floats(&d[ys])) {
+            assert!(
+                (f(*x) - y).abs() <= 1e-9 * y.abs().max(1.0),
+                "{ys} at {x}: {} vs OpenSim {y}",
+                f(*x)
+            );
+        }
+    };
+    check("normalized_fiber_length", "active_force_length", &|x| {
+        c.active_force_length(x)
+    });
+    check("normalized_fiber_length", "passive_force_length", &|x| {
+        c.passive_force_length(x)
+    });
+    check("normalized_fiber_velocity", "force_velocity", &|x| {
+        c.force_velocity(x, 1.0)
+    });
+    check("normalized_tendon_length", "tendon_force_length", &|x| {
+        c.tendon_force_length(x).unwrap()
+    });
+}
+
+fn arm26_unit(name: &str, m: &Value, tendon: Tendon) -> MuscleTendonUnit {
+    let curves = Curves::Thelen2003(ThelenCurves {
+        fmax_tendon_strain: m["FmaxTendonStrain"].as_f64().unwrap(),
+        fmax_muscle_strain: m["FmaxMuscleStrain"].as_f64().unwrap(),
+        kshape_active: m["KshapeActive"].as_f64().unwrap(),
+        kshape_passive: m["KshapePassive"].as_f64().unwrap(),
+        af: m["Af"].as_f64().unwrap(),
+        flen: m["Flen"].as_f64().unwrap(),
+        ..ThelenCurves::default()
+    });
+    let mut p = MuscleParameters::new(name, curves);
+    p.max_isometric_force = m["max_isometric_force"].as_f64().unwrap();
+    p.optimal_fiber_length = m["optimal_fiber_length"].as_f64().unwrap();
+    p.tendon_slack_length = m["tendon_slack_length"].as_f64().unwrap();
+    p.pennation_angle_at_optimal = m["pennation_angle_at_optimal"].as_f64().unwrap();
+    p.max_contraction_velocity = m["max_contraction_velocity"].as_f64().unwrap();
+    p.maximum_pennation_angle = m["maximum_pennation_angle"].as_f64().unwrap();
+    p.pennation = Pennation::ConstantThickness;
+    p.tendon = tendon;
+    MuscleTendonUnit::new(p).unwrap()
+}
+
+#[test]
+fn arm26_thelen_equilibrium_matches_opensim() {
+    let data = fixture();
+    let mut checked = 0;
+    let mut worst = 0.0f64;
+    for (name, m) in data["arm26_thelen_equilibrium"]["muscles"]
+        .as_object()
+        .unwrap()
+    {
+        let unit = arm26_unit(name, m, Tendon::Elastic);
+        for row in m["equilibria"].as_array().unwrap() {
+            let a = row["activation"].as_f64().unwrap();
+            let l = row["muscle_tendon_length"].as_f64().unwrap();
+            let s = unit.evaluate(a, l, 0.0);
+            assert!(!s.flags.not_converged, "{name} at {l}");
+            for (ours, key) in [
+                (s.fiber_length, "fiber_length"),
+                (s.pennation_angle, "pennation_angle"),
+                (s.tendon_force, "tendon_force"),
+            ] {
+                let reference = row[key].as_f64().unwrap();
+                let relative = (ours - reference).abs() / reference.abs().max(1e-12);
+                worst = worst.max(if reference == 0.0 {
+                    ours.abs()
+                } else {
+                    relative
+                });
+                assert!(
+                    relative <= 1e-6 || (reference == 0.0 && ours.abs() < 1e-12),
+                    "{name} a = {a}, l_MT = {l}: {key} {ours} vs OpenSim {reference} ({relative:e})"
+                );
+            }
+            checked += 1;
+        }
+    }
+    assert_eq!(checked, 6 * 48);
+    eprintln!("worst relative difference from OpenSim: {worst:e}");
+}
+
+#[test]
+fn rigid_and_elastic_agree_as_the_tendon_stiffens() {
+    let data = fixture();
+    let m = &data["arm26_thelen_equilibrium"]["muscles"]["BIClong"];
+    let rigid = arm26_unit("BIClong", m, Tendon::Rigid);
+    let l = 0.36;
+    let reference = rigid.evaluate(0.7, l, 0.0).tendon_force;
+    let mut previous_gap = f64::INFINITY;
+    for strain in [0.033, 0.01, 0.003, 0.001, 0.0003] {
+        let mut stiff = arm26_unit("BIClong", m, Tendon::Elastic).parameters;
+        if let Curves::Thelen2003(c) = &mut stiff.curves {
+            c.fmax_tendon_strain = strain;
+        }
+        let unit = MuscleTendonUnit::new(stiff).unwrap();
+        let gap = (unit.evaluate(0.7, l, 0.0).tendon_force - reference).abs();
+        assert!(
+            gap < previous_gap,
+            "strain {strain}: gap {gap} did not shrink"
+        );
+        previous_gap = gap;
+    }
+    assert!(previous_gap / reference < 2e-3, "{previous_gap}");
+}
+
+#[test]
+fn forces_are_finite_and_nonnegative_and_problems_are_flagged() {
+    let data = fixture();
+    let m = &data["arm26_thelen_equilibrium"]["muscles"]["TRIlong"];
+    for tendon in [Tendon::Rigid, Tendon::Elastic] {
+        let unit = arm26_unit("TRIlong", m, tendon);
+        let rest = unit.parameters.optimal_fiber_length + unit.parameters.tendon_slack_length;
+        for i in 0..=60 {
+            let l = rest * (0.75 + 0.01 * i as f64);
+            for a in [0.0, 0.01, 0.3, 1.0] {
+                for v in [-0.5, 0.0, 0.4] {
+                    let s = unit.evaluate(a, l, v);
+                    assert!(
+                        s.tendon_force.is_finite() && s.tendon_force >= 0.0,
+                        "{tendon:?} {a} {l} {v}: {s:?}"
+                    );
+                    assert!(s.fiber_force >= 0.0);
+                    if s.tendon_force == 0.0 {
+                        assert!(
+                            s.flags.slack || a == 0.0 || s.flags.fiber_velocity_beyond_max,
+                            "a zero force comes with a reason: {s:?}"
+                        );
+                    }
+                }
+            }
+        }
+        // Shorter than the tendon: slack, flagged.
+        let s = unit.evaluate(1.0, 0.5 * unit.parameters.tendon_slack_length, 0.0);
+        assert!(s.flags.slack && s.tendon_force == 0.0);
+    }
+}
+
+#[test]
+fn bad_parameters_name_the_muscle() {
+    let mut p = MuscleParameters::new("soleus_r", Curves::by_name("thelen2003").unwrap());
+    p.optimal_fiber_length = -0.05;
+    let e = MuscleTendonUnit::new(p).unwrap_err().to_string();
+    assert!(
+        e.contains("soleus_r") && e.contains("optimal_fiber_length"),
+        "{e}"
+    );
+    let mut p = MuscleParameters::new("BIC", Curves::by_name("vilimek").unwrap());
+    p.tendon = Tendon::Elastic;
+    let e = MuscleTendonUnit::new(p).unwrap_err().to_string();
+    assert!(e.contains("BIC") && e.contains("no tendon"), "{e}");
+}
+
+#[test]
+fn descending_limb_dip_is_flagged() {
+    // Vilimek curves, rigid tendon: past l̃ = 1 the parabola falls faster than the passive
+    // exponential rises until about l̃ = 1.3, so the unit's stiffness is negative there.
+    let mut p = MuscleParameters::new("dip", Curves::by_name("vilimek").unwrap());
+    p.pennation = Pennation::None;
+    let unit = MuscleTendonUnit::new(p.clone()).unwrap();
+    let at = |l_norm: f64| {
+        unit.evaluate(
+            1.0,
+            p.tendon_slack_length + l_norm * p.optimal_fiber_length,
+            0.0,
+        )
+    };
+    assert!(at(1.15).flags.negative_stiffness);
+    assert!(!at(0.9).flags.negative_stiffness);
+    assert!(at(1.15).stiffness < 0.0);
+}
