@@ -5,5 +5,6 @@
 //! `myodyn-io` (files and configuration), `myodyn-emg` (EMG conditioning),
 //! `myodyn-activation`, `myodyn-muscle`, `myodyn-model`, `myodyn-optim`, `myodyn-report`.
 
+pub mod curves;
 pub mod emg_stage;
 pub mod pipeline;

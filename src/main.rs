@@ -43,12 +43,18 @@ enum Command {
     },
     /// Condition EMG from one file: offset → band-pass → notch → rectify → envelope → ÷ MVC.
     Emg(EmgArgs),
-    /// Write the normalised muscle curves of a family as CSV (not yet supported in this version).
+    /// Write the normalised curves of a muscle family as CSV with columns curve,x,y:
+    /// active_force_length and passive_force_length (x = l̃ over [0.4, 1.8]), force_velocity
+    /// (x = ṽ over [−1, 1], full activation, optimal length) and tendon_force_length
+    /// (x = tendon length / slack length over [1.0, 1.06]; not for vilimek, which has none).
     Curves {
+        /// vilimek, thelen2003 or degroote2016 (default parameters).
         #[arg(long)]
         family: String,
-        #[arg(long, default_value_t = 200)]
+        /// Points per curve.
+        #[arg(long, default_value_t = 141)]
         points: usize,
+        /// Output CSV file.
         #[arg(short, long)]
         output: PathBuf,
     },
@@ -133,9 +139,11 @@ fn main() -> ExitCode {
             ))
         }),
         Command::Emg(args) => emg_command(args),
-        Command::Curves { .. } => Err(Error::new(
-            "myodyn curves is not yet supported by this version of myodyn",
-        )),
+        Command::Curves {
+            family,
+            points,
+            output,
+        } => myodyn::curves::write_curves(&family, points, &output),
         Command::Report { run_dir } => Err(Error::in_file(
             &run_dir,
             "myodyn report is not yet supported by this version of myodyn",

@@ -290,3 +290,67 @@ fn emg_command_with_mvc_and_qa() {
         &[],
     );
 }
+
+#[test]
+fn curves_command_writes_the_reference_curves() {
+    let dir = scratch("curves");
+    let out = dir.join("degroote.csv");
+    let (ok, _, err) = myodyn(&[
+        "curves",
+        "--family",
+        "degroote2016",
+        "--points",
+        "5",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let text = std::fs::read_to_string(&out).unwrap();
+    let rows: Vec<(String, f64, f64)> = text
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            (
+                f[0].to_string(),
+                f[1].parse().unwrap(),
+                f[2].parse().unwrap(),
+            )
+        })
+        .collect();
+    assert_eq!(rows.len(), 20);
+    let value = |curve: &str, x: f64| {
+        rows.iter()
+            .find(|r| r.0 == curve && (r.1 - x).abs() < 1e-9)
+            .map(|r| r.2)
+            .unwrap()
+    };
+    // REFERENCES §3, checked against OpenSim 4.6.
+    assert!((value("active_force_length", 0.75) - 0.7781125487).abs() < 1e-9);
+    assert!((value("force_velocity", 0.5) - 1.5884234012).abs() < 1e-9);
+    assert!((value("force_velocity", -0.5) - 0.2340363935).abs() < 1e-9);
+    let vilimek = dir.join("vilimek.csv");
+    let (ok, _, _) = myodyn(&[
+        "curves",
+        "--family",
+        "vilimek",
+        "-o",
+        vilimek.to_str().unwrap(),
+    ]);
+    assert!(ok);
+    let text = std::fs::read_to_string(&vilimek).unwrap();
+    assert!(
+        !text.contains("tendon_force_length"),
+        "vilimek has no tendon curve"
+    );
+    fails_with(
+        &[
+            "curves",
+            "--family",
+            "hill",
+            "-o",
+            vilimek.to_str().unwrap(),
+        ],
+        &["unknown muscle family 'hill'"],
+    );
+}

@@ -1,1 +1,65 @@
-fn main() {}
+//! Evaluations per second of one muscle-tendon unit (arm26's BIClong with its Thelen
+//! parameters) over a sweep of lengths and activations, rigid and elastic tendon, force only
+//! and the full state (with stiffness, three evaluations).
+
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use myodyn_muscle::{Curves, MuscleParameters, MuscleTendonUnit, Pennation, Tendon, ThelenCurves};
+
+fn unit(tendon: Tendon) -> MuscleTendonUnit {
+    let mut p = MuscleParameters::new(
+        "BIClong",
+        Curves::Thelen2003(ThelenCurves {
+            fmax_tendon_strain: 0.033,
+            kshape_active: 0.5,
+            kshape_passive: 4.0,
+            af: 0.3,
+            flen: 1.8,
+            ..ThelenCurves::default()
+        }),
+    );
+    p.max_isometric_force = 624.3;
+    p.optimal_fiber_length = 0.1157;
+    p.tendon_slack_length = 0.2723;
+    p.pennation_angle_at_optimal = 0.1;
+    p.pennation = Pennation::ConstantThickness;
+    p.tendon = tendon;
+    MuscleTendonUnit::new(p).unwrap()
+}
+
+fn bench(c: &mut Criterion) {
+    let inputs: Vec<(f64, f64, f64)> = (0..1000)
+        .map(|i| {
+            let x = i as f64 / 1000.0;
+            (
+                0.05 + 0.9 * x,
+                0.33 + 0.12 * (7.0 * x).sin().abs(),
+                0.2 * (3.0 * x).cos(),
+            )
+        })
+        .collect();
+    let mut group = c.benchmark_group("muscle_evaluations");
+    group.throughput(Throughput::Elements(inputs.len() as u64));
+    for (name, tendon) in [("rigid", Tendon::Rigid), ("elastic", Tendon::Elastic)] {
+        let u = unit(tendon);
+        group.bench_function(format!("{name}_tendon_force"), |b| {
+            b.iter(|| {
+                inputs
+                    .iter()
+                    .map(|&(a, l, v)| u.tendon_force(a, l, v))
+                    .sum::<f64>()
+            })
+        });
+        group.bench_function(format!("{name}_full_state"), |b| {
+            b.iter(|| {
+                inputs
+                    .iter()
+                    .map(|&(a, l, v)| u.evaluate(a, l, v).stiffness)
+                    .sum::<f64>()
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
