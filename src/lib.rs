@@ -6,5 +6,6 @@
 //! `myodyn-activation`, `myodyn-muscle`, `myodyn-model`, `myodyn-optim`, `myodyn-report`.
 
 pub mod curves;
+pub mod driven;
 pub mod emg_stage;
 pub mod pipeline;

@@ -58,6 +58,23 @@ enum Command {
         #[arg(short, long)]
         output: PathBuf,
     },
+    /// Import muscle parameters from an OpenSim model into a myodyn subject file.
+    /// Thelen2003Muscle and DeGrooteFregly2016Muscle map to the families with the same curves;
+    /// Millard2012EquilibriumMuscle maps to degroote2016 (approximate, noted in the file).
+    ImportOsim {
+        /// The OpenSim model (.osim).
+        model: PathBuf,
+        /// Only these muscles, comma-separated (default: every supported muscle).
+        #[arg(long, value_delimiter = ',')]
+        muscles: Vec<String>,
+        /// CSV with columns emg_channel,muscle: which EMG channels drive which muscles
+        /// (default: each muscle by a channel of its own name).
+        #[arg(long)]
+        emg_map: Option<PathBuf>,
+        /// The subject file to write (.toml).
+        #[arg(short, long)]
+        output: PathBuf,
+    },
     /// Rebuild the report of a run folder (not yet supported in this version).
     Report {
         /// A run folder written by `myodyn run`.
@@ -139,6 +156,12 @@ fn main() -> ExitCode {
             ))
         }),
         Command::Emg(args) => emg_command(args),
+        Command::ImportOsim {
+            model,
+            muscles,
+            emg_map,
+            output,
+        } => import_osim(&model, muscles, emg_map.as_deref(), &output),
         Command::Curves {
             family,
             points,
@@ -265,4 +288,59 @@ fn emg_command(args: EmgArgs) -> Result<String, Error> {
         envelopes.n_rows()
     ));
     Ok(out)
+}
+
+fn import_osim(
+    model: &std::path::Path,
+    muscles: Vec<String>,
+    emg_map: Option<&std::path::Path>,
+    output: &std::path::Path,
+) -> Result<String, Error> {
+    let text = std::fs::read_to_string(model).map_err(|e| Error::io(model, &e))?;
+    let mut channel_map = Vec::new();
+    if let Some(map) = emg_map {
+        let table = std::fs::read_to_string(map).map_err(|e| Error::io(map, &e))?;
+        let mut lines = table.lines().filter(|l| !l.trim().is_empty());
+        let header: Vec<&str> = lines
+            .next()
+            .unwrap_or("")
+            .split(',')
+            .map(str::trim)
+            .collect();
+        let (Some(c), Some(m)) = (
+            header.iter().position(|h| *h == "emg_channel"),
+            header.iter().position(|h| *h == "muscle"),
+        ) else {
+            return Err(Error::in_file(
+                map,
+                "expected a header with columns emg_channel and muscle",
+            ));
+        };
+        for (i, line) in lines.enumerate() {
+            let cells: Vec<&str> = line.split(',').map(str::trim).collect();
+            match (cells.get(c), cells.get(m)) {
+                (Some(channel), Some(muscle)) if !channel.is_empty() && !muscle.is_empty() => {
+                    channel_map.push((channel.to_string(), muscle.to_string()))
+                }
+                _ => {
+                    return Err(Error::at(
+                        map,
+                        format!("line {}", i + 2),
+                        "expected an emg_channel and a muscle",
+                    ))
+                }
+            }
+        }
+    }
+    let options = myodyn_model::osim::ImportOptions {
+        muscles,
+        channel_map,
+    };
+    let subject = myodyn_model::osim::import_subject(&text, &model.display().to_string(), &options)
+        .map_err(|e| Error::new(e.to_string()))?;
+    // The written file must read back as a valid subject.
+    myodyn_model::Subject::parse(&subject, &output.display().to_string())
+        .map_err(|e| Error::new(e.to_string()))?;
+    myodyn_io::write_atomic(output, subject.as_bytes())?;
+    Ok(format!("wrote {}\n", output.display()))
 }

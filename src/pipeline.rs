@@ -15,8 +15,11 @@ pub struct TrialEmg {
     pub trial: String,
     pub file: PathBuf,
     pub sampling_rate: f64,
-    /// Normalised envelopes (or envelopes in the input's units with normalisation = none).
+    /// Normalised envelopes (or envelopes in the input's units with normalisation = none), over
+    /// the whole file: activation dynamics need what precedes the window.
     pub envelopes: Table,
+    /// The trial's analysis window (s).
+    pub window: (f64, f64),
     /// Per channel: the divisor used (MVC or session peak), if any.
     pub peaks: Option<Vec<f64>>,
     pub exceedances: Vec<Exceedance>,
@@ -55,8 +58,18 @@ pub fn trial_window(trial: &TrialSection, table: &Table, what: &str) -> Result<(
     Ok((start, stop))
 }
 
-/// Condition the EMG of every trial of a configuration and normalise it.
-pub fn condition_session(config: &Config) -> Result<Vec<TrialEmg>> {
+/// A table linearly resampled onto a uniform clock at `rate_hz` over its own time span (for
+/// EMG-like inputs logged at irregular times, such as OpenSim CMC controls).
+pub fn resample_uniform(table: &Table, rate_hz: f64) -> Result<Table> {
+    let (t0, t1) = (table.time()[0], table.time()[table.n_rows() - 1]);
+    let n = ((t1 - t0) * rate_hz).floor() as usize + 1;
+    let times: Vec<f64> = (0..n).map(|i| t0 + i as f64 / rate_hz).collect();
+    table.interpolate_onto(&times)
+}
+
+/// Condition the EMG of every trial of a configuration and normalise it. `channels` overrides
+/// `[emg] channels` (the EMG-driven mode processes the channels the subject uses).
+pub fn condition_session(config: &Config, channels: Option<&[String]>) -> Result<Vec<TrialEmg>> {
     let settings: ChainSettings = emg_stage::chain_settings(&config.emg);
     let input = config.emg.input;
     struct Processed {
@@ -68,13 +81,20 @@ pub fn condition_session(config: &Config) -> Result<Vec<TrialEmg>> {
     }
     let mut processed = Vec::with_capacity(config.trials.len());
     for trial in &config.trials {
-        let raw = read_table(&trial.emg, &read_options(trial, config.emg.allow_gaps))?;
-        let channels = emg_stage::channels_of(&raw, &config.emg.channels)?;
+        let read = |path: &Path| -> Result<Table> {
+            let table = read_table(path, &read_options(trial, config.emg.allow_gaps))?;
+            match config.emg.resample_hz {
+                Some(rate) => resample_uniform(&table, rate),
+                None => Ok(table),
+            }
+        };
+        let raw = read(&trial.emg)?;
+        let channels = emg_stage::channels_of(&raw, channels.unwrap_or(&config.emg.channels))?;
         let (envelopes, rate) = emg_stage::condition(&raw, &channels, &settings, input)?;
         let mvc = trial
             .mvc
             .iter()
-            .map(|p| read_table(p, &read_options(trial, config.emg.allow_gaps)))
+            .map(|p| read(p))
             .collect::<Result<Vec<_>>>()?;
         processed.push(Processed {
             raw,
@@ -133,8 +153,7 @@ pub fn condition_session(config: &Config) -> Result<Vec<TrialEmg>> {
             Some(peaks) => emg_stage::normalise_table(&mut envelopes, peaks)?,
             None => Vec::new(),
         };
-        let (start, stop) = trial_window(trial, &envelopes, "EMG")?;
-        let envelopes = envelopes.slice_time(start, stop)?;
+        let window = trial_window(trial, &envelopes, "EMG")?;
         let quality = match input {
             EmgInput::Raw => Some(emg_stage::quality_of(&p.raw, &p.channels)?),
             EmgInput::Envelope => None,
@@ -144,6 +163,7 @@ pub fn condition_session(config: &Config) -> Result<Vec<TrialEmg>> {
             file: trial.emg.clone(),
             sampling_rate: p.rate,
             envelopes,
+            window,
             peaks,
             exceedances,
             quality,
@@ -165,7 +185,7 @@ pub fn write_output(dir: &Path, stem: &str, table: &Table, format: TableFormat) 
 
 fn not_yet(mode: Mode) -> Error {
     Error::new(format!(
-        "execution mode '{}' is not yet supported by this version of myodyn; supported: 'emg' (EMG conditioning)",
+        "execution mode '{}' is not yet supported by this version of myodyn; supported: 'emg' (EMG conditioning) and 'emg_driven'",
         mode.name()
     ))
 }
@@ -174,6 +194,7 @@ fn not_yet(mode: Mode) -> Error {
 pub fn run(config: &Config) -> Result<String> {
     match config.run.mode {
         Mode::Emg => run_emg(config),
+        Mode::EmgDriven => crate::driven::run(config),
         other => Err(not_yet(other).with_path(&config.source)),
     }
 }
@@ -194,7 +215,10 @@ fn quality_json(quality: &ChannelQuality) -> serde_json::Value {
 }
 
 fn run_emg(config: &Config) -> Result<String> {
-    let session = condition_session(config)?;
+    let mut session = condition_session(config, None)?;
+    for t in &mut session {
+        t.envelopes = t.envelopes.slice_time(t.window.0, t.window.1)?;
+    }
     // Everything is computed before anything is written: a failing run leaves old outputs.
     let mut summary = format!("myodyn run '{}' (mode emg)\n", config.run_name());
     let mut trials_json = Vec::new();
@@ -301,7 +325,10 @@ pub fn check(config: &Config) -> Result<String> {
         config.trials.len()
     );
     for trial in &config.trials {
-        let raw = read_table(&trial.emg, &read_options(trial, config.emg.allow_gaps))?;
+        let mut raw = read_table(&trial.emg, &read_options(trial, config.emg.allow_gaps))?;
+        if let Some(rate) = config.emg.resample_hz {
+            raw = resample_uniform(&raw, rate)?;
+        }
         let channels = emg_stage::channels_of(&raw, &config.emg.channels)?;
         let rate = raw.select(&channels)?.uniform_rate(RATE_TOLERANCE)?;
         if config.emg.input == EmgInput::Raw {
@@ -401,8 +428,11 @@ pub fn check(config: &Config) -> Result<String> {
             ));
         }
     }
-    if config.run.mode != Mode::Emg {
+    if !matches!(config.run.mode, Mode::Emg | Mode::EmgDriven) {
         return Err(not_yet(config.run.mode).with_path(&config.source));
+    }
+    if config.run.mode == Mode::EmgDriven {
+        summary.push_str(&crate::driven::check_subject(config)?);
     }
     summary.push_str("configuration and data are consistent\n");
     Ok(summary)

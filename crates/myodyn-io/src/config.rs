@@ -153,6 +153,9 @@ pub struct EmgSection {
     /// Accept empty or NaN cells in EMG files (they are then an error only if used).
     #[serde(default)]
     pub allow_gaps: bool,
+    /// Resample EMG files linearly onto a uniform clock at this rate (Hz) before processing,
+    /// for inputs logged at irregular times.
+    pub resample_hz: Option<f64>,
 }
 
 fn default_band() -> Vec<f64> {
@@ -191,6 +194,7 @@ impl Default for EmgSection {
             lowpass_order: default_order(),
             normalisation: Normalisation::default(),
             allow_gaps: false,
+            resample_hz: None,
         }
     }
 }
@@ -232,6 +236,8 @@ pub struct TrialSection {
     /// Degree of freedom → moment-arm file (m), one column per muscle.
     #[serde(default)]
     pub moment_arms: BTreeMap<String, PathBuf>,
+    /// Joint angles (OpenSim IK `.mot`) for muscles with polynomial paths in the subject file.
+    pub kinematics: Option<PathBuf>,
     /// Start and stop of the analysed window (s); default: the whole overlap of the files.
     pub start_s: Option<f64>,
     pub stop_s: Option<f64>,
@@ -316,6 +322,9 @@ impl Config {
                 join(p);
             }
             trial.moment_arms.values_mut().for_each(join);
+            if let Some(p) = &mut trial.kinematics {
+                join(p);
+            }
         }
     }
 
@@ -368,6 +377,14 @@ impl Config {
                 "emg.rms_window_s",
                 format!("rms_window_s = {} must be positive", emg.rms_window_s),
             ));
+        }
+        if let Some(rate) = emg.resample_hz {
+            if !(rate.is_finite() && rate > 0.0) {
+                return Err(err(
+                    "emg.resample_hz",
+                    format!("resample_hz = {rate} must be a positive rate in Hz"),
+                ));
+            }
         }
         if emg.lowpass_hz <= 0.0 {
             return Err(err(

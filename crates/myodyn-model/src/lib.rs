@@ -1,1 +1,48 @@
-//! myodyn-model
+//! # myodyn-model — the subject
+//!
+//! Stage of the myodyn flow that knows a subject: its degrees of freedom, its muscles (each a
+//! [`myodyn_muscle::MuscleTendonUnit`] with its [`myodyn_activation::Activation`]), the
+//! excitation map from EMG channels to muscles, the per-trial geometry (muscle-tendon lengths,
+//! velocities and moment arms) and the joint moments M_j = Σ_i r_ij · F_i. Subjects are read
+//! from a TOML subject file ([`subject`]) or imported from an OpenSim model ([`osim`]).
+
+pub mod geometry;
+pub mod osim;
+pub mod subject;
+
+pub use geometry::{gradient, Geometry, PolynomialPath};
+pub use subject::{Subject, SubjectMuscle};
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ModelError {
+    /// A problem in a subject file or model, with where it is ("muscle 'BIClong'", "key ...").
+    #[error("{place}: {message}")]
+    Invalid { place: String, message: String },
+}
+
+pub(crate) fn invalid(place: impl Into<String>, message: impl Into<String>) -> ModelError {
+    ModelError::Invalid {
+        place: place.into(),
+        message: message.into(),
+    }
+}
+
+/// Joint moments (N·m): M_j(t) = Σ_i r_ij(t) · F_i(t), for every degree of freedom j and frame t.
+/// `moment_arms[j][i][t]` and `forces[i][t]`.
+pub fn joint_moments(moment_arms: &[Vec<Vec<f64>>], forces: &[Vec<f64>]) -> Vec<Vec<f64>> {
+    moment_arms
+        .iter()
+        .map(|per_muscle| {
+            let frames = forces.first().map(Vec::len).unwrap_or(0);
+            (0..frames)
+                .map(|t| {
+                    per_muscle
+                        .iter()
+                        .zip(forces)
+                        .map(|(r, f)| r[t] * f[t])
+                        .sum()
+                })
+                .collect()
+        })
+        .collect()
+}

@@ -1,0 +1,543 @@
+//! The subject file (TOML): degrees of freedom, muscles with their parameters, activation
+//! models and EMG channels. A `[defaults]` table gives values every muscle takes unless it sets
+//! its own; every table rejects unknown keys. Documented in docs/subject.md.
+
+use crate::geometry::PolynomialPath;
+use crate::{invalid, ModelError};
+use myodyn_activation::{Activation, Dynamics, Shape};
+use myodyn_muscle::{
+    max_isometric_force_from_pcsa, Curves, MuscleParameters, MuscleTendonUnit, Pennation, Tendon,
+    DEFAULT_SPECIFIC_TENSION_N_PER_CM2,
+};
+use serde::Deserialize;
+
+#[derive(Debug, Clone, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct SubjectFile {
+    pub name: Option<String>,
+    /// Degrees of freedom (coordinate names) the subject's moments are computed about.
+    pub dofs: Vec<String>,
+    #[serde(default)]
+    pub defaults: MuscleSpec,
+    #[serde(default, rename = "muscle")]
+    pub muscles: Vec<MuscleSpec>,
+}
+
+/// One muscle's entries (or the defaults). Every key is optional here; what a muscle needs
+/// and neither it nor `[defaults]` gives is an error naming the muscle and the key.
+#[derive(Debug, Clone, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct MuscleSpec {
+    pub name: Option<String>,
+    pub max_isometric_force: Option<f64>,
+    pub pcsa_cm2: Option<f64>,
+    pub specific_tension_n_per_cm2: Option<f64>,
+    pub optimal_fiber_length: Option<f64>,
+    pub tendon_slack_length: Option<f64>,
+    pub pennation_angle_at_optimal: Option<f64>,
+    pub max_contraction_velocity: Option<f64>,
+    pub maximum_pennation_angle: Option<f64>,
+    pub strength_gain: Option<f64>,
+    pub fiber_damping: Option<f64>,
+    /// vilimek | thelen2003 | degroote2016
+    pub family: Option<String>,
+    /// constant_thickness | constant_angle | none
+    pub pennation: Option<String>,
+    /// rigid | elastic
+    pub tendon: Option<String>,
+    pub curve: Option<CurveSpec>,
+    pub activation: Option<ActivationSpec>,
+    /// EMG channels whose weighted mean is this muscle's excitation; `[]` for a muscle
+    /// declared without EMG.
+    pub channels: Option<Vec<String>>,
+    /// Weights of `channels` (default: equal).
+    pub weights: Option<Vec<f64>>,
+    pub path: Option<PathSpec>,
+    /// Free text (e.g. how an import mapped the muscle).
+    pub note: Option<String>,
+}
+
+/// Curve parameter overrides; each belongs to one family.
+#[derive(Debug, Clone, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct CurveSpec {
+    // vilimek
+    pub active_half_width: Option<f64>,
+    pub hill_curvature: Option<f64>,
+    pub eccentric_plateau: Option<f64>,
+    pub eccentric_curvature: Option<f64>,
+    // thelen2003 (OpenSim property names)
+    #[serde(rename = "FmaxTendonStrain")]
+    pub fmax_tendon_strain: Option<f64>,
+    #[serde(rename = "FmaxMuscleStrain")]
+    pub fmax_muscle_strain: Option<f64>,
+    #[serde(rename = "KshapeActive")]
+    pub kshape_active: Option<f64>,
+    #[serde(rename = "KshapePassive")]
+    pub kshape_passive: Option<f64>,
+    #[serde(rename = "Af")]
+    pub af: Option<f64>,
+    #[serde(rename = "Flen")]
+    pub flen: Option<f64>,
+    pub fv_linear_extrap_threshold: Option<f64>,
+    // degroote2016
+    pub passive_fiber_strain_at_one_norm_force: Option<f64>,
+    pub passive_shape: Option<f64>,
+    pub tendon_strain_at_one_norm_force: Option<f64>,
+}
+
+#[derive(Debug, Clone, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub struct ActivationSpec {
+    /// none | vilimek | first_order | degroote2016 | recursive
+    pub model: Option<String>,
+    pub activation_time_constant_s: Option<f64>,
+    pub deactivation_time_constant_s: Option<f64>,
+    pub minimum_activation: Option<f64>,
+    pub rise_time_constant_s: Option<f64>,
+    pub fall_time_constant_s: Option<f64>,
+    pub smoothing: Option<f64>,
+    pub c1: Option<f64>,
+    pub c2: Option<f64>,
+    pub reference_rate_hz: Option<f64>,
+    pub delay_s: Option<f64>,
+    /// linear | exponential | piecewise
+    pub shape: Option<String>,
+    pub shape_factor: Option<f64>,
+    pub max_step_s: Option<f64>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PathSpec {
+    /// Joint angles (rad) the polynomial is in, as named in the kinematics file.
+    pub coordinates: Vec<String>,
+    /// Each term: [coefficient, exponent of each coordinate...].
+    pub terms: Vec<Vec<f64>>,
+}
+
+/// One muscle of a subject, ready to evaluate.
+#[derive(Debug, Clone)]
+pub struct SubjectMuscle {
+    pub unit: MuscleTendonUnit,
+    pub activation: Activation,
+    pub channels: Vec<String>,
+    /// Normalised to sum to one.
+    pub weights: Vec<f64>,
+    pub path: Option<PolynomialPath>,
+}
+
+impl SubjectMuscle {
+    pub fn name(&self) -> &str {
+        &self.unit.parameters.name
+    }
+}
+
+#[derive(Debug, Clone)]
+pub struct Subject {
+    pub name: String,
+    pub dofs: Vec<String>,
+    pub muscles: Vec<SubjectMuscle>,
+}
+
+macro_rules! pick {
+    ($m:expr, $d:expr, $field:ident) => {
+        $m.$field.clone().or_else(|| $d.$field.clone())
+    };
+}
+
+impl Subject {
+    /// Parse a subject file's text; `source` names it in errors.
+    pub fn parse(text: &str, source: &str) -> Result<Subject, ModelError> {
+        let file: SubjectFile = toml::from_str(text).map_err(|e| {
+            let line = e
+                .span()
+                .map(|s| {
+                    format!(
+                        ", line {}",
+                        text[..s.start.min(text.len())].matches('\n').count() + 1
+                    )
+                })
+                .unwrap_or_default();
+            invalid(format!("{source}{line}"), e.message().trim().to_string())
+        })?;
+        Subject::from_file(file, source)
+    }
+
+    pub fn from_file(file: SubjectFile, source: &str) -> Result<Subject, ModelError> {
+        if file.dofs.is_empty() {
+            return Err(invalid(
+                source,
+                "dofs is empty: list the degrees of freedom, e.g. dofs = [\"r_elbow_flex\"]",
+            ));
+        }
+        if file.muscles.is_empty() {
+            return Err(invalid(source, "no [[muscle]] tables"));
+        }
+        let mut muscles = Vec::with_capacity(file.muscles.len());
+        for (i, spec) in file.muscles.iter().enumerate() {
+            let name = spec
+                .name
+                .clone()
+                .ok_or_else(|| invalid(format!("{source}: muscle {}", i + 1), "has no name"))?;
+            if muscles.iter().any(|m: &SubjectMuscle| m.name() == name) {
+                return Err(invalid(
+                    format!("{source}: muscle '{name}'"),
+                    "is defined twice",
+                ));
+            }
+            muscles.push(build_muscle(&name, spec, &file.defaults, source)?);
+        }
+        Ok(Subject {
+            name: file.name.unwrap_or_else(|| "subject".into()),
+            dofs: file.dofs,
+            muscles,
+        })
+    }
+
+    pub fn muscle_names(&self) -> Vec<String> {
+        self.muscles.iter().map(|m| m.name().to_string()).collect()
+    }
+
+    /// Every EMG channel any muscle uses, in first-use order.
+    pub fn channels(&self) -> Vec<String> {
+        let mut out: Vec<String> = Vec::new();
+        for m in &self.muscles {
+            for c in &m.channels {
+                if !out.contains(c) {
+                    out.push(c.clone());
+                }
+            }
+        }
+        out
+    }
+}
+
+fn build_muscle(
+    name: &str,
+    m: &MuscleSpec,
+    d: &MuscleSpec,
+    source: &str,
+) -> Result<SubjectMuscle, ModelError> {
+    let place = format!("{source}: muscle '{name}'");
+    let missing = |key: &str| {
+        invalid(
+            &place,
+            format!("no {key} (set it in the muscle or in [defaults])"),
+        )
+    };
+    let family = pick!(m, d, family).unwrap_or_else(|| "thelen2003".into());
+    let mut curves = Curves::by_name(&family).ok_or_else(|| {
+        invalid(
+            &place,
+            format!("family '{family}': expected vilimek, thelen2003 or degroote2016"),
+        )
+    })?;
+    let merged_curve = merge_curve(d.curve.as_ref(), m.curve.as_ref());
+    apply_curve_overrides(&mut curves, &merged_curve, &place)?;
+    let mut p = MuscleParameters::new(name, curves);
+    p.max_isometric_force = match (pick!(m, d, max_isometric_force), m.pcsa_cm2) {
+        (_, Some(pcsa)) => max_isometric_force_from_pcsa(
+            pcsa,
+            pick!(m, d, specific_tension_n_per_cm2).unwrap_or(DEFAULT_SPECIFIC_TENSION_N_PER_CM2),
+        ),
+        (Some(f), None) => f,
+        (None, None) => return Err(missing("max_isometric_force or pcsa_cm2")),
+    };
+    p.optimal_fiber_length =
+        pick!(m, d, optimal_fiber_length).ok_or_else(|| missing("optimal_fiber_length"))?;
+    p.tendon_slack_length =
+        pick!(m, d, tendon_slack_length).ok_or_else(|| missing("tendon_slack_length"))?;
+    p.pennation_angle_at_optimal = pick!(m, d, pennation_angle_at_optimal).unwrap_or(0.0);
+    if let Some(v) = pick!(m, d, max_contraction_velocity) {
+        p.max_contraction_velocity = v;
+    }
+    if let Some(v) = pick!(m, d, maximum_pennation_angle) {
+        p.maximum_pennation_angle = v;
+    }
+    p.strength_gain = pick!(m, d, strength_gain).unwrap_or(1.0);
+    p.fiber_damping = pick!(m, d, fiber_damping).unwrap_or(0.0);
+    p.pennation = match pick!(m, d, pennation)
+        .as_deref()
+        .unwrap_or("constant_thickness")
+    {
+        "constant_thickness" => Pennation::ConstantThickness,
+        "constant_angle" => Pennation::ConstantAngle,
+        "none" => Pennation::None,
+        other => {
+            return Err(invalid(
+                &place,
+                format!("pennation '{other}': expected constant_thickness, constant_angle or none"),
+            ))
+        }
+    };
+    p.tendon = match pick!(m, d, tendon).as_deref().unwrap_or("rigid") {
+        "rigid" => Tendon::Rigid,
+        "elastic" => Tendon::Elastic,
+        other => {
+            return Err(invalid(
+                &place,
+                format!("tendon '{other}': expected rigid or elastic"),
+            ))
+        }
+    };
+    let unit = MuscleTendonUnit::new(p).map_err(|e| invalid(source, e.to_string()))?;
+    let activation_spec = merge_activation(d.activation.as_ref(), m.activation.as_ref());
+    let activation = build_activation(&activation_spec, &place)?;
+    let channels = m.channels.clone().ok_or_else(|| {
+        invalid(&place, "no channels key: list the EMG channels that drive it, or write channels = [] for a muscle without EMG")
+    })?;
+    let weights = match &m.weights {
+        None => vec![1.0; channels.len()],
+        Some(w) if w.len() == channels.len() && w.iter().all(|x| *x >= 0.0) && w.iter().sum::<f64>() > 0.0 => w.clone(),
+        Some(w) => {
+            return Err(invalid(
+                &place,
+                format!("weights {w:?}: expected one non-negative weight per channel ({} channels), not all zero", channels.len()),
+            ))
+        }
+    };
+    let total: f64 = weights.iter().sum();
+    let weights = weights
+        .iter()
+        .map(|w| if total > 0.0 { w / total } else { 0.0 })
+        .collect();
+    let path = match &m.path {
+        None => None,
+        Some(spec) => {
+            let mut terms = Vec::with_capacity(spec.terms.len());
+            for t in &spec.terms {
+                let (c, exponents) = t
+                    .split_first()
+                    .ok_or_else(|| invalid(&place, "empty path term"))?;
+                let exponents = exponents
+                    .iter()
+                    .map(|e| {
+                        if *e >= 0.0 && e.fract() == 0.0 {
+                            Ok(*e as u32)
+                        } else {
+                            Err(invalid(
+                                &place,
+                                format!("path exponent {e} is not a whole number ≥ 0"),
+                            ))
+                        }
+                    })
+                    .collect::<Result<Vec<_>, _>>()?;
+                terms.push((*c, exponents));
+            }
+            Some(PolynomialPath::new(
+                spec.coordinates.clone(),
+                terms,
+                &place,
+            )?)
+        }
+    };
+    Ok(SubjectMuscle {
+        unit,
+        activation,
+        channels,
+        weights,
+        path,
+    })
+}
+
+fn merge_curve(d: Option<&CurveSpec>, m: Option<&CurveSpec>) -> CurveSpec {
+    let d = d.cloned().unwrap_or_default();
+    let m = m.cloned().unwrap_or_default();
+    CurveSpec {
+        active_half_width: m.active_half_width.or(d.active_half_width),
+        hill_curvature: m.hill_curvature.or(d.hill_curvature),
+        eccentric_plateau: m.eccentric_plateau.or(d.eccentric_plateau),
+        eccentric_curvature: m.eccentric_curvature.or(d.eccentric_curvature),
+        fmax_tendon_strain: m.fmax_tendon_strain.or(d.fmax_tendon_strain),
+        fmax_muscle_strain: m.fmax_muscle_strain.or(d.fmax_muscle_strain),
+        kshape_active: m.kshape_active.or(d.kshape_active),
+        kshape_passive: m.kshape_passive.or(d.kshape_passive),
+        af: m.af.or(d.af),
+        flen: m.flen.or(d.flen),
+        fv_linear_extrap_threshold: m
+            .fv_linear_extrap_threshold
+            .or(d.fv_linear_extrap_threshold),
+        passive_fiber_strain_at_one_norm_force: m
+            .passive_fiber_strain_at_one_norm_force
+            .or(d.passive_fiber_strain_at_one_norm_force),
+        passive_shape: m.passive_shape.or(d.passive_shape),
+        tendon_strain_at_one_norm_force: m
+            .tendon_strain_at_one_norm_force
+            .or(d.tendon_strain_at_one_norm_force),
+    }
+}
+
+fn apply_curve_overrides(
+    curves: &mut Curves,
+    s: &CurveSpec,
+    place: &str,
+) -> Result<(), ModelError> {
+    let family = curves.family_name();
+    let foreign = |keys: &[(&str, Option<f64>)]| -> Result<(), ModelError> {
+        match keys.iter().find(|(_, v)| v.is_some()) {
+            Some((k, _)) => Err(invalid(
+                place,
+                format!("curve key {k} does not belong to the {family} family"),
+            )),
+            None => Ok(()),
+        }
+    };
+    let vilimek_keys = [
+        ("active_half_width", s.active_half_width),
+        ("hill_curvature", s.hill_curvature),
+        ("eccentric_plateau", s.eccentric_plateau),
+        ("eccentric_curvature", s.eccentric_curvature),
+    ];
+    let thelen_keys = [
+        ("FmaxTendonStrain", s.fmax_tendon_strain),
+        ("FmaxMuscleStrain", s.fmax_muscle_strain),
+        ("KshapeActive", s.kshape_active),
+        ("KshapePassive", s.kshape_passive),
+        ("Af", s.af),
+        ("Flen", s.flen),
+        ("fv_linear_extrap_threshold", s.fv_linear_extrap_threshold),
+    ];
+    let degroote_keys = [
+        (
+            "passive_fiber_strain_at_one_norm_force",
+            s.passive_fiber_strain_at_one_norm_force,
+        ),
+        ("passive_shape", s.passive_shape),
+        (
+            "tendon_strain_at_one_norm_force",
+            s.tendon_strain_at_one_norm_force,
+        ),
+    ];
+    match curves {
+        Curves::Vilimek(c) => {
+            foreign(&thelen_keys)?;
+            foreign(&degroote_keys)?;
+            c.active_half_width = s.active_half_width.unwrap_or(c.active_half_width);
+            c.hill_curvature = s.hill_curvature.unwrap_or(c.hill_curvature);
+            c.eccentric_plateau = s.eccentric_plateau.unwrap_or(c.eccentric_plateau);
+            c.eccentric_curvature = s.eccentric_curvature.unwrap_or(c.eccentric_curvature);
+        }
+        Curves::Thelen2003(c) => {
+            foreign(&vilimek_keys)?;
+            foreign(&degroote_keys)?;
+            c.fmax_tendon_strain = s.fmax_tendon_strain.unwrap_or(c.fmax_tendon_strain);
+            c.fmax_muscle_strain = s.fmax_muscle_strain.unwrap_or(c.fmax_muscle_strain);
+            c.kshape_active = s.kshape_active.unwrap_or(c.kshape_active);
+            c.kshape_passive = s.kshape_passive.unwrap_or(c.kshape_passive);
+            c.af = s.af.unwrap_or(c.af);
+            c.flen = s.flen.unwrap_or(c.flen);
+            c.fv_linear_extrap_threshold = s
+                .fv_linear_extrap_threshold
+                .unwrap_or(c.fv_linear_extrap_threshold);
+        }
+        Curves::DeGroote2016(c) => {
+            foreign(&vilimek_keys)?;
+            foreign(&thelen_keys)?;
+            c.passive_fiber_strain_at_one_norm_force = s
+                .passive_fiber_strain_at_one_norm_force
+                .unwrap_or(c.passive_fiber_strain_at_one_norm_force);
+            c.passive_shape = s.passive_shape.unwrap_or(c.passive_shape);
+            c.tendon_strain_at_one_norm_force = s
+                .tendon_strain_at_one_norm_force
+                .unwrap_or(c.tendon_strain_at_one_norm_force);
+        }
+    }
+    let check_positive = |name: &str, v: Option<f64>| match v {
+        Some(x) if !(x.is_finite() && x > 0.0) => Err(invalid(
+            place,
+            format!("curve key {name} = {x} must be positive"),
+        )),
+        _ => Ok(()),
+    };
+    for (k, v) in vilimek_keys
+        .iter()
+        .chain(&thelen_keys)
+        .chain(&degroote_keys)
+    {
+        check_positive(k, *v)?;
+    }
+    Ok(())
+}
+
+fn merge_activation(d: Option<&ActivationSpec>, m: Option<&ActivationSpec>) -> ActivationSpec {
+    let d = d.cloned().unwrap_or_default();
+    let m = m.cloned().unwrap_or_default();
+    ActivationSpec {
+        model: m.model.or(d.model),
+        activation_time_constant_s: m
+            .activation_time_constant_s
+            .or(d.activation_time_constant_s),
+        deactivation_time_constant_s: m
+            .deactivation_time_constant_s
+            .or(d.deactivation_time_constant_s),
+        minimum_activation: m.minimum_activation.or(d.minimum_activation),
+        rise_time_constant_s: m.rise_time_constant_s.or(d.rise_time_constant_s),
+        fall_time_constant_s: m.fall_time_constant_s.or(d.fall_time_constant_s),
+        smoothing: m.smoothing.or(d.smoothing),
+        c1: m.c1.or(d.c1),
+        c2: m.c2.or(d.c2),
+        reference_rate_hz: m.reference_rate_hz.or(d.reference_rate_hz),
+        delay_s: m.delay_s.or(d.delay_s),
+        shape: m.shape.or(d.shape),
+        shape_factor: m.shape_factor.or(d.shape_factor),
+        max_step_s: m.max_step_s.or(d.max_step_s),
+    }
+}
+
+fn build_activation(s: &ActivationSpec, place: &str) -> Result<Activation, ModelError> {
+    let model = s.model.as_deref().unwrap_or("first_order");
+    let need = |key: &str, v: Option<f64>| {
+        v.ok_or_else(|| invalid(place, format!("activation model '{model}' needs {key}")))
+    };
+    let dynamics = match model {
+        "none" => Dynamics::None,
+        "vilimek" => Dynamics::Vilimek {
+            rise_time_constant_s: need("rise_time_constant_s", s.rise_time_constant_s)?,
+            fall_time_constant_s: need("fall_time_constant_s", s.fall_time_constant_s)?,
+        },
+        "first_order" => Dynamics::FirstOrder {
+            activation_time_constant_s: s.activation_time_constant_s.unwrap_or(0.015),
+            deactivation_time_constant_s: s.deactivation_time_constant_s.unwrap_or(0.050),
+            minimum_activation: s.minimum_activation.unwrap_or(0.01),
+        },
+        "degroote2016" => Dynamics::DeGroote2016 {
+            activation_time_constant_s: s.activation_time_constant_s.unwrap_or(0.015),
+            deactivation_time_constant_s: s.deactivation_time_constant_s.unwrap_or(0.060),
+            smoothing: s.smoothing.unwrap_or(10.0),
+        },
+        "recursive" => Dynamics::Recursive {
+            c1: need("c1", s.c1)?,
+            c2: need("c2", s.c2)?,
+            reference_rate_hz: need("reference_rate_hz", s.reference_rate_hz)?,
+        },
+        other => {
+            return Err(invalid(place, format!("activation model '{other}': expected none, vilimek, first_order, degroote2016 or recursive")))
+        }
+    };
+    let shape = match s.shape.as_deref().unwrap_or("linear") {
+        "linear" => Shape::Linear,
+        "exponential" => Shape::Exponential {
+            shape_factor: need("shape_factor", s.shape_factor)?,
+        },
+        "piecewise" => Shape::Piecewise {
+            shape_factor: need("shape_factor", s.shape_factor)?,
+        },
+        other => {
+            return Err(invalid(
+                place,
+                format!("activation shape '{other}': expected linear, exponential or piecewise"),
+            ))
+        }
+    };
+    let activation = Activation {
+        dynamics,
+        shape,
+        delay_s: s.delay_s.unwrap_or(0.0),
+        max_step_s: s.max_step_s.unwrap_or(Activation::default().max_step_s),
+    };
+    activation
+        .validate()
+        .map_err(|e| invalid(place, e.to_string()))?;
+    Ok(activation)
+}

@@ -1,0 +1,534 @@
+//! The EMG-driven mode: EMG → excitation → activation → muscle forces → joint moments,
+//! compared with inverse dynamics, per trial.
+
+use crate::emg_stage::RATE_TOLERANCE;
+use crate::pipeline::{condition_session, write_output};
+use myodyn_io::config::{Config, TrialSection};
+use myodyn_io::{read_table, write_atomic, Error, ReadOptions, Result, Table};
+use myodyn_model::{gradient, joint_moments, Subject, SubjectMuscle};
+use myodyn_muscle::MuscleState;
+use myodyn_report::{agreement, show, Agreement};
+use rayon::prelude::*;
+use std::path::Path;
+
+pub fn load_subject(config: &Config) -> Result<Subject> {
+    let section = config.subject.as_ref().ok_or_else(|| {
+        Error::in_file(
+            &config.source,
+            "mode 'emg_driven' needs a [subject] table with file = \"subject.toml\"",
+        )
+    })?;
+    let text = std::fs::read_to_string(&section.file).map_err(|e| Error::io(&section.file, &e))?;
+    Subject::parse(&text, &section.file.display().to_string())
+        .map_err(|e| Error::new(e.to_string()))
+}
+
+fn read(path: &Path) -> Result<Table> {
+    read_table(path, &ReadOptions::default())
+}
+
+/// The trial's window: the configured start and stop, or the overlap of every file, checked to
+/// lie inside every file.
+fn effective_window(trial: &TrialSection, tables: &[(&str, &Table)]) -> Result<(f64, f64)> {
+    let first = |t: &Table| t.time()[0];
+    let last = |t: &Table| t.time()[t.n_rows() - 1];
+    let start = trial.start_s.unwrap_or_else(|| {
+        tables
+            .iter()
+            .map(|(_, t)| first(t))
+            .fold(f64::NEG_INFINITY, f64::max)
+    });
+    let stop = trial.stop_s.unwrap_or_else(|| {
+        tables
+            .iter()
+            .map(|(_, t)| last(t))
+            .fold(f64::INFINITY, f64::min)
+    });
+    if start >= stop {
+        let ranges: Vec<String> = tables
+            .iter()
+            .map(|(what, t)| {
+                format!(
+                    "{what} {} covers [{}, {}] s",
+                    t.source.as_deref().unwrap_or(Path::new("?")).display(),
+                    first(t),
+                    last(t)
+                )
+            })
+            .collect();
+        return Err(Error::new(format!(
+            "trial '{}': the files' time ranges do not overlap: {}",
+            trial.name,
+            ranges.join("; ")
+        )));
+    }
+    for (what, table) in tables {
+        let step = (last(table) - first(table)) / (table.n_rows().max(2) - 1) as f64;
+        let slack = 1e-6 * step;
+        if start < first(table) - slack || stop > last(table) + slack {
+            return Err(Error::in_file(
+                table.source.as_deref().unwrap_or(Path::new("?")),
+                format!(
+                    "trial '{}': the {what} covers [{}, {}] s, shorter than the trial window [{start}, {stop}] s",
+                    trial.name,
+                    first(table),
+                    last(table)
+                ),
+            ));
+        }
+    }
+    Ok((start, stop))
+}
+
+/// Per-muscle columns of a geometry table in subject order, interpolated onto `times`.
+fn muscle_columns(table: &Table, subject: &Subject, times: &[f64]) -> Result<Vec<Vec<f64>>> {
+    let names = subject.muscle_names();
+    let selected = table.select(&names)?;
+    Ok(selected.interpolate_onto(times)?.columns().to_vec())
+}
+
+struct Inputs {
+    times: Vec<f64>,
+    lengths: Vec<Vec<f64>>,
+    velocities: Vec<Vec<f64>>,
+    /// [dof][muscle][frame]
+    moment_arms: Vec<Vec<Vec<f64>>>,
+    /// Inverse-dynamics moment per dof on `times`.
+    inverse_dynamics: Vec<Vec<f64>>,
+    dofs: Vec<String>,
+}
+
+fn trial_inputs(
+    trial: &TrialSection,
+    subject: &Subject,
+    emg: &Table,
+    config: &Config,
+) -> Result<Inputs> {
+    let id_path = trial.inverse_dynamics.as_ref().ok_or_else(|| {
+        Error::in_file(
+            &config.source,
+            format!(
+                "trial '{}': mode 'emg_driven' needs inverse_dynamics and dofs",
+                trial.name
+            ),
+        )
+    })?;
+    if trial.dofs.is_empty() {
+        return Err(Error::in_file(
+            &config.source,
+            format!(
+                "trial '{}': no dofs = {{ dof = \"column\" }} to compare",
+                trial.name
+            ),
+        ));
+    }
+    let dofs: Vec<String> = trial.dofs.keys().cloned().collect();
+    for dof in &dofs {
+        if !subject.dofs.contains(dof) {
+            return Err(Error::in_file(
+                &config.source,
+                format!(
+                    "trial '{}': dof '{dof}' is not a degree of freedom of the subject ({})",
+                    trial.name,
+                    subject.dofs.join(", ")
+                ),
+            ));
+        }
+    }
+    let id = read(id_path)?;
+    for column in trial.dofs.values() {
+        id.index_of(column)?;
+    }
+    let lengths_path = trial.muscle_tendon_lengths.as_ref().ok_or_else(|| {
+        Error::in_file(
+            &config.source,
+            format!("trial '{}': no muscle_tendon_lengths file", trial.name),
+        )
+    })?;
+    let lengths = read(lengths_path)?;
+    let velocities = trial
+        .muscle_tendon_velocities
+        .as_ref()
+        .map(|p| read(p))
+        .transpose()?;
+    let mut arms = Vec::with_capacity(dofs.len());
+    for dof in &dofs {
+        let path = trial.moment_arms.get(dof).ok_or_else(|| {
+            Error::in_file(
+                &config.source,
+                format!(
+                    "trial '{}': no moment_arms file for dof '{dof}'",
+                    trial.name
+                ),
+            )
+        })?;
+        arms.push(read(path)?);
+    }
+    let mut ranges: Vec<(&str, &Table)> = vec![
+        ("EMG", emg),
+        ("inverse dynamics", &id),
+        ("muscle-tendon lengths", &lengths),
+    ];
+    if let Some(v) = &velocities {
+        ranges.push(("muscle-tendon velocities", v));
+    }
+    for a in &arms {
+        ranges.push(("moment arms", a));
+    }
+    let (start, stop) = effective_window(trial, &ranges)?;
+    let window = id.slice_time(start, stop)?;
+    let times = window.time().to_vec();
+    let inverse_dynamics = trial
+        .dofs
+        .values()
+        .map(|c| window.column(c).map(<[f64]>::to_vec))
+        .collect::<Result<Vec<_>>>()?;
+    let length_columns = muscle_columns(&lengths, subject, &times)?;
+    let velocity_columns = match &velocities {
+        Some(v) => muscle_columns(v, subject, &times)?,
+        None => {
+            // Lengthening speed as the derivative of the lengths on their own clock.
+            let names = subject.muscle_names();
+            let selected = lengths.select(&names)?;
+            let derivatives: Vec<Vec<f64>> = selected
+                .columns()
+                .iter()
+                .map(|c| gradient(selected.time(), c))
+                .collect();
+            let mut speed = Table::new(selected.time().to_vec(), names, derivatives)?;
+            speed.source = lengths.source.clone();
+            speed.interpolate_onto(&times)?.columns().to_vec()
+        }
+    };
+    let moment_arms = arms
+        .iter()
+        .map(|a| muscle_columns(a, subject, &times))
+        .collect::<Result<Vec<_>>>()?;
+    Ok(Inputs {
+        times,
+        lengths: length_columns,
+        velocities: velocity_columns,
+        moment_arms,
+        inverse_dynamics,
+        dofs,
+    })
+}
+
+/// Excitation of each muscle: the weighted mean of its channels, clamped to [0, 1] (the number
+/// of clamped samples is reported).
+fn excitations(subject: &Subject, emg: &Table) -> Result<(Vec<Vec<f64>>, Vec<usize>)> {
+    let mut out = Vec::with_capacity(subject.muscles.len());
+    let mut clamped = Vec::with_capacity(subject.muscles.len());
+    for m in &subject.muscles {
+        if m.channels.is_empty() {
+            return Err(Error::new(format!(
+                "muscle '{}' is declared without EMG (channels = []), but mode 'emg_driven' needs every muscle driven by EMG",
+                m.name()
+            )));
+        }
+        let mut e = vec![0.0; emg.n_rows()];
+        for (c, w) in m.channels.iter().zip(&m.weights) {
+            let column = emg.column(c).map_err(|err| Error {
+                message: format!("muscle '{}': {}", m.name(), err.message),
+                ..err
+            })?;
+            e.iter_mut().zip(column).for_each(|(x, v)| *x += w * v);
+        }
+        let mut count = 0;
+        for x in e.iter_mut() {
+            if *x < 0.0 || *x > 1.0 {
+                count += 1;
+                *x = x.clamp(0.0, 1.0);
+            }
+        }
+        out.push(e);
+        clamped.push(count);
+    }
+    Ok((out, clamped))
+}
+
+struct TrialOutcome {
+    name: String,
+    summary: serde_json::Value,
+    tables: Vec<(&'static str, Table)>,
+    metrics: Vec<(String, Agreement)>,
+}
+
+fn muscle_table(
+    times: &[f64],
+    subject: &Subject,
+    columns: Vec<Vec<f64>>,
+    name: &str,
+) -> Result<Table> {
+    let mut t = Table::new(times.to_vec(), subject.muscle_names(), columns)?;
+    t.name = name.to_string();
+    Ok(t)
+}
+
+fn run_trial(
+    config: &Config,
+    subject: &Subject,
+    trial: &TrialSection,
+    emg: &Table,
+    rate: f64,
+) -> Result<TrialOutcome> {
+    let inputs = trial_inputs(trial, subject, emg, config)?;
+    let (excitation, clamped) = excitations(subject, emg)?;
+    // Activation at the EMG rate over the whole file, then onto the kinematics clock.
+    let activation_on_emg_clock: Vec<Vec<f64>> = subject
+        .muscles
+        .par_iter()
+        .zip(&excitation)
+        .map(|(m, e)| {
+            m.activation
+                .simulate(e, rate)
+                .map_err(|err| Error::new(format!("muscle '{}': {err}", m.name())))
+        })
+        .collect::<Result<_>>()?;
+    let activation_table =
+        muscle_table(emg.time(), subject, activation_on_emg_clock, "activations")?;
+    let activations = activation_table
+        .interpolate_onto(&inputs.times)?
+        .columns()
+        .to_vec();
+    let states: Vec<Vec<MuscleState>> = subject
+        .muscles
+        .par_iter()
+        .enumerate()
+        .map(|(i, m): (usize, &SubjectMuscle)| {
+            (0..inputs.times.len())
+                .map(|t| {
+                    m.unit.evaluate(
+                        activations[i][t],
+                        inputs.lengths[i][t],
+                        inputs.velocities[i][t],
+                    )
+                })
+                .collect()
+        })
+        .collect();
+    let field = |f: fn(&MuscleState) -> f64| -> Vec<Vec<f64>> {
+        states.iter().map(|s| s.iter().map(f).collect()).collect()
+    };
+    let forces = field(|s| s.tendon_force);
+    let moments = joint_moments(&inputs.moment_arms, &forces);
+    let metrics: Vec<(String, Agreement)> = inputs
+        .dofs
+        .iter()
+        .zip(moments.iter().zip(&inputs.inverse_dynamics))
+        .map(|(d, (m, r))| (d.clone(), agreement(m, r)))
+        .collect();
+
+    let times = &inputs.times;
+    let mut moment_table = Table::new(times.clone(), Vec::new(), Vec::new())?;
+    moment_table.name = "joint moments (N·m): model and inverse dynamics".into();
+    for ((dof, m), r) in inputs
+        .dofs
+        .iter()
+        .zip(&moments)
+        .zip(&inputs.inverse_dynamics)
+    {
+        moment_table.push_column(format!("{dof}_model"), m.clone())?;
+        moment_table.push_column(format!("{dof}_inverse_dynamics"), r.clone())?;
+    }
+    let (start, stop) = (times[0], times[times.len() - 1]);
+    let mut excitation_table =
+        muscle_table(emg.time(), subject, excitation, "excitations")?.slice_time(start, stop)?;
+    excitation_table.name = "excitations".into();
+    let tables = vec![
+        ("excitations", excitation_table),
+        (
+            "activations",
+            muscle_table(times, subject, activations, "activations")?,
+        ),
+        (
+            "fiber_lengths",
+            muscle_table(
+                times,
+                subject,
+                field(|s| s.fiber_length),
+                "fiber lengths (m)",
+            )?,
+        ),
+        (
+            "normalized_fiber_lengths",
+            muscle_table(
+                times,
+                subject,
+                field(|s| s.normalized_fiber_length),
+                "normalised fibre lengths",
+            )?,
+        ),
+        (
+            "fiber_velocities",
+            muscle_table(
+                times,
+                subject,
+                field(|s| s.fiber_velocity),
+                "fibre velocities (m/s)",
+            )?,
+        ),
+        (
+            "pennation_angles",
+            muscle_table(
+                times,
+                subject,
+                field(|s| s.pennation_angle),
+                "pennation angles (rad)",
+            )?,
+        ),
+        (
+            "muscle_forces",
+            muscle_table(times, subject, forces, "muscle forces (N)")?,
+        ),
+        ("moments", moment_table),
+    ];
+    let count = |i: usize, f: fn(&MuscleState) -> bool| states[i].iter().filter(|s| f(s)).count();
+    let muscles_json: Vec<serde_json::Value> = subject
+        .muscles
+        .iter()
+        .enumerate()
+        .map(|(i, m)| {
+            serde_json::json!({
+                "muscle": m.name(),
+                "excitation_samples_clamped": clamped[i],
+                "frames_not_converged": count(i, |s| s.flags.not_converged),
+                "frames_fiber_length_out_of_range": count(i, |s| s.flags.fiber_length_out_of_range),
+                "frames_slack": count(i, |s| s.flags.slack),
+                "frames_negative_stiffness": count(i, |s| s.flags.negative_stiffness),
+                "frames_fiber_velocity_beyond_max": count(i, |s| s.flags.fiber_velocity_beyond_max),
+            })
+        })
+        .collect();
+    let summary = serde_json::json!({
+        "trial": trial.name,
+        "start_s": start,
+        "stop_s": stop,
+        "frames": times.len(),
+        "emg_rate_hz": rate,
+        "dofs": metrics.iter().map(|(d, a)| metrics_json(d, a)).collect::<Vec<_>>(),
+        "muscles": muscles_json,
+    });
+    Ok(TrialOutcome {
+        name: trial.name.clone(),
+        summary,
+        tables,
+        metrics,
+    })
+}
+
+pub fn metrics_json(dof: &str, a: &Agreement) -> serde_json::Value {
+    serde_json::json!({
+        "dof": dof,
+        "samples": a.samples,
+        "rmse_nm": a.rmse,
+        "nrmse": a.nrmse,
+        "r_squared": a.r_squared,
+        "pearson_r": a.pearson_r,
+        "peak_model_nm": a.peak_model,
+        "peak_inverse_dynamics_nm": a.peak_reference,
+    })
+}
+
+pub fn run(config: &Config) -> Result<String> {
+    let subject = load_subject(config)?;
+    let channels = if config.emg.channels.is_empty() {
+        subject.channels()
+    } else {
+        config.emg.channels.clone()
+    };
+    let session = condition_session(config, Some(&channels))?;
+    let outcomes: Vec<TrialOutcome> = config
+        .trials
+        .iter()
+        .zip(&session)
+        .map(|(trial, emg)| {
+            emg.envelopes.uniform_rate(RATE_TOLERANCE)?;
+            run_trial(config, &subject, trial, &emg.envelopes, emg.sampling_rate)
+        })
+        .collect::<Result<_>>()?;
+    // Everything is computed before anything is written.
+    let dir = &config.output.dir;
+    for o in &outcomes {
+        for (stem, table) in &o.tables {
+            write_output(&dir.join(&o.name), stem, table, config.output.format)?;
+        }
+    }
+    let json = serde_json::json!({
+        "run": config.run_name(),
+        "mode": "emg_driven",
+        "config": config.source,
+        "subject": subject.name,
+        "trials": outcomes.iter().map(|o| o.summary.clone()).collect::<Vec<_>>(),
+    });
+    let text = serde_json::to_string_pretty(&json).map_err(|e| Error::new(e.to_string()))?;
+    write_atomic(&dir.join("metrics.json"), text.as_bytes())?;
+    let mut summary = format!(
+        "myodyn run '{}' (mode emg_driven, subject '{}', {} muscles)\n\n{:<16} {:<18} {:>10} {:>8} {:>9} {:>9}\n",
+        config.run_name(),
+        subject.name,
+        subject.muscles.len(),
+        "trial",
+        "dof",
+        "RMSE N·m",
+        "nRMSE",
+        "R²",
+        "Pearson r"
+    );
+    for o in &outcomes {
+        for (dof, a) in &o.metrics {
+            summary.push_str(&format!(
+                "{:<16} {:<18} {:>10.3} {:>8} {:>9} {:>9}\n",
+                o.name,
+                dof,
+                a.rmse,
+                show(a.nrmse, 3),
+                show(a.r_squared, 3),
+                show(a.pearson_r, 3)
+            ));
+        }
+    }
+    summary.push_str(&format!(
+        "\nwrote {} (per-trial tables and metrics.json)\n",
+        dir.display()
+    ));
+    Ok(summary)
+}
+
+/// `myodyn check` for the EMG-driven mode: the subject parses, the trials' dofs, geometry and
+/// EMG channels exist.
+pub fn check_subject(config: &Config) -> Result<String> {
+    let subject = load_subject(config)?;
+    let mut out = format!(
+        "  subject '{}': {} muscles, dofs {}\n",
+        subject.name,
+        subject.muscles.len(),
+        subject.dofs.join(", ")
+    );
+    for trial in &config.trials {
+        let emg = read_table(
+            &trial.emg,
+            &ReadOptions {
+                time_column: trial.time_column.clone(),
+                allow_gaps: config.emg.allow_gaps,
+            },
+        )?;
+        for c in subject.channels() {
+            emg.index_of(&c)?;
+        }
+        let emg_for_window = match config.emg.resample_hz {
+            Some(rate) => crate::pipeline::resample_uniform(&emg, rate)?,
+            None => emg,
+        };
+        let inputs = trial_inputs(trial, &subject, &emg_for_window, config)?;
+        out.push_str(&format!(
+            "  trial {}: {} frames in [{:.4}, {:.4}] s compared on {}\n",
+            trial.name,
+            inputs.times.len(),
+            inputs.times[0],
+            inputs.times[inputs.times.len() - 1],
+            inputs.dofs.join(", ")
+        ));
+    }
+    Ok(out)
+}

@@ -1,0 +1,367 @@
+//! The EMG-driven run end to end on real data: against OpenSim's own CMC simulation of arm26,
+//! against an independent Python recomputation on walk36, Σ r·F exactly, and bad input.
+
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join("driven")
+        .join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// A copy of an example configuration that reads the repository's files and writes to `dir`.
+fn config_copy(example: &str, dir: &Path, edit: impl Fn(String) -> String) -> PathBuf {
+    let text = std::fs::read_to_string(root().join("configs").join(example)).unwrap();
+    let text = text
+        .replace("\"../data/", &format!("\"{}/data/", root().display()))
+        .replace(
+            "\"subjects/",
+            &format!("\"{}/configs/subjects/", root().display()),
+        )
+        .replace("\"../runs/", &format!("\"{}/runs/", dir.display()));
+    let path = dir.join(example);
+    std::fs::write(&path, edit(text)).unwrap();
+    path
+}
+
+fn myodyn(args: &[&str]) -> (bool, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_myodyn"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn run_ok(config: &Path) -> String {
+    let (ok, out, err) = myodyn(&["run", config.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    out
+}
+
+fn fails_with(config: &Path, needles: &[&str]) {
+    let (ok, _, err) = myodyn(&["run", config.to_str().unwrap()]);
+    assert!(!ok, "expected a failure");
+    for n in needles {
+        assert!(err.contains(n), "'{err}' does not contain '{n}'");
+    }
+}
+
+fn table(path: &Path) -> myodyn_io::Table {
+    myodyn_io::read_table(path, &Default::default()).unwrap()
+}
+
+#[test]
+fn arm26_activations_and_fibre_lengths_match_opensim_cmc() {
+    let dir = scratch("arm26");
+    let out = run_ok(&config_copy("arm26_elbow.toml", &dir, |t| t));
+    assert!(out.contains("r_elbow_flex") && out.contains("r_shoulder_elev"));
+    let trial = dir.join("runs/arm26_elbow/elbow_flexion");
+    let ours = table(&trial.join("activations.sto"));
+    let fibres = table(&trial.join("fiber_lengths.sto"));
+    // OpenSim's CMC integrated these very excitations through arm26's Thelen activation and
+    // fibre dynamics: its states are the reference.
+    let states = table(&root().join("data/arm26/arm26_CMC_states.sto"));
+    let reference = states.interpolate_onto(ours.time()).unwrap();
+    for muscle in ours.labels() {
+        let a = ours.column(muscle).unwrap();
+        let a_ref = reference.column(&format!("{muscle}.activation")).unwrap();
+        let worst = a
+            .iter()
+            .zip(a_ref)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max);
+        assert!(
+            worst < 0.01,
+            "{muscle}: activation differs from OpenSim by {worst}"
+        );
+        let l = fibres.column(muscle).unwrap();
+        let l_ref = reference.column(&format!("{muscle}.fiber_length")).unwrap();
+        let worst = l
+            .iter()
+            .zip(l_ref)
+            .map(|(x, y)| ((x - y) / y).abs())
+            .fold(0.0, f64::max);
+        assert!(
+            worst < 0.01,
+            "{muscle}: fibre length differs from OpenSim by {worst} (relative)"
+        );
+    }
+}
+
+#[test]
+fn walk36_moments_match_an_independent_recomputation() {
+    let dir = scratch("walk36_python");
+    let subject = root().join("tests/data/gait2392_rigid.toml");
+    let config = config_copy("gait_lowerlimb.toml", &dir, |t| {
+        let first_trial_end = t.find("\n[[trial]]\nname = \"walk45\"").unwrap();
+        let output = t.find("\n[output]").unwrap();
+        let mut s = format!("{}{}", &t[..first_trial_end], &t[output..]);
+        s = s.replace(
+            &format!(
+                "{}/configs/subjects/gait2392_right_leg.toml",
+                root().display()
+            ),
+            &subject.display().to_string(),
+        );
+        s.replace(
+            "[[trial]]\nname = \"walk36\"",
+            "[[trial]]\nname = \"walk36\"\nstart_s = 19.0\nstop_s = 24.0",
+        )
+    });
+    run_ok(&config);
+    let moments = table(&dir.join("runs/gait_lowerlimb/walk36/moments.sto"));
+    let fixture: Value = serde_json::from_str(
+        &std::fs::read_to_string(root().join("tests/fixtures/driven_walk36_moments.json")).unwrap(),
+    )
+    .unwrap();
+    let time: Vec<f64> = fixture["time"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    assert_eq!(moments.time(), time.as_slice());
+    for dof in ["ankle_angle_r", "knee_angle_r"] {
+        let ours = moments.column(&format!("{dof}_model")).unwrap();
+        let reference: Vec<f64> = fixture["moments"][dof]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
+        let scale = reference.iter().map(|v| v.abs()).fold(0.0, f64::max);
+        for (a, b) in ours.iter().zip(&reference) {
+            assert!((a - b).abs() <= 1e-9 * scale, "{dof}: {a} vs {b}");
+        }
+    }
+}
+
+#[test]
+fn gait_run_is_finite_and_moments_are_sum_of_r_times_f() {
+    let dir = scratch("gait");
+    let out = run_ok(&config_copy("gait_lowerlimb.toml", &dir, |t| t));
+    for trial in ["walk36", "walk45", "run81"] {
+        assert!(out.contains(trial));
+    }
+    let metrics: Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.join("runs/gait_lowerlimb/metrics.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(metrics["trials"].as_array().unwrap().len(), 3);
+    let trial = dir.join("runs/gait_lowerlimb/walk45");
+    let forces = table(&trial.join("muscle_forces.sto"));
+    let moments = table(&trial.join("moments.sto"));
+    assert_eq!(forces.n_rows(), 5904);
+    assert_eq!(forces.n_columns(), 11);
+    for name in [
+        "excitations",
+        "activations",
+        "fiber_lengths",
+        "normalized_fiber_lengths",
+        "fiber_velocities",
+        "pennation_angles",
+    ] {
+        let t = table(&trial.join(format!("{name}.sto")));
+        assert_eq!(t.n_columns(), 11, "{name}");
+        assert!(
+            t.columns().iter().flatten().all(|v| v.is_finite()),
+            "{name}"
+        );
+    }
+    let arms = table(&root().join("data/gait_lowerlimb/walk45/moment_arms_ankle_angle_r.sto"));
+    let model = moments.column("ankle_angle_r_model").unwrap();
+    for t in (0..forces.n_rows()).step_by(97) {
+        let sum: f64 = forces
+            .labels()
+            .iter()
+            .map(|m| arms.column(m).unwrap()[t] * forces.column(m).unwrap()[t])
+            .sum();
+        assert!(
+            (sum - model[t]).abs() <= 1e-12 * sum.abs().max(1.0),
+            "frame {t}"
+        );
+    }
+    let id = table(&root().join("data/gait_lowerlimb/walk45/id.sto"));
+    assert_eq!(
+        moments.column("ankle_angle_r_inverse_dynamics").unwrap(),
+        id.column("ankle_angle_r_moment").unwrap()
+    );
+}
+
+#[test]
+fn bad_driven_input_names_file_and_label() {
+    let dir = scratch("bad");
+    let one_trial = |t: String| {
+        let end = t.find("\n[[trial]]\nname = \"walk45\"").unwrap();
+        let output = t.find("\n[output]").unwrap();
+        format!("{}{}", &t[..end], &t[output..])
+    };
+    // A dof missing from the inverse-dynamics file.
+    let c = config_copy("gait_lowerlimb.toml", &dir, |t| {
+        one_trial(t).replacen(
+            "ankle_angle_r = \"ankle_angle_r_moment\"",
+            "ankle_angle_r = \"ankle_moment\"",
+            1,
+        )
+    });
+    fails_with(&c, &["id.sto", "no column 'ankle_moment'"]);
+    // A muscle missing from a geometry file.
+    let lengths = dir.join("lengths.sto");
+    let original = std::fs::read_to_string(
+        root().join("data/gait_lowerlimb/walk36/muscle_tendon_lengths.sto"),
+    )
+    .unwrap();
+    std::fs::write(&lengths, original.replace("\tsoleus_r\t", "\tsoleus\t")).unwrap();
+    let c = config_copy("gait_lowerlimb.toml", &dir, |t| {
+        one_trial(t).replacen(
+            &format!(
+                "{}/data/gait_lowerlimb/walk36/muscle_tendon_lengths.sto",
+                root().display()
+            ),
+            &lengths.display().to_string(),
+            1,
+        )
+    });
+    fails_with(&c, &["lengths.sto", "no column 'soleus_r'"]);
+    // EMG shorter than the window.
+    let c = config_copy("gait_lowerlimb.toml", &dir, |t| {
+        one_trial(t).replace(
+            "[[trial]]\nname = \"walk36\"",
+            "[[trial]]\nname = \"walk36\"\nstart_s = 50.0\nstop_s = 70.0",
+        )
+    });
+    fails_with(&c, &["emgFilt.sto", "shorter than the trial window"]);
+    // Files whose time ranges do not overlap.
+    let shifted = dir.join("id_shifted.csv");
+    std::fs::write(
+        &shifted,
+        "time,ankle_angle_r_moment,knee_angle_r_moment\n100,1,1\n100.01,1,1\n",
+    )
+    .unwrap();
+    let c = config_copy("gait_lowerlimb.toml", &dir, |t| {
+        one_trial(t).replacen(
+            &format!("{}/data/gait_lowerlimb/walk36/id.sto", root().display()),
+            &shifted.display().to_string(),
+            1,
+        )
+    });
+    fails_with(&c, &["do not overlap", "id_shifted.csv"]);
+    // A channel of the excitation map that the EMG file does not have.
+    let subject = dir.join("subject.toml");
+    let text =
+        std::fs::read_to_string(root().join("configs/subjects/gait2392_right_leg.toml")).unwrap();
+    std::fs::write(
+        &subject,
+        text.replacen("channels = [\"soleus_r\"]", "channels = [\"soleus\"]", 1),
+    )
+    .unwrap();
+    let c = config_copy("gait_lowerlimb.toml", &dir, |t| {
+        one_trial(t).replace(
+            &format!(
+                "{}/configs/subjects/gait2392_right_leg.toml",
+                root().display()
+            ),
+            &subject.display().to_string(),
+        )
+    });
+    fails_with(&c, &["emgFilt.sto", "no column 'soleus'"]);
+    // A muscle declared without EMG in the EMG-driven mode.
+    std::fs::write(
+        &subject,
+        text.replacen("channels = [\"soleus_r\"]", "channels = []", 1),
+    )
+    .unwrap();
+    fails_with(&c, &["soleus_r", "without EMG"]);
+    // A typo in the subject file.
+    std::fs::write(
+        &subject,
+        text.replacen("tendon_slack_length", "tendon_slak_length", 1),
+    )
+    .unwrap();
+    fails_with(&c, &["subject.toml", "tendon_slak_length"]);
+}
+
+#[test]
+fn import_osim_reads_arm26_and_gait2392() {
+    let dir = scratch("import");
+    let out = dir.join("arm26.toml");
+    let (ok, _, err) = myodyn(&[
+        "import-osim",
+        root().join("data/arm26/arm26.osim").to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let subject =
+        myodyn_model::Subject::parse(&std::fs::read_to_string(&out).unwrap(), "arm26.toml")
+            .unwrap();
+    assert_eq!(
+        subject.muscle_names(),
+        ["TRIlong", "TRIlat", "TRImed", "BIClong", "BICshort", "BRA"]
+    );
+    let tri = &subject.muscles[0].unit.parameters;
+    // data/arm26/muscles.csv, read from the model with the OpenSim API.
+    assert_eq!(
+        (
+            tri.max_isometric_force,
+            tri.optimal_fiber_length,
+            tri.tendon_slack_length
+        ),
+        (798.52, 0.134, 0.143)
+    );
+    assert!((tri.pennation_angle_at_optimal - 0.20943951).abs() < 1e-12);
+    let gait = dir.join("gait.toml");
+    let (ok, _, err) = myodyn(&[
+        "import-osim",
+        root()
+            .join("data/gait_lowerlimb/gait2392.osim")
+            .to_str()
+            .unwrap(),
+        "--emg-map",
+        root()
+            .join("data/gait_lowerlimb/emg_channel_map.csv")
+            .to_str()
+            .unwrap(),
+        "-o",
+        gait.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let subject =
+        myodyn_model::Subject::parse(&std::fs::read_to_string(&gait).unwrap(), "gait.toml")
+            .unwrap();
+    assert_eq!(subject.muscles.len(), 92);
+    let soleus = subject
+        .muscles
+        .iter()
+        .find(|m| m.name() == "soleus_r")
+        .unwrap();
+    assert_eq!(soleus.unit.parameters.max_isometric_force, 3549.0);
+    let vas_int = subject
+        .muscles
+        .iter()
+        .find(|m| m.name() == "vas_int_r")
+        .unwrap();
+    assert_eq!(vas_int.channels, ["vas_med_r", "vas_lat_r"]);
+    let (ok, _, err) = myodyn(&[
+        "import-osim",
+        root().join("data/arm26/arm26.osim").to_str().unwrap(),
+        "--muscles",
+        "BIC",
+        "-o",
+        gait.to_str().unwrap(),
+    ]);
+    assert!(!ok && err.contains("no supported muscle 'BIC'"), "{err}");
+}
