@@ -139,12 +139,10 @@ fn trial_inputs(
     for column in trial.dofs.values() {
         id.index_of(column)?;
     }
-    let lengths_path = trial.muscle_tendon_lengths.as_ref().ok_or_else(|| {
-        Error::in_file(
-            &config.source,
-            format!("trial '{}': no muscle_tendon_lengths file", trial.name),
-        )
-    })?;
+    if trial.muscle_tendon_lengths.is_none() {
+        return polynomial_inputs(trial, subject, emg, &id, dofs, config);
+    }
+    let lengths_path = trial.muscle_tendon_lengths.as_ref().expect("checked above");
     let lengths = read(lengths_path)?;
     let velocities = trial
         .muscle_tendon_velocities
@@ -208,6 +206,100 @@ fn trial_inputs(
         times,
         lengths: length_columns,
         velocities: velocity_columns,
+        moment_arms,
+        inverse_dynamics,
+        dofs,
+    })
+}
+
+/// Geometry from the subject's polynomial paths, evaluated on the trial's kinematics (joint
+/// angles in rad; an OpenSim `.mot` with inDegrees=yes is converted). Moment arms are
+/// r_j = −∂l_MT/∂q_j, speeds the derivative of the lengths on the kinematics clock.
+fn polynomial_inputs(
+    trial: &TrialSection,
+    subject: &Subject,
+    emg: &Table,
+    id: &Table,
+    dofs: Vec<String>,
+    config: &Config,
+) -> Result<Inputs> {
+    let kinematics_path = trial.kinematics.as_ref().ok_or_else(|| {
+        Error::in_file(
+            &config.source,
+            format!("trial '{}': no muscle_tendon_lengths file, and no kinematics file for polynomial paths", trial.name),
+        )
+    })?;
+    let mut kinematics = read(kinematics_path)?;
+    kinematics.degrees_to_radians(|label| {
+        !label.ends_with("_tx") && !label.ends_with("_ty") && !label.ends_with("_tz")
+    });
+    for m in &subject.muscles {
+        let path = m.path.as_ref().ok_or_else(|| {
+            Error::new(format!(
+                "muscle '{}' has no path in the subject file, and trial '{}' has no muscle_tendon_lengths file",
+                m.name(),
+                trial.name
+            ))
+        })?;
+        for c in &path.coordinates {
+            kinematics.index_of(c)?;
+        }
+    }
+    let (start, stop) = effective_window(
+        trial,
+        &[
+            ("EMG", emg),
+            ("inverse dynamics", id),
+            ("kinematics", &kinematics),
+        ],
+    )?;
+    let window = id.slice_time(start, stop)?;
+    let times = window.time().to_vec();
+    let inverse_dynamics = trial
+        .dofs
+        .values()
+        .map(|c| window.column(c).map(<[f64]>::to_vec))
+        .collect::<Result<Vec<_>>>()?;
+    let clock = kinematics.time().to_vec();
+    let mut lengths = Vec::new();
+    let mut velocities = Vec::new();
+    let mut moment_arms = vec![Vec::new(); dofs.len()];
+    for m in &subject.muscles {
+        let path = m.path.as_ref().expect("checked above");
+        let columns: Vec<&[f64]> = path
+            .coordinates
+            .iter()
+            .map(|c| kinematics.column(c))
+            .collect::<Result<_>>()?;
+        let q_at = |frame: usize| -> Vec<f64> { columns.iter().map(|c| c[frame]).collect() };
+        let length: Vec<f64> = (0..clock.len()).map(|f| path.length(&q_at(f))).collect();
+        let speed = gradient(&clock, &length);
+        let mut per_muscle = Table::new(
+            clock.clone(),
+            vec!["length".into(), "speed".into()],
+            vec![length, speed],
+        )?;
+        for (j, dof) in dofs.iter().enumerate() {
+            let arm: Vec<f64> = match path.coordinates.iter().position(|c| c == dof) {
+                Some(k) => (0..clock.len())
+                    .map(|f| path.moment_arm(&q_at(f), k))
+                    .collect(),
+                None => vec![0.0; clock.len()],
+            };
+            per_muscle.push_column(format!("arm{j}"), arm)?;
+        }
+        per_muscle.source = kinematics.source.clone();
+        let on_times = per_muscle.interpolate_onto(&times)?;
+        lengths.push(on_times.columns()[0].clone());
+        velocities.push(on_times.columns()[1].clone());
+        for (j, arms) in moment_arms.iter_mut().enumerate() {
+            arms.push(on_times.columns()[2 + j].clone());
+        }
+    }
+    Ok(Inputs {
+        times,
+        lengths,
+        velocities,
         moment_arms,
         inverse_dynamics,
         dofs,

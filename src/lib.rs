@@ -9,3 +9,4 @@ pub mod curves;
 pub mod driven;
 pub mod emg_stage;
 pub mod pipeline;
+pub mod simulate;

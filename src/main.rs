@@ -58,6 +58,16 @@ enum Command {
         #[arg(short, long)]
         output: PathBuf,
     },
+    /// Synthesise a dataset with known truth from a configuration's [simulation] table: raw EMG
+    /// at the EMG rate, an MVC trial, kinematics and the inverse-dynamics moments of the true
+    /// model (deterministic for a seed); the truth is written to DIR/truth/.
+    Simulate {
+        /// A configuration with [subject] and [simulation].
+        config: PathBuf,
+        /// Folder to write the dataset into.
+        #[arg(short, long)]
+        output: PathBuf,
+    },
     /// Import muscle parameters from an OpenSim model into a myodyn subject file.
     /// Thelen2003Muscle and DeGrooteFregly2016Muscle map to the families with the same curves;
     /// Millard2012EquilibriumMuscle maps to degroote2016 (approximate, noted in the file).
@@ -156,6 +166,9 @@ fn main() -> ExitCode {
             ))
         }),
         Command::Emg(args) => emg_command(args),
+        Command::Simulate { config, output } => {
+            Config::load(&config).and_then(|c| myodyn::simulate::simulate(&c, &output))
+        }
         Command::ImportOsim {
             model,
             muscles,

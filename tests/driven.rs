@@ -365,3 +365,101 @@ fn import_osim_reads_arm26_and_gait2392() {
     ]);
     assert!(!ok && err.contains("no supported muscle 'BIC'"), "{err}");
 }
+
+/// The vilimek example: simulate into `dir`, rewrite the configuration to read from there.
+fn vilimek_in(dir: &Path, subject_edit: impl Fn(String) -> String) -> PathBuf {
+    let subject = dir.join("vilimek_subject.toml");
+    let text = std::fs::read_to_string(root().join("configs/subjects/vilimek_elbow.toml")).unwrap();
+    std::fs::write(&subject, subject_edit(text)).unwrap();
+    let config = config_copy("vilimek_elbow.toml", dir, |t| {
+        t.replace(
+            &format!("\"{}/runs/vilimek_sim/", dir.display()),
+            &format!("\"{}/sim/", dir.display()),
+        )
+        .replace(
+            &format!("{}/configs/subjects/vilimek_elbow.toml", root().display()),
+            &subject.display().to_string(),
+        )
+    });
+    let (ok, out, err) = myodyn(&[
+        "simulate",
+        config.to_str().unwrap(),
+        "-o",
+        dir.join("sim").to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    assert!(out.contains("trial_4"));
+    config
+}
+
+#[test]
+fn vilimek_simulation_is_deterministic_and_its_truth_reproduces_its_moments() {
+    let dir = scratch("vilimek");
+    let config = vilimek_in(&dir, |t| t);
+    let first = std::fs::read(dir.join("sim/trial_2/emg.sto")).unwrap();
+    let (ok, _, _) = myodyn(&[
+        "simulate",
+        config.to_str().unwrap(),
+        "-o",
+        dir.join("sim_again").to_str().unwrap(),
+    ]);
+    assert!(ok);
+    assert_eq!(
+        first,
+        std::fs::read(dir.join("sim_again/trial_2/emg.sto")).unwrap(),
+        "same seed, same EMG"
+    );
+    let truth: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("sim/truth/truth.json")).unwrap())
+            .unwrap();
+    let r2 = |metrics: &Path| -> Vec<f64> {
+        let m: Value = serde_json::from_str(&std::fs::read_to_string(metrics).unwrap()).unwrap();
+        m["trials"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|t| t["dofs"][0]["r_squared"].as_f64().unwrap())
+            .collect()
+    };
+    // Uncalibrated (all gains 1): good shape, wrong scale.
+    run_ok(&config);
+    let uncalibrated = r2(&dir.join("runs/vilimek_elbow/metrics.json"));
+    // With the true gains, the EMG-driven model recovers the true moments up to what EMG
+    // noise leaves: the peak of a noisy MVC envelope overestimates the true full-excitation
+    // level (by 20–30 % here), so normalised excitations come out low and so do the moments.
+    let true_gains = truth["true_strength_gain"].as_object().unwrap().clone();
+    let truth_dir = dir.join("with_truth");
+    std::fs::create_dir_all(&truth_dir).unwrap();
+    let subject_text = std::fs::read_to_string(dir.join("vilimek_subject.toml")).unwrap();
+    let mut with_gains = String::new();
+    let mut current = String::new();
+    for line in subject_text.lines() {
+        with_gains.push_str(line);
+        with_gains.push('\n');
+        if let Some(name) = line
+            .strip_prefix("name = \"")
+            .and_then(|l| l.strip_suffix('"'))
+        {
+            current = name.to_string();
+            if let Some(g) = true_gains.get(&current) {
+                with_gains.push_str(&format!("strength_gain = {}\n", g.as_f64().unwrap()));
+            }
+        }
+    }
+    std::fs::write(dir.join("vilimek_subject.toml"), with_gains).unwrap();
+    run_ok(&config);
+    let calibrated = r2(&dir.join("runs/vilimek_elbow/metrics.json"));
+    for (u, c) in uncalibrated.iter().zip(&calibrated) {
+        assert!(*c > 0.95, "true gains: R² {c}");
+        assert!(c > u, "true gains beat gains of 1: {c} vs {u}");
+    }
+    // The processed, MVC-normalised EMG follows the true excitation.
+    let excitations = table(&dir.join("runs/vilimek_elbow/trial_1/excitations.sto"));
+    let reference = table(&dir.join("sim/truth/trial_1_excitations.sto"))
+        .interpolate_onto(excitations.time())
+        .unwrap();
+    let ours = excitations.column("BICshort").unwrap();
+    let truth_e = reference.column("BIClong").unwrap();
+    let a = myodyn_report::agreement(ours, truth_e);
+    assert!(a.pearson_r.unwrap() > 0.97, "{a:?}");
+}

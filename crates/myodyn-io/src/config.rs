@@ -24,6 +24,9 @@ pub struct Config {
     pub trials: Vec<TrialSection>,
     #[serde(default)]
     pub calibration: Option<CalibrationSection>,
+    /// Only for `myodyn simulate`: the synthetic dataset to generate.
+    #[serde(default)]
+    pub simulation: Option<SimulationSection>,
     pub output: OutputSection,
     /// Folder of the configuration file; every relative path was resolved against it.
     #[serde(skip)]
@@ -248,6 +251,64 @@ pub struct TrialSection {
 pub struct CalibrationSection {
     /// Names of the trials used for calibration; the others are validation trials.
     pub trials: Vec<String>,
+}
+
+/// `[simulation]`: a synthetic single-joint movement with known truth (`myodyn simulate`).
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SimulationSection {
+    /// Seed of the pseudo-random EMG noise: the same seed gives the same files.
+    pub seed: u64,
+    /// Number of movement trials.
+    pub trials: usize,
+    pub duration_s: f64,
+    #[serde(default = "default_emg_rate")]
+    pub emg_rate_hz: f64,
+    #[serde(default = "default_kinematics_rate")]
+    pub kinematics_rate_hz: f64,
+    /// The joint angle that moves (a polynomial-path coordinate of the subject).
+    pub coordinate: String,
+    pub min_angle_deg: f64,
+    pub max_angle_deg: f64,
+    /// Period of one flexion–extension cycle; trial k uses cycle_s · (1 + 0.15·(k − 1)).
+    pub cycle_s: f64,
+    /// RMS of the EMG (V) at excitation 1.
+    pub emg_amplitude_v: f64,
+    #[serde(default)]
+    pub offset_v: f64,
+    #[serde(default)]
+    pub mains_hz: Option<f64>,
+    #[serde(default)]
+    pub mains_amplitude_v: f64,
+    /// RMS of white electrode noise added to every sample (V).
+    #[serde(default)]
+    pub noise_v: f64,
+    #[serde(default = "default_mvc_duration")]
+    pub mvc_duration_s: f64,
+    /// Per EMG channel: the true excitation, baseline + (peak − baseline)·max(0, sin(2π(t/T − phase)))².
+    pub excitation: BTreeMap<String, ExcitationPattern>,
+    /// True strength gain per muscle (default 1): what calibration should recover.
+    #[serde(default)]
+    pub true_strength_gain: BTreeMap<String, f64>,
+}
+
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ExcitationPattern {
+    pub baseline: f64,
+    pub peak: f64,
+    /// Fraction of the cycle at which the burst starts.
+    pub phase: f64,
+}
+
+fn default_emg_rate() -> f64 {
+    2000.0
+}
+fn default_kinematics_rate() -> f64 {
+    100.0
+}
+fn default_mvc_duration() -> f64 {
+    3.0
 }
 
 #[derive(Debug, Clone, Copy, Default, Deserialize, PartialEq, Eq)]
