@@ -92,10 +92,11 @@ fn channels(sim: &SimulationSection) -> Vec<String> {
 
 fn check(sim: &SimulationSection, subject: &Subject, config: &Config) -> Result<()> {
     let bad = |m: String| Err(Error::in_file(&config.source, m).with_location("[simulation]"));
+    let positive = |x: f64| x.is_finite() && x > 0.0;
     if sim.trials == 0
-        || !(sim.duration_s > 0.0)
-        || !(sim.cycle_s > 0.0)
-        || !(sim.emg_amplitude_v > 0.0)
+        || !positive(sim.duration_s)
+        || !positive(sim.cycle_s)
+        || !positive(sim.emg_amplitude_v)
     {
         return bad("trials, duration_s, cycle_s and emg_amplitude_v must be positive".into());
     }

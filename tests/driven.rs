@@ -432,7 +432,6 @@ fn vilimek_simulation_is_deterministic_and_its_truth_reproduces_its_moments() {
     std::fs::create_dir_all(&truth_dir).unwrap();
     let subject_text = std::fs::read_to_string(dir.join("vilimek_subject.toml")).unwrap();
     let mut with_gains = String::new();
-    let mut current = String::new();
     for line in subject_text.lines() {
         with_gains.push_str(line);
         with_gains.push('\n');
@@ -440,8 +439,7 @@ fn vilimek_simulation_is_deterministic_and_its_truth_reproduces_its_moments() {
             .strip_prefix("name = \"")
             .and_then(|l| l.strip_suffix('"'))
         {
-            current = name.to_string();
-            if let Some(g) = true_gains.get(&current) {
+            if let Some(g) = true_gains.get(name) {
                 with_gains.push_str(&format!("strength_gain = {}\n", g.as_f64().unwrap()));
             }
         }
