@@ -1,1 +1,49 @@
-//! myodyn-optim
+//! # myodyn-optim — calibration and optimisation
+//!
+//! Stage of the myodyn flow that tunes a subject so that its joint moments match inverse
+//! dynamics. The pieces are generic over the model (the pipeline supplies the model):
+//!
+//! - [`lsq::bounded_least_squares`]: min ‖A x − b‖² subject to l ≤ x ≤ u, solved as a convex QP
+//!   with clarabel and then polished on its active set, so the answer is exact to rounding. With
+//!   a rigid tendon the moments are linear in the strength gains, so the best gains for fixed
+//!   other parameters are this problem.
+//! - [`de::minimize`]: differential evolution (rand/1/bin) for the nonlinear parameters, each
+//!   generation evaluated in parallel with rayon, deterministic for a seed whatever the number
+//!   of threads.
+//! - [`anneal::minimize`]: simulated annealing over all parameters at once, the CEINMS-style
+//!   baseline of the benchmark.
+//! - [`identify`]: what the data cannot tell apart — condition number, Gauss–Newton covariance,
+//!   correlations, confidence intervals, AIC and BIC.
+
+pub mod anneal;
+pub mod de;
+pub mod identify;
+pub mod lsq;
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum OptimError {
+    #[error("{0}")]
+    Problem(String),
+    #[error("the convex solver did not converge: {0}")]
+    Solver(String),
+}
+
+/// A small deterministic generator (xorshift64*) so results never depend on a crate version.
+#[derive(Debug, Clone)]
+pub struct Random(u64);
+
+impl Random {
+    pub fn new(seed: u64) -> Random {
+        Random(seed.wrapping_mul(0x9E3779B97F4A7C15) ^ 0xD1B54A32D192ED03 | 1)
+    }
+    /// Uniform in (0, 1).
+    pub fn uniform(&mut self) -> f64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        ((self.0.wrapping_mul(0x2545F4914F6CDD1D) >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    }
+    pub fn below(&mut self, n: usize) -> usize {
+        ((self.uniform() * n as f64) as usize).min(n - 1)
+    }
+}
