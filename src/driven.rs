@@ -87,18 +87,18 @@ fn muscle_columns(table: &Table, subject: &Subject, times: &[f64]) -> Result<Vec
     Ok(selected.interpolate_onto(times)?.columns().to_vec())
 }
 
-struct Inputs {
-    times: Vec<f64>,
-    lengths: Vec<Vec<f64>>,
-    velocities: Vec<Vec<f64>>,
+pub(crate) struct Inputs {
+    pub times: Vec<f64>,
+    pub lengths: Vec<Vec<f64>>,
+    pub velocities: Vec<Vec<f64>>,
     /// [dof][muscle][frame]
-    moment_arms: Vec<Vec<Vec<f64>>>,
+    pub moment_arms: Vec<Vec<Vec<f64>>>,
     /// Inverse-dynamics moment per dof on `times`.
-    inverse_dynamics: Vec<Vec<f64>>,
-    dofs: Vec<String>,
+    pub inverse_dynamics: Vec<Vec<f64>>,
+    pub dofs: Vec<String>,
 }
 
-fn trial_inputs(
+pub(crate) fn trial_inputs(
     trial: &TrialSection,
     subject: &Subject,
     emg: &Table,
@@ -308,7 +308,7 @@ fn polynomial_inputs(
 
 /// Excitation of each muscle: the weighted mean of its channels, clamped to [0, 1] (the number
 /// of clamped samples is reported).
-fn excitations(subject: &Subject, emg: &Table) -> Result<(Vec<Vec<f64>>, Vec<usize>)> {
+pub(crate) fn excitations(subject: &Subject, emg: &Table) -> Result<(Vec<Vec<f64>>, Vec<usize>)> {
     let mut out = Vec::with_capacity(subject.muscles.len());
     let mut clamped = Vec::with_capacity(subject.muscles.len());
     for m in &subject.muscles {
@@ -524,11 +524,26 @@ pub fn metrics_json(dof: &str, a: &Agreement) -> serde_json::Value {
 
 pub fn run(config: &Config) -> Result<String> {
     let subject = load_subject(config)?;
-    let channels = if config.emg.channels.is_empty() {
+    run_with_subject(config, &subject, None)
+}
+
+/// The EMG channels a run processes: `[emg] channels`, or those the subject uses.
+pub(crate) fn channels_for(config: &Config, subject: &Subject) -> Vec<String> {
+    if config.emg.channels.is_empty() {
         subject.channels()
     } else {
         config.emg.channels.clone()
-    };
+    }
+}
+
+/// Run every trial with `subject`; `roles` marks trials (e.g. calibration / validation) in the
+/// summary and metrics.
+pub fn run_with_subject(
+    config: &Config,
+    subject: &Subject,
+    roles: Option<&std::collections::BTreeMap<String, String>>,
+) -> Result<String> {
+    let channels = channels_for(config, subject);
     let session = condition_session(config, Some(&channels))?;
     let outcomes: Vec<TrialOutcome> = config
         .trials
@@ -536,7 +551,7 @@ pub fn run(config: &Config) -> Result<String> {
         .zip(&session)
         .map(|(trial, emg)| {
             emg.envelopes.uniform_rate(RATE_TOLERANCE)?;
-            run_trial(config, &subject, trial, &emg.envelopes, emg.sampling_rate)
+            run_trial(config, subject, trial, &emg.envelopes, emg.sampling_rate)
         })
         .collect::<Result<_>>()?;
     // Everything is computed before anything is written.
@@ -546,17 +561,25 @@ pub fn run(config: &Config) -> Result<String> {
             write_output(&dir.join(&o.name), stem, table, config.output.format)?;
         }
     }
+    let mut trials_json: Vec<serde_json::Value> =
+        outcomes.iter().map(|o| o.summary.clone()).collect();
+    if let Some(roles) = roles {
+        for t in &mut trials_json {
+            let name = t["trial"].as_str().unwrap_or_default().to_string();
+            t["role"] = serde_json::json!(roles.get(&name));
+        }
+    }
     let json = serde_json::json!({
         "run": config.run_name(),
         "mode": "emg_driven",
         "config": config.source,
         "subject": subject.name,
-        "trials": outcomes.iter().map(|o| o.summary.clone()).collect::<Vec<_>>(),
+        "trials": trials_json,
     });
     let text = serde_json::to_string_pretty(&json).map_err(|e| Error::new(e.to_string()))?;
     write_atomic(&dir.join("metrics.json"), text.as_bytes())?;
     let mut summary = format!(
-        "myodyn run '{}' (mode emg_driven, subject '{}', {} muscles)\n\n{:<16} {:<18} {:>10} {:>8} {:>9} {:>9}\n",
+        "myodyn run '{}' (mode emg_driven, subject '{}', {} muscles)\n\n{:<24} {:<18} {:>10} {:>8} {:>9} {:>9}\n",
         config.run_name(),
         subject.name,
         subject.muscles.len(),
@@ -569,9 +592,13 @@ pub fn run(config: &Config) -> Result<String> {
     );
     for o in &outcomes {
         for (dof, a) in &o.metrics {
+            let label = match roles.and_then(|r| r.get(&o.name)) {
+                Some(role) => format!("{} ({role})", o.name),
+                None => o.name.clone(),
+            };
             summary.push_str(&format!(
-                "{:<16} {:<18} {:>10.3} {:>8} {:>9} {:>9}\n",
-                o.name,
+                "{:<24} {:<18} {:>10.3} {:>8} {:>9} {:>9}\n",
+                label,
                 dof,
                 a.rmse,
                 show(a.nrmse, 3),

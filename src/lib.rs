@@ -5,6 +5,7 @@
 //! `myodyn-io` (files and configuration), `myodyn-emg` (EMG conditioning),
 //! `myodyn-activation`, `myodyn-muscle`, `myodyn-model`, `myodyn-optim`, `myodyn-report`.
 
+pub mod calibrate;
 pub mod curves;
 pub mod driven;
 pub mod emg_stage;

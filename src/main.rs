@@ -30,7 +30,10 @@ enum Command {
         /// The run's TOML configuration file.
         config: PathBuf,
     },
-    /// Calibrate a subject against inverse dynamics (not yet supported in this version).
+    /// Calibrate a subject against inverse dynamics: per-muscle strength gains (exact bounded
+    /// least squares) and the nonlinear parameters of [calibration] (differential evolution);
+    /// writes calibrated_subject.toml and calibration.json, then runs calibration and
+    /// validation trials with the calibrated model.
     Calibrate {
         /// The run's TOML configuration file.
         config: PathBuf,
@@ -159,12 +162,9 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Run { config } => Config::load(&config).and_then(|c| pipeline::run(&c)),
         Command::Check { config } => Config::load(&config).and_then(|c| pipeline::check(&c)),
-        Command::Calibrate { config } => Config::load(&config).and_then(|c| {
-            Err(Error::in_file(
-                &c.source,
-                "calibration is not yet supported by this version of myodyn",
-            ))
-        }),
+        Command::Calibrate { config } => {
+            Config::load(&config).and_then(|c| myodyn::calibrate::calibrate(&c))
+        }
         Command::Emg(args) => emg_command(args),
         Command::Simulate { config, output } => {
             Config::load(&config).and_then(|c| myodyn::simulate::simulate(&c, &output))

@@ -246,11 +246,79 @@ pub struct TrialSection {
     pub stop_s: Option<f64>,
 }
 
+/// `[calibration]`: what `myodyn calibrate` tunes and how (docs/calibration.md).
 #[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct CalibrationSection {
     /// Names of the trials used for calibration; the others are validation trials.
     pub trials: Vec<String>,
+    /// Absolute bounds of every muscle's strength gain.
+    #[serde(default = "default_gain_bounds")]
+    pub strength_gain_bounds: [f64; 2],
+    /// Nonlinear parameters to tune besides the gains.
+    #[serde(default, rename = "parameter")]
+    pub parameters: Vec<CalibrationParameter>,
+    /// Normalised fibre lengths outside this range are penalised.
+    #[serde(default = "default_fiber_range")]
+    pub fiber_length_range: [f64; 2],
+    /// Weight of the fibre-length penalty (mean squared excess per muscle and trial).
+    #[serde(default = "default_fiber_penalty")]
+    pub fiber_length_penalty: f64,
+    /// Weight of the prior pulling parameters to their initial values (0: none).
+    #[serde(default)]
+    pub prior_weight: f64,
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+    /// Differential-evolution population (default 15 per nonlinear parameter, at least 10).
+    pub population: Option<usize>,
+    #[serde(default = "default_generations")]
+    pub generations: usize,
+    /// Estimates correlated beyond this are reported as not identifiable apart.
+    #[serde(default = "default_correlation_threshold")]
+    pub correlation_threshold: f64,
+}
+
+fn default_gain_bounds() -> [f64; 2] {
+    [0.5, 2.5]
+}
+fn default_fiber_range() -> [f64; 2] {
+    [0.5, 1.5]
+}
+fn default_fiber_penalty() -> f64 {
+    100.0
+}
+fn default_seed() -> u64 {
+    1
+}
+fn default_generations() -> usize {
+    30
+}
+fn default_correlation_threshold() -> f64 {
+    0.95
+}
+
+/// One nonlinear calibration parameter: `[[calibration.parameter]]`.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct CalibrationParameter {
+    /// shape_factor | delay_s | activation_time_constant_s | deactivation_time_constant_s |
+    /// rise_time_constant_s | fall_time_constant_s | c1 | c2 | optimal_fiber_length_scale |
+    /// tendon_slack_length_scale | max_contraction_velocity
+    pub name: String,
+    /// global | per_muscle | group
+    #[serde(default = "default_scope")]
+    pub scope: String,
+    /// Muscles it applies to (default: every muscle).
+    #[serde(default)]
+    pub muscles: Vec<String>,
+    pub bounds: [f64; 2],
+    /// Bounds are multiples of the subject's value rather than absolute values.
+    #[serde(default)]
+    pub relative: bool,
+}
+
+fn default_scope() -> String {
+    "global".into()
 }
 
 /// `[simulation]`: a synthetic single-joint movement with known truth (`myodyn simulate`).

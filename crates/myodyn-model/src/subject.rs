@@ -541,3 +541,194 @@ fn build_activation(s: &ActivationSpec, place: &str) -> Result<Activation, Model
         .map_err(|e| invalid(place, e.to_string()))?;
     Ok(activation)
 }
+
+/// Write a subject back as a subject file. `comments[muscle]` lines are written as TOML
+/// comments above the muscle (calibration writes initial values, bounds and flags there);
+/// `header` lines at the top.
+pub fn subject_to_toml(
+    subject: &Subject,
+    header: &[String],
+    comments: &std::collections::BTreeMap<String, Vec<String>>,
+) -> String {
+    use std::fmt::Write as _;
+    let mut out = String::new();
+    for line in header {
+        let _ = writeln!(out, "# {line}");
+    }
+    let _ = writeln!(out, "name = {:?}", subject.name);
+    let _ = writeln!(
+        out,
+        "dofs = [{}]",
+        subject
+            .dofs
+            .iter()
+            .map(|d| format!("{d:?}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    for m in &subject.muscles {
+        let p = &m.unit.parameters;
+        let _ = writeln!(out, "\n[[muscle]]");
+        for line in comments.get(&p.name).into_iter().flatten() {
+            let _ = writeln!(out, "# {line}");
+        }
+        let _ = writeln!(out, "name = {:?}", p.name);
+        let _ = writeln!(out, "family = {:?}", p.curves.family_name());
+        let _ = writeln!(out, "max_isometric_force = {:?}", p.max_isometric_force);
+        let _ = writeln!(out, "optimal_fiber_length = {:?}", p.optimal_fiber_length);
+        let _ = writeln!(out, "tendon_slack_length = {:?}", p.tendon_slack_length);
+        let _ = writeln!(
+            out,
+            "pennation_angle_at_optimal = {:?}",
+            p.pennation_angle_at_optimal
+        );
+        let _ = writeln!(
+            out,
+            "maximum_pennation_angle = {:?}",
+            p.maximum_pennation_angle
+        );
+        let _ = writeln!(
+            out,
+            "max_contraction_velocity = {:?}",
+            p.max_contraction_velocity
+        );
+        let _ = writeln!(out, "strength_gain = {:?}", p.strength_gain);
+        if p.fiber_damping > 0.0 {
+            let _ = writeln!(out, "fiber_damping = {:?}", p.fiber_damping);
+        }
+        let _ = writeln!(
+            out,
+            "pennation = {:?}",
+            match p.pennation {
+                Pennation::ConstantThickness => "constant_thickness",
+                Pennation::ConstantAngle => "constant_angle",
+                Pennation::None => "none",
+            }
+        );
+        let _ = writeln!(
+            out,
+            "tendon = {:?}",
+            match p.tendon {
+                Tendon::Rigid => "rigid",
+                Tendon::Elastic => "elastic",
+            }
+        );
+        let _ = writeln!(
+            out,
+            "channels = [{}]",
+            m.channels
+                .iter()
+                .map(|c| format!("{c:?}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+        let _ = writeln!(
+            out,
+            "weights = [{}]",
+            m.weights
+                .iter()
+                .map(|w| format!("{w:?}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+        let _ = writeln!(out, "\n[muscle.curve]");
+        match p.curves {
+            Curves::Vilimek(c) => {
+                let _ = writeln!(out, "active_half_width = {:?}\nhill_curvature = {:?}\neccentric_plateau = {:?}\neccentric_curvature = {:?}", c.active_half_width, c.hill_curvature, c.eccentric_plateau, c.eccentric_curvature);
+            }
+            Curves::Thelen2003(c) => {
+                let _ = writeln!(
+                    out,
+                    "FmaxTendonStrain = {:?}\nFmaxMuscleStrain = {:?}\nKshapeActive = {:?}\nKshapePassive = {:?}\nAf = {:?}\nFlen = {:?}\nfv_linear_extrap_threshold = {:?}",
+                    c.fmax_tendon_strain, c.fmax_muscle_strain, c.kshape_active, c.kshape_passive, c.af, c.flen, c.fv_linear_extrap_threshold
+                );
+            }
+            Curves::DeGroote2016(c) => {
+                let _ = writeln!(out, "passive_fiber_strain_at_one_norm_force = {:?}\npassive_shape = {:?}\ntendon_strain_at_one_norm_force = {:?}", c.passive_fiber_strain_at_one_norm_force, c.passive_shape, c.tendon_strain_at_one_norm_force);
+            }
+        }
+        let a = &m.activation;
+        let _ = writeln!(out, "\n[muscle.activation]");
+        match a.dynamics {
+            Dynamics::None => {
+                let _ = writeln!(out, "model = \"none\"");
+            }
+            Dynamics::Vilimek {
+                rise_time_constant_s,
+                fall_time_constant_s,
+            } => {
+                let _ = writeln!(out, "model = \"vilimek\"\nrise_time_constant_s = {rise_time_constant_s:?}\nfall_time_constant_s = {fall_time_constant_s:?}");
+            }
+            Dynamics::FirstOrder {
+                activation_time_constant_s,
+                deactivation_time_constant_s,
+                minimum_activation,
+            } => {
+                let _ = writeln!(out, "model = \"first_order\"\nactivation_time_constant_s = {activation_time_constant_s:?}\ndeactivation_time_constant_s = {deactivation_time_constant_s:?}\nminimum_activation = {minimum_activation:?}");
+            }
+            Dynamics::DeGroote2016 {
+                activation_time_constant_s,
+                deactivation_time_constant_s,
+                smoothing,
+            } => {
+                let _ = writeln!(out, "model = \"degroote2016\"\nactivation_time_constant_s = {activation_time_constant_s:?}\ndeactivation_time_constant_s = {deactivation_time_constant_s:?}\nsmoothing = {smoothing:?}");
+            }
+            Dynamics::Recursive {
+                c1,
+                c2,
+                reference_rate_hz,
+            } => {
+                let _ = writeln!(out, "model = \"recursive\"\nc1 = {c1:?}\nc2 = {c2:?}\nreference_rate_hz = {reference_rate_hz:?}");
+            }
+        }
+        let _ = writeln!(
+            out,
+            "delay_s = {:?}\nmax_step_s = {:?}",
+            a.delay_s, a.max_step_s
+        );
+        match a.shape {
+            Shape::Linear => {
+                let _ = writeln!(out, "shape = \"linear\"");
+            }
+            Shape::Exponential { shape_factor } => {
+                let _ = writeln!(
+                    out,
+                    "shape = \"exponential\"\nshape_factor = {shape_factor:?}"
+                );
+            }
+            Shape::Piecewise { shape_factor } => {
+                let _ = writeln!(
+                    out,
+                    "shape = \"piecewise\"\nshape_factor = {shape_factor:?}"
+                );
+            }
+        }
+        if let Some(path) = &m.path {
+            let _ = writeln!(out, "\n[muscle.path]");
+            let _ = writeln!(
+                out,
+                "coordinates = [{}]",
+                path.coordinates
+                    .iter()
+                    .map(|c| format!("{c:?}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            );
+            let terms: Vec<String> = path
+                .terms
+                .iter()
+                .map(|(c, e)| {
+                    format!(
+                        "[{c:?}, {}]",
+                        e.iter()
+                            .map(|x| x.to_string())
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    )
+                })
+                .collect();
+            let _ = writeln!(out, "terms = [{}]", terms.join(", "));
+        }
+    }
+    out
+}

@@ -278,16 +278,12 @@ impl MuscleTendonUnit {
     /// Evaluate the unit at activation `activation` (0–1), muscle-tendon length `length` (m)
     /// and lengthening speed `velocity` (m/s).
     pub fn evaluate(&self, activation: f64, length: f64, velocity: f64) -> MuscleState {
-        let mut state = self.force_state(activation, length, velocity);
+        let mut state = self.state(activation, length, velocity);
         // Stiffness by a central difference of the whole evaluation (it includes the pennation
         // and, for an elastic tendon, the equilibrium).
         let step = 1e-6 * self.parameters.optimal_fiber_length;
-        let ahead = self
-            .force_state(activation, length + step, velocity)
-            .tendon_force;
-        let behind = self
-            .force_state(activation, length - step, velocity)
-            .tendon_force;
+        let ahead = self.state(activation, length + step, velocity).tendon_force;
+        let behind = self.state(activation, length - step, velocity).tendon_force;
         state.stiffness = (ahead - behind) / (2.0 * step);
         state.flags.negative_stiffness = state.stiffness < 0.0;
         state
@@ -295,10 +291,11 @@ impl MuscleTendonUnit {
 
     /// Only the tendon force (N): the fast path for optimisation loops.
     pub fn tendon_force(&self, activation: f64, length: f64, velocity: f64) -> f64 {
-        self.force_state(activation, length, velocity).tendon_force
+        self.state(activation, length, velocity).tendon_force
     }
 
-    fn force_state(&self, activation: f64, length: f64, velocity: f64) -> MuscleState {
+    /// The state without the stiffness (one evaluation instead of three).
+    pub fn state(&self, activation: f64, length: f64, velocity: f64) -> MuscleState {
         match self.parameters.tendon {
             Tendon::Rigid => self.rigid(activation, length, velocity),
             Tendon::Elastic => self.elastic(activation, length, velocity),

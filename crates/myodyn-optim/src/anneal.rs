@@ -24,7 +24,12 @@ pub struct Outcome {
     pub evaluations: usize,
 }
 
-pub fn minimize(f: impl Fn(&[f64]) -> f64, bounds: &[(f64, f64)], start: &[f64], settings: &Settings) -> Outcome {
+pub fn minimize(
+    f: impl Fn(&[f64]) -> f64,
+    bounds: &[(f64, f64)],
+    start: &[f64],
+    settings: &Settings,
+) -> Outcome {
     let d = bounds.len();
     let mut random = Random::new(settings.seed);
     let mut x = start.to_vec();
@@ -51,17 +56,32 @@ pub fn minimize(f: impl Fn(&[f64]) -> f64, bounds: &[(f64, f64)], start: &[f64],
                     }
                 }
                 if evaluations >= settings.max_evaluations || best.1 <= settings.target {
-                    return Outcome { best: best.0, value: best.1, evaluations };
+                    return Outcome {
+                        best: best.0,
+                        value: best.1,
+                        evaluations,
+                    };
                 }
             }
         }
         for j in 0..d {
             let ratio = accepted[j] as f64 / settings.sweeps_per_stage as f64;
             let (lo, hi) = bounds[j];
-            steps[j] = (steps[j] * if ratio > 0.6 { 1.0 + 2.0 * (ratio - 0.6) / 0.4 } else if ratio < 0.4 { 1.0 / (1.0 + 2.0 * (0.4 - ratio) / 0.4) } else { 1.0 })
-                .min(hi - lo);
+            steps[j] = (steps[j]
+                * if ratio > 0.6 {
+                    1.0 + 2.0 * (ratio - 0.6) / 0.4
+                } else if ratio < 0.4 {
+                    1.0 / (1.0 + 2.0 * (0.4 - ratio) / 0.4)
+                } else {
+                    1.0
+                })
+            .min(hi - lo);
         }
         temperature *= settings.cooling;
     }
-    Outcome { best: best.0, value: best.1, evaluations }
+    Outcome {
+        best: best.0,
+        value: best.1,
+        evaluations,
+    }
 }

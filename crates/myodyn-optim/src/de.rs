@@ -21,7 +21,14 @@ pub struct Settings {
 
 impl Default for Settings {
     fn default() -> Self {
-        Settings { population: None, generations: 30, weight: 0.7, crossover: 0.9, seed: 1, tolerance: 1e-8 }
+        Settings {
+            population: None,
+            generations: 30,
+            weight: 0.7,
+            crossover: 0.9,
+            seed: 1,
+            tolerance: 1e-8,
+        }
     }
 }
 
@@ -36,12 +43,23 @@ pub struct Outcome {
 
 /// Minimise `f` over the box `bounds`. Candidates of a generation are evaluated in parallel;
 /// the random draws are made in one sequence before, so the result depends only on the seed.
-pub fn minimize(f: impl Fn(&[f64]) -> f64 + Sync, bounds: &[(f64, f64)], settings: &Settings, start: Option<&[f64]>, mut progress: impl FnMut(usize, f64)) -> Outcome {
+pub fn minimize(
+    f: impl Fn(&[f64]) -> f64 + Sync,
+    bounds: &[(f64, f64)],
+    settings: &Settings,
+    start: Option<&[f64]>,
+    mut progress: impl FnMut(usize, f64),
+) -> Outcome {
     let d = bounds.len();
     let n = settings.population.unwrap_or((15 * d).max(10)).max(4);
     let mut random = Random::new(settings.seed);
     let mut population: Vec<Vec<f64>> = (0..n)
-        .map(|_| bounds.iter().map(|&(lo, hi)| lo + (hi - lo) * random.uniform()).collect())
+        .map(|_| {
+            bounds
+                .iter()
+                .map(|&(lo, hi)| lo + (hi - lo) * random.uniform())
+                .collect()
+        })
         .collect();
     if let Some(s) = start {
         population[0] = s.to_vec();
@@ -66,7 +84,8 @@ pub fn minimize(f: impl Fn(&[f64]) -> f64 + Sync, bounds: &[(f64, f64)], setting
                     .map(|j| {
                         let (lo, hi) = bounds[j];
                         if j == forced || random.uniform() < settings.crossover {
-                            let v = population[a][j] + settings.weight * (population[b][j] - population[c][j]);
+                            let v = population[a][j]
+                                + settings.weight * (population[b][j] - population[c][j]);
                             // Reflect back into the box.
                             if v < lo {
                                 lo + (lo - v).min(hi - lo) * random.uniform()
@@ -90,18 +109,28 @@ pub fn minimize(f: impl Fn(&[f64]) -> f64 + Sync, bounds: &[(f64, f64)], setting
                 values[i] = trial_values[i];
             }
         }
-        let (best, worst) = values.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(b, w), &v| (b.min(v), w.max(v)));
+        let (best, worst) = values
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(b, w), &v| {
+                (b.min(v), w.max(v))
+            });
         history.push(best);
         progress(generation + 1, best);
         if worst - best <= settings.tolerance * best.abs().max(1e-300) {
             break;
         }
     }
-    let (index, value) = values
-        .iter()
-        .enumerate()
-        .fold((0, f64::INFINITY), |(bi, bv), (i, &v)| if v < bv { (i, v) } else { (bi, bv) });
-    Outcome { best: population[index].clone(), value, evaluations, history }
+    let (index, value) =
+        values.iter().enumerate().fold(
+            (0, f64::INFINITY),
+            |(bi, bv), (i, &v)| if v < bv { (i, v) } else { (bi, bv) },
+        );
+    Outcome {
+        best: population[index].clone(),
+        value,
+        evaluations,
+        history,
+    }
 }
 
 #[cfg(test)]
@@ -111,10 +140,30 @@ mod tests {
     #[test]
     fn finds_the_minimum_of_rosenbrock_and_is_deterministic() {
         let rosenbrock = |x: &[f64]| (1.0 - x[0]).powi(2) + 100.0 * (x[1] - x[0] * x[0]).powi(2);
-        let settings = Settings { generations: 300, population: Some(30), ..Settings::default() };
-        let a = minimize(rosenbrock, &[(-2.0, 2.0), (-1.0, 3.0)], &settings, None, |_, _| {});
-        let b = minimize(rosenbrock, &[(-2.0, 2.0), (-1.0, 3.0)], &settings, None, |_, _| {});
+        let settings = Settings {
+            generations: 300,
+            population: Some(30),
+            ..Settings::default()
+        };
+        let a = minimize(
+            rosenbrock,
+            &[(-2.0, 2.0), (-1.0, 3.0)],
+            &settings,
+            None,
+            |_, _| {},
+        );
+        let b = minimize(
+            rosenbrock,
+            &[(-2.0, 2.0), (-1.0, 3.0)],
+            &settings,
+            None,
+            |_, _| {},
+        );
         assert_eq!(a, b);
-        assert!((a.best[0] - 1.0).abs() < 1e-3 && (a.best[1] - 1.0).abs() < 2e-3, "{:?}", a.best);
+        assert!(
+            (a.best[0] - 1.0).abs() < 1e-3 && (a.best[1] - 1.0).abs() < 2e-3,
+            "{:?}",
+            a.best
+        );
     }
 }

@@ -30,19 +30,35 @@ pub fn identifiability(jacobian: &DMatrix<f64>, ssr: f64, threshold: f64) -> Ide
         }
     }
     let singular = unit.clone().svd(false, false).singular_values;
-    let (high, low) = singular.iter().fold((0.0f64, f64::INFINITY), |(h, l), &s| (h.max(s), l.min(s)));
-    let condition_number = if low > 0.0 && norms.iter().all(|&v| v > 0.0) { high / low } else { f64::INFINITY };
+    let (high, low) = singular
+        .iter()
+        .fold((0.0f64, f64::INFINITY), |(h, l), &s| (h.max(s), l.min(s)));
+    let condition_number = if low > 0.0 && norms.iter().all(|&v| v > 0.0) {
+        high / low
+    } else {
+        f64::INFINITY
+    };
     let dof = (n as f64 - p as f64).max(1.0);
     let s2 = ssr / dof;
     let information = jacobian.transpose() * jacobian;
-    let covariance = information.clone().pseudo_inverse(1e-12 * information.norm()).unwrap_or_else(|_| DMatrix::from_element(p, p, f64::NAN)) * s2;
+    let covariance = information
+        .clone()
+        .pseudo_inverse(1e-12 * information.norm())
+        .unwrap_or_else(|_| DMatrix::from_element(p, p, f64::NAN))
+        * s2;
     let standard_errors: Vec<f64> = (0..p).map(|i| covariance[(i, i)].max(0.0).sqrt()).collect();
     let mut correlations = vec![vec![0.0; p]; p];
     let mut correlated_pairs = Vec::new();
     for i in 0..p {
         for j in 0..p {
             let denominator = standard_errors[i] * standard_errors[j];
-            correlations[i][j] = if denominator > 0.0 { covariance[(i, j)] / denominator } else if i == j { 1.0 } else { f64::NAN };
+            correlations[i][j] = if denominator > 0.0 {
+                covariance[(i, j)] / denominator
+            } else if i == j {
+                1.0
+            } else {
+                f64::NAN
+            };
             if j > i && (correlations[i][j].abs() > threshold || correlations[i][j].is_nan()) {
                 correlated_pairs.push((i, j, correlations[i][j]));
             }
@@ -75,8 +91,14 @@ mod tests {
             }
         });
         let id = identifiability(&j, 1.0, 0.95);
-        assert!(id.correlated_pairs.iter().any(|&(a, b, _)| (a, b) == (0, 1)));
-        assert!(!id.correlated_pairs.iter().any(|&(a, b, _)| (a, b) == (0, 2)));
+        assert!(id
+            .correlated_pairs
+            .iter()
+            .any(|&(a, b, _)| (a, b) == (0, 1)));
+        assert!(!id
+            .correlated_pairs
+            .iter()
+            .any(|&(a, b, _)| (a, b) == (0, 2)));
         assert!(id.condition_number > 1e3);
     }
 }

@@ -4,7 +4,9 @@
 
 use crate::OptimError;
 use clarabel::algebra::CscMatrix;
-use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus};
+use clarabel::solver::{
+    DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus,
+};
 use nalgebra::{DMatrix, DVector};
 
 #[derive(Debug, Clone, PartialEq)]
@@ -32,13 +34,23 @@ fn upper_triangle_csc(m: &DMatrix<f64>) -> CscMatrix<f64> {
 }
 
 /// min ‖A x − b‖² subject to `lower ≤ x ≤ upper` (bounds may be ±∞).
-pub fn bounded_least_squares(a: &DMatrix<f64>, b: &DVector<f64>, lower: &[f64], upper: &[f64]) -> Result<BoundedSolution, OptimError> {
+pub fn bounded_least_squares(
+    a: &DMatrix<f64>,
+    b: &DVector<f64>,
+    lower: &[f64],
+    upper: &[f64],
+) -> Result<BoundedSolution, OptimError> {
     let n = a.ncols();
     if a.nrows() != b.len() || lower.len() != n || upper.len() != n {
-        return Err(OptimError::Problem("dimensions of A, b and the bounds disagree".into()));
+        return Err(OptimError::Problem(
+            "dimensions of A, b and the bounds disagree".into(),
+        ));
     }
     if let Some(i) = (0..n).find(|&i| !(lower[i] <= upper[i])) {
-        return Err(OptimError::Problem(format!("variable {i}: lower bound {} above upper bound {}", lower[i], upper[i])));
+        return Err(OptimError::Problem(format!(
+            "variable {i}: lower bound {} above upper bound {}",
+            lower[i], upper[i]
+        )));
     }
     // Scale columns to unit norm so the QP is well conditioned; undo at the end.
     let scale: Vec<f64> = (0..n).map(|j| a.column(j).norm().max(1e-300)).collect();
@@ -82,8 +94,15 @@ pub fn bounded_least_squares(a: &DMatrix<f64>, b: &DVector<f64>, lower: &[f64], 
             .build()
             .map_err(|e| OptimError::Solver(format!("{e:?}")))?;
         let cones = [NonnegativeConeT(rows.len())];
-        let mut solver = DefaultSolver::new(&upper_triangle_csc(&p), &q, &constraints, &bounds, &cones, settings)
-            .map_err(|e| OptimError::Solver(format!("{e:?}")))?;
+        let mut solver = DefaultSolver::new(
+            &upper_triangle_csc(&p),
+            &q,
+            &constraints,
+            &bounds,
+            &cones,
+            settings,
+        )
+        .map_err(|e| OptimError::Solver(format!("{e:?}")))?;
         solver.solve();
         match solver.solution.status {
             SolverStatus::Solved | SolverStatus::AlmostSolved => {}
@@ -100,7 +119,13 @@ pub fn bounded_least_squares(a: &DMatrix<f64>, b: &DVector<f64>, lower: &[f64], 
 
 /// Fix the variables the QP put on a bound, solve the rest exactly, and move to a bound any that
 /// leave their box (a few rounds); keep whichever of the start and the polished point is better.
-fn polish(a: &DMatrix<f64>, b: &DVector<f64>, lower: &[f64], upper: &[f64], start: &[f64]) -> BoundedSolution {
+fn polish(
+    a: &DMatrix<f64>,
+    b: &DVector<f64>,
+    lower: &[f64],
+    upper: &[f64],
+    start: &[f64],
+) -> BoundedSolution {
     let n = start.len();
     let tolerance = |j: usize| 1e-7 * (upper[j] - lower[j]).abs().min(1.0).max(1e-9) + 1e-9;
     let mut at: Vec<i8> = (0..n)
@@ -115,21 +140,35 @@ fn polish(a: &DMatrix<f64>, b: &DVector<f64>, lower: &[f64], upper: &[f64], star
         })
         .collect();
     let rss = |x: &[f64]| (a * DVector::from_column_slice(x) - b).norm_squared();
-    let mut best = start.iter().enumerate().map(|(j, v)| v.clamp(lower[j], upper[j])).collect::<Vec<_>>();
+    let mut best = start
+        .iter()
+        .enumerate()
+        .map(|(j, v)| v.clamp(lower[j], upper[j]))
+        .collect::<Vec<_>>();
     let mut best_rss = rss(&best);
     for _ in 0..n + 1 {
-        let mut x: Vec<f64> = (0..n).map(|j| match at[j] { -1 => lower[j], 1 => upper[j], _ => 0.0 }).collect();
+        let mut x: Vec<f64> = (0..n)
+            .map(|j| match at[j] {
+                -1 => lower[j],
+                1 => upper[j],
+                _ => 0.0,
+            })
+            .collect();
         let free: Vec<usize> = (0..n).filter(|&j| at[j] == 0).collect();
         if !free.is_empty() {
             let fixed_part = a * DVector::from_column_slice(&x);
             let rhs = b - fixed_part;
             let sub = DMatrix::from_fn(a.nrows(), free.len(), |i, k| a[(i, free[k])]);
-            let Ok(solution) = sub.svd(true, true).solve(&rhs, 1e-14) else { break };
+            let Ok(solution) = sub.svd(true, true).solve(&rhs, 1e-14) else {
+                break;
+            };
             for (k, &j) in free.iter().enumerate() {
                 x[j] = solution[k];
             }
         }
-        let outside: Vec<usize> = (0..n).filter(|&j| x[j] < lower[j] || x[j] > upper[j]).collect();
+        let outside: Vec<usize> = (0..n)
+            .filter(|&j| x[j] < lower[j] || x[j] > upper[j])
+            .collect();
         if outside.is_empty() {
             let value = rss(&x);
             if value <= best_rss * (1.0 + 1e-12) {

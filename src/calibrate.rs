@@ -1,0 +1,873 @@
+//! `myodyn calibrate`: tune per-muscle strength gains (and, optionally, nonlinear parameters) so
+//! that the EMG-driven model's joint moments match inverse dynamics over the calibration trials;
+//! write the calibrated subject, report what the data cannot identify, and run calibration and
+//! validation trials with the calibrated model. Method: docs/calibration.md.
+
+use crate::driven::{
+    channels_for, excitations, load_subject, run_with_subject, trial_inputs, Inputs,
+};
+use crate::pipeline::condition_session;
+use myodyn_activation::{Dynamics, Shape};
+use myodyn_io::config::{CalibrationParameter, CalibrationSection, Config};
+use myodyn_io::{write_atomic, Error, Result};
+use myodyn_model::subject::subject_to_toml;
+use myodyn_model::Subject;
+use myodyn_muscle::{MuscleTendonUnit, Tendon};
+use myodyn_optim::identify::identifiability;
+use myodyn_optim::lsq::bounded_least_squares;
+use myodyn_optim::{de, OptimError};
+use nalgebra::{DMatrix, DVector};
+use rayon::prelude::*;
+use std::collections::BTreeMap;
+use std::time::Instant;
+
+/// One calibration trial, prepared once: inputs on the kinematics clock and excitations on the
+/// EMG clock.
+struct Prepared {
+    inputs: Inputs,
+    excitation: Vec<Vec<f64>>,
+    emg_time: Vec<f64>,
+    rate: f64,
+    /// Per dof: 1/√(N·var(M_ID)), so each trial and dof weighs its mean squared error over the
+    /// variance of its inverse-dynamics moment.
+    weights: Vec<f64>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Kind {
+    ShapeFactor,
+    Delay,
+    ActivationTimeConstant,
+    DeactivationTimeConstant,
+    RiseTimeConstant,
+    FallTimeConstant,
+    C1,
+    C2,
+    OptimalFiberLengthScale,
+    TendonSlackLengthScale,
+    MaxContractionVelocity,
+}
+
+impl Kind {
+    fn parse(name: &str) -> Option<Kind> {
+        Some(match name {
+            "shape_factor" => Kind::ShapeFactor,
+            "delay_s" => Kind::Delay,
+            "activation_time_constant_s" => Kind::ActivationTimeConstant,
+            "deactivation_time_constant_s" => Kind::DeactivationTimeConstant,
+            "rise_time_constant_s" => Kind::RiseTimeConstant,
+            "fall_time_constant_s" => Kind::FallTimeConstant,
+            "c1" => Kind::C1,
+            "c2" => Kind::C2,
+            "optimal_fiber_length_scale" => Kind::OptimalFiberLengthScale,
+            "tendon_slack_length_scale" => Kind::TendonSlackLengthScale,
+            "max_contraction_velocity" => Kind::MaxContractionVelocity,
+            _ => return None,
+        })
+    }
+}
+
+/// A tuned quantity: one number applied to one or more muscles.
+#[derive(Debug, Clone)]
+struct Variable {
+    label: String,
+    kind: Kind,
+    muscles: Vec<usize>,
+    lower: f64,
+    upper: f64,
+    initial: f64,
+}
+
+/// The subject's current value of a parameter for muscle `i` (scales are 1).
+fn current(subject: &Subject, kind: Kind, i: usize) -> Option<f64> {
+    let m = &subject.muscles[i];
+    let d = m.activation.dynamics;
+    match (kind, d) {
+        (Kind::ShapeFactor, _) => match m.activation.shape {
+            Shape::Exponential { shape_factor } => Some(shape_factor),
+            Shape::Linear => Some(-0.01),
+            Shape::Piecewise { .. } => None,
+        },
+        (Kind::Delay, _) => Some(m.activation.delay_s),
+        (
+            Kind::ActivationTimeConstant,
+            Dynamics::FirstOrder {
+                activation_time_constant_s,
+                ..
+            },
+        )
+        | (
+            Kind::ActivationTimeConstant,
+            Dynamics::DeGroote2016 {
+                activation_time_constant_s,
+                ..
+            },
+        ) => Some(activation_time_constant_s),
+        (
+            Kind::DeactivationTimeConstant,
+            Dynamics::FirstOrder {
+                deactivation_time_constant_s,
+                ..
+            },
+        )
+        | (
+            Kind::DeactivationTimeConstant,
+            Dynamics::DeGroote2016 {
+                deactivation_time_constant_s,
+                ..
+            },
+        ) => Some(deactivation_time_constant_s),
+        (
+            Kind::RiseTimeConstant,
+            Dynamics::Vilimek {
+                rise_time_constant_s,
+                ..
+            },
+        ) => Some(rise_time_constant_s),
+        (
+            Kind::FallTimeConstant,
+            Dynamics::Vilimek {
+                fall_time_constant_s,
+                ..
+            },
+        ) => Some(fall_time_constant_s),
+        (Kind::C1, Dynamics::Recursive { c1, .. }) => Some(c1),
+        (Kind::C2, Dynamics::Recursive { c2, .. }) => Some(c2),
+        (Kind::OptimalFiberLengthScale, _) | (Kind::TendonSlackLengthScale, _) => Some(1.0),
+        (Kind::MaxContractionVelocity, _) => Some(m.unit.parameters.max_contraction_velocity),
+        _ => None,
+    }
+}
+
+fn variables(
+    config: &Config,
+    subject: &Subject,
+    section: &CalibrationSection,
+) -> Result<Vec<Variable>> {
+    let mut out = Vec::new();
+    let names = subject.muscle_names();
+    for (k, p) in section.parameters.iter().enumerate() {
+        let place = format!("key calibration.parameter[{}] ({})", k + 1, p.name);
+        let bad = |m: String| Error::in_file(&config.source, m).with_location(place.clone());
+        let kind = Kind::parse(&p.name).ok_or_else(|| bad(format!("unknown parameter '{}': expected shape_factor, delay_s, activation_time_constant_s, deactivation_time_constant_s, rise_time_constant_s, fall_time_constant_s, c1, c2, optimal_fiber_length_scale, tendon_slack_length_scale or max_contraction_velocity", p.name)))?;
+        let muscles: Vec<usize> = if p.muscles.is_empty() {
+            (0..names.len()).collect()
+        } else {
+            p.muscles
+                .iter()
+                .map(|m| {
+                    names
+                        .iter()
+                        .position(|n| n == m)
+                        .ok_or_else(|| bad(format!("no muscle '{m}' in the subject")))
+                })
+                .collect::<Result<_>>()?
+        };
+        let groups: Vec<Vec<usize>> = match p.scope.as_str() {
+            "global" | "group" => vec![muscles.clone()],
+            "per_muscle" => muscles.iter().map(|&i| vec![i]).collect(),
+            other => {
+                return Err(bad(format!(
+                    "scope '{other}': expected global, per_muscle or group"
+                )))
+            }
+        };
+        if p.scope == "group" && p.muscles.is_empty() {
+            return Err(bad("scope = \"group\" needs muscles = [...]".into()));
+        }
+        for group in groups {
+            let values: Vec<f64> = group
+                .iter()
+                .map(|&i| {
+                    current(subject, kind, i).ok_or_else(|| {
+                        bad(format!(
+                            "muscle '{}' has no {} (its activation model or shape does not use it)",
+                            names[i], p.name
+                        ))
+                    })
+                })
+                .collect::<Result<_>>()?;
+            let initial = values[0];
+            let (mut lower, mut upper) = if p.relative {
+                (initial * p.bounds[0], initial * p.bounds[1])
+            } else {
+                (p.bounds[0], p.bounds[1])
+            };
+            if lower > upper {
+                std::mem::swap(&mut lower, &mut upper);
+            }
+            if !(lower < upper) {
+                return Err(bad(format!(
+                    "bounds {:?} must have lower < upper",
+                    p.bounds
+                )));
+            }
+            let label = match (p.scope.as_str(), group.len()) {
+                ("per_muscle", _) => format!("{} {}", p.name, names[group[0]]),
+                ("group", _) => format!(
+                    "{} [{}]",
+                    p.name,
+                    group
+                        .iter()
+                        .map(|&i| names[i].as_str())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+                _ => format!("{} (global)", p.name),
+            };
+            out.push(Variable {
+                label,
+                kind,
+                muscles: group,
+                lower,
+                upper,
+                initial: initial.clamp(lower, upper),
+            });
+        }
+    }
+    Ok(out)
+}
+
+/// The subject with the nonlinear parameters `theta` applied and every strength gain set to
+/// `gains` (None: kept). Fails if a value makes a muscle invalid.
+fn apply(
+    subject: &Subject,
+    variables: &[Variable],
+    theta: &[f64],
+    gains: Option<&[f64]>,
+) -> std::result::Result<Subject, String> {
+    let mut s = subject.clone();
+    for (v, &x) in variables.iter().zip(theta) {
+        for &i in &v.muscles {
+            let m = &mut s.muscles[i];
+            let a = &mut m.activation;
+            match (v.kind, &mut a.dynamics) {
+                (Kind::ShapeFactor, _) => a.shape = Shape::Exponential { shape_factor: x },
+                (Kind::Delay, _) => a.delay_s = x,
+                (
+                    Kind::ActivationTimeConstant,
+                    Dynamics::FirstOrder {
+                        activation_time_constant_s,
+                        ..
+                    },
+                )
+                | (
+                    Kind::ActivationTimeConstant,
+                    Dynamics::DeGroote2016 {
+                        activation_time_constant_s,
+                        ..
+                    },
+                ) => *activation_time_constant_s = x,
+                (
+                    Kind::DeactivationTimeConstant,
+                    Dynamics::FirstOrder {
+                        deactivation_time_constant_s,
+                        ..
+                    },
+                )
+                | (
+                    Kind::DeactivationTimeConstant,
+                    Dynamics::DeGroote2016 {
+                        deactivation_time_constant_s,
+                        ..
+                    },
+                ) => *deactivation_time_constant_s = x,
+                (
+                    Kind::RiseTimeConstant,
+                    Dynamics::Vilimek {
+                        rise_time_constant_s,
+                        ..
+                    },
+                ) => *rise_time_constant_s = x,
+                (
+                    Kind::FallTimeConstant,
+                    Dynamics::Vilimek {
+                        fall_time_constant_s,
+                        ..
+                    },
+                ) => *fall_time_constant_s = x,
+                (Kind::C1, Dynamics::Recursive { c1, .. }) => *c1 = x,
+                (Kind::C2, Dynamics::Recursive { c2, .. }) => *c2 = x,
+                (Kind::OptimalFiberLengthScale, _)
+                | (Kind::TendonSlackLengthScale, _)
+                | (Kind::MaxContractionVelocity, _) => {}
+                _ => {
+                    return Err(format!(
+                        "{} does not apply to muscle '{}'",
+                        v.label,
+                        m.name()
+                    ))
+                }
+            }
+            a.validate().map_err(|e| e.to_string())?;
+        }
+    }
+    for (i, m) in s.muscles.iter_mut().enumerate() {
+        let mut p = subject.muscles[i].unit.parameters.clone();
+        for (v, &x) in variables.iter().zip(theta) {
+            if v.muscles.contains(&i) {
+                match v.kind {
+                    Kind::OptimalFiberLengthScale => p.optimal_fiber_length *= x,
+                    Kind::TendonSlackLengthScale => p.tendon_slack_length *= x,
+                    Kind::MaxContractionVelocity => p.max_contraction_velocity = x,
+                    _ => {}
+                }
+            }
+        }
+        if let Some(g) = gains {
+            p.strength_gain = g[i];
+        }
+        m.unit = MuscleTendonUnit::new(p).map_err(|e| e.to_string())?;
+    }
+    Ok(s)
+}
+
+fn interpolate(time: &[f64], values: &[f64], at: &[f64]) -> Vec<f64> {
+    let n = time.len();
+    at.iter()
+        .map(|&t| {
+            let upper = time.partition_point(|&x| x <= t).clamp(1, n - 1);
+            let i = upper - 1;
+            let w = ((t - time[i]) / (time[i + 1] - time[i])).clamp(0.0, 1.0);
+            values[i] + w * (values[i + 1] - values[i])
+        })
+        .collect()
+}
+
+/// Forces (N) and normalised fibre lengths of every muscle on every calibration trial.
+fn muscle_outputs(
+    subject: &Subject,
+    trials: &[Prepared],
+) -> std::result::Result<Vec<Vec<(Vec<f64>, Vec<f64>)>>, String> {
+    trials
+        .iter()
+        .map(|t| {
+            subject
+                .muscles
+                .par_iter()
+                .enumerate()
+                .map(|(i, m)| {
+                    let a = m
+                        .activation
+                        .simulate(&t.excitation[i], t.rate)
+                        .map_err(|e| e.to_string())?;
+                    let a = interpolate(&t.emg_time, &a, &t.inputs.times);
+                    let (mut force, mut fibre) =
+                        (Vec::with_capacity(a.len()), Vec::with_capacity(a.len()));
+                    for (f, &ai) in a.iter().enumerate() {
+                        let s = m
+                            .unit
+                            .state(ai, t.inputs.lengths[i][f], t.inputs.velocities[i][f]);
+                        force.push(s.tendon_force);
+                        fibre.push(s.normalized_fiber_length);
+                    }
+                    Ok((force, fibre))
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// The weighted linear problem A g ≈ b of the gains, from forces at unit gain.
+fn gain_problem(
+    trials: &[Prepared],
+    unit_forces: &[Vec<Vec<f64>>],
+) -> (DMatrix<f64>, DVector<f64>) {
+    let rows: usize = trials
+        .iter()
+        .map(|t| t.inputs.dofs.len() * t.inputs.times.len())
+        .sum();
+    let muscles = unit_forces[0].len();
+    let mut a = DMatrix::zeros(rows, muscles);
+    let mut b = DVector::zeros(rows);
+    let mut row = 0;
+    for (t, forces) in trials.iter().zip(unit_forces) {
+        for (j, w) in t.weights.iter().enumerate() {
+            for f in 0..t.inputs.times.len() {
+                for i in 0..muscles {
+                    a[(row, i)] = w * t.inputs.moment_arms[j][i][f] * forces[i][f];
+                }
+                b[row] = w * t.inputs.inverse_dynamics[j][f];
+                row += 1;
+            }
+        }
+    }
+    (a, b)
+}
+
+#[derive(Debug, Clone)]
+struct Evaluation {
+    objective: f64,
+    residual_sum_of_squares: f64,
+    fiber_penalty: f64,
+    prior: f64,
+    gains: Vec<f64>,
+    gains_at_bound: Vec<i8>,
+}
+
+struct Problem<'a> {
+    subject: &'a Subject,
+    variables: &'a [Variable],
+    trials: &'a [Prepared],
+    section: &'a CalibrationSection,
+    elastic: bool,
+}
+
+impl Problem<'_> {
+    fn initial_gains(&self) -> Vec<f64> {
+        self.subject
+            .muscles
+            .iter()
+            .map(|m| m.unit.parameters.strength_gain)
+            .collect()
+    }
+
+    /// Best gains for the nonlinear parameters `theta`, and the objective there.
+    fn evaluate(&self, theta: &[f64]) -> std::result::Result<Evaluation, String> {
+        let n = self.subject.muscles.len();
+        let initial_gains = self.initial_gains();
+        let [low, high] = self.section.strength_gain_bounds;
+        let mut gains = vec![1.0; n];
+        // Rigid tendons: forces are proportional to the gains, one exact solve. Elastic tendons:
+        // the fibre length depends on the force, so alternate force evaluation and the linear
+        // solve (forces ÷ gains as the linearisation) a few times.
+        let rounds = if self.elastic { 4 } else { 1 };
+        let mut solution = None;
+        let mut fibres = Vec::new();
+        for _ in 0..rounds {
+            let variant = apply(self.subject, self.variables, theta, Some(&gains))?;
+            let outputs = muscle_outputs(&variant, self.trials)?;
+            let unit: Vec<Vec<Vec<f64>>> = outputs
+                .iter()
+                .map(|per_muscle| {
+                    per_muscle
+                        .iter()
+                        .enumerate()
+                        .map(|(i, (f, _))| f.iter().map(|x| x / gains[i]).collect())
+                        .collect()
+                })
+                .collect();
+            fibres = outputs
+                .into_iter()
+                .map(|per_muscle| per_muscle.into_iter().map(|(_, l)| l).collect::<Vec<_>>())
+                .collect();
+            let (mut a, mut b) = gain_problem(self.trials, &unit);
+            if self.section.prior_weight > 0.0 {
+                let rows = a.nrows();
+                let w = self.section.prior_weight.sqrt();
+                a = a.resize_vertically(rows + n, 0.0);
+                b = b.resize_vertically(rows + n, 0.0);
+                for i in 0..n {
+                    a[(rows + i, i)] = w;
+                    b[rows + i] = w * initial_gains[i];
+                }
+            }
+            let s = bounded_least_squares(&a, &b, &vec![low; n], &vec![high; n])
+                .map_err(|e: OptimError| e.to_string())?;
+            gains = s.x.clone();
+            solution = Some(s);
+        }
+        let s = solution.expect("at least one round");
+        let [l_low, l_high] = self.section.fiber_length_range;
+        let mut penalty = 0.0;
+        for per_trial in &fibres {
+            for l in per_trial {
+                let excess: f64 = l
+                    .iter()
+                    .map(|&x| {
+                        if x < l_low {
+                            (l_low - x).powi(2)
+                        } else if x > l_high {
+                            (x - l_high).powi(2)
+                        } else {
+                            0.0
+                        }
+                    })
+                    .sum();
+                penalty += self.section.fiber_length_penalty * excess / l.len() as f64;
+            }
+        }
+        let prior: f64 = self
+            .variables
+            .iter()
+            .zip(theta)
+            .map(|(v, x)| {
+                self.section.prior_weight * ((x - v.initial) / (v.upper - v.lower)).powi(2)
+            })
+            .sum();
+        let rss = if self.section.prior_weight > 0.0 {
+            s.residual_sum_of_squares
+                - self.section.prior_weight
+                    * gains
+                        .iter()
+                        .zip(&initial_gains)
+                        .map(|(g, g0)| (g - g0).powi(2))
+                        .sum::<f64>()
+        } else {
+            s.residual_sum_of_squares
+        };
+        Ok(Evaluation {
+            objective: s.residual_sum_of_squares + penalty + prior,
+            residual_sum_of_squares: rss,
+            fiber_penalty: penalty,
+            prior,
+            gains_at_bound: s.at_bound,
+            gains,
+        })
+    }
+
+    /// Weighted residuals of the calibration trials at (theta, gains).
+    fn residuals(&self, theta: &[f64], gains: &[f64]) -> std::result::Result<DVector<f64>, String> {
+        let variant = apply(self.subject, self.variables, theta, Some(gains))?;
+        let outputs = muscle_outputs(&variant, self.trials)?;
+        let unit: Vec<Vec<Vec<f64>>> = outputs
+            .iter()
+            .map(|m| {
+                m.iter()
+                    .enumerate()
+                    .map(|(i, (f, _))| f.iter().map(|x| x / gains[i]).collect())
+                    .collect()
+            })
+            .collect();
+        let (a, b) = gain_problem(self.trials, &unit);
+        Ok(a * DVector::from_column_slice(gains) - b)
+    }
+}
+
+fn progress_reporter(total: usize) -> Box<dyn FnMut(usize, f64)> {
+    use std::io::IsTerminal;
+    if std::io::stderr().is_terminal() {
+        let bar = indicatif::ProgressBar::new(total as u64);
+        bar.set_style(
+            indicatif::ProgressStyle::with_template(
+                "calibrating {bar:30} generation {pos}/{len} best objective {msg}",
+            )
+            .expect("valid template"),
+        );
+        Box::new(move |generation, best| {
+            bar.set_position(generation as u64);
+            bar.set_message(format!("{best:.6}"));
+            if generation == total {
+                bar.finish_and_clear();
+            }
+        })
+    } else {
+        Box::new(|generation, best| {
+            eprintln!("calibration generation {generation}: best objective {best:.6}")
+        })
+    }
+}
+
+pub fn calibrate(config: &Config) -> Result<String> {
+    let started = Instant::now();
+    let section = config.calibration.as_ref().ok_or_else(|| {
+        Error::in_file(&config.source, "myodyn calibrate needs a [calibration] table with trials = [...] (docs/calibration.md)")
+    })?;
+    if section.trials.is_empty() {
+        return Err(
+            Error::in_file(&config.source, "calibration.trials is empty")
+                .with_location("key calibration.trials"),
+        );
+    }
+    let [low, high] = section.strength_gain_bounds;
+    if !(low > 0.0 && low < high) {
+        return Err(Error::in_file(
+            &config.source,
+            format!(
+                "strength_gain_bounds {:?}: expected 0 < lower < upper",
+                section.strength_gain_bounds
+            ),
+        )
+        .with_location("key calibration.strength_gain_bounds"));
+    }
+    let subject = load_subject(config)?;
+    let variables = variables(config, &subject, section)?;
+    let channels = channels_for(config, &subject);
+    let session = condition_session(config, Some(&channels))?;
+    let mut trials = Vec::new();
+    for (trial, emg) in config.trials.iter().zip(&session) {
+        if !section.trials.contains(&trial.name) {
+            continue;
+        }
+        let inputs = trial_inputs(trial, &subject, &emg.envelopes, config)?;
+        let (excitation, _) = excitations(&subject, &emg.envelopes)?;
+        let weights = inputs
+            .inverse_dynamics
+            .iter()
+            .zip(&inputs.dofs)
+            .map(|(m, dof)| {
+                let mean = m.iter().sum::<f64>() / m.len() as f64;
+                let variance = m.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / m.len() as f64;
+                if variance > 0.0 {
+                    Ok(1.0 / (m.len() as f64 * variance).sqrt())
+                } else {
+                    Err(Error::new(format!("trial '{}': the inverse-dynamics moment of {dof} is constant; it cannot be fitted", trial.name)))
+                }
+            })
+            .collect::<Result<_>>()?;
+        trials.push(Prepared {
+            inputs,
+            excitation,
+            emg_time: emg.envelopes.time().to_vec(),
+            rate: emg.sampling_rate,
+            weights,
+        });
+    }
+    let elastic = subject
+        .muscles
+        .iter()
+        .any(|m| m.unit.parameters.tendon == Tendon::Elastic);
+    let problem = Problem {
+        subject: &subject,
+        variables: &variables,
+        trials: &trials,
+        section,
+        elastic,
+    };
+    let initial_theta: Vec<f64> = variables.iter().map(|v| v.initial).collect();
+    let initial = problem.evaluate(&initial_theta).map_err(Error::new)?;
+    let (theta, history, evaluations) = if variables.is_empty() {
+        (Vec::new(), vec![initial.objective], 1)
+    } else {
+        let bounds: Vec<(f64, f64)> = variables.iter().map(|v| (v.lower, v.upper)).collect();
+        let settings = de::Settings {
+            population: section.population,
+            generations: section.generations,
+            seed: section.seed,
+            ..de::Settings::default()
+        };
+        let outcome = de::minimize(
+            |x| {
+                problem
+                    .evaluate(x)
+                    .map(|e| e.objective)
+                    .unwrap_or(f64::INFINITY)
+            },
+            &bounds,
+            &settings,
+            Some(&initial_theta),
+            progress_reporter(section.generations),
+        );
+        (outcome.best, outcome.history, outcome.evaluations)
+    };
+    let best = problem.evaluate(&theta).map_err(Error::new)?;
+
+    // Identifiability from the Jacobian of the weighted residuals in all parameters.
+    let residual = problem.residuals(&theta, &best.gains).map_err(Error::new)?;
+    let mut columns: Vec<DVector<f64>> = Vec::new();
+    for i in 0..best.gains.len() {
+        let h = 1e-6 * best.gains[i].max(1e-3);
+        let mut up = best.gains.clone();
+        up[i] += h;
+        let mut down = best.gains.clone();
+        down[i] -= h;
+        let r_up = problem.residuals(&theta, &up).map_err(Error::new)?;
+        let r_down = problem.residuals(&theta, &down).map_err(Error::new)?;
+        columns.push((r_up - r_down) / (2.0 * h));
+    }
+    for (k, v) in variables.iter().enumerate() {
+        let h = 1e-4 * (v.upper - v.lower);
+        let mut up = theta.clone();
+        up[k] = (theta[k] + h).min(v.upper);
+        let mut down = theta.clone();
+        down[k] = (theta[k] - h).max(v.lower);
+        let r_up = problem.residuals(&up, &best.gains).map_err(Error::new)?;
+        let r_down = problem.residuals(&down, &best.gains).map_err(Error::new)?;
+        columns.push((r_up - r_down) / (up[k] - down[k]));
+    }
+    let jacobian = DMatrix::from_columns(&columns);
+    let ident = identifiability(
+        &jacobian,
+        residual.norm_squared(),
+        section.correlation_threshold,
+    );
+
+    let names = subject.muscle_names();
+    let mut labels: Vec<String> = names.iter().map(|n| format!("strength_gain {n}")).collect();
+    labels.extend(variables.iter().map(|v| v.label.clone()));
+    let mut values = best.gains.clone();
+    values.extend(theta.iter().copied());
+    let mut initials = problem.initial_gains();
+    initials.extend(variables.iter().map(|v| v.initial));
+    let mut bounds: Vec<(f64, f64)> = vec![(low, high); names.len()];
+    bounds.extend(variables.iter().map(|v| (v.lower, v.upper)));
+    let at_bound: Vec<bool> = (0..values.len())
+        .map(|k| {
+            if k < names.len() {
+                best.gains_at_bound[k] != 0
+            } else {
+                let (lo, hi) = bounds[k];
+                (values[k] - lo).abs() <= 1e-3 * (hi - lo)
+                    || (hi - values[k]).abs() <= 1e-3 * (hi - lo)
+            }
+        })
+        .collect();
+    let mut warnings = Vec::new();
+    for (i, j, r) in &ident.correlated_pairs {
+        warnings.push(format!(
+            "{} and {} cannot be told apart by these data (correlation {r:.3})",
+            labels[*i], labels[*j]
+        ));
+    }
+    for (k, &b) in at_bound.iter().enumerate() {
+        if b {
+            warnings.push(format!(
+                "{} ended at a bound ({:.4}; bounds [{}, {}])",
+                labels[k], values[k], bounds[k].0, bounds[k].1
+            ));
+        }
+    }
+    if ident.condition_number > 1e6 {
+        warnings.push(format!(
+            "the problem is ill-conditioned (condition number {:.3e})",
+            ident.condition_number
+        ));
+    }
+
+    // The calibrated subject, with what calibration found written beside each value.
+    let calibrated = apply(&subject, &variables, &theta, Some(&best.gains)).map_err(Error::new)?;
+    let mut comments: BTreeMap<String, Vec<String>> = BTreeMap::new();
+    let correlated_with = |k: usize| -> Vec<String> {
+        ident
+            .correlated_pairs
+            .iter()
+            .filter(|(i, j, _)| *i == k || *j == k)
+            .map(|(i, j, r)| format!("{} (r = {r:.3})", labels[if *i == k { *j } else { *i }]))
+            .collect()
+    };
+    for (i, n) in names.iter().enumerate() {
+        let mut line =
+            format!(
+            "calibrated strength_gain {:.6} (initial {}, bounds [{low}, {high}], 95 % CI ±{:.4})",
+            values[i], initials[i], 1.96 * ident.standard_errors[i]
+        );
+        if at_bound[i] {
+            line.push_str(", AT BOUND");
+        }
+        let with = correlated_with(i);
+        if !with.is_empty() {
+            line.push_str(&format!(
+                ", NOT IDENTIFIABLE apart from {}",
+                with.join(", ")
+            ));
+        }
+        comments.entry(n.clone()).or_default().push(line);
+    }
+    let mut header = vec![
+        format!("Calibrated by `myodyn calibrate {}` on trials {}.", config.source.display(), section.trials.join(", ")),
+        format!("Objective {:.6} (moments {:.6}, fibre-length penalty {:.6}, prior {:.6}); initial {:.6}.", best.objective, best.residual_sum_of_squares, best.fiber_penalty, best.prior, initial.objective),
+    ];
+    for (k, v) in variables.iter().enumerate() {
+        let index = names.len() + k;
+        header.push(format!(
+            "{}: {:.6} (initial {}, bounds [{}, {}], 95 % CI ±{:.4}){}",
+            v.label,
+            theta[k],
+            v.initial,
+            v.lower,
+            v.upper,
+            1.96 * ident.standard_errors[index],
+            if at_bound[index] { ", AT BOUND" } else { "" }
+        ));
+    }
+    for w in &warnings {
+        header.push(format!("warning: {w}"));
+    }
+    let toml = subject_to_toml(&calibrated, &header, &comments);
+    let dir = &config.output.dir;
+    write_atomic(&dir.join("calibrated_subject.toml"), toml.as_bytes())?;
+    let parameters_json: Vec<serde_json::Value> = (0..values.len())
+        .map(|k| {
+            serde_json::json!({
+                "parameter": labels[k],
+                "initial": initials[k],
+                "calibrated": values[k],
+                "lower": bounds[k].0,
+                "upper": bounds[k].1,
+                "at_bound": at_bound[k],
+                "standard_error": ident.standard_errors[k],
+                "ci95_half_width": 1.96 * ident.standard_errors[k],
+            })
+        })
+        .collect();
+    let residuals = residual.len() as f64;
+    let summary_json = serde_json::json!({
+        "config": config.source,
+        "calibration_trials": section.trials,
+        "objective": best.objective,
+        "objective_initial": initial.objective,
+        "moment_term": best.residual_sum_of_squares,
+        "fiber_length_penalty": best.fiber_penalty,
+        "prior": best.prior,
+        "evaluations": evaluations,
+        "objective_history": history,
+        "seconds": started.elapsed().as_secs_f64(),
+        "tendon": if elastic { "elastic: gains by alternating force evaluation and exact bounded least squares (4 rounds)" } else { "rigid: gains by one exact bounded least squares per candidate" },
+        "parameters": parameters_json,
+        "condition_number": ident.condition_number,
+        "correlated_pairs": ident.correlated_pairs.iter().map(|(i, j, r)| serde_json::json!({"a": labels[*i], "b": labels[*j], "correlation": r})).collect::<Vec<_>>(),
+        "residuals": residuals,
+        "aic": ident.aic,
+        "bic": ident.bic,
+        "warnings": warnings,
+    });
+    let text =
+        serde_json::to_string_pretty(&summary_json).map_err(|e| Error::new(e.to_string()))?;
+    write_atomic(&dir.join("calibration.json"), text.as_bytes())?;
+    let calibration_seconds = started.elapsed().as_secs_f64();
+
+    let mut out = format!(
+        "myodyn calibrate '{}': {} parameter(s) on {} trial(s), {evaluations} evaluations, {calibration_seconds:.2} s\n\n{:<40} {:>10} {:>10} {:>18} {:>10}\n",
+        config.run_name(),
+        values.len(),
+        trials.len(),
+        "parameter",
+        "initial",
+        "calibrated",
+        "bounds",
+        "95% CI ±"
+    );
+    for k in 0..values.len() {
+        out.push_str(&format!(
+            "{:<40} {:>10.4} {:>10.4} {:>18} {:>10.4}{}\n",
+            labels[k],
+            initials[k],
+            values[k],
+            format!("[{:.3}, {:.3}]", bounds[k].0, bounds[k].1),
+            1.96 * ident.standard_errors[k],
+            if at_bound[k] { "  at bound" } else { "" }
+        ));
+    }
+    out.push_str(&format!(
+        "\nobjective {:.6} (initial {:.6}); condition number {:.3e}; AIC {:.1}; BIC {:.1}\n",
+        best.objective, initial.objective, ident.condition_number, ident.aic, ident.bic
+    ));
+    for w in &warnings {
+        out.push_str(&format!("warning: {w}\n"));
+    }
+    out.push_str(&format!(
+        "wrote {} and {}\n\n",
+        dir.join("calibrated_subject.toml").display(),
+        dir.join("calibration.json").display()
+    ));
+    let roles: BTreeMap<String, String> = config
+        .trials
+        .iter()
+        .map(|t| {
+            (
+                t.name.clone(),
+                if section.trials.contains(&t.name) {
+                    "calibration".to_string()
+                } else {
+                    "validation".to_string()
+                },
+            )
+        })
+        .collect();
+    out.push_str(&run_with_subject(config, &calibrated, Some(&roles))?);
+    Ok(out)
+}
+
+/// Keep the unused-parameter lint quiet for the config type used in docs.
+#[allow(dead_code)]
+fn _uses(_: &CalibrationParameter) {}
