@@ -626,6 +626,11 @@ pub fn calibrate(config: &Config) -> Result<String> {
     };
     let initial_theta: Vec<f64> = variables.iter().map(|v| v.initial).collect();
     let initial = problem.evaluate(&initial_theta).map_err(Error::new)?;
+    // The subject as given (its own gains): where calibration starts from.
+    let as_given = problem
+        .residuals(&initial_theta, &problem.initial_gains())
+        .map_err(Error::new)?
+        .norm_squared();
     let (theta, history, evaluations) = if variables.is_empty() {
         (Vec::new(), vec![initial.objective], 1)
     } else {
@@ -755,7 +760,7 @@ pub fn calibrate(config: &Config) -> Result<String> {
     }
     let mut header = vec![
         format!("Calibrated by `myodyn calibrate {}` on trials {}.", config.source.display(), section.trials.join(", ")),
-        format!("Objective {:.6} (moments {:.6}, fibre-length penalty {:.6}, prior {:.6}); initial {:.6}.", best.objective, best.residual_sum_of_squares, best.fiber_penalty, best.prior, initial.objective),
+        format!("Objective {:.6} (moments {:.6}, fibre-length penalty {:.6}, prior {:.6}); the subject as given: moments {:.6}.", best.objective, best.residual_sum_of_squares, best.fiber_penalty, best.prior, as_given),
     ];
     for (k, v) in variables.iter().enumerate() {
         let index = names.len() + k;
@@ -795,7 +800,8 @@ pub fn calibrate(config: &Config) -> Result<String> {
         "config": config.source,
         "calibration_trials": section.trials,
         "objective": best.objective,
-        "objective_initial": initial.objective,
+        "objective_initial": as_given,
+        "objective_initial_with_best_gains": initial.objective,
         "moment_term": best.residual_sum_of_squares,
         "fiber_length_penalty": best.fiber_penalty,
         "prior": best.prior,

@@ -1,0 +1,252 @@
+//! `myodyn calibrate` against known truth (`myodyn simulate`) and its inner solver against
+//! scipy's bounded least squares.
+
+use myodyn_optim::lsq::bounded_least_squares;
+use nalgebra::{DMatrix, DVector};
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join("calibration")
+        .join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn myodyn(args: &[&str]) -> (bool, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_myodyn"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn json(path: &Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+#[test]
+fn inner_bounded_least_squares_matches_scipy_lsq_linear() {
+    let fixture = json(&root().join("tests/fixtures/lsq_linear.json"));
+    for case in fixture["cases"].as_array().unwrap() {
+        let rows: Vec<Vec<f64>> = case["a"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|r| {
+                r.as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|v| v.as_f64().unwrap())
+                    .collect()
+            })
+            .collect();
+        let floats = |k: &str| -> Vec<f64> {
+            case[k]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|v| v.as_f64().unwrap())
+                .collect()
+        };
+        let a = DMatrix::from_fn(rows.len(), rows[0].len(), |i, j| rows[i][j]);
+        let b = DVector::from_vec(floats("b"));
+        let s = bounded_least_squares(&a, &b, &floats("lower"), &floats("upper")).unwrap();
+        for (ours, scipy) in s.x.iter().zip(floats("x")) {
+            assert!(
+                (ours - scipy).abs() <= 1e-8 * scipy.abs().max(1.0),
+                "{ours} vs scipy {scipy}"
+            );
+        }
+        let cost = case["cost"].as_f64().unwrap();
+        assert!((s.residual_sum_of_squares - cost).abs() <= 1e-10 * cost);
+        let active: Vec<i8> = floats("active").iter().map(|v| *v as i8).collect();
+        assert_eq!(s.at_bound, active);
+    }
+}
+
+/// Simulate the vilimek elbow into `dir` with `subject` as the truth, returning the config path
+/// of the example rewritten to read there.
+fn simulated(dir: &Path, subject: &str) -> PathBuf {
+    let subject_path = dir.join("subject.toml");
+    std::fs::write(&subject_path, subject).unwrap();
+    let text = std::fs::read_to_string(root().join("configs/vilimek_elbow.toml"))
+        .unwrap()
+        .replace(
+            "\"../runs/vilimek_sim/",
+            &format!("\"{}/sim/", dir.display()),
+        )
+        .replace(
+            "\"../runs/vilimek_elbow\"",
+            &format!("\"{}/out\"", dir.display()),
+        )
+        .replace(
+            "\"subjects/vilimek_elbow.toml\"",
+            &format!("{:?}", subject_path.display().to_string()),
+        );
+    let config = dir.join("vilimek.toml");
+    std::fs::write(&config, text).unwrap();
+    let (ok, _, err) = myodyn(&[
+        "simulate",
+        config.to_str().unwrap(),
+        "-o",
+        dir.join("sim").to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    config
+}
+
+/// A noise-free variant: the true excitations as envelopes, no EMG processing.
+fn noise_free_config(dir: &Path, subject: &Path, extra: &str) -> PathBuf {
+    let mut text = format!(
+        "[run]\nname = \"noise_free\"\nmode = \"emg_driven\"\n[subject]\nfile = {:?}\n[emg]\ninput = \"envelope\"\nnormalisation = \"none\"\n[calibration]\ntrials = [\"trial_1\", \"trial_2\"]\nstrength_gain_bounds = [0.3, 3.0]\n{extra}\n",
+        subject.display().to_string()
+    );
+    for k in 1..=4 {
+        let sim = dir.join("sim");
+        text.push_str(&format!(
+            "[[trial]]\nname = \"trial_{k}\"\nemg = {:?}\nkinematics = {:?}\ninverse_dynamics = {:?}\ndofs = {{ r_elbow_flex = \"r_elbow_flex_moment\" }}\n",
+            sim.join(format!("truth/trial_{k}_excitations.sto")).display().to_string(),
+            sim.join(format!("trial_{k}/kinematics.mot")).display().to_string(),
+            sim.join(format!("trial_{k}/inverse_dynamics.sto")).display().to_string(),
+        ));
+    }
+    text.push_str(&format!(
+        "[output]\ndir = {:?}\n",
+        dir.join("noise_free").display().to_string()
+    ));
+    let path = dir.join("noise_free.toml");
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+fn calibrated(dir: &Path) -> Vec<(String, f64)> {
+    json(&dir.join("calibration.json"))["parameters"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| {
+            (
+                p["parameter"].as_str().unwrap().to_string(),
+                p["calibrated"].as_f64().unwrap(),
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn noise_free_gains_and_time_constant_are_recovered() {
+    let dir = scratch("noise_free");
+    let truth_subject =
+        std::fs::read_to_string(root().join("configs/subjects/vilimek_elbow.toml")).unwrap();
+    simulated(&dir, &truth_subject);
+    // Start calibration from a wrong fall time constant (truth 0.06 s).
+    let start = dir.join("start.toml");
+    std::fs::write(
+        &start,
+        truth_subject.replace("fall_time_constant_s = 0.06", "fall_time_constant_s = 0.09"),
+    )
+    .unwrap();
+    let config = noise_free_config(&dir, &start, "generations = 25\n[[calibration.parameter]]\nname = \"fall_time_constant_s\"\nbounds = [0.03, 0.12]\n");
+    let (ok, out, err) = myodyn(&["calibrate", config.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    assert!(out.contains("validation"));
+    let truth = json(&dir.join("sim/truth/truth.json"));
+    for (name, value) in calibrated(&dir.join("noise_free")) {
+        if let Some(muscle) = name.strip_prefix("strength_gain ") {
+            let g = truth["true_strength_gain"][muscle].as_f64().unwrap();
+            assert!(
+                (value - g).abs() <= 0.005 * g,
+                "{muscle}: {value} vs true {g}"
+            );
+        } else {
+            assert!(
+                (value - 0.06).abs() <= 0.02 * 0.06,
+                "{name}: {value} vs true 0.06"
+            );
+        }
+    }
+    // The calibrated file feeds back into `myodyn run`.
+    let rerun = dir.join("rerun.toml");
+    let text = std::fs::read_to_string(&config)
+        .unwrap()
+        .replace(
+            &format!("{:?}", start.display().to_string()),
+            &format!(
+                "{:?}",
+                dir.join("noise_free/calibrated_subject.toml")
+                    .display()
+                    .to_string()
+            ),
+        )
+        .replace("noise_free\"\n", "rerun\"\n");
+    std::fs::write(&rerun, text).unwrap();
+    let (ok, _, err) = myodyn(&["run", rerun.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    let metrics = json(&dir.join("rerun/metrics.json"));
+    for t in metrics["trials"].as_array().unwrap() {
+        assert!(t["dofs"][0]["r_squared"].as_f64().unwrap() > 0.9999, "{t}");
+    }
+}
+
+#[test]
+fn two_muscles_on_one_channel_with_proportional_moment_arms_are_flagged() {
+    let dir = scratch("unidentifiable");
+    let subject =
+        std::fs::read_to_string(root().join("configs/subjects/vilimek_elbow.toml")).unwrap();
+    // A copy of BRA: same channel, same path, same parameters.
+    let start = subject.find("[[muscle]]\nname = \"BRA\"").unwrap();
+    let end = start + subject[start + 1..].find("[[muscle]]").unwrap() + 1;
+    let copy = subject[start..end].replacen("name = \"BRA\"", "name = \"BRAcopy\"", 1);
+    let with_copy = format!("{subject}\n{copy}");
+    simulated(&dir, &with_copy);
+    let config = noise_free_config(&dir, &dir.join("subject.toml"), "");
+    let (ok, out, err) = myodyn(&["calibrate", config.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    assert!(
+        out.contains("strength_gain BRA and strength_gain BRAcopy cannot be told apart"),
+        "{out}"
+    );
+    let report = json(&dir.join("noise_free/calibration.json"));
+    assert!(report["correlated_pairs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .any(|p| p["a"] == "strength_gain BRA" && p["b"] == "strength_gain BRAcopy"));
+    let text = std::fs::read_to_string(dir.join("noise_free/calibrated_subject.toml")).unwrap();
+    assert!(
+        text.contains("NOT IDENTIFIABLE apart from")
+            && text.contains("strength_gain BRAcopy (r = 1.000)"),
+        "{text}"
+    );
+}
+
+#[test]
+fn calibration_on_noisy_raw_emg_predicts_held_out_trials() {
+    let dir = scratch("noisy");
+    let subject =
+        std::fs::read_to_string(root().join("configs/subjects/vilimek_elbow.toml")).unwrap();
+    let config = simulated(&dir, &subject);
+    let (ok, out, err) = myodyn(&["calibrate", config.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    assert!(out.contains("trial_3 (validation)"));
+    let metrics = json(&dir.join("out/metrics.json"));
+    for t in metrics["trials"].as_array().unwrap() {
+        let r2 = t["dofs"][0]["r_squared"].as_f64().unwrap();
+        assert!(r2 >= 0.95, "{} ({}): R² {r2}", t["trial"], t["role"]);
+    }
+    let report = json(&dir.join("out/calibration.json"));
+    assert!(report["objective"].as_f64().unwrap() < report["objective_initial"].as_f64().unwrap());
+    assert!(report["aic"].is_number() && report["bic"].is_number());
+}
