@@ -2,6 +2,7 @@
 //! that the EMG-driven model's joint moments match inverse dynamics over the calibration trials;
 //! write the calibrated subject, report what the data cannot identify, and run calibration and
 //! validation trials with the calibrated model. Method: docs/calibration.md.
+#![allow(clippy::needless_range_loop)]
 
 use crate::driven::{
     channels_for, excitations, load_subject, run_with_subject, trial_inputs, Inputs,
@@ -196,7 +197,7 @@ fn variables(
             if lower > upper {
                 std::mem::swap(&mut lower, &mut upper);
             }
-            if !(lower < upper) {
+            if lower.partial_cmp(&upper) != Some(std::cmp::Ordering::Less) {
                 return Err(bad(format!(
                     "bounds {:?} must have lower < upper",
                     p.bounds

@@ -15,6 +15,9 @@
 //! - [`identify`]: what the data cannot tell apart — condition number, Gauss–Newton covariance,
 //!   correlations, confidence intervals, AIC and BIC.
 
+// Numerical kernels index several arrays by one counter; iterators would hide that.
+#![allow(clippy::needless_range_loop)]
+
 pub mod anneal;
 pub mod de;
 pub mod identify;

@@ -46,7 +46,11 @@ pub fn bounded_least_squares(
             "dimensions of A, b and the bounds disagree".into(),
         ));
     }
-    if let Some(i) = (0..n).find(|&i| !(lower[i] <= upper[i])) {
+    if let Some(i) = (0..n).find(|&i| {
+        lower[i].partial_cmp(&upper[i]) == Some(std::cmp::Ordering::Greater)
+            || lower[i].is_nan()
+            || upper[i].is_nan()
+    }) {
         return Err(OptimError::Problem(format!(
             "variable {i}: lower bound {} above upper bound {}",
             lower[i], upper[i]
@@ -127,7 +131,7 @@ fn polish(
     start: &[f64],
 ) -> BoundedSolution {
     let n = start.len();
-    let tolerance = |j: usize| 1e-7 * (upper[j] - lower[j]).abs().min(1.0).max(1e-9) + 1e-9;
+    let tolerance = |j: usize| 1e-7 * (upper[j] - lower[j]).abs().clamp(1e-9, 1.0) + 1e-9;
     let mut at: Vec<i8> = (0..n)
         .map(|j| {
             if (start[j] - lower[j]).abs() <= tolerance(j) {
