@@ -335,11 +335,14 @@ fn interpolate(time: &[f64], values: &[f64], at: &[f64]) -> Vec<f64> {
         .collect()
 }
 
+/// Per calibration trial, per muscle: forces (N) and normalised fibre lengths per frame.
+type MuscleOutputs = Vec<Vec<(Vec<f64>, Vec<f64>)>>;
+
 /// Forces (N) and normalised fibre lengths of every muscle on every calibration trial.
 fn muscle_outputs(
     subject: &Subject,
     trials: &[Prepared],
-) -> std::result::Result<Vec<Vec<(Vec<f64>, Vec<f64>)>>, String> {
+) -> std::result::Result<MuscleOutputs, String> {
     trials
         .iter()
         .map(|t| {
