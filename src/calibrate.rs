@@ -22,6 +22,9 @@ use rayon::prelude::*;
 use std::collections::BTreeMap;
 use std::time::Instant;
 
+/// Seconds of EMG before a calibration window that activation is simulated over.
+const LEAD_IN_S: f64 = 1.0;
+
 /// One calibration trial, prepared once: inputs on the kinematics clock and excitations on the
 /// EMG clock.
 struct Prepared {
@@ -358,10 +361,15 @@ fn muscle_outputs(
                     let a = interpolate(&t.emg_time, &a, &t.inputs.times);
                     let (mut force, mut fibre) =
                         (Vec::with_capacity(a.len()), Vec::with_capacity(a.len()));
+                    let mut guess = None;
                     for (f, &ai) in a.iter().enumerate() {
-                        let s = m
-                            .unit
-                            .state(ai, t.inputs.lengths[i][f], t.inputs.velocities[i][f]);
+                        let s = m.unit.state_near(
+                            ai,
+                            t.inputs.lengths[i][f],
+                            t.inputs.velocities[i][f],
+                            guess,
+                        );
+                        guess = Some(s.fiber_length);
                         force.push(s.tendon_force);
                         fibre.push(s.normalized_fiber_length);
                     }
@@ -435,7 +443,7 @@ impl Problem<'_> {
         // Rigid tendons: forces are proportional to the gains, one exact solve. Elastic tendons:
         // the fibre length depends on the force, so alternate force evaluation and the linear
         // solve (forces ÷ gains as the linearisation) a few times.
-        let rounds = if self.elastic { 4 } else { 1 };
+        let rounds = if self.elastic { 2 } else { 1 };
         let mut solution = None;
         let mut fibres = Vec::new();
         for _ in 0..rounds {
@@ -594,7 +602,21 @@ pub fn calibrate(config: &Config) -> Result<String> {
             continue;
         }
         let inputs = trial_inputs(trial, &subject, &emg.envelopes, config)?;
-        let (excitation, _) = excitations(&subject, &emg.envelopes)?;
+        let (mut excitation, _) = excitations(&subject, &emg.envelopes)?;
+        // Activation needs only a lead-in before the window (time constants ≤ 0.1 s, delays
+        // ≤ 0.2 s): simulating from 1 s before it gives the same activation in the window as
+        // the whole file, at a fraction of the cost per candidate.
+        let lead_in_start = inputs.times[0] - LEAD_IN_S;
+        let first = emg.envelopes.time().partition_point(|&t| t < lead_in_start);
+        let last = emg
+            .envelopes
+            .time()
+            .partition_point(|&t| t <= inputs.times[inputs.times.len() - 1])
+            .min(emg.envelopes.n_rows() - 1);
+        let emg_time = emg.envelopes.time()[first..=last].to_vec();
+        for e in excitation.iter_mut() {
+            *e = e[first..=last].to_vec();
+        }
         let weights = inputs
             .inverse_dynamics
             .iter()
@@ -612,7 +634,7 @@ pub fn calibrate(config: &Config) -> Result<String> {
         trials.push(Prepared {
             inputs,
             excitation,
-            emg_time: emg.envelopes.time().to_vec(),
+            emg_time,
             rate: emg.sampling_rate,
             weights,
         });
@@ -812,7 +834,7 @@ pub fn calibrate(config: &Config) -> Result<String> {
         "evaluations": evaluations,
         "objective_history": history,
         "seconds": started.elapsed().as_secs_f64(),
-        "tendon": if elastic { "elastic: gains by alternating force evaluation and exact bounded least squares (4 rounds)" } else { "rigid: gains by one exact bounded least squares per candidate" },
+        "tendon": if elastic { "elastic: gains by alternating force evaluation and exact bounded least squares (2 rounds)" } else { "rigid: gains by one exact bounded least squares per candidate" },
         "parameters": parameters_json,
         "condition_number": ident.condition_number,
         "correlated_pairs": ident.correlated_pairs.iter().map(|(i, j, r)| serde_json::json!({"a": labels[*i], "b": labels[*j], "correlation": r})).collect::<Vec<_>>(),

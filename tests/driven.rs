@@ -117,8 +117,8 @@ fn walk36_moments_match_an_independent_recomputation() {
             &subject.display().to_string(),
         );
         s.replace(
-            "[[trial]]\nname = \"walk36\"",
-            "[[trial]]\nname = \"walk36\"\nstart_s = 19.0\nstop_s = 24.0",
+            "start_s = 19.0\nstop_s = 29.0",
+            "start_s = 19.0\nstop_s = 24.0",
         )
     });
     run_ok(&config);
@@ -239,8 +239,8 @@ fn bad_driven_input_names_file_and_label() {
     // EMG shorter than the window.
     let c = config_copy("gait_lowerlimb.toml", &dir, |t| {
         one_trial(t).replace(
-            "[[trial]]\nname = \"walk36\"",
-            "[[trial]]\nname = \"walk36\"\nstart_s = 50.0\nstop_s = 70.0",
+            "start_s = 19.0\nstop_s = 29.0",
+            "start_s = 50.0\nstop_s = 70.0",
         )
     });
     fails_with(&c, &["emgFilt.sto", "shorter than the trial window"]);
@@ -252,11 +252,13 @@ fn bad_driven_input_names_file_and_label() {
     )
     .unwrap();
     let c = config_copy("gait_lowerlimb.toml", &dir, |t| {
-        one_trial(t).replacen(
-            &format!("{}/data/gait_lowerlimb/walk36/id.sto", root().display()),
-            &shifted.display().to_string(),
-            1,
-        )
+        one_trial(t)
+            .replace("start_s = 19.0\nstop_s = 29.0\n", "")
+            .replacen(
+                &format!("{}/data/gait_lowerlimb/walk36/id.sto", root().display()),
+                &shifted.display().to_string(),
+                1,
+            )
     });
     fails_with(&c, &["do not overlap", "id_shifted.csv"]);
     // A channel of the excitation map that the EMG file does not have.

@@ -137,6 +137,8 @@ pub struct MuscleTendonUnit {
     pub parameters: MuscleParameters,
     /// h = l_opt·sin φ₀ (constant-thickness pennation).
     thickness: f64,
+    /// sin of the pennation cap.
+    maximum_pennation_sin: f64,
     minimum_fiber_length: f64,
 }
 
@@ -221,6 +223,7 @@ impl MuscleTendonUnit {
         };
         Ok(MuscleTendonUnit {
             thickness,
+            maximum_pennation_sin: parameters.maximum_pennation_angle.sin(),
             minimum_fiber_length,
             parameters,
         })
@@ -234,8 +237,7 @@ impl MuscleTendonUnit {
     fn cos_pennation(&self, fiber_length: f64) -> f64 {
         match self.parameters.pennation {
             Pennation::ConstantThickness => {
-                let sin = (self.thickness / fiber_length)
-                    .min(self.parameters.maximum_pennation_angle.sin());
+                let sin = (self.thickness / fiber_length).min(self.maximum_pennation_sin);
                 (1.0 - sin * sin).sqrt()
             }
             Pennation::ConstantAngle => self.parameters.pennation_angle_at_optimal.cos(),
@@ -296,9 +298,22 @@ impl MuscleTendonUnit {
 
     /// The state without the stiffness (one evaluation instead of three).
     pub fn state(&self, activation: f64, length: f64, velocity: f64) -> MuscleState {
+        self.state_near(activation, length, velocity, None)
+    }
+
+    /// [`Self::state`] with a guess of the fibre length (m), e.g. the previous frame's: an
+    /// elastic-tendon equilibrium is first bracketed within ±2 % of it, which takes a few
+    /// iterations instead of a search over the whole range. Same answer to tolerance.
+    pub fn state_near(
+        &self,
+        activation: f64,
+        length: f64,
+        velocity: f64,
+        fiber_length_guess: Option<f64>,
+    ) -> MuscleState {
         match self.parameters.tendon {
             Tendon::Rigid => self.rigid(activation, length, velocity),
-            Tendon::Elastic => self.elastic(activation, length, velocity),
+            Tendon::Elastic => self.elastic(activation, length, velocity, fiber_length_guess),
         }
     }
 
@@ -407,7 +422,13 @@ impl MuscleTendonUnit {
         self.max_force() * (tendon - (active + passive + damping) * cos)
     }
 
-    fn elastic(&self, activation: f64, length: f64, velocity: f64) -> MuscleState {
+    fn elastic(
+        &self,
+        activation: f64,
+        length: f64,
+        velocity: f64,
+        guess: Option<f64>,
+    ) -> MuscleState {
         let p = &self.parameters;
         let projected = length - p.tendon_slack_length;
         let upper = self.fiber_length_from_projection(projected.max(0.0));
@@ -419,10 +440,12 @@ impl MuscleTendonUnit {
         // (k_T and the fibre's along the tendon), refined twice; exact at zero speed.
         let mut normalized_velocity = 0.0;
         let mut solution = (upper, false);
+        let mut guess = guess.filter(|g| g.is_finite() && *g > lower && *g < upper);
         let passes = if velocity == 0.0 { 1 } else { 3 };
         for _ in 0..passes {
             solution =
-                self.solve_fiber_length(activation, length, lower, upper, normalized_velocity);
+                self.solve_near(activation, length, lower, upper, normalized_velocity, guess);
+            guess = Some(solution.0);
             if velocity == 0.0 {
                 break;
             }
@@ -475,19 +498,56 @@ impl MuscleTendonUnit {
         )
     }
 
-    /// Brent's method on [lower, upper] for the residual's root: (fibre length, converged).
-    fn solve_fiber_length(
+    /// The root near `guess` if ±2 % of it brackets one, otherwise over [lower, upper].
+    fn solve_near(
         &self,
         activation: f64,
         length: f64,
         lower: f64,
         upper: f64,
         normalized_velocity: f64,
+        guess: Option<f64>,
+    ) -> (f64, bool) {
+        if let Some(g) = guess {
+            let (lo, hi) = ((0.98 * g).max(lower), (1.02 * g).min(upper));
+            let (f_lo, f_hi) = (
+                self.residual(activation, length, lo, normalized_velocity),
+                self.residual(activation, length, hi, normalized_velocity),
+            );
+            if f_lo * f_hi <= 0.0 {
+                return self.solve_fiber_length(
+                    activation,
+                    length,
+                    (lo, f_lo),
+                    (hi, f_hi),
+                    normalized_velocity,
+                );
+            }
+        }
+        let f = |l: f64| self.residual(activation, length, l, normalized_velocity);
+        self.solve_fiber_length(
+            activation,
+            length,
+            (lower, f(lower)),
+            (upper, f(upper)),
+            normalized_velocity,
+        )
+    }
+
+    /// Brent's method on [lower, upper] (with the residual at both ends) for the residual's root:
+    /// (fibre length, converged).
+    fn solve_fiber_length(
+        &self,
+        activation: f64,
+        length: f64,
+        (lower, f_lower): (f64, f64),
+        (upper, f_upper): (f64, f64),
+        normalized_velocity: f64,
     ) -> (f64, bool) {
         let f = |l: f64| self.residual(activation, length, l, normalized_velocity);
         let tolerance = EQUILIBRIUM_TOLERANCE * self.max_force();
         let (mut a, mut b) = (lower, upper);
-        let (mut fa, mut fb) = (f(a), f(b));
+        let (mut fa, mut fb) = (f_lower, f_upper);
         if fb.abs() <= tolerance {
             return (b, true);
         }
