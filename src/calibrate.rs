@@ -570,28 +570,14 @@ fn progress_reporter(total: usize) -> Box<dyn FnMut(usize, f64)> {
     }
 }
 
-pub fn calibrate(config: &Config) -> Result<String> {
-    let started = Instant::now();
-    let section = config.calibration.as_ref().ok_or_else(|| {
-        Error::in_file(&config.source, "myodyn calibrate needs a [calibration] table with trials = [...] (docs/calibration.md)")
-    })?;
-    if section.trials.is_empty() {
-        return Err(
-            Error::in_file(&config.source, "calibration.trials is empty")
-                .with_location("key calibration.trials"),
-        );
-    }
-    let [low, high] = section.strength_gain_bounds;
-    if !(low > 0.0 && low < high) {
-        return Err(Error::in_file(
-            &config.source,
-            format!(
-                "strength_gain_bounds {:?}: expected 0 < lower < upper",
-                section.strength_gain_bounds
-            ),
-        )
-        .with_location("key calibration.strength_gain_bounds"));
-    }
+/// Everything a calibration needs, read and prepared once.
+struct Setup {
+    subject: Subject,
+    variables: Vec<Variable>,
+    trials: Vec<Prepared>,
+}
+
+fn prepare(config: &Config, section: &CalibrationSection) -> Result<Setup> {
     let subject = load_subject(config)?;
     let variables = variables(config, &subject, section)?;
     let channels = channels_for(config, &subject);
@@ -639,6 +625,40 @@ pub fn calibrate(config: &Config) -> Result<String> {
             weights,
         });
     }
+    Ok(Setup {
+        subject,
+        variables,
+        trials,
+    })
+}
+
+pub fn calibrate(config: &Config) -> Result<String> {
+    let started = Instant::now();
+    let section = config.calibration.as_ref().ok_or_else(|| {
+        Error::in_file(&config.source, "myodyn calibrate needs a [calibration] table with trials = [...] (docs/calibration.md)")
+    })?;
+    if section.trials.is_empty() {
+        return Err(
+            Error::in_file(&config.source, "calibration.trials is empty")
+                .with_location("key calibration.trials"),
+        );
+    }
+    let [low, high] = section.strength_gain_bounds;
+    if !(low > 0.0 && low < high) {
+        return Err(Error::in_file(
+            &config.source,
+            format!(
+                "strength_gain_bounds {:?}: expected 0 < lower < upper",
+                section.strength_gain_bounds
+            ),
+        )
+        .with_location("key calibration.strength_gain_bounds"));
+    }
+    let Setup {
+        subject,
+        variables,
+        trials,
+    } = prepare(config, section)?;
     let elastic = subject
         .muscles
         .iter()
@@ -903,3 +923,128 @@ pub fn calibrate(config: &Config) -> Result<String> {
 /// Keep the unused-parameter lint quiet for the config type used in docs.
 #[allow(dead_code)]
 fn _uses(_: &CalibrationParameter) {}
+
+/// Timing of one calibration method.
+#[derive(Debug, Clone)]
+pub struct MethodTiming {
+    pub method: &'static str,
+    pub seconds: f64,
+    pub evaluations: usize,
+    pub objective: f64,
+}
+
+/// The benchmark of docs/PERFORMANCE.md: myodyn's calibration (exact gains inside,
+/// differential evolution outside) against a CEINMS-style simulated annealing over every
+/// parameter at once, stopped when it reaches myodyn's objective (+0.1 %) or `max_evaluations`.
+pub fn benchmark(config: &Config, max_evaluations: usize) -> Result<Vec<MethodTiming>> {
+    let section = config
+        .calibration
+        .as_ref()
+        .ok_or_else(|| Error::in_file(&config.source, "no [calibration] table"))?;
+    let setup = prepare(config, section)?;
+    let elastic = setup
+        .subject
+        .muscles
+        .iter()
+        .any(|m| m.unit.parameters.tendon == Tendon::Elastic);
+    let problem = Problem {
+        subject: &setup.subject,
+        variables: &setup.variables,
+        trials: &setup.trials,
+        section,
+        elastic,
+    };
+    let initial_theta: Vec<f64> = setup.variables.iter().map(|v| v.initial).collect();
+    let started = Instant::now();
+    let (theta, evaluations) = if setup.variables.is_empty() {
+        (Vec::new(), 1)
+    } else {
+        let bounds: Vec<(f64, f64)> = setup.variables.iter().map(|v| (v.lower, v.upper)).collect();
+        let settings = de::Settings {
+            population: section.population,
+            generations: section.generations,
+            seed: section.seed,
+            ..de::Settings::default()
+        };
+        let o = de::minimize(
+            |x| {
+                problem
+                    .evaluate(x)
+                    .map(|e| e.objective)
+                    .unwrap_or(f64::INFINITY)
+            },
+            &bounds,
+            &settings,
+            Some(&initial_theta),
+            |_, _| {},
+        );
+        (o.best, o.evaluations)
+    };
+    let best = problem.evaluate(&theta).map_err(Error::new)?;
+    let ours = MethodTiming {
+        method: "myodyn: exact bounded least squares for gains + differential evolution",
+        seconds: started.elapsed().as_secs_f64(),
+        evaluations,
+        objective: best.objective,
+    };
+    // Simulated annealing over gains and nonlinear parameters jointly, on the same objective
+    // (moment term + fibre-length penalty; no prior).
+    let n = setup.subject.muscles.len();
+    let [low, high] = section.strength_gain_bounds;
+    let mut bounds: Vec<(f64, f64)> = vec![(low, high); n];
+    bounds.extend(setup.variables.iter().map(|v| (v.lower, v.upper)));
+    let mut start = problem.initial_gains();
+    start.extend(initial_theta.iter().copied());
+    let [l_low, l_high] = section.fiber_length_range;
+    let objective = |x: &[f64]| -> f64 {
+        let (gains, theta) = x.split_at(n);
+        let Ok(variant) = apply(problem.subject, problem.variables, theta, Some(gains)) else {
+            return f64::INFINITY;
+        };
+        let Ok(outputs) = muscle_outputs(&variant, problem.trials) else {
+            return f64::INFINITY;
+        };
+        let forces: Vec<Vec<Vec<f64>>> = outputs
+            .iter()
+            .map(|m| m.iter().map(|(f, _)| f.clone()).collect())
+            .collect();
+        let (a, b) = gain_problem(problem.trials, &forces);
+        let moments = a * DVector::from_element(n, 1.0) - b;
+        let mut penalty = 0.0;
+        for per_trial in &outputs {
+            for (_, l) in per_trial {
+                let excess: f64 = l
+                    .iter()
+                    .map(|&v| {
+                        if v < l_low {
+                            (l_low - v).powi(2)
+                        } else if v > l_high {
+                            (v - l_high).powi(2)
+                        } else {
+                            0.0
+                        }
+                    })
+                    .sum();
+                penalty += section.fiber_length_penalty * excess / l.len() as f64;
+            }
+        }
+        moments.norm_squared() + penalty
+    };
+    let started = Instant::now();
+    let settings = myodyn_optim::anneal::Settings {
+        initial_temperature: objective(&start).max(1e-6),
+        cooling: 0.85,
+        sweeps_per_stage: 5,
+        max_evaluations,
+        target: best.objective * 1.001,
+        seed: section.seed,
+    };
+    let annealed = myodyn_optim::anneal::minimize(objective, &bounds, &start, &settings);
+    let baseline = MethodTiming {
+        method: "CEINMS-style simulated annealing over all parameters",
+        seconds: started.elapsed().as_secs_f64(),
+        evaluations: annealed.evaluations,
+        objective: annealed.value,
+    };
+    Ok(vec![ours, baseline])
+}
