@@ -891,8 +891,8 @@ pub fn calibrate(config: &Config) -> Result<String> {
         ));
     }
     out.push_str(&format!(
-        "\nobjective {:.6} (initial {:.6}); condition number {:.3e}; AIC {:.1}; BIC {:.1}\n",
-        best.objective, initial.objective, ident.condition_number, ident.aic, ident.bic
+        "\nobjective {:.6} (the subject as given: {:.6}); condition number {:.3e}; AIC {:.1}; BIC {:.1}\n",
+        best.objective, as_given, ident.condition_number, ident.aic, ident.bic
     ));
     for w in &warnings {
         out.push_str(&format!("warning: {w}\n"));
