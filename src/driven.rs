@@ -578,8 +578,24 @@ pub fn run_with_subject(
     });
     let text = serde_json::to_string_pretty(&json).map_err(|e| Error::new(e.to_string()))?;
     write_atomic(&dir.join("metrics.json"), text.as_bytes())?;
+    let label = |name: &str| match roles.and_then(|r| r.get(name)) {
+        Some(role) => format!("{name} ({role})"),
+        None => name.to_string(),
+    };
+    let trial_width = outcomes
+        .iter()
+        .map(|o| label(&o.name).chars().count())
+        .max()
+        .unwrap_or(5)
+        .max(5);
+    let dof_width = outcomes
+        .iter()
+        .flat_map(|o| o.metrics.iter().map(|(d, _)| d.len()))
+        .max()
+        .unwrap_or(3)
+        .max(3);
     let mut summary = format!(
-        "myodyn run '{}' (mode emg_driven, subject '{}', {} muscles)\n\n{:<24} {:<18} {:>10} {:>8} {:>9} {:>9}\n",
+        "myodyn run '{}' (mode emg_driven, subject '{}', {} muscles)\n\n{:<trial_width$}  {:<dof_width$} {:>10} {:>8} {:>9} {:>9}\n",
         config.run_name(),
         subject.name,
         subject.muscles.len(),
@@ -592,13 +608,9 @@ pub fn run_with_subject(
     );
     for o in &outcomes {
         for (dof, a) in &o.metrics {
-            let label = match roles.and_then(|r| r.get(&o.name)) {
-                Some(role) => format!("{} ({role})", o.name),
-                None => o.name.clone(),
-            };
             summary.push_str(&format!(
-                "{:<24} {:<18} {:>10.3} {:>8} {:>9} {:>9}\n",
-                label,
+                "{:<trial_width$}  {:<dof_width$} {:>10.3} {:>8} {:>9} {:>9}\n",
+                label(&o.name),
                 dof,
                 a.rmse,
                 show(a.nrmse, 3),

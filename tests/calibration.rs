@@ -250,3 +250,60 @@ fn calibration_on_noisy_raw_emg_predicts_held_out_trials() {
     assert!(report["objective"].as_f64().unwrap() < report["objective_initial"].as_f64().unwrap());
     assert!(report["aic"].is_number() && report["bic"].is_number());
 }
+
+/// `myodyn calibrate` on the two example configurations with real data (the vilimek one is
+/// tested above), shortened for CI; the calibrated file feeds back into `myodyn run`.
+#[test]
+fn calibrate_runs_on_the_real_data_examples() {
+    for example in ["arm26_elbow.toml", "gait_lowerlimb.toml"] {
+        let dir = scratch(example);
+        let text = std::fs::read_to_string(root().join("configs").join(example))
+            .unwrap()
+            .replace("\"../data/", &format!("\"{}/data/", root().display()))
+            .replace(
+                "\"subjects/",
+                &format!("\"{}/configs/subjects/", root().display()),
+            )
+            .replace("\"../runs/", &format!("\"{}/runs/", dir.display()))
+            .replace("generations = 12", "generations = 2");
+        let config = dir.join(example);
+        std::fs::write(&config, &text).unwrap();
+        let (ok, out, err) = myodyn(&["calibrate", config.to_str().unwrap()]);
+        assert!(ok, "{example}: {err}");
+        assert!(out.contains("(calibration)"), "{out}");
+        let run_dir = std::fs::read_dir(dir.join("runs"))
+            .unwrap()
+            .next()
+            .unwrap()
+            .unwrap()
+            .path();
+        let report = json(&run_dir.join("calibration.json"));
+        assert!(
+            report["objective"].as_f64().unwrap()
+                <= report["objective_initial"].as_f64().unwrap() + 1e-12
+        );
+        // Feed the calibrated subject back.
+        let rerun = dir.join("rerun.toml");
+        let subject_line = text
+            .lines()
+            .find(|l| l.starts_with("file = "))
+            .unwrap()
+            .to_string();
+        std::fs::write(
+            &rerun,
+            text.replace(
+                &subject_line,
+                &format!(
+                    "file = {:?}",
+                    run_dir
+                        .join("calibrated_subject.toml")
+                        .display()
+                        .to_string()
+                ),
+            ),
+        )
+        .unwrap();
+        let (ok, _, err) = myodyn(&["run", rerun.to_str().unwrap()]);
+        assert!(ok, "{example} rerun: {err}");
+    }
+}
