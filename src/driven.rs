@@ -563,6 +563,18 @@ pub fn run_with_subject(
     }
     let mut trials_json: Vec<serde_json::Value> =
         outcomes.iter().map(|o| o.summary.clone()).collect();
+    for (t, emg) in trials_json.iter_mut().zip(&session) {
+        if let Some(q) = &emg.quality {
+            t["emg_quality"] = q
+                .iter()
+                .map(|(channel, q)| {
+                    let mut v = crate::pipeline::quality_json(q);
+                    v["channel"] = serde_json::json!(channel);
+                    v
+                })
+                .collect();
+        }
+    }
     if let Some(roles) = roles {
         for t in &mut trials_json {
             let name = t["trial"].as_str().unwrap_or_default().to_string();
@@ -623,6 +635,7 @@ pub fn run_with_subject(
         "\nwrote {} (per-trial tables and metrics.json)\n",
         dir.display()
     ));
+    summary.push_str(&crate::report::write_report(dir)?);
     Ok(summary)
 }
 

@@ -10,4 +10,5 @@ pub mod curves;
 pub mod driven;
 pub mod emg_stage;
 pub mod pipeline;
+pub mod report;
 pub mod simulate;

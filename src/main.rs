@@ -88,7 +88,8 @@ enum Command {
         #[arg(short, long)]
         output: PathBuf,
     },
-    /// Rebuild the report of a run folder (not yet supported in this version).
+    /// Rebuild report.html and metrics.csv of a run folder written by `myodyn run` (mode
+    /// emg_driven) or `myodyn calibrate`.
     Report {
         /// A run folder written by `myodyn run`.
         run_dir: PathBuf,
@@ -180,10 +181,7 @@ fn main() -> ExitCode {
             points,
             output,
         } => myodyn::curves::write_curves(&family, points, &output),
-        Command::Report { run_dir } => Err(Error::in_file(
-            &run_dir,
-            "myodyn report is not yet supported by this version of myodyn",
-        )),
+        Command::Report { run_dir } => myodyn::report::write_report(&run_dir),
     };
     match result {
         Ok(text) => {

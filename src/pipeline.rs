@@ -199,7 +199,7 @@ pub fn run(config: &Config) -> Result<String> {
     }
 }
 
-fn quality_json(quality: &ChannelQuality) -> serde_json::Value {
+pub(crate) fn quality_json(quality: &ChannelQuality) -> serde_json::Value {
     serde_json::json!({
         "samples": quality.samples,
         "clipped_fraction": quality.clipped_fraction,

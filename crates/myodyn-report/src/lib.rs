@@ -4,7 +4,9 @@
 //! model series against its reference (the inverse-dynamics moment): RMSE, nRMSE (RMSE over the
 //! reference's range), R² (the coefficient of determination 1 − SS_res/SS_tot, not Pearson r²)
 //! and Pearson r. Where a metric is undefined (a constant reference has no R²) it is `None`, and
-//! reports say so instead of printing NaN.
+//! reports say so instead of printing NaN. [`html`] writes the comparison report.
+
+pub mod html;
 
 /// Agreement of a model series with a reference series.
 #[derive(Debug, Clone, Copy, PartialEq)]

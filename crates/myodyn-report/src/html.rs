@@ -1,0 +1,558 @@
+//! The comparison report: one self-contained HTML file (inline CSS and SVG, no scripts, no
+//! network) that a biomechanist opens after a run.
+
+use crate::{show, Agreement};
+use std::fmt::Write as _;
+
+/// A named time series.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Series {
+    pub label: String,
+    pub time: Vec<f64>,
+    pub values: Vec<f64>,
+}
+
+/// Model against inverse dynamics for one degree of freedom of one trial.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DofComparison {
+    pub dof: String,
+    pub time: Vec<f64>,
+    pub model: Vec<f64>,
+    pub inverse_dynamics: Vec<f64>,
+    pub agreement: Agreement,
+}
+
+impl DofComparison {
+    /// The time shift (s) of the model against inverse dynamics: the lag within ±0.5 s (and a
+    /// quarter of the trial) that maximises their correlation; positive when the model is late.
+    /// Cyclic movements have many similar peaks, so the lag of the whole series is what tells
+    /// a delay.
+    pub fn time_shift(&self) -> f64 {
+        let n = self.time.len();
+        if n < 4 {
+            return 0.0;
+        }
+        let step = (self.time[n - 1] - self.time[0]) / (n - 1) as f64;
+        let max_lag = ((0.5 / step).round() as usize).min(n / 4);
+        let correlation = |lag: isize| -> f64 {
+            let pairs: Vec<(f64, f64)> = (0..n as isize)
+                .filter_map(|i| {
+                    let j = i + lag;
+                    (j >= 0 && (j as usize) < n)
+                        .then(|| (self.inverse_dynamics[i as usize], self.model[j as usize]))
+                })
+                .collect();
+            let m = pairs.len() as f64;
+            let (ma, mb) = pairs
+                .iter()
+                .fold((0.0, 0.0), |(a, b), (x, y)| (a + x / m, b + y / m));
+            let (mut sab, mut saa, mut sbb) = (0.0, 0.0, 0.0);
+            for (x, y) in &pairs {
+                sab += (x - ma) * (y - mb);
+                saa += (x - ma).powi(2);
+                sbb += (y - mb).powi(2);
+            }
+            if saa > 0.0 && sbb > 0.0 {
+                sab / (saa * sbb).sqrt()
+            } else {
+                f64::NEG_INFINITY
+            }
+        };
+        let best = (-(max_lag as isize)..=max_lag as isize)
+            .map(|l| (l, correlation(l)))
+            .fold(
+                (0isize, f64::NEG_INFINITY),
+                |b, x| if x.1 > b.1 { x } else { b },
+            );
+        best.0 as f64 * step
+    }
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrialSection {
+    pub name: String,
+    /// "calibration", "validation" or none.
+    pub role: Option<String>,
+    pub dofs: Vec<DofComparison>,
+    pub excitations: Vec<Series>,
+    pub activations: Vec<Series>,
+    pub forces: Vec<Series>,
+    /// Per muscle: (flag, frames) pairs with a non-zero count.
+    pub flags: Vec<(String, Vec<(String, u64)>)>,
+    /// Per EMG channel: (label, value) cells of the signal-quality table, and whether it needs attention.
+    pub quality: Vec<(String, Vec<(String, String)>, bool)>,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct ParameterRow {
+    pub name: String,
+    pub initial: f64,
+    pub calibrated: f64,
+    pub lower: f64,
+    pub upper: f64,
+    pub at_bound: bool,
+    pub ci95: f64,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct CalibrationSection {
+    pub trials: Vec<String>,
+    pub parameters: Vec<ParameterRow>,
+    pub warnings: Vec<String>,
+    pub condition_number: f64,
+    pub aic: f64,
+    pub bic: f64,
+    pub objective: f64,
+    pub objective_initial: f64,
+    pub history: Vec<f64>,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Report {
+    pub title: String,
+    pub subtitle: String,
+    pub trials: Vec<TrialSection>,
+    pub calibration: Option<CalibrationSection>,
+}
+
+fn escape(text: &str) -> String {
+    text.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+const COLORS: [&str; 10] = [
+    "#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f",
+    "#bcbd22", "#17becf",
+];
+
+/// Round axis steps: 1, 2 or 5 × 10ⁿ.
+fn nice_ticks(low: f64, high: f64, count: usize) -> Vec<f64> {
+    let span = (high - low).max(1e-12);
+    let raw = span / count as f64;
+    let magnitude = 10f64.powf(raw.log10().floor());
+    let step = [1.0, 2.0, 5.0, 10.0]
+        .iter()
+        .map(|m| m * magnitude)
+        .find(|s| *s >= raw)
+        .unwrap_or(10.0 * magnitude);
+    let first = (low / step).ceil() * step;
+    (0..)
+        .map(|k| first + k as f64 * step)
+        .take_while(|v| *v <= high + 1e-9 * span)
+        .collect()
+}
+
+fn format_tick(v: f64) -> String {
+    if v == 0.0 {
+        "0".into()
+    } else if v.abs() >= 1000.0 || v.abs() < 0.01 {
+        format!("{v:.1e}")
+    } else {
+        let s = format!("{v:.3}");
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    }
+}
+
+/// Keep at most `limit` points by taking every k-th (plots only; numbers come from the data).
+fn thin(x: &[f64], y: &[f64], limit: usize) -> Vec<(f64, f64)> {
+    let step = x.len().div_ceil(limit).max(1);
+    x.iter()
+        .zip(y)
+        .step_by(step)
+        .map(|(a, b)| (*a, *b))
+        .collect()
+}
+
+struct Frame {
+    width: f64,
+    height: f64,
+    left: f64,
+    right: f64,
+    top: f64,
+    bottom: f64,
+    x: (f64, f64),
+    y: (f64, f64),
+}
+
+impl Frame {
+    fn px(&self, x: f64) -> f64 {
+        self.left
+            + (x - self.x.0) / (self.x.1 - self.x.0).max(1e-300)
+                * (self.width - self.left - self.right)
+    }
+    fn py(&self, y: f64) -> f64 {
+        self.height
+            - self.bottom
+            - (y - self.y.0) / (self.y.1 - self.y.0).max(1e-300)
+                * (self.height - self.top - self.bottom)
+    }
+
+    fn axes(&self, out: &mut String, title: &str, x_label: &str, y_label: &str) {
+        let _ = write!(
+            out,
+            r#"<svg class="plot" xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" viewBox="0 0 {w} {h}" role="img" aria-label="{t}">"#,
+            w = self.width,
+            h = self.height,
+            t = escape(title)
+        );
+        let _ = write!(
+            out,
+            r#"<text x="{}" y="16" class="title">{}</text>"#,
+            self.left,
+            escape(title)
+        );
+        for t in nice_ticks(self.x.0, self.x.1, 6) {
+            let x = self.px(t);
+            let _ = write!(
+                out,
+                r#"<line x1="{x:.1}" y1="{:.1}" x2="{x:.1}" y2="{:.1}" class="grid"/><text x="{x:.1}" y="{:.1}" class="tick" text-anchor="middle">{}</text>"#,
+                self.top,
+                self.height - self.bottom,
+                self.height - self.bottom + 14.0,
+                format_tick(t)
+            );
+        }
+        for t in nice_ticks(self.y.0, self.y.1, 5) {
+            let y = self.py(t);
+            let _ = write!(
+                out,
+                r#"<line x1="{:.1}" y1="{y:.1}" x2="{:.1}" y2="{y:.1}" class="grid"/><text x="{:.1}" y="{:.1}" class="tick" text-anchor="end">{}</text>"#,
+                self.left,
+                self.width - self.right,
+                self.left - 4.0,
+                y + 4.0,
+                format_tick(t)
+            );
+        }
+        let _ = write!(
+            out,
+            r#"<rect x="{:.1}" y="{:.1}" width="{:.1}" height="{:.1}" class="frame"/>"#,
+            self.left,
+            self.top,
+            self.width - self.left - self.right,
+            self.height - self.top - self.bottom
+        );
+        let _ = write!(
+            out,
+            r#"<text x="{:.1}" y="{:.1}" class="label" text-anchor="middle">{}</text>"#,
+            self.left + (self.width - self.left - self.right) / 2.0,
+            self.height - 4.0,
+            escape(x_label)
+        );
+        let _ = write!(
+            out,
+            r#"<text x="12" y="{:.1}" class="label" text-anchor="middle" transform="rotate(-90 12 {:.1})">{}</text>"#,
+            self.top + (self.height - self.top - self.bottom) / 2.0,
+            self.top + (self.height - self.top - self.bottom) / 2.0,
+            escape(y_label)
+        );
+    }
+}
+
+fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (lo, hi) = values
+        .filter(|v| v.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(v), b.max(v))
+        });
+    if !lo.is_finite() {
+        return (0.0, 1.0);
+    }
+    if hi - lo < 1e-12 {
+        return (lo - 0.5, hi + 0.5);
+    }
+    let pad = 0.05 * (hi - lo);
+    (lo - pad, hi + pad)
+}
+
+/// Lines over time with a legend.
+pub fn line_plot(title: &str, y_label: &str, series: &[(&str, &[f64], &[f64])]) -> String {
+    let x = range(series.iter().flat_map(|s| s.1.iter().copied()));
+    let y = range(series.iter().flat_map(|s| s.2.iter().copied()));
+    let frame = Frame {
+        width: 640.0,
+        height: 260.0,
+        left: 60.0,
+        right: 150.0,
+        top: 26.0,
+        bottom: 36.0,
+        x: (x.0 + (x.1 - x.0) / 22.0, x.1 - (x.1 - x.0) / 22.0),
+        y,
+    };
+    let mut out = String::new();
+    frame.axes(&mut out, title, "time (s)", y_label);
+    for (k, (label, t, v)) in series.iter().enumerate() {
+        let color = COLORS[k % COLORS.len()];
+        let points: Vec<String> = thin(t, v, 1500)
+            .iter()
+            .map(|(a, b)| format!("{:.1},{:.1}", frame.px(*a), frame.py(*b)))
+            .collect();
+        let _ = write!(
+            out,
+            r#"<polyline class="series" fill="none" stroke="{color}" stroke-width="1.4" points="{}"/>"#,
+            points.join(" ")
+        );
+        let ly = frame.top + 12.0 + 16.0 * k as f64;
+        let lx = frame.width - frame.right + 10.0;
+        let _ = write!(
+            out,
+            r#"<line x1="{lx:.1}" y1="{ly:.1}" x2="{:.1}" y2="{ly:.1}" stroke="{color}" stroke-width="2"/><text x="{:.1}" y="{:.1}" class="legend">{}</text>"#,
+            lx + 18.0,
+            lx + 22.0,
+            ly + 4.0,
+            escape(label)
+        );
+    }
+    out.push_str("</svg>");
+    out
+}
+
+/// Model against reference with the identity line.
+pub fn scatter_plot(title: &str, unit: &str, model: &[f64], reference: &[f64]) -> String {
+    let r = range(model.iter().chain(reference).copied());
+    let frame = Frame {
+        width: 300.0,
+        height: 260.0,
+        left: 60.0,
+        right: 16.0,
+        top: 26.0,
+        bottom: 36.0,
+        x: r,
+        y: r,
+    };
+    let mut out = String::new();
+    frame.axes(
+        &mut out,
+        title,
+        &format!("inverse dynamics ({unit})"),
+        &format!("model ({unit})"),
+    );
+    let _ = write!(
+        out,
+        r#"<line x1="{:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" class="identity"/>"#,
+        frame.px(r.0),
+        frame.py(r.0),
+        frame.px(r.1),
+        frame.py(r.1)
+    );
+    for (x, y) in thin(reference, model, 800) {
+        let _ = write!(
+            out,
+            r#"<circle cx="{:.1}" cy="{:.1}" r="1.6" class="dot"/>"#,
+            frame.px(x),
+            frame.py(y)
+        );
+    }
+    out.push_str("</svg>");
+    out
+}
+
+const STYLE: &str = "body{font-family:system-ui,-apple-system,'Segoe UI',Helvetica,Arial,sans-serif;margin:24px auto;max-width:1100px;color:#222;padding:0 16px}h1{font-size:1.6em;margin-bottom:0}h2{border-bottom:1px solid #ccc;padding-bottom:4px;margin-top:2em}h3{margin-bottom:4px}.subtitle{color:#666;margin-top:4px}table{border-collapse:collapse;margin:8px 0 16px}th,td{border:1px solid #ddd;padding:4px 8px;text-align:right;font-size:.9em}th{background:#f4f4f4}td.text,th.text{text-align:left}tr.attention td{background:#fff1e6}.role{font-size:.8em;padding:1px 6px;border-radius:8px;background:#e8eefc;color:#224}.role.calibration{background:#e6f4ea;color:#1e4620}.warning{background:#fff4e5;border-left:4px solid #f0a020;padding:6px 10px;margin:4px 0}.plots{display:flex;flex-wrap:wrap;gap:8px;align-items:flex-start}svg.plot{background:#fff;border:1px solid #eee}svg .grid{stroke:#eee}svg .frame{fill:none;stroke:#999}svg .tick{font-size:10px;fill:#555}svg .label{font-size:11px;fill:#333}svg .title{font-size:12px;font-weight:600;fill:#222}svg .legend{font-size:11px;fill:#333}svg .identity{stroke:#999;stroke-dasharray:4 3}svg .dot{fill:#1f77b4;fill-opacity:.45}p.note{color:#555;font-size:.9em}";
+
+fn role_badge(role: &Option<String>) -> String {
+    match role {
+        Some(r) => format!(r#" <span class="role {r}">{r}</span>"#, r = escape(r)),
+        None => String::new(),
+    }
+}
+
+/// The whole report as one HTML document.
+pub fn render(report: &Report) -> String {
+    let mut out = String::new();
+    let _ = write!(out, "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"/><title>{}</title><style>{STYLE}</style></head><body>", escape(&report.title));
+    let _ = write!(
+        out,
+        "<h1>{}</h1><p class=\"subtitle\">{}</p>",
+        escape(&report.title),
+        escape(&report.subtitle)
+    );
+    out.push_str("<h2>Agreement with inverse dynamics</h2><p class=\"note\">RMSE in N·m; nRMSE = RMSE / range of the inverse-dynamics moment; R² = 1 − SS<sub>res</sub>/SS<sub>tot</sub> (the coefficient of determination, negative when the model is worse than the mean); r = Pearson correlation; time shift = the lag (within ±0.5 s) at which the model correlates best with inverse dynamics, positive when the model is late.</p>");
+    out.push_str("<table id=\"summary\"><thead><tr><th class=\"text\">trial</th><th class=\"text\">role</th><th class=\"text\">dof</th><th>RMSE (N·m)</th><th>nRMSE (%)</th><th>R²</th><th>r</th><th>peak model (N·m)</th><th>peak ID (N·m)</th><th>time shift (s)</th></tr></thead><tbody>");
+    for t in &report.trials {
+        for d in &t.dofs {
+            let a = &d.agreement;
+            let _ = write!(
+                out,
+                "<tr data-trial=\"{}\" data-dof=\"{}\"><td class=\"text\">{}</td><td class=\"text\">{}</td><td class=\"text\">{}</td><td class=\"rmse\">{:.3}</td><td class=\"nrmse\">{}</td><td class=\"r2\">{}</td><td class=\"r\">{}</td><td>{:.2}</td><td>{:.2}</td><td>{:.3}</td></tr>",
+                escape(&t.name),
+                escape(&d.dof),
+                escape(&t.name),
+                escape(t.role.as_deref().unwrap_or("")),
+                escape(&d.dof),
+                a.rmse,
+                show(a.nrmse.map(|v| 100.0 * v), 1),
+                show(a.r_squared, 3),
+                show(a.pearson_r, 3),
+                a.peak_model,
+                a.peak_reference,
+                d.time_shift()
+            );
+        }
+    }
+    out.push_str("</tbody></table>");
+    if let Some(c) = &report.calibration {
+        let _ = write!(out, "<h2>Calibration</h2><p>Calibrated on {}. Objective {:.6} (the subject as given: {:.6}). Condition number {:.3e}; AIC {:.1}; BIC {:.1}.</p>", escape(&c.trials.join(", ")), c.objective, c.objective_initial, c.condition_number, c.aic, c.bic);
+        for w in &c.warnings {
+            let _ = write!(out, "<div class=\"warning\">{}</div>", escape(w));
+        }
+        out.push_str("<table id=\"parameters\"><thead><tr><th class=\"text\">parameter</th><th>initial</th><th>calibrated</th><th>lower</th><th>upper</th><th>95 % CI ±</th><th class=\"text\">at bound</th></tr></thead><tbody>");
+        for p in &c.parameters {
+            let _ = write!(out, "<tr{}><td class=\"text\">{}</td><td>{:.4}</td><td>{:.4}</td><td>{}</td><td>{}</td><td>{:.4}</td><td class=\"text\">{}</td></tr>", if p.at_bound { " class=\"attention\"" } else { "" }, escape(&p.name), p.initial, p.calibrated, p.lower, p.upper, p.ci95, if p.at_bound { "yes" } else { "" });
+        }
+        out.push_str("</tbody></table>");
+        if c.history.len() > 1 {
+            let x: Vec<f64> = (1..=c.history.len()).map(|g| g as f64).collect();
+            out.push_str("<div class=\"plots\">");
+            out.push_str(&line_plot(
+                "convergence: best objective per generation (x axis: generation)",
+                "objective",
+                &[("best objective", &x, &c.history)],
+            ));
+            out.push_str("</div>");
+        }
+    }
+    for t in &report.trials {
+        let _ = write!(
+            out,
+            "<h2 id=\"trial-{}\">Trial {}{}</h2>",
+            escape(&t.name),
+            escape(&t.name),
+            role_badge(&t.role)
+        );
+        for d in &t.dofs {
+            let _ = write!(
+                out,
+                "<h3>{}</h3><div class=\"plots\" data-dof-plot=\"{}\">",
+                escape(&d.dof),
+                escape(&d.dof)
+            );
+            out.push_str(&line_plot(
+                &format!("{} moment", d.dof),
+                "moment (N·m)",
+                &[
+                    ("model", &d.time, &d.model),
+                    ("inverse dynamics", &d.time, &d.inverse_dynamics),
+                ],
+            ));
+            out.push_str(&scatter_plot(
+                &format!("{}: model vs ID", d.dof),
+                "N·m",
+                &d.model,
+                &d.inverse_dynamics,
+            ));
+            out.push_str("</div>");
+        }
+        let plot_group = |title: &str, unit: &str, series: &[Series]| -> String {
+            if series.is_empty() {
+                return String::new();
+            }
+            let refs: Vec<(&str, &[f64], &[f64])> = series
+                .iter()
+                .map(|s| (s.label.as_str(), s.time.as_slice(), s.values.as_slice()))
+                .collect();
+            line_plot(title, unit, &refs)
+        };
+        out.push_str("<h3>Muscles</h3><div class=\"plots\">");
+        out.push_str(&plot_group(
+            "activations",
+            "activation (0–1)",
+            &t.activations,
+        ));
+        out.push_str(&plot_group("muscle forces", "force (N)", &t.forces));
+        out.push_str(&plot_group(
+            "EMG excitations (after the excitation map)",
+            "excitation (0–1)",
+            &t.excitations,
+        ));
+        out.push_str("</div>");
+        if !t.quality.is_empty() {
+            out.push_str("<h3>EMG signal quality</h3><table class=\"quality\"><thead><tr><th class=\"text\">channel</th>");
+            for (label, _) in &t.quality[0].1 {
+                let _ = write!(out, "<th>{}</th>", escape(label));
+            }
+            out.push_str("</tr></thead><tbody>");
+            for (channel, cells, attention) in &t.quality {
+                let _ = write!(
+                    out,
+                    "<tr{}><td class=\"text\">{}</td>",
+                    if *attention {
+                        " class=\"attention\""
+                    } else {
+                        ""
+                    },
+                    escape(channel)
+                );
+                for (_, v) in cells {
+                    let _ = write!(out, "<td>{}</td>", escape(v));
+                }
+                out.push_str("</tr>");
+            }
+            out.push_str("</tbody></table>");
+        }
+        if !t.flags.is_empty() {
+            out.push_str("<h3>Stability and range flags (frames)</h3><p class=\"note\">negative stiffness: dF/dl<sub>MT</sub> &lt; 0 (the descending-limb dip); out of range: normalised fibre length outside the curves' range; velocity: shortening beyond what the force–velocity curve allows.</p><table class=\"flags\"><thead><tr><th class=\"text\">muscle</th><th class=\"text\">flags</th></tr></thead><tbody>");
+            for (muscle, flags) in &t.flags {
+                let text: Vec<String> = flags.iter().map(|(f, n)| format!("{f}: {n}")).collect();
+                let _ = write!(out, "<tr class=\"attention\"><td class=\"text\">{}</td><td class=\"text\">{}</td></tr>", escape(muscle), escape(&text.join("; ")));
+            }
+            out.push_str("</tbody></table>");
+        }
+    }
+    out.push_str("<p class=\"note\">Written by myodyn. Numbers in the tables are those of metrics.json and metrics.csv in the same folder.</p></body></html>\n");
+    out
+}
+
+/// The summary table as CSV.
+pub fn metrics_csv(report: &Report) -> String {
+    let mut out = String::from("trial,role,dof,samples,rmse_nm,nrmse,r_squared,pearson_r,peak_model_nm,peak_inverse_dynamics_nm,time_shift_s\n");
+    let cell = |v: Option<f64>| v.map(|x| format!("{x:?}")).unwrap_or_default();
+    for t in &report.trials {
+        for d in &t.dofs {
+            let a = &d.agreement;
+            let _ = writeln!(
+                out,
+                "{},{},{},{},{:?},{},{},{},{:?},{:?},{:?}",
+                t.name,
+                t.role.as_deref().unwrap_or(""),
+                d.dof,
+                a.samples,
+                a.rmse,
+                cell(a.nrmse),
+                cell(a.r_squared),
+                cell(a.pearson_r),
+                a.peak_model,
+                a.peak_reference,
+                d.time_shift()
+            );
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn time_shift_finds_a_known_delay() {
+        let time: Vec<f64> = (0..500).map(|i| i as f64 * 0.01).collect();
+        let id: Vec<f64> = time
+            .iter()
+            .map(|t| (2.0 * std::f64::consts::PI * t / 1.3).sin())
+            .collect();
+        let model: Vec<f64> = time
+            .iter()
+            .map(|t| (2.0 * std::f64::consts::PI * (t - 0.07) / 1.3).sin())
+            .collect();
+        let d = DofComparison {
+            dof: "x".into(),
+            agreement: crate::agreement(&model, &id),
+            time,
+            model,
+            inverse_dynamics: id,
+        };
+        assert!((d.time_shift() - 0.07).abs() < 1e-9);
+    }
+}

@@ -1,0 +1,236 @@
+//! The report of a run folder: `report.html` and `metrics.csv`, built from the files the run
+//! wrote (so `myodyn report RUN_DIR` rebuilds it at any time, and its numbers are those of
+//! `metrics.json`).
+
+use myodyn_io::{read_table, write_atomic, Error, ReadOptions, Result, Table};
+use myodyn_report::html::{
+    metrics_csv, render, CalibrationSection, DofComparison, ParameterRow, Report, Series,
+    TrialSection,
+};
+use myodyn_report::Agreement;
+use serde_json::Value;
+use std::path::Path;
+
+fn read_json(path: &Path) -> Result<Value> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, &e))?;
+    serde_json::from_str(&text).map_err(|e| Error::in_file(path, format!("not valid JSON: {e}")))
+}
+
+fn series(table: &Table) -> Vec<Series> {
+    table
+        .labels()
+        .iter()
+        .zip(table.columns())
+        .map(|(l, c)| Series {
+            label: l.clone(),
+            time: table.time().to_vec(),
+            values: c.clone(),
+        })
+        .collect()
+}
+
+fn number(v: &Value, key: &str, path: &Path) -> Result<f64> {
+    v[key]
+        .as_f64()
+        .ok_or_else(|| Error::in_file(path, format!("'{key}' is missing or not a number")))
+}
+
+/// Build the report of `dir` (a folder written by `myodyn run` in mode emg_driven or by
+/// `myodyn calibrate`) and write `report.html` and `metrics.csv` into it.
+pub fn write_report(dir: &Path) -> Result<String> {
+    let metrics_path = dir.join("metrics.json");
+    if !metrics_path.exists() {
+        return Err(Error::in_file(dir, "no metrics.json: not a folder written by `myodyn run` (mode emg_driven) or `myodyn calibrate`"));
+    }
+    let metrics = read_json(&metrics_path)?;
+    let mut trials = Vec::new();
+    for t in metrics["trials"]
+        .as_array()
+        .ok_or_else(|| Error::in_file(&metrics_path, "no 'trials' list"))?
+    {
+        let name = t["trial"].as_str().unwrap_or_default().to_string();
+        let trial_dir = dir.join(&name);
+        let table = |stem: &str| -> Result<Table> {
+            let sto = trial_dir.join(format!("{stem}.sto"));
+            let path = if sto.exists() {
+                sto
+            } else {
+                trial_dir.join(format!("{stem}.csv"))
+            };
+            read_table(&path, &ReadOptions::default())
+        };
+        let moments = table("moments")?;
+        let mut dofs = Vec::new();
+        for d in t["dofs"].as_array().into_iter().flatten() {
+            let dof = d["dof"].as_str().unwrap_or_default().to_string();
+            let agreement = Agreement {
+                samples: d["samples"].as_u64().unwrap_or(0) as usize,
+                rmse: number(d, "rmse_nm", &metrics_path)?,
+                nrmse: d["nrmse"].as_f64(),
+                r_squared: d["r_squared"].as_f64(),
+                pearson_r: d["pearson_r"].as_f64(),
+                peak_model: number(d, "peak_model_nm", &metrics_path)?,
+                peak_reference: number(d, "peak_inverse_dynamics_nm", &metrics_path)?,
+            };
+            dofs.push(DofComparison {
+                time: moments.time().to_vec(),
+                model: moments.column(&format!("{dof}_model"))?.to_vec(),
+                inverse_dynamics: moments.column(&format!("{dof}_inverse_dynamics"))?.to_vec(),
+                dof,
+                agreement,
+            });
+        }
+        let mut flags = Vec::new();
+        for m in t["muscles"].as_array().into_iter().flatten() {
+            let counts: Vec<(String, u64)> = [
+                ("negative stiffness", "frames_negative_stiffness"),
+                (
+                    "fibre length out of range",
+                    "frames_fiber_length_out_of_range",
+                ),
+                ("slack", "frames_slack"),
+                ("no equilibrium", "frames_not_converged"),
+                (
+                    "velocity beyond the curve",
+                    "frames_fiber_velocity_beyond_max",
+                ),
+                (
+                    "excitation samples clamped to [0, 1]",
+                    "excitation_samples_clamped",
+                ),
+            ]
+            .iter()
+            .filter_map(|(label, key)| {
+                m[*key]
+                    .as_u64()
+                    .filter(|n| *n > 0)
+                    .map(|n| (label.to_string(), n))
+            })
+            .collect();
+            if !counts.is_empty() {
+                flags.push((m["muscle"].as_str().unwrap_or_default().to_string(), counts));
+            }
+        }
+        let mut quality = Vec::new();
+        for q in t["emg_quality"].as_array().into_iter().flatten() {
+            let f = |k: &str, d: usize| {
+                q[k].as_f64()
+                    .map(|v| format!("{v:.d$}"))
+                    .unwrap_or_else(|| "n/a".into())
+            };
+            let attention = q["flat"].as_bool().unwrap_or(false)
+                || q["clipped"].as_bool().unwrap_or(false)
+                || q["mains_ratio"].as_f64().unwrap_or(0.0) > 0.1
+                || q["signal_to_noise"]
+                    .as_f64()
+                    .map(|s| s < 2.0)
+                    .unwrap_or(false);
+            quality.push((
+                q["channel"].as_str().unwrap_or_default().to_string(),
+                vec![
+                    (
+                        "clipped %".to_string(),
+                        q["clipped_fraction"]
+                            .as_f64()
+                            .map(|v| format!("{:.3}", 100.0 * v))
+                            .unwrap_or_default(),
+                    ),
+                    (
+                        "clipped".to_string(),
+                        if q["clipped"].as_bool() == Some(true) {
+                            "yes".into()
+                        } else {
+                            String::new()
+                        },
+                    ),
+                    (
+                        "flat".to_string(),
+                        if q["flat"].as_bool() == Some(true) {
+                            "yes".into()
+                        } else {
+                            String::new()
+                        },
+                    ),
+                    ("mains ratio".to_string(), f("mains_ratio", 4)),
+                    ("mean Hz".to_string(), f("mean_frequency_hz", 1)),
+                    ("median Hz".to_string(), f("median_frequency_hz", 1)),
+                    ("SNR".to_string(), f("signal_to_noise", 1)),
+                ],
+                attention,
+            ));
+        }
+        trials.push(TrialSection {
+            role: t["role"].as_str().map(str::to_string),
+            dofs,
+            excitations: series(&table("excitations")?),
+            activations: series(&table("activations")?),
+            forces: series(&table("muscle_forces")?),
+            flags,
+            quality,
+            name,
+        });
+    }
+    let calibration_path = dir.join("calibration.json");
+    let calibration = if calibration_path.exists() {
+        let c = read_json(&calibration_path)?;
+        let strings = |v: &Value| -> Vec<String> {
+            v.as_array()
+                .into_iter()
+                .flatten()
+                .filter_map(|s| s.as_str().map(str::to_string))
+                .collect()
+        };
+        Some(CalibrationSection {
+            trials: strings(&c["calibration_trials"]),
+            parameters: c["parameters"]
+                .as_array()
+                .into_iter()
+                .flatten()
+                .map(|p| ParameterRow {
+                    name: p["parameter"].as_str().unwrap_or_default().to_string(),
+                    initial: p["initial"].as_f64().unwrap_or(f64::NAN),
+                    calibrated: p["calibrated"].as_f64().unwrap_or(f64::NAN),
+                    lower: p["lower"].as_f64().unwrap_or(f64::NAN),
+                    upper: p["upper"].as_f64().unwrap_or(f64::NAN),
+                    at_bound: p["at_bound"].as_bool().unwrap_or(false),
+                    ci95: p["ci95_half_width"].as_f64().unwrap_or(f64::NAN),
+                })
+                .collect(),
+            warnings: strings(&c["warnings"]),
+            condition_number: c["condition_number"].as_f64().unwrap_or(f64::INFINITY),
+            aic: number(&c, "aic", &calibration_path)?,
+            bic: number(&c, "bic", &calibration_path)?,
+            objective: number(&c, "objective", &calibration_path)?,
+            objective_initial: number(&c, "objective_initial", &calibration_path)?,
+            history: c["objective_history"]
+                .as_array()
+                .into_iter()
+                .flatten()
+                .filter_map(|v| v.as_f64())
+                .collect(),
+        })
+    } else {
+        None
+    };
+    let report = Report {
+        title: format!(
+            "myodyn report: {}",
+            metrics["run"].as_str().unwrap_or("run")
+        ),
+        subtitle: format!(
+            "mode {}, subject '{}', configuration {}",
+            metrics["mode"].as_str().unwrap_or("?"),
+            metrics["subject"].as_str().unwrap_or("?"),
+            metrics["config"].as_str().unwrap_or("?")
+        ),
+        trials,
+        calibration,
+    };
+    write_atomic(&dir.join("report.html"), render(&report).as_bytes())?;
+    write_atomic(&dir.join("metrics.csv"), metrics_csv(&report).as_bytes())?;
+    Ok(format!(
+        "wrote {} and {}\n",
+        dir.join("report.html").display(),
+        dir.join("metrics.csv").display()
+    ))
+}
