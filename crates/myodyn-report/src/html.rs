@@ -68,6 +68,10 @@ impl DofComparison {
     }
 }
 
+/// One EMG channel of the signal-quality table: its label, (column, value) cells, and whether
+/// it needs attention.
+pub type QualityRow = (String, Vec<(String, String)>, bool);
+
 #[derive(Debug, Clone, PartialEq)]
 pub struct TrialSection {
     pub name: String,
@@ -79,8 +83,7 @@ pub struct TrialSection {
     pub forces: Vec<Series>,
     /// Per muscle: (flag, frames) pairs with a non-zero count.
     pub flags: Vec<(String, Vec<(String, u64)>)>,
-    /// Per EMG channel: (label, value) cells of the signal-quality table, and whether it needs attention.
-    pub quality: Vec<(String, Vec<(String, String)>, bool)>,
+    pub quality: Vec<QualityRow>,
 }
 
 #[derive(Debug, Clone, PartialEq)]
