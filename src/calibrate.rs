@@ -407,6 +407,24 @@ fn gain_problem(
     (a, b)
 }
 
+/// `fiber_length_penalty` × the mean squared excess of each normalised-fibre-length series
+/// outside `fiber_length_range`, summed over muscles and trials.
+fn fiber_penalty<'a>(
+    series: impl Iterator<Item = &'a Vec<f64>>,
+    section: &CalibrationSection,
+) -> f64 {
+    let [low, high] = section.fiber_length_range;
+    series
+        .map(|l| {
+            let excess: f64 = l
+                .iter()
+                .map(|&x| (low - x).max(0.0).powi(2) + (x - high).max(0.0).powi(2))
+                .sum();
+            section.fiber_length_penalty * excess / l.len() as f64
+        })
+        .sum()
+}
+
 #[derive(Debug, Clone)]
 struct Evaluation {
     objective: f64,
@@ -480,25 +498,7 @@ impl Problem<'_> {
             solution = Some(s);
         }
         let s = solution.expect("at least one round");
-        let [l_low, l_high] = self.section.fiber_length_range;
-        let mut penalty = 0.0;
-        for per_trial in &fibres {
-            for l in per_trial {
-                let excess: f64 = l
-                    .iter()
-                    .map(|&x| {
-                        if x < l_low {
-                            (l_low - x).powi(2)
-                        } else if x > l_high {
-                            (x - l_high).powi(2)
-                        } else {
-                            0.0
-                        }
-                    })
-                    .sum();
-                penalty += self.section.fiber_length_penalty * excess / l.len() as f64;
-            }
-        }
+        let penalty = fiber_penalty(fibres.iter().flatten(), self.section);
         let prior: f64 = self
             .variables
             .iter()
@@ -995,7 +995,6 @@ pub fn benchmark(config: &Config, max_evaluations: usize) -> Result<Vec<MethodTi
     bounds.extend(setup.variables.iter().map(|v| (v.lower, v.upper)));
     let mut start = problem.initial_gains();
     start.extend(initial_theta.iter().copied());
-    let [l_low, l_high] = section.fiber_length_range;
     let objective = |x: &[f64]| -> f64 {
         let (gains, theta) = x.split_at(n);
         let Ok(variant) = apply(problem.subject, problem.variables, theta, Some(gains)) else {
@@ -1010,24 +1009,7 @@ pub fn benchmark(config: &Config, max_evaluations: usize) -> Result<Vec<MethodTi
             .collect();
         let (a, b) = gain_problem(problem.trials, &forces);
         let moments = a * DVector::from_element(n, 1.0) - b;
-        let mut penalty = 0.0;
-        for per_trial in &outputs {
-            for (_, l) in per_trial {
-                let excess: f64 = l
-                    .iter()
-                    .map(|&v| {
-                        if v < l_low {
-                            (l_low - v).powi(2)
-                        } else if v > l_high {
-                            (v - l_high).powi(2)
-                        } else {
-                            0.0
-                        }
-                    })
-                    .sum();
-                penalty += section.fiber_length_penalty * excess / l.len() as f64;
-            }
-        }
+        let penalty = fiber_penalty(outputs.iter().flatten().map(|(_, l)| l), section);
         moments.norm_squared() + penalty
     };
     let started = Instant::now();

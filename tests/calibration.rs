@@ -1,40 +1,16 @@
 //! `myodyn calibrate` against known truth (`myodyn simulate`) and its inner solver against
 //! scipy's bounded least squares.
 
-use myodyn_optim::lsq::bounded_least_squares;
-use nalgebra::{DMatrix, DVector};
-use serde_json::Value;
-use std::path::{Path, PathBuf};
-use std::process::Command;
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
+mod common;
+use common::*;
 
 fn scratch(name: &str) -> PathBuf {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR"))
-        .join("calibration")
-        .join(name);
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    scratch_in("calibration", name)
 }
 
-fn myodyn(args: &[&str]) -> (bool, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_myodyn"))
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        out.status.success(),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
-
-fn json(path: &Path) -> Value {
-    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
-}
+use myodyn_optim::lsq::bounded_least_squares;
+use nalgebra::{DMatrix, DVector};
+use std::path::{Path, PathBuf};
 
 #[test]
 fn inner_bounded_least_squares_matches_scipy_lsq_linear() {

@@ -1,46 +1,15 @@
 //! The `myodyn` command end to end: example configurations run, `check` validates, and bad
 //! configurations fail with one clear line naming the file and the key or label.
 
-use serde_json::Value;
-use std::path::{Path, PathBuf};
-use std::process::Command;
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
+mod common;
+use common::*;
 
 fn scratch(name: &str) -> PathBuf {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR"))
-        .join("cli")
-        .join(name);
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    scratch_in("cli", name)
 }
 
-/// An example configuration, rewritten to read the repository's data and write to `dir`.
-fn config_copy(example: &str, dir: &Path, edit: impl Fn(String) -> String) -> PathBuf {
-    let text = std::fs::read_to_string(root().join("configs").join(example)).unwrap();
-    let data = root().join("data");
-    let text = text
-        .replace("\"../data/", &format!("\"{}/", data.display()))
-        .replace("\"../runs/", &format!("\"{}/runs/", dir.display()));
-    let path = dir.join(example);
-    std::fs::write(&path, edit(text)).unwrap();
-    path
-}
-
-fn myodyn(args: &[&str]) -> (bool, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_myodyn"))
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        out.status.success(),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
+use serde_json::Value;
+use std::path::PathBuf;
 
 fn fails_with(args: &[&str], needles: &[&str]) {
     let (ok, _, err) = myodyn(args);
@@ -228,7 +197,7 @@ fn unsupported_paths_say_so() {
         &["run", config.to_str().unwrap()],
         &["static_optimization", "not yet supported"],
     );
-    fails_with(&["report", dir.to_str().unwrap()], &["not yet supported"]);
+    fails_with(&["report", dir.to_str().unwrap()], &["no metrics.json"]);
 }
 
 #[test]

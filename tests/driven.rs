@@ -1,49 +1,15 @@
 //! The EMG-driven run end to end on real data: against OpenSim's own CMC simulation of arm26,
 //! against an independent Python recomputation on walk36, Σ r·F exactly, and bad input.
 
-use serde_json::Value;
-use std::path::{Path, PathBuf};
-use std::process::Command;
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
+mod common;
+use common::*;
 
 fn scratch(name: &str) -> PathBuf {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR"))
-        .join("driven")
-        .join(name);
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    scratch_in("driven", name)
 }
 
-/// A copy of an example configuration that reads the repository's files and writes to `dir`.
-fn config_copy(example: &str, dir: &Path, edit: impl Fn(String) -> String) -> PathBuf {
-    let text = std::fs::read_to_string(root().join("configs").join(example)).unwrap();
-    let text = text
-        .replace("\"../data/", &format!("\"{}/data/", root().display()))
-        .replace(
-            "\"subjects/",
-            &format!("\"{}/configs/subjects/", root().display()),
-        )
-        .replace("\"../runs/", &format!("\"{}/runs/", dir.display()));
-    let path = dir.join(example);
-    std::fs::write(&path, edit(text)).unwrap();
-    path
-}
-
-fn myodyn(args: &[&str]) -> (bool, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_myodyn"))
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        out.status.success(),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
+use serde_json::Value;
+use std::path::{Path, PathBuf};
 
 fn run_ok(config: &Path) -> String {
     let (ok, out, err) = myodyn(&["run", config.to_str().unwrap()]);

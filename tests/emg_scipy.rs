@@ -2,6 +2,9 @@
 //! on random signals at 2000 and 1111 Hz, and the full chain on the real C3D EMG.
 //! Fixtures: tests/fixtures/make_fixtures.py.
 
+mod common;
+use common::floats;
+
 use myodyn_emg::chain::{rms_envelope, ChainSettings, EmgChain, EnvelopeSettings, NotchSettings};
 use myodyn_emg::{butter, quality, sosfilt, sosfiltfilt, FilterKind};
 use serde_json::Value;
@@ -12,14 +15,6 @@ fn fixture(name: &str) -> Value {
         .join("tests/fixtures")
         .join(name);
     serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap()
-}
-
-fn floats(v: &Value) -> Vec<f64> {
-    v.as_array()
-        .unwrap()
-        .iter()
-        .map(|x| x.as_f64().unwrap())
-        .collect()
 }
 
 fn rms(x: &[f64]) -> f64 {

@@ -1,6 +1,9 @@
 //! myodyn-muscle against OpenSim 4.6: De Groote curves on a grid and arm26's Thelen muscles at
 //! static equilibrium. Fixture: tests/fixtures/make_opensim_fixtures.py.
 
+mod common;
+use common::floats;
+
 use myodyn_muscle::{
     Curves, DeGrooteCurves, MuscleParameters, MuscleTendonUnit, Pennation, Tendon, ThelenCurves,
 };
@@ -10,14 +13,6 @@ use std::path::Path;
 fn fixture() -> Value {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/opensim_muscles.json");
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
-}
-
-fn floats(v: &Value) -> Vec<f64> {
-    v.as_array()
-        .unwrap()
-        .iter()
-        .map(|x| x.as_f64().unwrap())
-        .collect()
 }
 
 #[test]

@@ -1,25 +1,11 @@
 //! The report: it parses as HTML, holds one moment plot per degree of freedom, and its summary
 //! numbers are those of metrics.json; `myodyn report` rebuilds it.
 
+mod common;
+use common::*;
+
 use serde_json::Value;
-use std::path::{Path, PathBuf};
-use std::process::Command;
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn myodyn(args: &[&str]) -> (bool, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_myodyn"))
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        out.status.success(),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
+use std::path::Path;
 
 fn run_example(example: &str, dir: &Path) {
     let text = std::fs::read_to_string(root().join("configs").join(example))

@@ -225,14 +225,7 @@ fn run_lanes<'a>(
         let mut s: [[[f64; LANES]; 2]; S] = state.try_into().expect("S sections");
         for v in samples {
             for k in 0..S {
-                let [b0, b1, b2, a1, a2] = c[k];
-                for lane in 0..LANES {
-                    let x = v[lane];
-                    let out = s[k][0][lane] + b0 * x;
-                    s[k][0][lane] = s[k][1][lane] + b1 * x - a1 * out;
-                    s[k][1][lane] = b2 * x - a2 * out;
-                    v[lane] = out;
-                }
+                section_step(&c[k], &mut s[k], v);
             }
         }
     }
@@ -247,16 +240,22 @@ fn run_lanes<'a>(
             let mut s = state;
             for v in samples {
                 for (k, c) in coefficients.iter().enumerate() {
-                    let [b0, b1, b2, a1, a2] = *c;
-                    for lane in 0..LANES {
-                        let x = v[lane];
-                        let out = s[k][0][lane] + b0 * x;
-                        s[k][0][lane] = s[k][1][lane] + b1 * x - a1 * out;
-                        s[k][1][lane] = b2 * x - a2 * out;
-                        v[lane] = out;
-                    }
+                    section_step(c, &mut s[k], v);
                 }
             }
         }
+    }
+}
+
+/// One biquad section on every lane, transposed direct form II as `biquad` and scipy compute it.
+#[inline(always)]
+fn section_step(c: &[f64; 5], s: &mut [[f64; LANES]; 2], v: &mut [f64; LANES]) {
+    let [b0, b1, b2, a1, a2] = *c;
+    for lane in 0..LANES {
+        let x = v[lane];
+        let out = s[0][lane] + b0 * x;
+        s[0][lane] = s[1][lane] + b1 * x - a1 * out;
+        s[1][lane] = b2 * x - a2 * out;
+        v[lane] = out;
     }
 }

@@ -1,0 +1,61 @@
+//! Helpers shared by the integration tests.
+#![allow(dead_code)]
+
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+pub fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// An empty scratch folder `target/tmp/<group>/<name>`.
+pub fn scratch_in(group: &str, name: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(group)
+        .join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// A copy of an example configuration in `dir` that reads the repository's data and subjects
+/// and writes its runs under `dir/runs`, edited by `edit`.
+pub fn config_copy(example: &str, dir: &Path, edit: impl Fn(String) -> String) -> PathBuf {
+    let text = std::fs::read_to_string(root().join("configs").join(example)).unwrap();
+    let text = text
+        .replace("\"../data/", &format!("\"{}/data/", root().display()))
+        .replace(
+            "\"subjects/",
+            &format!("\"{}/configs/subjects/", root().display()),
+        )
+        .replace("\"../runs/", &format!("\"{}/runs/", dir.display()));
+    let path = dir.join(example);
+    std::fs::write(&path, edit(text)).unwrap();
+    path
+}
+
+/// Run the `myodyn` binary: (success, stdout, stderr).
+pub fn myodyn(args: &[&str]) -> (bool, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_myodyn"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.success(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+pub fn json(path: &Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+pub fn floats(v: &Value) -> Vec<f64> {
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect()
+}
