@@ -651,7 +651,7 @@ pub fn check_subject(config: &Config) -> Result<String> {
     );
     for trial in &config.trials {
         let emg = read_table(
-            &trial.emg,
+            trial.emg()?,
             &ReadOptions {
                 time_column: trial.time_column.clone(),
                 allow_gaps: config.emg.allow_gaps,

@@ -12,3 +12,4 @@ pub mod emg_stage;
 pub mod pipeline;
 pub mod report;
 pub mod simulate;
+pub mod static_opt;

@@ -88,7 +88,7 @@ pub fn condition_session(config: &Config, channels: Option<&[String]>) -> Result
                 None => Ok(table),
             }
         };
-        let raw = read(&trial.emg)?;
+        let raw = read(trial.emg()?)?;
         let channels = emg_stage::channels_of(&raw, channels.unwrap_or(&config.emg.channels))?;
         let (envelopes, rate) = emg_stage::condition(&raw, &channels, &settings, input)?;
         let mvc = trial
@@ -140,7 +140,7 @@ pub fn condition_session(config: &Config, channels: Option<&[String]>) -> Result
                     ));
                 }
                 Some(emg_stage::mvc_peaks(
-                    &trial.emg,
+                    trial.emg()?,
                     &p.mvc,
                     &p.channels,
                     &settings,
@@ -160,7 +160,7 @@ pub fn condition_session(config: &Config, channels: Option<&[String]>) -> Result
         };
         out.push(TrialEmg {
             trial: trial.name.clone(),
-            file: trial.emg.clone(),
+            file: trial.emg()?.clone(),
             sampling_rate: p.rate,
             envelopes,
             window,
@@ -185,7 +185,7 @@ pub fn write_output(dir: &Path, stem: &str, table: &Table, format: TableFormat) 
 
 fn not_yet(mode: Mode) -> Error {
     Error::new(format!(
-        "execution mode '{}' is not yet supported by this version of myodyn; supported: 'emg' (EMG conditioning) and 'emg_driven'",
+        "execution mode '{}' is not yet supported by this version of myodyn; supported: 'emg' (EMG conditioning), 'emg_driven' and 'static_optimization'",
         mode.name()
     ))
 }
@@ -195,6 +195,7 @@ pub fn run(config: &Config) -> Result<String> {
     match config.run.mode {
         Mode::Emg => run_emg(config),
         Mode::EmgDriven => crate::driven::run(config),
+        Mode::StaticOptimization => crate::static_opt::run(config),
         other => Err(not_yet(other).with_path(&config.source)),
     }
 }
@@ -317,6 +318,9 @@ fn run_emg(config: &Config) -> Result<String> {
 /// `myodyn check`: every file exists and parses, every named column exists, rates and windows
 /// are compatible. Returns the summary printed on success.
 pub fn check(config: &Config) -> Result<String> {
+    if config.run.mode == Mode::StaticOptimization {
+        return crate::static_opt::check(config);
+    }
     let settings = emg_stage::chain_settings(&config.emg);
     let mut summary = format!(
         "{}: mode {}, {} trial(s)\n",
@@ -325,7 +329,8 @@ pub fn check(config: &Config) -> Result<String> {
         config.trials.len()
     );
     for trial in &config.trials {
-        let mut raw = read_table(&trial.emg, &read_options(trial, config.emg.allow_gaps))?;
+        let emg_path = trial.emg()?;
+        let mut raw = read_table(emg_path, &read_options(trial, config.emg.allow_gaps))?;
         if let Some(rate) = config.emg.resample_hz {
             raw = resample_uniform(&raw, rate)?;
         }
@@ -333,18 +338,18 @@ pub fn check(config: &Config) -> Result<String> {
         let rate = raw.select(&channels)?.uniform_rate(RATE_TOLERANCE)?;
         if config.emg.input == EmgInput::Raw {
             myodyn_emg::chain::chain_for_channel(&settings, rate, &channels[0])
-                .map_err(|e| emg_stage::emg_error(Some(&trial.emg), e))?;
+                .map_err(|e| emg_stage::emg_error(Some(emg_path), e))?;
             let pad = myodyn_emg::filter::default_pad_length(
                 &myodyn_emg::butter(
                     settings.order,
                     myodyn_emg::FilterKind::Lowpass(rate / 4.0),
                     rate,
                 )
-                .map_err(|e| emg_stage::emg_error(Some(&trial.emg), e))?,
+                .map_err(|e| emg_stage::emg_error(Some(emg_path), e))?,
             );
             if raw.n_rows() <= 4 * pad {
                 return Err(Error::in_file(
-                    &trial.emg,
+                    trial.emg()?,
                     format!("only {} samples: too short to filter", raw.n_rows()),
                 ));
             }
@@ -369,7 +374,7 @@ pub fn check(config: &Config) -> Result<String> {
                         mvc_path,
                         format!(
                             "MVC file has no channel '{c}' that the EMG file {} uses; its channels are: {}",
-                            trial.emg.display(),
+                            emg_path.display(),
                             mvc.labels().join(", ")
                         ),
                     ));

@@ -162,7 +162,7 @@ pub fn write_report(dir: &Path) -> Result<String> {
         trials.push(TrialSection {
             role: t["role"].as_str().map(str::to_string),
             dofs,
-            excitations: series(&table("excitations")?),
+            excitations: table("excitations").map(|t| series(&t)).unwrap_or_default(),
             activations: series(&table("activations")?),
             forces: series(&table("muscle_forces")?),
             flags,

@@ -24,6 +24,9 @@ pub struct Config {
     pub trials: Vec<TrialSection>,
     #[serde(default)]
     pub calibration: Option<CalibrationSection>,
+    /// Mode static_optimization: criterion, muscle force model, reserves.
+    #[serde(default)]
+    pub static_optimization: Option<StaticOptimizationSection>,
     /// Only for `myodyn simulate`: the synthetic dataset to generate.
     #[serde(default)]
     pub simulation: Option<SimulationSection>,
@@ -220,8 +223,10 @@ pub struct MuscleSection {
 #[serde(deny_unknown_fields)]
 pub struct TrialSection {
     pub name: String,
-    /// EMG file (C3D, .sto/.mot or CSV): raw EMG or envelopes, per `[emg] input`.
-    pub emg: PathBuf,
+    /// EMG file (C3D, .sto/.mot or CSV): raw EMG or envelopes, per `[emg] input`. Every mode
+    /// but static optimisation needs it.
+    #[serde(default, rename = "emg")]
+    pub emg_file: Option<PathBuf>,
     /// MVC trials for normalisation (same channel labels as `emg`).
     #[serde(default)]
     pub mvc: Vec<PathBuf>,
@@ -247,6 +252,18 @@ pub struct TrialSection {
 }
 
 /// `[calibration]`: what `myodyn calibrate` tunes and how (docs/calibration.md).
+impl TrialSection {
+    /// The EMG file, or an error naming the trial.
+    pub fn emg(&self) -> Result<&PathBuf> {
+        self.emg_file.as_ref().ok_or_else(|| {
+            Error::new(format!(
+                "trial '{}' has no emg file; this mode needs one (emg = \"...\")",
+                self.name
+            ))
+        })
+    }
+}
+
 #[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct CalibrationSection {
@@ -319,6 +336,31 @@ pub struct CalibrationParameter {
 
 fn default_scope() -> String {
     "global".into()
+}
+
+/// `[static_optimization]` (docs/static_optimization.md).
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct StaticOptimizationSection {
+    /// activation_squared | min_max_activation
+    #[serde(default = "default_criterion")]
+    pub criterion: String,
+    /// fmax | fmax_fl | hill | opensim
+    #[serde(default = "default_force_model")]
+    pub model: String,
+    /// Weight of Σ reserve² (per (N·m)²) in the objective.
+    #[serde(default = "default_reserve_weight")]
+    pub reserve_weight: f64,
+}
+
+fn default_criterion() -> String {
+    "activation_squared".into()
+}
+fn default_force_model() -> String {
+    "opensim".into()
+}
+fn default_reserve_weight() -> f64 {
+    1e4
 }
 
 /// `[simulation]`: a synthetic single-joint movement with known truth (`myodyn simulate`).
@@ -439,7 +481,9 @@ impl Config {
         }
         join(&mut self.output.dir);
         for trial in &mut self.trials {
-            join(&mut trial.emg);
+            if let Some(p) = &mut trial.emg_file {
+                join(p);
+            }
             trial.mvc.iter_mut().for_each(join);
             if let Some(p) = &mut trial.inverse_dynamics {
                 join(p);

@@ -12,6 +12,8 @@
 //!   of threads.
 //! - [`anneal::minimize`]: simulated annealing over all parameters at once, the CEINMS-style
 //!   baseline of the benchmark.
+//! - [`static_opt::solve_frame`]: static optimisation of one frame (Σ a² or min–max
+//!   activation) under the moment constraint with penalised reserves.
 //! - [`identify`]: what the data cannot tell apart — condition number, Gauss–Newton covariance,
 //!   correlations, confidence intervals, AIC and BIC.
 
@@ -22,6 +24,7 @@ pub mod anneal;
 pub mod de;
 pub mod identify;
 pub mod lsq;
+pub mod static_opt;
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum OptimError {

@@ -1,0 +1,287 @@
+//! Mode `static_optimization`: per frame, activations chosen by a criterion under the
+//! inverse-dynamics moment constraint (no EMG), with penalised reserve moments. Frames are
+//! independent and solved in parallel.
+#![allow(clippy::needless_range_loop)]
+
+use crate::driven::{load_subject, metrics_json, trial_inputs};
+use crate::pipeline::write_output;
+use myodyn_io::config::Config;
+use myodyn_io::{read_table, write_atomic, Error, ReadOptions, Result, Table};
+use myodyn_muscle::{MuscleTendonUnit, Tendon};
+use myodyn_optim::static_opt::{solve_frame, Criterion};
+use myodyn_report::{agreement, show};
+use rayon::prelude::*;
+
+/// How a muscle's force depends on its activation (Vilimek 2007's models and OpenSim's).
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum ForceModel {
+    /// F = F_max·a (eq. 8).
+    Fmax,
+    /// F = F_max·f_L·a (eq. 9).
+    FmaxFl,
+    /// F = F_max·(a·f_L·f_V + f_P)·cos φ (eq. 5): the passive part is a constant of the frame.
+    Hill,
+    /// F = F_max·f_L·f_V·cos φ·a, no passive force: OpenSim's Static Optimization.
+    Opensim,
+}
+
+/// (force per unit activation, passive force) of a muscle at a frame, rigid tendon.
+fn force_terms(
+    unit: &MuscleTendonUnit,
+    model: ForceModel,
+    length: f64,
+    velocity: f64,
+) -> (f64, f64) {
+    let p = &unit.parameters;
+    let f_max = p.strength_gain * p.max_isometric_force;
+    // Full activation gives the active force with f_V at a = 1, as OpenSim's Static Optimization
+    // takes it (calcInextensibleTendonActiveFiberForce at activation 1).
+    let s = unit.state(1.0, length, velocity);
+    let cos = s.pennation_angle.cos();
+    let f_l = p.curves.active_force_length(s.normalized_fiber_length);
+    match model {
+        ForceModel::Fmax => (f_max, 0.0),
+        ForceModel::FmaxFl => (f_max * f_l, 0.0),
+        ForceModel::Hill => (s.active_fiber_force * cos, s.passive_fiber_force * cos),
+        ForceModel::Opensim => (s.active_fiber_force * cos, 0.0),
+    }
+}
+
+pub fn run(config: &Config) -> Result<String> {
+    let section = config.static_optimization.clone().unwrap_or(
+        myodyn_io::config::StaticOptimizationSection {
+            criterion: "activation_squared".into(),
+            model: "opensim".into(),
+            reserve_weight: 1e4,
+        },
+    );
+    let bad = |key: &str, m: String| {
+        Error::in_file(&config.source, m).with_location(format!("key static_optimization.{key}"))
+    };
+    let criterion = match section.criterion.as_str() {
+        "activation_squared" => Criterion::ActivationSquared,
+        "min_max_activation" => Criterion::MinMaxActivation { tie_break: 1e-4 },
+        other => return Err(bad("criterion", format!("criterion '{other}': expected activation_squared or min_max_activation (stress_cubed is not yet supported)"))),
+    };
+    let model = match section.model.as_str() {
+        "fmax" => ForceModel::Fmax,
+        "fmax_fl" => ForceModel::FmaxFl,
+        "hill" => ForceModel::Hill,
+        "opensim" => ForceModel::Opensim,
+        other => {
+            return Err(bad(
+                "model",
+                format!("model '{other}': expected fmax, fmax_fl, hill or opensim"),
+            ))
+        }
+    };
+    if !(section.reserve_weight.is_finite() && section.reserve_weight > 0.0) {
+        return Err(bad(
+            "reserve_weight",
+            format!(
+                "reserve_weight = {} must be positive",
+                section.reserve_weight
+            ),
+        ));
+    }
+    let subject = load_subject(config)?;
+    // Static optimisation assumes a rigid tendon (as OpenSim's does).
+    let units: Vec<MuscleTendonUnit> = subject
+        .muscles
+        .iter()
+        .map(|m| {
+            let mut p = m.unit.parameters.clone();
+            p.tendon = Tendon::Rigid;
+            MuscleTendonUnit::new(p).map_err(|e| Error::new(e.to_string()))
+        })
+        .collect::<Result<_>>()?;
+    let names = subject.muscle_names();
+    let mut outputs = Vec::new();
+    let mut summary = format!(
+        "myodyn run '{}' (mode static_optimization, criterion {}, model {}, subject '{}', {} muscles)\n\n",
+        config.run_name(),
+        section.criterion,
+        section.model,
+        subject.name,
+        names.len()
+    );
+    let mut trials_json = Vec::new();
+    for trial in &config.trials {
+        let id_path = trial.inverse_dynamics.as_ref().ok_or_else(|| {
+            Error::in_file(
+                &config.source,
+                format!(
+                    "trial '{}': static optimisation needs inverse_dynamics and dofs",
+                    trial.name
+                ),
+            )
+        })?;
+        let id = read_table(id_path, &ReadOptions::default())?;
+        // The window is that of the inverse dynamics and geometry (there is no EMG).
+        let inputs = trial_inputs(trial, &subject, &id, config)?;
+        let frames = inputs.times.len();
+        let solutions: Vec<_> = (0..frames)
+            .into_par_iter()
+            .map(|f| {
+                let terms: Vec<(f64, f64)> = units
+                    .iter()
+                    .enumerate()
+                    .map(|(i, u)| {
+                        force_terms(u, model, inputs.lengths[i][f], inputs.velocities[i][f])
+                    })
+                    .collect();
+                let per_activation: Vec<Vec<f64>> = (0..inputs.dofs.len())
+                    .map(|j| {
+                        (0..units.len())
+                            .map(|i| inputs.moment_arms[j][i][f] * terms[i].0)
+                            .collect()
+                    })
+                    .collect();
+                let target: Vec<f64> = (0..inputs.dofs.len())
+                    .map(|j| {
+                        inputs.inverse_dynamics[j][f]
+                            - (0..units.len())
+                                .map(|i| inputs.moment_arms[j][i][f] * terms[i].1)
+                                .sum::<f64>()
+                    })
+                    .collect();
+                solve_frame(&per_activation, &target, criterion, section.reserve_weight)
+                    .map(|s| (s, terms))
+                    .map_err(|e| {
+                        Error::new(format!(
+                            "trial '{}', t = {} s: {e}",
+                            trial.name, inputs.times[f]
+                        ))
+                    })
+            })
+            .collect::<Result<_>>()?;
+        let mut activations = vec![vec![0.0; frames]; units.len()];
+        let mut forces = vec![vec![0.0; frames]; units.len()];
+        let mut reserves = vec![vec![0.0; frames]; inputs.dofs.len()];
+        let mut not_solved = 0;
+        for (f, (s, terms)) in solutions.iter().enumerate() {
+            for i in 0..units.len() {
+                activations[i][f] = s.activations[i];
+                forces[i][f] = s.activations[i] * terms[i].0 + terms[i].1;
+            }
+            for j in 0..inputs.dofs.len() {
+                reserves[j][f] = s.reserves[j];
+            }
+            if s.status != "Solved" {
+                not_solved += 1;
+            }
+        }
+        let moments = myodyn_model::joint_moments(&inputs.moment_arms, &forces);
+        let mut moment_table = Table::new(inputs.times.clone(), Vec::new(), Vec::new())?;
+        let mut reserve_table = Table::new(inputs.times.clone(), Vec::new(), Vec::new())?;
+        let mut dofs_json = Vec::new();
+        for (j, dof) in inputs.dofs.iter().enumerate() {
+            moment_table.push_column(format!("{dof}_model"), moments[j].clone())?;
+            moment_table.push_column(
+                format!("{dof}_inverse_dynamics"),
+                inputs.inverse_dynamics[j].clone(),
+            )?;
+            reserve_table.push_column(format!("{dof}_reserve"), reserves[j].clone())?;
+            let a = agreement(&moments[j], &inputs.inverse_dynamics[j]);
+            let peak_reserve = reserves[j].iter().map(|r| r.abs()).fold(0.0, f64::max);
+            let mut m = metrics_json(dof, &a);
+            m["peak_reserve_nm"] = serde_json::json!(peak_reserve);
+            summary.push_str(&format!(
+                "{:<16} {:<18} muscles reproduce ID with RMSE {:.4} N·m (R² {}); largest reserve {:.4} N·m\n",
+                trial.name,
+                dof,
+                a.rmse,
+                show(a.r_squared, 4),
+                peak_reserve
+            ));
+            dofs_json.push(m);
+        }
+        let mut activation_table = Table::new(inputs.times.clone(), names.clone(), activations)?;
+        activation_table.name = "static optimisation activations".into();
+        let mut force_table = Table::new(inputs.times.clone(), names.clone(), forces)?;
+        force_table.name = "static optimisation muscle forces (N)".into();
+        moment_table.name = "joint moments (N·m): muscles and inverse dynamics".into();
+        reserve_table.name = "reserve moments (N·m)".into();
+        let peaks: Vec<serde_json::Value> = names
+            .iter()
+            .enumerate()
+            .map(|(i, n)| {
+                let f = force_table.columns()[i].iter().copied().fold(0.0, f64::max);
+                let mean = force_table.columns()[i].iter().sum::<f64>() / frames as f64;
+                serde_json::json!({"muscle": n, "peak_force_n": f, "mean_force_n": mean})
+            })
+            .collect();
+        trials_json.push(serde_json::json!({
+            "trial": trial.name,
+            "frames": frames,
+            "frames_not_solved_exactly": not_solved,
+            "dofs": dofs_json,
+            "muscles": peaks,
+        }));
+        outputs.push((
+            trial.name.clone(),
+            vec![
+                ("activations", activation_table),
+                ("muscle_forces", force_table),
+                ("moments", moment_table),
+                ("reserves", reserve_table),
+            ],
+        ));
+    }
+    let dir = &config.output.dir;
+    for (name, tables) in &outputs {
+        for (stem, table) in tables {
+            write_output(&dir.join(name), stem, table, config.output.format)?;
+        }
+    }
+    let json = serde_json::json!({
+        "run": config.run_name(),
+        "mode": "static_optimization",
+        "criterion": section.criterion,
+        "model": section.model,
+        "config": config.source,
+        "subject": subject.name,
+        "trials": trials_json,
+    });
+    let text = serde_json::to_string_pretty(&json).map_err(|e| Error::new(e.to_string()))?;
+    write_atomic(&dir.join("metrics.json"), text.as_bytes())?;
+    summary.push_str(&format!("\nwrote {}\n", dir.display()));
+    summary.push_str(&crate::report::write_report(dir)?);
+    Ok(summary)
+}
+
+/// `myodyn check` for static optimisation: the subject parses and every trial's inverse
+/// dynamics and geometry exist, name the subject's muscles and overlap.
+pub fn check(config: &Config) -> Result<String> {
+    let subject = load_subject(config)?;
+    let mut out = format!(
+        "{}: mode static_optimization, {} trial(s); subject '{}': {} muscles\n",
+        config.source.display(),
+        config.trials.len(),
+        subject.name,
+        subject.muscles.len()
+    );
+    for trial in &config.trials {
+        let id_path = trial.inverse_dynamics.as_ref().ok_or_else(|| {
+            Error::in_file(
+                &config.source,
+                format!(
+                    "trial '{}': static optimisation needs inverse_dynamics and dofs",
+                    trial.name
+                ),
+            )
+        })?;
+        let id = read_table(id_path, &ReadOptions::default())?;
+        let inputs = trial_inputs(trial, &subject, &id, config)?;
+        out.push_str(&format!(
+            "  trial {}: {} frames in [{:.4}, {:.4}] s on {}\n",
+            trial.name,
+            inputs.times.len(),
+            inputs.times[0],
+            inputs.times[inputs.times.len() - 1],
+            inputs.dofs.join(", ")
+        ));
+    }
+    out.push_str("configuration and data are consistent\n");
+    Ok(out)
+}

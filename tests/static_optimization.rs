@@ -1,0 +1,75 @@
+//! Static optimisation against OpenSim 4's own Static Optimization of arm26 (physiological and
+//! non-physiological), from the same geometry and inverse dynamics.
+
+mod common;
+use common::*;
+use std::path::Path;
+
+fn activation_differences(run: &Path, reference: &str) -> Vec<(String, f64, f64)> {
+    let ours = myodyn_io::read_table(
+        &run.join("elbow_flexion/activations.sto"),
+        &Default::default(),
+    )
+    .unwrap();
+    let opensim = myodyn_io::read_table(
+        &root().join("data/arm26").join(reference),
+        &Default::default(),
+    )
+    .unwrap();
+    let opensim = opensim.interpolate_onto(ours.time()).unwrap();
+    ours.labels()
+        .iter()
+        .map(|m| {
+            let a = ours.column(m).unwrap();
+            let b = opensim.column(m).unwrap();
+            let d: Vec<f64> = a.iter().zip(b).map(|(x, y)| x - y).collect();
+            let rms = (d.iter().map(|v| v * v).sum::<f64>() / d.len() as f64).sqrt();
+            (
+                m.clone(),
+                rms,
+                d.iter().map(|v| v.abs()).fold(0.0, f64::max),
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn arm26_static_optimization_reproduces_opensim() {
+    let dir = scratch_in("static_optimization", "arm26");
+    for (model, reference, rms_limit, max_limit) in [
+        (
+            "opensim",
+            "arm26_SO_physiological_activation.sto",
+            0.02,
+            0.03,
+        ),
+        (
+            "fmax",
+            "arm26_SO_nonphysiological_activation.sto",
+            0.01,
+            0.03,
+        ),
+    ] {
+        let config = config_copy("arm26_elbow_so.toml", &dir, |t| {
+            t.replace("model = \"opensim\"", &format!("model = \"{model}\""))
+                .replace("runs/arm26_elbow_so", &format!("runs/{model}"))
+        });
+        let (ok, out, err) = myodyn(&["run", config.to_str().unwrap()]);
+        assert!(ok, "{err}");
+        assert!(out.contains("largest reserve"));
+        let run = dir.join("runs").join(model);
+        for (muscle, rms, max) in activation_differences(&run, reference) {
+            assert!(
+                rms <= rms_limit && max <= max_limit,
+                "{model} {muscle}: RMS {rms:.4}, max {max:.4} from OpenSim"
+            );
+        }
+        // The moments are met by the muscles (no reserve needed for arm26).
+        let metrics = json(&run.join("metrics.json"));
+        for d in metrics["trials"][0]["dofs"].as_array().unwrap() {
+            assert!(d["rmse_nm"].as_f64().unwrap() < 1e-3, "{d}");
+            assert!(d["peak_reserve_nm"].as_f64().unwrap() < 1e-3, "{d}");
+        }
+        assert!(run.join("report.html").exists());
+    }
+}
