@@ -25,13 +25,14 @@ enum ForceModel {
     Opensim,
 }
 
-/// (force per unit activation, passive force) of a muscle at a frame, rigid tendon.
+/// (force per unit activation, passive force, normalised fibre length) of a muscle at a frame,
+/// rigid tendon.
 fn force_terms(
     unit: &MuscleTendonUnit,
     model: ForceModel,
     length: f64,
     velocity: f64,
-) -> (f64, f64) {
+) -> (f64, f64, f64) {
     let p = &unit.parameters;
     let f_max = p.strength_gain * p.max_isometric_force;
     // Full activation gives the active force with f_V at a = 1, as OpenSim's Static Optimization
@@ -39,11 +40,12 @@ fn force_terms(
     let s = unit.state(1.0, length, velocity);
     let cos = s.pennation_angle.cos();
     let f_l = p.curves.active_force_length(s.normalized_fiber_length);
+    let l = s.normalized_fiber_length;
     match model {
-        ForceModel::Fmax => (f_max, 0.0),
-        ForceModel::FmaxFl => (f_max * f_l, 0.0),
-        ForceModel::Hill => (s.active_fiber_force * cos, s.passive_fiber_force * cos),
-        ForceModel::Opensim => (s.active_fiber_force * cos, 0.0),
+        ForceModel::Fmax => (f_max, 0.0, l),
+        ForceModel::FmaxFl => (f_max * f_l, 0.0, l),
+        ForceModel::Hill => (s.active_fiber_force * cos, s.passive_fiber_force * cos, l),
+        ForceModel::Opensim => (s.active_fiber_force * cos, 0.0, l),
     }
 }
 
@@ -58,10 +60,15 @@ pub fn run(config: &Config) -> Result<String> {
     let bad = |key: &str, m: String| {
         Error::in_file(&config.source, m).with_location(format!("key static_optimization.{key}"))
     };
+    let subject = load_subject(config)?;
     let criterion = match section.criterion.as_str() {
         "activation_squared" => Criterion::ActivationSquared,
         "min_max_activation" => Criterion::MinMaxActivation { tie_break: 1e-4 },
-        other => return Err(bad("criterion", format!("criterion '{other}': expected activation_squared or min_max_activation (stress_cubed is not yet supported)"))),
+        // Stress at full activation over the seed's specific tension: F_max/PCSA = σ for every
+        // muscle whose F_max came from its PCSA, so the criterion weighs muscles by how their
+        // force-producing capacity differs frame to frame (f_L, f_V, pennation, gain).
+        "stress_cubed" => Criterion::StressCubed { stress_per_activation: vec![0.0; subject.muscles.len()] },
+        other => return Err(bad("criterion", format!("criterion '{other}': expected activation_squared, stress_cubed or min_max_activation"))),
     };
     let model = match section.model.as_str() {
         "fmax" => ForceModel::Fmax,
@@ -84,7 +91,6 @@ pub fn run(config: &Config) -> Result<String> {
             ),
         ));
     }
-    let subject = load_subject(config)?;
     // Static optimisation assumes a rigid tendon (as OpenSim's does).
     let units: Vec<MuscleTendonUnit> = subject
         .muscles
@@ -123,7 +129,7 @@ pub fn run(config: &Config) -> Result<String> {
         let solutions: Vec<_> = (0..frames)
             .into_par_iter()
             .map(|f| {
-                let terms: Vec<(f64, f64)> = units
+                let terms: Vec<(f64, f64, f64)> = units
                     .iter()
                     .enumerate()
                     .map(|(i, u)| {
@@ -145,24 +151,48 @@ pub fn run(config: &Config) -> Result<String> {
                                 .sum::<f64>()
                     })
                     .collect();
-                solve_frame(&per_activation, &target, criterion, section.reserve_weight)
-                    .map(|s| (s, terms))
-                    .map_err(|e| {
-                        Error::new(format!(
-                            "trial '{}', t = {} s: {e}",
-                            trial.name, inputs.times[f]
-                        ))
-                    })
+                let frame_criterion = match &criterion {
+                    Criterion::StressCubed { .. } => Criterion::StressCubed {
+                        // σ_i/σ_ref at full activation = (force per activation / F_max)·(F_max/PCSA)/σ_ref;
+                        // with PCSA = F_max/σ_ref this is the force per activation over F_max.
+                        stress_per_activation: units
+                            .iter()
+                            .enumerate()
+                            .map(|(i, u)| {
+                                (terms[i].0
+                                    / (u.parameters.strength_gain
+                                        * u.parameters.max_isometric_force))
+                                    .max(1e-9)
+                            })
+                            .collect(),
+                    },
+                    other => other.clone(),
+                };
+                solve_frame(
+                    &per_activation,
+                    &target,
+                    &frame_criterion,
+                    section.reserve_weight,
+                )
+                .map(|s| (s, terms))
+                .map_err(|e| {
+                    Error::new(format!(
+                        "trial '{}', t = {} s: {e}",
+                        trial.name, inputs.times[f]
+                    ))
+                })
             })
             .collect::<Result<_>>()?;
         let mut activations = vec![vec![0.0; frames]; units.len()];
         let mut forces = vec![vec![0.0; frames]; units.len()];
+        let mut fibre_lengths = vec![vec![0.0; frames]; units.len()];
         let mut reserves = vec![vec![0.0; frames]; inputs.dofs.len()];
         let mut not_solved = 0;
         for (f, (s, terms)) in solutions.iter().enumerate() {
             for i in 0..units.len() {
                 activations[i][f] = s.activations[i];
                 forces[i][f] = s.activations[i] * terms[i].0 + terms[i].1;
+                fibre_lengths[i][f] = terms[i].2;
             }
             for j in 0..inputs.dofs.len() {
                 reserves[j][f] = s.reserves[j];
@@ -218,9 +248,12 @@ pub fn run(config: &Config) -> Result<String> {
             "dofs": dofs_json,
             "muscles": peaks,
         }));
+        let mut fibre_table = Table::new(inputs.times.clone(), names.clone(), fibre_lengths)?;
+        fibre_table.name = "normalised fibre lengths (rigid tendon)".into();
         outputs.push((
             trial.name.clone(),
             vec![
+                ("normalized_fiber_lengths", fibre_table),
                 ("activations", activation_table),
                 ("muscle_forces", force_table),
                 ("moments", moment_table),

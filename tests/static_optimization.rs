@@ -73,3 +73,79 @@ fn arm26_static_optimization_reproduces_opensim() {
         assert!(run.join("report.html").exists());
     }
 }
+
+/// Vilimek 2007's finding: with models (8) and (9) the extensors carry no force while the net
+/// moment flexes; with model (5) they carry (passive) force wherever they are stretched beyond
+/// their optimal fibre length. Checked for the three criteria.
+#[test]
+fn vilimek_extensors_carry_force_only_with_the_hill_model() {
+    let dir = scratch_in("static_optimization", "vilimek");
+    let sim_config = config_copy("vilimek_elbow.toml", &dir, |t| t);
+    let (ok, _, err) = myodyn(&[
+        "simulate",
+        sim_config.to_str().unwrap(),
+        "-o",
+        dir.join("sim").to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    for criterion in ["activation_squared", "stress_cubed", "min_max_activation"] {
+        for model in ["fmax", "fmax_fl", "hill"] {
+            let config = config_copy("vilimek_elbow_so.toml", &dir, |t| {
+                t.replace(
+                    &format!("\"{}/runs/vilimek_sim/", dir.display()),
+                    &format!("\"{}/sim/", dir.display()),
+                )
+                .replace(
+                    "criterion = \"activation_squared\"",
+                    &format!("criterion = \"{criterion}\""),
+                )
+                .replace("model = \"hill\"", &format!("model = \"{model}\""))
+                .replace(
+                    "runs/vilimek_elbow_so",
+                    &format!("runs/{criterion}_{model}"),
+                )
+            });
+            let (ok, _, err) = myodyn(&["run", config.to_str().unwrap()]);
+            assert!(ok, "{criterion} {model}: {err}");
+            let run = dir
+                .join("runs")
+                .join(format!("{criterion}_{model}"))
+                .join("trial_1");
+            let read = |stem: &str| {
+                myodyn_io::read_table(&run.join(format!("{stem}.sto")), &Default::default())
+                    .unwrap()
+            };
+            let (forces, fibres, moments) = (
+                read("muscle_forces"),
+                read("normalized_fiber_lengths"),
+                read("moments"),
+            );
+            let id = moments.column("r_elbow_flex_inverse_dynamics").unwrap();
+            let mut stretched_somewhere = false;
+            for extensor in ["TRIlong", "TRIlat", "TRImed"] {
+                let f = forces.column(extensor).unwrap();
+                let l = fibres.column(extensor).unwrap();
+                let flexing: Vec<usize> = (0..id.len()).filter(|&t| id[t] > 1.0).collect();
+                assert!(!flexing.is_empty());
+                if model == "hill" {
+                    let stretched: Vec<usize> = (0..l.len()).filter(|&t| l[t] > 1.0).collect();
+                    stretched_somewhere |= !stretched.is_empty();
+                    assert!(
+                        stretched.iter().all(|&t| f[t] > 1.0),
+                        "{criterion} hill: {extensor} carries passive force when stretched"
+                    );
+                } else {
+                    let worst = flexing.iter().map(|&t| f[t]).fold(0.0, f64::max);
+                    assert!(
+                        worst < 1e-3 * 600.0,
+                        "{criterion} {model}: {extensor} carries {worst} N while the moment flexes"
+                    );
+                }
+            }
+            assert!(
+                model != "hill" || stretched_somewhere,
+                "an extensor is stretched beyond l_opt in the movement"
+            );
+        }
+    }
+}

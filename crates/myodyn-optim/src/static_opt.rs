@@ -6,15 +6,20 @@
 use crate::OptimError;
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
-    DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus, ZeroConeT,
+    DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, PowerConeT, SolverStatus,
+    SupportedConeT, ZeroConeT,
 };
 
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum Criterion {
     /// Σ a² (OpenSim's Static Optimization with its default exponent 2).
     ActivationSquared,
     /// max a, as an epigraph t ≥ a_i, plus `tie_break`·Σ a² to choose among equal maxima.
     MinMaxActivation { tie_break: f64 },
+    /// Σ (k_i·a_i)³ — with k_i the muscle's stress at full activation over a reference stress,
+    /// Σ (σ_i/σ_ref)³ — each term an epigraph t_i ≥ (k_i a_i)³, i.e. (t_i, 1, k_i a_i) in the
+    /// power cone K_pow(1/3).
+    StressCubed { stress_per_activation: Vec<f64> },
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -47,16 +52,23 @@ fn csc_from_dense(rows: usize, cols: usize, at: impl Fn(usize, usize) -> f64) ->
 pub fn solve_frame(
     moment_per_activation: &[Vec<f64>],
     target: &[f64],
-    criterion: Criterion,
+    criterion: &Criterion,
     reserve_weight: f64,
 ) -> Result<FrameSolution, OptimError> {
     let dofs = target.len();
     let muscles = moment_per_activation.first().map(Vec::len).unwrap_or(0);
-    let epigraph = matches!(criterion, Criterion::MinMaxActivation { .. });
-    let n = muscles + dofs + usize::from(epigraph);
+    // Extra variables after a (muscles) and r (dofs): one epigraph t (min–max) or one per muscle
+    // (stress cubed).
+    let extra = match criterion {
+        Criterion::ActivationSquared => 0,
+        Criterion::MinMaxActivation { .. } => 1,
+        Criterion::StressCubed { .. } => muscles,
+    };
+    let n = muscles + dofs + extra;
     let activation_weight = match criterion {
         Criterion::ActivationSquared => 1.0,
-        Criterion::MinMaxActivation { tie_break } => tie_break,
+        Criterion::MinMaxActivation { tie_break } => *tie_break,
+        Criterion::StressCubed { .. } => 1e-8,
     };
     // ½ xᵀ P x + qᵀ x with P diagonal.
     let p = csc_from_dense(n, n, |i, j| {
@@ -71,51 +83,59 @@ pub fn solve_frame(
         }
     });
     let mut q = vec![0.0; n];
-    if epigraph {
-        q[n - 1] = 1.0;
+    q[muscles + dofs..].iter_mut().for_each(|v| *v = 1.0);
+    // Rows: dof equalities; a ≤ 1; −a ≤ 0; then the criterion's own rows.
+    let mut dense: Vec<Vec<f64>> = Vec::new();
+    let mut b: Vec<f64> = Vec::new();
+    for j in 0..dofs {
+        let mut row = vec![0.0; n];
+        row[..muscles].copy_from_slice(&moment_per_activation[j]);
+        row[muscles + j] = 1.0;
+        dense.push(row);
+        b.push(target[j]);
     }
-    // Rows: dofs equalities, then a ≤ 1, −a ≤ 0, then a − t ≤ 0 for the epigraph.
-    let rows = dofs + 2 * muscles + if epigraph { muscles } else { 0 };
-    let a = csc_from_dense(rows, n, |r, c| {
-        if r < dofs {
-            if c < muscles {
-                moment_per_activation[r][c]
-            } else if c == muscles + r {
-                1.0
-            } else {
-                0.0
+    for (sign, bound) in [(1.0, 1.0), (-1.0, 0.0)] {
+        for i in 0..muscles {
+            let mut row = vec![0.0; n];
+            row[i] = sign;
+            dense.push(row);
+            b.push(bound);
+        }
+    }
+    let mut cones: Vec<SupportedConeT<f64>> = vec![ZeroConeT(dofs), NonnegativeConeT(2 * muscles)];
+    match criterion {
+        Criterion::ActivationSquared => {}
+        Criterion::MinMaxActivation { .. } => {
+            for i in 0..muscles {
+                let mut row = vec![0.0; n];
+                row[i] = 1.0;
+                row[n - 1] = -1.0;
+                dense.push(row);
+                b.push(0.0);
             }
-        } else if r < dofs + muscles {
-            if c == r - dofs {
-                1.0
-            } else {
-                0.0
-            }
-        } else if r < dofs + 2 * muscles {
-            if c == r - dofs - muscles {
-                -1.0
-            } else {
-                0.0
-            }
-        } else {
-            let i = r - dofs - 2 * muscles;
-            if c == i {
-                1.0
-            } else if c == n - 1 {
-                -1.0
-            } else {
-                0.0
+            cones.push(NonnegativeConeT(muscles));
+        }
+        Criterion::StressCubed {
+            stress_per_activation,
+        } => {
+            // s = b − A x = (t_i, 1, k_i a_i) ∈ K_pow(1/3).
+            for i in 0..muscles {
+                let t = muscles + dofs + i;
+                let mut row = vec![0.0; n];
+                row[t] = -1.0;
+                dense.push(row);
+                b.push(0.0);
+                dense.push(vec![0.0; n]);
+                b.push(1.0);
+                let mut row = vec![0.0; n];
+                row[i] = -stress_per_activation[i];
+                dense.push(row);
+                b.push(0.0);
+                cones.push(PowerConeT(1.0 / 3.0));
             }
         }
-    });
-    let mut b = Vec::with_capacity(rows);
-    b.extend_from_slice(target);
-    b.extend(std::iter::repeat_n(1.0, muscles));
-    b.extend(std::iter::repeat_n(0.0, muscles));
-    if epigraph {
-        b.extend(std::iter::repeat_n(0.0, muscles));
     }
-    let cones = [ZeroConeT(dofs), NonnegativeConeT(rows - dofs)];
+    let a = csc_from_dense(dense.len(), n, |r, c| dense[r][c]);
     let settings = DefaultSettingsBuilder::default()
         .verbose(false)
         .tol_gap_abs(1e-10)
@@ -149,7 +169,7 @@ mod tests {
         let s = solve_frame(
             &[vec![10.0, 10.0]],
             &[8.0],
-            Criterion::ActivationSquared,
+            &Criterion::ActivationSquared,
             1e6,
         )
         .unwrap();
@@ -159,7 +179,7 @@ mod tests {
         let s = solve_frame(
             &[vec![10.0, 10.0]],
             &[30.0],
-            Criterion::ActivationSquared,
+            &Criterion::ActivationSquared,
             1e3,
         )
         .unwrap();
@@ -169,7 +189,7 @@ mod tests {
         let s = solve_frame(
             &[vec![20.0, 5.0]],
             &[10.0],
-            Criterion::MinMaxActivation { tie_break: 1e-6 },
+            &Criterion::MinMaxActivation { tie_break: 1e-6 },
             1e6,
         )
         .unwrap();
