@@ -80,6 +80,29 @@ fn effective_window(trial: &TrialSection, tables: &[(&str, &Table)]) -> Result<(
     Ok((start, stop))
 }
 
+/// Lengthening speeds from lengths low-passed zero-phase (butter(2) at `cutoff_hz`, as OpenSim's
+/// tools filter coordinates at 6 Hz) and differentiated, on the lengths' clock.
+fn smoothed_speeds(lengths: &Table, subject: &Subject, cutoff_hz: f64) -> Result<Table> {
+    let names = subject.muscle_names();
+    let selected = lengths.select(&names)?;
+    let rate = selected.uniform_rate(RATE_TOLERANCE)?;
+    let source = lengths.source.as_deref();
+    let sections = myodyn_emg::butter(2, myodyn_emg::FilterKind::Lowpass(cutoff_hz), rate)
+        .map_err(|e| crate::emg_stage::emg_error(source, e))?;
+    let speeds = selected
+        .columns()
+        .iter()
+        .map(|c| {
+            let smooth = myodyn_emg::sosfiltfilt(&sections, c)
+                .map_err(|e| crate::emg_stage::emg_error(source, e))?;
+            Ok(gradient(selected.time(), &smooth))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let mut table = Table::new(selected.time().to_vec(), names, speeds)?;
+    table.source = lengths.source.clone();
+    Ok(table)
+}
+
 /// Per-muscle columns of a geometry table in subject order, interpolated onto `times`.
 fn muscle_columns(table: &Table, subject: &Subject, times: &[f64]) -> Result<Vec<Vec<f64>>> {
     let names = subject.muscle_names();
@@ -182,9 +205,13 @@ pub(crate) fn trial_inputs(
         .map(|c| window.column(c).map(<[f64]>::to_vec))
         .collect::<Result<Vec<_>>>()?;
     let length_columns = muscle_columns(&lengths, subject, &times)?;
-    let velocity_columns = match &velocities {
-        Some(v) => muscle_columns(v, subject, &times)?,
-        None => {
+    let velocity_columns = match (&velocities, config.geometry.velocity_lowpass_hz) {
+        (_, Some(cutoff)) => smoothed_speeds(&lengths, subject, cutoff)?
+            .interpolate_onto(&times)?
+            .columns()
+            .to_vec(),
+        (Some(v), None) => muscle_columns(v, subject, &times)?,
+        (None, None) => {
             // Lengthening speed as the derivative of the lengths on their own clock.
             let names = subject.muscle_names();
             let selected = lengths.select(&names)?;
@@ -564,6 +591,15 @@ pub fn run_with_subject(
     let mut trials_json: Vec<serde_json::Value> =
         outcomes.iter().map(|o| o.summary.clone()).collect();
     for (t, emg) in trials_json.iter_mut().zip(&session) {
+        if let Some(b) = &emg.baselines {
+            t["emg_baselines"] = emg
+                .envelopes
+                .labels()
+                .iter()
+                .zip(b)
+                .map(|(c, b)| serde_json::json!({"channel": c, "baseline": b}))
+                .collect();
+        }
         if let Some(q) = &emg.quality {
             t["emg_quality"] = q
                 .iter()

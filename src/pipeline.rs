@@ -25,6 +25,36 @@ pub struct TrialEmg {
     pub exceedances: Vec<Exceedance>,
     /// Signal quality of the raw channels (raw input only).
     pub quality: Option<Vec<(String, ChannelQuality)>>,
+    /// Per channel, the envelope baseline removed before normalisation (if any).
+    pub baselines: Option<Vec<f64>>,
+}
+
+/// The resting level of each envelope channel, per `[emg] baseline`.
+fn baselines(config: &Config, envelopes: &Table) -> Result<Option<Vec<f64>>> {
+    use myodyn_io::config::Baseline;
+    match config.emg.baseline {
+        Baseline::None => Ok(None),
+        Baseline::Percentile => Ok(Some(
+            envelopes
+                .columns()
+                .iter()
+                .map(|c| myodyn_emg::chain::percentile(c, config.emg.baseline_percentile))
+                .collect(),
+        )),
+        Baseline::Rest => {
+            let [start, stop] = config
+                .emg
+                .baseline_rest_s
+                .expect("validated with the configuration");
+            let rest = envelopes.slice_time(start, stop)?;
+            Ok(Some(
+                rest.columns()
+                    .iter()
+                    .map(|c| c.iter().sum::<f64>() / c.len() as f64)
+                    .collect(),
+            ))
+        }
+    }
 }
 
 fn read_options(trial: &TrialSection, allow_gaps: bool) -> ReadOptions {
@@ -149,6 +179,23 @@ pub fn condition_session(config: &Config, channels: Option<&[String]>) -> Result
             }
         };
         let mut envelopes = p.envelopes;
+        // Baseline first: (e − b)/(peak − b), so a resting channel reads 0 and the MVC reads 1.
+        let baselines = baselines(config, &envelopes)?;
+        let peaks = match (&baselines, peaks) {
+            (Some(b), Some(peaks)) => {
+                Some(peaks.iter().zip(b).map(|(p, b)| p - b).collect::<Vec<_>>())
+            }
+            (_, peaks) => peaks,
+        };
+        if let Some(b) = &baselines {
+            let labels = envelopes.labels().to_vec();
+            for (label, b) in labels.iter().zip(b) {
+                envelopes
+                    .column_mut(label)?
+                    .iter_mut()
+                    .for_each(|v| *v -= b);
+            }
+        }
         let exceedances = match &peaks {
             Some(peaks) => emg_stage::normalise_table(&mut envelopes, peaks)?,
             None => Vec::new(),
@@ -167,6 +214,7 @@ pub fn condition_session(config: &Config, channels: Option<&[String]>) -> Result
             peaks,
             exceedances,
             quality,
+            baselines,
         });
     }
     Ok(out)

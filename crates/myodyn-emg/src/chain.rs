@@ -416,3 +416,17 @@ mod tests {
         assert!(text.contains("below 480 Hz"), "{text}");
     }
 }
+
+/// The `p`-th percentile (0–100) with linear interpolation between order statistics, as
+/// `numpy.percentile(x, p)` by default. NaN for an empty signal.
+pub fn percentile(signal: &[f64], p: f64) -> f64 {
+    let mut sorted: Vec<f64> = signal.iter().copied().filter(|v| v.is_finite()).collect();
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    sorted.sort_by(|a, b| a.partial_cmp(b).expect("finite"));
+    let rank = p / 100.0 * (sorted.len() - 1) as f64;
+    let low = rank.floor() as usize;
+    let high = rank.ceil() as usize;
+    sorted[low] + (rank - low as f64) * (sorted[high] - sorted[low])
+}

@@ -17,6 +17,8 @@ pub struct Config {
     #[serde(default)]
     pub emg: EmgSection,
     #[serde(default)]
+    pub geometry: GeometrySection,
+    #[serde(default)]
     pub activation: Option<ActivationSection>,
     #[serde(default)]
     pub muscle: Option<MuscleSection>,
@@ -162,6 +164,39 @@ pub struct EmgSection {
     /// Resample EMG files linearly onto a uniform clock at this rate (Hz) before processing,
     /// for inputs logged at irregular times.
     pub resample_hz: Option<f64>,
+    /// Envelope baseline removed before normalisation: none | percentile | rest.
+    #[serde(default)]
+    pub baseline: Baseline,
+    /// For baseline = "percentile": the percentile (0–100) of each channel's envelope.
+    #[serde(default = "default_baseline_percentile")]
+    pub baseline_percentile: f64,
+    /// For baseline = "rest": the rest window [start, stop] (s) of each trial.
+    pub baseline_rest_s: Option<[f64; 2]>,
+}
+
+/// How the resting level of an envelope is found.
+#[derive(Debug, Clone, Copy, Default, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Baseline {
+    #[default]
+    None,
+    /// A low percentile of the trial's own envelope.
+    Percentile,
+    /// The mean over a rest window of the trial.
+    Rest,
+}
+
+fn default_baseline_percentile() -> f64 {
+    1.0
+}
+
+/// `[geometry]`: how kinematics-derived quantities are smoothed.
+#[derive(Debug, Clone, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct GeometrySection {
+    /// Muscle-tendon speeds from the lengths low-passed at this cutoff (zero-phase
+    /// butter(2)) and differentiated, instead of a velocity file (OpenSim's tools use 6 Hz).
+    pub velocity_lowpass_hz: Option<f64>,
 }
 
 fn default_band() -> Vec<f64> {
@@ -201,6 +236,9 @@ impl Default for EmgSection {
             normalisation: Normalisation::default(),
             allow_gaps: false,
             resample_hz: None,
+            baseline: Baseline::None,
+            baseline_percentile: default_baseline_percentile(),
+            baseline_rest_s: None,
         }
     }
 }
@@ -550,6 +588,33 @@ impl Config {
                 "emg.rms_window_s",
                 format!("rms_window_s = {} must be positive", emg.rms_window_s),
             ));
+        }
+        if !(0.0..=100.0).contains(&emg.baseline_percentile) {
+            return Err(err(
+                "emg.baseline_percentile",
+                format!(
+                    "baseline_percentile = {} must lie in [0, 100]",
+                    emg.baseline_percentile
+                ),
+            ));
+        }
+        if emg.baseline == Baseline::Rest {
+            match emg.baseline_rest_s {
+                Some([a, b]) if b > a => {}
+                _ => return Err(err(
+                    "emg.baseline_rest_s",
+                    "baseline = \"rest\" needs baseline_rest_s = [start, stop] with start < stop"
+                        .into(),
+                )),
+            }
+        }
+        if let Some(f) = self.geometry.velocity_lowpass_hz {
+            if !(f.is_finite() && f > 0.0) {
+                return Err(err(
+                    "geometry.velocity_lowpass_hz",
+                    format!("velocity_lowpass_hz = {f} must be a positive frequency"),
+                ));
+            }
         }
         if let Some(rate) = emg.resample_hz {
             if !(rate.is_finite() && rate > 0.0) {
