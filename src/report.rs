@@ -165,6 +165,8 @@ pub fn write_report(dir: &Path) -> Result<String> {
             excitations: table("excitations").map(|t| series(&t)).unwrap_or_default(),
             activations: series(&table("activations")?),
             forces: series(&table("muscle_forces")?),
+            reserves: table("reserves").map(|t| series(&t)).unwrap_or_default(),
+            frames_not_solved: t["frames_not_solved_exactly"].as_u64(),
             flags,
             quality,
             name,

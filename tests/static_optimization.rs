@@ -70,7 +70,11 @@ fn arm26_static_optimization_reproduces_opensim() {
             assert!(d["rmse_nm"].as_f64().unwrap() < 1e-3, "{d}");
             assert!(d["peak_reserve_nm"].as_f64().unwrap() < 1e-3, "{d}");
         }
-        assert!(run.join("report.html").exists());
+        let html = std::fs::read_to_string(run.join("report.html")).unwrap();
+        assert!(
+            html.contains("Reserves and solver status")
+                && html.contains("reserve moments per frame")
+        );
     }
 }
 

@@ -81,6 +81,10 @@ pub struct TrialSection {
     pub excitations: Vec<Series>,
     pub activations: Vec<Series>,
     pub forces: Vec<Series>,
+    /// Static optimisation: reserve moment per dof over time, and how many frames the solver
+    /// did not report as exactly solved.
+    pub reserves: Vec<Series>,
+    pub frames_not_solved: Option<u64>,
     /// Per muscle: (flag, frames) pairs with a non-zero count.
     pub flags: Vec<(String, Vec<(String, u64)>)>,
     pub quality: Vec<QualityRow>,
@@ -470,6 +474,24 @@ pub fn render(report: &Report) -> String {
             &t.excitations,
         ));
         out.push_str("</div>");
+        if !t.reserves.is_empty() {
+            let peak = t
+                .reserves
+                .iter()
+                .flat_map(|s| s.values.iter())
+                .fold(0.0f64, |m, v| m.max(v.abs()));
+            let _ = write!(
+                out,
+                "<h3>Reserves and solver status</h3><p>Largest reserve moment {peak:.4} N·m; frames not reported as exactly solved: {}.</p><div class=\"plots\">",
+                t.frames_not_solved.unwrap_or(0)
+            );
+            out.push_str(&plot_group(
+                "reserve moments per frame",
+                "reserve (N·m)",
+                &t.reserves,
+            ));
+            out.push_str("</div>");
+        }
         if !t.quality.is_empty() {
             out.push_str("<h3>EMG signal quality</h3><table class=\"quality\"><thead><tr><th class=\"text\">channel</th>");
             for (label, _) in &t.quality[0].1 {
