@@ -546,6 +546,44 @@ impl Problem<'_> {
     }
 }
 
+/// The nonlinear parameters by differential evolution (the subject's values first), each
+/// candidate with its exact best gains: (best, best objective per generation, evaluations).
+fn search(
+    problem: &Problem,
+    section: &CalibrationSection,
+    initial_theta: &[f64],
+    initial_objective: f64,
+    progress: impl FnMut(usize, f64),
+) -> (Vec<f64>, Vec<f64>, usize) {
+    if problem.variables.is_empty() {
+        return (Vec::new(), vec![initial_objective], 1);
+    }
+    let bounds: Vec<(f64, f64)> = problem
+        .variables
+        .iter()
+        .map(|v| (v.lower, v.upper))
+        .collect();
+    let settings = de::Settings {
+        population: section.population,
+        generations: section.generations,
+        seed: section.seed,
+        ..de::Settings::default()
+    };
+    let outcome = de::minimize(
+        |x| {
+            problem
+                .evaluate(x)
+                .map(|e| e.objective)
+                .unwrap_or(f64::INFINITY)
+        },
+        &bounds,
+        &settings,
+        Some(initial_theta),
+        progress,
+    );
+    (outcome.best, outcome.history, outcome.evaluations)
+}
+
 fn progress_reporter(total: usize) -> Box<dyn FnMut(usize, f64)> {
     use std::io::IsTerminal;
     if std::io::stderr().is_terminal() {
@@ -677,30 +715,13 @@ pub fn calibrate(config: &Config) -> Result<String> {
         .residuals(&initial_theta, &problem.initial_gains())
         .map_err(Error::new)?
         .norm_squared();
-    let (theta, history, evaluations) = if variables.is_empty() {
-        (Vec::new(), vec![initial.objective], 1)
-    } else {
-        let bounds: Vec<(f64, f64)> = variables.iter().map(|v| (v.lower, v.upper)).collect();
-        let settings = de::Settings {
-            population: section.population,
-            generations: section.generations,
-            seed: section.seed,
-            ..de::Settings::default()
-        };
-        let outcome = de::minimize(
-            |x| {
-                problem
-                    .evaluate(x)
-                    .map(|e| e.objective)
-                    .unwrap_or(f64::INFINITY)
-            },
-            &bounds,
-            &settings,
-            Some(&initial_theta),
-            progress_reporter(section.generations),
-        );
-        (outcome.best, outcome.history, outcome.evaluations)
-    };
+    let (theta, history, evaluations) = search(
+        &problem,
+        section,
+        &initial_theta,
+        initial.objective,
+        progress_reporter(section.generations),
+    );
     let best = problem.evaluate(&theta).map_err(Error::new)?;
 
     // Identifiability from the Jacobian of the weighted residuals in all parameters.
@@ -956,30 +977,7 @@ pub fn benchmark(config: &Config, max_evaluations: usize) -> Result<Vec<MethodTi
     };
     let initial_theta: Vec<f64> = setup.variables.iter().map(|v| v.initial).collect();
     let started = Instant::now();
-    let (theta, evaluations) = if setup.variables.is_empty() {
-        (Vec::new(), 1)
-    } else {
-        let bounds: Vec<(f64, f64)> = setup.variables.iter().map(|v| (v.lower, v.upper)).collect();
-        let settings = de::Settings {
-            population: section.population,
-            generations: section.generations,
-            seed: section.seed,
-            ..de::Settings::default()
-        };
-        let o = de::minimize(
-            |x| {
-                problem
-                    .evaluate(x)
-                    .map(|e| e.objective)
-                    .unwrap_or(f64::INFINITY)
-            },
-            &bounds,
-            &settings,
-            Some(&initial_theta),
-            |_, _| {},
-        );
-        (o.best, o.evaluations)
-    };
+    let (theta, _, evaluations) = search(&problem, section, &initial_theta, f64::NAN, |_, _| {});
     let best = problem.evaluate(&theta).map_err(Error::new)?;
     let ours = MethodTiming {
         method: "myodyn: exact bounded least squares for gains + differential evolution",

@@ -113,18 +113,7 @@ pub fn run(config: &Config) -> Result<String> {
     );
     let mut trials_json = Vec::new();
     for trial in &config.trials {
-        let id_path = trial.inverse_dynamics.as_ref().ok_or_else(|| {
-            Error::in_file(
-                &config.source,
-                format!(
-                    "trial '{}': static optimisation needs inverse_dynamics and dofs",
-                    trial.name
-                ),
-            )
-        })?;
-        let id = read_table(id_path, &ReadOptions::default())?;
-        // The window is that of the inverse dynamics and geometry (there is no EMG).
-        let inputs = trial_inputs(trial, &subject, &id, config)?;
+        let inputs = inputs_of(config, &subject, trial)?;
         let frames = inputs.times.len();
         let solutions: Vec<_> = (0..frames)
             .into_par_iter()
@@ -285,6 +274,26 @@ pub fn run(config: &Config) -> Result<String> {
 
 /// `myodyn check` for static optimisation: the subject parses and every trial's inverse
 /// dynamics and geometry exist, name the subject's muscles and overlap.
+/// A trial's inputs for static optimisation: its inverse dynamics and geometry (the window is
+/// theirs: there is no EMG).
+fn inputs_of(
+    config: &Config,
+    subject: &myodyn_model::Subject,
+    trial: &myodyn_io::config::TrialSection,
+) -> Result<crate::driven::Inputs> {
+    let id_path = trial.inverse_dynamics.as_ref().ok_or_else(|| {
+        Error::in_file(
+            &config.source,
+            format!(
+                "trial '{}': static optimisation needs inverse_dynamics and dofs",
+                trial.name
+            ),
+        )
+    })?;
+    let id = read_table(id_path, &ReadOptions::default())?;
+    trial_inputs(trial, subject, &id, config)
+}
+
 pub fn check(config: &Config) -> Result<String> {
     let subject = load_subject(config)?;
     let mut out = format!(
@@ -295,17 +304,7 @@ pub fn check(config: &Config) -> Result<String> {
         subject.muscles.len()
     );
     for trial in &config.trials {
-        let id_path = trial.inverse_dynamics.as_ref().ok_or_else(|| {
-            Error::in_file(
-                &config.source,
-                format!(
-                    "trial '{}': static optimisation needs inverse_dynamics and dofs",
-                    trial.name
-                ),
-            )
-        })?;
-        let id = read_table(id_path, &ReadOptions::default())?;
-        let inputs = trial_inputs(trial, &subject, &id, config)?;
+        let inputs = inputs_of(config, &subject, trial)?;
         out.push_str(&format!(
             "  trial {}: {} frames in [{:.4}, {:.4}] s on {}\n",
             trial.name,
