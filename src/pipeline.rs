@@ -231,20 +231,13 @@ pub fn write_output(dir: &Path, stem: &str, table: &Table, format: TableFormat) 
     Ok(())
 }
 
-fn not_yet(mode: Mode) -> Error {
-    Error::new(format!(
-        "execution mode '{}' is not yet supported by this version of myodyn; supported: 'emg' (EMG conditioning), 'emg_driven' and 'static_optimization'",
-        mode.name()
-    ))
-}
-
 /// Run a configuration; returns the text summary that `myodyn run` prints.
 pub fn run(config: &Config) -> Result<String> {
     match config.run.mode {
         Mode::Emg => run_emg(config),
         Mode::EmgDriven => crate::driven::run(config),
         Mode::StaticOptimization => crate::static_opt::run(config),
-        other => Err(not_yet(other).with_path(&config.source)),
+        Mode::EmgAssisted => crate::static_opt::run_assisted(config),
     }
 }
 
@@ -481,10 +474,7 @@ pub fn check(config: &Config) -> Result<String> {
             ));
         }
     }
-    if !matches!(config.run.mode, Mode::Emg | Mode::EmgDriven) {
-        return Err(not_yet(config.run.mode).with_path(&config.source));
-    }
-    if config.run.mode == Mode::EmgDriven {
+    if matches!(config.run.mode, Mode::EmgDriven | Mode::EmgAssisted) {
         summary.push_str(&crate::driven::check_subject(config)?);
     }
     summary.push_str("configuration and data are consistent\n");

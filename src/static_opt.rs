@@ -8,7 +8,7 @@ use crate::pipeline::write_output;
 use myodyn_io::config::Config;
 use myodyn_io::{read_table, write_atomic, Error, ReadOptions, Result, Table};
 use myodyn_muscle::{MuscleTendonUnit, Tendon};
-use myodyn_optim::static_opt::{solve_frame, Criterion};
+use myodyn_optim::static_opt::{solve_emg_assisted, solve_frame, AssistedWeights, Criterion};
 use myodyn_report::{agreement, show};
 use rayon::prelude::*;
 
@@ -47,6 +47,232 @@ fn force_terms(
         ForceModel::Hill => (s.active_fiber_force * cos, s.passive_fiber_force * cos, l),
         ForceModel::Opensim => (s.active_fiber_force * cos, 0.0, l),
     }
+}
+
+fn parse_model(name: &str, config: &Config, key: &str) -> Result<ForceModel> {
+    Ok(match name {
+        "fmax" => ForceModel::Fmax,
+        "fmax_fl" => ForceModel::FmaxFl,
+        "hill" => ForceModel::Hill,
+        "opensim" => ForceModel::Opensim,
+        other => {
+            return Err(Error::in_file(
+                &config.source,
+                format!("model '{other}': expected fmax, fmax_fl, hill or opensim"),
+            )
+            .with_location(format!("key {key}.model")))
+        }
+    })
+}
+
+fn rigid_units(subject: &myodyn_model::Subject) -> Result<Vec<MuscleTendonUnit>> {
+    subject
+        .muscles
+        .iter()
+        .map(|m| {
+            let mut p = m.unit.parameters.clone();
+            p.tendon = Tendon::Rigid;
+            MuscleTendonUnit::new(p).map_err(|e| Error::new(e.to_string()))
+        })
+        .collect()
+}
+
+/// Mode `emg_assisted`: per frame, activations close to the EMG-driven ones while tracking the
+/// inverse-dynamics moments (a convex QP; muscles without EMG have no tracking term).
+pub fn run_assisted(config: &Config) -> Result<String> {
+    let section = config
+        .emg_assisted
+        .clone()
+        .unwrap_or(myodyn_io::config::EmgAssistedSection {
+            moment_weight: 1.0,
+            emg_weight: 1.0,
+            activation_weight: 0.01,
+            model: "opensim".into(),
+        });
+    for (key, w) in [
+        ("moment_weight", section.moment_weight),
+        ("emg_weight", section.emg_weight),
+        ("activation_weight", section.activation_weight),
+    ] {
+        if !(w.is_finite() && w >= 0.0) {
+            return Err(
+                Error::in_file(&config.source, format!("{key} = {w} must be ≥ 0"))
+                    .with_location(format!("key emg_assisted.{key}")),
+            );
+        }
+    }
+    let weights = AssistedWeights {
+        moment: section.moment_weight,
+        emg: section.emg_weight,
+        activation: section.activation_weight,
+    };
+    let model = parse_model(&section.model, config, "emg_assisted")?;
+    let subject = load_subject(config)?;
+    let units = rigid_units(&subject)?;
+    let names = subject.muscle_names();
+    let channels = crate::driven::channels_for(config, &subject);
+    let session = crate::pipeline::condition_session(config, Some(&channels))?;
+    let mut summary = format!(
+        "myodyn run '{}' (mode emg_assisted, model {}, subject '{}', {} muscles)\n\n",
+        config.run_name(),
+        section.model,
+        subject.name,
+        names.len()
+    );
+    let mut trials_json = Vec::new();
+    let mut outputs = Vec::new();
+    for (trial, emg) in config.trials.iter().zip(&session) {
+        let inputs = trial_inputs(trial, &subject, &emg.envelopes, config)?;
+        let frames = inputs.times.len();
+        // Activation from EMG at the EMG rate, then on the kinematics clock (None without EMG).
+        let mut emg_activation: Vec<Option<Vec<f64>>> = Vec::with_capacity(names.len());
+        for m in &subject.muscles {
+            if m.channels.is_empty() {
+                emg_activation.push(None);
+                continue;
+            }
+            let mut e = vec![0.0; emg.envelopes.n_rows()];
+            for (c, w) in m.channels.iter().zip(&m.weights) {
+                let column = emg.envelopes.column(c)?;
+                e.iter_mut().zip(column).for_each(|(x, v)| *x += w * v);
+            }
+            e.iter_mut().for_each(|x| *x = x.clamp(0.0, 1.0));
+            let a = m
+                .activation
+                .simulate(&e, emg.sampling_rate)
+                .map_err(|err| Error::new(format!("muscle '{}': {err}", m.name())))?;
+            let table = Table::new(emg.envelopes.time().to_vec(), vec!["a".into()], vec![a])?;
+            emg_activation.push(Some(
+                table.interpolate_onto(&inputs.times)?.columns()[0].clone(),
+            ));
+        }
+        let variances: Vec<f64> = inputs
+            .inverse_dynamics
+            .iter()
+            .map(|m| {
+                let mean = m.iter().sum::<f64>() / m.len() as f64;
+                (m.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / m.len() as f64).max(1e-12)
+            })
+            .collect();
+        let solutions: Vec<_> = (0..frames)
+            .into_par_iter()
+            .map(|f| {
+                let terms: Vec<(f64, f64, f64)> = units
+                    .iter()
+                    .enumerate()
+                    .map(|(i, u)| {
+                        force_terms(u, model, inputs.lengths[i][f], inputs.velocities[i][f])
+                    })
+                    .collect();
+                let per_activation: Vec<Vec<f64>> = (0..inputs.dofs.len())
+                    .map(|j| {
+                        (0..units.len())
+                            .map(|i| inputs.moment_arms[j][i][f] * terms[i].0)
+                            .collect()
+                    })
+                    .collect();
+                let target: Vec<f64> = (0..inputs.dofs.len())
+                    .map(|j| {
+                        inputs.inverse_dynamics[j][f]
+                            - (0..units.len())
+                                .map(|i| inputs.moment_arms[j][i][f] * terms[i].1)
+                                .sum::<f64>()
+                    })
+                    .collect();
+                let e: Vec<Option<f64>> = emg_activation
+                    .iter()
+                    .map(|a| a.as_ref().map(|a| a[f]))
+                    .collect();
+                solve_emg_assisted(&per_activation, &target, &variances, &e, weights)
+                    .map(|s| (s, terms))
+                    .map_err(|err| {
+                        Error::new(format!(
+                            "trial '{}', t = {} s: {err}",
+                            trial.name, inputs.times[f]
+                        ))
+                    })
+            })
+            .collect::<Result<_>>()?;
+        let mut activations = vec![vec![0.0; frames]; units.len()];
+        let mut forces = vec![vec![0.0; frames]; units.len()];
+        for (f, (s, terms)) in solutions.iter().enumerate() {
+            for i in 0..units.len() {
+                activations[i][f] = s.activations[i];
+                forces[i][f] = s.activations[i] * terms[i].0 + terms[i].1;
+            }
+        }
+        let moments = myodyn_model::joint_moments(&inputs.moment_arms, &forces);
+        let mut moment_table = Table::new(inputs.times.clone(), Vec::new(), Vec::new())?;
+        let mut dofs_json = Vec::new();
+        for (j, dof) in inputs.dofs.iter().enumerate() {
+            moment_table.push_column(format!("{dof}_model"), moments[j].clone())?;
+            moment_table.push_column(
+                format!("{dof}_inverse_dynamics"),
+                inputs.inverse_dynamics[j].clone(),
+            )?;
+            let a = agreement(&moments[j], &inputs.inverse_dynamics[j]);
+            summary.push_str(&format!(
+                "{:<16} {:<18} RMSE {:.4} N·m, R² {}\n",
+                trial.name,
+                dof,
+                a.rmse,
+                show(a.r_squared, 4)
+            ));
+            dofs_json.push(metrics_json(dof, &a));
+        }
+        let emg_columns: Vec<(String, Vec<f64>)> = names
+            .iter()
+            .zip(&emg_activation)
+            .filter_map(|(n, a)| a.as_ref().map(|a| (n.clone(), a.clone())))
+            .collect();
+        let distance: Vec<serde_json::Value> = emg_columns
+            .iter()
+            .map(|(n, a)| {
+                let i = names.iter().position(|x| x == n).expect("a subject muscle");
+                let rms = (a
+                    .iter()
+                    .zip(&activations[i])
+                    .map(|(x, y)| (x - y).powi(2))
+                    .sum::<f64>()
+                    / frames as f64)
+                    .sqrt();
+                serde_json::json!({"muscle": n, "rms_difference_from_emg_activation": rms})
+            })
+            .collect();
+        let mut emg_table = Table::new(inputs.times.clone(), Vec::new(), Vec::new())?;
+        for (n, a) in emg_columns {
+            emg_table.push_column(n, a)?;
+        }
+        emg_table.name = "activations from EMG (the tracking targets)".into();
+        trials_json.push(serde_json::json!({"trial": trial.name, "frames": frames, "dofs": dofs_json, "muscles": distance}));
+        outputs.push((
+            trial.name.clone(),
+            vec![
+                (
+                    "activations",
+                    Table::new(inputs.times.clone(), names.clone(), activations)?,
+                ),
+                ("emg_activations", emg_table),
+                (
+                    "muscle_forces",
+                    Table::new(inputs.times.clone(), names.clone(), forces)?,
+                ),
+                ("moments", moment_table),
+            ],
+        ));
+    }
+    let dir = &config.output.dir;
+    for (name, tables) in &outputs {
+        for (stem, table) in tables {
+            write_output(&dir.join(name), stem, table, config.output.format)?;
+        }
+    }
+    let json = serde_json::json!({"run": config.run_name(), "mode": "emg_assisted", "model": section.model, "config": config.source, "subject": subject.name, "trials": trials_json});
+    let text = serde_json::to_string_pretty(&json).map_err(|e| Error::new(e.to_string()))?;
+    write_atomic(&dir.join("metrics.json"), text.as_bytes())?;
+    summary.push_str(&format!("\nwrote {}\n", dir.display()));
+    summary.push_str(&crate::report::write_report(dir)?);
+    Ok(summary)
 }
 
 pub fn run(config: &Config) -> Result<String> {

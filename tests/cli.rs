@@ -191,11 +191,11 @@ fn window_outside_the_emg_is_an_error() {
 fn unsupported_paths_say_so() {
     let dir = scratch("unsupported");
     let config = config_copy("gait_c3d_emg.toml", &dir, |t| {
-        t.replace("mode = \"emg\"", "mode = \"emg_assisted\"")
+        t.replace("mode = \"emg\"", "mode = \"forward_dynamics\"")
     });
     fails_with(
         &["run", config.to_str().unwrap()],
-        &["emg_assisted", "not yet supported"],
+        &["forward_dynamics", "unknown variant", "emg_driven"],
     );
     fails_with(&["report", dir.to_str().unwrap()], &["no metrics.json"]);
 }

@@ -153,3 +153,50 @@ fn vilimek_extensors_carry_force_only_with_the_hill_model() {
         }
     }
 }
+
+/// EMG-assisted: close to the EMG when the EMG term dominates, close to inverse dynamics when
+/// the moment term does — on the simulated elbow with raw EMG.
+#[test]
+fn emg_assisted_moves_between_emg_and_moments_with_its_weights() {
+    let dir = scratch_in("static_optimization", "assisted");
+    let sim_config = config_copy("vilimek_elbow.toml", &dir, |t| t);
+    let (ok, _, err) = myodyn(&[
+        "simulate",
+        sim_config.to_str().unwrap(),
+        "-o",
+        dir.join("sim").to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let run = |name: &str, moment: f64, emg: f64| -> serde_json::Value {
+        let config = config_copy("vilimek_elbow.toml", &dir, |t| {
+            t.replace(&format!("\"{}/runs/vilimek_sim/", dir.display()), &format!("\"{}/sim/", dir.display()))
+                .replace("mode = \"emg_driven\"", "mode = \"emg_assisted\"")
+                .replace("[simulation]", &format!("[emg_assisted]\nmoment_weight = {moment:?}\nemg_weight = {emg:?}\nactivation_weight = 0.0001\nmodel = \"hill\"\n\n[simulation]"))
+                .replace("runs/vilimek_elbow\"", &format!("runs/{name}\""))
+        });
+        let (ok, _, err) = myodyn(&["run", config.to_str().unwrap()]);
+        assert!(ok, "{name}: {err}");
+        json(&dir.join("runs").join(name).join("metrics.json"))
+    };
+    let tracking = run("moments", 1.0, 1e-4);
+    let following = run("emg", 1e-4, 1e3);
+    for (t_track, t_follow) in tracking["trials"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(following["trials"].as_array().unwrap())
+    {
+        let r2_track = t_track["dofs"][0]["r_squared"].as_f64().unwrap();
+        let r2_follow = t_follow["dofs"][0]["r_squared"].as_f64().unwrap();
+        assert!(r2_track > 0.999, "moment term dominant: R² {r2_track}");
+        assert!(r2_track > r2_follow);
+        for m in t_follow["muscles"].as_array().unwrap() {
+            let d = m["rms_difference_from_emg_activation"].as_f64().unwrap();
+            assert!(
+                d < 1e-3,
+                "EMG term dominant: {} differs from its EMG activation by {d}",
+                m["muscle"]
+            );
+        }
+    }
+}

@@ -29,6 +29,9 @@ pub struct Config {
     /// Mode static_optimization: criterion, muscle force model, reserves.
     #[serde(default)]
     pub static_optimization: Option<StaticOptimizationSection>,
+    /// Mode emg_assisted: the weights of the objective.
+    #[serde(default)]
+    pub emg_assisted: Option<EmgAssistedSection>,
     /// Only for `myodyn simulate`: the synthetic dataset to generate.
     #[serde(default)]
     pub simulation: Option<SimulationSection>,
@@ -389,6 +392,31 @@ pub struct StaticOptimizationSection {
     /// Weight of Σ reserve² (per (N·m)²) in the objective.
     #[serde(default = "default_reserve_weight")]
     pub reserve_weight: f64,
+}
+
+/// `[emg_assisted]` (docs/static_optimization.md).
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct EmgAssistedSection {
+    /// w_M on Σ (M − M_ID)²/var(M_ID).
+    #[serde(default = "default_one")]
+    pub moment_weight: f64,
+    /// w_E on Σ (a − a_EMG)².
+    #[serde(default = "default_one")]
+    pub emg_weight: f64,
+    /// w_A on Σ a².
+    #[serde(default = "default_activation_weight")]
+    pub activation_weight: f64,
+    /// Muscle force model, as in [static_optimization]: fmax | fmax_fl | hill | opensim.
+    #[serde(default = "default_force_model")]
+    pub model: String,
+}
+
+fn default_one() -> f64 {
+    1.0
+}
+fn default_activation_weight() -> f64 {
+    0.01
 }
 
 fn default_criterion() -> String {

@@ -200,3 +200,157 @@ mod tests {
         );
     }
 }
+
+/// Weights of the EMG-assisted objective.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AssistedWeights {
+    /// w_M on Σ_j (M_j − M_ID,j)²/var(M_ID,j).
+    pub moment: f64,
+    /// w_E on Σ (a − a_EMG)² over muscles with EMG.
+    pub emg: f64,
+    /// w_A on Σ a².
+    pub activation: f64,
+}
+
+/// EMG-assisted optimisation of one frame (CEINMS's hybrid mode made convex):
+/// min w_M·Σ_j (C_j·a − T_j)²/var_j + w_E·Σ_{i with EMG} (a_i − e_i)² + w_A·Σ a², 0 ≤ a ≤ 1.
+/// `emg_activation[i]` is None for a muscle without EMG (no tracking term).
+pub fn solve_emg_assisted(
+    moment_per_activation: &[Vec<f64>],
+    target: &[f64],
+    variances: &[f64],
+    emg_activation: &[Option<f64>],
+    weights: AssistedWeights,
+) -> Result<FrameSolution, OptimError> {
+    let muscles = emg_activation.len();
+    let mut p = vec![vec![0.0; muscles]; muscles];
+    let mut q = vec![0.0; muscles];
+    for (j, c) in moment_per_activation.iter().enumerate() {
+        let w = weights.moment / variances[j];
+        for i in 0..muscles {
+            q[i] -= 2.0 * w * c[i] * target[j];
+            for k in 0..muscles {
+                p[i][k] += 2.0 * w * c[i] * c[k];
+            }
+        }
+    }
+    for i in 0..muscles {
+        p[i][i] += 2.0 * weights.activation;
+        if let Some(e) = emg_activation[i] {
+            p[i][i] += 2.0 * weights.emg;
+            q[i] -= 2.0 * weights.emg * e;
+        }
+    }
+    let p_upper = {
+        let mut colptr = vec![0usize];
+        let mut rowval = Vec::new();
+        let mut nzval = Vec::new();
+        for k in 0..muscles {
+            for i in 0..=k {
+                rowval.push(i);
+                nzval.push(p[i][k]);
+            }
+            colptr.push(rowval.len());
+        }
+        CscMatrix::new(muscles, muscles, colptr, rowval, nzval)
+    };
+    let a = csc_from_dense(2 * muscles, muscles, |r, c| {
+        if r < muscles {
+            if c == r {
+                1.0
+            } else {
+                0.0
+            }
+        } else if c == r - muscles {
+            -1.0
+        } else {
+            0.0
+        }
+    });
+    let mut b = vec![1.0; muscles];
+    b.extend(std::iter::repeat_n(0.0, muscles));
+    let cones = [NonnegativeConeT(2 * muscles)];
+    let settings = DefaultSettingsBuilder::default()
+        .verbose(false)
+        .tol_gap_abs(1e-10)
+        .tol_gap_rel(1e-10)
+        .tol_feas(1e-10)
+        .build()
+        .map_err(|e| OptimError::Solver(format!("{e:?}")))?;
+    let mut solver = DefaultSolver::new(&p_upper, &q, &a, &b, &cones, settings)
+        .map_err(|e| OptimError::Solver(format!("{e:?}")))?;
+    solver.solve();
+    let status = format!("{:?}", solver.solution.status);
+    match solver.solution.status {
+        SolverStatus::Solved | SolverStatus::AlmostSolved => {}
+        _ => return Err(OptimError::Solver(status)),
+    }
+    let activations: Vec<f64> = solver
+        .solution
+        .x
+        .iter()
+        .map(|v| v.clamp(0.0, 1.0))
+        .collect();
+    let reserves = moment_per_activation
+        .iter()
+        .zip(target)
+        .map(|(c, t)| {
+            t - c
+                .iter()
+                .zip(&activations)
+                .map(|(ci, ai)| ci * ai)
+                .sum::<f64>()
+        })
+        .collect();
+    Ok(FrameSolution {
+        activations,
+        reserves,
+        status,
+    })
+}
+
+#[cfg(test)]
+mod assisted_tests {
+    use super::*;
+    use nalgebra::{DMatrix, DVector};
+
+    #[test]
+    fn interior_solution_is_the_normal_equations_solution() {
+        // Two dofs, three muscles (one without EMG); weights chosen so no bound is active.
+        let c = vec![vec![10.0, 4.0, -3.0], vec![2.0, 6.0, 5.0]];
+        let t = [5.0, 4.0];
+        let var = [2.0, 3.0];
+        let e = [Some(0.3), None, Some(0.4)];
+        let w = AssistedWeights {
+            moment: 1.0,
+            emg: 2.0,
+            activation: 0.1,
+        };
+        let s = solve_emg_assisted(&c, &t, &var, &e, w).unwrap();
+        // Independent: the gradient vanishes, (Σ w_M/var CᵀC + w_E D + w_A I) a = Σ w_M/var Cᵀ T + w_E e.
+        let mut h = DMatrix::<f64>::zeros(3, 3);
+        let mut g = DVector::<f64>::zeros(3);
+        for j in 0..2 {
+            let cj = DVector::from_column_slice(&c[j]);
+            h += (&cj * cj.transpose()) * (w.moment / var[j]);
+            g += &cj * (w.moment * t[j] / var[j]);
+        }
+        for i in 0..3 {
+            h[(i, i)] += w.activation;
+            if let Some(ei) = e[i] {
+                h[(i, i)] += w.emg;
+                g[i] += w.emg * ei;
+            }
+        }
+        let exact = h.lu().solve(&g).unwrap();
+        for i in 0..3 {
+            assert!(exact[i] > 0.0 && exact[i] < 1.0);
+            assert!(
+                (s.activations[i] - exact[i]).abs() < 1e-7,
+                "{} vs {}",
+                s.activations[i],
+                exact[i]
+            );
+        }
+    }
+}
