@@ -1,0 +1,71 @@
+//! Static-optimisation frames per second (Σ a², reserves) for 7 and 50 muscles, 2 dofs, on one
+//! core and on two. `scripts/bench_so_scipy.py` times scipy SLSQP on the same frames.
+
+use criterion::{criterion_group, criterion_main, Criterion as Bench, Throughput};
+use myodyn_optim::static_opt::{solve_frame, Criterion};
+use rayon::prelude::*;
+
+/// Deterministic frames, the same formula as scripts/bench_so_scipy.py.
+pub fn frames(muscles: usize, count: usize) -> Vec<(Vec<Vec<f64>>, Vec<f64>)> {
+    (0..count)
+        .map(|f| {
+            let c = (0..2)
+                .map(|j| {
+                    (0..muscles)
+                        .map(|i| {
+                            40.0 * (0.3 * i as f64 + 1.7 * j as f64 + 0.01 * f as f64).sin() + 10.0
+                        })
+                        .collect()
+                })
+                .collect();
+            let m = vec![
+                20.0 + 10.0 * (0.05 * f as f64).sin(),
+                5.0 * (0.03 * f as f64).cos(),
+            ];
+            (c, m)
+        })
+        .collect()
+}
+
+fn bench(c: &mut Bench) {
+    let mut group = c.benchmark_group("static_optimization_frames");
+    group.sample_size(10);
+    for muscles in [7usize, 50] {
+        let problems = frames(muscles, 200);
+        group.throughput(Throughput::Elements(problems.len() as u64));
+        let one = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        group.bench_function(format!("{muscles}_muscles_one_core"), |b| {
+            b.iter(|| {
+                one.install(|| {
+                    problems
+                        .par_iter()
+                        .map(|(c, m)| {
+                            solve_frame(c, m, &Criterion::ActivationSquared, 1e4)
+                                .unwrap()
+                                .activations[0]
+                        })
+                        .sum::<f64>()
+                })
+            })
+        });
+        group.bench_function(format!("{muscles}_muscles_two_cores"), |b| {
+            b.iter(|| {
+                problems
+                    .par_iter()
+                    .map(|(c, m)| {
+                        solve_frame(c, m, &Criterion::ActivationSquared, 1e4)
+                            .unwrap()
+                            .activations[0]
+                    })
+                    .sum::<f64>()
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
