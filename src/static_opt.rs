@@ -49,6 +49,38 @@ fn force_terms(
     }
 }
 
+/// One frame's force terms per muscle, moment per unit activation [dof][muscle], and the
+/// moment the activations must make (inverse dynamics minus the passive moment).
+#[allow(clippy::type_complexity)]
+fn frame_problem(
+    units: &[MuscleTendonUnit],
+    model: ForceModel,
+    inputs: &crate::driven::Inputs,
+    f: usize,
+) -> (Vec<(f64, f64, f64)>, Vec<Vec<f64>>, Vec<f64>) {
+    let terms: Vec<(f64, f64, f64)> = units
+        .iter()
+        .enumerate()
+        .map(|(i, u)| force_terms(u, model, inputs.lengths[i][f], inputs.velocities[i][f]))
+        .collect();
+    let per_activation = (0..inputs.dofs.len())
+        .map(|j| {
+            (0..units.len())
+                .map(|i| inputs.moment_arms[j][i][f] * terms[i].0)
+                .collect()
+        })
+        .collect();
+    let target = (0..inputs.dofs.len())
+        .map(|j| {
+            inputs.inverse_dynamics[j][f]
+                - (0..units.len())
+                    .map(|i| inputs.moment_arms[j][i][f] * terms[i].1)
+                    .sum::<f64>()
+        })
+        .collect();
+    (terms, per_activation, target)
+}
+
 fn parse_model(name: &str, config: &Config, key: &str) -> Result<ForceModel> {
     Ok(match name {
         "fmax" => ForceModel::Fmax,
@@ -157,28 +189,7 @@ pub fn run_assisted(config: &Config) -> Result<String> {
         let solutions: Vec<_> = (0..frames)
             .into_par_iter()
             .map(|f| {
-                let terms: Vec<(f64, f64, f64)> = units
-                    .iter()
-                    .enumerate()
-                    .map(|(i, u)| {
-                        force_terms(u, model, inputs.lengths[i][f], inputs.velocities[i][f])
-                    })
-                    .collect();
-                let per_activation: Vec<Vec<f64>> = (0..inputs.dofs.len())
-                    .map(|j| {
-                        (0..units.len())
-                            .map(|i| inputs.moment_arms[j][i][f] * terms[i].0)
-                            .collect()
-                    })
-                    .collect();
-                let target: Vec<f64> = (0..inputs.dofs.len())
-                    .map(|j| {
-                        inputs.inverse_dynamics[j][f]
-                            - (0..units.len())
-                                .map(|i| inputs.moment_arms[j][i][f] * terms[i].1)
-                                .sum::<f64>()
-                    })
-                    .collect();
+                let (terms, per_activation, target) = frame_problem(&units, model, &inputs, f);
                 let e: Vec<Option<f64>> = emg_activation
                     .iter()
                     .map(|a| a.as_ref().map(|a| a[f]))
@@ -318,15 +329,7 @@ pub fn run(config: &Config) -> Result<String> {
         ));
     }
     // Static optimisation assumes a rigid tendon (as OpenSim's does).
-    let units: Vec<MuscleTendonUnit> = subject
-        .muscles
-        .iter()
-        .map(|m| {
-            let mut p = m.unit.parameters.clone();
-            p.tendon = Tendon::Rigid;
-            MuscleTendonUnit::new(p).map_err(|e| Error::new(e.to_string()))
-        })
-        .collect::<Result<_>>()?;
+    let units = rigid_units(&subject)?;
     let names = subject.muscle_names();
     let mut outputs = Vec::new();
     let mut summary = format!(
@@ -344,28 +347,7 @@ pub fn run(config: &Config) -> Result<String> {
         let solutions: Vec<_> = (0..frames)
             .into_par_iter()
             .map(|f| {
-                let terms: Vec<(f64, f64, f64)> = units
-                    .iter()
-                    .enumerate()
-                    .map(|(i, u)| {
-                        force_terms(u, model, inputs.lengths[i][f], inputs.velocities[i][f])
-                    })
-                    .collect();
-                let per_activation: Vec<Vec<f64>> = (0..inputs.dofs.len())
-                    .map(|j| {
-                        (0..units.len())
-                            .map(|i| inputs.moment_arms[j][i][f] * terms[i].0)
-                            .collect()
-                    })
-                    .collect();
-                let target: Vec<f64> = (0..inputs.dofs.len())
-                    .map(|j| {
-                        inputs.inverse_dynamics[j][f]
-                            - (0..units.len())
-                                .map(|i| inputs.moment_arms[j][i][f] * terms[i].1)
-                                .sum::<f64>()
-                    })
-                    .collect();
+                let (terms, per_activation, target) = frame_problem(&units, model, &inputs, f);
                 let frame_criterion = match &criterion {
                     Criterion::StressCubed { .. } => Criterion::StressCubed {
                         // σ_i/σ_ref at full activation = (force per activation / F_max)·(F_max/PCSA)/σ_ref;

@@ -30,6 +30,33 @@ pub struct FrameSolution {
     pub status: String,
 }
 
+/// Solve ½xᵀPx + qᵀx s.t. b − Ax ∈ cones with tight tolerances: (x, status text).
+fn solve_qp(
+    p: &CscMatrix<f64>,
+    q: &[f64],
+    a: &CscMatrix<f64>,
+    b: &[f64],
+    cones: &[SupportedConeT<f64>],
+) -> Result<(Vec<f64>, String), OptimError> {
+    let settings = DefaultSettingsBuilder::default()
+        .verbose(false)
+        .tol_gap_abs(1e-10)
+        .tol_gap_rel(1e-10)
+        .tol_feas(1e-10)
+        .build()
+        .map_err(|e| OptimError::Solver(format!("{e:?}")))?;
+    let mut solver = DefaultSolver::new(p, q, a, b, cones, settings)
+        .map_err(|e| OptimError::Solver(format!("{e:?}")))?;
+    solver.solve();
+    let status = format!("{:?}", solver.solution.status);
+    match solver.solution.status {
+        SolverStatus::Solved | SolverStatus::AlmostSolved => {
+            Ok((solver.solution.x.clone(), status))
+        }
+        _ => Err(OptimError::Solver(status)),
+    }
+}
+
 fn csc_from_dense(rows: usize, cols: usize, at: impl Fn(usize, usize) -> f64) -> CscMatrix<f64> {
     let mut colptr = vec![0usize];
     let mut rowval = Vec::new();
@@ -136,22 +163,7 @@ pub fn solve_frame(
         }
     }
     let a = csc_from_dense(dense.len(), n, |r, c| dense[r][c]);
-    let settings = DefaultSettingsBuilder::default()
-        .verbose(false)
-        .tol_gap_abs(1e-10)
-        .tol_gap_rel(1e-10)
-        .tol_feas(1e-10)
-        .build()
-        .map_err(|e| OptimError::Solver(format!("{e:?}")))?;
-    let mut solver = DefaultSolver::new(&p, &q, &a, &b, &cones, settings)
-        .map_err(|e| OptimError::Solver(format!("{e:?}")))?;
-    solver.solve();
-    let status = format!("{:?}", solver.solution.status);
-    match solver.solution.status {
-        SolverStatus::Solved | SolverStatus::AlmostSolved => {}
-        _ => return Err(OptimError::Solver(status)),
-    }
-    let x = &solver.solution.x;
+    let (x, status) = solve_qp(&p, &q, &a, &b, &cones)?;
     Ok(FrameSolution {
         activations: x[..muscles].iter().map(|v| v.clamp(0.0, 1.0)).collect(),
         reserves: x[muscles..muscles + dofs].to_vec(),
@@ -270,27 +282,8 @@ pub fn solve_emg_assisted(
     let mut b = vec![1.0; muscles];
     b.extend(std::iter::repeat_n(0.0, muscles));
     let cones = [NonnegativeConeT(2 * muscles)];
-    let settings = DefaultSettingsBuilder::default()
-        .verbose(false)
-        .tol_gap_abs(1e-10)
-        .tol_gap_rel(1e-10)
-        .tol_feas(1e-10)
-        .build()
-        .map_err(|e| OptimError::Solver(format!("{e:?}")))?;
-    let mut solver = DefaultSolver::new(&p_upper, &q, &a, &b, &cones, settings)
-        .map_err(|e| OptimError::Solver(format!("{e:?}")))?;
-    solver.solve();
-    let status = format!("{:?}", solver.solution.status);
-    match solver.solution.status {
-        SolverStatus::Solved | SolverStatus::AlmostSolved => {}
-        _ => return Err(OptimError::Solver(status)),
-    }
-    let activations: Vec<f64> = solver
-        .solution
-        .x
-        .iter()
-        .map(|v| v.clamp(0.0, 1.0))
-        .collect();
+    let (x, status) = solve_qp(&p_upper, &q, &a, &b, &cones)?;
+    let activations: Vec<f64> = x.iter().map(|v| v.clamp(0.0, 1.0)).collect();
     let reserves = moment_per_activation
         .iter()
         .zip(target)
