@@ -8,7 +8,7 @@ use crate::pipeline::write_output;
 use myodyn_io::config::Config;
 use myodyn_io::{read_table, write_atomic, Error, ReadOptions, Result, Table};
 use myodyn_muscle::{MuscleTendonUnit, Tendon};
-use myodyn_optim::static_opt::{solve_emg_assisted, solve_frame, AssistedWeights, Criterion};
+use myodyn_optim::static_opt::{solve_emg_assisted, AssistedWeights, Criterion, FrameSolver};
 use myodyn_report::{agreement, show};
 use rayon::prelude::*;
 
@@ -286,39 +286,35 @@ pub fn run_assisted(config: &Config) -> Result<String> {
     Ok(summary)
 }
 
-pub fn run(config: &Config) -> Result<String> {
-    let section = config.static_optimization.clone().unwrap_or(
-        myodyn_io::config::StaticOptimizationSection {
-            criterion: "activation_squared".into(),
-            model: "opensim".into(),
-            reserve_weight: 1e4,
+/// One criterion × model combination of a static-optimisation run, computed but not written.
+struct Combination {
+    criterion: String,
+    model: String,
+    summary: String,
+    /// Per trial: its name and its tables (file stem, table).
+    outputs: Vec<(String, Vec<(&'static str, Table)>)>,
+    trials_json: Vec<serde_json::Value>,
+}
+
+fn parse_criterion(name: &str, exponent: f64, muscles: usize) -> Option<Criterion> {
+    Some(match name {
+        "activation_squared" if exponent == 2.0 => Criterion::ActivationSquared,
+        "activation_squared" => Criterion::ActivationPower { exponent },
+        "min_max_activation" => Criterion::MinMaxActivation { tie_break: 1e-4 },
+        // Stress at full activation over the seed's specific tension, filled per frame.
+        "stress_cubed" => Criterion::StressCubed {
+            stress_per_activation: vec![0.0; muscles],
         },
-    );
+        _ => None?,
+    })
+}
+
+pub fn run(config: &Config) -> Result<String> {
+    let section = config.static_optimization.clone().unwrap_or_default();
     let bad = |key: &str, m: String| {
         Error::in_file(&config.source, m).with_location(format!("key static_optimization.{key}"))
     };
     let subject = load_subject(config)?;
-    let criterion = match section.criterion.as_str() {
-        "activation_squared" => Criterion::ActivationSquared,
-        "min_max_activation" => Criterion::MinMaxActivation { tie_break: 1e-4 },
-        // Stress at full activation over the seed's specific tension: F_max/PCSA = σ for every
-        // muscle whose F_max came from its PCSA, so the criterion weighs muscles by how their
-        // force-producing capacity differs frame to frame (f_L, f_V, pennation, gain).
-        "stress_cubed" => Criterion::StressCubed { stress_per_activation: vec![0.0; subject.muscles.len()] },
-        other => return Err(bad("criterion", format!("criterion '{other}': expected activation_squared, stress_cubed or min_max_activation"))),
-    };
-    let model = match section.model.as_str() {
-        "fmax" => ForceModel::Fmax,
-        "fmax_fl" => ForceModel::FmaxFl,
-        "hill" => ForceModel::Hill,
-        "opensim" => ForceModel::Opensim,
-        other => {
-            return Err(bad(
-                "model",
-                format!("model '{other}': expected fmax, fmax_fl, hill or opensim"),
-            ))
-        }
-    };
     if !(section.reserve_weight.is_finite() && section.reserve_weight > 0.0) {
         return Err(bad(
             "reserve_weight",
@@ -328,57 +324,202 @@ pub fn run(config: &Config) -> Result<String> {
             ),
         ));
     }
+    if !(section.activation_exponent.is_finite() && section.activation_exponent >= 1.0) {
+        return Err(bad(
+            "activation_exponent",
+            format!(
+                "activation_exponent = {} must be ≥ 1 (Σ a^p is convex only then)",
+                section.activation_exponent
+            ),
+        ));
+    }
+    let criteria = section.criterion.names();
+    let models = section.model.names();
+    if criteria.is_empty() || models.is_empty() {
+        return Err(bad(
+            if criteria.is_empty() {
+                "criterion"
+            } else {
+                "model"
+            },
+            "an empty list: give at least one name".into(),
+        ));
+    }
+    for c in &criteria {
+        if parse_criterion(c, section.activation_exponent, 0).is_none() {
+            return Err(bad("criterion", format!("criterion '{c}': expected activation_squared, stress_cubed or min_max_activation")));
+        }
+    }
+    for m in &models {
+        parse_model(m, config, "static_optimization")?;
+    }
+    let mut combinations = Vec::new();
+    for criterion in &criteria {
+        for model in &models {
+            combinations.push(run_combination(
+                config, &subject, &section, criterion, model,
+            )?);
+        }
+    }
+    let dir = &config.output.dir;
+    if let [only] = combinations.as_slice() {
+        let summary = write_combination(config, &subject, &section, only, dir)?;
+        return Ok(summary + &crate::report::write_report(dir)?);
+    }
+    // Several combinations: one folder (with its report) each, and one table over all of them.
+    let mut summary = format!(
+        "myodyn run '{}' (mode static_optimization, {} criteria × {} models, subject '{}')\n",
+        config.run_name(),
+        criteria.len(),
+        models.len(),
+        subject.name
+    );
+    let mut forces = String::from("criterion,model,trial,muscle,peak_force_n,mean_force_n\n");
+    let mut moments = String::from("criterion,model,trial,dof,rmse_nm,r_squared,peak_reserve_nm\n");
+    for c in &combinations {
+        for t in &c.trials_json {
+            for m in t["muscles"].as_array().into_iter().flatten() {
+                forces.push_str(&format!(
+                    "{},{},{},{},{},{}\n",
+                    c.criterion,
+                    c.model,
+                    t["trial"].as_str().unwrap_or(""),
+                    m["muscle"].as_str().unwrap_or(""),
+                    m["peak_force_n"],
+                    m["mean_force_n"]
+                ));
+            }
+            for d in t["dofs"].as_array().into_iter().flatten() {
+                moments.push_str(&format!(
+                    "{},{},{},{},{},{},{}\n",
+                    c.criterion,
+                    c.model,
+                    t["trial"].as_str().unwrap_or(""),
+                    d["dof"].as_str().unwrap_or(""),
+                    d["rmse"],
+                    d["r_squared"],
+                    d["peak_reserve_nm"]
+                ));
+            }
+        }
+    }
+    summary.push_str(&combination_table(&combinations, &subject.muscle_names()));
+    for c in &combinations {
+        let sub = dir.join(format!("{}-{}", c.criterion, c.model));
+        write_combination(config, &subject, &section, c, &sub)?;
+        crate::report::write_report(&sub)?;
+    }
+    write_atomic(&dir.join("combinations_forces.csv"), forces.as_bytes())?;
+    write_atomic(&dir.join("combinations_moments.csv"), moments.as_bytes())?;
+    summary.push_str(&format!(
+        "\nwrote {} (one folder per combination, combinations_forces.csv, combinations_moments.csv)\n",
+        dir.display()
+    ));
+    Ok(summary)
+}
+
+/// Peak / mean force per muscle (rows) for every combination (columns), first trial.
+fn combination_table(combinations: &[Combination], names: &[String]) -> String {
+    let mut text = String::new();
+    let Some(first_trial) = combinations
+        .first()
+        .and_then(|c| c.trials_json.first())
+        .and_then(|t| t["trial"].as_str())
+    else {
+        return text;
+    };
+    text.push_str(&format!(
+        "\npeak / mean force (N), trial '{first_trial}'\n{:<12}",
+        "muscle"
+    ));
+    for c in combinations {
+        text.push_str(&format!(
+            " {:>22}",
+            format!("{}/{}", short(&c.criterion), c.model)
+        ));
+    }
+    text.push('\n');
+    for (i, name) in names.iter().enumerate() {
+        text.push_str(&format!("{name:<12}"));
+        for c in combinations {
+            let m = &c.trials_json[0]["muscles"][i];
+            let cell = format!(
+                "{:.1} / {:.1}",
+                m["peak_force_n"].as_f64().unwrap_or(f64::NAN),
+                m["mean_force_n"].as_f64().unwrap_or(f64::NAN)
+            );
+            text.push_str(&format!(" {cell:>22}"));
+        }
+        text.push('\n');
+    }
+    text
+}
+
+fn short(criterion: &str) -> &str {
+    match criterion {
+        "activation_squared" => "Σa²",
+        "stress_cubed" => "Σσ³",
+        "min_max_activation" => "max a",
+        other => other,
+    }
+}
+
+fn run_combination(
+    config: &Config,
+    subject: &myodyn_model::Subject,
+    section: &myodyn_io::config::StaticOptimizationSection,
+    criterion_name: &str,
+    model_name: &str,
+) -> Result<Combination> {
+    let criterion = parse_criterion(
+        criterion_name,
+        section.activation_exponent,
+        subject.muscles.len(),
+    )
+    .expect("validated by run");
+    let model = parse_model(model_name, config, "static_optimization")?;
     // Static optimisation assumes a rigid tendon (as OpenSim's does).
-    let units = rigid_units(&subject)?;
+    let units = rigid_units(subject)?;
     let names = subject.muscle_names();
     let mut outputs = Vec::new();
-    let mut summary = format!(
-        "myodyn run '{}' (mode static_optimization, criterion {}, model {}, subject '{}', {} muscles)\n\n",
-        config.run_name(),
-        section.criterion,
-        section.model,
-        subject.name,
-        names.len()
-    );
+    let mut summary = String::new();
     let mut trials_json = Vec::new();
     for trial in &config.trials {
-        let inputs = inputs_of(config, &subject, trial)?;
+        let inputs = inputs_of(config, subject, trial)?;
         let frames = inputs.times.len();
+        // One solver per worker: the problem is built once and updated frame to frame.
         let solutions: Vec<_> = (0..frames)
             .into_par_iter()
-            .map(|f| {
-                let (terms, per_activation, target) = frame_problem(&units, model, &inputs, f);
-                let frame_criterion = match &criterion {
-                    Criterion::StressCubed { .. } => Criterion::StressCubed {
-                        // σ_i/σ_ref at full activation = (force per activation / F_max)·(F_max/PCSA)/σ_ref;
-                        // with PCSA = F_max/σ_ref this is the force per activation over F_max.
-                        stress_per_activation: units
-                            .iter()
-                            .enumerate()
-                            .map(|(i, u)| {
-                                (terms[i].0
-                                    / (u.parameters.strength_gain
-                                        * u.parameters.max_isometric_force))
-                                    .max(1e-9)
-                            })
-                            .collect(),
-                    },
-                    other => other.clone(),
-                };
-                solve_frame(
-                    &per_activation,
-                    &target,
-                    &frame_criterion,
-                    section.reserve_weight,
-                )
-                .map(|s| (s, terms))
-                .map_err(|e| {
-                    Error::new(format!(
-                        "trial '{}', t = {} s: {e}",
-                        trial.name, inputs.times[f]
-                    ))
-                })
-            })
+            .map_init(
+                || FrameSolver::new(criterion.clone(), section.reserve_weight),
+                |solver, f| {
+                    let (terms, per_activation, target) = frame_problem(&units, model, &inputs, f);
+                    // σ_i/σ_ref at full activation = (force per activation / F_max)·(F_max/PCSA)/σ_ref;
+                    // with PCSA = F_max/σ_ref this is the force per activation over F_max.
+                    let stress: Option<Vec<f64>> =
+                        matches!(criterion, Criterion::StressCubed { .. }).then(|| {
+                            units
+                                .iter()
+                                .enumerate()
+                                .map(|(i, u)| {
+                                    (terms[i].0
+                                        / (u.parameters.strength_gain
+                                            * u.parameters.max_isometric_force))
+                                        .max(1e-9)
+                                })
+                                .collect()
+                        });
+                    solver
+                        .solve(&per_activation, &target, stress.as_deref())
+                        .map(|s| (s, terms))
+                        .map_err(|e| {
+                            Error::new(format!(
+                                "trial '{}', t = {} s: {e}",
+                                trial.name, inputs.times[f]
+                            ))
+                        })
+                },
+            )
             .collect::<Result<_>>()?;
         let mut activations = vec![vec![0.0; frames]; units.len()];
         let mut forces = vec![vec![0.0; frames]; units.len()];
@@ -458,8 +599,24 @@ pub fn run(config: &Config) -> Result<String> {
             ],
         ));
     }
-    let dir = &config.output.dir;
-    for (name, tables) in &outputs {
+    Ok(Combination {
+        criterion: criterion_name.to_string(),
+        model: model_name.to_string(),
+        summary,
+        outputs,
+        trials_json,
+    })
+}
+
+/// Write one combination's tables and metrics.json into `dir`; returns its summary.
+fn write_combination(
+    config: &Config,
+    subject: &myodyn_model::Subject,
+    section: &myodyn_io::config::StaticOptimizationSection,
+    combination: &Combination,
+    dir: &std::path::Path,
+) -> Result<String> {
+    for (name, tables) in &combination.outputs {
         for (stem, table) in tables {
             write_output(&dir.join(name), stem, table, config.output.format)?;
         }
@@ -467,17 +624,25 @@ pub fn run(config: &Config) -> Result<String> {
     let json = serde_json::json!({
         "run": config.run_name(),
         "mode": "static_optimization",
-        "criterion": section.criterion,
-        "model": section.model,
+        "criterion": combination.criterion,
+        "model": combination.model,
+        "activation_exponent": section.activation_exponent,
         "config": config.source,
         "subject": subject.name,
-        "trials": trials_json,
+        "trials": combination.trials_json,
     });
     let text = serde_json::to_string_pretty(&json).map_err(|e| Error::new(e.to_string()))?;
     write_atomic(&dir.join("metrics.json"), text.as_bytes())?;
-    summary.push_str(&format!("\nwrote {}\n", dir.display()));
-    summary.push_str(&crate::report::write_report(dir)?);
-    Ok(summary)
+    Ok(format!(
+        "myodyn run '{}' (mode static_optimization, criterion {}, model {}, subject '{}', {} muscles)\n\n{}\nwrote {}\n",
+        config.run_name(),
+        combination.criterion,
+        combination.model,
+        subject.name,
+        subject.muscles.len(),
+        combination.summary,
+        dir.display()
+    ))
 }
 
 /// `myodyn check` for static optimisation: the subject parses and every trial's inverse

@@ -92,29 +92,44 @@ fn vilimek_extensors_carry_force_only_with_the_hill_model() {
         dir.join("sim").to_str().unwrap(),
     ]);
     assert!(ok, "{err}");
+    // The shipped configuration runs all nine combinations in one run.
+    let config = config_copy("vilimek_elbow_so.toml", &dir, |t| {
+        t.replace(
+            &format!("\"{}/runs/vilimek_sim/", dir.display()),
+            &format!("\"{}/sim/", dir.display()),
+        )
+    });
+    let (ok, out, err) = myodyn(&["run", config.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    assert!(
+        out.contains("Σσ³/fmax_fl"),
+        "the summary table has every combination: {out}"
+    );
+    let out_dir = dir.join("runs").join("vilimek_elbow_so");
+    let table = std::fs::read_to_string(out_dir.join("combinations_forces.csv")).unwrap();
+    assert_eq!(
+        table.lines().count(),
+        1 + 9 * 7,
+        "9 combinations × 7 muscles"
+    );
     for criterion in ["activation_squared", "stress_cubed", "min_max_activation"] {
         for model in ["fmax", "fmax_fl", "hill"] {
-            let config = config_copy("vilimek_elbow_so.toml", &dir, |t| {
-                t.replace(
-                    &format!("\"{}/runs/vilimek_sim/", dir.display()),
-                    &format!("\"{}/sim/", dir.display()),
-                )
-                .replace(
-                    "criterion = \"activation_squared\"",
-                    &format!("criterion = \"{criterion}\""),
-                )
-                .replace("model = \"hill\"", &format!("model = \"{model}\""))
-                .replace(
-                    "runs/vilimek_elbow_so",
-                    &format!("runs/{criterion}_{model}"),
-                )
-            });
-            let (ok, _, err) = myodyn(&["run", config.to_str().unwrap()]);
-            assert!(ok, "{criterion} {model}: {err}");
-            let run = dir
-                .join("runs")
-                .join(format!("{criterion}_{model}"))
-                .join("trial_1");
+            let run = out_dir.join(format!("{criterion}-{model}")).join("trial_1");
+            // The table's peak force is the peak of that combination's force table.
+            let forces_table =
+                myodyn_io::read_table(&run.join("muscle_forces.sto"), &Default::default()).unwrap();
+            let row = table
+                .lines()
+                .find(|l| l.starts_with(&format!("{criterion},{model},trial_1,BIClong,")))
+                .unwrap();
+            let peak: f64 = row.split(',').nth(4).unwrap().parse().unwrap();
+            let expected = forces_table
+                .column("BIClong")
+                .unwrap()
+                .iter()
+                .copied()
+                .fold(0.0, f64::max);
+            assert!((peak - expected).abs() <= 1e-9 * expected.max(1.0), "{row}");
             let read = |stem: &str| {
                 myodyn_io::read_table(&run.join(format!("{stem}.sto")), &Default::default())
                     .unwrap()
@@ -217,6 +232,9 @@ fn frame_objectives_match_cvxpy() {
             "stress_cubed" => Criterion::StressCubed {
                 stress_per_activation: k.clone(),
             },
+            "activation_power" => Criterion::ActivationPower {
+                exponent: case["exponent"].as_f64().unwrap(),
+            },
             _ => Criterion::MinMaxActivation { tie_break: 1e-4 },
         };
         let s = solve_frame(&c, &target, &criterion, w).unwrap();
@@ -229,6 +247,7 @@ fn frame_objectives_match_cvxpy() {
             Criterion::MinMaxActivation { .. } => {
                 a.iter().copied().fold(0.0, f64::max) + 1e-4 * a.iter().map(|x| x * x).sum::<f64>()
             }
+            Criterion::ActivationPower { exponent } => a.iter().map(|x| x.powf(*exponent)).sum(),
         };
         for (row, m) in c.iter().zip(&target) {
             let made: f64 = row.iter().zip(a).map(|(ci, ai)| ci * ai).sum::<f64>();

@@ -383,15 +383,46 @@ fn default_scope() -> String {
 #[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct StaticOptimizationSection {
-    /// activation_squared | min_max_activation
+    /// activation_squared | stress_cubed | min_max_activation, or a list of them.
     #[serde(default = "default_criterion")]
-    pub criterion: String,
-    /// fmax | fmax_fl | hill | opensim
-    #[serde(default = "default_force_model")]
-    pub model: String,
+    pub criterion: OneOrMany,
+    /// fmax | fmax_fl | hill | opensim, or a list of them.
+    #[serde(default = "default_force_model_list")]
+    pub model: OneOrMany,
+    /// p of activation_squared's Σ a^p (≥ 1).
+    #[serde(default = "default_activation_exponent")]
+    pub activation_exponent: f64,
     /// Weight of Σ reserve² (per (N·m)²) in the objective.
     #[serde(default = "default_reserve_weight")]
     pub reserve_weight: f64,
+}
+
+impl Default for StaticOptimizationSection {
+    fn default() -> Self {
+        StaticOptimizationSection {
+            criterion: default_criterion(),
+            model: default_force_model_list(),
+            activation_exponent: default_activation_exponent(),
+            reserve_weight: default_reserve_weight(),
+        }
+    }
+}
+
+/// A key that takes one name or a list of names.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(untagged)]
+pub enum OneOrMany {
+    One(String),
+    Many(Vec<String>),
+}
+
+impl OneOrMany {
+    pub fn names(&self) -> Vec<String> {
+        match self {
+            OneOrMany::One(name) => vec![name.clone()],
+            OneOrMany::Many(names) => names.clone(),
+        }
+    }
 }
 
 /// `[emg_assisted]` (docs/static_optimization.md).
@@ -419,8 +450,14 @@ fn default_activation_weight() -> f64 {
     0.01
 }
 
-fn default_criterion() -> String {
-    "activation_squared".into()
+fn default_criterion() -> OneOrMany {
+    OneOrMany::One("activation_squared".into())
+}
+fn default_force_model_list() -> OneOrMany {
+    OneOrMany::One(default_force_model())
+}
+fn default_activation_exponent() -> f64 {
+    2.0
 }
 fn default_force_model() -> String {
     "opensim".into()

@@ -1,8 +1,9 @@
 //! Static-optimisation frames per second (Σ a², reserves) for 7 and 50 muscles, 2 dofs, on one
-//! core and on two. `scripts/bench_so_scipy.py` times scipy SLSQP on the same frames.
+//! core and on two; and the clarabel criteria (Σ stress³, min–max) for 7 muscles on one core.
+//! `scripts/bench_so_scipy.py` times scipy SLSQP on the same frames.
 
 use criterion::{criterion_group, criterion_main, Criterion as Bench, Throughput};
-use myodyn_optim::static_opt::{solve_frame, Criterion};
+use myodyn_optim::static_opt::{Criterion, FrameSolver};
 use rayon::prelude::*;
 
 /// Deterministic frames, the same formula as scripts/bench_so_scipy.py.
@@ -42,11 +43,10 @@ fn bench(c: &mut Bench) {
                 one.install(|| {
                     problems
                         .par_iter()
-                        .map(|(c, m)| {
-                            solve_frame(c, m, &Criterion::ActivationSquared, 1e4)
-                                .unwrap()
-                                .activations[0]
-                        })
+                        .map_init(
+                            || FrameSolver::new(Criterion::ActivationSquared, 1e4),
+                            |solver, (c, m)| solver.solve(c, m, None).unwrap().activations[0],
+                        )
                         .sum::<f64>()
                 })
             })
@@ -55,12 +55,47 @@ fn bench(c: &mut Bench) {
             b.iter(|| {
                 problems
                     .par_iter()
-                    .map(|(c, m)| {
-                        solve_frame(c, m, &Criterion::ActivationSquared, 1e4)
-                            .unwrap()
-                            .activations[0]
-                    })
+                    .map_init(
+                        || FrameSolver::new(Criterion::ActivationSquared, 1e4),
+                        |solver, (c, m)| solver.solve(c, m, None).unwrap().activations[0],
+                    )
                     .sum::<f64>()
+            })
+        });
+    }
+    // The conic criteria go through clarabel's interior-point method (problem updated per frame).
+    let problems = frames(7, 200);
+    group.throughput(Throughput::Elements(problems.len() as u64));
+    let stress = vec![1.0; 7];
+    for (name, criterion) in [
+        (
+            "stress_cubed",
+            Criterion::StressCubed {
+                stress_per_activation: stress.clone(),
+            },
+        ),
+        (
+            "min_max_activation",
+            Criterion::MinMaxActivation { tie_break: 1e-4 },
+        ),
+    ] {
+        let one = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        group.bench_function(format!("7_muscles_one_core_{name}"), |b| {
+            b.iter(|| {
+                one.install(|| {
+                    problems
+                        .par_iter()
+                        .map_init(
+                            || FrameSolver::new(criterion.clone(), 1e4),
+                            |solver, (c, m)| {
+                                solver.solve(c, m, Some(&stress)).unwrap().activations[0]
+                            },
+                        )
+                        .sum::<f64>()
+                })
             })
         });
     }

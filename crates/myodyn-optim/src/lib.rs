@@ -21,6 +21,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod anneal;
+pub mod boxqp;
 pub mod de;
 pub mod identify;
 pub mod lsq;

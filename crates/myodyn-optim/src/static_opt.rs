@@ -3,6 +3,7 @@
 //! w_r·Σ r² (reserves heavily penalised, so they are used only where the muscles cannot make
 //! the moment; a frame never fails for lack of strength).
 
+use crate::boxqp::{solve_box_qp, Bound};
 use crate::OptimError;
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
@@ -14,6 +15,9 @@ use clarabel::solver::{
 pub enum Criterion {
     /// Σ a² (OpenSim's Static Optimization with its default exponent 2).
     ActivationSquared,
+    /// Σ a^p for p ≥ 1 (p ≠ 2): each term an epigraph t_i ≥ a_i^p, i.e. (t_i, 1, a_i) in the
+    /// power cone K_pow(1/p); p = 1 is the linear Σ a.
+    ActivationPower { exponent: f64 },
     /// max a, as an epigraph t ≥ a_i, plus `tie_break`·Σ a² to choose among equal maxima.
     MinMaxActivation { tie_break: f64 },
     /// Σ (k_i·a_i)³ — with k_i the muscle's stress at full activation over a reference stress,
@@ -30,24 +34,21 @@ pub struct FrameSolution {
     pub status: String,
 }
 
-/// Solve ½xᵀPx + qᵀx s.t. b − Ax ∈ cones with tight tolerances: (x, status text).
-fn solve_qp(
-    p: &CscMatrix<f64>,
-    q: &[f64],
-    a: &CscMatrix<f64>,
-    b: &[f64],
-    cones: &[SupportedConeT<f64>],
-) -> Result<(Vec<f64>, String), OptimError> {
-    let settings = DefaultSettingsBuilder::default()
+fn settings() -> Result<clarabel::solver::DefaultSettings<f64>, OptimError> {
+    // Presolve and zero-dropping off so that the problem can be updated frame by frame.
+    DefaultSettingsBuilder::default()
         .verbose(false)
         .tol_gap_abs(1e-10)
         .tol_gap_rel(1e-10)
         .tol_feas(1e-10)
+        .presolve_enable(false)
+        .input_sparse_dropzeros(false)
         .build()
-        .map_err(|e| OptimError::Solver(format!("{e:?}")))?;
-    let mut solver = DefaultSolver::new(p, q, a, b, cones, settings)
-        .map_err(|e| OptimError::Solver(format!("{e:?}")))?;
-    solver.solve();
+        .map_err(|e| OptimError::Solver(format!("{e:?}")))
+}
+
+/// The solution of a solved problem, or the solver's status as an error.
+fn take_solution(solver: &DefaultSolver<f64>) -> Result<(Vec<f64>, String), OptimError> {
     let status = format!("{:?}", solver.solution.status);
     match solver.solution.status {
         SolverStatus::Solved | SolverStatus::AlmostSolved => {
@@ -55,6 +56,39 @@ fn solve_qp(
         }
         _ => Err(OptimError::Solver(status)),
     }
+}
+
+/// Solve ½xᵀPx + qᵀx s.t. b − Ax ∈ cones once, with tight tolerances: (x, status text).
+fn solve_qp(
+    p: &CscMatrix<f64>,
+    q: &[f64],
+    a: &CscMatrix<f64>,
+    b: &[f64],
+    cones: &[SupportedConeT<f64>],
+) -> Result<(Vec<f64>, String), OptimError> {
+    let mut solver = DefaultSolver::new(p, q, a, b, cones, settings()?)
+        .map_err(|e| OptimError::Solver(format!("{e:?}")))?;
+    solver.solve();
+    take_solution(&solver)
+}
+
+/// A CSC matrix from (row, column, value) entries given column by column, rows increasing;
+/// zeros are kept as structural entries so that later frames can fill them.
+fn csc_from_entries(rows: usize, cols: usize, entries: &[(usize, usize, f64)]) -> CscMatrix<f64> {
+    let mut colptr = vec![0usize; cols + 1];
+    for &(_, c, _) in entries {
+        colptr[c + 1] += 1;
+    }
+    for c in 0..cols {
+        colptr[c + 1] += colptr[c];
+    }
+    CscMatrix::new(
+        rows,
+        cols,
+        colptr,
+        entries.iter().map(|e| e.0).collect(),
+        entries.iter().map(|e| e.2).collect(),
+    )
 }
 
 fn csc_from_dense(rows: usize, cols: usize, at: impl Fn(usize, usize) -> f64) -> CscMatrix<f64> {
@@ -74,28 +108,62 @@ fn csc_from_dense(rows: usize, cols: usize, at: impl Fn(usize, usize) -> f64) ->
     CscMatrix::new(rows, cols, colptr, rowval, nzval)
 }
 
-/// `moment_per_activation[j][i]`: moment about dof j of muscle i at full activation (N·m);
-/// `target[j]`: the moment the activations must make (N·m); `reserve_weight` per (N·m)².
-pub fn solve_frame(
+/// Static optimisation of a trial's frames: the problem is built once (its sparsity and
+/// scaling from the first frame) and only its moment arms, targets and stress coefficients are
+/// updated frame to frame, which saves clarabel's setup (allocation, symbolic factorisation,
+/// equilibration) on every frame after the first. A frame the updated problem does not solve
+/// exactly is solved again from scratch, so the result never depends on the reuse.
+pub struct FrameSolver {
+    criterion: Criterion,
+    reserve_weight: f64,
+    muscles: usize,
+    dofs: usize,
+    solver: Option<DefaultSolver<f64>>,
+    /// Values of A in CSC order, and where each moment-arm / stress entry sits in it.
+    a_values: Vec<f64>,
+    moment_slot: Vec<Vec<usize>>,
+    stress_slot: Vec<usize>,
+    b: Vec<f64>,
+    /// Σ a²: the active sets of the previous frame, the start of the next one's active-set solve.
+    last_sets: Option<Vec<Bound>>,
+}
+
+/// The problem's matrices for one frame: (P, q, A, b, cones, A slot of moment entry [dof][muscle],
+/// A slot of the stress entry per muscle).
+#[allow(clippy::type_complexity)]
+fn build_frame(
     moment_per_activation: &[Vec<f64>],
     target: &[f64],
     criterion: &Criterion,
     reserve_weight: f64,
-) -> Result<FrameSolution, OptimError> {
+) -> (
+    CscMatrix<f64>,
+    Vec<f64>,
+    CscMatrix<f64>,
+    Vec<f64>,
+    Vec<SupportedConeT<f64>>,
+    Vec<Vec<usize>>,
+    Vec<usize>,
+) {
     let dofs = target.len();
     let muscles = moment_per_activation.first().map(Vec::len).unwrap_or(0);
-    // Extra variables after a (muscles) and r (dofs): one epigraph t (min–max) or one per muscle
+    // Variables: a (muscles), r (dofs), then one epigraph t (min–max) or one per muscle
     // (stress cubed).
+    let power_terms =
+        matches!(criterion, Criterion::ActivationPower { exponent } if *exponent > 1.0);
     let extra = match criterion {
         Criterion::ActivationSquared => 0,
+        Criterion::ActivationPower { .. } if !power_terms => 0,
+        Criterion::ActivationPower { .. } => muscles,
         Criterion::MinMaxActivation { .. } => 1,
         Criterion::StressCubed { .. } => muscles,
     };
     let n = muscles + dofs + extra;
+    // Criteria that are not strictly convex in a get a vanishing Σ a² to make the optimum unique.
     let activation_weight = match criterion {
         Criterion::ActivationSquared => 1.0,
         Criterion::MinMaxActivation { tie_break } => *tie_break,
-        Criterion::StressCubed { .. } => 1e-8,
+        Criterion::StressCubed { .. } | Criterion::ActivationPower { .. } => 1e-8,
     };
     // ½ xᵀ P x + qᵀ x with P diagonal.
     let p = csc_from_dense(n, n, |i, j| {
@@ -111,35 +179,52 @@ pub fn solve_frame(
     });
     let mut q = vec![0.0; n];
     q[muscles + dofs..].iter_mut().for_each(|v| *v = 1.0);
-    // Rows: dof equalities; a ≤ 1; −a ≤ 0; then the criterion's own rows.
-    let mut dense: Vec<Vec<f64>> = Vec::new();
-    let mut b: Vec<f64> = Vec::new();
-    for j in 0..dofs {
-        let mut row = vec![0.0; n];
-        row[..muscles].copy_from_slice(&moment_per_activation[j]);
-        row[muscles + j] = 1.0;
-        dense.push(row);
-        b.push(target[j]);
+    if matches!(criterion, Criterion::ActivationPower { .. }) && !power_terms {
+        q[..muscles].iter_mut().for_each(|v| *v = 1.0);
     }
-    for (sign, bound) in [(1.0, 1.0), (-1.0, 0.0)] {
-        for i in 0..muscles {
-            let mut row = vec![0.0; n];
-            row[i] = sign;
-            dense.push(row);
-            b.push(bound);
-        }
-    }
+    // Rows: dof equalities (0..dofs); a ≤ 1; −a ≤ 0; then the criterion's rows.
+    let bound_row = |sign: usize, i: usize| dofs + sign * muscles + i;
+    let criterion_row0 = dofs + 2 * muscles;
+    let mut b: Vec<f64> = target.to_vec();
+    b.extend(std::iter::repeat_n(1.0, muscles));
+    b.extend(std::iter::repeat_n(0.0, muscles));
     let mut cones: Vec<SupportedConeT<f64>> = vec![ZeroConeT(dofs), NonnegativeConeT(2 * muscles)];
+    // Entries column by column, rows increasing.
+    let mut columns: Vec<Vec<(usize, f64)>> = vec![Vec::new(); n];
+    for i in 0..muscles {
+        for j in 0..dofs {
+            columns[i].push((j, moment_per_activation[j][i]));
+        }
+        columns[i].push((bound_row(0, i), 1.0));
+        columns[i].push((bound_row(1, i), -1.0));
+    }
+    for j in 0..dofs {
+        columns[muscles + j].push((j, 1.0));
+    }
+    let mut rows = criterion_row0;
     match criterion {
         Criterion::ActivationSquared => {}
+        Criterion::ActivationPower { exponent } => {
+            if power_terms {
+                // s = b − A x = (t_i, 1, a_i) ∈ K_pow(1/p).
+                for i in 0..muscles {
+                    let r = criterion_row0 + 3 * i;
+                    columns[muscles + dofs + i].push((r, -1.0));
+                    columns[i].push((r + 2, -1.0));
+                    b.extend([0.0, 1.0, 0.0]);
+                    cones.push(PowerConeT(1.0 / exponent));
+                }
+                rows += 3 * muscles;
+            }
+        }
         Criterion::MinMaxActivation { .. } => {
+            // t − a_i ≥ 0.
             for i in 0..muscles {
-                let mut row = vec![0.0; n];
-                row[i] = 1.0;
-                row[n - 1] = -1.0;
-                dense.push(row);
+                columns[i].push((criterion_row0 + i, 1.0));
+                columns[n - 1].push((criterion_row0 + i, -1.0));
                 b.push(0.0);
             }
+            rows += muscles;
             cones.push(NonnegativeConeT(muscles));
         }
         Criterion::StressCubed {
@@ -147,28 +232,206 @@ pub fn solve_frame(
         } => {
             // s = b − A x = (t_i, 1, k_i a_i) ∈ K_pow(1/3).
             for i in 0..muscles {
-                let t = muscles + dofs + i;
-                let mut row = vec![0.0; n];
-                row[t] = -1.0;
-                dense.push(row);
-                b.push(0.0);
-                dense.push(vec![0.0; n]);
-                b.push(1.0);
-                let mut row = vec![0.0; n];
-                row[i] = -stress_per_activation[i];
-                dense.push(row);
-                b.push(0.0);
+                let r = criterion_row0 + 3 * i;
+                columns[muscles + dofs + i].push((r, -1.0));
+                columns[i].push((r + 2, -stress_per_activation[i]));
+                b.extend([0.0, 1.0, 0.0]);
                 cones.push(PowerConeT(1.0 / 3.0));
             }
+            rows += 3 * muscles;
         }
     }
-    let a = csc_from_dense(dense.len(), n, |r, c| dense[r][c]);
-    let (x, status) = solve_qp(&p, &q, &a, &b, &cones)?;
-    Ok(FrameSolution {
-        activations: x[..muscles].iter().map(|v| v.clamp(0.0, 1.0)).collect(),
-        reserves: x[muscles..muscles + dofs].to_vec(),
-        status,
-    })
+    let mut entries = Vec::new();
+    let mut moment_slot = vec![vec![0usize; muscles]; dofs];
+    let mut stress_slot = vec![0usize; muscles];
+    for (c, column) in columns.iter().enumerate() {
+        for &(r, v) in column {
+            if c < muscles && r < dofs {
+                moment_slot[r][c] = entries.len();
+            }
+            if c < muscles
+                && r >= criterion_row0
+                && matches!(criterion, Criterion::StressCubed { .. })
+            {
+                stress_slot[c] = entries.len();
+            }
+            entries.push((r, c, v));
+        }
+    }
+    let a = csc_from_entries(rows, n, &entries);
+    (p, q, a, b, cones, moment_slot, stress_slot)
+}
+
+impl FrameSolver {
+    /// A solver for frames of `muscles` muscles and `dofs` degrees of freedom; for
+    /// `StressCubed` the coefficients given here are replaced frame by frame.
+    pub fn new(criterion: Criterion, reserve_weight: f64) -> Self {
+        FrameSolver {
+            criterion,
+            reserve_weight,
+            muscles: 0,
+            dofs: 0,
+            solver: None,
+            a_values: Vec::new(),
+            moment_slot: Vec::new(),
+            stress_slot: Vec::new(),
+            b: Vec::new(),
+            last_sets: None,
+        }
+    }
+
+    /// Solve one frame. `stress_per_activation` is required for `StressCubed` (one per muscle)
+    /// and ignored otherwise.
+    pub fn solve(
+        &mut self,
+        moment_per_activation: &[Vec<f64>],
+        target: &[f64],
+        stress_per_activation: Option<&[f64]>,
+    ) -> Result<FrameSolution, OptimError> {
+        let dofs = target.len();
+        let muscles = moment_per_activation.first().map(Vec::len).unwrap_or(0);
+        if moment_per_activation.len() != dofs {
+            return Err(OptimError::Solver(format!(
+                "{} rows of moment per activation for {dofs} targets",
+                moment_per_activation.len()
+            )));
+        }
+        let criterion = match (&self.criterion, stress_per_activation) {
+            (Criterion::StressCubed { .. }, Some(k)) if k.len() == muscles => {
+                Criterion::StressCubed {
+                    stress_per_activation: k.to_vec(),
+                }
+            }
+            (Criterion::StressCubed { .. }, _) => {
+                return Err(OptimError::Solver(format!(
+                    "stress_cubed needs one stress per activation for each of the {muscles} muscles"
+                )))
+            }
+            (other, _) => other.clone(),
+        };
+        if criterion == Criterion::ActivationSquared {
+            if let Some(solution) = self.solve_squared(moment_per_activation, target) {
+                return Ok(solution);
+            }
+        }
+        let reusable = self.solver.is_some() && self.muscles == muscles && self.dofs == dofs;
+        if reusable {
+            for j in 0..dofs {
+                for i in 0..muscles {
+                    self.a_values[self.moment_slot[j][i]] = moment_per_activation[j][i];
+                }
+                self.b[j] = target[j];
+            }
+            if let Criterion::StressCubed {
+                stress_per_activation,
+            } = &criterion
+            {
+                for i in 0..muscles {
+                    self.a_values[self.stress_slot[i]] = -stress_per_activation[i];
+                }
+            }
+            let solver = self.solver.as_mut().expect("checked above");
+            let updated = solver
+                .update_A(&self.a_values)
+                .and_then(|_| solver.update_b(&self.b));
+            if updated.is_ok() {
+                solver.solve();
+                if solver.solution.status == SolverStatus::Solved {
+                    let (x, status) = take_solution(solver)?;
+                    return Ok(self.solution(&x, status));
+                }
+            }
+        }
+        // First frame, a new shape, or an updated problem not solved exactly: build afresh.
+        let (p, q, a, b, cones, moment_slot, stress_slot) = build_frame(
+            moment_per_activation,
+            target,
+            &criterion,
+            self.reserve_weight,
+        );
+        let mut solver = DefaultSolver::new(&p, &q, &a, &b, &cones, settings()?)
+            .map_err(|e| OptimError::Solver(format!("{e:?}")))?;
+        solver.solve();
+        let (x, status) = take_solution(&solver)?;
+        self.muscles = muscles;
+        self.dofs = dofs;
+        self.a_values = a.nzval.clone();
+        self.moment_slot = moment_slot;
+        self.stress_slot = stress_slot;
+        self.b = b;
+        self.solver = Some(solver);
+        Ok(self.solution(&x, status))
+    }
+
+    /// Σ a² + w Σ r² with r = M − C a eliminated: min aᵀ(I + w CᵀC)a − 2w (CᵀM)ᵀa on [0, 1],
+    /// solved exactly by the active-set method (None when it does not certify a solution).
+    fn solve_squared(
+        &mut self,
+        moment_per_activation: &[Vec<f64>],
+        target: &[f64],
+    ) -> Option<FrameSolution> {
+        let muscles = moment_per_activation.first().map(Vec::len).unwrap_or(0);
+        let w = self.reserve_weight;
+        let mut h = vec![0.0; muscles * muscles];
+        let mut g = vec![0.0; muscles];
+        for (c, m) in moment_per_activation.iter().zip(target) {
+            for i in 0..muscles {
+                g[i] -= 2.0 * w * c[i] * m;
+                for k in 0..muscles {
+                    h[i * muscles + k] += 2.0 * w * c[i] * c[k];
+                }
+            }
+        }
+        for i in 0..muscles {
+            h[i * muscles + i] += 2.0;
+        }
+        let start = self.last_sets.as_deref().filter(|s| s.len() == muscles);
+        let (a, sets) = solve_box_qp(&h, &g, &vec![0.0; muscles], &vec![1.0; muscles], start)?;
+        self.last_sets = Some(sets);
+        let reserves = moment_per_activation
+            .iter()
+            .zip(target)
+            .map(|(c, m)| m - c.iter().zip(&a).map(|(ci, ai)| ci * ai).sum::<f64>())
+            .collect();
+        Some(FrameSolution {
+            activations: a,
+            reserves,
+            status: "Solved".into(),
+        })
+    }
+
+    fn solution(&self, x: &[f64], status: String) -> FrameSolution {
+        FrameSolution {
+            activations: x[..self.muscles]
+                .iter()
+                .map(|v| v.clamp(0.0, 1.0))
+                .collect(),
+            reserves: x[self.muscles..self.muscles + self.dofs].to_vec(),
+            status,
+        }
+    }
+}
+
+/// `moment_per_activation[j][i]`: moment about dof j of muscle i at full activation (N·m);
+/// `target[j]`: the moment the activations must make (N·m); `reserve_weight` per (N·m)².
+/// One frame on its own; [`FrameSolver`] reuses the problem across a trial's frames.
+pub fn solve_frame(
+    moment_per_activation: &[Vec<f64>],
+    target: &[f64],
+    criterion: &Criterion,
+    reserve_weight: f64,
+) -> Result<FrameSolution, OptimError> {
+    let stress = match criterion {
+        Criterion::StressCubed {
+            stress_per_activation,
+        } => Some(stress_per_activation.clone()),
+        _ => None,
+    };
+    FrameSolver::new(criterion.clone(), reserve_weight).solve(
+        moment_per_activation,
+        target,
+        stress.as_deref(),
+    )
 }
 
 #[cfg(test)]
@@ -253,6 +516,19 @@ pub fn solve_emg_assisted(
             q[i] -= 2.0 * weights.emg * e;
         }
     }
+    let h: Vec<f64> = (0..muscles * muscles)
+        .map(|ik| p[ik / muscles][ik % muscles])
+        .collect();
+    if let Some((activations, _)) =
+        solve_box_qp(&h, &q, &vec![0.0; muscles], &vec![1.0; muscles], None)
+    {
+        return Ok(assisted_solution(
+            moment_per_activation,
+            target,
+            activations,
+            "Solved".into(),
+        ));
+    }
     let p_upper = {
         let mut colptr = vec![0usize];
         let mut rowval = Vec::new();
@@ -284,6 +560,21 @@ pub fn solve_emg_assisted(
     let cones = [NonnegativeConeT(2 * muscles)];
     let (x, status) = solve_qp(&p_upper, &q, &a, &b, &cones)?;
     let activations: Vec<f64> = x.iter().map(|v| v.clamp(0.0, 1.0)).collect();
+    Ok(assisted_solution(
+        moment_per_activation,
+        target,
+        activations,
+        status,
+    ))
+}
+
+/// The EMG-assisted solution with the moment each dof still misses as its "reserve".
+fn assisted_solution(
+    moment_per_activation: &[Vec<f64>],
+    target: &[f64],
+    activations: Vec<f64>,
+    status: String,
+) -> FrameSolution {
     let reserves = moment_per_activation
         .iter()
         .zip(target)
@@ -295,11 +586,11 @@ pub fn solve_emg_assisted(
                 .sum::<f64>()
         })
         .collect();
-    Ok(FrameSolution {
+    FrameSolution {
         activations,
         reserves,
         status,
-    })
+    }
 }
 
 #[cfg(test)]
@@ -345,5 +636,154 @@ mod assisted_tests {
                 exact[i]
             );
         }
+    }
+}
+
+#[cfg(test)]
+mod active_set_tests {
+    use super::*;
+
+    /// Deterministic frames with saturated, idle and interior muscles.
+    fn frame(f: usize, muscles: usize) -> (Vec<Vec<f64>>, Vec<f64>) {
+        let c = (0..2)
+            .map(|j| {
+                (0..muscles)
+                    .map(|i| 30.0 * (0.7 * i as f64 + 1.3 * j as f64 + 0.37 * f as f64).sin())
+                    .collect()
+            })
+            .collect();
+        let m = vec![
+            60.0 * (0.21 * f as f64).sin(),
+            25.0 * (0.13 * f as f64).cos(),
+        ];
+        (c, m)
+    }
+
+    #[test]
+    fn active_set_equals_clarabel_on_the_same_frames() {
+        let mut solver = FrameSolver::new(Criterion::ActivationSquared, 1e2);
+        let mut bounds_hit = 0;
+        for f in 0..300 {
+            let (c, m) = frame(f, 5 + f % 7);
+            let fast = solver.solve(&c, &m, None).unwrap();
+            let (p, q, a, b, cones, _, _) = build_frame(&c, &m, &Criterion::ActivationSquared, 1e2);
+            let (x, _) = solve_qp(&p, &q, &a, &b, &cones).unwrap();
+            for (i, v) in fast.activations.iter().enumerate() {
+                assert!(
+                    (v - x[i]).abs() < 1e-7,
+                    "frame {f} muscle {i}: {v} vs clarabel {}",
+                    x[i]
+                );
+                if *v == 0.0 || *v == 1.0 {
+                    bounds_hit += 1;
+                }
+            }
+        }
+        assert!(
+            bounds_hit > 100,
+            "the frames exercise the bounds ({bounds_hit})"
+        );
+    }
+
+    #[test]
+    fn assisted_active_set_equals_clarabel() {
+        for f in 0..100 {
+            let (c, m) = frame(f, 6);
+            let e: Vec<Option<f64>> = (0..6)
+                .map(|i| {
+                    (i % 3 != 0).then(|| (0.5 + 0.6 * (f as f64 + i as f64).sin()).clamp(0.0, 1.0))
+                })
+                .collect();
+            let w = AssistedWeights {
+                moment: 1.0,
+                emg: 0.5,
+                activation: 0.01,
+            };
+            let var = [300.0, 80.0];
+            let fast = solve_emg_assisted(&c, &m, &var, &e, w).unwrap();
+            // The same QP through clarabel: P and q as solve_emg_assisted builds them.
+            let n = 6;
+            let mut p = vec![vec![0.0; n]; n];
+            let mut q = vec![0.0; n];
+            for j in 0..2 {
+                for i in 0..n {
+                    q[i] -= 2.0 * w.moment / var[j] * c[j][i] * m[j];
+                    for k in 0..n {
+                        p[i][k] += 2.0 * w.moment / var[j] * c[j][i] * c[j][k];
+                    }
+                }
+            }
+            for i in 0..n {
+                p[i][i] += 2.0 * w.activation;
+                if let Some(ei) = e[i] {
+                    p[i][i] += 2.0 * w.emg;
+                    q[i] -= 2.0 * w.emg * ei;
+                }
+            }
+            let pu = csc_from_dense(n, n, |i, k| if i <= k { p[i][k] } else { 0.0 });
+            let a = csc_from_dense(2 * n, n, |r, col| {
+                if r < n && r == col {
+                    1.0
+                } else if r >= n && r - n == col {
+                    -1.0
+                } else {
+                    0.0
+                }
+            });
+            let mut b = vec![1.0; n];
+            b.extend(vec![0.0; n]);
+            let (x, _) = solve_qp(&pu, &q, &a, &b, &[NonnegativeConeT(2 * n)]).unwrap();
+            // Clarabel stops at its tolerance (~1e-7 from a bound); the active set is exact, so
+            // its objective is never higher.
+            let objective = |a: &[f64]| {
+                (0..n)
+                    .map(|i| q[i] * a[i] + 0.5 * (0..n).map(|k| a[i] * p[i][k] * a[k]).sum::<f64>())
+                    .sum::<f64>()
+            };
+            assert!(objective(&fast.activations) <= objective(&x) + 1e-12 * objective(&x).abs());
+            for i in 0..n {
+                assert!(
+                    (fast.activations[i] - x[i]).abs() < 1e-6,
+                    "frame {f}: {:?} vs {:?}",
+                    fast.activations,
+                    x
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn activation_power_matches_its_closed_form() {
+        // Two identical muscles of 10 N·m, target 8 N·m: a = 0.4 each for any p > 1; with p = 1
+        // any split is optimal and the vanishing Σ a² picks the even one.
+        for p in [1.0, 1.5, 3.0] {
+            let s = solve_frame(
+                &[vec![10.0, 10.0]],
+                &[8.0],
+                &Criterion::ActivationPower { exponent: p },
+                1e6,
+            )
+            .unwrap();
+            assert!(
+                (s.activations[0] - 0.4).abs() < 1e-5 && (s.activations[1] - 0.4).abs() < 1e-5,
+                "p {p}: {:?}",
+                s.activations
+            );
+        }
+        // Unequal strengths 10 and 20 N·m, target 12: stationarity of a1^p + a2^p on 10a1 + 20a2 = 12
+        // gives a2/a1 = 2^{1/(p−1)}; p = 3: a2 = √2·a1.
+        let s = solve_frame(
+            &[vec![10.0, 20.0]],
+            &[12.0],
+            &Criterion::ActivationPower { exponent: 3.0 },
+            1e8,
+        )
+        .unwrap();
+        let a1 = 12.0 / (10.0 + 20.0 * 2f64.sqrt());
+        assert!(
+            (s.activations[0] - a1).abs() < 1e-6,
+            "{:?} vs {a1}",
+            s.activations
+        );
     }
 }
