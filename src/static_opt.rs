@@ -333,6 +333,15 @@ pub fn run(config: &Config) -> Result<String> {
             ),
         ));
     }
+    if !(0.0..1.0).contains(&section.minimum_activation) {
+        return Err(bad(
+            "minimum_activation",
+            format!(
+                "minimum_activation = {} must be in [0, 1)",
+                section.minimum_activation
+            ),
+        ));
+    }
     let criteria = section.criterion.names();
     let models = section.model.names();
     if criteria.is_empty() || models.is_empty() {
@@ -491,7 +500,10 @@ fn run_combination(
         let solutions: Vec<_> = (0..frames)
             .into_par_iter()
             .map_init(
-                || FrameSolver::new(criterion.clone(), section.reserve_weight),
+                || {
+                    FrameSolver::new(criterion.clone(), section.reserve_weight)
+                        .with_minimum_activation(section.minimum_activation)
+                },
                 |solver, f| {
                     let (terms, per_activation, target) = frame_problem(&units, model, &inputs, f);
                     // σ_i/σ_ref at full activation = (force per activation / F_max)·(F_max/PCSA)/σ_ref;

@@ -3,7 +3,7 @@
 
 mod common;
 use common::*;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 fn activation_differences(run: &Path, reference: &str) -> Vec<(String, f64, f64)> {
     let ours = myodyn_io::read_table(
@@ -11,11 +11,7 @@ fn activation_differences(run: &Path, reference: &str) -> Vec<(String, f64, f64)
         &Default::default(),
     )
     .unwrap();
-    let opensim = myodyn_io::read_table(
-        &root().join("data/arm26").join(reference),
-        &Default::default(),
-    )
-    .unwrap();
+    let opensim = myodyn_io::read_table(&root().join(reference), &Default::default()).unwrap();
     let opensim = opensim.interpolate_onto(ours.time()).unwrap();
     ours.labels()
         .iter()
@@ -36,32 +32,57 @@ fn activation_differences(run: &Path, reference: &str) -> Vec<(String, f64, f64)
 #[test]
 fn arm26_static_optimization_reproduces_opensim() {
     let dir = scratch_in("static_optimization", "arm26");
-    for (model, reference, rms_limit, max_limit) in [
+    // OpenSim 4.6's own Static Optimization of the same files (tests/fixtures/
+    // make_arm26_so_fixture.py) bounds every Thelen muscle below by its minimum activation
+    // 0.01, as the configuration does; the results shipped with the example (data/arm26, an
+    // older OpenSim) bound them by 0 and differ from OpenSim 4.6's by up to 0.048 RMS (BIClong).
+    for (model, minimum, reference, rms_limit, max_limit) in [
         (
             "opensim",
-            "arm26_SO_physiological_activation.sto",
+            0.01,
+            "tests/fixtures/arm26_so_opensim46_physiological_activation.sto",
+            0.003,
+            0.01,
+        ),
+        (
+            "fmax",
+            0.01,
+            "tests/fixtures/arm26_so_opensim46_nonphysiological_activation.sto",
+            0.003,
+            0.01,
+        ),
+        (
+            "opensim",
+            0.0,
+            "data/arm26/arm26_SO_physiological_activation.sto",
             0.02,
             0.03,
         ),
         (
             "fmax",
-            "arm26_SO_nonphysiological_activation.sto",
+            0.0,
+            "data/arm26/arm26_SO_nonphysiological_activation.sto",
             0.01,
             0.03,
         ),
     ] {
+        let name = format!("{model}_{minimum}");
         let config = config_copy("arm26_elbow_so.toml", &dir, |t| {
             t.replace("model = \"opensim\"", &format!("model = \"{model}\""))
-                .replace("runs/arm26_elbow_so", &format!("runs/{model}"))
+                .replace(
+                    "minimum_activation = 0.01",
+                    &format!("minimum_activation = {minimum}"),
+                )
+                .replace("runs/arm26_elbow_so", &format!("runs/{name}"))
         });
         let (ok, out, err) = myodyn(&["run", config.to_str().unwrap()]);
         assert!(ok, "{err}");
         assert!(out.contains("largest reserve"));
-        let run = dir.join("runs").join(model);
+        let run = dir.join("runs").join(&name);
         for (muscle, rms, max) in activation_differences(&run, reference) {
             assert!(
                 rms <= rms_limit && max <= max_limit,
-                "{model} {muscle}: RMS {rms:.4}, max {max:.4} from OpenSim"
+                "{model} (minimum {minimum}) {muscle}: RMS {rms:.4}, max {max:.4} from {reference}"
             );
         }
         // The moments are met by the muscles (no reserve needed for arm26).
@@ -264,5 +285,60 @@ fn frame_objectives_match_cvxpy() {
             "{}: {ours} vs cvxpy {reference}",
             case["criterion"]
         );
+    }
+}
+
+/// Both optimisation modes on the real lower-limb walking trial (11 muscles, ankle and knee):
+/// the muscles make the inverse-dynamics moments of walk36 (Σ r·F recomputed here from the
+/// written forces and OpenSim's moment arms), and EMG-assisted activations stay between the EMG
+/// and what the moments need.
+#[test]
+fn lower_limb_static_and_emg_assisted_runs() {
+    let dir = scratch_in("static_optimization", "gait");
+    let only_walk36 = |t: String| {
+        let cut = t.find("[[trial]]\nname = \"walk45\"").unwrap();
+        let out = t.find("[output]").unwrap();
+        format!("{}{}", &t[..cut], &t[out..])
+    };
+    let so = config_copy("gait_lowerlimb_so.toml", &dir, only_walk36);
+    let (ok, _, err) = myodyn(&["run", so.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    let run = dir.join("runs/gait_lowerlimb_so/walk36");
+    let read = |p: PathBuf| myodyn_io::read_table(&p, &Default::default()).unwrap();
+    let forces = read(run.join("muscle_forces.sto"));
+    let activations = read(run.join("activations.sto"));
+    let moments = read(run.join("moments.sto"));
+    let data = root().join("data/gait_lowerlimb/walk36");
+    for dof in ["ankle_angle_r", "knee_angle_r"] {
+        let arms = read(data.join(format!("moment_arms_{dof}.sto")))
+            .interpolate_onto(forces.time())
+            .unwrap();
+        let id = moments.column(&format!("{dof}_inverse_dynamics")).unwrap();
+        for f in 0..forces.n_rows() {
+            let made: f64 = forces
+                .labels()
+                .iter()
+                .map(|m| forces.column(m).unwrap()[f] * arms.column(m).unwrap()[f])
+                .sum();
+            assert!(
+                (made - id[f]).abs() < 1e-3 * id[f].abs().max(1.0),
+                "{dof} frame {f}: {made} vs {}",
+                id[f]
+            );
+        }
+    }
+    for m in activations.labels() {
+        assert!(activations
+            .column(m)
+            .unwrap()
+            .iter()
+            .all(|a| (0.0..=1.0).contains(a)));
+    }
+    let assisted = config_copy("gait_lowerlimb_assisted.toml", &dir, only_walk36);
+    let (ok, _, err) = myodyn(&["run", assisted.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    let metrics = json(&dir.join("runs/gait_lowerlimb_assisted/metrics.json"));
+    for d in metrics["trials"][0]["dofs"].as_array().unwrap() {
+        assert!(d["r_squared"].as_f64().unwrap() > 0.99, "{d}");
     }
 }

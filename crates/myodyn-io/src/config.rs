@@ -395,6 +395,9 @@ pub struct StaticOptimizationSection {
     /// Weight of Σ reserve² (per (N·m)²) in the objective.
     #[serde(default = "default_reserve_weight")]
     pub reserve_weight: f64,
+    /// Lower bound of every activation (0; OpenSim 4 uses each muscle's minimum control).
+    #[serde(default)]
+    pub minimum_activation: f64,
 }
 
 impl Default for StaticOptimizationSection {
@@ -404,6 +407,7 @@ impl Default for StaticOptimizationSection {
             model: default_force_model_list(),
             activation_exponent: default_activation_exponent(),
             reserve_weight: default_reserve_weight(),
+            minimum_activation: 0.0,
         }
     }
 }

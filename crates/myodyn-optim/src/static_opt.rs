@@ -116,6 +116,9 @@ fn csc_from_dense(rows: usize, cols: usize, at: impl Fn(usize, usize) -> f64) ->
 pub struct FrameSolver {
     criterion: Criterion,
     reserve_weight: f64,
+    /// Lower bound of every activation (0 unless set; OpenSim 4's Static Optimization bounds
+    /// each muscle by its minimum control, 0.01 for Thelen2003Muscle).
+    minimum_activation: f64,
     muscles: usize,
     dofs: usize,
     solver: Option<DefaultSolver<f64>>,
@@ -136,6 +139,7 @@ fn build_frame(
     target: &[f64],
     criterion: &Criterion,
     reserve_weight: f64,
+    minimum_activation: f64,
 ) -> (
     CscMatrix<f64>,
     Vec<f64>,
@@ -187,7 +191,7 @@ fn build_frame(
     let criterion_row0 = dofs + 2 * muscles;
     let mut b: Vec<f64> = target.to_vec();
     b.extend(std::iter::repeat_n(1.0, muscles));
-    b.extend(std::iter::repeat_n(0.0, muscles));
+    b.extend(std::iter::repeat_n(-minimum_activation, muscles));
     let mut cones: Vec<SupportedConeT<f64>> = vec![ZeroConeT(dofs), NonnegativeConeT(2 * muscles)];
     // Entries column by column, rows increasing.
     let mut columns: Vec<Vec<(usize, f64)>> = vec![Vec::new(); n];
@@ -269,6 +273,7 @@ impl FrameSolver {
         FrameSolver {
             criterion,
             reserve_weight,
+            minimum_activation: 0.0,
             muscles: 0,
             dofs: 0,
             solver: None,
@@ -278,6 +283,13 @@ impl FrameSolver {
             b: Vec::new(),
             last_sets: None,
         }
+    }
+
+    /// Bound every activation below by `minimum_activation` (in [0, 1)) instead of 0.
+    pub fn with_minimum_activation(mut self, minimum_activation: f64) -> Self {
+        self.minimum_activation = minimum_activation.clamp(0.0, 1.0);
+        self.solver = None;
+        self
     }
 
     /// Solve one frame. `stress_per_activation` is required for `StressCubed` (one per muscle)
@@ -348,6 +360,7 @@ impl FrameSolver {
             target,
             &criterion,
             self.reserve_weight,
+            self.minimum_activation,
         );
         let mut solver = DefaultSolver::new(&p, &q, &a, &b, &cones, settings()?)
             .map_err(|e| OptimError::Solver(format!("{e:?}")))?;
@@ -386,7 +399,13 @@ impl FrameSolver {
             h[i * muscles + i] += 2.0;
         }
         let start = self.last_sets.as_deref().filter(|s| s.len() == muscles);
-        let (a, sets) = solve_box_qp(&h, &g, &vec![0.0; muscles], &vec![1.0; muscles], start)?;
+        let (a, sets) = solve_box_qp(
+            &h,
+            &g,
+            &vec![self.minimum_activation; muscles],
+            &vec![1.0; muscles],
+            start,
+        )?;
         self.last_sets = Some(sets);
         let reserves = moment_per_activation
             .iter()
@@ -666,7 +685,8 @@ mod active_set_tests {
         for f in 0..300 {
             let (c, m) = frame(f, 5 + f % 7);
             let fast = solver.solve(&c, &m, None).unwrap();
-            let (p, q, a, b, cones, _, _) = build_frame(&c, &m, &Criterion::ActivationSquared, 1e2);
+            let (p, q, a, b, cones, _, _) =
+                build_frame(&c, &m, &Criterion::ActivationSquared, 1e2, 0.0);
             let (x, _) = solve_qp(&p, &q, &a, &b, &cones).unwrap();
             for (i, v) in fast.activations.iter().enumerate() {
                 assert!(
