@@ -314,16 +314,15 @@ fn lower_limb_static_and_emg_assisted_runs() {
             .interpolate_onto(forces.time())
             .unwrap();
         let id = moments.column(&format!("{dof}_inverse_dynamics")).unwrap();
-        for f in 0..forces.n_rows() {
+        for (f, target) in id.iter().enumerate() {
             let made: f64 = forces
                 .labels()
                 .iter()
                 .map(|m| forces.column(m).unwrap()[f] * arms.column(m).unwrap()[f])
                 .sum();
             assert!(
-                (made - id[f]).abs() < 1e-3 * id[f].abs().max(1.0),
-                "{dof} frame {f}: {made} vs {}",
-                id[f]
+                (made - target).abs() < 1e-3 * target.abs().max(1.0),
+                "{dof} frame {f}: {made} vs {target}"
             );
         }
     }
