@@ -165,7 +165,14 @@ pub fn write_report(dir: &Path) -> Result<String> {
             excitations: table("excitations").map(|t| series(&t)).unwrap_or_default(),
             activations: series(&table("activations")?),
             forces: series(&table("muscle_forces")?),
-            reserves: table("reserves").map(|t| series(&t)).unwrap_or_default(),
+            // The reserve moments, without the per-frame solver status column.
+            reserves: table("reserves")
+                .map(|t| {
+                    let mut s = series(&t);
+                    s.retain(|s| s.label != "solved_exactly");
+                    s
+                })
+                .unwrap_or_default(),
             frames_not_solved: t["frames_not_solved_exactly"].as_u64(),
             flags,
             quality,

@@ -538,6 +538,9 @@ fn run_combination(
         let mut fibre_lengths = vec![vec![0.0; frames]; units.len()];
         let mut reserves = vec![vec![0.0; frames]; inputs.dofs.len()];
         let mut not_solved = 0;
+        // Per frame: 1 when the solver reported the optimum as solved to its tolerances, 0 when
+        // only "almost solved" (reduced tolerances).
+        let mut solved_exactly = vec![1.0; frames];
         for (f, (s, terms)) in solutions.iter().enumerate() {
             for i in 0..units.len() {
                 activations[i][f] = s.activations[i];
@@ -549,11 +552,13 @@ fn run_combination(
             }
             if s.status != "Solved" {
                 not_solved += 1;
+                solved_exactly[f] = 0.0;
             }
         }
         let moments = myodyn_model::joint_moments(&inputs.moment_arms, &forces);
         let mut moment_table = Table::new(inputs.times.clone(), Vec::new(), Vec::new())?;
         let mut reserve_table = Table::new(inputs.times.clone(), Vec::new(), Vec::new())?;
+        reserve_table.push_column("solved_exactly", solved_exactly)?;
         let mut dofs_json = Vec::new();
         for (j, dof) in inputs.dofs.iter().enumerate() {
             moment_table.push_column(format!("{dof}_model"), moments[j].clone())?;
@@ -581,7 +586,7 @@ fn run_combination(
         let mut force_table = Table::new(inputs.times.clone(), names.clone(), forces)?;
         force_table.name = "static optimisation muscle forces (N)".into();
         moment_table.name = "joint moments (N·m): muscles and inverse dynamics".into();
-        reserve_table.name = "reserve moments (N·m)".into();
+        reserve_table.name = "reserve moments (N·m) and solver status per frame".into();
         let peaks: Vec<serde_json::Value> = names
             .iter()
             .enumerate()
