@@ -88,6 +88,28 @@ enum Command {
         #[arg(short, long)]
         output: PathBuf,
     },
+    /// Make a myodyn subject file from a CEINMS / CEINMS-RT subject file, with CEINMS's model
+    /// choices (point curves, stiff tendon, recursive activation with exponential shape).
+    ImportCeinms {
+        /// The CEINMS subject file (.xml).
+        subject: PathBuf,
+        /// A CEINMS excitation-generator file (muscle ← weighted EMG channels); default: the
+        /// subject's own <Channels> (CEINMS-RT).
+        #[arg(long)]
+        excitations: Option<PathBuf>,
+        /// Only these muscles, comma-separated (default: the muscles of the subject's <DoFs>).
+        #[arg(long, value_delimiter = ',')]
+        muscles: Vec<String>,
+        /// EMG sampling rate (Hz) at which CEINMS ran its per-sample activation filter C1, C2.
+        #[arg(long, default_value_t = 100.0)]
+        emg_rate: f64,
+        /// Electromechanical delay (s): CEINMS keeps it in its calibration setup (EMD).
+        #[arg(long, default_value_t = 0.0)]
+        delay: f64,
+        /// The subject file to write (.toml).
+        #[arg(short, long)]
+        output: PathBuf,
+    },
     /// Rebuild report.html and metrics.csv of a run folder written by `myodyn run` (mode
     /// emg_driven) or `myodyn calibrate`.
     Report {
@@ -176,6 +198,21 @@ fn main() -> ExitCode {
             emg_map,
             output,
         } => import_osim(&model, muscles, emg_map.as_deref(), &output),
+        Command::ImportCeinms {
+            subject,
+            excitations,
+            muscles,
+            emg_rate,
+            delay,
+            output,
+        } => import_ceinms(
+            &subject,
+            excitations.as_deref(),
+            muscles,
+            emg_rate,
+            delay,
+            &output,
+        ),
         Command::Curves {
             family,
             points,
@@ -299,6 +336,52 @@ fn emg_command(args: EmgArgs) -> Result<String, Error> {
         envelopes.n_rows()
     ));
     Ok(out)
+}
+
+fn import_ceinms(
+    subject: &std::path::Path,
+    excitations: Option<&std::path::Path>,
+    muscles: Vec<String>,
+    emg_rate_hz: f64,
+    delay_s: f64,
+    output: &std::path::Path,
+) -> Result<String, Error> {
+    let text = std::fs::read_to_string(subject).map_err(|e| Error::io(subject, &e))?;
+    let excitations = match excitations {
+        None => None,
+        Some(path) => Some((
+            std::fs::read_to_string(path).map_err(|e| Error::io(path, &e))?,
+            path.display().to_string(),
+        )),
+    };
+    if !(emg_rate_hz.is_finite() && emg_rate_hz > 0.0) {
+        return Err(Error::new(format!(
+            "--emg-rate {emg_rate_hz}: expected a positive rate in Hz"
+        )));
+    }
+    if !(delay_s.is_finite() && delay_s >= 0.0) {
+        return Err(Error::new(format!(
+            "--delay {delay_s}: expected a delay ≥ 0 s"
+        )));
+    }
+    let options = myodyn_model::ceinms::CeinmsImportOptions {
+        muscles,
+        excitations,
+        emg_rate_hz,
+        delay_s,
+    };
+    let text = myodyn_model::ceinms::import_ceinms(&text, &subject.display().to_string(), &options)
+        .map_err(|e| Error::new(e.to_string()))?;
+    // The written file must read back as a valid subject.
+    let parsed = myodyn_model::Subject::parse(&text, &output.display().to_string())
+        .map_err(|e| Error::new(e.to_string()))?;
+    myodyn_io::write_atomic(output, text.as_bytes())?;
+    Ok(format!(
+        "wrote {} ({} muscles, dofs {})\n",
+        output.display(),
+        parsed.muscles.len(),
+        parsed.dofs.join(", ")
+    ))
 }
 
 fn import_osim(

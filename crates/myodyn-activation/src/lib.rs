@@ -81,7 +81,7 @@ impl Dynamics {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Shape {
     Linear,
-    /// a = (e^{A·u} − 1)/(e^{A} − 1), A ∈ (−3, 0) (CEINMS shape factor).
+    /// a = (e^{A·u} − 1)/(e^{A} − 1), A ∈ [−3, 3], A ≠ 0 (CEINMS shape factor; Lloyd & Besier use [−3, 0)).
     Exponential {
         shape_factor: f64,
     },
@@ -97,13 +97,18 @@ impl Shape {
         match *self {
             Shape::Linear => Ok(()),
             Shape::Exponential { shape_factor } => {
-                if shape_factor.is_finite() && shape_factor < 0.0 && shape_factor > -3.0 - 1e-12 {
+                // Lloyd & Besier's range is [-3, 0); CEINMS's uncalibrated subjects start at
+                // A = 0.1 (slightly convex), so small positive values are accepted too.
+                if shape_factor.is_finite()
+                    && shape_factor != 0.0
+                    && (-3.0 - 1e-12..=3.0).contains(&shape_factor)
+                {
                     Ok(())
                 } else {
                     Err(ActivationError::Parameter {
                         name: "shape_factor",
                         value: shape_factor,
-                        expected: "the exponential shape factor A must lie in [-3, 0)",
+                        expected: "the exponential shape factor A must lie in [-3, 3] and not be 0 (use shape = \"linear\")",
                     })
                 }
             }

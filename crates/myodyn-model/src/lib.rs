@@ -6,6 +6,7 @@
 //! velocities and moment arms) and the joint moments M_j = Σ_i r_ij · F_i. Subjects are read
 //! from a TOML subject file ([`subject`]) or imported from an OpenSim model ([`osim`]).
 
+pub mod ceinms;
 pub mod geometry;
 pub mod osim;
 pub mod subject;

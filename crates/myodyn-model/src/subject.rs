@@ -6,8 +6,8 @@ use crate::geometry::PolynomialPath;
 use crate::{invalid, ModelError};
 use myodyn_activation::{Activation, Dynamics, Shape};
 use myodyn_muscle::{
-    max_isometric_force_from_pcsa, Curves, MuscleParameters, MuscleTendonUnit, Pennation, Tendon,
-    DEFAULT_SPECIFIC_TENSION_N_PER_CM2,
+    max_isometric_force_from_pcsa, Curves, MuscleParameters, MuscleTendonUnit, Pennation,
+    PointCurve, Tendon, DEFAULT_SPECIFIC_TENSION_N_PER_CM2,
 };
 use serde::Deserialize;
 
@@ -39,7 +39,10 @@ pub struct MuscleSpec {
     pub maximum_pennation_angle: Option<f64>,
     pub strength_gain: Option<f64>,
     pub fiber_damping: Option<f64>,
-    /// vilimek | thelen2003 | degroote2016
+    /// λ: the optimal fibre length grows as l_opt·(λ(1 − a) + 1) at low activation (CEINMS's
+    /// `percentageChange`, Lloyd & Besier 2003); 0 for none.
+    pub activation_fiber_length_change: Option<f64>,
+    /// vilimek | thelen2003 | degroote2016 | points
     pub family: Option<String>,
     /// constant_thickness | constant_angle | none
     pub pennation: Option<String>,
@@ -84,6 +87,19 @@ pub struct CurveSpec {
     pub passive_fiber_strain_at_one_norm_force: Option<f64>,
     pub passive_shape: Option<f64>,
     pub tendon_strain_at_one_norm_force: Option<f64>,
+    // points: curves through points (default: CEINMS's curves)
+    pub active_force_length: Option<PointsSpec>,
+    pub passive_force_length: Option<PointsSpec>,
+    pub force_velocity: Option<PointsSpec>,
+    pub tendon_force_length: Option<PointsSpec>,
+}
+
+/// A curve through points: `{ x = [...], y = [...] }`.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PointsSpec {
+    pub x: Vec<f64>,
+    pub y: Vec<f64>,
 }
 
 #[derive(Debug, Clone, Deserialize, Default)]
@@ -230,7 +246,7 @@ fn build_muscle(
     let mut curves = Curves::by_name(&family).ok_or_else(|| {
         invalid(
             &place,
-            format!("family '{family}': expected vilimek, thelen2003 or degroote2016"),
+            format!("family '{family}': expected vilimek, thelen2003, degroote2016 or points"),
         )
     })?;
     let merged_curve = merge_curve(d.curve.as_ref(), m.curve.as_ref());
@@ -257,6 +273,7 @@ fn build_muscle(
     }
     p.strength_gain = pick!(m, d, strength_gain).unwrap_or(1.0);
     p.fiber_damping = pick!(m, d, fiber_damping).unwrap_or(0.0);
+    p.activation_fiber_length_change = pick!(m, d, activation_fiber_length_change).unwrap_or(0.0);
     p.pennation = match pick!(m, d, pennation)
         .as_deref()
         .unwrap_or("constant_thickness")
@@ -365,6 +382,10 @@ fn merge_curve(d: Option<&CurveSpec>, m: Option<&CurveSpec>) -> CurveSpec {
         tendon_strain_at_one_norm_force: m
             .tendon_strain_at_one_norm_force
             .or(d.tendon_strain_at_one_norm_force),
+        active_force_length: m.active_force_length.or(d.active_force_length),
+        passive_force_length: m.passive_force_length.or(d.passive_force_length),
+        force_velocity: m.force_velocity.or(d.force_velocity),
+        tendon_force_length: m.tendon_force_length.or(d.tendon_force_length),
     }
 }
 
@@ -409,7 +430,44 @@ fn apply_curve_overrides(
             s.tendon_strain_at_one_norm_force,
         ),
     ];
+    let point_keys = [
+        ("active_force_length", s.active_force_length.as_ref()),
+        ("passive_force_length", s.passive_force_length.as_ref()),
+        ("force_velocity", s.force_velocity.as_ref()),
+        ("tendon_force_length", s.tendon_force_length.as_ref()),
+    ];
+    if !matches!(curves, Curves::Points(_)) {
+        if let Some((k, _)) = point_keys.iter().find(|(_, v)| v.is_some()) {
+            return Err(invalid(
+                place,
+                format!("curve key {k} (points) does not belong to the {family} family; set family = \"points\""),
+            ));
+        }
+    }
     match curves {
+        Curves::Points(shared) => {
+            foreign(&vilimek_keys)?;
+            foreign(&thelen_keys)?;
+            foreign(&degroote_keys)?;
+            let mut points = (**shared).clone();
+            let build = |key: &str, spec: &PointsSpec| {
+                PointCurve::new(spec.x.clone(), spec.y.clone())
+                    .map_err(|e| invalid(place, format!("curve key {key}: {e}")))
+            };
+            if let Some(spec) = &s.active_force_length {
+                points.active_force_length = build("active_force_length", spec)?;
+            }
+            if let Some(spec) = &s.passive_force_length {
+                points.passive_force_length = build("passive_force_length", spec)?;
+            }
+            if let Some(spec) = &s.force_velocity {
+                points.force_velocity = build("force_velocity", spec)?;
+            }
+            if let Some(spec) = &s.tendon_force_length {
+                points.tendon_force_length = Some(build("tendon_force_length", spec)?);
+            }
+            *shared = std::sync::Arc::new(points);
+        }
         Curves::Vilimek(c) => {
             foreign(&thelen_keys)?;
             foreign(&degroote_keys)?;
@@ -596,6 +654,13 @@ pub fn subject_to_toml(
         if p.fiber_damping > 0.0 {
             let _ = writeln!(out, "fiber_damping = {:?}", p.fiber_damping);
         }
+        if p.activation_fiber_length_change > 0.0 {
+            let _ = writeln!(
+                out,
+                "activation_fiber_length_change = {:?}",
+                p.activation_fiber_length_change
+            );
+        }
         let _ = writeln!(
             out,
             "pennation = {:?}",
@@ -632,7 +697,31 @@ pub fn subject_to_toml(
                 .join(", ")
         );
         let _ = writeln!(out, "\n[muscle.curve]");
-        match p.curves {
+        match &p.curves {
+            Curves::Points(points) => {
+                let list = |v: &[f64]| {
+                    v.iter()
+                        .map(|x| format!("{x:?}"))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                };
+                let mut curves = vec![
+                    ("active_force_length", &points.active_force_length),
+                    ("passive_force_length", &points.passive_force_length),
+                    ("force_velocity", &points.force_velocity),
+                ];
+                if let Some(t) = &points.tendon_force_length {
+                    curves.push(("tendon_force_length", t));
+                }
+                for (key, c) in curves {
+                    let _ = writeln!(
+                        out,
+                        "{key} = {{ x = [{}], y = [{}] }}",
+                        list(c.x()),
+                        list(c.y())
+                    );
+                }
+            }
             Curves::Vilimek(c) => {
                 let _ = writeln!(out, "active_half_width = {:?}\nhill_curvature = {:?}\neccentric_plateau = {:?}\neccentric_curvature = {:?}", c.active_half_width, c.hill_curvature, c.eccentric_plateau, c.eccentric_curvature);
             }

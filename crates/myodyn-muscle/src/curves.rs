@@ -100,11 +100,164 @@ const DEGROOTE_B: [[f64; 4]; 3] = [
 ];
 const DEGROOTE_D: [f64; 4] = [-0.3211346127989808, -8.149, -0.374, 0.8825327733249912];
 
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// A curve through points: the cubic spline of Forsythe, Malcolm & Moler (Computer Methods for
+/// Mathematical Computations, 1977, pp. 76–79; the spline of CEINMS's `Curve` and OpenSim's
+/// `SimmSpline`), whose end conditions match the third derivative of the cubic through the
+/// first (last) four points. Outside the points it is constant at the end values, as CEINMS.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PointCurve {
+    x: Vec<f64>,
+    y: Vec<f64>,
+    b: Vec<f64>,
+    c: Vec<f64>,
+    d: Vec<f64>,
+}
+
+impl PointCurve {
+    /// At least two points with strictly increasing x; otherwise a message saying what is wrong.
+    pub fn new(x: Vec<f64>, y: Vec<f64>) -> Result<PointCurve, String> {
+        let n = x.len();
+        if n != y.len() {
+            return Err(format!("{} x values but {} y values", n, y.len()));
+        }
+        if n < 2 {
+            return Err(format!("{n} points: a curve needs at least 2"));
+        }
+        if let Some(i) = (1..n).find(|&i| x[i] <= x[i - 1] || x[i].is_nan()) {
+            return Err(format!(
+                "x values must increase strictly: x[{}] = {} follows {}",
+                i,
+                x[i],
+                x[i - 1]
+            ));
+        }
+        if let Some(v) = x.iter().chain(&y).find(|v| !v.is_finite()) {
+            return Err(format!("value {v} is not a finite number"));
+        }
+        let (mut b, mut c, mut d) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        if n == 2 {
+            b[0] = (y[1] - y[0]) / (x[1] - x[0]);
+            b[1] = b[0];
+            return Ok(PointCurve { x, y, b, c, d });
+        }
+        let last = n - 1;
+        // Tridiagonal system for the second-derivative coefficients: b diagonal, d off-diagonal,
+        // c right-hand side (divided differences).
+        d[0] = x[1] - x[0];
+        c[1] = (y[1] - y[0]) / d[0];
+        for i in 1..last {
+            d[i] = x[i + 1] - x[i];
+            b[i] = 2.0 * (d[i - 1] + d[i]);
+            c[i + 1] = (y[i + 1] - y[i]) / d[i];
+            c[i] = c[i + 1] - c[i];
+        }
+        b[0] = -d[0];
+        b[last] = -d[last - 1];
+        c[0] = 0.0;
+        c[last] = 0.0;
+        if n > 3 {
+            // Third derivatives at the ends from divided differences of four points.
+            c[0] = c[2] / (x[3] - x[1]) - c[1] / (x[2] - x[0]);
+            c[last] = c[last - 1] / (x[last] - x[n - 3]) - c[n - 3] / (x[last - 1] - x[n - 4]);
+            c[0] = c[0] * d[0] * d[0] / (x[3] - x[0]);
+            c[last] = -c[last] * d[last - 1] * d[last - 1] / (x[last] - x[n - 4]);
+        }
+        for i in 1..n {
+            let t = d[i - 1] / b[i - 1];
+            b[i] -= t * d[i - 1];
+            c[i] -= t * c[i - 1];
+        }
+        c[last] /= b[last];
+        for i in (0..last).rev() {
+            c[i] = (c[i] - d[i] * c[i + 1]) / b[i];
+        }
+        b[last] =
+            (y[last] - y[last - 1]) / d[last - 1] + d[last - 1] * (c[last - 1] + 2.0 * c[last]);
+        for i in 0..last {
+            b[i] = (y[i + 1] - y[i]) / d[i] - d[i] * (c[i + 1] + 2.0 * c[i]);
+            d[i] = (c[i + 1] - c[i]) / d[i];
+            c[i] *= 3.0;
+        }
+        c[last] *= 3.0;
+        d[last] = d[last - 1];
+        Ok(PointCurve { x, y, b, c, d })
+    }
+
+    pub fn x(&self) -> &[f64] {
+        &self.x
+    }
+
+    pub fn y(&self) -> &[f64] {
+        &self.y
+    }
+
+    pub fn value(&self, at: f64) -> f64 {
+        let n = self.x.len();
+        if at <= self.x[0] {
+            return self.y[0];
+        }
+        if at >= self.x[n - 1] {
+            return self.y[n - 1];
+        }
+        // The interval x[k] ≤ at < x[k + 1].
+        let k = self.x.partition_point(|&v| v <= at) - 1;
+        let dx = at - self.x[k];
+        self.y[k] + dx * (self.b[k] + dx * (self.c[k] + dx * self.d[k]))
+    }
+}
+
+/// Curves given as points (CEINMS subject files): active and passive force–length over the
+/// normalised fibre length, force–velocity over ṽ = v/(v_max·l_opt) (clamped to ±1, as CEINMS
+/// does), and optionally the tendon force over the normalised tendon length.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PointCurves {
+    pub active_force_length: PointCurve,
+    pub passive_force_length: PointCurve,
+    pub force_velocity: PointCurve,
+    pub tendon_force_length: Option<PointCurve>,
+}
+
+impl PointCurves {
+    /// CEINMS's default curves (its subject files' `<muscleDefault>`, e.g. CEINMS-RT's
+    /// LowerLimbModel): active force–length from Lloyd & Besier 2003, passive force–length and
+    /// force–velocity (eccentric plateau 1.75).
+    pub fn ceinms_default() -> PointCurves {
+        let curve = |x: &[f64], y: &[f64]| PointCurve::new(x.to_vec(), y.to_vec()).expect("valid");
+        PointCurves {
+            active_force_length: curve(
+                &[
+                    -5.0, 0.0, 0.401, 0.402, 0.4035, 0.52725, 0.62875, 0.71875, 0.86125, 1.045,
+                    1.2175, 1.43875, 1.61875, 1.62, 1.621, 2.2, 5.0,
+                ],
+                &[
+                    0.0, 0.0, 0.0, 0.0, 0.0, 0.226667, 0.636667, 0.856667, 0.95, 0.993333, 0.77,
+                    0.246667, 0.0, 0.0, 0.0, 0.0, 0.0,
+                ],
+            ),
+            passive_force_length: curve(
+                &[
+                    -5.0, 0.998, 0.999, 1.0, 1.1, 1.2, 1.3, 1.4, 1.5, 1.6, 1.601, 1.602, 5.0,
+                ],
+                &[
+                    0.0, 0.0, 0.0, 0.0, 0.035, 0.12, 0.26, 0.55, 1.17, 2.0, 2.0, 2.0, 2.0,
+                ],
+            ),
+            force_velocity: curve(
+                &[-10.0, -1.0, -0.6, -0.3, -0.1, 0.0, 0.1, 0.3, 0.6, 0.8, 10.0],
+                &[0.0, 0.0, 0.08, 0.2, 0.55, 1.0, 1.4, 1.6, 1.7, 1.75, 1.75],
+            ),
+            tendon_force_length: None,
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq)]
 pub enum Curves {
     Vilimek(VilimekCurves),
     Thelen2003(ThelenCurves),
     DeGroote2016(DeGrooteCurves),
+    /// Curves through points (shared, so cloning a muscle does not copy them).
+    Points(std::sync::Arc<PointCurves>),
 }
 
 impl Curves {
@@ -113,6 +266,7 @@ impl Curves {
             Curves::Vilimek(_) => "vilimek",
             Curves::Thelen2003(_) => "thelen2003",
             Curves::DeGroote2016(_) => "degroote2016",
+            Curves::Points(_) => "points",
         }
     }
 
@@ -122,6 +276,9 @@ impl Curves {
             "vilimek" => Some(Curves::Vilimek(VilimekCurves::default())),
             "thelen2003" => Some(Curves::Thelen2003(ThelenCurves::default())),
             "degroote2016" => Some(Curves::DeGroote2016(DeGrooteCurves::default())),
+            "points" => Some(Curves::Points(std::sync::Arc::new(
+                PointCurves::ceinms_default(),
+            ))),
             _ => None,
         }
     }
@@ -131,6 +288,21 @@ impl Curves {
         match self {
             Curves::Vilimek(c) => (1.0 - c.active_half_width, 1.0 + c.active_half_width),
             Curves::Thelen2003(_) | Curves::DeGroote2016(_) => (0.4, 1.8),
+            // Where the active force–length curve is above zero.
+            Curves::Points(p) => {
+                let c = &p.active_force_length;
+                let inside: Vec<f64> = c
+                    .x()
+                    .iter()
+                    .zip(c.y())
+                    .filter(|(_, y)| **y > 0.0)
+                    .map(|(x, _)| *x)
+                    .collect();
+                match (inside.first(), inside.last()) {
+                    (Some(low), Some(high)) => (*low, *high),
+                    _ => (0.4, 1.8),
+                }
+            }
         }
     }
 
@@ -152,6 +324,7 @@ impl Curves {
                     b[0] * (-0.5 * (l - b[1]).powi(2) / (width * width)).exp()
                 })
                 .sum(),
+            Curves::Points(p) => p.active_force_length.value(l),
         }
     }
 
@@ -172,6 +345,7 @@ impl Curves {
                 let offset = (k * (0.2 - 1.0) / e0).exp();
                 ((k * (l - 1.0) / e0).exp() - offset) / (k.exp() - offset)
             }
+            Curves::Points(p) => p.passive_force_length.value(l),
         }
     }
 
@@ -196,6 +370,7 @@ impl Curves {
                 let t = d2 * v + d3;
                 d1 * (t + (t * t + 1.0).sqrt()).ln() + d4
             }
+            Curves::Points(p) => p.force_velocity.value(v.clamp(-1.0, 1.0)),
         }
     }
 
@@ -219,6 +394,10 @@ impl Curves {
                 let k = 6f64.ln() / c.tendon_strain_at_one_norm_force;
                 Some(0.2 * (k * (normalized_tendon_length - 1.0)).exp() - 0.2)
             }
+            Curves::Points(p) => p
+                .tendon_force_length
+                .as_ref()
+                .map(|c| c.value(normalized_tendon_length)),
         }
     }
 }

@@ -61,6 +61,10 @@ pub struct MuscleParameters {
     pub tendon: Tendon,
     /// Fibre damping β (force per F_max per unit normalised velocity); 0 for none.
     pub fiber_damping: f64,
+    /// λ: at activation a the active force–length curve is evaluated at l_M/(l_opt·(λ(1 − a) + 1))
+    /// (Lloyd & Besier 2003; CEINMS's `percentageChange`), and a rigid tendon's fibre length
+    /// uses that optimal length for the muscle thickness, as CEINMS's stiff tendon; 0 for none.
+    pub activation_fiber_length_change: f64,
     /// Pennation cap (OpenSim: acos 0.1 = 84.26°).
     pub maximum_pennation_angle: f64,
 }
@@ -79,6 +83,7 @@ impl MuscleParameters {
             pennation: Pennation::ConstantThickness,
             tendon: Tendon::Rigid,
             fiber_damping: 0.0,
+            activation_fiber_length_change: 0.0,
             maximum_pennation_angle: 0.1f64.acos(),
         }
     }
@@ -203,6 +208,12 @@ impl MuscleTendonUnit {
             "must be positive",
         )?;
         check(
+            "activation_fiber_length_change",
+            p.activation_fiber_length_change,
+            (0.0..1.0).contains(&p.activation_fiber_length_change),
+            "must lie in [0, 1)",
+        )?;
+        check(
             "fiber_damping",
             p.fiber_damping,
             p.fiber_damping >= 0.0,
@@ -266,8 +277,10 @@ impl MuscleTendonUnit {
         normalized_velocity: f64,
     ) -> (f64, f64, f64) {
         let c = &self.parameters.curves;
+        let active_length = normalized_length
+            / (self.parameters.activation_fiber_length_change * (1.0 - activation) + 1.0);
         let active = activation
-            * c.active_force_length(normalized_length)
+            * c.active_force_length(active_length)
             * c.force_velocity(normalized_velocity, activation);
         let passive = c.passive_force_length(normalized_length);
         (
@@ -336,7 +349,8 @@ impl MuscleTendonUnit {
         );
         let f_max = self.max_force();
         let cos = self.cos_pennation(fiber_length);
-        let fiber_force = f_max * (active + passive + damping);
+        // A muscle pulls; damping at fast shortening must not make it push.
+        let fiber_force = (f_max * (active + passive + damping)).max(0.0);
         let (low, high) = p.curves.normalized_fiber_length_range();
         flags.fiber_length_out_of_range |= !(low..=high).contains(&normalized_fiber_length);
         // Beyond v_max, or shortening so fast that the curve gives no force (Thelen's maximum
@@ -380,7 +394,15 @@ impl MuscleTendonUnit {
     fn rigid(&self, activation: f64, length: f64, velocity: f64) -> MuscleState {
         let p = &self.parameters;
         let projected = length - p.tendon_slack_length;
-        let fiber_length = self.fiber_length_from_projection(projected.max(0.0));
+        let fiber_length = if p.activation_fiber_length_change > 0.0
+            && p.pennation == Pennation::ConstantThickness
+        {
+            // CEINMS's stiff tendon: thickness from the activation-dependent optimal length.
+            let h = self.thickness * (p.activation_fiber_length_change * (1.0 - activation) + 1.0);
+            (h * h + projected.max(0.0).powi(2)).sqrt()
+        } else {
+            self.fiber_length_from_projection(projected.max(0.0))
+        };
         if projected <= 0.0 || fiber_length < self.minimum_fiber_length {
             return self.slack_state(length);
         }
