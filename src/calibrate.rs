@@ -28,13 +28,18 @@ const LEAD_IN_S: f64 = 1.0;
 /// One calibration trial, prepared once: inputs on the kinematics clock and excitations on the
 /// EMG clock.
 struct Prepared {
+    name: String,
     inputs: Inputs,
     excitation: Vec<Vec<f64>>,
     emg_time: Vec<f64>,
     rate: f64,
     /// Per dof: 1/√(N·var(M_ID)), so each trial and dof weighs its mean squared error over the
-    /// variance of its inverse-dynamics moment.
+    /// variance of its inverse-dynamics moment (both over the frames kept).
     weights: Vec<f64>,
+    /// Per frame: false inside a cycle flagged by `[cycles]` (left out of the objective).
+    keep: Vec<bool>,
+    /// (cycles, flagged) when `[cycles]` is set.
+    cycles: Option<(usize, usize)>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -387,7 +392,7 @@ fn gain_problem(
 ) -> (DMatrix<f64>, DVector<f64>) {
     let rows: usize = trials
         .iter()
-        .map(|t| t.inputs.dofs.len() * t.inputs.times.len())
+        .map(|t| t.inputs.dofs.len() * t.keep.iter().filter(|k| **k).count())
         .sum();
     let muscles = unit_forces[0].len();
     let mut a = DMatrix::zeros(rows, muscles);
@@ -395,7 +400,7 @@ fn gain_problem(
     let mut row = 0;
     for (t, forces) in trials.iter().zip(unit_forces) {
         for (j, w) in t.weights.iter().enumerate() {
-            for f in 0..t.inputs.times.len() {
+            for f in (0..t.inputs.times.len()).filter(|&f| t.keep[f]) {
                 for i in 0..muscles {
                     a[(row, i)] = w * t.inputs.moment_arms[j][i][f] * forces[i][f];
                 }
@@ -641,11 +646,26 @@ fn prepare(config: &Config, section: &CalibrationSection) -> Result<Setup> {
         for e in excitation.iter_mut() {
             *e = e[first..=last].to_vec();
         }
+        let cycles = match &config.cycles {
+            Some(c) if c.exclude_from_calibration => {
+                crate::cycles::trial_cycles(config, trial, &inputs)?
+            }
+            _ => None,
+        };
+        let keep = crate::cycles::keep(inputs.times.len(), cycles.as_deref());
+        let kept = keep.iter().filter(|k| **k).count();
+        if kept == 0 {
+            return Err(Error::new(format!(
+                "trial '{}': every frame lies in a flagged cycle; nothing is left to calibrate on",
+                trial.name
+            )));
+        }
         let weights = inputs
             .inverse_dynamics
             .iter()
             .zip(&inputs.dofs)
             .map(|(m, dof)| {
+                let m: Vec<f64> = m.iter().zip(&keep).filter(|(_, k)| **k).map(|(v, _)| *v).collect();
                 let mean = m.iter().sum::<f64>() / m.len() as f64;
                 let variance = m.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / m.len() as f64;
                 if variance > 0.0 {
@@ -655,12 +675,16 @@ fn prepare(config: &Config, section: &CalibrationSection) -> Result<Setup> {
                 }
             })
             .collect::<Result<_>>()?;
+        let cycles = cycles.map(|c| (c.len(), c.iter().filter(|c| c.flag.is_some()).count()));
         trials.push(Prepared {
+            name: trial.name.clone(),
             inputs,
             excitation,
             emg_time,
             rate: emg.sampling_rate,
             weights,
+            keep,
+            cycles,
         });
     }
     Ok(Setup {
@@ -883,6 +907,7 @@ pub fn calibrate(config: &Config) -> Result<String> {
         "aic": ident.aic,
         "bic": ident.bic,
         "warnings": warnings,
+        "flagged_cycles_excluded": trials.iter().filter_map(|t| t.cycles.map(|(count, flagged)| serde_json::json!({"trial": t.name, "cycles": count, "flagged_and_excluded": flagged}))).collect::<Vec<_>>(),
     });
     let text =
         serde_json::to_string_pretty(&summary_json).map_err(|e| Error::new(e.to_string()))?;
@@ -912,11 +937,19 @@ pub fn calibrate(config: &Config) -> Result<String> {
         ));
     }
     out.push_str(&format!(
-        "\nobjective {:.6} (the subject as given: {:.6}); condition number {:.3e}; AIC {:.1}; BIC {:.1}\n",
-        best.objective, as_given, ident.condition_number, ident.aic, ident.bic
+        "\nobjective {:.6} = moments {:.6} + fibre-length penalty {:.6} + prior {:.6} (the subject as given: moments {:.6}); condition number {:.3e}; AIC {:.1}; BIC {:.1}\n",
+        best.objective, best.residual_sum_of_squares, best.fiber_penalty, best.prior, as_given, ident.condition_number, ident.aic, ident.bic
     ));
     for w in &warnings {
         out.push_str(&format!("warning: {w}\n"));
+    }
+    for t in trials.iter() {
+        if let Some((count, flagged)) = t.cycles {
+            out.push_str(&format!(
+                "{}: {flagged} of {count} cycles flagged by [cycles] and left out of the objective\n",
+                t.name
+            ));
+        }
     }
     out.push_str(&format!(
         "wrote {} and {}\n\n",

@@ -371,7 +371,12 @@ struct TrialOutcome {
     summary: serde_json::Value,
     tables: Vec<(&'static str, Table)>,
     metrics: Vec<(String, Agreement)>,
+    without_flagged: Option<WithoutFlagged>,
 }
+
+/// With `[cycles]`: the agreement without the flagged cycles, (count, flagged) and the text of
+/// cycles.csv.
+type WithoutFlagged = (Vec<(String, Agreement)>, (usize, usize), String);
 
 fn muscle_table(
     times: &[f64],
@@ -519,20 +524,47 @@ fn run_trial(
             })
         })
         .collect();
-    let summary = serde_json::json!({
+    let cycles = crate::cycles::trial_cycles(config, trial, &inputs)?;
+    let without_flagged = cycles.as_ref().map(|c| {
+        let keep = crate::cycles::keep(times.len(), Some(c));
+        let kept: Vec<(String, Agreement)> = inputs
+            .dofs
+            .iter()
+            .zip(moments.iter().zip(&inputs.inverse_dynamics))
+            .map(|(d, (m, r))| (d.clone(), crate::cycles::agreement_kept(m, r, &keep)))
+            .collect();
+        let flagged = c.iter().filter(|c| c.flag.is_some()).count();
+        (
+            kept,
+            (c.len(), flagged),
+            crate::cycles::cycles_csv(c, &inputs.dofs),
+        )
+    });
+    let mut dofs_json: Vec<serde_json::Value> =
+        metrics.iter().map(|(d, a)| metrics_json(d, a)).collect();
+    if let Some((kept, _, _)) = &without_flagged {
+        for (j, (d, a)) in kept.iter().enumerate() {
+            dofs_json[j]["without_flagged_cycles"] = metrics_json(d, a);
+        }
+    }
+    let mut summary = serde_json::json!({
         "trial": trial.name,
         "start_s": start,
         "stop_s": stop,
         "frames": times.len(),
         "emg_rate_hz": rate,
-        "dofs": metrics.iter().map(|(d, a)| metrics_json(d, a)).collect::<Vec<_>>(),
+        "dofs": dofs_json,
         "muscles": muscles_json,
     });
+    if let Some(c) = &cycles {
+        summary["cycles"] = crate::cycles::cycles_json(c, &inputs.dofs);
+    }
     Ok(TrialOutcome {
         name: trial.name.clone(),
         summary,
         tables,
         metrics,
+        without_flagged,
     })
 }
 
@@ -586,6 +618,9 @@ pub fn run_with_subject(
     for o in &outcomes {
         for (stem, table) in &o.tables {
             write_output(&dir.join(&o.name), stem, table, config.output.format)?;
+        }
+        if let Some((_, _, csv)) = &o.without_flagged {
+            write_atomic(&dir.join(&o.name).join("cycles.csv"), csv.as_bytes())?;
         }
     }
     let mut trials_json: Vec<serde_json::Value> =
@@ -665,6 +700,25 @@ pub fn run_with_subject(
                 show(a.r_squared, 3),
                 show(a.pearson_r, 3)
             ));
+        }
+    }
+    if outcomes.iter().any(|o| o.without_flagged.is_some()) {
+        summary.push_str("\nwithout flagged cycles ([cycles]):\n");
+        for o in &outcomes {
+            let Some((kept, (count, flagged), _)) = &o.without_flagged else {
+                continue;
+            };
+            for (dof, a) in kept {
+                summary.push_str(&format!(
+                    "{:<trial_width$}  {:<dof_width$} {:>10.3} {:>8} {:>9} {:>9}   {flagged} of {count} cycles flagged\n",
+                    label(&o.name),
+                    dof,
+                    a.rmse,
+                    show(a.nrmse, 3),
+                    show(a.r_squared, 3),
+                    show(a.pearson_r, 3)
+                ));
+            }
         }
     }
     summary.push_str(&format!(

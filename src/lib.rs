@@ -7,6 +7,7 @@
 
 pub mod calibrate;
 pub mod curves;
+pub mod cycles;
 pub mod driven;
 pub mod emg_stage;
 pub mod pipeline;

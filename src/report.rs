@@ -63,14 +63,21 @@ pub fn write_report(dir: &Path) -> Result<String> {
         let mut dofs = Vec::new();
         for d in t["dofs"].as_array().into_iter().flatten() {
             let dof = d["dof"].as_str().unwrap_or_default().to_string();
-            let agreement = Agreement {
-                samples: d["samples"].as_u64().unwrap_or(0) as usize,
-                rmse: number(d, "rmse_nm", &metrics_path)?,
-                nrmse: d["nrmse"].as_f64(),
-                r_squared: d["r_squared"].as_f64(),
-                pearson_r: d["pearson_r"].as_f64(),
-                peak_model: number(d, "peak_model_nm", &metrics_path)?,
-                peak_reference: number(d, "peak_inverse_dynamics_nm", &metrics_path)?,
+            let read_agreement = |d: &serde_json::Value| -> Result<Agreement> {
+                Ok(Agreement {
+                    samples: d["samples"].as_u64().unwrap_or(0) as usize,
+                    rmse: number(d, "rmse_nm", &metrics_path)?,
+                    nrmse: d["nrmse"].as_f64(),
+                    r_squared: d["r_squared"].as_f64(),
+                    pearson_r: d["pearson_r"].as_f64(),
+                    peak_model: number(d, "peak_model_nm", &metrics_path)?,
+                    peak_reference: number(d, "peak_inverse_dynamics_nm", &metrics_path)?,
+                })
+            };
+            let agreement = read_agreement(d)?;
+            let without_flagged_cycles = match d.get("without_flagged_cycles") {
+                Some(w) if w.is_object() => Some(read_agreement(w)?),
+                _ => None,
             };
             dofs.push(DofComparison {
                 time: moments.time().to_vec(),
@@ -78,6 +85,7 @@ pub fn write_report(dir: &Path) -> Result<String> {
                 inverse_dynamics: moments.column(&format!("{dof}_inverse_dynamics"))?.to_vec(),
                 dof,
                 agreement,
+                without_flagged_cycles,
             });
         }
         let mut flags = Vec::new();
@@ -174,6 +182,18 @@ pub fn write_report(dir: &Path) -> Result<String> {
                 })
                 .unwrap_or_default(),
             frames_not_solved: t["frames_not_solved_exactly"].as_u64(),
+            cycles: t["cycles"]["cycles"]
+                .as_array()
+                .map(|list| {
+                    list.iter()
+                        .map(|c| myodyn_report::html::CycleRow {
+                            start_s: c["start_s"].as_f64().unwrap_or(f64::NAN),
+                            end_s: c["end_s"].as_f64().unwrap_or(f64::NAN),
+                            flag: c["flag"].as_str().unwrap_or_default().to_string(),
+                        })
+                        .collect()
+                })
+                .unwrap_or_default(),
             flags,
             quality,
             name,

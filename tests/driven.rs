@@ -74,7 +74,14 @@ fn walk36_moments_match_an_independent_recomputation() {
     let config = config_copy("gait_lowerlimb.toml", &dir, |t| {
         let first_trial_end = t.find("\n[[trial]]\nname = \"walk45\"").unwrap();
         let output = t.find("\n[output]").unwrap();
-        let mut s = format!("{}{}", &t[..first_trial_end], &t[output..]);
+        // The recomputation used the shipped speeds and envelopes as they are.
+        let mut s = format!("{}{}", &t[..first_trial_end], &t[output..])
+            .replace(
+                "trials = [\"walk36\", \"run81_first20\"]",
+                "trials = [\"walk36\"]",
+            )
+            .replace("baseline = \"percentile\"\nbaseline_percentile = 1.0\n", "")
+            .replace("[geometry]\nvelocity_lowpass_hz = 6.0\n", "");
         s = s.replace(
             &format!(
                 "{}/configs/subjects/gait2392_right_leg.toml",
@@ -119,14 +126,14 @@ fn walk36_moments_match_an_independent_recomputation() {
 fn gait_run_is_finite_and_moments_are_sum_of_r_times_f() {
     let dir = scratch("gait");
     let out = run_ok(&config_copy("gait_lowerlimb.toml", &dir, |t| t));
-    for trial in ["walk36", "walk45", "run81"] {
+    for trial in ["walk36", "walk45", "run81_first20", "run81_rest"] {
         assert!(out.contains(trial));
     }
     let metrics: Value = serde_json::from_str(
         &std::fs::read_to_string(dir.join("runs/gait_lowerlimb/metrics.json")).unwrap(),
     )
     .unwrap();
-    assert_eq!(metrics["trials"].as_array().unwrap().len(), 3);
+    assert_eq!(metrics["trials"].as_array().unwrap().len(), 4);
     let trial = dir.join("runs/gait_lowerlimb/walk45");
     let forces = table(&trial.join("muscle_forces.sto"));
     let moments = table(&trial.join("moments.sto"));
@@ -173,7 +180,10 @@ fn bad_driven_input_names_file_and_label() {
     let one_trial = |t: String| {
         let end = t.find("\n[[trial]]\nname = \"walk45\"").unwrap();
         let output = t.find("\n[output]").unwrap();
-        format!("{}{}", &t[..end], &t[output..])
+        format!("{}{}", &t[..end], &t[output..]).replace(
+            "trials = [\"walk36\", \"run81_first20\"]",
+            "trials = [\"walk36\"]",
+        )
     };
     // A dof missing from the inverse-dynamics file.
     let c = config_copy("gait_lowerlimb.toml", &dir, |t| {

@@ -11,12 +11,15 @@ fn gait_config(
     subject: Option<&str>,
 ) -> std::path::PathBuf {
     config_copy("gait_lowerlimb.toml", dir, |t| {
-        let mut t = t
-            .replace(
-                "normalisation = \"none\"",
-                &format!("normalisation = \"none\"\n{emg_extra}"),
-            )
-            .replace("[emg]", &format!("{geometry}\n[emg]"));
+        // The example already removes a 1st-percentile baseline and smooths the speeds at 6 Hz;
+        // `emg_extra` and `geometry` replace those lines.
+        let mut t = t.replace(
+            "baseline = \"percentile\"\nbaseline_percentile = 1.0",
+            emg_extra,
+        );
+        if !geometry.is_empty() {
+            t = t.replace("[geometry]\nvelocity_lowpass_hz = 6.0", geometry);
+        }
         if let Some(s) = subject {
             t = t.replace(
                 &format!(
@@ -75,7 +78,7 @@ fn smoothed_speeds_match_scipy() {
     let config = gait_config(
         &dir,
         "",
-        "[geometry]\nvelocity_lowpass_hz = 6.0\n",
+        "[geometry]\nvelocity_lowpass_hz = 6.0",
         Some(&subject.display().to_string()),
     );
     let (ok, _, err) = myodyn(&["run", config.to_str().unwrap()]);
@@ -101,4 +104,126 @@ fn smoothed_speeds_match_scipy() {
             );
         }
     }
+}
+
+/// A walk36-only configuration with `[cycles]`, the given window and inverse-dynamics file.
+fn walk36_cycles_config(
+    dir: &std::path::Path,
+    window: &str,
+    id: &std::path::Path,
+) -> std::path::PathBuf {
+    config_copy("gait_lowerlimb.toml", dir, |t| {
+        let end = t.find("\n[[trial]]\nname = \"walk45\"").unwrap();
+        let output = t.find("\n[output]").unwrap();
+        format!("{}{}", &t[..end], &t[output..])
+            .replace(
+                "trials = [\"walk36\", \"run81_first20\"]",
+                "trials = [\"walk36\"]",
+            )
+            .replace("start_s = 19.0\nstop_s = 29.0\n", window)
+            .replace(
+                &format!("{}/data/gait_lowerlimb/walk36/id.sto", root().display()),
+                &id.display().to_string(),
+            )
+    })
+}
+
+fn cycles_of(dir: &std::path::Path) -> Vec<(f64, f64, String)> {
+    let text = std::fs::read_to_string(dir.join("runs/gait_lowerlimb/walk36/cycles.csv")).unwrap();
+    text.lines()
+        .skip(1)
+        .map(|l| {
+            let cells: Vec<&str> = l.split(',').collect();
+            (
+                cells[1].parse().unwrap(),
+                cells[2].parse().unwrap(),
+                cells[4].to_string(),
+            )
+        })
+        .collect()
+}
+
+/// Cycle segmentation on the knee angle finds walk36's strides: every cycle holds exactly one
+/// knee-flexion peak found independently by scipy (tests/fixtures/make_gait_cycles_fixture.py),
+/// and every such peak between the first and last cycle boundary is in a cycle.
+#[test]
+fn cycles_are_walk36_strides() {
+    let dir = scratch_in("real_data", "cycles");
+    let id = root().join("data/gait_lowerlimb/walk36/id.sto");
+    let config = walk36_cycles_config(&dir, "", &id);
+    let (ok, out, err) = myodyn(&["run", config.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    assert!(out.contains("without flagged cycles"), "{out}");
+    let cycles = cycles_of(&dir);
+    let peaks = floats(
+        &json(&root().join("tests/fixtures/gait_knee_peaks.json"))["walk36"]
+            ["knee_flexion_peak_times_s"],
+    );
+    let (first, last) = (cycles[0].0, cycles[cycles.len() - 1].1);
+    let inside: Vec<f64> = peaks
+        .iter()
+        .copied()
+        .filter(|p| *p > first && *p < last)
+        .collect();
+    assert_eq!(cycles.len(), inside.len(), "one cycle per stride");
+    assert_eq!(cycles.len(), 53);
+    for (start, end, _) in &cycles {
+        let n = inside
+            .iter()
+            .filter(|p| **p >= *start && **p < *end)
+            .count();
+        assert_eq!(n, 1, "cycle {start}–{end} s holds {n} knee-flexion peaks");
+    }
+}
+
+/// The plausibility check flags a corrupted stride inserted into a clean stretch of walk36 (a
+/// second plantarflexion peak in swing, as the other foot's force in run81) and none of the
+/// clean ones; the report shows it and the metrics leave it out.
+#[test]
+fn a_corrupted_stride_is_flagged_and_only_it() {
+    let dir = scratch_in("real_data", "corrupted");
+    let window = "start_s = 10.0\nstop_s = 33.0\n";
+    let clean_id = root().join("data/gait_lowerlimb/walk36/id.sto");
+    let config = walk36_cycles_config(&dir, window, &clean_id);
+    let (ok, _, err) = myodyn(&["run", config.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    let clean = cycles_of(&dir);
+    assert!(clean.len() >= 18, "{} cycles", clean.len());
+    assert!(
+        clean.iter().all(|c| c.2.is_empty()),
+        "a clean stretch: {clean:?}"
+    );
+    // Corrupt the stride that starts after 20 s: −250 N·m at 25 % of it, 60 ms wide.
+    let (start, end, _) = clean.iter().find(|c| c.0 > 20.0).cloned().unwrap();
+    let mut id = myodyn_io::read_table(&clean_id, &Default::default()).unwrap();
+    let k = id.index_of("ankle_angle_r_moment").unwrap();
+    let time = id.time().to_vec();
+    let mut columns = id.columns().to_vec();
+    let peak_at = start + 0.25 * (end - start);
+    for (v, t) in columns[k].iter_mut().zip(&time) {
+        *v -= 250.0 * (-((t - peak_at) / 0.03).powi(2)).exp();
+    }
+    id = myodyn_io::Table::new(time, id.labels().to_vec(), columns).unwrap();
+    let corrupted_id = dir.join("id_corrupted.sto");
+    myodyn_io::write_table(&corrupted_id, &id).unwrap();
+    let config = walk36_cycles_config(&dir, window, &corrupted_id);
+    let (ok, _, err) = myodyn(&["run", config.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    let flagged: Vec<_> = cycles_of(&dir)
+        .into_iter()
+        .filter(|c| !c.2.is_empty())
+        .collect();
+    assert_eq!(flagged.len(), 1, "{flagged:?}");
+    assert!((flagged[0].0 - start).abs() < 1e-9 && flagged[0].2 == "outlier");
+    let metrics = json(&dir.join("runs/gait_lowerlimb/metrics.json"));
+    let ankle = &metrics["trials"][0]["dofs"][0];
+    assert_eq!(ankle["dof"], "ankle_angle_r");
+    let without = &ankle["without_flagged_cycles"];
+    assert!(without["samples"].as_u64().unwrap() < ankle["samples"].as_u64().unwrap());
+    let html = std::fs::read_to_string(dir.join("runs/gait_lowerlimb/report.html")).unwrap();
+    assert!(
+        html.contains("1 flagged")
+            && html.contains("flagged-cycle")
+            && html.contains("without flagged cycles")
+    );
 }

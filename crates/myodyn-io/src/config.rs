@@ -18,6 +18,9 @@ pub struct Config {
     pub emg: EmgSection,
     #[serde(default)]
     pub geometry: GeometrySection,
+    /// Cycle segmentation and plausibility of the inverse dynamics (cyclic trials).
+    #[serde(default)]
+    pub cycles: Option<CyclesSection>,
     #[serde(default)]
     pub activation: Option<ActivationSection>,
     #[serde(default)]
@@ -200,6 +203,53 @@ pub struct GeometrySection {
     /// Muscle-tendon speeds from the lengths low-passed at this cutoff (zero-phase
     /// butter(2)) and differentiated, instead of a velocity file (OpenSim's tools use 6 Hz).
     pub velocity_lowpass_hz: Option<f64>,
+}
+
+/// `[cycles]`: segment cyclic trials and flag implausible cycles (docs/configuration.md).
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct CyclesSection {
+    /// Column that segments the trial: in the trial's kinematics file, else its
+    /// inverse-dynamics file (e.g. "knee_angle_r").
+    pub signal: String,
+    /// "falling" or "rising": the threshold crossing that starts a cycle.
+    #[serde(default = "default_crossing")]
+    pub crossing: String,
+    /// Threshold; default midway between the signal's 10th and 90th percentiles.
+    pub threshold: Option<f64>,
+    /// Fraction of the 10th–90th percentile range the signal must recross before the next event.
+    #[serde(default = "default_hysteresis")]
+    pub hysteresis: f64,
+    #[serde(default = "default_min_cycle_s")]
+    pub min_cycle_s: f64,
+    #[serde(default = "default_max_cycle_s")]
+    pub max_cycle_s: f64,
+    /// A cycle is flagged when its distance to the median cycle exceeds this many times the
+    /// trial's median distance.
+    #[serde(default = "default_outlier_ratio")]
+    pub outlier_ratio: f64,
+    /// Leave flagged cycles out of the calibration objective.
+    #[serde(default = "default_true")]
+    pub exclude_from_calibration: bool,
+}
+
+fn default_true() -> bool {
+    true
+}
+fn default_crossing() -> String {
+    "falling".into()
+}
+fn default_hysteresis() -> f64 {
+    0.1
+}
+fn default_min_cycle_s() -> f64 {
+    0.4
+}
+fn default_max_cycle_s() -> f64 {
+    2.5
+}
+fn default_outlier_ratio() -> f64 {
+    2.5
 }
 
 fn default_band() -> Vec<f64> {
@@ -675,6 +725,38 @@ impl Config {
                     "baseline = \"rest\" needs baseline_rest_s = [start, stop] with start < stop"
                         .into(),
                 )),
+            }
+        }
+        if let Some(c) = &self.cycles {
+            if c.crossing != "falling" && c.crossing != "rising" {
+                return Err(err(
+                    "cycles.crossing",
+                    format!(
+                        "crossing = \"{}\": expected \"falling\" or \"rising\"",
+                        c.crossing
+                    ),
+                ));
+            }
+            if !(c.min_cycle_s > 0.0 && c.max_cycle_s > c.min_cycle_s) {
+                return Err(err(
+                    "cycles.max_cycle_s",
+                    format!(
+                        "min_cycle_s = {} and max_cycle_s = {}: expected 0 < min < max",
+                        c.min_cycle_s, c.max_cycle_s
+                    ),
+                ));
+            }
+            if !(c.outlier_ratio.is_finite() && c.outlier_ratio > 1.0) {
+                return Err(err(
+                    "cycles.outlier_ratio",
+                    format!("outlier_ratio = {} must be above 1", c.outlier_ratio),
+                ));
+            }
+            if !(0.0..1.0).contains(&c.hysteresis) {
+                return Err(err(
+                    "cycles.hysteresis",
+                    format!("hysteresis = {} must lie in [0, 1)", c.hysteresis),
+                ));
             }
         }
         if let Some(f) = self.geometry.velocity_lowpass_hz {

@@ -20,6 +20,16 @@ pub struct DofComparison {
     pub model: Vec<f64>,
     pub inverse_dynamics: Vec<f64>,
     pub agreement: Agreement,
+    /// The agreement with the cycles flagged by `[cycles]` left out, when cycles were assessed.
+    pub without_flagged_cycles: Option<Agreement>,
+}
+
+/// One cycle of a trial segmented by `[cycles]`; `flag` is empty, "outlier" or "duration".
+#[derive(Debug, Clone, PartialEq)]
+pub struct CycleRow {
+    pub start_s: f64,
+    pub end_s: f64,
+    pub flag: String,
 }
 
 impl DofComparison {
@@ -85,6 +95,8 @@ pub struct TrialSection {
     /// did not report as exactly solved.
     pub reserves: Vec<Series>,
     pub frames_not_solved: Option<u64>,
+    /// The trial's cycles (`[cycles]`), empty without them.
+    pub cycles: Vec<CycleRow>,
     /// Per muscle: (flag, frames) pairs with a non-zero count.
     pub flags: Vec<(String, Vec<(String, u64)>)>,
     pub quality: Vec<QualityRow>,
@@ -276,6 +288,16 @@ fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
 
 /// Lines over time with a legend.
 pub fn line_plot(title: &str, y_label: &str, series: &[(&str, &[f64], &[f64])]) -> String {
+    line_plot_with_spans(title, y_label, series, &[])
+}
+
+/// Lines over time with shaded time spans (e.g. flagged cycles) behind them.
+pub fn line_plot_with_spans(
+    title: &str,
+    y_label: &str,
+    series: &[(&str, &[f64], &[f64])],
+    spans: &[(f64, f64)],
+) -> String {
     let x = range(series.iter().flat_map(|s| s.1.iter().copied()));
     let y = range(series.iter().flat_map(|s| s.2.iter().copied()));
     let frame = Frame {
@@ -290,6 +312,18 @@ pub fn line_plot(title: &str, y_label: &str, series: &[(&str, &[f64], &[f64])]) 
     };
     let mut out = String::new();
     frame.axes(&mut out, title, "time (s)", y_label);
+    for (a, b) in spans {
+        let (x0, x1) = (frame.px(a.max(frame.x.0)), frame.px(b.min(frame.x.1)));
+        if x1 > x0 {
+            let _ = write!(
+                out,
+                r##"<rect class="flagged-cycle" x="{x0:.1}" y="{:.1}" width="{:.1}" height="{:.1}" fill="#f4c7c3" fill-opacity="0.6"/>"##,
+                frame.top,
+                x1 - x0,
+                frame.height - frame.top - frame.bottom
+            );
+        }
+    }
     for (k, (label, t, v)) in series.iter().enumerate() {
         let color = COLORS[k % COLORS.len()];
         let points: Vec<String> = thin(t, v, 1500)
@@ -396,6 +430,23 @@ pub fn render(report: &Report) -> String {
                 a.peak_reference,
                 d.time_shift()
             );
+            if let Some(w) = &d.without_flagged_cycles {
+                let _ = write!(
+                    out,
+                    "<tr class=\"without-flagged\" data-trial=\"{}\" data-dof=\"{}\"><td class=\"text\">{} <em>without flagged cycles</em></td><td class=\"text\">{}</td><td class=\"text\">{}</td><td class=\"rmse\">{:.3}</td><td class=\"nrmse\">{}</td><td class=\"r2\">{}</td><td class=\"r\">{}</td><td>{:.2}</td><td>{:.2}</td><td></td></tr>",
+                    escape(&t.name),
+                    escape(&d.dof),
+                    escape(&t.name),
+                    escape(t.role.as_deref().unwrap_or("")),
+                    escape(&d.dof),
+                    w.rmse,
+                    show(w.nrmse.map(|v| 100.0 * v), 1),
+                    show(w.r_squared, 3),
+                    show(w.pearson_r, 3),
+                    w.peak_model,
+                    w.peak_reference,
+                );
+            }
         }
     }
     out.push_str("</tbody></table>");
@@ -428,6 +479,35 @@ pub fn render(report: &Report) -> String {
             escape(&t.name),
             role_badge(&t.role)
         );
+        let flagged: Vec<&CycleRow> = t.cycles.iter().filter(|c| !c.flag.is_empty()).collect();
+        if !t.cycles.is_empty() {
+            let _ = write!(
+                out,
+                "<div class=\"cycles\"><p>{} cycles; {} flagged (shaded in the moment plots, left out of the rows “without flagged cycles” and of calibration).</p>",
+                t.cycles.len(),
+                flagged.len()
+            );
+            if !flagged.is_empty() {
+                out.push_str("<table class=\"flagged-cycles\"><thead><tr><th>start (s)</th><th>end (s)</th><th class=\"text\">reason</th></tr></thead><tbody>");
+                for c in &flagged {
+                    let reason = match c.flag.as_str() {
+                        "outlier" => "far from the trial's median cycle",
+                        "duration" => "irregular duration",
+                        other => other,
+                    };
+                    let _ = write!(
+                        out,
+                        "<tr><td>{:.2}</td><td>{:.2}</td><td class=\"text\">{}</td></tr>",
+                        c.start_s,
+                        c.end_s,
+                        escape(reason)
+                    );
+                }
+                out.push_str("</tbody></table>");
+            }
+            out.push_str("</div>");
+        }
+        let spans: Vec<(f64, f64)> = flagged.iter().map(|c| (c.start_s, c.end_s)).collect();
         for d in &t.dofs {
             let _ = write!(
                 out,
@@ -435,13 +515,14 @@ pub fn render(report: &Report) -> String {
                 escape(&d.dof),
                 escape(&d.dof)
             );
-            out.push_str(&line_plot(
+            out.push_str(&line_plot_with_spans(
                 &format!("{} moment", d.dof),
                 "moment (N·m)",
                 &[
                     ("model", &d.time, &d.model),
                     ("inverse dynamics", &d.time, &d.inverse_dynamics),
                 ],
+                &spans,
             ));
             out.push_str(&scatter_plot(
                 &format!("{}: model vs ID", d.dof),
@@ -577,6 +658,7 @@ mod tests {
             time,
             model,
             inverse_dynamics: id,
+            without_flagged_cycles: None,
         };
         assert!((d.time_shift() - 0.07).abs() < 1e-9);
     }

@@ -4,8 +4,10 @@
 //! model series against its reference (the inverse-dynamics moment): RMSE, nRMSE (RMSE over the
 //! reference's range), R² (the coefficient of determination 1 − SS_res/SS_tot, not Pearson r²)
 //! and Pearson r. Where a metric is undefined (a constant reference has no R²) it is `None`, and
-//! reports say so instead of printing NaN. [`html`] writes the comparison report.
+//! reports say so instead of printing NaN. [`cycles`] judges the reference itself: it segments
+//! cyclic trials and flags cycles far from the median cycle. [`html`] writes the comparison report.
 
+pub mod cycles;
 pub mod html;
 
 /// Agreement of a model series with a reference series.
