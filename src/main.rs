@@ -110,6 +110,16 @@ enum Command {
         #[arg(short, long)]
         output: PathBuf,
     },
+    /// One Markdown table of the agreement of several runs (their metrics.json), per trial,
+    /// degree of freedom and run, with and without flagged cycles.
+    Compare {
+        /// LABEL=RUN_FOLDER, e.g. "myodyn calibrated=runs/gait_lowerlimb".
+        #[arg(required = true)]
+        runs: Vec<String>,
+        /// Write the table to this file instead of printing it.
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+    },
     /// Rebuild report.html and metrics.csv of a run folder written by `myodyn run` (mode
     /// emg_driven) or `myodyn calibrate`.
     Report {
@@ -219,6 +229,7 @@ fn main() -> ExitCode {
             output,
         } => myodyn::curves::write_curves(&family, points, &output),
         Command::Report { run_dir } => myodyn::report::write_report(&run_dir),
+        Command::Compare { runs, output } => compare(&runs, output.as_deref()),
     };
     match result {
         Ok(text) => {
@@ -336,6 +347,26 @@ fn emg_command(args: EmgArgs) -> Result<String, Error> {
         envelopes.n_rows()
     ));
     Ok(out)
+}
+
+fn compare(runs: &[String], output: Option<&std::path::Path>) -> Result<String, Error> {
+    let runs = runs
+        .iter()
+        .map(|r| match r.split_once('=') {
+            Some((label, dir)) if !label.is_empty() && !dir.is_empty() => {
+                Ok((label.to_string(), PathBuf::from(dir)))
+            }
+            _ => Err(Error::new(format!("'{r}': expected LABEL=RUN_FOLDER"))),
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let table = myodyn::report::compare(&runs)?;
+    match output {
+        Some(path) => {
+            myodyn_io::write_atomic(path, table.as_bytes())?;
+            Ok(format!("wrote {}\n", path.display()))
+        }
+        None => Ok(table),
+    }
 }
 
 fn import_ceinms(

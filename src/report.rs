@@ -231,6 +231,7 @@ pub fn write_report(dir: &Path) -> Result<String> {
             bic: number(&c, "bic", &calibration_path)?,
             objective: number(&c, "objective", &calibration_path)?,
             objective_initial: number(&c, "objective_initial", &calibration_path)?,
+            moment_term: c["moment_term"].as_f64(),
             history: c["objective_history"]
                 .as_array()
                 .into_iter()
@@ -262,4 +263,89 @@ pub fn write_report(dir: &Path) -> Result<String> {
         dir.join("report.html").display(),
         dir.join("metrics.csv").display()
     ))
+}
+
+/// `myodyn compare`: one Markdown table of the agreement of several run folders (each with its
+/// `metrics.json`), row by row per trial, degree of freedom and run, with and without the cycles
+/// flagged by `[cycles]`. `runs` are (label, folder).
+pub fn compare(runs: &[(String, std::path::PathBuf)]) -> Result<String> {
+    if runs.is_empty() {
+        return Err(Error::new(
+            "no runs to compare: give LABEL=RUN_FOLDER arguments".to_string(),
+        ));
+    }
+    let mut loaded = Vec::new();
+    for (label, dir) in runs {
+        let path = dir.join("metrics.json");
+        if !path.exists() {
+            return Err(Error::in_file(
+                dir,
+                "no metrics.json: not a folder written by `myodyn run` or `myodyn calibrate`",
+            ));
+        }
+        loaded.push((label.clone(), read_json(&path)?, path));
+    }
+    // Trials and dofs in the order of the first run; roles from whichever run has them.
+    let first = &loaded[0].1;
+    let mut role = std::collections::BTreeMap::new();
+    for (_, m, _) in &loaded {
+        for t in m["trials"].as_array().into_iter().flatten() {
+            if let (Some(n), Some(r)) = (t["trial"].as_str(), t["role"].as_str()) {
+                role.entry(n.to_string()).or_insert_with(|| r.to_string());
+            }
+        }
+    }
+    let cell =
+        |v: Option<f64>, d: usize| v.map(|x| format!("{x:.d$}")).unwrap_or_else(|| "–".into());
+    let mut out = String::from(
+        "| trial | dof | run | RMSE (N·m) | R² | r | RMSE (N·m), flagged cycles excluded | R², excl. | r, excl. | cycles flagged |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
+    );
+    for t in first["trials"].as_array().into_iter().flatten() {
+        let trial = t["trial"].as_str().unwrap_or_default();
+        for d in t["dofs"].as_array().into_iter().flatten() {
+            let dof = d["dof"].as_str().unwrap_or_default();
+            for (label, m, path) in &loaded {
+                let Some(other) = m["trials"]
+                    .as_array()
+                    .into_iter()
+                    .flatten()
+                    .find(|x| x["trial"] == trial)
+                else {
+                    return Err(Error::in_file(path, format!("no trial '{trial}'")));
+                };
+                let Some(e) = other["dofs"]
+                    .as_array()
+                    .into_iter()
+                    .flatten()
+                    .find(|x| x["dof"] == dof)
+                else {
+                    return Err(Error::in_file(
+                        path,
+                        format!("trial '{trial}' has no dof '{dof}'"),
+                    ));
+                };
+                let w = &e["without_flagged_cycles"];
+                let flagged = match (
+                    other["cycles"]["flagged"].as_u64(),
+                    other["cycles"]["count"].as_u64(),
+                ) {
+                    (Some(f), Some(c)) => format!("{f} of {c}"),
+                    _ => "–".into(),
+                };
+                out.push_str(&format!(
+                    "| {trial}{} | {dof} | {label} | {} | {} | {} | {} | {} | {} | {flagged} |\n",
+                    role.get(trial)
+                        .map(|r| format!(" ({r})"))
+                        .unwrap_or_default(),
+                    cell(e["rmse_nm"].as_f64(), 2),
+                    cell(e["r_squared"].as_f64(), 3),
+                    cell(e["pearson_r"].as_f64(), 3),
+                    cell(w["rmse_nm"].as_f64(), 2),
+                    cell(w["r_squared"].as_f64(), 3),
+                    cell(w["pearson_r"].as_f64(), 3),
+                ));
+            }
+        }
+    }
+    Ok(out)
 }

@@ -254,9 +254,14 @@ fn calibrate_runs_on_the_real_data_examples() {
             .unwrap()
             .path();
         let report = json(&run_dir.join("calibration.json"));
+        // The search starts from the subject's values (with their best gains) and keeps the
+        // best, so it never ends worse than there.
         assert!(
             report["objective"].as_f64().unwrap()
-                <= report["objective_initial"].as_f64().unwrap() + 1e-12
+                <= report["objective_initial_with_best_gains"]
+                    .as_f64()
+                    .unwrap()
+                    + 1e-12
         );
         // Feed the calibrated subject back.
         let rerun = dir.join("rerun.toml");

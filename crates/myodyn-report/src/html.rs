@@ -122,6 +122,8 @@ pub struct CalibrationSection {
     pub aic: f64,
     pub bic: f64,
     pub objective: f64,
+    /// The moment term of the objective (without the fibre-length penalty and the prior).
+    pub moment_term: Option<f64>,
     pub objective_initial: f64,
     pub history: Vec<f64>,
 }
@@ -451,7 +453,11 @@ pub fn render(report: &Report) -> String {
     }
     out.push_str("</tbody></table>");
     if let Some(c) = &report.calibration {
-        let _ = write!(out, "<h2>Calibration</h2><p>Calibrated on {}. Objective {:.6} (the subject as given: {:.6}). Condition number {:.3e}; AIC {:.1}; BIC {:.1}.</p>", escape(&c.trials.join(", ")), c.objective, c.objective_initial, c.condition_number, c.aic, c.bic);
+        let moments = c
+            .moment_term
+            .map(|m| format!(", of which the moment term {m:.6}"))
+            .unwrap_or_default();
+        let _ = write!(out, "<h2>Calibration</h2><p>Calibrated on {}. Objective {:.6}{moments} (the moment term of the subject as given: {:.6}). Condition number {:.3e}; AIC {:.1}; BIC {:.1}.</p>", escape(&c.trials.join(", ")), c.objective, c.objective_initial, c.condition_number, c.aic, c.bic);
         for w in &c.warnings {
             let _ = write!(out, "<div class=\"warning\">{}</div>", escape(w));
         }

@@ -1,0 +1,34 @@
+#!/usr/bin/env bash
+# The gait prediction benchmark (docs/VALIDATION.md): calibrate configs/gait_lowerlimb.toml on
+# walk36 19–29 s and run81 0–20 s, predict walk45 and run81 after 20 s, and compare with the
+# uncalibrated subject and with CEINMS-RT's own calibrated subject (imported, CEINMS's model
+# choices) on the same trials and the same data handling. Writes runs/gait_benchmark/table.md.
+# Run from the repository root:  bash scripts/gait_benchmark.sh     (about 2 minutes on 2 cores)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+cargo build --release --quiet
+bin=target/release/myodyn
+out=runs/gait_benchmark
+mkdir -p "$out"
+config() { # $1 name, $2 subject file (relative to configs/), $3 output folder
+  sed -e "s#^file = \"subjects/gait2392_right_leg.toml\"#file = \"$2\"#" \
+      -e "s#^dir = \"../runs/gait_lowerlimb\"#dir = \"../$3\"#" \
+      configs/gait_lowerlimb.toml > "configs/.benchmark_$1.toml"
+}
+trap 'rm -f configs/.benchmark_*.toml' EXIT
+# 1. myodyn calibrated (writes the calibration and validation runs).
+config calibrated "subjects/gait2392_right_leg.toml" "$out/calibrated"
+$bin calibrate configs/.benchmark_calibrated.toml | tee "$out/calibrate.txt"
+# 2. myodyn uncalibrated: gait2392's own parameters.
+config uncalibrated "subjects/gait2392_right_leg.toml" "$out/uncalibrated"
+$bin run configs/.benchmark_uncalibrated.toml > "$out/uncalibrated.txt"
+# 3. CEINMS-RT's calibrated subject, imported with CEINMS's model choices and its
+#    calibration's electromechanical delay (EMD 0.1 s, ceinms_calibration_setup.xml).
+$bin import-ceinms data/gait_lowerlimb/subject_calibrated.xml --delay 0.1 \
+  -o "configs/.benchmark_ceinms_subject.toml"
+config ceinms ".benchmark_ceinms_subject.toml" "$out/ceinms"
+$bin run configs/.benchmark_ceinms.toml > "$out/ceinms.txt"
+cp configs/.benchmark_ceinms_subject.toml "$out/ceinms_calibrated_subject.toml"
+$bin compare "myodyn calibrated=$out/calibrated" "myodyn uncalibrated=$out/uncalibrated" \
+  "CEINMS-RT calibrated=$out/ceinms" -o "$out/table.md"
+cat "$out/table.md"
