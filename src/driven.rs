@@ -80,6 +80,22 @@ fn effective_window(trial: &TrialSection, tables: &[(&str, &Table)]) -> Result<(
     Ok((start, stop))
 }
 
+/// `labels` of `table` low-passed zero-phase (butter(2) at `cutoff_hz`), the other columns as
+/// they are.
+fn lowpass_columns(table: &Table, labels: &[String], cutoff_hz: f64) -> Result<Table> {
+    let rate = table.uniform_rate(RATE_TOLERANCE)?;
+    let source = table.source.as_deref();
+    let sections = myodyn_emg::butter(2, myodyn_emg::FilterKind::Lowpass(cutoff_hz), rate)
+        .map_err(|e| crate::emg_stage::emg_error(source, e))?;
+    let mut out = table.clone();
+    for label in labels {
+        let smooth = myodyn_emg::sosfiltfilt(&sections, table.column(label)?)
+            .map_err(|e| crate::emg_stage::emg_error(source, e))?;
+        *out.column_mut(label)? = smooth;
+    }
+    Ok(out)
+}
+
 /// Lengthening speeds from lengths low-passed zero-phase (butter(2) at `cutoff_hz`, as OpenSim's
 /// tools filter coordinates at 6 Hz) and differentiated, on the lengths' clock.
 fn smoothed_speeds(lengths: &Table, subject: &Subject, cutoff_hz: f64) -> Result<Table> {
@@ -166,7 +182,11 @@ pub(crate) fn trial_inputs(
         return polynomial_inputs(trial, subject, emg, &id, dofs, config);
     }
     let lengths_path = trial.muscle_tendon_lengths.as_ref().expect("checked above");
-    let lengths = read(lengths_path)?;
+    let mut lengths = read(lengths_path)?;
+    let raw_lengths = lengths.clone();
+    if let Some(cutoff) = config.geometry.length_lowpass_hz {
+        lengths = lowpass_columns(&lengths, &subject.muscle_names(), cutoff)?;
+    }
     let velocities = trial
         .muscle_tendon_velocities
         .as_ref()
@@ -206,7 +226,7 @@ pub(crate) fn trial_inputs(
         .collect::<Result<Vec<_>>>()?;
     let length_columns = muscle_columns(&lengths, subject, &times)?;
     let velocity_columns = match (&velocities, config.geometry.velocity_lowpass_hz) {
-        (_, Some(cutoff)) => smoothed_speeds(&lengths, subject, cutoff)?
+        (_, Some(cutoff)) => smoothed_speeds(&raw_lengths, subject, cutoff)?
             .interpolate_onto(&times)?
             .columns()
             .to_vec(),
@@ -271,6 +291,17 @@ fn polynomial_inputs(
         for c in &path.coordinates {
             kinematics.index_of(c)?;
         }
+    }
+    if let Some(cutoff) = config.geometry.coordinate_lowpass_hz {
+        let mut used: Vec<String> = Vec::new();
+        for m in &subject.muscles {
+            for c in &m.path.as_ref().expect("checked above").coordinates {
+                if !used.contains(c) {
+                    used.push(c.clone());
+                }
+            }
+        }
+        kinematics = lowpass_columns(&kinematics, &used, cutoff)?;
     }
     let (start, stop) = effective_window(
         trial,

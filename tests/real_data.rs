@@ -227,3 +227,54 @@ fn a_corrupted_stride_is_flagged_and_only_it() {
             && html.contains("without flagged cycles")
     );
 }
+
+/// `[geometry] length_lowpass_hz`: the lengths the muscles see are scipy's zero-phase
+/// butter(2) of the shipped lengths (recovered from the rigid-tendon fibre state:
+/// l_MT = l_TS + l_M·cos φ).
+#[test]
+fn smoothed_lengths_match_scipy() {
+    let fixture = json(&root().join("tests/fixtures/gait_smoothing.json"));
+    let dir = scratch_in("real_data", "lengths");
+    let subject_path = root().join("tests/data/gait2392_rigid.toml");
+    let config = gait_config(
+        &dir,
+        "",
+        "[geometry]\nlength_lowpass_hz = 4.0",
+        Some(&subject_path.display().to_string()),
+    );
+    let (ok, _, err) = myodyn(&["run", config.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    let subject =
+        myodyn_model::Subject::parse(&std::fs::read_to_string(&subject_path).unwrap(), "rigid")
+            .unwrap();
+    let run = dir.join("runs/gait_lowerlimb/walk36");
+    let read = |stem: &str| {
+        myodyn_io::read_table(&run.join(format!("{stem}.sto")), &Default::default()).unwrap()
+    };
+    let (fibres, pennation) = (read("fiber_lengths"), read("pennation_angles"));
+    let time = floats(&fixture["walk36_time"]);
+    for muscle in ["soleus_r", "vas_lat_r", "bifemlh_r"] {
+        let expected = floats(&fixture["walk36_smoothed_lengths_4hz"][muscle]);
+        let slack = subject
+            .muscles
+            .iter()
+            .find(|m| m.name() == muscle)
+            .unwrap()
+            .unit
+            .parameters
+            .tendon_slack_length;
+        let (l, phi) = (
+            fibres.column(muscle).unwrap(),
+            pennation.column(muscle).unwrap(),
+        );
+        for (k, &t) in fibres.time().iter().enumerate() {
+            let i = time.iter().position(|&x| (x - t).abs() < 1e-9).unwrap();
+            let ours = slack + l[k] * phi[k].cos();
+            assert!(
+                (ours - expected[i]).abs() <= 1e-12,
+                "{muscle} at {t}: {ours} vs {}",
+                expected[i]
+            );
+        }
+    }
+}

@@ -203,6 +203,11 @@ pub struct GeometrySection {
     /// Muscle-tendon speeds from the lengths low-passed at this cutoff (zero-phase
     /// butter(2)) and differentiated, instead of a velocity file (OpenSim's tools use 6 Hz).
     pub velocity_lowpass_hz: Option<f64>,
+    /// Muscle-tendon lengths low-passed at this cutoff (zero-phase butter(2)) before use.
+    pub length_lowpass_hz: Option<f64>,
+    /// Joint angles of the kinematics file low-passed at this cutoff before polynomial paths are
+    /// evaluated on them.
+    pub coordinate_lowpass_hz: Option<f64>,
 }
 
 /// `[cycles]`: segment cyclic trials and flag implausible cycles (docs/configuration.md).
@@ -759,12 +764,18 @@ impl Config {
                 ));
             }
         }
-        if let Some(f) = self.geometry.velocity_lowpass_hz {
-            if !(f.is_finite() && f > 0.0) {
-                return Err(err(
-                    "geometry.velocity_lowpass_hz",
-                    format!("velocity_lowpass_hz = {f} must be a positive frequency"),
-                ));
+        for (key, value) in [
+            ("velocity_lowpass_hz", self.geometry.velocity_lowpass_hz),
+            ("length_lowpass_hz", self.geometry.length_lowpass_hz),
+            ("coordinate_lowpass_hz", self.geometry.coordinate_lowpass_hz),
+        ] {
+            if let Some(f) = value {
+                if !(f.is_finite() && f > 0.0) {
+                    return Err(err(
+                        &format!("geometry.{key}"),
+                        format!("{key} = {f} must be a positive frequency"),
+                    ));
+                }
             }
         }
         if let Some(rate) = emg.resample_hz {
