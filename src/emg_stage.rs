@@ -1,7 +1,7 @@
 //! The EMG stage as the pipeline and `myodyn emg` use it: tables in, conditioned and
 //! normalised envelope tables out, with errors that name the file and the channel.
 
-use myodyn_emg::chain::{chain_for_channel, fill_gaps, normalise, peak, Exceedance};
+use myodyn_emg::chain::{chain_for_channel, fill_gaps, normalise, windowed_peak, Exceedance};
 use myodyn_emg::quality::{channel_quality, ChannelQuality};
 use myodyn_emg::{ChainSettings, EmgError, EnvelopeSettings, GapPolicy, NotchSettings, Offset};
 use myodyn_io::config::{EmgInput, EmgSection, Envelope, OffsetRemoval};
@@ -122,12 +122,15 @@ pub fn condition(
 
 /// Per-channel peaks of the processed MVC trials (the largest over all of them). A channel
 /// missing from an MVC file is an error naming both files.
+/// With `window_s` > 0 the reference is the peak of the envelope's moving average over that
+/// window instead of its highest sample.
 pub fn mvc_peaks(
     trial_file: &Path,
     mvc_tables: &[Table],
     channels: &[String],
     settings: &ChainSettings,
     input: EmgInput,
+    window_s: f64,
 ) -> Result<Vec<f64>> {
     let mut peaks = vec![f64::NEG_INFINITY; channels.len()];
     for mvc in mvc_tables {
@@ -145,8 +148,14 @@ pub fn mvc_peaks(
             }
         }
         let (envelopes, _) = condition(mvc, channels, settings, input)?;
+        let window = if window_s > 0.0 {
+            let rate = envelopes.uniform_rate(1e-3)?;
+            (window_s * rate).round().max(1.0) as usize
+        } else {
+            1
+        };
         for (p, column) in peaks.iter_mut().zip(envelopes.columns()) {
-            *p = p.max(peak(column));
+            *p = p.max(windowed_peak(column, window));
         }
     }
     for (c, p) in channels.iter().zip(&peaks) {

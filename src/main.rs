@@ -178,6 +178,10 @@ struct EmgArgs {
     /// Repeat the option for several MVC files.
     #[arg(long)]
     mvc: Vec<PathBuf>,
+    /// MVC reference: the peak of the envelope's moving average over this window (s); 0 takes
+    /// the peak sample.
+    #[arg(long, default_value_t = 0.0)]
+    mvc_window: f64,
     /// Time column of a CSV input if it is not the first column named `time`.
     #[arg(long)]
     time_column: Option<String>,
@@ -326,7 +330,14 @@ fn emg_command(args: EmgArgs) -> Result<String, Error> {
             .iter()
             .map(|p| read_table(p, &options))
             .collect::<Result<Vec<_>, _>>()?;
-        let peaks = emg_stage::mvc_peaks(&args.input, &mvc, &channels, &settings, EmgInput::Raw)?;
+        let peaks = emg_stage::mvc_peaks(
+            &args.input,
+            &mvc,
+            &channels,
+            &settings,
+            EmgInput::Raw,
+            args.mvc_window,
+        )?;
         let exceedances = emg_stage::normalise_table(&mut envelopes, &peaks)?;
         for (c, e) in channels.iter().zip(&exceedances) {
             if e.samples_above_one > 0 {

@@ -175,6 +175,7 @@ pub fn condition_session(config: &Config, channels: Option<&[String]>) -> Result
                     &p.channels,
                     &settings,
                     input,
+                    config.emg.mvc_window_s,
                 )?)
             }
         };

@@ -288,3 +288,48 @@ fn calibrate_runs_on_the_real_data_examples() {
         assert!(ok, "{example} rerun: {err}");
     }
 }
+
+/// The MVC reference of `mvc_window_s = 1.0` (the best second of the contraction) normalises the
+/// simulated raw EMG to its true excitation within 5 % (median ratio over frames with true
+/// excitation > 0.1), where the single highest sample of the noisy 75 ms RMS envelope makes it
+/// 15–25 % low.
+#[test]
+fn windowed_mvc_reference_recovers_the_true_excitation_level() {
+    let dir = scratch("mvc_window");
+    let subject =
+        std::fs::read_to_string(root().join("configs/subjects/vilimek_elbow.toml")).unwrap();
+    let config = simulated(&dir, &subject);
+    let text = std::fs::read_to_string(&config).unwrap();
+    for (window, low, high) in [("1.0", 0.95, 1.05), ("0.0", 0.7, 0.9)] {
+        std::fs::write(
+            &config,
+            text.replace("mvc_window_s = 1.0", &format!("mvc_window_s = {window}")),
+        )
+        .unwrap();
+        let (ok, _, err) = myodyn(&["run", config.to_str().unwrap()]);
+        assert!(ok, "{err}");
+        let read = |p: PathBuf| myodyn_io::read_table(&p, &Default::default()).unwrap();
+        let ours = read(dir.join("out/trial_1/excitations.sto"));
+        let truth = read(dir.join("sim/truth/trial_1_excitations.sto"))
+            .interpolate_onto(ours.time())
+            .unwrap();
+        for channel in ["BIClong", "BRD", "TRIlong", "TRIlat"] {
+            let (e, t) = (
+                ours.column(channel).unwrap(),
+                truth.column(channel).unwrap(),
+            );
+            let mut ratios: Vec<f64> = e
+                .iter()
+                .zip(t)
+                .filter(|(_, t)| **t > 0.1)
+                .map(|(e, t)| e / t)
+                .collect();
+            ratios.sort_by(f64::total_cmp);
+            let median = ratios[ratios.len() / 2];
+            assert!(
+                (low..=high).contains(&median),
+                "window {window} s, {channel}: median ratio to the true excitation {median}"
+            );
+        }
+    }
+}

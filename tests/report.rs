@@ -48,6 +48,52 @@ fn check_report(run: &Path) {
                 == html.matches("xmlns=\"http://www.w3.org/2000/svg\"").count(),
         "no network references"
     );
+    // With [cycles], one more row per trial and dof: the agreement without flagged cycles.
+    let excluded: Vec<_> = dom
+        .query_selector("tr[data-excluded-trial]")
+        .unwrap()
+        .collect();
+    let with_cycles = trials
+        .iter()
+        .flat_map(|t| t["dofs"].as_array().unwrap())
+        .filter(|d| d["without_flagged_cycles"].is_object())
+        .count();
+    assert_eq!(excluded.len(), with_cycles);
+    for row in excluded {
+        let tag = row.get(parser).unwrap().as_tag().unwrap();
+        let attr = |k: &str| {
+            tag.attributes()
+                .get(k)
+                .flatten()
+                .unwrap()
+                .as_utf8_str()
+                .to_string()
+        };
+        let (trial, dof) = (attr("data-excluded-trial"), attr("data-excluded-dof"));
+        let expected = &trials
+            .iter()
+            .find(|t| t["trial"] == trial.as_str())
+            .unwrap()["dofs"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|d| d["dof"] == dof.as_str())
+            .unwrap()["without_flagged_cycles"];
+        let rmse = tag
+            .query_selector(parser, "td.rmse")
+            .unwrap()
+            .next()
+            .unwrap()
+            .get(parser)
+            .unwrap()
+            .inner_text(parser)
+            .to_string();
+        assert_eq!(
+            rmse,
+            format!("{:.3}", expected["rmse_nm"].as_f64().unwrap()),
+            "{trial} {dof} without flagged cycles"
+        );
+    }
     let rows: Vec<_> = dom.query_selector("tr[data-trial]").unwrap().collect();
     assert_eq!(rows.len(), dof_count);
     for row in rows {

@@ -350,6 +350,24 @@ pub fn peak(envelope: &[f64]) -> f64 {
     envelope.iter().copied().fold(f64::NEG_INFINITY, f64::max)
 }
 
+/// Peak of the envelope's moving average over `window` samples (the whole envelope when it is
+/// shorter): the MVC reference most labs use (e.g. the best 0.5–1 s of the contraction), which a
+/// noisy envelope's single highest sample overestimates.
+pub fn windowed_peak(envelope: &[f64], window: usize) -> f64 {
+    let n = envelope.len();
+    let w = window.clamp(1, n.max(1));
+    if n == 0 {
+        return f64::NEG_INFINITY;
+    }
+    let mut sum: f64 = envelope[..w].iter().sum();
+    let mut best = sum;
+    for i in w..n {
+        sum += envelope[i] - envelope[i - w];
+        best = best.max(sum);
+    }
+    best / w as f64
+}
+
 /// How often and how far a normalised envelope went above 1.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Exceedance {
@@ -429,4 +447,21 @@ pub fn percentile(signal: &[f64], p: f64) -> f64 {
     let low = rank.floor() as usize;
     let high = rank.ceil() as usize;
     sorted[low] + (rank - low as f64) * (sorted[high] - sorted[low])
+}
+
+#[cfg(test)]
+mod windowed_peak_tests {
+    use super::*;
+
+    #[test]
+    fn a_spike_does_not_set_the_windowed_peak() {
+        // 1.0 for 100 samples with one spike of 3.0: the 10-sample window peaks at 1.2.
+        let mut e = vec![1.0; 100];
+        e[50] = 3.0;
+        assert_eq!(peak(&e), 3.0);
+        assert!((windowed_peak(&e, 10) - 1.2).abs() < 1e-12);
+        assert!((windowed_peak(&e, 1) - 3.0).abs() < 1e-12);
+        // A window longer than the envelope is its mean.
+        assert!((windowed_peak(&e, 1000) - 1.02).abs() < 1e-12);
+    }
 }

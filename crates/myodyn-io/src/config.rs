@@ -178,6 +178,10 @@ pub struct EmgSection {
     pub baseline_percentile: f64,
     /// For baseline = "rest": the rest window [start, stop] (s) of each trial.
     pub baseline_rest_s: Option<[f64; 2]>,
+    /// The MVC reference is the peak of the envelope's moving average over this window (s);
+    /// 0 takes the peak sample.
+    #[serde(default)]
+    pub mvc_window_s: f64,
 }
 
 /// How the resting level of an envelope is found.
@@ -297,6 +301,7 @@ impl Default for EmgSection {
             baseline: Baseline::None,
             baseline_percentile: default_baseline_percentile(),
             baseline_rest_s: None,
+            mvc_window_s: 0.0,
         }
     }
 }
@@ -706,6 +711,12 @@ impl Config {
         }
         if emg.order == 0 || emg.lowpass_order == 0 {
             return Err(err("emg.order", "filter orders must be at least 1".into()));
+        }
+        if !(emg.mvc_window_s.is_finite() && emg.mvc_window_s >= 0.0) {
+            return Err(err(
+                "emg.mvc_window_s",
+                format!("mvc_window_s = {} must be ≥ 0 s", emg.mvc_window_s),
+            ));
         }
         if emg.rms_window_s <= 0.0 {
             return Err(err(

@@ -435,7 +435,7 @@ pub fn render(report: &Report) -> String {
             if let Some(w) = &d.without_flagged_cycles {
                 let _ = write!(
                     out,
-                    "<tr class=\"without-flagged\" data-trial=\"{}\" data-dof=\"{}\"><td class=\"text\">{} <em>without flagged cycles</em></td><td class=\"text\">{}</td><td class=\"text\">{}</td><td class=\"rmse\">{:.3}</td><td class=\"nrmse\">{}</td><td class=\"r2\">{}</td><td class=\"r\">{}</td><td>{:.2}</td><td>{:.2}</td><td></td></tr>",
+                    "<tr class=\"without-flagged\" data-excluded-trial=\"{}\" data-excluded-dof=\"{}\"><td class=\"text\">{} <em>without flagged cycles</em></td><td class=\"text\">{}</td><td class=\"text\">{}</td><td class=\"rmse\">{:.3}</td><td class=\"nrmse\">{}</td><td class=\"r2\">{}</td><td class=\"r\">{}</td><td>{:.2}</td><td>{:.2}</td><td></td></tr>",
                     escape(&t.name),
                     escape(&d.dof),
                     escape(&t.name),
