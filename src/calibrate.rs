@@ -445,7 +445,6 @@ struct Problem<'a> {
     variables: &'a [Variable],
     trials: &'a [Prepared],
     section: &'a CalibrationSection,
-    elastic: bool,
 }
 
 impl Problem<'_> {
@@ -463,10 +462,10 @@ impl Problem<'_> {
         let initial_gains = self.initial_gains();
         let [low, high] = self.section.strength_gain_bounds;
         let mut gains = vec![1.0; n];
-        // Rigid tendons: forces are proportional to the gains, one exact solve. Elastic tendons:
-        // the fibre length depends on the force, so alternate force evaluation and the linear
-        // solve (forces ÷ gains as the linearisation) a few times.
-        let rounds = if self.elastic { 2 } else { 1 };
+        // Forces are proportional to the gains, rigid or elastic: the gain scales the tendon's
+        // force as it scales the fibre's (F_max multiplies both sides of the equilibrium), so
+        // the fibre length does not depend on it. One exact solve at unit gains.
+        let rounds = 1;
         let mut solution = None;
         let mut fibres = Vec::new();
         for _ in 0..rounds {
@@ -730,7 +729,6 @@ pub fn calibrate(config: &Config) -> Result<String> {
         variables: &variables,
         trials: &trials,
         section,
-        elastic,
     };
     let initial_theta: Vec<f64> = variables.iter().map(|v| v.initial).collect();
     let initial = problem.evaluate(&initial_theta).map_err(Error::new)?;
@@ -899,7 +897,7 @@ pub fn calibrate(config: &Config) -> Result<String> {
         "evaluations": evaluations,
         "objective_history": history,
         "seconds": started.elapsed().as_secs_f64(),
-        "tendon": if elastic { "elastic: gains by alternating force evaluation and exact bounded least squares (2 rounds)" } else { "rigid: gains by one exact bounded least squares per candidate" },
+        "tendon": if elastic { "elastic: forces are exactly proportional to the gains (the gain scales tendon and fibre force alike), one exact bounded least squares per candidate" } else { "rigid: gains by one exact bounded least squares per candidate" },
         "parameters": parameters_json,
         "condition_number": ident.condition_number,
         "correlated_pairs": ident.correlated_pairs.iter().map(|(i, j, r)| serde_json::json!({"a": labels[*i], "b": labels[*j], "correlation": r})).collect::<Vec<_>>(),
@@ -996,17 +994,11 @@ pub fn benchmark(config: &Config, max_evaluations: usize) -> Result<Vec<MethodTi
         .as_ref()
         .ok_or_else(|| Error::in_file(&config.source, "no [calibration] table"))?;
     let setup = prepare(config, section)?;
-    let elastic = setup
-        .subject
-        .muscles
-        .iter()
-        .any(|m| m.unit.parameters.tendon == Tendon::Elastic);
     let problem = Problem {
         subject: &setup.subject,
         variables: &setup.variables,
         trials: &setup.trials,
         section,
-        elastic,
     };
     let initial_theta: Vec<f64> = setup.variables.iter().map(|v| v.initial).collect();
     let started = Instant::now();

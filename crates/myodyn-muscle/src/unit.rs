@@ -639,3 +639,38 @@ impl MuscleTendonUnit {
         (b, false)
     }
 }
+
+#[cfg(test)]
+mod gain_tests {
+    use super::*;
+    use crate::curves::Curves;
+
+    /// The gain scales tendon and fibre force alike, so an elastic unit's force is exactly
+    /// proportional to it and its fibre length does not change (calibration relies on this).
+    #[test]
+    fn elastic_force_is_proportional_to_the_strength_gain() {
+        let mut p = MuscleParameters::new("soleus", Curves::by_name("thelen2003").unwrap());
+        p.max_isometric_force = 3549.0;
+        p.optimal_fiber_length = 0.05;
+        p.tendon_slack_length = 0.25;
+        p.pennation_angle_at_optimal = 0.436;
+        p.tendon = Tendon::Elastic;
+        let unit = MuscleTendonUnit::new(p.clone()).unwrap();
+        p.strength_gain = 1.7;
+        let stronger = MuscleTendonUnit::new(p).unwrap();
+        for (a, l, v) in [
+            (0.05, 0.30, 0.0),
+            (0.5, 0.31, -0.1),
+            (1.0, 0.295, 0.2),
+            (0.3, 0.305, 0.05),
+        ] {
+            let (s1, s2) = (unit.state(a, l, v), stronger.state(a, l, v));
+            assert!(s1.tendon_force > 0.0);
+            assert!(
+                (s2.tendon_force - 1.7 * s1.tendon_force).abs() <= 1e-12 * s2.tendon_force,
+                "{a} {l} {v}"
+            );
+            assert!((s2.fiber_length - s1.fiber_length).abs() <= 1e-12 * s1.fiber_length);
+        }
+    }
+}
