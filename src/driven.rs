@@ -794,6 +794,13 @@ pub fn check_subject(config: &Config) -> Result<String> {
             inputs.times[inputs.times.len() - 1],
             inputs.dofs.join(", ")
         ));
+        if let Some(cycles) = crate::cycles::trial_cycles(config, trial, &inputs)? {
+            out.push_str(&format!(
+                "    {} cycles, {} flagged by [cycles]\n",
+                cycles.len(),
+                cycles.iter().filter(|c| c.flag.is_some()).count()
+            ));
+        }
     }
     Ok(out)
 }

@@ -278,3 +278,23 @@ fn smoothed_lengths_match_scipy() {
         }
     }
 }
+
+/// A `[cycles]` signal that no file of the trial has is an error naming the key and the files.
+#[test]
+fn unknown_cycle_signal_is_named() {
+    let dir = scratch_in("real_data", "bad_signal");
+    let id = root().join("data/gait_lowerlimb/walk36/id.sto");
+    let config = walk36_cycles_config(&dir, "", &id);
+    let text = std::fs::read_to_string(&config)
+        .unwrap()
+        .replace("signal = \"knee_angle_r\"", "signal = \"knee_r\"");
+    std::fs::write(&config, text).unwrap();
+    for command in ["check", "run"] {
+        let (ok, _, err) = myodyn(&[command, config.to_str().unwrap()]);
+        assert!(!ok, "{command}");
+        assert!(
+            err.contains("cycles.signal") && err.contains("knee_r") && err.contains("ik.sto"),
+            "{command}: {err}"
+        );
+    }
+}
