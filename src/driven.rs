@@ -720,17 +720,21 @@ pub fn run_with_subject(
         "R²",
         "Pearson r"
     );
+    let row = |trial: &str, dof: &str, a: &Agreement| {
+        format!(
+            "{:<trial_width$}  {:<dof_width$} {:>10.3} {:>8} {:>9} {:>9}",
+            label(trial),
+            dof,
+            a.rmse,
+            show(a.nrmse, 3),
+            show(a.r_squared, 3),
+            show(a.pearson_r, 3)
+        )
+    };
     for o in &outcomes {
         for (dof, a) in &o.metrics {
-            summary.push_str(&format!(
-                "{:<trial_width$}  {:<dof_width$} {:>10.3} {:>8} {:>9} {:>9}\n",
-                label(&o.name),
-                dof,
-                a.rmse,
-                show(a.nrmse, 3),
-                show(a.r_squared, 3),
-                show(a.pearson_r, 3)
-            ));
+            summary.push_str(&row(&o.name, dof, a));
+            summary.push('\n');
         }
     }
     if outcomes.iter().any(|o| o.without_flagged.is_some()) {
@@ -741,13 +745,8 @@ pub fn run_with_subject(
             };
             for (dof, a) in kept {
                 summary.push_str(&format!(
-                    "{:<trial_width$}  {:<dof_width$} {:>10.3} {:>8} {:>9} {:>9}   {flagged} of {count} cycles flagged\n",
-                    label(&o.name),
-                    dof,
-                    a.rmse,
-                    show(a.nrmse, 3),
-                    show(a.r_squared, 3),
-                    show(a.pearson_r, 3)
+                    "{}   {flagged} of {count} cycles flagged\n",
+                    row(&o.name, dof, a)
                 ));
             }
         }

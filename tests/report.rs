@@ -59,8 +59,8 @@ fn check_report(run: &Path) {
         .filter(|d| d["without_flagged_cycles"].is_object())
         .count();
     assert_eq!(excluded.len(), with_cycles);
-    for row in excluded {
-        let tag = row.get(parser).unwrap().as_tag().unwrap();
+    // The row's (trial, dof) attributes and that dof's entry in metrics.json.
+    let entry = |tag: &tl::HTMLTag, trial_key: &str, dof_key: &str| {
         let attr = |k: &str| {
             tag.attributes()
                 .get(k)
@@ -69,8 +69,8 @@ fn check_report(run: &Path) {
                 .as_utf8_str()
                 .to_string()
         };
-        let (trial, dof) = (attr("data-excluded-trial"), attr("data-excluded-dof"));
-        let expected = &trials
+        let (trial, dof) = (attr(trial_key), attr(dof_key));
+        let found = trials
             .iter()
             .find(|t| t["trial"] == trial.as_str())
             .unwrap()["dofs"]
@@ -78,7 +78,14 @@ fn check_report(run: &Path) {
             .unwrap()
             .iter()
             .find(|d| d["dof"] == dof.as_str())
-            .unwrap()["without_flagged_cycles"];
+            .unwrap()
+            .clone();
+        (trial, dof, found)
+    };
+    for row in excluded {
+        let tag = row.get(parser).unwrap().as_tag().unwrap();
+        let (trial, dof, found) = entry(tag, "data-excluded-trial", "data-excluded-dof");
+        let expected = &found["without_flagged_cycles"];
         let rmse = tag
             .query_selector(parser, "td.rmse")
             .unwrap()
@@ -98,25 +105,7 @@ fn check_report(run: &Path) {
     assert_eq!(rows.len(), dof_count);
     for row in rows {
         let tag = row.get(parser).unwrap().as_tag().unwrap();
-        let attr = |k: &str| {
-            tag.attributes()
-                .get(k)
-                .flatten()
-                .unwrap()
-                .as_utf8_str()
-                .to_string()
-        };
-        let (trial, dof) = (attr("data-trial"), attr("data-dof"));
-        let expected = trials
-            .iter()
-            .find(|t| t["trial"] == trial.as_str())
-            .unwrap()["dofs"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .find(|d| d["dof"] == dof.as_str())
-            .unwrap()
-            .clone();
+        let (trial, dof, expected) = entry(tag, "data-trial", "data-dof");
         let cell = |class: &str| -> String {
             let selector = format!("td.{class}");
             let mut cells = tag.query_selector(parser, &selector).unwrap();
