@@ -3,7 +3,7 @@
 # walk36 19–29 s and run81 0–20 s, predict walk45 and run81 after 20 s, and compare with the
 # uncalibrated subject and with CEINMS-RT's own calibrated subject (imported, CEINMS's model
 # choices) on the same trials and the same data handling. Writes runs/gait_benchmark/table.md.
-# Run from the repository root:  bash scripts/gait_benchmark.sh     (about 35 s on 2 cores)
+# Run from the repository root:  bash scripts/gait_benchmark.sh     (about 45 s on 2 cores)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release --quiet
