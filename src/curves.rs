@@ -9,7 +9,7 @@ use std::path::Path;
 pub fn curves_csv(family: &str, points: usize) -> Result<String> {
     let curves = Curves::by_name(family).ok_or_else(|| {
         Error::new(format!(
-            "unknown muscle family '{family}': expected vilimek, thelen2003 or degroote2016"
+            "unknown muscle family '{family}': expected vilimek, thelen2003, degroote2016 or points (CEINMS's default curves)"
         ))
     })?;
     if points < 2 {
