@@ -277,3 +277,34 @@ fn imported_muscles_follow_ceinms_stiff_tendon_equations() {
     }
     assert!(checked > 1000);
 }
+
+/// A points curve whose x values do not increase is an error naming the muscle and the key.
+#[test]
+fn bad_point_curves_are_named() {
+    let text = r#"
+name = "s"
+dofs = ["knee"]
+[[muscle]]
+name = "vas"
+family = "points"
+max_isometric_force = 1000.0
+optimal_fiber_length = 0.1
+tendon_slack_length = 0.2
+channels = ["vas"]
+[muscle.curve]
+active_force_length = { x = [0.5, 1.0, 0.9], y = [0.0, 1.0, 0.5] }
+"#;
+    let err = myodyn_model::Subject::parse(text, "subject.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("vas") && err.contains("active_force_length") && err.contains("increase"),
+        "{err}"
+    );
+    // A points key in another family is refused too.
+    let other = text.replace("family = \"points\"", "family = \"thelen2003\"");
+    let err = myodyn_model::Subject::parse(&other, "subject.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("family = \"points\""), "{err}");
+}
