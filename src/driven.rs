@@ -536,6 +536,15 @@ fn run_trial(
             "muscle_forces",
             muscle_table(times, subject, forces, "muscle forces (N)")?,
         ),
+        (
+            "fiber_velocity_beyond_max",
+            muscle_table(
+                times,
+                subject,
+                field(|s| f64::from(u8::from(s.flags.fiber_velocity_beyond_max))),
+                "1 where the fibre velocity is beyond ±v_max (or too fast for the curve to give force)",
+            )?,
+        ),
         ("moments", moment_table),
     ];
     let count = |i: usize, f: fn(&MuscleState) -> bool| states[i].iter().filter(|s| f(s)).count();

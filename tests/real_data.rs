@@ -298,3 +298,46 @@ fn unknown_cycle_signal_is_named() {
         );
     }
 }
+
+/// Fibre velocities beyond ±v_max are flagged per frame (`fiber_velocity_beyond_max.sto`, 1 or
+/// 0 per muscle), and the per-muscle counts in metrics.json are those frames.
+#[test]
+fn fibre_velocity_flags_per_frame_match_the_counts() {
+    let dir = scratch_in("real_data", "velocity_flags");
+    // The shipped, unfiltered speeds: glitches push some fibres beyond v_max.
+    let config = gait_config(&dir, "", "", None);
+    let text = std::fs::read_to_string(&config)
+        .unwrap()
+        .replace("[geometry]\nvelocity_lowpass_hz = 6.0", "");
+    std::fs::write(&config, text).unwrap();
+    let (ok, _, err) = myodyn(&["run", config.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    let metrics = json(&dir.join("runs/gait_lowerlimb/metrics.json"));
+    let mut flagged_somewhere = 0;
+    for t in metrics["trials"].as_array().unwrap() {
+        let name = t["trial"].as_str().unwrap();
+        let flags = myodyn_io::read_table(
+            &dir.join(format!(
+                "runs/gait_lowerlimb/{name}/fiber_velocity_beyond_max.sto"
+            )),
+            &Default::default(),
+        )
+        .unwrap();
+        for m in t["muscles"].as_array().unwrap() {
+            let muscle = m["muscle"].as_str().unwrap();
+            let column = flags.column(muscle).unwrap();
+            assert!(column.iter().all(|v| *v == 0.0 || *v == 1.0));
+            let frames = column.iter().filter(|v| **v == 1.0).count() as u64;
+            assert_eq!(
+                frames,
+                m["frames_fiber_velocity_beyond_max"].as_u64().unwrap(),
+                "{name} {muscle}"
+            );
+            flagged_somewhere += frames;
+        }
+    }
+    assert!(
+        flagged_somewhere > 0,
+        "the unfiltered speeds exceed v_max somewhere"
+    );
+}
