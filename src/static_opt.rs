@@ -8,7 +8,9 @@ use crate::pipeline::write_output;
 use myodyn_io::config::Config;
 use myodyn_io::{read_table, write_atomic, Error, ReadOptions, Result, Table};
 use myodyn_muscle::{MuscleTendonUnit, Tendon};
-use myodyn_optim::static_opt::{solve_emg_assisted, AssistedWeights, Criterion, FrameSolver};
+use myodyn_optim::static_opt::{
+    solve_emg_assisted, AssistedWeights, Criterion, FrameSolution, FrameSolver,
+};
 use myodyn_report::{agreement, show};
 use rayon::prelude::*;
 
@@ -79,6 +81,29 @@ fn frame_problem(
         })
         .collect();
     (terms, per_activation, target)
+}
+
+/// A frame's solver failure, naming the trial and the time.
+fn frame_error(trial: &str, time: f64, error: impl std::fmt::Display) -> Error {
+    Error::new(format!("trial '{trial}', t = {time} s: {error}"))
+}
+
+/// Activations and forces [muscle][frame] of a trial's solved frames.
+#[allow(clippy::type_complexity)]
+fn activations_and_forces(
+    solutions: &[(FrameSolution, Vec<(f64, f64, f64)>)],
+    muscles: usize,
+) -> (Vec<Vec<f64>>, Vec<Vec<f64>>) {
+    let frames = solutions.len();
+    let mut activations = vec![vec![0.0; frames]; muscles];
+    let mut forces = vec![vec![0.0; frames]; muscles];
+    for (f, (s, terms)) in solutions.iter().enumerate() {
+        for i in 0..muscles {
+            activations[i][f] = s.activations[i];
+            forces[i][f] = s.activations[i] * terms[i].0 + terms[i].1;
+        }
+    }
+    (activations, forces)
 }
 
 fn parse_model(name: &str, config: &Config, key: &str) -> Result<ForceModel> {
@@ -196,22 +221,10 @@ pub fn run_assisted(config: &Config) -> Result<String> {
                     .collect();
                 solve_emg_assisted(&per_activation, &target, &variances, &e, weights)
                     .map(|s| (s, terms))
-                    .map_err(|err| {
-                        Error::new(format!(
-                            "trial '{}', t = {} s: {err}",
-                            trial.name, inputs.times[f]
-                        ))
-                    })
+                    .map_err(|err| frame_error(&trial.name, inputs.times[f], err))
             })
-            .collect::<Result<_>>()?;
-        let mut activations = vec![vec![0.0; frames]; units.len()];
-        let mut forces = vec![vec![0.0; frames]; units.len()];
-        for (f, (s, terms)) in solutions.iter().enumerate() {
-            for i in 0..units.len() {
-                activations[i][f] = s.activations[i];
-                forces[i][f] = s.activations[i] * terms[i].0 + terms[i].1;
-            }
-        }
+            .collect::<Result<Vec<_>>>()?;
+        let (activations, forces) = activations_and_forces(&solutions, units.len());
         let moments = myodyn_model::joint_moments(&inputs.moment_arms, &forces);
         let mut moment_table = Table::new(inputs.times.clone(), Vec::new(), Vec::new())?;
         let mut dofs_json = Vec::new();
@@ -524,17 +537,11 @@ fn run_combination(
                     solver
                         .solve(&per_activation, &target, stress.as_deref())
                         .map(|s| (s, terms))
-                        .map_err(|e| {
-                            Error::new(format!(
-                                "trial '{}', t = {} s: {e}",
-                                trial.name, inputs.times[f]
-                            ))
-                        })
+                        .map_err(|e| frame_error(&trial.name, inputs.times[f], e))
                 },
             )
-            .collect::<Result<_>>()?;
-        let mut activations = vec![vec![0.0; frames]; units.len()];
-        let mut forces = vec![vec![0.0; frames]; units.len()];
+            .collect::<Result<Vec<_>>>()?;
+        let (activations, forces) = activations_and_forces(&solutions, units.len());
         let mut fibre_lengths = vec![vec![0.0; frames]; units.len()];
         let mut reserves = vec![vec![0.0; frames]; inputs.dofs.len()];
         let mut not_solved = 0;
@@ -543,8 +550,6 @@ fn run_combination(
         let mut solved_exactly = vec![1.0; frames];
         for (f, (s, terms)) in solutions.iter().enumerate() {
             for i in 0..units.len() {
-                activations[i][f] = s.activations[i];
-                forces[i][f] = s.activations[i] * terms[i].0 + terms[i].1;
                 fibre_lengths[i][f] = terms[i].2;
             }
             for j in 0..inputs.dofs.len() {
