@@ -366,15 +366,15 @@ fn muscle_outputs(
                     let a = interpolate(&t.emg_time, &a, &t.inputs.times);
                     let (mut force, mut fibre) =
                         (Vec::with_capacity(a.len()), Vec::with_capacity(a.len()));
-                    let mut guess = None;
+                    let mut previous = None;
                     for (f, &ai) in a.iter().enumerate() {
                         let s = m.unit.state_near(
                             ai,
                             t.inputs.lengths[i][f],
                             t.inputs.velocities[i][f],
-                            guess,
+                            previous.as_ref(),
                         );
-                        guess = Some(s.fiber_length);
+                        previous = Some(s);
                         force.push(s.tendon_force);
                         fibre.push(s.normalized_fiber_length);
                     }

@@ -58,6 +58,33 @@ fn bench(c: &mut Criterion) {
             })
         });
     }
+    // A frame sequence as calibration evaluates it: 100 Hz, smooth, each frame's equilibrium
+    // started from the previous frame's fibre length.
+    let frames: Vec<(f64, f64, f64)> = (0..1000)
+        .map(|i| {
+            let t = i as f64 / 100.0;
+            let phase = 2.0 * std::f64::consts::PI * t;
+            (
+                0.3 + 0.25 * phase.sin(),
+                0.37 + 0.03 * phase.cos(),
+                -0.03 * 2.0 * std::f64::consts::PI * phase.sin(),
+            )
+        })
+        .collect();
+    let u = unit(Tendon::Elastic);
+    group.bench_function("elastic_warm_started_sequence", |b| {
+        b.iter(|| {
+            let mut guess = None;
+            frames
+                .iter()
+                .map(|&(a, l, v)| {
+                    let s = u.state_near(a, l, v, guess.as_ref());
+                    guess = Some(s);
+                    s.tendon_force
+                })
+                .sum::<f64>()
+        })
+    });
     group.finish();
 }
 

@@ -147,7 +147,15 @@ pub struct MuscleTendonUnit {
     minimum_fiber_length: f64,
 }
 
+/// Equilibrium residual tolerance, per F_max.
 const EQUILIBRIUM_TOLERANCE: f64 = 1e-12;
+/// Newton's method stops when a step is below this many optimal fibre lengths (convergence is
+/// quadratic there, so the root is far closer still)...
+const NEWTON_STEP_TOLERANCE: f64 = 1e-9;
+/// ...and the velocity split has settled to this normalised fibre velocity.
+const VELOCITY_SPLIT_TOLERANCE: f64 = 1e-9;
+const MAXIMUM_NEWTON_STEPS: usize = 30;
+const MAXIMUM_SPLIT_PASSES: usize = 50;
 
 impl MuscleTendonUnit {
     pub fn new(parameters: MuscleParameters) -> Result<MuscleTendonUnit, MuscleError> {
@@ -314,19 +322,19 @@ impl MuscleTendonUnit {
         self.state_near(activation, length, velocity, None)
     }
 
-    /// [`Self::state`] with a guess of the fibre length (m), e.g. the previous frame's: an
-    /// elastic-tendon equilibrium is first bracketed within ±2 % of it, which takes a few
-    /// iterations instead of a search over the whole range. Same answer to tolerance.
+    /// [`Self::state`] near `previous`, e.g. the previous frame's state of the same unit: an
+    /// elastic-tendon equilibrium then starts from its fibre length and fibre velocity (Newton's
+    /// method, a few steps) instead of bracketing the whole range. Same answer to tolerance.
     pub fn state_near(
         &self,
         activation: f64,
         length: f64,
         velocity: f64,
-        fiber_length_guess: Option<f64>,
+        previous: Option<&MuscleState>,
     ) -> MuscleState {
         match self.parameters.tendon {
             Tendon::Rigid => self.rigid(activation, length, velocity),
-            Tendon::Elastic => self.elastic(activation, length, velocity, fiber_length_guess),
+            Tendon::Elastic => self.elastic(activation, length, velocity, previous),
         }
     }
 
@@ -421,7 +429,8 @@ impl MuscleTendonUnit {
         )
     }
 
-    /// Equilibrium residual F_T(l_T) − F_fibre(l_M)·cos φ (N) at fibre length l_M.
+    /// Equilibrium residual (F_T(l_T) − F_fibre(l_M)·cos φ)/F_max at fibre length l_M: per F_max,
+    /// so that the equilibrium, and every step towards it, does not depend on the strength gain.
     fn residual(
         &self,
         activation: f64,
@@ -441,7 +450,7 @@ impl MuscleTendonUnit {
             fiber_length / p.optimal_fiber_length,
             normalized_velocity,
         );
-        self.max_force() * (tendon - (active + passive + damping) * cos)
+        tendon - (active + passive + damping) * cos
     }
 
     fn elastic(
@@ -449,7 +458,7 @@ impl MuscleTendonUnit {
         activation: f64,
         length: f64,
         velocity: f64,
-        guess: Option<f64>,
+        previous: Option<&MuscleState>,
     ) -> MuscleState {
         let p = &self.parameters;
         let projected = length - p.tendon_slack_length;
@@ -458,52 +467,29 @@ impl MuscleTendonUnit {
         if projected <= 0.0 || upper <= lower {
             return self.slack_state(length);
         }
-        // The fibre's share of the lengthening speed: quasi-static, by the series stiffnesses
-        // (k_T and the fibre's along the tendon), refined twice; exact at zero speed.
-        let mut normalized_velocity = 0.0;
-        let mut solution = (upper, false);
-        let mut guess = guess.filter(|g| g.is_finite() && *g > lower && *g < upper);
-        let passes = if velocity == 0.0 { 1 } else { 3 };
-        for _ in 0..passes {
-            solution =
-                self.solve_near(activation, length, lower, upper, normalized_velocity, guess);
-            guess = Some(solution.0);
-            if velocity == 0.0 {
-                break;
-            }
-            let fiber_length = solution.0;
-            let cos = self.cos_pennation(fiber_length);
-            let h = 1e-7 * p.optimal_fiber_length;
-            let tendon_length = length - fiber_length * cos;
-            let tendon_force = |l_t: f64| {
-                p.curves
-                    .tendon_force_length(l_t / p.tendon_slack_length)
-                    .expect("checked")
-            };
-            let k_tendon =
-                (tendon_force(tendon_length + h) - tendon_force(tendon_length - h)) / (2.0 * h);
-            let fiber_along = |l_m: f64| {
-                let (a, ps, _) = self.fiber_force_components(
-                    activation,
-                    l_m / p.optimal_fiber_length,
-                    normalized_velocity,
-                );
-                (a + ps) * self.cos_pennation(l_m)
-            };
-            let d_projection = (fiber_length + h) * self.cos_pennation(fiber_length + h)
-                - (fiber_length - h) * self.cos_pennation(fiber_length - h);
-            let k_fiber =
-                (fiber_along(fiber_length + h) - fiber_along(fiber_length - h)) / d_projection;
-            let share = if k_tendon + k_fiber.max(0.0) > 0.0 {
-                k_tendon / (k_tendon + k_fiber.max(0.0))
-            } else {
-                1.0
-            };
-            let fiber_velocity = velocity * share / cos;
-            normalized_velocity =
-                fiber_velocity / (p.max_contraction_velocity * p.optimal_fiber_length);
-        }
-        let (fiber_length, converged) = solution;
+        let previous = previous.filter(|s| {
+            s.fiber_length.is_finite()
+                && s.fiber_length > lower
+                && s.fiber_length < upper
+                && s.normalized_fiber_velocity.is_finite()
+        });
+        let guess = previous.map(|s| s.fiber_length);
+        // From a nearby guess (the previous frame), Newton's method takes a few steps; without
+        // one, or where Newton's method cannot be trusted, Brent's method brackets the root.
+        // Both stop at the same equilibrium, to tolerance.
+        let newton = previous.and_then(|s| {
+            self.newton_equilibrium(
+                activation,
+                length,
+                velocity,
+                s.fiber_length,
+                s.normalized_fiber_velocity,
+            )
+        });
+        let (fiber_length, normalized_velocity, converged) = match newton {
+            Some((l, v)) => (l, v, true),
+            None => self.bracketed_equilibrium(activation, length, velocity, lower, upper, guess),
+        };
         let cos = self.cos_pennation(fiber_length);
         let flags = MuscleFlags {
             not_converged: !converged,
@@ -518,6 +504,146 @@ impl MuscleTendonUnit {
             length - fiber_length * cos,
             flags,
         )
+    }
+
+    /// The fibre's share of the lengthening speed `velocity` (m/s) at fibre length
+    /// `fiber_length`, quasi-statically by the series stiffnesses (k_T and the fibre's along the
+    /// tendon, k_M, both per F_max per m of projection): returns (the normalised fibre velocity
+    /// this share gives, k_T + k_M, d(l_M cos φ)/d(l_M)). The fibre's stiffness is taken at
+    /// the normalised fibre velocity `normalized_velocity`.
+    fn velocity_split(
+        &self,
+        activation: f64,
+        length: f64,
+        velocity: f64,
+        fiber_length: f64,
+        normalized_velocity: f64,
+    ) -> (f64, f64, f64) {
+        let p = &self.parameters;
+        let h = 1e-7 * p.optimal_fiber_length;
+        let cos = self.cos_pennation(fiber_length);
+        let tendon_length = length - fiber_length * cos;
+        let tendon_force = |l_t: f64| {
+            p.curves
+                .tendon_force_length(l_t / p.tendon_slack_length)
+                .expect("checked in new")
+        };
+        let k_tendon =
+            (tendon_force(tendon_length + h) - tendon_force(tendon_length - h)) / (2.0 * h);
+        let fiber_along = |l_m: f64| {
+            let (a, ps, _) = self.fiber_force_components(
+                activation,
+                l_m / p.optimal_fiber_length,
+                normalized_velocity,
+            );
+            (a + ps) * self.cos_pennation(l_m)
+        };
+        let d_projection = (fiber_length + h) * self.cos_pennation(fiber_length + h)
+            - (fiber_length - h) * self.cos_pennation(fiber_length - h);
+        let k_fiber =
+            (fiber_along(fiber_length + h) - fiber_along(fiber_length - h)) / d_projection;
+        let share = if k_tendon + k_fiber.max(0.0) > 0.0 {
+            k_tendon / (k_tendon + k_fiber.max(0.0))
+        } else {
+            1.0
+        };
+        // The projection moves by share·v_MT; the fibre by that over d(l_M cos φ)/d(l_M)
+        // (constant thickness: times cos φ, as with a rigid tendon).
+        let projection_slope = d_projection / (2.0 * h);
+        let fiber_velocity = velocity * share / projection_slope;
+        (
+            fiber_velocity / (p.max_contraction_velocity * p.optimal_fiber_length),
+            k_tendon + k_fiber,
+            projection_slope,
+        )
+    }
+
+    /// Newton's method from `guess` (m, with `velocity_guess` normalised) on the equilibrium, with the velocity split updated at
+    /// every step: (fibre length, normalised fibre velocity), or None where a step leaves the
+    /// admissible range, the unit's stiffness is not positive or the steps do not settle (the
+    /// caller then brackets the root).
+    fn newton_equilibrium(
+        &self,
+        activation: f64,
+        length: f64,
+        velocity: f64,
+        guess: f64,
+        velocity_guess: f64,
+    ) -> Option<(f64, f64)> {
+        let p = &self.parameters;
+        let projected = length - p.tendon_slack_length;
+        let upper = self.fiber_length_from_projection(projected);
+        let lower = self.minimum_fiber_length;
+        let mut fiber_length = guess;
+        let mut normalized_velocity = if velocity == 0.0 { 0.0 } else { velocity_guess };
+        for _ in 0..MAXIMUM_NEWTON_STEPS {
+            let (next_velocity, stiffness, d_projection) = self.velocity_split(
+                activation,
+                length,
+                velocity,
+                fiber_length,
+                normalized_velocity,
+            );
+            let next_velocity = if velocity == 0.0 { 0.0 } else { next_velocity };
+            let residual = self.residual(activation, length, fiber_length, next_velocity);
+            let slope = stiffness * d_projection;
+            if slope.is_nan() || slope <= 0.0 {
+                return None;
+            }
+            let step = residual / slope;
+            let next_length = fiber_length + step;
+            if !(next_length > lower && next_length < upper) {
+                return None;
+            }
+            let velocity_change = (next_velocity - normalized_velocity).abs();
+            fiber_length = next_length;
+            normalized_velocity = next_velocity;
+            if step.abs() <= NEWTON_STEP_TOLERANCE * p.optimal_fiber_length
+                && velocity_change <= VELOCITY_SPLIT_TOLERANCE
+            {
+                return Some((fiber_length, normalized_velocity));
+            }
+        }
+        None
+    }
+
+    /// Brent's method for the equilibrium, repeated with the velocity split of each solution
+    /// until the split settles: (fibre length, normalised fibre velocity, converged).
+    fn bracketed_equilibrium(
+        &self,
+        activation: f64,
+        length: f64,
+        velocity: f64,
+        lower: f64,
+        upper: f64,
+        mut guess: Option<f64>,
+    ) -> (f64, f64, bool) {
+        let mut normalized_velocity = 0.0;
+        for _ in 0..MAXIMUM_SPLIT_PASSES {
+            let (fiber_length, converged) =
+                self.solve_near(activation, length, lower, upper, normalized_velocity, guess);
+            if velocity == 0.0 || !converged {
+                return (fiber_length, normalized_velocity, converged);
+            }
+            guess = Some(fiber_length);
+            let (next_velocity, _, _) = self.velocity_split(
+                activation,
+                length,
+                velocity,
+                fiber_length,
+                normalized_velocity,
+            );
+            let settled = (next_velocity - normalized_velocity).abs() <= VELOCITY_SPLIT_TOLERANCE;
+            normalized_velocity = next_velocity;
+            if settled {
+                let (fiber_length, converged) =
+                    self.solve_near(activation, length, lower, upper, normalized_velocity, guess);
+                return (fiber_length, normalized_velocity, converged);
+            }
+        }
+        let (fiber_length, _) =
+            self.solve_near(activation, length, lower, upper, normalized_velocity, guess);
+        (fiber_length, normalized_velocity, false)
     }
 
     /// The root near `guess` if ±2 % of it brackets one, otherwise over [lower, upper].
@@ -567,7 +693,7 @@ impl MuscleTendonUnit {
         normalized_velocity: f64,
     ) -> (f64, bool) {
         let f = |l: f64| self.residual(activation, length, l, normalized_velocity);
-        let tolerance = EQUILIBRIUM_TOLERANCE * self.max_force();
+        let tolerance = EQUILIBRIUM_TOLERANCE;
         let (mut a, mut b) = (lower, upper);
         let (mut fa, mut fb) = (f_lower, f_upper);
         if fb.abs() <= tolerance {
@@ -670,7 +796,87 @@ mod gain_tests {
                 (s2.tendon_force - 1.7 * s1.tendon_force).abs() <= 1e-12 * s2.tendon_force,
                 "{a} {l} {v}"
             );
-            assert!((s2.fiber_length - s1.fiber_length).abs() <= 1e-12 * s1.fiber_length);
+            assert_eq!(s2.fiber_length, s1.fiber_length);
+        }
+    }
+}
+
+#[cfg(test)]
+mod equilibrium_tests {
+    use super::*;
+    use crate::curves::Curves;
+
+    fn soleus() -> MuscleTendonUnit {
+        let mut p = MuscleParameters::new("soleus", Curves::by_name("thelen2003").unwrap());
+        p.max_isometric_force = 3549.0;
+        p.optimal_fiber_length = 0.05;
+        p.tendon_slack_length = 0.25;
+        p.pennation_angle_at_optimal = 0.436;
+        p.tendon = Tendon::Elastic;
+        MuscleTendonUnit::new(p).unwrap()
+    }
+
+    /// A gait-like sequence at 100 Hz: Newton's method from the previous frame and Brent's
+    /// method from scratch reach the same equilibrium.
+    #[test]
+    fn warm_started_and_bracketed_equilibria_agree() {
+        let unit = soleus();
+        let mut previous: Option<MuscleState> = None;
+        let mut newton_frames = 0;
+        for i in 0..300 {
+            let phase = 2.0 * std::f64::consts::PI * i as f64 / 100.0;
+            let (a, l, v) = (
+                0.4 + 0.35 * phase.sin(),
+                0.30 + 0.01 * phase.cos(),
+                -0.01 * 2.0 * std::f64::consts::PI * phase.sin(),
+            );
+            let warm = unit.state_near(a, l, v, previous.as_ref());
+            let cold = unit.state(a, l, v);
+            assert!(
+                !warm.flags.not_converged && !cold.flags.not_converged,
+                "frame {i}"
+            );
+            assert!(
+                (warm.tendon_force - cold.tendon_force).abs() <= 1e-9 * cold.tendon_force,
+                "frame {i}: {} vs {}",
+                warm.tendon_force,
+                cold.tendon_force
+            );
+            assert!(
+                (warm.normalized_fiber_velocity - cold.normalized_fiber_velocity).abs() <= 1e-8
+            );
+            if let Some(p) = &previous {
+                newton_frames += unit
+                    .newton_equilibrium(a, l, v, p.fiber_length, p.normalized_fiber_velocity)
+                    .is_some() as usize;
+            }
+            previous = Some(warm);
+        }
+        assert!(
+            newton_frames > 290,
+            "Newton's method took {newton_frames} of 299 frames"
+        );
+    }
+
+    /// The quasi-static split is the derivative of the static equilibrium: at a slow speed the
+    /// fibre velocity equals dl_M/dl_MT · v_MT, with dl_M/dl_MT by a central difference of
+    /// zero-speed equilibria.
+    #[test]
+    fn slow_fiber_velocity_is_the_derivative_of_the_static_equilibrium() {
+        let unit = soleus();
+        for (a, l) in [(0.2, 0.295), (0.6, 0.30), (1.0, 0.305)] {
+            let step = 1e-6;
+            let derivative = (unit.state(a, l + step, 0.0).fiber_length
+                - unit.state(a, l - step, 0.0).fiber_length)
+                / (2.0 * step);
+            let speed = 1e-6;
+            let moving = unit.state(a, l, speed);
+            let expected = derivative * speed;
+            assert!(
+                (moving.fiber_velocity - expected).abs() <= 1e-5 * expected.abs(),
+                "a = {a}, l = {l}: {} vs {expected}",
+                moving.fiber_velocity
+            );
         }
     }
 }
