@@ -3,22 +3,26 @@
 # walk36 19–29 s and run81 0–20 s, predict walk45 and run81 after 20 s, and compare with the
 # uncalibrated subject and with CEINMS-RT's own calibrated subject (imported, CEINMS's model
 # choices) on the same trials and the same data handling. Writes runs/gait_benchmark/table.md.
-# Run from the repository root:  bash scripts/gait_benchmark.sh     (about 45 s on 2 cores)
+# Run from the repository root:  bash scripts/gait_benchmark.sh     (about 40 s on 2 cores)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release --quiet
 bin=target/release/myodyn
 out=runs/gait_benchmark
 mkdir -p "$out"
-config() { # $1 name, $2 subject file (relative to configs/), $3 output folder
+config() { # $1 name, $2 subject file (relative to configs/), $3 output folder, $4 tendon line
   sed -e "s#^file = \"subjects/gait2392_right_leg.toml\"#file = \"$2\"#" \
       -e "s#^dir = \"../runs/gait_lowerlimb\"#dir = \"../$3\"#" \
+      -e "s|^tendon = \"rigid\"|${4:-tendon = \"rigid\"}|" \
       configs/gait_lowerlimb.toml > "configs/.benchmark_$1.toml"
 }
 trap 'rm -f configs/.benchmark_*.toml' EXIT
 # 1. myodyn calibrated (writes the calibration and validation runs).
 config calibrated "subjects/gait2392_right_leg.toml" "$out/calibrated"
 $bin calibrate configs/.benchmark_calibrated.toml | tee "$out/calibrate.txt"
+# 1b. The same calibration with gait2392's elastic tendons.
+config elastic "subjects/gait2392_right_leg.toml" "$out/calibrated_elastic" "# elastic tendons"
+$bin calibrate configs/.benchmark_elastic.toml > "$out/calibrate_elastic.txt"
 # 2. myodyn uncalibrated: gait2392's own parameters.
 config uncalibrated "subjects/gait2392_right_leg.toml" "$out/uncalibrated"
 $bin run configs/.benchmark_uncalibrated.toml > "$out/uncalibrated.txt"
@@ -29,6 +33,8 @@ $bin import-ceinms data/gait_lowerlimb/subject_calibrated.xml --delay 0.1 \
 config ceinms ".benchmark_ceinms_subject.toml" "$out/ceinms"
 $bin run configs/.benchmark_ceinms.toml > "$out/ceinms.txt"
 cp configs/.benchmark_ceinms_subject.toml "$out/ceinms_calibrated_subject.toml"
-$bin compare "myodyn calibrated=$out/calibrated" "myodyn uncalibrated=$out/uncalibrated" \
+$bin compare "myodyn calibrated=$out/calibrated" \
+  "myodyn calibrated, elastic tendons=$out/calibrated_elastic" \
+  "myodyn uncalibrated=$out/uncalibrated" \
   "CEINMS-RT calibrated=$out/ceinms" -o "$out/table.md"
 cat "$out/table.md"

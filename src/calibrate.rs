@@ -8,6 +8,7 @@ use crate::driven::{
     channels_for, excitations, load_subject, run_with_subject, trial_inputs, Inputs,
 };
 use crate::pipeline::condition_session;
+use crate::reuse::{MuscleRun, Reuse};
 use myodyn_activation::{Dynamics, Shape};
 use myodyn_io::config::{CalibrationParameter, CalibrationSection, Config};
 use myodyn_io::{write_atomic, Error, Result};
@@ -20,6 +21,7 @@ use myodyn_optim::{de, OptimError};
 use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
 use std::collections::BTreeMap;
+use std::sync::Arc;
 use std::time::Instant;
 
 /// Seconds of EMG before a calibration window that activation is simulated over.
@@ -58,6 +60,20 @@ enum Kind {
 }
 
 impl Kind {
+    /// Whether it changes the activation dynamics' response (the delay and the shape are
+    /// applied when the response is read).
+    fn changes_dynamics(self) -> bool {
+        matches!(
+            self,
+            Kind::ActivationTimeConstant
+                | Kind::DeactivationTimeConstant
+                | Kind::RiseTimeConstant
+                | Kind::FallTimeConstant
+                | Kind::C1
+                | Kind::C2
+        )
+    }
+
     fn parse(name: &str) -> Option<Kind> {
         Some(match name {
             "shape_factor" => Kind::ShapeFactor,
@@ -343,66 +359,77 @@ fn interpolate(time: &[f64], values: &[f64], at: &[f64]) -> Vec<f64> {
         .collect()
 }
 
-/// Per calibration trial, per muscle: forces (N) and normalised fibre lengths per frame.
-type MuscleOutputs = Vec<Vec<(Vec<f64>, Vec<f64>)>>;
+/// Per muscle: its outputs on every calibration trial.
+type MuscleOutputs = Vec<Arc<MuscleRun>>;
 
-/// Forces (N) and normalised fibre lengths of every muscle on every calibration trial.
+/// Forces (N) at unit gain and normalised fibre lengths of every muscle on every calibration
+/// trial, for `variant` (the subject with `theta` applied and unit gains): what `reuse` keeps
+/// is not recomputed.
 fn muscle_outputs(
-    subject: &Subject,
+    variant: &Subject,
     trials: &[Prepared],
+    reuse: &Reuse,
+    theta: &[f64],
 ) -> std::result::Result<MuscleOutputs, String> {
-    trials
-        .iter()
-        .map(|t| {
-            subject
-                .muscles
-                .par_iter()
-                .enumerate()
-                .map(|(i, m)| {
-                    let a = m
-                        .activation
-                        .simulate(&t.excitation[i], t.rate)
-                        .map_err(|e| e.to_string())?;
-                    let a = interpolate(&t.emg_time, &a, &t.inputs.times);
-                    let (mut force, mut fibre) =
-                        (Vec::with_capacity(a.len()), Vec::with_capacity(a.len()));
-                    let mut previous = None;
-                    for (f, &ai) in a.iter().enumerate() {
-                        let s = m.unit.state_near(
-                            ai,
-                            t.inputs.lengths[i][f],
-                            t.inputs.velocities[i][f],
-                            previous.as_ref(),
-                        );
-                        previous = Some(s);
-                        force.push(s.tendon_force);
-                        fibre.push(s.normalized_fiber_length);
-                    }
-                    Ok((force, fibre))
-                })
-                .collect()
+    variant
+        .muscles
+        .par_iter()
+        .enumerate()
+        .map(|(i, m)| {
+            reuse.outputs(i, theta, || {
+                let responses = reuse.responses(i, theta, || {
+                    trials
+                        .iter()
+                        .map(|t| {
+                            m.activation
+                                .respond(&t.excitation[i], t.rate)
+                                .map_err(|e| e.to_string())
+                        })
+                        .collect()
+                })?;
+                Ok(trials
+                    .iter()
+                    .zip(responses.iter())
+                    .map(|(t, response)| {
+                        let a = m.activation.read(response);
+                        let a = interpolate(&t.emg_time, &a, &t.inputs.times);
+                        let (mut force, mut fibre) =
+                            (Vec::with_capacity(a.len()), Vec::with_capacity(a.len()));
+                        let mut previous = None;
+                        for (f, &ai) in a.iter().enumerate() {
+                            let s = m.unit.state_near(
+                                ai,
+                                t.inputs.lengths[i][f],
+                                t.inputs.velocities[i][f],
+                                previous.as_ref(),
+                            );
+                            force.push(s.tendon_force);
+                            fibre.push(s.normalized_fiber_length);
+                            previous = Some(s);
+                        }
+                        (force, fibre)
+                    })
+                    .collect())
+            })
         })
         .collect()
 }
 
 /// The weighted linear problem A g ≈ b of the gains, from forces at unit gain.
-fn gain_problem(
-    trials: &[Prepared],
-    unit_forces: &[Vec<Vec<f64>>],
-) -> (DMatrix<f64>, DVector<f64>) {
+fn gain_problem(trials: &[Prepared], outputs: &MuscleOutputs) -> (DMatrix<f64>, DVector<f64>) {
     let rows: usize = trials
         .iter()
         .map(|t| t.inputs.dofs.len() * t.keep.iter().filter(|k| **k).count())
         .sum();
-    let muscles = unit_forces[0].len();
+    let muscles = outputs.len();
     let mut a = DMatrix::zeros(rows, muscles);
     let mut b = DVector::zeros(rows);
     let mut row = 0;
-    for (t, forces) in trials.iter().zip(unit_forces) {
+    for (k, t) in trials.iter().enumerate() {
         for (j, w) in t.weights.iter().enumerate() {
             for f in (0..t.inputs.times.len()).filter(|&f| t.keep[f]) {
                 for i in 0..muscles {
-                    a[(row, i)] = w * t.inputs.moment_arms[j][i][f] * forces[i][f];
+                    a[(row, i)] = w * t.inputs.moment_arms[j][i][f] * outputs[i][k].0[f];
                 }
                 b[row] = w * t.inputs.inverse_dynamics[j][f];
                 row += 1;
@@ -414,12 +441,11 @@ fn gain_problem(
 
 /// `fiber_length_penalty` × the mean squared excess of each normalised-fibre-length series
 /// outside `fiber_length_range`, summed over muscles and trials.
-fn fiber_penalty<'a>(
-    series: impl Iterator<Item = &'a Vec<f64>>,
-    section: &CalibrationSection,
-) -> f64 {
+fn fiber_penalty(outputs: &MuscleOutputs, section: &CalibrationSection) -> f64 {
     let [low, high] = section.fiber_length_range;
-    series
+    outputs
+        .iter()
+        .flat_map(|run| run.iter().map(|(_, l)| l))
         .map(|l| {
             let excess: f64 = l
                 .iter()
@@ -445,9 +471,54 @@ struct Problem<'a> {
     variables: &'a [Variable],
     trials: &'a [Prepared],
     section: &'a CalibrationSection,
+    reuse: Reuse,
 }
 
-impl Problem<'_> {
+impl<'a> Problem<'a> {
+    fn new(
+        subject: &'a Subject,
+        variables: &'a [Variable],
+        trials: &'a [Prepared],
+        section: &'a CalibrationSection,
+    ) -> Problem<'a> {
+        let n = subject.muscles.len();
+        let applying = |i: usize, dynamics_only: bool| -> Vec<usize> {
+            variables
+                .iter()
+                .enumerate()
+                .filter(|(_, v)| {
+                    v.muscles.contains(&i) && (!dynamics_only || v.kind.changes_dynamics())
+                })
+                .map(|(k, _)| k)
+                .collect()
+        };
+        let same_response = |i: usize, j: usize| {
+            let (a, b) = (
+                &subject.muscles[i].activation,
+                &subject.muscles[j].activation,
+            );
+            a.dynamics == b.dynamics
+                && a.max_step_s == b.max_step_s
+                && trials.iter().all(|t| t.excitation[i] == t.excitation[j])
+        };
+        let frames = trials.iter().map(|t| t.inputs.times.len()).sum();
+        let population = section.population.unwrap_or((15 * variables.len()).max(10));
+        let reuse = Reuse::new(
+            (0..n).map(|i| applying(i, false)).collect(),
+            (0..n).map(|i| applying(i, true)).collect(),
+            same_response,
+            population,
+            frames,
+        );
+        Problem {
+            subject,
+            variables,
+            trials,
+            section,
+            reuse,
+        }
+    }
+
     fn initial_gains(&self) -> Vec<f64> {
         self.subject
             .muscles
@@ -461,48 +532,25 @@ impl Problem<'_> {
         let n = self.subject.muscles.len();
         let initial_gains = self.initial_gains();
         let [low, high] = self.section.strength_gain_bounds;
-        let mut gains = vec![1.0; n];
         // Forces are proportional to the gains, rigid or elastic: the gain scales the tendon's
         // force as it scales the fibre's (F_max multiplies both sides of the equilibrium), so
         // the fibre length does not depend on it. One exact solve at unit gains.
-        let rounds = 1;
-        let mut solution = None;
-        let mut fibres = Vec::new();
-        for _ in 0..rounds {
-            let variant = apply(self.subject, self.variables, theta, Some(&gains))?;
-            let outputs = muscle_outputs(&variant, self.trials)?;
-            let unit: Vec<Vec<Vec<f64>>> = outputs
-                .iter()
-                .map(|per_muscle| {
-                    per_muscle
-                        .iter()
-                        .enumerate()
-                        .map(|(i, (f, _))| f.iter().map(|x| x / gains[i]).collect())
-                        .collect()
-                })
-                .collect();
-            fibres = outputs
-                .into_iter()
-                .map(|per_muscle| per_muscle.into_iter().map(|(_, l)| l).collect::<Vec<_>>())
-                .collect();
-            let (mut a, mut b) = gain_problem(self.trials, &unit);
-            if self.section.prior_weight > 0.0 {
-                let rows = a.nrows();
-                let w = self.section.prior_weight.sqrt();
-                a = a.resize_vertically(rows + n, 0.0);
-                b = b.resize_vertically(rows + n, 0.0);
-                for i in 0..n {
-                    a[(rows + i, i)] = w;
-                    b[rows + i] = w * initial_gains[i];
-                }
+        let outputs = self.unit_outputs(theta)?;
+        let (mut a, mut b) = gain_problem(self.trials, &outputs);
+        if self.section.prior_weight > 0.0 {
+            let rows = a.nrows();
+            let w = self.section.prior_weight.sqrt();
+            a = a.resize_vertically(rows + n, 0.0);
+            b = b.resize_vertically(rows + n, 0.0);
+            for i in 0..n {
+                a[(rows + i, i)] = w;
+                b[rows + i] = w * initial_gains[i];
             }
-            let s = bounded_least_squares(&a, &b, &vec![low; n], &vec![high; n])
-                .map_err(|e: OptimError| e.to_string())?;
-            gains = s.x.clone();
-            solution = Some(s);
         }
-        let s = solution.expect("at least one round");
-        let penalty = fiber_penalty(fibres.iter().flatten(), self.section);
+        let s = bounded_least_squares(&a, &b, &vec![low; n], &vec![high; n])
+            .map_err(|e: OptimError| e.to_string())?;
+        let gains = s.x.clone();
+        let penalty = fiber_penalty(&outputs, self.section);
         let prior: f64 = self
             .variables
             .iter()
@@ -532,20 +580,16 @@ impl Problem<'_> {
         })
     }
 
+    /// Every muscle's outputs at unit gain for the nonlinear parameters `theta`.
+    fn unit_outputs(&self, theta: &[f64]) -> std::result::Result<MuscleOutputs, String> {
+        let unit_gains = vec![1.0; self.subject.muscles.len()];
+        let variant = apply(self.subject, self.variables, theta, Some(&unit_gains))?;
+        muscle_outputs(&variant, self.trials, &self.reuse, theta)
+    }
+
     /// Weighted residuals of the calibration trials at (theta, gains).
     fn residuals(&self, theta: &[f64], gains: &[f64]) -> std::result::Result<DVector<f64>, String> {
-        let variant = apply(self.subject, self.variables, theta, Some(gains))?;
-        let outputs = muscle_outputs(&variant, self.trials)?;
-        let unit: Vec<Vec<Vec<f64>>> = outputs
-            .iter()
-            .map(|m| {
-                m.iter()
-                    .enumerate()
-                    .map(|(i, (f, _))| f.iter().map(|x| x / gains[i]).collect())
-                    .collect()
-            })
-            .collect();
-        let (a, b) = gain_problem(self.trials, &unit);
+        let (a, b) = gain_problem(self.trials, &self.unit_outputs(theta)?);
         Ok(a * DVector::from_column_slice(gains) - b)
     }
 }
@@ -724,12 +768,7 @@ pub fn calibrate(config: &Config) -> Result<String> {
         .muscles
         .iter()
         .any(|m| m.unit.parameters.tendon == Tendon::Elastic);
-    let problem = Problem {
-        subject: &subject,
-        variables: &variables,
-        trials: &trials,
-        section,
-    };
+    let problem = Problem::new(&subject, &variables, &trials, section);
     let initial_theta: Vec<f64> = variables.iter().map(|v| v.initial).collect();
     let initial = problem.evaluate(&initial_theta).map_err(Error::new)?;
     // The subject as given (its own gains): where calibration starts from.
@@ -895,6 +934,8 @@ pub fn calibrate(config: &Config) -> Result<String> {
         "fiber_length_penalty": best.fiber_penalty,
         "prior": best.prior,
         "evaluations": evaluations,
+        "muscle_runs_computed": problem.reuse.computed.load(std::sync::atomic::Ordering::Relaxed),
+        "muscle_runs_reused": problem.reuse.reused.load(std::sync::atomic::Ordering::Relaxed),
         "objective_history": history,
         "seconds": started.elapsed().as_secs_f64(),
         "tendon": if elastic { "elastic: forces are exactly proportional to the gains (the gain scales tendon and fibre force alike), one exact bounded least squares per candidate" } else { "rigid: gains by one exact bounded least squares per candidate" },
@@ -994,12 +1035,7 @@ pub fn benchmark(config: &Config, max_evaluations: usize) -> Result<Vec<MethodTi
         .as_ref()
         .ok_or_else(|| Error::in_file(&config.source, "no [calibration] table"))?;
     let setup = prepare(config, section)?;
-    let problem = Problem {
-        subject: &setup.subject,
-        variables: &setup.variables,
-        trials: &setup.trials,
-        section,
-    };
+    let problem = Problem::new(&setup.subject, &setup.variables, &setup.trials, section);
     let initial_theta: Vec<f64> = setup.variables.iter().map(|v| v.initial).collect();
     let started = Instant::now();
     let (theta, _, evaluations) = search(&problem, section, &initial_theta, f64::NAN, |_, _| {});
@@ -1020,19 +1056,12 @@ pub fn benchmark(config: &Config, max_evaluations: usize) -> Result<Vec<MethodTi
     start.extend(initial_theta.iter().copied());
     let objective = |x: &[f64]| -> f64 {
         let (gains, theta) = x.split_at(n);
-        let Ok(variant) = apply(problem.subject, problem.variables, theta, Some(gains)) else {
+        let Ok(outputs) = problem.unit_outputs(theta) else {
             return f64::INFINITY;
         };
-        let Ok(outputs) = muscle_outputs(&variant, problem.trials) else {
-            return f64::INFINITY;
-        };
-        let forces: Vec<Vec<Vec<f64>>> = outputs
-            .iter()
-            .map(|m| m.iter().map(|(f, _)| f.clone()).collect())
-            .collect();
-        let (a, b) = gain_problem(problem.trials, &forces);
-        let moments = a * DVector::from_element(n, 1.0) - b;
-        let penalty = fiber_penalty(outputs.iter().flatten().map(|(_, l)| l), section);
+        let (a, b) = gain_problem(problem.trials, &outputs);
+        let moments = a * DVector::from_column_slice(gains) - b;
+        let penalty = fiber_penalty(&outputs, section);
         moments.norm_squared() + penalty
     };
     let started = Instant::now();

@@ -3,10 +3,10 @@
 
 use crate::emg_stage::RATE_TOLERANCE;
 use crate::pipeline::{condition_session, write_output};
-use myodyn_io::config::{Config, TrialSection};
+use myodyn_io::config::{Config, TendonChoice, TrialSection};
 use myodyn_io::{read_table, write_atomic, Error, ReadOptions, Result, Table};
 use myodyn_model::{gradient, joint_moments, Subject, SubjectMuscle};
-use myodyn_muscle::MuscleState;
+use myodyn_muscle::{MuscleState, MuscleTendonUnit, Tendon};
 use myodyn_report::{agreement, show, Agreement};
 use rayon::prelude::*;
 use std::path::Path;
@@ -19,8 +19,26 @@ pub fn load_subject(config: &Config) -> Result<Subject> {
         )
     })?;
     let text = std::fs::read_to_string(&section.file).map_err(|e| Error::io(&section.file, &e))?;
-    Subject::parse(&text, &section.file.display().to_string())
-        .map_err(|e| Error::new(e.to_string()))
+    let mut subject = Subject::parse(&text, &section.file.display().to_string())
+        .map_err(|e| Error::new(e.to_string()))?;
+    if let Some(choice) = section.tendon {
+        let tendon = match choice {
+            TendonChoice::Rigid => Tendon::Rigid,
+            TendonChoice::Elastic => Tendon::Elastic,
+        };
+        for m in subject.muscles.iter_mut() {
+            let mut p = m.unit.parameters.clone();
+            p.tendon = tendon;
+            m.unit = MuscleTendonUnit::new(p).map_err(|e| {
+                Error::in_file(
+                    &config.source,
+                    format!("[subject] tendon = {choice:?}: {e}"),
+                )
+                .with_location("key subject.tendon")
+            })?;
+        }
+    }
+    Ok(subject)
 }
 
 fn read(path: &Path) -> Result<Table> {

@@ -12,5 +12,6 @@ pub mod driven;
 pub mod emg_stage;
 pub mod pipeline;
 pub mod report;
+pub mod reuse;
 pub mod simulate;
 pub mod static_opt;

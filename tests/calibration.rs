@@ -176,6 +176,48 @@ fn noise_free_gains_and_time_constant_are_recovered() {
     }
 }
 
+/// A parameter of one muscle: the other muscles' outputs are computed once and reused by every
+/// candidate (and by the Jacobian), and the result is still the truth.
+#[test]
+fn muscles_a_candidate_does_not_change_are_reused() {
+    let dir = scratch("reuse");
+    let truth_subject =
+        std::fs::read_to_string(root().join("configs/subjects/vilimek_elbow.toml")).unwrap();
+    simulated(&dir, &truth_subject);
+    let subject = dir.join("subject.toml");
+    let config = noise_free_config(&dir, &subject, "generations = 8\n[[calibration.parameter]]\nname = \"fall_time_constant_s\"\nscope = \"per_muscle\"\nmuscles = [\"TRIlong\"]\nbounds = [0.03, 0.12]\n");
+    let (ok, _, err) = myodyn(&["calibrate", config.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    let report = json(&dir.join("noise_free/calibration.json"));
+    let evaluations = report["evaluations"].as_u64().unwrap();
+    let computed = report["muscle_runs_computed"].as_u64().unwrap();
+    let reused = report["muscle_runs_reused"].as_u64().unwrap();
+    // Six of seven muscles are untouched by the parameter: computed once each.
+    assert!(
+        computed <= evaluations + 6 + 8,
+        "{computed} computed, {evaluations} evaluations"
+    );
+    assert!(
+        reused >= 6 * evaluations,
+        "{reused} reused, {evaluations} evaluations"
+    );
+    let truth = json(&dir.join("sim/truth/truth.json"));
+    for (name, value) in calibrated(&dir.join("noise_free")) {
+        if let Some(muscle) = name.strip_prefix("strength_gain ") {
+            let g = truth["true_strength_gain"][muscle].as_f64().unwrap();
+            assert!(
+                (value - g).abs() <= 0.005 * g,
+                "{muscle}: {value} vs true {g}"
+            );
+        } else {
+            assert!(
+                (value - 0.06).abs() <= 0.02 * 0.06,
+                "{name}: {value} vs true 0.06"
+            );
+        }
+    }
+}
+
 #[test]
 fn two_muscles_on_one_channel_with_proportional_moment_arms_are_flagged() {
     let dir = scratch("unidentifiable");

@@ -10,7 +10,9 @@
 //!   u(t) = α·e(t) − β₁·u(t−1) − β₂·u(t−2), β₁ = C1 + C2, β₂ = C1·C2, α = 1 + β₁ + β₂.
 //!
 //! then an optional nonlinear [`Shape`] (exponential, or Manal & Buchanan's piecewise) and an
-//! electromechanical delay: the activation at time t comes from the excitation at t − d.
+//! electromechanical delay d: the activation at time t is the dynamics' response at t − d (the
+//! same as driving the dynamics with the excitation at t − d, since they are time-invariant; the
+//! response is computed once and read at any delay, which calibration uses).
 //!
 //! **Sampling-rate independence.** Every model runs on an internal clock of at most
 //! [`Activation::max_step_s`] (default 0.5 ms), with the excitation interpolated linearly
@@ -200,7 +202,7 @@ fn m_ln(c: f64, x0: f64, m: f64) -> f64 {
 pub struct Activation {
     pub dynamics: Dynamics,
     pub shape: Shape,
-    /// Electromechanical delay d (s): activation at t comes from excitation at t − d.
+    /// Electromechanical delay d (s): activation at t is the dynamics' response at t − d.
     pub delay_s: f64,
     /// Longest internal integration step (s).
     pub max_step_s: f64,
@@ -298,6 +300,18 @@ impl Activation {
     /// Activation at the times of `excitation`, sampled uniformly at `rate_hz`. The state starts
     /// at rest with the first excitation (steady state), so there is no start-up transient.
     pub fn simulate(&self, excitation: &[f64], rate_hz: f64) -> Result<Vec<f64>, ActivationError> {
+        let response = self.respond(excitation, rate_hz)?;
+        Ok(self.read(&response))
+    }
+
+    /// The dynamics' response to `excitation` (sampled at `rate_hz`) on the internal clock,
+    /// before the delay and the shape: [`Self::read`] turns it into activation. Calibration
+    /// keeps it across candidates that change only the delay or the shape factor.
+    pub fn respond(
+        &self,
+        excitation: &[f64],
+        rate_hz: f64,
+    ) -> Result<DynamicsResponse, ActivationError> {
         self.validate()?;
         if !(rate_hz.is_finite() && rate_hz > 0.0) {
             return Err(ActivationError::Rate(rate_hz));
@@ -306,39 +320,69 @@ impl Activation {
             return Err(ActivationError::NonFinite { index, value });
         }
         let n = excitation.len();
-        if n == 0 {
-            return Ok(Vec::new());
-        }
         let sample_step = 1.0 / rate_hz;
         let substeps = (sample_step / self.max_step_s).ceil().max(1.0) as usize;
         let h = sample_step / substeps as f64;
-        // Excitation at time t (seconds from the first sample), delayed and held at the ends.
-        let delayed = |t: f64| -> f64 {
-            let x = (t - self.delay_s) * rate_hz;
-            if x <= 0.0 {
-                return excitation[0];
+        let mut values = Vec::with_capacity(n.saturating_sub(1) * substeps + 1);
+        if n > 0 {
+            let mut state = State::rest(&self.dynamics, excitation[0]);
+            values.push(state.activation());
+            for k in 1..n {
+                for s in 1..=substeps {
+                    // The excitation at the end of the internal step, as the CEINMS recursion
+                    // uses e(t) for u(t): at its reference rate the recursive model is CEINMS's
+                    // exactly.
+                    let w = s as f64 / substeps as f64;
+                    let u = excitation[k - 1] + w * (excitation[k] - excitation[k - 1]);
+                    state.advance(&self.dynamics, u, h);
+                    values.push(state.activation());
+                }
             }
-            let i = x.floor() as usize;
-            if i + 1 >= n {
-                return excitation[n - 1];
-            }
-            let w = x - i as f64;
-            excitation[i] + w * (excitation[i + 1] - excitation[i])
-        };
-        let mut state = State::rest(&self.dynamics, delayed(0.0));
-        let mut out = Vec::with_capacity(n);
-        out.push(self.shape.apply(state.activation()));
-        for k in 1..n {
-            for s in 0..substeps {
-                // The excitation at the end of the internal step, as the CEINMS recursion uses
-                // e(t) for u(t): at its reference rate the recursive model is CEINMS's exactly.
-                let t = (k - 1) as f64 * sample_step + (s + 1) as f64 * h;
-                state.advance(&self.dynamics, delayed(t), h);
-            }
-            out.push(self.shape.apply(state.activation()));
         }
-        Ok(out)
+        Ok(DynamicsResponse {
+            values,
+            substeps,
+            rate_hz,
+            samples: n,
+        })
     }
+
+    /// Activation at the response's sample times: the response d = `delay_s` earlier (at rest
+    /// before the first sample), linearly between internal steps, through the shape. For
+    /// time-invariant dynamics, delaying the response is delaying the excitation.
+    pub fn read(&self, response: &DynamicsResponse) -> Vec<f64> {
+        let steps_per_s = response.rate_hz * response.substeps as f64;
+        let last = response.values.len().saturating_sub(1);
+        (0..response.samples)
+            .map(|k| {
+                let x = (k * response.substeps) as f64 - self.delay_s * steps_per_s;
+                let value = if x <= 0.0 {
+                    response.values[0]
+                } else if (x - x.round()).abs() < 1e-9 {
+                    // A delay of whole internal steps reads the response exactly.
+                    response.values[(x.round() as usize).min(last)]
+                } else {
+                    let j = (x.floor() as usize).min(last);
+                    let w = x - j as f64;
+                    let next = response.values[(j + 1).min(last)];
+                    response.values[j] + w * (next - response.values[j])
+                };
+                self.shape.apply(value)
+            })
+            .collect()
+    }
+}
+
+/// The dynamics' response to one excitation on the internal clock (see
+/// [`Activation::respond`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct DynamicsResponse {
+    /// Activation before delay and shape, every internal step from the first sample.
+    values: Vec<f64>,
+    /// Internal steps per excitation sample.
+    substeps: usize,
+    rate_hz: f64,
+    samples: usize,
 }
 
 /// Integration state of one model.
@@ -700,6 +744,43 @@ mod tests {
             "activation at t comes from excitation at t − d"
         );
         assert_eq!(a[5], e[0]);
+    }
+
+    #[test]
+    fn delaying_the_response_is_delaying_the_excitation() {
+        // A delay of three samples: the response read 30 ms late equals the dynamics driven by
+        // the excitation shifted by three samples (held at its first value before).
+        let e: Vec<f64> = (0..200)
+            .map(|i| (0.5 + 0.45 * (i as f64 * 0.07).sin()).powi(3))
+            .collect();
+        let shifted: Vec<f64> = (0..200).map(|i| e[i.max(3) - 3]).collect();
+        for dynamics in [
+            Dynamics::first_order_default(),
+            Dynamics::Recursive {
+                c1: -0.6,
+                c2: -0.4,
+                reference_rate_hz: 100.0,
+            },
+        ] {
+            let delayed = Activation {
+                dynamics,
+                shape: Shape::Exponential { shape_factor: -1.5 },
+                delay_s: 0.03,
+                ..Activation::default()
+            };
+            let undelayed = Activation {
+                delay_s: 0.0,
+                ..delayed
+            };
+            let a = delayed.simulate(&e, 100.0).unwrap();
+            let b = undelayed.simulate(&shifted, 100.0).unwrap();
+            for (i, (x, y)) in a.iter().zip(&b).enumerate() {
+                assert!((x - y).abs() < 1e-14, "{dynamics:?} sample {i}: {x} vs {y}");
+            }
+            // One response serves every delay and shape.
+            let response = delayed.respond(&e, 100.0).unwrap();
+            assert_eq!(delayed.read(&response), a);
+        }
     }
 
     #[test]

@@ -86,6 +86,15 @@ pub struct RunSection {
 pub struct SubjectSection {
     /// The subject file (TOML): degrees of freedom, muscles, excitation map.
     pub file: PathBuf,
+    /// Every muscle's tendon, overriding the subject file (CEINMS chooses it at execution).
+    pub tendon: Option<TendonChoice>,
+}
+
+#[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum TendonChoice {
+    Rigid,
+    Elastic,
 }
 
 /// Whether the EMG files hold raw signals (volts) or already-processed envelopes.

@@ -1,0 +1,139 @@
+//! What calibration keeps between candidates, so that a candidate recomputes only what it
+//! changes (docs/calibration.md, "Reuse"):
+//!
+//! - a muscle's outputs (force at unit gain and normalised fibre length per frame, every
+//!   calibration trial), keyed by the values of the calibrated parameters that apply to that
+//!   muscle — everything else about the muscle is fixed during a calibration, so equal values
+//!   give the same outputs bit for bit;
+//! - the activation dynamics' response to each excitation, keyed by the parameters that change
+//!   the dynamics (time constants, C1, C2): the delay and the shape factor are applied when the
+//!   response is read, so candidates that change only those (and the muscle parameters)
+//!   integrate nothing. Muscles with the same excitation and dynamics share one response.
+
+use myodyn_activation::DynamicsResponse;
+use std::collections::{HashMap, VecDeque};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
+
+/// Per calibration trial: (force at unit gain (N), normalised fibre length) per frame.
+pub type MuscleRun = Vec<(Vec<f64>, Vec<f64>)>;
+
+/// Outputs kept per muscle at most (oldest dropped first): enough for a differential-evolution
+/// population, whose members the next trial vectors inherit coordinates from.
+fn capacity(population: usize, frames: usize, muscles: usize) -> usize {
+    // At most ~256 MB of kept outputs whatever the trial lengths.
+    let bytes_per_entry = 16 * frames.max(1);
+    let budget = (256 << 20) / (bytes_per_entry * muscles.max(1));
+    (2 * population).clamp(4, budget.max(4))
+}
+
+/// (response group, bits of the dynamics' variables).
+type ResponseKey = (usize, Vec<u64>);
+
+#[derive(Default)]
+struct Kept {
+    runs: HashMap<Vec<u64>, Arc<MuscleRun>>,
+    order: VecDeque<Vec<u64>>,
+}
+
+pub struct Reuse {
+    /// Per muscle: the variables (indices into θ) that apply to it.
+    muscle_variables: Vec<Vec<usize>>,
+    /// Per muscle: the variables that change its dynamics' response.
+    response_variables: Vec<Vec<usize>>,
+    /// Per muscle: the first muscle with the same excitations, base dynamics and response
+    /// variables (whose response it shares).
+    response_group: Vec<usize>,
+    responses: Mutex<HashMap<ResponseKey, Arc<Vec<DynamicsResponse>>>>,
+    outputs: Vec<Mutex<Kept>>,
+    capacity: usize,
+    pub reused: AtomicUsize,
+    pub computed: AtomicUsize,
+}
+
+fn key(theta: &[f64], variables: &[usize]) -> Vec<u64> {
+    variables.iter().map(|&k| theta[k].to_bits()).collect()
+}
+
+impl Reuse {
+    /// `muscle_variables[i]`, `response_variables[i]`: see the fields; `same_response(i, j)`:
+    /// whether muscles i and j have the same excitations and base dynamics.
+    pub fn new(
+        muscle_variables: Vec<Vec<usize>>,
+        response_variables: Vec<Vec<usize>>,
+        same_response: impl Fn(usize, usize) -> bool,
+        population: usize,
+        frames: usize,
+    ) -> Reuse {
+        let n = muscle_variables.len();
+        let response_group = (0..n)
+            .map(|i| {
+                (0..i)
+                    .find(|&j| {
+                        response_variables[j] == response_variables[i] && same_response(i, j)
+                    })
+                    .unwrap_or(i)
+            })
+            .collect();
+        Reuse {
+            outputs: (0..n).map(|_| Mutex::new(Kept::default())).collect(),
+            capacity: capacity(population, frames, n),
+            muscle_variables,
+            response_variables,
+            response_group,
+            responses: Mutex::new(HashMap::new()),
+            reused: AtomicUsize::new(0),
+            computed: AtomicUsize::new(0),
+        }
+    }
+
+    /// Muscle `i`'s outputs at `theta`: kept ones, or `compute`'s (then kept).
+    pub fn outputs<E>(
+        &self,
+        i: usize,
+        theta: &[f64],
+        compute: impl FnOnce() -> Result<MuscleRun, E>,
+    ) -> Result<Arc<MuscleRun>, E> {
+        let key = key(theta, &self.muscle_variables[i]);
+        if let Some(run) = self.outputs[i].lock().expect("not poisoned").runs.get(&key) {
+            self.reused.fetch_add(1, Ordering::Relaxed);
+            return Ok(run.clone());
+        }
+        let run = Arc::new(compute()?);
+        self.computed.fetch_add(1, Ordering::Relaxed);
+        let mut kept = self.outputs[i].lock().expect("not poisoned");
+        if kept.runs.insert(key.clone(), run.clone()).is_none() {
+            kept.order.push_back(key);
+            while kept.order.len() > self.capacity {
+                let oldest = kept.order.pop_front().expect("non-empty");
+                kept.runs.remove(&oldest);
+            }
+        }
+        Ok(run)
+    }
+
+    /// Muscle `i`'s dynamics responses (one per calibration trial) at `theta`.
+    pub fn responses<E>(
+        &self,
+        i: usize,
+        theta: &[f64],
+        compute: impl FnOnce() -> Result<Vec<DynamicsResponse>, E>,
+    ) -> Result<Arc<Vec<DynamicsResponse>>, E> {
+        let key = (
+            self.response_group[i],
+            key(theta, &self.response_variables[i]),
+        );
+        if let Some(r) = self.responses.lock().expect("not poisoned").get(&key) {
+            return Ok(r.clone());
+        }
+        let r = Arc::new(compute()?);
+        let mut kept = self.responses.lock().expect("not poisoned");
+        // Responses change only with the dynamics' parameters; a calibration of those keeps
+        // one generation's worth.
+        if kept.len() > 4 * self.capacity * self.outputs.len() {
+            kept.clear();
+        }
+        kept.insert(key, r.clone());
+        Ok(r)
+    }
+}
