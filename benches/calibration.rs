@@ -1,7 +1,9 @@
 //! Calibration benchmark (run with `cargo bench --bench calibration`): the vilimek elbow
-//! (7 muscles, 4 trials, 2 for calibration) simulated with `myodyn simulate`, calibrated by
-//! myodyn's method and by a CEINMS-style simulated annealing baseline on the same objective.
-//! Figures go in docs/PERFORMANCE.md.
+//! (7 muscles, 4 trials, 2 for calibration) simulated with `myodyn simulate`, and the lower-limb
+//! gait example (11 muscles, walk36 10 s + run81 20 s at 100 Hz; gains + delay + shape factor +
+//! tendon-slack scale) with rigid and with elastic tendons, calibrated by myodyn's method and by
+//! a CEINMS-style simulated annealing baseline on the same objective. Figures go in
+//! docs/PERFORMANCE.md.
 
 use myodyn_io::config::Config;
 use std::path::Path;
@@ -36,6 +38,7 @@ fn main() {
     std::fs::write(&base, &text).unwrap();
     let config = Config::load(&base).unwrap();
     myodyn::simulate::simulate(&config, &dir.join("sim")).unwrap();
+    let mut runs: Vec<(String, Config, usize)> = Vec::new();
     for (name, extra) in cases {
         let path = dir.join("case.toml");
         std::fs::write(
@@ -46,23 +49,51 @@ fn main() {
             ),
         )
         .unwrap();
-        let config = Config::load(&path).unwrap();
+        runs.push((
+            format!("vilimek elbow, {name}"),
+            Config::load(&path).unwrap(),
+            20_000,
+        ));
+    }
+    let gait = std::fs::read_to_string(root.join("configs/gait_lowerlimb.toml")).unwrap();
+    for (name, tendon, cap) in [
+        ("rigid tendons", "tendon = \"rigid\"", 20_000),
+        ("elastic tendons", "", 1_000),
+    ] {
+        let text = gait
+            .replace("tendon = \"rigid\"", tendon)
+            .replace("\"../", &format!("\"{}/", root.display()))
+            .replace(
+                "\"subjects/",
+                &format!("\"{}/configs/subjects/", root.display()),
+            );
+        let path = dir.join(format!("gait_{}.toml", runs.len()));
+        std::fs::write(&path, text).unwrap();
+        runs.push((
+            format!("lower limb, {name}"),
+            Config::load(&path).unwrap(),
+            cap,
+        ));
+    }
+    for (name, config, cap) in runs {
         // Best of three for myodyn's method; the baseline once (it is slow).
-        let mut best_ours = f64::INFINITY;
-        let mut result = Vec::new();
-        for _ in 0..3 {
-            result = myodyn::calibrate::benchmark(&config, 20_000).unwrap();
-            best_ours = best_ours.min(result[0].seconds);
+        let result = myodyn::calibrate::benchmark(&config, cap, true).unwrap();
+        let mut best_ours = result[0].seconds;
+        for _ in 0..2 {
+            let again = myodyn::calibrate::benchmark(&config, cap, false).unwrap();
+            best_ours = best_ours.min(again[0].seconds);
         }
-        println!("vilimek elbow, {name}:");
+        println!("{name}:");
         println!(
             "  {:<75} {:>8.3} s {:>7} evaluations  objective {:.6}",
             result[0].method, best_ours, result[0].evaluations, result[0].objective
         );
-        println!(
-            "  {:<75} {:>8.3} s {:>7} evaluations  objective {:.6}",
-            result[1].method, result[1].seconds, result[1].evaluations, result[1].objective
-        );
+        for r in &result[1..] {
+            println!(
+                "  {:<75} {:>8.3} s {:>7} evaluations  objective {:.6}",
+                r.method, r.seconds, r.evaluations, r.objective
+            );
+        }
         println!(
             "  time ratio (baseline / myodyn): {:.0}×",
             result[1].seconds / best_ours

@@ -1029,7 +1029,12 @@ pub struct MethodTiming {
 /// The benchmark of docs/PERFORMANCE.md: myodyn's calibration (exact gains inside,
 /// differential evolution outside) against a CEINMS-style simulated annealing over every
 /// parameter at once, stopped when it reaches myodyn's objective (+0.1 %) or `max_evaluations`.
-pub fn benchmark(config: &Config, max_evaluations: usize) -> Result<Vec<MethodTiming>> {
+/// With `baselines` false, only myodyn's method is timed.
+pub fn benchmark(
+    config: &Config,
+    max_evaluations: usize,
+    baselines: bool,
+) -> Result<Vec<MethodTiming>> {
     let section = config
         .calibration
         .as_ref()
@@ -1046,6 +1051,9 @@ pub fn benchmark(config: &Config, max_evaluations: usize) -> Result<Vec<MethodTi
         evaluations,
         objective: best.objective,
     };
+    if !baselines {
+        return Ok(vec![ours]);
+    }
     // Simulated annealing over gains and nonlinear parameters jointly, on the same objective
     // (moment term + fibre-length penalty; no prior).
     let n = setup.subject.muscles.len();
@@ -1054,31 +1062,43 @@ pub fn benchmark(config: &Config, max_evaluations: usize) -> Result<Vec<MethodTi
     bounds.extend(setup.variables.iter().map(|v| (v.lower, v.upper)));
     let mut start = problem.initial_gains();
     start.extend(initial_theta.iter().copied());
-    let objective = |x: &[f64]| -> f64 {
-        let (gains, theta) = x.split_at(n);
-        let Ok(outputs) = problem.unit_outputs(theta) else {
-            return f64::INFINITY;
+    let anneal = |problem: &Problem, method: &'static str| -> MethodTiming {
+        let objective = |x: &[f64]| -> f64 {
+            let (gains, theta) = x.split_at(n);
+            let Ok(outputs) = problem.unit_outputs(theta) else {
+                return f64::INFINITY;
+            };
+            let (a, b) = gain_problem(problem.trials, &outputs);
+            let moments = a * DVector::from_column_slice(gains) - b;
+            let penalty = fiber_penalty(&outputs, section);
+            moments.norm_squared() + penalty
         };
-        let (a, b) = gain_problem(problem.trials, &outputs);
-        let moments = a * DVector::from_column_slice(gains) - b;
-        let penalty = fiber_penalty(&outputs, section);
-        moments.norm_squared() + penalty
+        let started = Instant::now();
+        let settings = myodyn_optim::anneal::Settings {
+            initial_temperature: objective(&start).max(1e-6),
+            cooling: 0.85,
+            sweeps_per_stage: 5,
+            max_evaluations,
+            target: best.objective * 1.001,
+            seed: section.seed,
+        };
+        let annealed = myodyn_optim::anneal::minimize(objective, &bounds, &start, &settings);
+        MethodTiming {
+            method,
+            seconds: started.elapsed().as_secs_f64(),
+            evaluations: annealed.evaluations,
+            objective: annealed.value,
+        }
     };
-    let started = Instant::now();
-    let settings = myodyn_optim::anneal::Settings {
-        initial_temperature: objective(&start).max(1e-6),
-        cooling: 0.85,
-        sweeps_per_stage: 5,
-        max_evaluations,
-        target: best.objective * 1.001,
-        seed: section.seed,
-    };
-    let annealed = myodyn_optim::anneal::minimize(objective, &bounds, &start, &settings);
-    let baseline = MethodTiming {
-        method: "CEINMS-style simulated annealing over all parameters",
-        seconds: started.elapsed().as_secs_f64(),
-        evaluations: annealed.evaluations,
-        objective: annealed.value,
-    };
-    Ok(vec![ours, baseline])
+    // CEINMS evaluates every muscle at every step; the second run lets the annealing reuse
+    // unchanged muscles as myodyn does (a move of one gain then recomputes nothing).
+    let mut ceinms = Problem::new(&setup.subject, &setup.variables, &setup.trials, section);
+    ceinms.reuse = ceinms.reuse.disabled();
+    let baseline = anneal(
+        &ceinms,
+        "CEINMS-style simulated annealing over all parameters",
+    );
+    let fresh = Problem::new(&setup.subject, &setup.variables, &setup.trials, section);
+    let with_reuse = anneal(&fresh, "the same annealing, reusing unchanged muscles");
+    Ok(vec![ours, baseline, with_reuse])
 }

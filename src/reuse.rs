@@ -47,6 +47,8 @@ pub struct Reuse {
     responses: Mutex<HashMap<ResponseKey, Arc<Vec<DynamicsResponse>>>>,
     outputs: Vec<Mutex<Kept>>,
     capacity: usize,
+    /// False: every request is computed (the CEINMS-style baseline of the benchmark).
+    enabled: bool,
     pub reused: AtomicUsize,
     pub computed: AtomicUsize,
 }
@@ -78,6 +80,7 @@ impl Reuse {
         Reuse {
             outputs: (0..n).map(|_| Mutex::new(Kept::default())).collect(),
             capacity: capacity(population, frames, n),
+            enabled: true,
             muscle_variables,
             response_variables,
             response_group,
@@ -87,6 +90,12 @@ impl Reuse {
         }
     }
 
+    /// The same, keeping nothing: every request is computed.
+    pub fn disabled(mut self) -> Reuse {
+        self.enabled = false;
+        self
+    }
+
     /// Muscle `i`'s outputs at `theta`: kept ones, or `compute`'s (then kept).
     pub fn outputs<E>(
         &self,
@@ -94,6 +103,10 @@ impl Reuse {
         theta: &[f64],
         compute: impl FnOnce() -> Result<MuscleRun, E>,
     ) -> Result<Arc<MuscleRun>, E> {
+        if !self.enabled {
+            self.computed.fetch_add(1, Ordering::Relaxed);
+            return compute().map(Arc::new);
+        }
         let key = key(theta, &self.muscle_variables[i]);
         if let Some(run) = self.outputs[i].lock().expect("not poisoned").runs.get(&key) {
             self.reused.fetch_add(1, Ordering::Relaxed);
@@ -119,6 +132,9 @@ impl Reuse {
         theta: &[f64],
         compute: impl FnOnce() -> Result<Vec<DynamicsResponse>, E>,
     ) -> Result<Arc<Vec<DynamicsResponse>>, E> {
+        if !self.enabled {
+            return compute().map(Arc::new);
+        }
         let key = (
             self.response_group[i],
             key(theta, &self.response_variables[i]),
