@@ -16,7 +16,7 @@ use myodyn_model::subject::subject_to_toml;
 use myodyn_model::Subject;
 use myodyn_muscle::{MuscleTendonUnit, Tendon};
 use myodyn_optim::identify::identifiability;
-use myodyn_optim::lsq::bounded_least_squares;
+use myodyn_optim::lsq::{bounded_least_squares, bounded_least_squares_normal};
 use myodyn_optim::{de, OptimError};
 use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
@@ -33,7 +33,8 @@ struct Prepared {
     name: String,
     inputs: Inputs,
     excitation: Vec<Vec<f64>>,
-    emg_time: Vec<f64>,
+    /// Each kinematics frame's place on the EMG clock.
+    emg_to_frames: Vec<(usize, f64)>,
     rate: f64,
     /// Per dof: 1/√(N·var(M_ID)), so each trial and dof weighs its mean squared error over the
     /// variance of its inverse-dynamics moment (both over the frames kept).
@@ -347,15 +348,23 @@ fn apply(
     Ok(s)
 }
 
-fn interpolate(time: &[f64], values: &[f64], at: &[f64]) -> Vec<f64> {
+/// Where each of the times `at` falls on the clock `time`: (sample before, weight of the next),
+/// clamped to the ends — computed once per trial, used for every muscle and candidate.
+fn interpolation_weights(time: &[f64], at: &[f64]) -> Vec<(usize, f64)> {
     let n = time.len();
     at.iter()
         .map(|&t| {
             let upper = time.partition_point(|&x| x <= t).clamp(1, n - 1);
             let i = upper - 1;
-            let w = ((t - time[i]) / (time[i + 1] - time[i])).clamp(0.0, 1.0);
-            values[i] + w * (values[i + 1] - values[i])
+            (i, ((t - time[i]) / (time[i + 1] - time[i])).clamp(0.0, 1.0))
         })
+        .collect()
+}
+
+fn interpolate(values: &[f64], weights: &[(usize, f64)]) -> Vec<f64> {
+    weights
+        .iter()
+        .map(|&(i, w)| values[i] + w * (values[i + 1] - values[i]))
         .collect()
 }
 
@@ -392,12 +401,12 @@ fn muscle_outputs(
                     .zip(responses.iter())
                     .map(|(t, response)| {
                         let a = m.activation.read(response);
-                        let a = interpolate(&t.emg_time, &a, &t.inputs.times);
+                        let a = interpolate(&a, &t.emg_to_frames);
                         let (mut force, mut fibre) =
                             (Vec::with_capacity(a.len()), Vec::with_capacity(a.len()));
                         let mut previous = None;
                         for (f, &ai) in a.iter().enumerate() {
-                            let s = m.unit.state_near(
+                            let s = m.unit.force_near(
                                 ai,
                                 t.inputs.lengths[i][f],
                                 t.inputs.velocities[i][f],
@@ -437,6 +446,41 @@ fn gain_problem(trials: &[Prepared], outputs: &MuscleOutputs) -> (DMatrix<f64>, 
         }
     }
     (a, b)
+}
+
+/// The normal equations of [`gain_problem`] — AᵀA, Aᵀb and bᵀb — built without forming A.
+fn gain_normal_equations(
+    trials: &[Prepared],
+    outputs: &MuscleOutputs,
+) -> (DMatrix<f64>, DVector<f64>, f64) {
+    let muscles = outputs.len();
+    let mut gram = DMatrix::zeros(muscles, muscles);
+    let mut atb = DVector::zeros(muscles);
+    let mut btb = 0.0;
+    let mut row = vec![0.0; muscles];
+    for (k, t) in trials.iter().enumerate() {
+        for (j, w) in t.weights.iter().enumerate() {
+            for f in (0..t.inputs.times.len()).filter(|&f| t.keep[f]) {
+                for i in 0..muscles {
+                    row[i] = w * t.inputs.moment_arms[j][i][f] * outputs[i][k].0[f];
+                }
+                let b = w * t.inputs.inverse_dynamics[j][f];
+                for i in 0..muscles {
+                    for l in i..muscles {
+                        gram[(i, l)] += row[i] * row[l];
+                    }
+                    atb[i] += row[i] * b;
+                }
+                btb += b * b;
+            }
+        }
+    }
+    for i in 0..muscles {
+        for l in 0..i {
+            gram[(i, l)] = gram[(l, i)];
+        }
+    }
+    (gram, atb, btb)
 }
 
 /// `fiber_length_penalty` × the mean squared excess of each normalised-fibre-length series
@@ -536,19 +580,35 @@ impl<'a> Problem<'a> {
         // force as it scales the fibre's (F_max multiplies both sides of the equilibrium), so
         // the fibre length does not depend on it. One exact solve at unit gains.
         let outputs = self.unit_outputs(theta)?;
-        let (mut a, mut b) = gain_problem(self.trials, &outputs);
-        if self.section.prior_weight > 0.0 {
-            let rows = a.nrows();
-            let w = self.section.prior_weight.sqrt();
-            a = a.resize_vertically(rows + n, 0.0);
-            b = b.resize_vertically(rows + n, 0.0);
+        let (mut gram, mut atb, mut btb) = gain_normal_equations(self.trials, &outputs);
+        let prior = self.section.prior_weight;
+        if prior > 0.0 {
             for i in 0..n {
-                a[(rows + i, i)] = w;
-                b[rows + i] = w * initial_gains[i];
+                gram[(i, i)] += prior;
+                atb[i] += prior * initial_gains[i];
+                btb += prior * initial_gains[i] * initial_gains[i];
             }
         }
-        let s = bounded_least_squares(&a, &b, &vec![low; n], &vec![high; n])
-            .map_err(|e: OptimError| e.to_string())?;
+        let (lower, upper) = (vec![low; n], vec![high; n]);
+        let s = match bounded_least_squares_normal(&gram, &atb, btb, &lower, &upper, None) {
+            Some((s, _)) => s,
+            // Not certified (e.g. a muscle with no force in any frame): clarabel on A itself.
+            None => {
+                let (mut a, mut b) = gain_problem(self.trials, &outputs);
+                if prior > 0.0 {
+                    let rows = a.nrows();
+                    let w = prior.sqrt();
+                    a = a.resize_vertically(rows + n, 0.0);
+                    b = b.resize_vertically(rows + n, 0.0);
+                    for i in 0..n {
+                        a[(rows + i, i)] = w;
+                        b[rows + i] = w * initial_gains[i];
+                    }
+                }
+                bounded_least_squares(&a, &b, &lower, &upper)
+                    .map_err(|e: OptimError| e.to_string())?
+            }
+        };
         let gains = s.x.clone();
         let penalty = fiber_penalty(&outputs, self.section);
         let prior: f64 = self
@@ -719,11 +779,12 @@ fn prepare(config: &Config, section: &CalibrationSection) -> Result<Setup> {
             })
             .collect::<Result<_>>()?;
         let cycles = cycles.map(|c| (c.len(), c.iter().filter(|c| c.flag.is_some()).count()));
+        let emg_to_frames = interpolation_weights(&emg_time, &inputs.times);
         trials.push(Prepared {
             name: trial.name.clone(),
             inputs,
             excitation,
-            emg_time,
+            emg_to_frames,
             rate: emg.sampling_rate,
             weights,
             keep,

@@ -8,7 +8,7 @@ fn scratch(name: &str) -> PathBuf {
     scratch_in("calibration", name)
 }
 
-use myodyn_optim::lsq::bounded_least_squares;
+use myodyn_optim::lsq::{bounded_least_squares, bounded_least_squares_normal};
 use nalgebra::{DMatrix, DVector};
 use std::path::{Path, PathBuf};
 
@@ -49,6 +49,28 @@ fn inner_bounded_least_squares_matches_scipy_lsq_linear() {
         assert!((s.residual_sum_of_squares - cost).abs() <= 1e-10 * cost);
         let active: Vec<i8> = floats("active").iter().map(|v| *v as i8).collect();
         assert_eq!(s.at_bound, active);
+        // The normal-equation path calibration uses (AᵀA, Aᵀb, bᵀb; active-set method).
+        let (n, _) = bounded_least_squares_normal(
+            &(a.transpose() * &a),
+            &(a.transpose() * &b),
+            b.norm_squared(),
+            &floats("lower"),
+            &floats("upper"),
+            None,
+        )
+        .expect("certified");
+        for (ours, scipy) in n.x.iter().zip(floats("x")) {
+            assert!(
+                (ours - scipy).abs() <= 1e-8 * scipy.abs().max(1.0),
+                "normal equations: {ours} vs scipy {scipy}"
+            );
+        }
+        assert!(
+            (n.residual_sum_of_squares - cost).abs() <= 1e-10 * b.norm_squared(),
+            "{} vs {cost}",
+            n.residual_sum_of_squares
+        );
+        assert_eq!(n.at_bound, active);
     }
 }
 

@@ -130,13 +130,40 @@ impl Shape {
 
     /// Apply the shape to a neural activation u ∈ [0, 1].
     pub fn apply(&self, u: f64) -> f64 {
+        self.prepare().apply(u)
+    }
+
+    /// The shape with its constants computed once, for applying it to a whole series.
+    fn prepare(&self) -> PreparedShape {
         match *self {
-            Shape::Linear => u,
-            Shape::Exponential { shape_factor: a } => (a * u).exp_m1() / a.exp_m1(),
+            Shape::Linear => PreparedShape::Linear,
+            Shape::Exponential { shape_factor } => PreparedShape::Exponential {
+                shape_factor,
+                denominator: shape_factor.exp_m1(),
+            },
             Shape::Piecewise { shape_factor } => {
-                let p = PiecewiseShape::new(shape_factor);
-                p.apply(u)
+                PreparedShape::Piecewise(PiecewiseShape::new(shape_factor))
             }
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy)]
+enum PreparedShape {
+    Linear,
+    Exponential { shape_factor: f64, denominator: f64 },
+    Piecewise(PiecewiseShape),
+}
+
+impl PreparedShape {
+    fn apply(&self, u: f64) -> f64 {
+        match *self {
+            PreparedShape::Linear => u,
+            PreparedShape::Exponential {
+                shape_factor,
+                denominator,
+            } => (shape_factor * u).exp_m1() / denominator,
+            PreparedShape::Piecewise(p) => p.apply(u),
         }
     }
 }
@@ -352,6 +379,7 @@ impl Activation {
     /// time-invariant dynamics, delaying the response is delaying the excitation.
     pub fn read(&self, response: &DynamicsResponse) -> Vec<f64> {
         let steps_per_s = response.rate_hz * response.substeps as f64;
+        let shape = self.shape.prepare();
         let last = response.values.len().saturating_sub(1);
         (0..response.samples)
             .map(|k| {
@@ -367,7 +395,7 @@ impl Activation {
                     let next = response.values[(j + 1).min(last)];
                     response.values[j] + w * (next - response.values[j])
                 };
-                self.shape.apply(value)
+                shape.apply(value)
             })
             .collect()
     }

@@ -15,6 +15,6 @@ mod unit;
 
 pub use curves::{Curves, DeGrooteCurves, PointCurve, PointCurves, ThelenCurves, VilimekCurves};
 pub use unit::{
-    max_isometric_force_from_pcsa, MuscleError, MuscleFlags, MuscleParameters, MuscleState,
-    MuscleTendonUnit, Pennation, Tendon, DEFAULT_SPECIFIC_TENSION_N_PER_CM2,
+    max_isometric_force_from_pcsa, Equilibrium, MuscleError, MuscleFlags, MuscleParameters,
+    MuscleState, MuscleTendonUnit, Pennation, Tendon, DEFAULT_SPECIFIC_TENSION_N_PER_CM2,
 };

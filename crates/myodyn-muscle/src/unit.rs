@@ -147,6 +147,36 @@ pub struct MuscleTendonUnit {
     minimum_fiber_length: f64,
 }
 
+/// The fibre's length (m) and speed (m/s) at one state.
+#[derive(Debug, Clone, Copy)]
+struct Fiber {
+    fiber_length: f64,
+    fiber_velocity: f64,
+    converged: bool,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct FiberForces {
+    normalized_fiber_length: f64,
+    normalized_fiber_velocity: f64,
+    /// N
+    active: f64,
+    passive: f64,
+    fiber_force: f64,
+    cos: f64,
+}
+
+/// What [`MuscleTendonUnit::force_near`] returns.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Equilibrium {
+    /// N
+    pub tendon_force: f64,
+    /// m
+    pub fiber_length: f64,
+    pub normalized_fiber_length: f64,
+    pub normalized_fiber_velocity: f64,
+}
+
 /// Equilibrium residual tolerance, per F_max.
 const EQUILIBRIUM_TOLERANCE: f64 = 1e-12;
 /// Newton's method stops when a step is below this many optimal fibre lengths (convergence is
@@ -332,9 +362,96 @@ impl MuscleTendonUnit {
         velocity: f64,
         previous: Option<&MuscleState>,
     ) -> MuscleState {
+        let guess = previous.map(|s| (s.fiber_length, s.normalized_fiber_velocity));
+        match self.fiber(activation, length, velocity, guess) {
+            None => self.slack_state(length),
+            Some(f) => {
+                let flags = MuscleFlags {
+                    not_converged: !f.converged,
+                    ..MuscleFlags::default()
+                };
+                let cos = self.cos_pennation(f.fiber_length);
+                let tendon_length = match self.parameters.tendon {
+                    Tendon::Rigid => self.parameters.tendon_slack_length,
+                    Tendon::Elastic => length - f.fiber_length * cos,
+                };
+                self.finish(
+                    activation,
+                    f.fiber_length,
+                    f.fiber_velocity,
+                    tendon_length,
+                    flags,
+                )
+            }
+        }
+    }
+
+    /// Only what calibration needs — the tendon force and the fibre's length and speed — near
+    /// `previous` (as [`Self::state_near`]); the same numbers as the full state, without its
+    /// pennation angle and flags.
+    pub fn force_near(
+        &self,
+        activation: f64,
+        length: f64,
+        velocity: f64,
+        previous: Option<&Equilibrium>,
+    ) -> Equilibrium {
+        let guess = previous.map(|e| (e.fiber_length, e.normalized_fiber_velocity));
+        match self.fiber(activation, length, velocity, guess) {
+            None => Equilibrium {
+                tendon_force: 0.0,
+                fiber_length: self.minimum_fiber_length,
+                normalized_fiber_length: self.minimum_fiber_length
+                    / self.parameters.optimal_fiber_length,
+                normalized_fiber_velocity: 0.0,
+            },
+            Some(f) => {
+                let forces = self.fiber_forces(activation, f.fiber_length, f.fiber_velocity);
+                Equilibrium {
+                    tendon_force: forces.fiber_force * forces.cos,
+                    fiber_length: f.fiber_length,
+                    normalized_fiber_length: forces.normalized_fiber_length,
+                    normalized_fiber_velocity: forces.normalized_fiber_velocity,
+                }
+            }
+        }
+    }
+
+    /// The fibre's length (m) and speed (m/s) with `guess` (fibre length, normalised fibre
+    /// velocity) of a nearby state; None when the unit is slack.
+    fn fiber(
+        &self,
+        activation: f64,
+        length: f64,
+        velocity: f64,
+        guess: Option<(f64, f64)>,
+    ) -> Option<Fiber> {
         match self.parameters.tendon {
             Tendon::Rigid => self.rigid(activation, length, velocity),
-            Tendon::Elastic => self.elastic(activation, length, velocity, previous),
+            Tendon::Elastic => self.elastic(activation, length, velocity, guess),
+        }
+    }
+
+    /// Fibre forces at a fibre length (m) and speed (m/s).
+    fn fiber_forces(&self, activation: f64, fiber_length: f64, fiber_velocity: f64) -> FiberForces {
+        let p = &self.parameters;
+        let normalized_fiber_length = fiber_length / p.optimal_fiber_length;
+        let normalized_fiber_velocity =
+            fiber_velocity / (p.max_contraction_velocity * p.optimal_fiber_length);
+        let (active, passive, damping) = self.fiber_force_components(
+            activation,
+            normalized_fiber_length,
+            normalized_fiber_velocity,
+        );
+        let f_max = self.max_force();
+        FiberForces {
+            normalized_fiber_length,
+            normalized_fiber_velocity,
+            active: f_max * active,
+            passive: f_max * passive,
+            // A muscle pulls; damping at fast shortening must not make it push.
+            fiber_force: (f_max * (active + passive + damping)).max(0.0),
+            cos: self.cos_pennation(fiber_length),
         }
     }
 
@@ -347,18 +464,11 @@ impl MuscleTendonUnit {
         mut flags: MuscleFlags,
     ) -> MuscleState {
         let p = &self.parameters;
-        let normalized_fiber_length = fiber_length / p.optimal_fiber_length;
-        let normalized_fiber_velocity =
-            fiber_velocity / (p.max_contraction_velocity * p.optimal_fiber_length);
-        let (active, passive, damping) = self.fiber_force_components(
-            activation,
-            normalized_fiber_length,
-            normalized_fiber_velocity,
+        let forces = self.fiber_forces(activation, fiber_length, fiber_velocity);
+        let (normalized_fiber_length, normalized_fiber_velocity) = (
+            forces.normalized_fiber_length,
+            forces.normalized_fiber_velocity,
         );
-        let f_max = self.max_force();
-        let cos = self.cos_pennation(fiber_length);
-        // A muscle pulls; damping at fast shortening must not make it push.
-        let fiber_force = (f_max * (active + passive + damping)).max(0.0);
         let (low, high) = p.curves.normalized_fiber_length_range();
         flags.fiber_length_out_of_range |= !(low..=high).contains(&normalized_fiber_length);
         // Beyond v_max, or shortening so fast that the curve gives no force (Thelen's maximum
@@ -373,12 +483,12 @@ impl MuscleTendonUnit {
             normalized_fiber_length,
             fiber_velocity,
             normalized_fiber_velocity,
-            pennation_angle: cos.acos(),
+            pennation_angle: forces.cos.acos(),
             tendon_length,
-            active_fiber_force: f_max * active,
-            passive_fiber_force: f_max * passive,
-            fiber_force,
-            tendon_force: fiber_force * cos,
+            active_fiber_force: forces.active,
+            passive_fiber_force: forces.passive,
+            fiber_force: forces.fiber_force,
+            tendon_force: forces.fiber_force * forces.cos,
             stiffness: 0.0,
             flags,
         }
@@ -399,7 +509,7 @@ impl MuscleTendonUnit {
         }
     }
 
-    fn rigid(&self, activation: f64, length: f64, velocity: f64) -> MuscleState {
+    fn rigid(&self, activation: f64, length: f64, velocity: f64) -> Option<Fiber> {
         let p = &self.parameters;
         let projected = length - p.tendon_slack_length;
         let fiber_length = if p.activation_fiber_length_change > 0.0
@@ -412,7 +522,7 @@ impl MuscleTendonUnit {
             self.fiber_length_from_projection(projected.max(0.0))
         };
         if projected <= 0.0 || fiber_length < self.minimum_fiber_length {
-            return self.slack_state(length);
+            return None;
         }
         let cos = self.cos_pennation(fiber_length);
         // d(l_M)/dt: constant thickness v_MT·cos φ; constant angle v_MT / cos φ₀.
@@ -420,13 +530,11 @@ impl MuscleTendonUnit {
             Pennation::ConstantAngle => velocity / cos,
             _ => velocity * cos,
         };
-        self.finish(
-            activation,
+        Some(Fiber {
             fiber_length,
             fiber_velocity,
-            p.tendon_slack_length,
-            MuscleFlags::default(),
-        )
+            converged: true,
+        })
     }
 
     /// Equilibrium residual (F_T(l_T) − F_fibre(l_M)·cos φ)/F_max at fibre length l_M: per F_max,
@@ -458,52 +566,40 @@ impl MuscleTendonUnit {
         activation: f64,
         length: f64,
         velocity: f64,
-        previous: Option<&MuscleState>,
-    ) -> MuscleState {
+        guess: Option<(f64, f64)>,
+    ) -> Option<Fiber> {
         let p = &self.parameters;
         let projected = length - p.tendon_slack_length;
         let upper = self.fiber_length_from_projection(projected.max(0.0));
         let lower = self.minimum_fiber_length;
         if projected <= 0.0 || upper <= lower {
-            return self.slack_state(length);
+            return None;
         }
-        let previous = previous.filter(|s| {
-            s.fiber_length.is_finite()
-                && s.fiber_length > lower
-                && s.fiber_length < upper
-                && s.normalized_fiber_velocity.is_finite()
-        });
-        let guess = previous.map(|s| s.fiber_length);
+        let guess =
+            guess.filter(|(l, v)| l.is_finite() && *l > lower && *l < upper && v.is_finite());
         // From a nearby guess (the previous frame), Newton's method takes a few steps; without
         // one, or where Newton's method cannot be trusted, Brent's method brackets the root.
         // Both stop at the same equilibrium, to tolerance.
-        let newton = previous.and_then(|s| {
-            self.newton_equilibrium(
+        let newton =
+            guess.and_then(|(l, v)| self.newton_equilibrium(activation, length, velocity, l, v));
+        let (fiber_length, normalized_velocity, converged) = match newton {
+            Some((l, v)) => (l, v, true),
+            None => self.bracketed_equilibrium(
                 activation,
                 length,
                 velocity,
-                s.fiber_length,
-                s.normalized_fiber_velocity,
-            )
-        });
-        let (fiber_length, normalized_velocity, converged) = match newton {
-            Some((l, v)) => (l, v, true),
-            None => self.bracketed_equilibrium(activation, length, velocity, lower, upper, guess),
+                lower,
+                upper,
+                guess.map(|(l, _)| l),
+            ),
         };
-        let cos = self.cos_pennation(fiber_length);
-        let flags = MuscleFlags {
-            not_converged: !converged,
-            ..MuscleFlags::default()
-        };
-        let fiber_velocity =
-            normalized_velocity * p.max_contraction_velocity * p.optimal_fiber_length;
-        self.finish(
-            activation,
+        Some(Fiber {
             fiber_length,
-            fiber_velocity,
-            length - fiber_length * cos,
-            flags,
-        )
+            fiber_velocity: normalized_velocity
+                * p.max_contraction_velocity
+                * p.optimal_fiber_length,
+            converged,
+        })
     }
 
     /// The fibre's share of the lengthening speed `velocity` (m/s) at fibre length
@@ -878,5 +974,34 @@ mod equilibrium_tests {
                 moving.fiber_velocity
             );
         }
+    }
+
+    /// The force-only path gives the full state's numbers, bit for bit, rigid and elastic.
+    #[test]
+    fn force_only_path_matches_the_full_state() {
+        for tendon in [Tendon::Rigid, Tendon::Elastic] {
+            let mut p = soleus().parameters;
+            p.tendon = tendon;
+            let unit = MuscleTendonUnit::new(p).unwrap();
+            let (mut state, mut equilibrium) = (None::<MuscleState>, None::<Equilibrium>);
+            for i in 0..200 {
+                let phase = 2.0 * std::f64::consts::PI * i as f64 / 100.0;
+                let (a, l, v) = (
+                    0.4 + 0.35 * phase.sin(),
+                    0.30 + 0.02 * phase.cos(),
+                    -0.02 * 2.0 * std::f64::consts::PI * phase.sin(),
+                );
+                let s = unit.state_near(a, l, v, state.as_ref());
+                let e = unit.force_near(a, l, v, equilibrium.as_ref());
+                assert_eq!(s.tendon_force, e.tendon_force, "{tendon:?} frame {i}");
+                assert_eq!(s.normalized_fiber_length, e.normalized_fiber_length);
+                assert_eq!(s.normalized_fiber_velocity, e.normalized_fiber_velocity);
+                state = Some(s);
+                equilibrium = Some(e);
+            }
+        }
+        // Slack: no force.
+        let unit = soleus();
+        assert_eq!(unit.force_near(1.0, 0.1, 0.0, None).tendon_force, 0.0);
     }
 }

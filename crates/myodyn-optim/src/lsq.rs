@@ -121,6 +121,61 @@ pub fn bounded_least_squares(
     Ok(polish(a, b, lower, upper, &start))
 }
 
+/// min ‖A x − b‖² subject to `lower ≤ x ≤ upper` (finite bounds) from the normal equations
+/// alone — `gram` = AᵀA, `atb` = Aᵀb, `btb` = bᵀb — by the exact primal–dual active-set method
+/// of [`crate::boxqp`] on the column-scaled problem: for calibration, which solves one such
+/// problem per candidate and builds AᵀA without forming A. None when the method does not
+/// certify a solution (AᵀA singular, say): then use [`bounded_least_squares`] on A.
+pub fn bounded_least_squares_normal(
+    gram: &DMatrix<f64>,
+    atb: &DVector<f64>,
+    btb: f64,
+    lower: &[f64],
+    upper: &[f64],
+    start: Option<&[crate::boxqp::Bound]>,
+) -> Option<(BoundedSolution, Vec<crate::boxqp::Bound>)> {
+    use crate::boxqp::{solve_box_qp, Bound};
+    let n = atb.len();
+    if gram.nrows() != n || gram.ncols() != n || lower.len() != n || upper.len() != n {
+        return None;
+    }
+    if (0..n).any(|i| !(lower[i].is_finite() && upper[i].is_finite() && lower[i] <= upper[i])) {
+        return None;
+    }
+    // Columns scaled to unit norm (x = y / scale), as the clarabel path does.
+    let scale: Vec<f64> = (0..n).map(|j| gram[(j, j)].sqrt().max(1e-300)).collect();
+    let h: Vec<f64> = (0..n * n)
+        .map(|k| {
+            let (i, j) = (k / n, k % n);
+            gram[(i, j)] / (scale[i] * scale[j])
+        })
+        .collect();
+    let g: Vec<f64> = (0..n).map(|i| -atb[i] / scale[i]).collect();
+    let (lo, hi): (Vec<f64>, Vec<f64>) = (0..n)
+        .map(|i| (lower[i] * scale[i], upper[i] * scale[i]))
+        .unzip();
+    let (y, sets) = solve_box_qp(&h, &g, &lo, &hi, start)?;
+    let x: Vec<f64> = (0..n).map(|i| y[i] / scale[i]).collect();
+    let xv = DVector::from_column_slice(&x);
+    let rss = (btb - 2.0 * xv.dot(atb) + (gram * &xv).dot(&xv)).max(0.0);
+    let at_bound = sets
+        .iter()
+        .map(|b| match b {
+            Bound::Lower => -1,
+            Bound::Upper => 1,
+            Bound::Free => 0,
+        })
+        .collect();
+    Some((
+        BoundedSolution {
+            x,
+            residual_sum_of_squares: rss,
+            at_bound,
+        },
+        sets,
+    ))
+}
+
 /// Fix the variables the QP put on a bound, solve the rest exactly, and move to a bound any that
 /// leave their box (a few rounds); keep whichever of the start and the polished point is better.
 fn polish(
