@@ -433,54 +433,32 @@ fn gain_problem(trials: &[Prepared], outputs: &MuscleOutputs) -> (DMatrix<f64>, 
     let muscles = outputs.len();
     let mut a = DMatrix::zeros(rows, muscles);
     let mut b = DVector::zeros(rows);
-    let mut row = 0;
-    for (k, t) in trials.iter().enumerate() {
-        for (j, w) in t.weights.iter().enumerate() {
-            for f in (0..t.inputs.times.len()).filter(|&f| t.keep[f]) {
-                for i in 0..muscles {
-                    a[(row, i)] = w * t.inputs.moment_arms[j][i][f] * outputs[i][k].0[f];
+    // Column by column: A is column-major, so each muscle's column is written in order.
+    for i in 0..=muscles {
+        let mut row = 0;
+        for (k, t) in trials.iter().enumerate() {
+            for (j, w) in t.weights.iter().enumerate() {
+                for f in (0..t.inputs.times.len()).filter(|&f| t.keep[f]) {
+                    if i < muscles {
+                        a[(row, i)] = w * t.inputs.moment_arms[j][i][f] * outputs[i][k].0[f];
+                    } else {
+                        b[row] = w * t.inputs.inverse_dynamics[j][f];
+                    }
+                    row += 1;
                 }
-                b[row] = w * t.inputs.inverse_dynamics[j][f];
-                row += 1;
             }
         }
     }
     (a, b)
 }
 
-/// The normal equations of [`gain_problem`] — AᵀA, Aᵀb and bᵀb — built without forming A.
+/// The normal equations of [`gain_problem`]: AᵀA, Aᵀb and bᵀb.
 fn gain_normal_equations(
     trials: &[Prepared],
     outputs: &MuscleOutputs,
 ) -> (DMatrix<f64>, DVector<f64>, f64) {
-    let muscles = outputs.len();
-    let mut gram = DMatrix::zeros(muscles, muscles);
-    let mut atb = DVector::zeros(muscles);
-    let mut btb = 0.0;
-    let mut row = vec![0.0; muscles];
-    for (k, t) in trials.iter().enumerate() {
-        for (j, w) in t.weights.iter().enumerate() {
-            for f in (0..t.inputs.times.len()).filter(|&f| t.keep[f]) {
-                for i in 0..muscles {
-                    row[i] = w * t.inputs.moment_arms[j][i][f] * outputs[i][k].0[f];
-                }
-                let b = w * t.inputs.inverse_dynamics[j][f];
-                for i in 0..muscles {
-                    for l in i..muscles {
-                        gram[(i, l)] += row[i] * row[l];
-                    }
-                    atb[i] += row[i] * b;
-                }
-                btb += b * b;
-            }
-        }
-    }
-    for i in 0..muscles {
-        for l in 0..i {
-            gram[(i, l)] = gram[(l, i)];
-        }
-    }
-    (gram, atb, btb)
+    let (a, b) = gain_problem(trials, outputs);
+    (a.tr_mul(&a), a.tr_mul(&b), b.norm_squared())
 }
 
 /// `fiber_length_penalty` × the mean squared excess of each normalised-fibre-length series
@@ -837,6 +815,7 @@ pub fn calibrate(config: &Config) -> Result<String> {
         .residuals(&initial_theta, &problem.initial_gains())
         .map_err(Error::new)?
         .norm_squared();
+    let search_started = Instant::now();
     let (theta, history, evaluations) = search(
         &problem,
         section,
@@ -845,6 +824,7 @@ pub fn calibrate(config: &Config) -> Result<String> {
         progress_reporter(section.generations),
     );
     let best = problem.evaluate(&theta).map_err(Error::new)?;
+    let search_seconds = search_started.elapsed().as_secs_f64();
 
     // Identifiability from the Jacobian of the weighted residuals in all parameters.
     let residual = problem.residuals(&theta, &best.gains).map_err(Error::new)?;
@@ -903,6 +883,50 @@ pub fn calibrate(config: &Config) -> Result<String> {
             labels[*i], labels[*j]
         ));
     }
+    // A parameter in no flagged pair can still be a near-combination of several others.
+    let in_pair = |k: usize| {
+        ident
+            .correlated_pairs
+            .iter()
+            .any(|(i, j, _)| *i == k || *j == k)
+    };
+    let shares_the_work: Vec<bool> = (0..values.len())
+        .map(|k| !in_pair(k) && ident.multiple_correlations[k] > section.correlation_threshold)
+        .collect();
+    for k in (0..values.len()).filter(|&k| shares_the_work[k]) {
+        let mut partners: Vec<(usize, f64)> = (0..values.len())
+            .filter(|&o| o != k)
+            .map(|o| (o, ident.correlations[k][o]))
+            .collect();
+        partners.sort_by(|a, b| b.1.abs().total_cmp(&a.1.abs()));
+        warnings.push(format!(
+            "{} is determined only together with the others (multiple correlation {:.3}; most with {})",
+            labels[k],
+            ident.multiple_correlations[k],
+            partners
+                .iter()
+                .take(3)
+                .map(|(o, r)| format!("{} r = {r:.3}", labels[*o]))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ));
+    }
+    let poorly_determined: Vec<bool> = (0..values.len())
+        .map(|k| {
+            let half_width = 1.96 * ident.standard_errors[k];
+            !at_bound[k]
+                && (half_width.is_nan()
+                    || half_width > section.relative_ci_threshold * values[k].abs())
+        })
+        .collect();
+    for k in (0..values.len()).filter(|&k| poorly_determined[k]) {
+        warnings.push(format!(
+            "{} is poorly determined by these data (95 % CI ±{:.4}, {:.0} % of its value)",
+            labels[k],
+            1.96 * ident.standard_errors[k],
+            100.0 * 1.96 * ident.standard_errors[k] / values[k].abs()
+        ));
+    }
     for (k, &b) in at_bound.iter().enumerate() {
         if b {
             warnings.push(format!(
@@ -945,6 +969,15 @@ pub fn calibrate(config: &Config) -> Result<String> {
                 with.join(", ")
             ));
         }
+        if shares_the_work[i] {
+            line.push_str(&format!(
+                ", NOT IDENTIFIABLE on its own (multiple correlation {:.3})",
+                ident.multiple_correlations[i]
+            ));
+        }
+        if poorly_determined[i] {
+            line.push_str(", POORLY DETERMINED");
+        }
         comments.entry(n.clone()).or_default().push(line);
     }
     let mut header = vec![
@@ -980,6 +1013,8 @@ pub fn calibrate(config: &Config) -> Result<String> {
                 "upper": bounds[k].1,
                 "at_bound": at_bound[k],
                 "standard_error": ident.standard_errors[k],
+                "multiple_correlation": ident.multiple_correlations[k],
+                "poorly_determined": poorly_determined[k],
                 "ci95_half_width": 1.96 * ident.standard_errors[k],
             })
         })
@@ -999,6 +1034,7 @@ pub fn calibrate(config: &Config) -> Result<String> {
         "muscle_runs_reused": problem.reuse.reused.load(std::sync::atomic::Ordering::Relaxed),
         "objective_history": history,
         "seconds": started.elapsed().as_secs_f64(),
+        "search_seconds": search_seconds,
         "tendon": if elastic { "elastic: forces are exactly proportional to the gains (the gain scales tendon and fibre force alike), one exact bounded least squares per candidate" } else { "rigid: gains by one exact bounded least squares per candidate" },
         "parameters": parameters_json,
         "condition_number": ident.condition_number,
@@ -1015,7 +1051,7 @@ pub fn calibrate(config: &Config) -> Result<String> {
     let calibration_seconds = started.elapsed().as_secs_f64();
 
     let mut out = format!(
-        "myodyn calibrate '{}': {} parameter(s) on {} trial(s), {evaluations} evaluations, {calibration_seconds:.2} s\n\n{:<40} {:>10} {:>10} {:>18} {:>10}\n",
+        "myodyn calibrate '{}': {} parameter(s) on {} trial(s), {evaluations} evaluations, {calibration_seconds:.2} s ({search_seconds:.2} s in the search)\n\n{:<40} {:>10} {:>10} {:>18} {:>10}\n",
         config.run_name(),
         values.len(),
         trials.len(),
@@ -1025,6 +1061,24 @@ pub fn calibrate(config: &Config) -> Result<String> {
         "bounds",
         "95% CI ±"
     );
+    // Why a value should not be read as the truth (details in the warnings below).
+    let flags = |k: usize| {
+        let mut f = Vec::new();
+        if at_bound[k] {
+            f.push("at bound");
+        }
+        if in_pair(k) || shares_the_work[k] {
+            f.push("not identifiable");
+        }
+        if poorly_determined[k] {
+            f.push("poorly determined");
+        }
+        if f.is_empty() {
+            String::new()
+        } else {
+            format!("  {}", f.join(", "))
+        }
+    };
     for k in 0..values.len() {
         out.push_str(&format!(
             "{:<40} {:>10.4} {:>10.4} {:>18} {:>10.4}{}\n",
@@ -1033,7 +1087,7 @@ pub fn calibrate(config: &Config) -> Result<String> {
             values[k],
             format!("[{:.3}, {:.3}]", bounds[k].0, bounds[k].1),
             1.96 * ident.standard_errors[k],
-            if at_bound[k] { "  at bound" } else { "" }
+            flags(k)
         ));
     }
     out.push_str(&format!(

@@ -289,6 +289,37 @@ fn calibration_on_noisy_raw_emg_predicts_held_out_trials() {
     let report = json(&dir.join("out/calibration.json"));
     assert!(report["objective"].as_f64().unwrap() < report["objective_initial"].as_f64().unwrap());
     assert!(report["aic"].is_number() && report["bic"].is_number());
+    // Every gain is within 5 % of the truth, or the output says why it cannot be read as the
+    // truth: at a bound, correlated with another estimate or with the others together, or a
+    // confidence interval wider than 10 % of the value.
+    let truth = json(&dir.join("sim/truth/truth.json"));
+    let flagged: Vec<String> = report["warnings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|w| w.as_str().unwrap().to_string())
+        .collect();
+    let mut recovered = 0;
+    for p in report["parameters"].as_array().unwrap() {
+        let label = p["parameter"].as_str().unwrap();
+        let Some(muscle) = label.strip_prefix("strength_gain ") else {
+            continue;
+        };
+        let value = p["calibrated"].as_f64().unwrap();
+        let g = truth["true_strength_gain"][muscle].as_f64().unwrap();
+        let warned = flagged
+            .iter()
+            .any(|w| w.starts_with(&format!("{label} ")) || w.contains(&format!(" {label} ")));
+        if (value - g).abs() <= 0.05 * g {
+            recovered += 1;
+        } else {
+            assert!(
+                warned,
+                "{muscle}: {value} vs true {g}, and no warning says why: {flagged:#?}"
+            );
+        }
+    }
+    assert!(recovered >= 1, "no gain recovered within 5 %");
 }
 
 /// `myodyn calibrate` on the two example configurations with real data (the vilimek one is

@@ -403,6 +403,10 @@ pub struct CalibrationSection {
     /// Estimates correlated beyond this are reported as not identifiable apart.
     #[serde(default = "default_correlation_threshold")]
     pub correlation_threshold: f64,
+    /// A parameter whose 95 % confidence half-width exceeds this fraction of its value is
+    /// reported as poorly determined.
+    #[serde(default = "default_relative_ci_threshold")]
+    pub relative_ci_threshold: f64,
 }
 
 fn default_gain_bounds() -> [f64; 2] {
@@ -422,6 +426,9 @@ fn default_generations() -> usize {
 }
 fn default_correlation_threshold() -> f64 {
     0.95
+}
+fn default_relative_ci_threshold() -> f64 {
+    0.1
 }
 
 /// One nonlinear calibration parameter: `[[calibration.parameter]]`.

@@ -14,6 +14,11 @@ pub struct Identifiability {
     pub correlations: Vec<Vec<f64>>,
     /// Pairs (i, j, r) with |r| > the threshold.
     pub correlated_pairs: Vec<(usize, usize, f64)>,
+    /// Per parameter: its multiple correlation with all the others, R_j = √(1 − 1/VIF_j) with
+    /// VIF_j = (JᵀJ)_jj·((JᵀJ)⁻¹)_jj — near 1 when its column is nearly a combination of the
+    /// others, which pairwise correlations miss when three or more share the work (NaN where
+    /// undefined).
+    pub multiple_correlations: Vec<f64>,
     pub aic: f64,
     pub bic: f64,
 }
@@ -64,6 +69,19 @@ pub fn identifiability(jacobian: &DMatrix<f64>, ssr: f64, threshold: f64) -> Ide
             }
         }
     }
+    let multiple_correlations = (0..p)
+        .map(|j| {
+            let inflation = information[(j, j)] * covariance[(j, j)] / s2;
+            if inflation.is_finite() && inflation >= 1.0 && s2 > 0.0 {
+                (1.0 - 1.0 / inflation).sqrt()
+            } else if inflation.is_finite() && inflation > 0.0 && s2 > 0.0 {
+                // Rounding just below 1: no correlation with the others.
+                0.0
+            } else {
+                f64::NAN
+            }
+        })
+        .collect();
     let n_f = n as f64;
     let log_likelihood_term = n_f * (ssr.max(1e-300) / n_f).ln();
     Identifiability {
@@ -71,6 +89,7 @@ pub fn identifiability(jacobian: &DMatrix<f64>, ssr: f64, threshold: f64) -> Ide
         standard_errors,
         correlations,
         correlated_pairs,
+        multiple_correlations,
         aic: log_likelihood_term + 2.0 * p as f64,
         bic: log_likelihood_term + p as f64 * n_f.ln(),
     }
@@ -100,5 +119,42 @@ mod tests {
             .iter()
             .any(|&(a, b, _)| (a, b) == (0, 2)));
         assert!(id.condition_number > 1e3);
+    }
+
+    /// Five columns that share the work: the last is the sum of four others plus a little of
+    /// its own. No pair of estimates correlates beyond 0.95, but the last column's multiple
+    /// correlation does, and each equals the R of regressing that column on all the others
+    /// (uncentred least squares, solved here by SVD; R ≥ every pairwise |r| of that parameter).
+    #[test]
+    fn a_group_that_shares_the_work_has_a_high_multiple_correlation() {
+        let base = |i: usize, t: f64| ((i + 1) as f64 * 0.7 * t + i as f64).sin();
+        let j = DMatrix::from_fn(200, 5, |row, k| {
+            let t = row as f64 / 20.0;
+            if k < 4 {
+                base(k, t)
+            } else {
+                (0..4).map(|i| base(i, t)).sum::<f64>() + 0.4 * (7.3 * t).sin()
+            }
+        });
+        let id = identifiability(&j, 1.0, 0.95);
+        assert!(id.correlated_pairs.is_empty(), "{:?}", id.correlated_pairs);
+        assert!(
+            id.multiple_correlations[4] > 0.95,
+            "{:?}",
+            id.multiple_correlations
+        );
+        for k in 0..5 {
+            let others: Vec<usize> = (0..5).filter(|&o| o != k).collect();
+            let x = DMatrix::from_fn(200, 4, |i, c| j[(i, others[c])]);
+            let y = j.column(k).into_owned();
+            let fit = x.clone().svd(true, true).solve(&y, 1e-14).unwrap();
+            let residual = (&x * fit - &y).norm_squared();
+            let r = (1.0 - residual / y.norm_squared()).sqrt();
+            assert!(
+                (id.multiple_correlations[k] - r).abs() < 1e-9,
+                "{k}: {} vs regression {r}",
+                id.multiple_correlations[k]
+            );
+        }
     }
 }
