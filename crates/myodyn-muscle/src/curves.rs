@@ -204,6 +204,17 @@ impl PointCurve {
         let dx = at - self.x[k];
         self.y[k] + dx * (self.b[k] + dx * (self.c[k] + dx * self.d[k]))
     }
+
+    /// d(value)/d(at): the spline's own derivative, 0 outside the points.
+    pub fn slope(&self, at: f64) -> f64 {
+        let n = self.x.len();
+        if at <= self.x[0] || at >= self.x[n - 1] {
+            return 0.0;
+        }
+        let k = self.x.partition_point(|&v| v <= at) - 1;
+        let dx = at - self.x[k];
+        self.b[k] + dx * (2.0 * self.c[k] + 3.0 * dx * self.d[k])
+    }
 }
 
 /// Curves given as points (CEINMS subject files): active and passive force–length over the
@@ -306,49 +317,6 @@ impl Curves {
         }
     }
 
-    pub fn active_force_length(&self, l: f64) -> f64 {
-        match self {
-            Curves::Vilimek(c) => {
-                let x = (l - 1.0) / c.active_half_width;
-                if x.abs() <= 1.0 {
-                    1.0 - x * x
-                } else {
-                    0.0
-                }
-            }
-            Curves::Thelen2003(c) => (-(l - 1.0).powi(2) / c.kshape_active).exp(),
-            Curves::DeGroote2016(_) => DEGROOTE_B
-                .iter()
-                .map(|b| {
-                    let width = b[2] + b[3] * l;
-                    b[0] * (-0.5 * (l - b[1]).powi(2) / (width * width)).exp()
-                })
-                .sum(),
-            Curves::Points(p) => p.active_force_length.value(l),
-        }
-    }
-
-    pub fn passive_force_length(&self, l: f64) -> f64 {
-        match self {
-            Curves::Vilimek(_) => l.powi(3) * (8.0 * l - 12.9).exp(),
-            Curves::Thelen2003(c) => {
-                if l > 1.0 {
-                    ((c.kshape_passive * (l - 1.0) / c.fmax_muscle_strain).exp() - 1.0)
-                        / (c.kshape_passive.exp() - 1.0)
-                } else {
-                    0.0
-                }
-            }
-            Curves::DeGroote2016(c) => {
-                let k = c.passive_shape;
-                let e0 = c.passive_fiber_strain_at_one_norm_force;
-                let offset = (k * (0.2 - 1.0) / e0).exp();
-                ((k * (l - 1.0) / e0).exp() - offset) / (k.exp() - offset)
-            }
-            Curves::Points(p) => p.passive_force_length.value(l),
-        }
-    }
-
     /// Force–velocity multiplier at normalised fibre velocity `v` (lengthening positive). The
     /// Thelen curve depends on activation (its maximum shortening velocity is
     /// (0.25 + 0.75a)·v_max).
@@ -374,30 +342,123 @@ impl Curves {
         }
     }
 
+    pub fn active_force_length(&self, l: f64) -> f64 {
+        self.active_force_length_with_slope(l).0
+    }
+
+    pub fn passive_force_length(&self, l: f64) -> f64 {
+        self.passive_force_length_with_slope(l).0
+    }
+
     /// Tendon force over maximum isometric force at normalised tendon length l_T/l_TS;
     /// `None` for a family without a tendon curve.
     pub fn tendon_force_length(&self, normalized_tendon_length: f64) -> Option<f64> {
+        self.tendon_force_length_with_slope(normalized_tendon_length)
+            .map(|(f, _)| f)
+    }
+
+    /// (f_L, d f_L/d l̃) at normalised fibre length l̃ (the slope for Newton's method on the
+    /// elastic-tendon equilibrium).
+    pub fn active_force_length_with_slope(&self, l: f64) -> (f64, f64) {
+        match self {
+            Curves::Vilimek(c) => {
+                let x = (l - 1.0) / c.active_half_width;
+                if x.abs() <= 1.0 {
+                    (1.0 - x * x, -2.0 * x / c.active_half_width)
+                } else {
+                    (0.0, 0.0)
+                }
+            }
+            Curves::Thelen2003(c) => {
+                let f = (-(l - 1.0).powi(2) / c.kshape_active).exp();
+                (f, -2.0 * (l - 1.0) / c.kshape_active * f)
+            }
+            Curves::DeGroote2016(_) => DEGROOTE_B.iter().fold((0.0, 0.0), |(f, df), b| {
+                let width = b[2] + b[3] * l;
+                let value = b[0] * (-0.5 * (l - b[1]).powi(2) / (width * width)).exp();
+                let offset = l - b[1];
+                (
+                    f + value,
+                    df + value
+                        * (-offset / (width * width) + offset * offset * b[3] / width.powi(3)),
+                )
+            }),
+            Curves::Points(p) => (
+                p.active_force_length.value(l),
+                p.active_force_length.slope(l),
+            ),
+        }
+    }
+
+    /// (f_P, d f_P/d l̃) at normalised fibre length l̃.
+    pub fn passive_force_length_with_slope(&self, l: f64) -> (f64, f64) {
+        match self {
+            Curves::Vilimek(_) => {
+                let e = (8.0 * l - 12.9).exp();
+                (l.powi(3) * e, (3.0 * l * l + 8.0 * l.powi(3)) * e)
+            }
+            Curves::Thelen2003(c) => {
+                if l > 1.0 {
+                    let rate = c.kshape_passive / c.fmax_muscle_strain;
+                    let e = (c.kshape_passive * (l - 1.0) / c.fmax_muscle_strain).exp();
+                    let scale = c.kshape_passive.exp() - 1.0;
+                    ((e - 1.0) / scale, rate * e / scale)
+                } else {
+                    (0.0, 0.0)
+                }
+            }
+            Curves::DeGroote2016(c) => {
+                let k = c.passive_shape;
+                let e0 = c.passive_fiber_strain_at_one_norm_force;
+                let offset = (k * (0.2 - 1.0) / e0).exp();
+                let e = (k * (l - 1.0) / e0).exp();
+                (
+                    (e - offset) / (k.exp() - offset),
+                    (k / e0) * e / (k.exp() - offset),
+                )
+            }
+            Curves::Points(p) => (
+                p.passive_force_length.value(l),
+                p.passive_force_length.slope(l),
+            ),
+        }
+    }
+
+    /// (f_T, d f_T/d(l_T/l_TS)) at normalised tendon length; `None` for a family without a
+    /// tendon curve.
+    pub fn tendon_force_length_with_slope(
+        &self,
+        normalized_tendon_length: f64,
+    ) -> Option<(f64, f64)> {
         match self {
             Curves::Vilimek(_) => None,
             Curves::Thelen2003(c) => {
                 let strain = normalized_tendon_length - 1.0;
                 let (toe_strain, linear_stiffness) = thelen_tendon_constants(c.fmax_tendon_strain);
                 Some(if strain > toe_strain {
-                    linear_stiffness * (strain - toe_strain) + 0.33
+                    (
+                        linear_stiffness * (strain - toe_strain) + 0.33,
+                        linear_stiffness,
+                    )
                 } else if strain > 0.0 {
-                    0.33 / (E.powi(3) - 1.0) * ((3.0 * strain / toe_strain).exp() - 1.0)
+                    let e = (3.0 * strain / toe_strain).exp();
+                    let scale = 0.33 / (E.powi(3) - 1.0);
+                    (scale * (e - 1.0), scale * (3.0 / toe_strain) * e)
                 } else {
-                    0.0
+                    (0.0, 0.0)
                 })
             }
             Curves::DeGroote2016(c) => {
                 let k = 6f64.ln() / c.tendon_strain_at_one_norm_force;
-                Some(0.2 * (k * (normalized_tendon_length - 1.0)).exp() - 0.2)
+                let e = (k * (normalized_tendon_length - 1.0)).exp();
+                Some((0.2 * e - 0.2, 0.2 * k * e))
             }
-            Curves::Points(p) => p
-                .tendon_force_length
-                .as_ref()
-                .map(|c| c.value(normalized_tendon_length)),
+            Curves::Points(p) => p.tendon_force_length.as_ref().map(|c| {
+                (
+                    c.value(normalized_tendon_length),
+                    c.slope(normalized_tendon_length),
+                )
+            }),
         }
     }
 }
@@ -526,6 +587,45 @@ mod tests {
             }
             if let Some(t0) = c.tendon_force_length(1.0) {
                 assert!(t0.abs() < 1e-12);
+            }
+        }
+    }
+
+    /// Every slope against a central difference of its curve, every family.
+    #[test]
+    fn slopes_are_the_derivatives_of_the_curves() {
+        let families = ["vilimek", "thelen2003", "degroote2016", "points"];
+        for name in families {
+            let c = Curves::by_name(name).unwrap();
+            let h = 1e-6;
+            let check = |what: &str, at: f64, slope: f64, value: &dyn Fn(f64) -> f64| {
+                let difference = (value(at + h) - value(at - h)) / (2.0 * h);
+                assert!(
+                    (slope - difference).abs() <= 1e-6 * difference.abs().max(1.0),
+                    "{name} {what} at {at}: {slope} vs {difference}"
+                );
+            };
+            for i in 0..60 {
+                let l = 0.45 + 0.02 * i as f64 + 0.003;
+                check("active", l, c.active_force_length_with_slope(l).1, &|x| {
+                    c.active_force_length(x)
+                });
+                check("passive", l, c.passive_force_length_with_slope(l).1, &|x| {
+                    c.passive_force_length(x)
+                });
+            }
+            if let Some(_) = c.tendon_force_length(1.0) {
+                for i in 0..50 {
+                    let l = 0.999 + 0.0011 * i as f64 + 1e-5;
+                    check(
+                        "tendon",
+                        l,
+                        c.tendon_force_length_with_slope(l).unwrap().1,
+                        &|x| c.tendon_force_length(x).unwrap(),
+                    );
+                }
+            } else {
+                assert!(c.tendon_force_length_with_slope(1.01).is_none());
             }
         }
     }

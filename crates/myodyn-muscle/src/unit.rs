@@ -166,6 +166,36 @@ struct FiberForces {
     cos: f64,
 }
 
+/// The curves (per F_max) and pennation at one fibre length, with their slopes.
+#[derive(Debug, Clone, Copy)]
+struct Terms {
+    cos: f64,
+    /// d(l_M cos φ)/dl_M
+    projection_slope: f64,
+    /// d(cos φ)/dl_M (1/m)
+    cos_slope: f64,
+    tendon: f64,
+    /// d f_T/d(l_T/l_TS)
+    tendon_slope: f64,
+    /// f_L at l̃/s and its slope in its argument
+    active: f64,
+    active_slope: f64,
+    passive: f64,
+    passive_slope: f64,
+    /// s = λ(1 − a) + 1
+    stretch: f64,
+}
+
+impl Terms {
+    /// Equilibrium residual (F_T − F_fibre·cos φ)/F_max at normalised fibre velocity `v`,
+    /// in the order of `fiber_force_components`.
+    fn residual(&self, activation: f64, v: f64, p: &MuscleParameters) -> f64 {
+        let active = activation * self.active * p.curves.force_velocity(v, activation);
+        let damping = p.fiber_damping * v;
+        self.tendon - (active + self.passive + damping) * self.cos
+    }
+}
+
 /// What [`MuscleTendonUnit::force_near`] returns.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Equilibrium {
@@ -546,19 +576,40 @@ impl MuscleTendonUnit {
         fiber_length: f64,
         normalized_velocity: f64,
     ) -> f64 {
-        let p = &self.parameters;
-        let cos = self.cos_pennation(fiber_length);
-        let tendon_length = length - fiber_length * cos;
-        let tendon = p
-            .curves
-            .tendon_force_length(tendon_length / p.tendon_slack_length)
-            .expect("checked in new");
-        let (active, passive, damping) = self.fiber_force_components(
+        self.terms(activation, length, fiber_length).residual(
             activation,
-            fiber_length / p.optimal_fiber_length,
             normalized_velocity,
-        );
-        tendon - (active + passive + damping) * cos
+            &self.parameters,
+        )
+    }
+
+    /// The curves and pennation at one fibre length, with their slopes: what the equilibrium
+    /// residual and the velocity split need, computed once per Newton step.
+    fn terms(&self, activation: f64, length: f64, fiber_length: f64) -> Terms {
+        let p = &self.parameters;
+        let c = &p.curves;
+        let cos = self.cos_pennation(fiber_length);
+        let (projection_slope, cos_slope) = self.pennation_slopes(fiber_length, cos);
+        let tendon_length = length - fiber_length * cos;
+        let (tendon, tendon_slope) = c
+            .tendon_force_length_with_slope(tendon_length / p.tendon_slack_length)
+            .expect("checked in new");
+        let normalized_length = fiber_length / p.optimal_fiber_length;
+        let stretch = p.activation_fiber_length_change * (1.0 - activation) + 1.0;
+        let (active, active_slope) = c.active_force_length_with_slope(normalized_length / stretch);
+        let (passive, passive_slope) = c.passive_force_length_with_slope(normalized_length);
+        Terms {
+            cos,
+            projection_slope,
+            cos_slope,
+            tendon,
+            tendon_slope,
+            active,
+            active_slope,
+            passive,
+            passive_slope,
+            stretch,
+        }
     }
 
     fn elastic(
@@ -604,40 +655,27 @@ impl MuscleTendonUnit {
 
     /// The fibre's share of the lengthening speed `velocity` (m/s) at fibre length
     /// `fiber_length`, quasi-statically by the series stiffnesses (k_T and the fibre's along the
-    /// tendon, k_M, both per F_max per m of projection): returns (the normalised fibre velocity
-    /// this share gives, k_T + k_M, d(l_M cos φ)/d(l_M)). The fibre's stiffness is taken at
-    /// the normalised fibre velocity `normalized_velocity`.
+    /// tendon, k_M, both per F_max per m of projection), from the `terms` at that length:
+    /// returns (the normalised fibre velocity this share gives, k_T + k_M). The fibre's
+    /// stiffness is taken at the normalised fibre velocity `normalized_velocity`.
     fn velocity_split(
         &self,
         activation: f64,
-        length: f64,
         velocity: f64,
-        fiber_length: f64,
+        terms: &Terms,
         normalized_velocity: f64,
-    ) -> (f64, f64, f64) {
+    ) -> (f64, f64) {
         let p = &self.parameters;
-        let h = 1e-7 * p.optimal_fiber_length;
-        let cos = self.cos_pennation(fiber_length);
-        let tendon_length = length - fiber_length * cos;
-        let tendon_force = |l_t: f64| {
-            p.curves
-                .tendon_force_length(l_t / p.tendon_slack_length)
-                .expect("checked in new")
-        };
-        let k_tendon =
-            (tendon_force(tendon_length + h) - tendon_force(tendon_length - h)) / (2.0 * h);
-        let fiber_along = |l_m: f64| {
-            let (a, ps, _) = self.fiber_force_components(
-                activation,
-                l_m / p.optimal_fiber_length,
-                normalized_velocity,
-            );
-            (a + ps) * self.cos_pennation(l_m)
-        };
-        let d_projection = (fiber_length + h) * self.cos_pennation(fiber_length + h)
-            - (fiber_length - h) * self.cos_pennation(fiber_length - h);
-        let k_fiber =
-            (fiber_along(fiber_length + h) - fiber_along(fiber_length - h)) / d_projection;
+        let t = terms;
+        let k_tendon = t.tendon_slope / p.tendon_slack_length;
+        // The fibre's force along the tendon, (a·f_L(l̃/s)·f_V + f_P(l̃))·cos φ, with
+        // s = λ(1 − a) + 1 the activation-dependent optimal length, differentiated in l_M.
+        let velocity_factor = p.curves.force_velocity(normalized_velocity, activation);
+        let along = activation * t.active * velocity_factor + t.passive;
+        let along_slope = (activation * t.active_slope / t.stretch * velocity_factor
+            + t.passive_slope)
+            / p.optimal_fiber_length;
+        let k_fiber = (along_slope * t.cos + along * t.cos_slope) / t.projection_slope;
         let share = if k_tendon + k_fiber.max(0.0) > 0.0 {
             k_tendon / (k_tendon + k_fiber.max(0.0))
         } else {
@@ -645,13 +683,28 @@ impl MuscleTendonUnit {
         };
         // The projection moves by share·v_MT; the fibre by that over d(l_M cos φ)/d(l_M)
         // (constant thickness: times cos φ, as with a rigid tendon).
-        let projection_slope = d_projection / (2.0 * h);
-        let fiber_velocity = velocity * share / projection_slope;
+        let fiber_velocity = velocity * share / t.projection_slope;
         (
             fiber_velocity / (p.max_contraction_velocity * p.optimal_fiber_length),
             k_tendon + k_fiber,
-            projection_slope,
         )
+    }
+
+    /// (d(l_M cos φ)/dl_M, d(cos φ)/dl_M) at fibre length l_M with cos φ = `cos`.
+    fn pennation_slopes(&self, fiber_length: f64, cos: f64) -> (f64, f64) {
+        match self.parameters.pennation {
+            Pennation::ConstantThickness
+                if self.thickness / fiber_length < self.maximum_pennation_sin =>
+            {
+                // sin φ = h/l_M: d(cos φ)/dl_M = h²/(l_M³ cos φ), and the projection
+                // √(l_M² − h²) has slope 1/cos φ.
+                let h = self.thickness;
+                (1.0 / cos, h * h / (fiber_length.powi(3) * cos))
+            }
+            // At the pennation cap, or a constant angle: cos φ is constant.
+            Pennation::ConstantThickness | Pennation::ConstantAngle => (cos, 0.0),
+            Pennation::None => (1.0, 0.0),
+        }
     }
 
     /// Newton's method from `guess` (m, with `velocity_guess` normalised) on the equilibrium, with the velocity split updated at
@@ -673,16 +726,12 @@ impl MuscleTendonUnit {
         let mut fiber_length = guess;
         let mut normalized_velocity = if velocity == 0.0 { 0.0 } else { velocity_guess };
         for _ in 0..MAXIMUM_NEWTON_STEPS {
-            let (next_velocity, stiffness, d_projection) = self.velocity_split(
-                activation,
-                length,
-                velocity,
-                fiber_length,
-                normalized_velocity,
-            );
+            let terms = self.terms(activation, length, fiber_length);
+            let (next_velocity, stiffness) =
+                self.velocity_split(activation, velocity, &terms, normalized_velocity);
             let next_velocity = if velocity == 0.0 { 0.0 } else { next_velocity };
-            let residual = self.residual(activation, length, fiber_length, next_velocity);
-            let slope = stiffness * d_projection;
+            let residual = terms.residual(activation, next_velocity, p);
+            let slope = stiffness * terms.projection_slope;
             if slope.is_nan() || slope <= 0.0 {
                 return None;
             }
@@ -722,13 +771,9 @@ impl MuscleTendonUnit {
                 return (fiber_length, normalized_velocity, converged);
             }
             guess = Some(fiber_length);
-            let (next_velocity, _, _) = self.velocity_split(
-                activation,
-                length,
-                velocity,
-                fiber_length,
-                normalized_velocity,
-            );
+            let terms = self.terms(activation, length, fiber_length);
+            let (next_velocity, _) =
+                self.velocity_split(activation, velocity, &terms, normalized_velocity);
             let settled = (next_velocity - normalized_velocity).abs() <= VELOCITY_SPLIT_TOLERANCE;
             normalized_velocity = next_velocity;
             if settled {
