@@ -469,13 +469,17 @@ fn run_trial(
         .par_iter()
         .enumerate()
         .map(|(i, m): (usize, &SubjectMuscle)| {
+            let mut previous: Option<MuscleState> = None;
             (0..inputs.times.len())
                 .map(|t| {
-                    m.unit.evaluate(
+                    let s = m.unit.evaluate_near(
                         activations[i][t],
                         inputs.lengths[i][t],
                         inputs.velocities[i][t],
-                    )
+                        previous.as_ref(),
+                    );
+                    previous = Some(s);
+                    s
                 })
                 .collect()
         })

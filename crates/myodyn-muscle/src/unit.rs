@@ -361,12 +361,29 @@ impl MuscleTendonUnit {
     /// Evaluate the unit at activation `activation` (0–1), muscle-tendon length `length` (m)
     /// and lengthening speed `velocity` (m/s).
     pub fn evaluate(&self, activation: f64, length: f64, velocity: f64) -> MuscleState {
-        let mut state = self.state(activation, length, velocity);
+        self.evaluate_near(activation, length, velocity, None)
+    }
+
+    /// [`Self::evaluate`] near `previous` (the previous frame's state of this unit): the same
+    /// answer to tolerance, from a few Newton steps for an elastic tendon.
+    pub fn evaluate_near(
+        &self,
+        activation: f64,
+        length: f64,
+        velocity: f64,
+        previous: Option<&MuscleState>,
+    ) -> MuscleState {
+        let mut state = self.state_near(activation, length, velocity, previous);
         // Stiffness by a central difference of the whole evaluation (it includes the pennation
-        // and, for an elastic tendon, the equilibrium).
+        // and, for an elastic tendon, the equilibrium), both sides started from this state so
+        // that their solver tolerances do not show in the difference.
         let step = 1e-6 * self.parameters.optimal_fiber_length;
-        let ahead = self.state(activation, length + step, velocity).tendon_force;
-        let behind = self.state(activation, length - step, velocity).tendon_force;
+        let ahead = self
+            .state_near(activation, length + step, velocity, Some(&state))
+            .tendon_force;
+        let behind = self
+            .state_near(activation, length - step, velocity, Some(&state))
+            .tendon_force;
         state.stiffness = (ahead - behind) / (2.0 * step);
         state.flags.negative_stiffness = state.stiffness < 0.0;
         state
