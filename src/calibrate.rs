@@ -17,7 +17,7 @@ use myodyn_model::Subject;
 use myodyn_muscle::{MuscleTendonUnit, Tendon};
 use myodyn_optim::identify::identifiability;
 use myodyn_optim::lsq::{bounded_least_squares, bounded_least_squares_normal};
-use myodyn_optim::{de, OptimError};
+use myodyn_optim::{de, nelder_mead, OptimError};
 use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
 use std::collections::BTreeMap;
@@ -655,19 +655,36 @@ fn search(
         seed: section.seed,
         ..de::Settings::default()
     };
-    let outcome = de::minimize(
-        |x| {
-            problem
-                .evaluate(x)
-                .map(|e| e.objective)
-                .unwrap_or(f64::INFINITY)
-        },
+    let objective = |x: &[f64]| {
+        problem
+            .evaluate(x)
+            .map(|e| e.objective)
+            .unwrap_or(f64::INFINITY)
+    };
+    let outcome = de::minimize(objective, &bounds, &settings, Some(initial_theta), progress);
+    let mut history = outcome.history;
+    if !section.polish {
+        return (outcome.best, history, outcome.evaluations);
+    }
+    // Differential evolution's best, polished by a bounded simplex search (as scipy polishes
+    // its differential evolution): kept only if better.
+    let polished = nelder_mead::minimize(
+        objective,
         &bounds,
-        &settings,
-        Some(initial_theta),
-        progress,
+        &outcome.best,
+        &nelder_mead::Settings {
+            max_evaluations: 40 * bounds.len(),
+            ..nelder_mead::Settings::default()
+        },
     );
-    (outcome.best, outcome.history, outcome.evaluations)
+    let evaluations = outcome.evaluations + polished.evaluations;
+    if polished.value < outcome.value {
+        history.push(polished.value);
+        (polished.best, history, evaluations)
+    } else {
+        history.push(outcome.value);
+        (outcome.best, history, evaluations)
+    }
 }
 
 fn progress_reporter(total: usize) -> Box<dyn FnMut(usize, f64)> {

@@ -407,6 +407,9 @@ pub struct CalibrationSection {
     /// reported as poorly determined.
     #[serde(default = "default_relative_ci_threshold")]
     pub relative_ci_threshold: f64,
+    /// Polish differential evolution's best point with a bounded Nelder–Mead search.
+    #[serde(default = "default_polish")]
+    pub polish: bool,
 }
 
 fn default_gain_bounds() -> [f64; 2] {
@@ -429,6 +432,9 @@ fn default_correlation_threshold() -> f64 {
 }
 fn default_relative_ci_threshold() -> f64 {
     0.1
+}
+fn default_polish() -> bool {
+    true
 }
 
 /// One nonlinear calibration parameter: `[[calibration.parameter]]`.

@@ -10,6 +10,8 @@
 //! - [`de::minimize`]: differential evolution (rand/1/bin) for the nonlinear parameters, each
 //!   generation evaluated in parallel with rayon, deterministic for a seed whatever the number
 //!   of threads.
+//! - [`nelder_mead::minimize`]: a bounded Nelder–Mead simplex that polishes differential
+//!   evolution's best point.
 //! - [`anneal::minimize`]: simulated annealing over all parameters at once, the CEINMS-style
 //!   baseline of the benchmark.
 //! - [`static_opt::solve_frame`]: static optimisation of one frame (Σ a² or min–max
@@ -25,6 +27,7 @@ pub mod boxqp;
 pub mod de;
 pub mod identify;
 pub mod lsq;
+pub mod nelder_mead;
 pub mod static_opt;
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
