@@ -1,6 +1,6 @@
 //! What the data can and cannot tell apart, from the Jacobian of the weighted residuals at the
 //! optimum (Gauss–Newton): condition number, covariance s²(JᵀJ)⁻¹ with s² = SSR/(n − p),
-//! correlations, approximate 95 % confidence intervals, AIC and BIC.
+//! correlations (pairwise and multiple), approximate 95 % confidence intervals, AIC and BIC.
 
 use nalgebra::DMatrix;
 

@@ -6,7 +6,9 @@
 //! - [`lsq::bounded_least_squares`]: min ‖A x − b‖² subject to l ≤ x ≤ u, solved as a convex QP
 //!   with clarabel and then polished on its active set, so the answer is exact to rounding. With
 //!   a rigid tendon the moments are linear in the strength gains, so the best gains for fixed
-//!   other parameters are this problem.
+//!   other parameters are this problem. [`lsq::bounded_least_squares_normal`] solves it from
+//!   the normal equations alone by the exact active-set method of [`boxqp`] (calibration's
+//!   path, with the former as its fallback).
 //! - [`de::minimize`]: differential evolution (rand/1/bin) for the nonlinear parameters, each
 //!   generation evaluated in parallel with rayon, deterministic for a seed whatever the number
 //!   of threads.
@@ -17,7 +19,7 @@
 //! - [`static_opt::solve_frame`]: static optimisation of one frame (Σ a² or min–max
 //!   activation) under the moment constraint with penalised reserves.
 //! - [`identify`]: what the data cannot tell apart — condition number, Gauss–Newton covariance,
-//!   correlations, confidence intervals, AIC and BIC.
+//!   correlations and multiple correlations, confidence intervals, AIC and BIC.
 
 // Numerical kernels index several arrays by one counter; iterators would hide that.
 #![allow(clippy::needless_range_loop)]
