@@ -323,3 +323,37 @@ fn curves_command_writes_the_reference_curves() {
         &["unknown muscle family 'hill'"],
     );
 }
+
+#[test]
+fn a_tendon_override_the_curves_cannot_take_is_named() {
+    let dir = scratch("tendon_override");
+    let with_tendon = |value: &'static str| {
+        move |t: String| {
+            t.replace(
+                "vilimek_elbow.toml\"\n",
+                &format!("vilimek_elbow.toml\"\ntendon = \"{value}\"\n"),
+            )
+        }
+    };
+    // Vilimek's curves have no tendon curve: an elastic tendon is an error naming the muscle.
+    let config = config_copy("vilimek_elbow.toml", &dir, with_tendon("elastic"));
+    fails_with(
+        &[
+            "simulate",
+            config.to_str().unwrap(),
+            "-o",
+            dir.join("sim").to_str().unwrap(),
+        ],
+        &[
+            "vilimek_elbow.toml",
+            "subject.tendon",
+            "BIClong",
+            "no tendon",
+        ],
+    );
+    let config = config_copy("vilimek_elbow.toml", &dir, with_tendon("stiff"));
+    fails_with(
+        &["check", config.to_str().unwrap()],
+        &["stiff", "rigid", "elastic"],
+    );
+}
