@@ -677,10 +677,15 @@ pub fn run_with_subject(
         .collect::<Result<_>>()?;
     // Everything is computed before anything is written.
     let dir = &config.output.dir;
+    // Formatting the tables dominates a short run's time: one table per thread.
+    outcomes
+        .iter()
+        .flat_map(|o| o.tables.iter().map(move |(stem, table)| (o, stem, table)))
+        .collect::<Vec<_>>()
+        .par_iter()
+        .map(|(o, stem, table)| write_output(&dir.join(&o.name), stem, table, config.output.format))
+        .collect::<Result<Vec<()>>>()?;
     for o in &outcomes {
-        for (stem, table) in &o.tables {
-            write_output(&dir.join(&o.name), stem, table, config.output.format)?;
-        }
         if let Some((_, _, csv)) = &o.without_flagged {
             write_atomic(&dir.join(&o.name).join("cycles.csv"), csv.as_bytes())?;
         }

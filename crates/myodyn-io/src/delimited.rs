@@ -43,7 +43,7 @@ pub fn read_csv(path: &Path, options: &ReadOptions) -> Result<Table> {
             line,
             cells: record
                 .iter()
-                .map(|c| String::from_utf8_lossy(c).into_owned())
+                .map(|c| std::borrow::Cow::Owned(String::from_utf8_lossy(c).into_owned()))
                 .collect(),
         });
     }

@@ -4,7 +4,8 @@
 use crate::atomic::write_atomic;
 use crate::error::{Error, Result};
 use crate::table::Table;
-use crate::text::{build_table, split_fields, ReadOptions, Row};
+use crate::text::{build_table, split_fields, text_of, ReadOptions, Row};
+use std::borrow::Cow;
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -20,7 +21,7 @@ pub struct StoHeader {
 
 pub fn read_sto(path: &Path, options: &ReadOptions) -> Result<Table> {
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, &e))?;
-    parse_sto(path, &String::from_utf8_lossy(&bytes), options)
+    parse_sto(path, &text_of(&bytes), options)
 }
 
 pub fn parse_sto(path: &Path, text: &str, options: &ReadOptions) -> Result<Table> {
@@ -48,7 +49,10 @@ pub fn parse_sto(path: &Path, text: &str, options: &ReadOptions) -> Result<Table
             "nothing after 'endheader': expected a column-label row starting with 'time'",
         ));
     }
-    let labels = split_fields(lines[next]);
+    let labels: Vec<String> = split_fields(lines[next])
+        .into_iter()
+        .map(str::to_string)
+        .collect();
     let rows: Vec<Row> = lines
         .iter()
         .enumerate()
@@ -56,7 +60,7 @@ pub fn parse_sto(path: &Path, text: &str, options: &ReadOptions) -> Result<Table
         .filter(|(_, l)| !l.trim().is_empty())
         .map(|(i, l)| Row {
             line: i + 1,
-            cells: split_fields(l),
+            cells: split_fields(l).into_iter().map(Cow::Borrowed).collect(),
         })
         .collect();
     let n_labels = labels.len();

@@ -14,16 +14,17 @@ pub struct ReadOptions {
     pub allow_gaps: bool,
 }
 
-/// One data row: its 1-based line number in the file and its cells.
-pub(crate) struct Row {
+/// One data row: its 1-based line number in the file and its cells (borrowed from the file's
+/// text where the reader can).
+pub(crate) struct Row<'a> {
     pub line: usize,
-    pub cells: Vec<String>,
+    pub cells: Vec<std::borrow::Cow<'a, str>>,
 }
 
 pub(crate) fn build_table(
     path: &Path,
     labels: Vec<String>,
-    rows: Vec<Row>,
+    rows: Vec<Row<'_>>,
     options: &ReadOptions,
 ) -> Result<Table> {
     if labels.iter().all(|l| l.is_empty()) {
@@ -161,14 +162,23 @@ fn parse_cell(cell: &str, allow_gaps: bool) -> std::result::Result<f64, String> 
 
 /// Split a line on tabs when it has any (trimming each cell and dropping one empty trailing
 /// cell, as OpenSim and CEINMS files end lines with a tab), otherwise on runs of white space.
-pub(crate) fn split_fields(line: &str) -> Vec<String> {
+pub(crate) fn split_fields(line: &str) -> Vec<&str> {
     if line.contains('\t') {
-        let mut cells: Vec<String> = line.split('\t').map(|c| c.trim().to_string()).collect();
+        let mut cells: Vec<&str> = line.split('\t').map(str::trim).collect();
         if cells.len() > 1 && cells.last().is_some_and(|c| c.is_empty()) {
             cells.pop();
         }
         cells
     } else {
-        line.split_whitespace().map(str::to_string).collect()
+        line.split_whitespace().collect()
+    }
+}
+
+/// The file's text: borrowed when it is valid UTF-8 (the usual case), otherwise with invalid
+/// bytes replaced.
+pub(crate) fn text_of(bytes: &[u8]) -> std::borrow::Cow<'_, str> {
+    match std::str::from_utf8(bytes) {
+        Ok(text) => std::borrow::Cow::Borrowed(text),
+        Err(_) => String::from_utf8_lossy(bytes),
     }
 }
