@@ -39,8 +39,13 @@ struct Prepared {
     /// Per dof: 1/√(N·var(M_ID)), so each trial and dof weighs its mean squared error over the
     /// variance of its inverse-dynamics moment (both over the frames kept).
     weights: Vec<f64>,
-    /// Per frame: false inside a cycle flagged by `[cycles]` (left out of the objective).
-    keep: Vec<bool>,
+    /// The frames kept, in order (those outside cycles flagged by `[cycles]`, which are left
+    /// out of the objective).
+    kept_frames: Vec<usize>,
+    /// Per dof, per muscle, per kept frame: weight × moment arm (m), fixed during a calibration.
+    weighted_arms: Vec<Vec<Vec<f64>>>,
+    /// Per dof, per kept frame: weight × inverse-dynamics moment.
+    weighted_moments: Vec<Vec<f64>>,
     /// (cycles, flagged) when `[cycles]` is set.
     cycles: Option<(usize, usize)>,
 }
@@ -424,32 +429,49 @@ fn muscle_outputs(
         .collect()
 }
 
-/// The weighted linear problem A g ≈ b of the gains, from forces at unit gain.
-fn gain_problem(trials: &[Prepared], outputs: &MuscleOutputs) -> (DMatrix<f64>, DVector<f64>) {
-    let rows: usize = trials
+/// Rows of the weighted linear problem: every calibration trial's dofs × kept frames.
+fn gain_rows(trials: &[Prepared]) -> usize {
+    trials
         .iter()
-        .map(|t| t.inputs.dofs.len() * t.keep.iter().filter(|k| **k).count())
-        .sum();
-    let muscles = outputs.len();
-    let mut a = DMatrix::zeros(rows, muscles);
-    let mut b = DVector::zeros(rows);
-    // Column by column: A is column-major, so each muscle's column is written in order.
-    for i in 0..=muscles {
-        let mut row = 0;
-        for (k, t) in trials.iter().enumerate() {
-            for (j, w) in t.weights.iter().enumerate() {
-                for f in (0..t.inputs.times.len()).filter(|&f| t.keep[f]) {
-                    if i < muscles {
-                        a[(row, i)] = w * t.inputs.moment_arms[j][i][f] * outputs[i][k].0[f];
-                    } else {
-                        b[row] = w * t.inputs.inverse_dynamics[j][f];
-                    }
-                    row += 1;
-                }
+        .map(|t| t.weights.len() * t.kept_frames.len())
+        .sum()
+}
+
+/// Fill `column` (one per row) with muscle i's weighted moments at unit gain.
+fn fill_gain_column(column: &mut [f64], trials: &[Prepared], outputs: &MuscleOutputs, i: usize) {
+    let mut row = 0;
+    for (k, t) in trials.iter().enumerate() {
+        let force = &outputs[i][k].0;
+        for arms in &t.weighted_arms {
+            for (q, &f) in t.kept_frames.iter().enumerate() {
+                column[row] = arms[i][q] * force[f];
+                row += 1;
             }
         }
     }
+}
+
+/// The weighted linear problem A g ≈ b of the gains, from forces at unit gain.
+fn gain_problem(trials: &[Prepared], outputs: &MuscleOutputs) -> (DMatrix<f64>, DVector<f64>) {
+    let rows = gain_rows(trials);
+    let muscles = outputs.len();
+    let mut a = DMatrix::zeros(rows, muscles);
+    for i in 0..muscles {
+        fill_gain_column(a.column_mut(i).as_mut_slice(), trials, outputs, i);
+    }
+    let b = DVector::from_iterator(
+        rows,
+        trials
+            .iter()
+            .flat_map(|t| t.weighted_moments.iter().flatten().copied()),
+    );
     (a, b)
+}
+
+thread_local! {
+    /// A's storage for the normal equations, kept per thread between candidates (A is large:
+    /// rows × muscles; allocating it per candidate cost page faults).
+    static GAIN_COLUMNS: std::cell::RefCell<Vec<f64>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
 /// The normal equations of [`gain_problem`]: AᵀA, Aᵀb and bᵀb.
@@ -457,8 +479,23 @@ fn gain_normal_equations(
     trials: &[Prepared],
     outputs: &MuscleOutputs,
 ) -> (DMatrix<f64>, DVector<f64>, f64) {
-    let (a, b) = gain_problem(trials, outputs);
-    (a.tr_mul(&a), a.tr_mul(&b), b.norm_squared())
+    let rows = gain_rows(trials);
+    let muscles = outputs.len();
+    let b = DVector::from_iterator(
+        rows,
+        trials
+            .iter()
+            .flat_map(|t| t.weighted_moments.iter().flatten().copied()),
+    );
+    GAIN_COLUMNS.with(|buffer| {
+        let mut buffer = buffer.borrow_mut();
+        buffer.resize(rows * muscles, 0.0);
+        for i in 0..muscles {
+            fill_gain_column(&mut buffer[i * rows..(i + 1) * rows], trials, outputs, i);
+        }
+        let a = nalgebra::DMatrixView::from_slice(&buffer[..], rows, muscles);
+        (a.tr_mul(&a), a.tr_mul(&b), b.norm_squared())
+    })
 }
 
 /// `fiber_length_penalty` × the mean squared excess of each normalised-fibre-length series
@@ -758,7 +795,7 @@ fn prepare(config: &Config, section: &CalibrationSection) -> Result<Setup> {
                 trial.name
             )));
         }
-        let weights = inputs
+        let weights: Vec<f64> = inputs
             .inverse_dynamics
             .iter()
             .zip(&inputs.dofs)
@@ -775,14 +812,37 @@ fn prepare(config: &Config, section: &CalibrationSection) -> Result<Setup> {
             .collect::<Result<_>>()?;
         let cycles = cycles.map(|c| (c.len(), c.iter().filter(|c| c.flag.is_some()).count()));
         let emg_to_frames = interpolation_weights(&emg_time, &inputs.times);
+        let kept_frames: Vec<usize> = (0..keep.len()).filter(|&f| keep[f]).collect();
+        let weighted_arms = weights
+            .iter()
+            .enumerate()
+            .map(|(j, w)| {
+                inputs.moment_arms[j]
+                    .iter()
+                    .map(|arm| kept_frames.iter().map(|&f| w * arm[f]).collect())
+                    .collect()
+            })
+            .collect();
+        let weighted_moments = weights
+            .iter()
+            .enumerate()
+            .map(|(j, w)| {
+                kept_frames
+                    .iter()
+                    .map(|&f| w * inputs.inverse_dynamics[j][f])
+                    .collect()
+            })
+            .collect();
         trials.push(Prepared {
             name: trial.name.clone(),
             inputs,
             excitation,
             emg_to_frames,
+            kept_frames,
+            weighted_arms,
+            weighted_moments,
             rate: emg.sampling_rate,
             weights,
-            keep,
             cycles,
         });
     }
