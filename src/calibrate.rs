@@ -996,6 +996,22 @@ pub fn calibrate(config: &Config) -> Result<String> {
                     || half_width > section.relative_ci_threshold * values[k].abs())
         })
         .collect();
+    // Why a value should not be read as the truth (details in the warnings).
+    let flags: Vec<Vec<&str>> = (0..values.len())
+        .map(|k| {
+            let mut f = Vec::new();
+            if at_bound[k] {
+                f.push("at bound");
+            }
+            if in_pair(k) || shares_the_work[k] {
+                f.push("not identifiable");
+            }
+            if poorly_determined[k] {
+                f.push("poorly determined");
+            }
+            f
+        })
+        .collect();
     for k in (0..values.len()).filter(|&k| poorly_determined[k]) {
         warnings.push(format!(
             "{} is poorly determined by these data (95 % CI ±{:.4}, {:.0} % of its value)",
@@ -1092,6 +1108,7 @@ pub fn calibrate(config: &Config) -> Result<String> {
                 "standard_error": ident.standard_errors[k],
                 "multiple_correlation": ident.multiple_correlations[k],
                 "poorly_determined": poorly_determined[k],
+                "flags": flags[k],
                 "ci95_half_width": 1.96 * ident.standard_errors[k],
             })
         })
@@ -1138,24 +1155,6 @@ pub fn calibrate(config: &Config) -> Result<String> {
         "bounds",
         "95% CI ±"
     );
-    // Why a value should not be read as the truth (details in the warnings below).
-    let flags = |k: usize| {
-        let mut f = Vec::new();
-        if at_bound[k] {
-            f.push("at bound");
-        }
-        if in_pair(k) || shares_the_work[k] {
-            f.push("not identifiable");
-        }
-        if poorly_determined[k] {
-            f.push("poorly determined");
-        }
-        if f.is_empty() {
-            String::new()
-        } else {
-            format!("  {}", f.join(", "))
-        }
-    };
     for k in 0..values.len() {
         out.push_str(&format!(
             "{:<40} {:>10.4} {:>10.4} {:>18} {:>10.4}{}\n",
@@ -1164,7 +1163,11 @@ pub fn calibrate(config: &Config) -> Result<String> {
             values[k],
             format!("[{:.3}, {:.3}]", bounds[k].0, bounds[k].1),
             1.96 * ident.standard_errors[k],
-            flags(k)
+            if flags[k].is_empty() {
+                String::new()
+            } else {
+                format!("  {}", flags[k].join(", "))
+            }
         ));
     }
     out.push_str(&format!(

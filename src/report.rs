@@ -223,6 +223,7 @@ pub fn write_report(dir: &Path) -> Result<String> {
                     upper: p["upper"].as_f64().unwrap_or(f64::NAN),
                     at_bound: p["at_bound"].as_bool().unwrap_or(false),
                     ci95: p["ci95_half_width"].as_f64().unwrap_or(f64::NAN),
+                    flags: strings(&p["flags"]),
                 })
                 .collect(),
             warnings: strings(&c["warnings"]),

@@ -317,9 +317,13 @@ fn calibration_on_noisy_raw_emg_predicts_held_out_trials() {
                 warned,
                 "{muscle}: {value} vs true {g}, and no warning says why: {flagged:#?}"
             );
+            // ...and the parameter's own flags (printed table, report) say it too.
+            assert!(!p["flags"].as_array().unwrap().is_empty(), "{muscle}: {p}");
         }
     }
     assert!(recovered >= 1, "no gain recovered within 5 %");
+    let html = std::fs::read_to_string(dir.join("out/report.html")).unwrap();
+    assert!(html.contains("not identifiable") && html.contains("poorly determined"));
 }
 
 /// `myodyn calibrate` on the two example configurations with real data (the vilimek one is

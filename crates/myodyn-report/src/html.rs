@@ -111,6 +111,18 @@ pub struct ParameterRow {
     pub upper: f64,
     pub at_bound: bool,
     pub ci95: f64,
+    /// Why the value should not be read as the truth: at bound, not identifiable, poorly
+    /// determined.
+    pub flags: Vec<String>,
+}
+
+/// The parameter's flags as one cell (files written before flags existed: at bound only).
+fn flags_text(p: &ParameterRow) -> String {
+    if p.flags.is_empty() && p.at_bound {
+        "at bound".to_string()
+    } else {
+        p.flags.join(", ")
+    }
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -461,9 +473,9 @@ pub fn render(report: &Report) -> String {
         for w in &c.warnings {
             let _ = write!(out, "<div class=\"warning\">{}</div>", escape(w));
         }
-        out.push_str("<table id=\"parameters\"><thead><tr><th class=\"text\">parameter</th><th>initial</th><th>calibrated</th><th>lower</th><th>upper</th><th>95 % CI ±</th><th class=\"text\">at bound</th></tr></thead><tbody>");
+        out.push_str("<table id=\"parameters\"><thead><tr><th class=\"text\">parameter</th><th>initial</th><th>calibrated</th><th>lower</th><th>upper</th><th>95 % CI ±</th><th class=\"text\">flags</th></tr></thead><tbody>");
         for p in &c.parameters {
-            let _ = write!(out, "<tr{}><td class=\"text\">{}</td><td>{:.4}</td><td>{:.4}</td><td>{}</td><td>{}</td><td>{:.4}</td><td class=\"text\">{}</td></tr>", if p.at_bound { " class=\"attention\"" } else { "" }, escape(&p.name), p.initial, p.calibrated, p.lower, p.upper, p.ci95, if p.at_bound { "yes" } else { "" });
+            let _ = write!(out, "<tr{}><td class=\"text\">{}</td><td>{:.4}</td><td>{:.4}</td><td>{}</td><td>{}</td><td>{:.4}</td><td class=\"text\">{}</td></tr>", if p.at_bound || !p.flags.is_empty() { " class=\"attention\"" } else { "" }, escape(&p.name), p.initial, p.calibrated, p.lower, p.upper, p.ci95, escape(&flags_text(p)));
         }
         out.push_str("</tbody></table>");
         if c.history.len() > 1 {
