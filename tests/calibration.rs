@@ -143,6 +143,26 @@ fn calibrated(dir: &Path) -> Vec<(String, f64)> {
         .collect()
 }
 
+/// Every gain within 0.5 % of the simulation's truth and the fall time constant within 2 % of
+/// 0.06 s, in the noise-free calibration under `dir`.
+fn assert_noise_free_truth_recovered(dir: &Path) {
+    let truth = json(&dir.join("sim/truth/truth.json"));
+    for (name, value) in calibrated(&dir.join("noise_free")) {
+        if let Some(muscle) = name.strip_prefix("strength_gain ") {
+            let g = truth["true_strength_gain"][muscle].as_f64().unwrap();
+            assert!(
+                (value - g).abs() <= 0.005 * g,
+                "{muscle}: {value} vs true {g}"
+            );
+        } else {
+            assert!(
+                (value - 0.06).abs() <= 0.02 * 0.06,
+                "{name}: {value} vs true 0.06"
+            );
+        }
+    }
+}
+
 #[test]
 fn noise_free_gains_and_time_constant_are_recovered() {
     let dir = scratch("noise_free");
@@ -160,21 +180,7 @@ fn noise_free_gains_and_time_constant_are_recovered() {
     let (ok, out, err) = myodyn(&["calibrate", config.to_str().unwrap()]);
     assert!(ok, "{err}");
     assert!(out.contains("validation"));
-    let truth = json(&dir.join("sim/truth/truth.json"));
-    for (name, value) in calibrated(&dir.join("noise_free")) {
-        if let Some(muscle) = name.strip_prefix("strength_gain ") {
-            let g = truth["true_strength_gain"][muscle].as_f64().unwrap();
-            assert!(
-                (value - g).abs() <= 0.005 * g,
-                "{muscle}: {value} vs true {g}"
-            );
-        } else {
-            assert!(
-                (value - 0.06).abs() <= 0.02 * 0.06,
-                "{name}: {value} vs true 0.06"
-            );
-        }
-    }
+    assert_noise_free_truth_recovered(&dir);
     // The calibrated file feeds back into `myodyn run`.
     let rerun = dir.join("rerun.toml");
     let text = std::fs::read_to_string(&config)
@@ -223,21 +229,7 @@ fn muscles_a_candidate_does_not_change_are_reused() {
         reused >= 6 * evaluations,
         "{reused} reused, {evaluations} evaluations"
     );
-    let truth = json(&dir.join("sim/truth/truth.json"));
-    for (name, value) in calibrated(&dir.join("noise_free")) {
-        if let Some(muscle) = name.strip_prefix("strength_gain ") {
-            let g = truth["true_strength_gain"][muscle].as_f64().unwrap();
-            assert!(
-                (value - g).abs() <= 0.005 * g,
-                "{muscle}: {value} vs true {g}"
-            );
-        } else {
-            assert!(
-                (value - 0.06).abs() <= 0.02 * 0.06,
-                "{name}: {value} vs true 0.06"
-            );
-        }
-    }
+    assert_noise_free_truth_recovered(&dir);
 }
 
 #[test]

@@ -974,6 +974,17 @@ mod equilibrium_tests {
         MuscleTendonUnit::new(p).unwrap()
     }
 
+    /// Frame `i` of a gait-like sequence at 100 Hz: (activation, length (m), speed (m/s)), the
+    /// length swinging by `swing` m around 0.30 m once a second.
+    fn frame(i: usize, swing: f64) -> (f64, f64, f64) {
+        let phase = 2.0 * std::f64::consts::PI * i as f64 / 100.0;
+        (
+            0.4 + 0.35 * phase.sin(),
+            0.30 + swing * phase.cos(),
+            -swing * 2.0 * std::f64::consts::PI * phase.sin(),
+        )
+    }
+
     /// A gait-like sequence at 100 Hz: Newton's method from the previous frame and Brent's
     /// method from scratch reach the same equilibrium.
     #[test]
@@ -982,12 +993,7 @@ mod equilibrium_tests {
         let mut previous: Option<MuscleState> = None;
         let mut newton_frames = 0;
         for i in 0..300 {
-            let phase = 2.0 * std::f64::consts::PI * i as f64 / 100.0;
-            let (a, l, v) = (
-                0.4 + 0.35 * phase.sin(),
-                0.30 + 0.01 * phase.cos(),
-                -0.01 * 2.0 * std::f64::consts::PI * phase.sin(),
-            );
+            let (a, l, v) = frame(i, 0.01);
             let warm = unit.state_near(a, l, v, previous.as_ref());
             let cold = unit.state(a, l, v);
             assert!(
@@ -1047,12 +1053,7 @@ mod equilibrium_tests {
             let unit = MuscleTendonUnit::new(p).unwrap();
             let (mut state, mut equilibrium) = (None::<MuscleState>, None::<Equilibrium>);
             for i in 0..200 {
-                let phase = 2.0 * std::f64::consts::PI * i as f64 / 100.0;
-                let (a, l, v) = (
-                    0.4 + 0.35 * phase.sin(),
-                    0.30 + 0.02 * phase.cos(),
-                    -0.02 * 2.0 * std::f64::consts::PI * phase.sin(),
-                );
+                let (a, l, v) = frame(i, 0.02);
                 let s = unit.state_near(a, l, v, state.as_ref());
                 let e = unit.force_near(a, l, v, equilibrium.as_ref());
                 assert_eq!(s.tendon_force, e.tendon_force, "{tendon:?} frame {i}");
