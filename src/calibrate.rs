@@ -451,21 +451,26 @@ fn fill_gain_column(column: &mut [f64], trials: &[Prepared], outputs: &MuscleOut
     }
 }
 
-/// The weighted linear problem A g ≈ b of the gains, from forces at unit gain.
-fn gain_problem(trials: &[Prepared], outputs: &MuscleOutputs) -> (DMatrix<f64>, DVector<f64>) {
+/// The weighted moment matrix A of the gain problem A g ≈ b, from forces at unit gain.
+fn gain_matrix(trials: &[Prepared], outputs: &MuscleOutputs) -> DMatrix<f64> {
     let rows = gain_rows(trials);
     let muscles = outputs.len();
     let mut a = DMatrix::zeros(rows, muscles);
     for i in 0..muscles {
         fill_gain_column(a.column_mut(i).as_mut_slice(), trials, outputs, i);
     }
-    let b = DVector::from_iterator(
-        rows,
+    a
+}
+
+/// The target b of the gain problem: the weighted inverse-dynamics moments (fixed during a
+/// calibration).
+fn gain_target(trials: &[Prepared]) -> DVector<f64> {
+    DVector::from_iterator(
+        gain_rows(trials),
         trials
             .iter()
             .flat_map(|t| t.weighted_moments.iter().flatten().copied()),
-    );
-    (a, b)
+    )
 }
 
 thread_local! {
@@ -474,19 +479,14 @@ thread_local! {
     static GAIN_COLUMNS: std::cell::RefCell<Vec<f64>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
-/// The normal equations of [`gain_problem`]: AᵀA, Aᵀb and bᵀb.
+/// The normal equations AᵀA and Aᵀb of the gain problem, for its target `b`.
 fn gain_normal_equations(
     trials: &[Prepared],
     outputs: &MuscleOutputs,
-) -> (DMatrix<f64>, DVector<f64>, f64) {
-    let rows = gain_rows(trials);
+    b: &DVector<f64>,
+) -> (DMatrix<f64>, DVector<f64>) {
+    let rows = b.len();
     let muscles = outputs.len();
-    let b = DVector::from_iterator(
-        rows,
-        trials
-            .iter()
-            .flat_map(|t| t.weighted_moments.iter().flatten().copied()),
-    );
     GAIN_COLUMNS.with(|buffer| {
         let mut buffer = buffer.borrow_mut();
         buffer.resize(rows * muscles, 0.0);
@@ -494,7 +494,7 @@ fn gain_normal_equations(
             fill_gain_column(&mut buffer[i * rows..(i + 1) * rows], trials, outputs, i);
         }
         let a = nalgebra::DMatrixView::from_slice(&buffer[..], rows, muscles);
-        (a.tr_mul(&a), a.tr_mul(&b), b.norm_squared())
+        (a.tr_mul(&a), a.tr_mul(b))
     })
 }
 
@@ -531,6 +531,9 @@ struct Problem<'a> {
     trials: &'a [Prepared],
     section: &'a CalibrationSection,
     reuse: Reuse,
+    /// The gain problem's target b (weighted inverse-dynamics moments) and bᵀb.
+    target: DVector<f64>,
+    target_squared: f64,
 }
 
 impl<'a> Problem<'a> {
@@ -569,12 +572,15 @@ impl<'a> Problem<'a> {
             population,
             frames,
         );
+        let target = gain_target(trials);
         Problem {
             subject,
             variables,
             trials,
             section,
             reuse,
+            target_squared: target.norm_squared(),
+            target,
         }
     }
 
@@ -595,7 +601,8 @@ impl<'a> Problem<'a> {
         // force as it scales the fibre's (F_max multiplies both sides of the equilibrium), so
         // the fibre length does not depend on it. One exact solve at unit gains.
         let outputs = self.unit_outputs(theta)?;
-        let (mut gram, mut atb, mut btb) = gain_normal_equations(self.trials, &outputs);
+        let (mut gram, mut atb) = gain_normal_equations(self.trials, &outputs, &self.target);
+        let mut btb = self.target_squared;
         let prior = self.section.prior_weight;
         if prior > 0.0 {
             for i in 0..n {
@@ -609,7 +616,8 @@ impl<'a> Problem<'a> {
             Some((s, _)) => s,
             // Not certified (e.g. a muscle with no force in any frame): clarabel on A itself.
             None => {
-                let (mut a, mut b) = gain_problem(self.trials, &outputs);
+                let mut a = gain_matrix(self.trials, &outputs);
+                let mut b = self.target.clone();
                 if prior > 0.0 {
                     let rows = a.nrows();
                     let w = prior.sqrt();
@@ -664,8 +672,8 @@ impl<'a> Problem<'a> {
 
     /// Weighted residuals of the calibration trials at (theta, gains).
     fn residuals(&self, theta: &[f64], gains: &[f64]) -> std::result::Result<DVector<f64>, String> {
-        let (a, b) = gain_problem(self.trials, &self.unit_outputs(theta)?);
-        Ok(a * DVector::from_column_slice(gains) - b)
+        let a = gain_matrix(self.trials, &self.unit_outputs(theta)?);
+        Ok(a * DVector::from_column_slice(gains) - &self.target)
     }
 }
 
@@ -1263,8 +1271,8 @@ pub fn benchmark(
             let Ok(outputs) = problem.unit_outputs(theta) else {
                 return f64::INFINITY;
             };
-            let (a, b) = gain_problem(problem.trials, &outputs);
-            let moments = a * DVector::from_column_slice(gains) - b;
+            let a = gain_matrix(problem.trials, &outputs);
+            let moments = a * DVector::from_column_slice(gains) - &problem.target;
             let penalty = fiber_penalty(&outputs, section);
             moments.norm_squared() + penalty
         };
