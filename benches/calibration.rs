@@ -4,11 +4,20 @@
 //! tendon-slack scale) with rigid and with elastic tendons, calibrated by myodyn's method and by
 //! a CEINMS-style simulated annealing baseline on the same objective. Figures go in
 //! docs/PERFORMANCE.md.
+//!
+//! Arguments (after `--`): words that a case's name must contain (e.g. `rigid`), and
+//! `--no-baseline` to time myodyn's method alone (best of five, for quick checks).
 
 use myodyn_io::config::Config;
 use std::path::Path;
 
 fn main() {
+    let arguments: Vec<String> = std::env::args()
+        .skip(1)
+        .filter(|a| a != "--bench")
+        .collect();
+    let baselines = !arguments.iter().any(|a| a == "--no-baseline");
+    let words: Vec<&String> = arguments.iter().filter(|a| !a.starts_with("--")).collect();
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let dir = std::env::temp_dir().join("myodyn-calibration-bench");
     let _ = std::fs::remove_dir_all(&dir);
@@ -76,10 +85,14 @@ fn main() {
         ));
     }
     for (name, config, cap) in runs {
-        // Best of three for myodyn's method; the baseline once (it is slow).
-        let result = myodyn::calibrate::benchmark(&config, cap, true).unwrap();
+        if !words.iter().all(|w| name.contains(w.as_str())) {
+            continue;
+        }
+        // Best of three for myodyn's method (five without the baselines); the baseline once
+        // (it is slow).
+        let result = myodyn::calibrate::benchmark(&config, cap, baselines).unwrap();
         let mut best_ours = result[0].seconds;
-        for _ in 0..2 {
+        for _ in 0..if baselines { 2 } else { 4 } {
             let again = myodyn::calibrate::benchmark(&config, cap, false).unwrap();
             best_ours = best_ours.min(again[0].seconds);
         }
@@ -94,9 +107,11 @@ fn main() {
                 r.method, r.seconds, r.evaluations, r.objective
             );
         }
-        println!(
-            "  time ratio (baseline / myodyn): {:.0}×",
-            result[1].seconds / best_ours
-        );
+        if baselines {
+            println!(
+                "  time ratio (baseline / myodyn): {:.0}×",
+                result[1].seconds / best_ours
+            );
+        }
     }
 }

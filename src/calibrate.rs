@@ -407,21 +407,8 @@ fn muscle_outputs(
                     .map(|(t, response)| {
                         let a = m.activation.read(response);
                         let a = interpolate(&a, &t.emg_to_frames);
-                        let (mut force, mut fibre) =
-                            (Vec::with_capacity(a.len()), Vec::with_capacity(a.len()));
-                        let mut previous = None;
-                        for (f, &ai) in a.iter().enumerate() {
-                            let s = m.unit.force_near(
-                                ai,
-                                t.inputs.lengths[i][f],
-                                t.inputs.velocities[i][f],
-                                previous.as_ref(),
-                            );
-                            force.push(s.tendon_force);
-                            fibre.push(s.normalized_fiber_length);
-                            previous = Some(s);
-                        }
-                        (force, fibre)
+                        m.unit
+                            .force_series(&a, &t.inputs.lengths[i], &t.inputs.velocities[i])
                     })
                     .collect())
             })
@@ -493,9 +480,39 @@ fn gain_normal_equations(
         for i in 0..muscles {
             fill_gain_column(&mut buffer[i * rows..(i + 1) * rows], trials, outputs, i);
         }
-        let a = nalgebra::DMatrixView::from_slice(&buffer[..], rows, muscles);
-        (a.tr_mul(&a), a.tr_mul(b))
+        let column = |i: usize| &buffer[i * rows..(i + 1) * rows];
+        let mut gram = DMatrix::zeros(muscles, muscles);
+        for i in 0..muscles {
+            for j in 0..=i {
+                let g = dot(column(i), column(j));
+                gram[(i, j)] = g;
+                gram[(j, i)] = g;
+            }
+        }
+        let atb =
+            DVector::from_iterator(muscles, (0..muscles).map(|i| dot(column(i), b.as_slice())));
+        (gram, atb)
     })
+}
+
+/// Σ xᵢyᵢ in eight interleaved partial sums, which the compiler keeps in vector registers (one
+/// running sum cannot be: floating-point addition is not reassociated for it). AᵀA is
+/// symmetric, so only its lower half is summed.
+fn dot(x: &[f64], y: &[f64]) -> f64 {
+    let mut partial = [0.0; 8];
+    let (x_chunks, y_chunks) = (x.chunks_exact(8), y.chunks_exact(8));
+    let tail: f64 = x_chunks
+        .remainder()
+        .iter()
+        .zip(y_chunks.remainder())
+        .map(|(a, b)| a * b)
+        .sum();
+    for (a, b) in x_chunks.zip(y_chunks) {
+        for k in 0..8 {
+            partial[k] += a[k] * b[k];
+        }
+    }
+    partial.iter().sum::<f64>() + tail
 }
 
 /// `fiber_length_penalty` × the mean squared excess of each normalised-fibre-length series

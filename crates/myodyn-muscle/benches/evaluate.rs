@@ -71,6 +71,29 @@ fn bench(c: &mut Criterion) {
             )
         })
         .collect();
+    // The force-only path calibration takes (rigid: no equilibrium, no pennation angle).
+    let u = unit(Tendon::Rigid);
+    group.bench_function("rigid_force_near_sequence", |b| {
+        b.iter(|| {
+            frames
+                .iter()
+                .map(|&(a, l, v)| u.force_near(a, l, v, None).tendon_force)
+                .sum::<f64>()
+        })
+    });
+    let (activation, length, velocity): (Vec<f64>, Vec<f64>, Vec<f64>) = (
+        frames.iter().map(|f| f.0).collect(),
+        frames.iter().map(|f| f.1).collect(),
+        frames.iter().map(|f| f.2).collect(),
+    );
+    group.bench_function("rigid_force_series", |b| {
+        b.iter(|| {
+            u.force_series(&activation, &length, &velocity)
+                .0
+                .iter()
+                .sum::<f64>()
+        })
+    });
     let u = unit(Tendon::Elastic);
     group.bench_function("elastic_warm_started_sequence", |b| {
         b.iter(|| {

@@ -472,7 +472,7 @@ pub fn thelen_tendon_constants(fmax_tendon_strain: f64) -> (f64, f64) {
 
 /// Thelen's force–velocity curve is published as its inverse, ṽ(F); solved here for the force
 /// multiplier given ṽ (F = a·f_L·f_V, so f_V = F/(a·f_L) does not depend on f_L).
-fn thelen_force_velocity(c: &ThelenCurves, v: f64, activation: f64) -> f64 {
+pub(crate) fn thelen_force_velocity(c: &ThelenCurves, v: f64, activation: f64) -> f64 {
     let k = 0.25 + 0.75 * activation;
     if v <= 0.0 {
         // Concentric: ṽ = k(f − 1)/(1 + f/A_f)  ⇒  f = (k + ṽ)/(k − ṽ/A_f).

@@ -1,6 +1,6 @@
 //! The muscle-tendon unit: geometry (pennation), tendon (rigid or elastic) and forces.
 
-use crate::curves::Curves;
+use crate::curves::{thelen_force_velocity, Curves};
 
 /// The seed's specific tension (Vilimek 2007): F_max = PCSA · 31.8 N/cm².
 pub const DEFAULT_SPECIFIC_TENSION_N_PER_CM2: f64 = 31.8;
@@ -462,6 +462,128 @@ impl MuscleTendonUnit {
                 }
             }
         }
+    }
+
+    /// [`Self::force_near`] over a frame sequence (activation, muscle-tendon length (m) and
+    /// lengthening speed (m/s) per frame), each frame started from the previous one: the tendon
+    /// force (N) and normalised fibre length per frame, the same numbers bit for bit. A rigid
+    /// tendon's frames are independent, so they are computed a stage at a time over the whole
+    /// series (geometry, then the curves' exponentials, then the forces), which lets the
+    /// processor overlap frames instead of waiting on each frame's chain of square roots,
+    /// divisions and exponentials.
+    pub fn force_series(
+        &self,
+        activation: &[f64],
+        length: &[f64],
+        velocity: &[f64],
+    ) -> (Vec<f64>, Vec<f64>) {
+        let n = activation.len().min(length.len()).min(velocity.len());
+        if self.parameters.tendon == Tendon::Rigid {
+            return self.rigid_series(&activation[..n], &length[..n], &velocity[..n]);
+        }
+        let (mut force, mut fibre) = (Vec::with_capacity(n), Vec::with_capacity(n));
+        let mut previous = None;
+        for f in 0..n {
+            let e = self.force_near(activation[f], length[f], velocity[f], previous.as_ref());
+            force.push(e.tendon_force);
+            fibre.push(e.normalized_fiber_length);
+            previous = Some(e);
+        }
+        (force, fibre)
+    }
+
+    /// [`Self::force_series`] for a rigid tendon, in the operations of [`Self::rigid`] and
+    /// [`Self::fiber_forces`].
+    fn rigid_series(
+        &self,
+        activation: &[f64],
+        length: &[f64],
+        velocity: &[f64],
+    ) -> (Vec<f64>, Vec<f64>) {
+        let p = &self.parameters;
+        let n = activation.len();
+        let slack_fibre = self.minimum_fiber_length / p.optimal_fiber_length;
+        // Stage 1, geometry: fibre length, cos φ and normalised fibre length and speed.
+        let mut fibre = vec![0.0; n];
+        let mut cos = vec![0.0; n];
+        let mut speed = vec![0.0; n];
+        let mut slack = vec![false; n];
+        let velocity_scale = p.max_contraction_velocity * p.optimal_fiber_length;
+        if p.pennation == Pennation::ConstantThickness && p.activation_fiber_length_change <= 0.0 {
+            // The common case without a per-frame match.
+            let (h, cap) = (self.thickness, self.maximum_pennation_sin);
+            for f in 0..n {
+                let projected = length[f] - p.tendon_slack_length;
+                let kept = projected.max(0.0);
+                let fiber_length = (h * h + kept * kept).sqrt();
+                let sin = (h / fiber_length).min(cap);
+                let c = (1.0 - sin * sin).sqrt();
+                slack[f] = projected <= 0.0 || fiber_length < self.minimum_fiber_length;
+                cos[f] = c;
+                fibre[f] = fiber_length / p.optimal_fiber_length;
+                speed[f] = velocity[f] * c / velocity_scale;
+            }
+        } else {
+            for f in 0..n {
+                match self.rigid(activation[f], length[f], velocity[f]) {
+                    Some(fiber) => {
+                        cos[f] = self.cos_pennation(fiber.fiber_length);
+                        fibre[f] = fiber.fiber_length / p.optimal_fiber_length;
+                        speed[f] = fiber.fiber_velocity / velocity_scale;
+                    }
+                    None => slack[f] = true,
+                }
+            }
+        }
+        // Stage 2, the curves per F_max: a·f_L·f_V + f_P + β·ṽ.
+        let mut per_max_force = vec![0.0; n];
+        let damping = p.fiber_damping;
+        match &p.curves {
+            Curves::Thelen2003(c) if p.activation_fiber_length_change == 0.0 => {
+                let passive_scale = c.kshape_passive.exp() - 1.0;
+                let mut active = vec![0.0; n];
+                let mut passive = vec![0.0; n];
+                for f in 0..n {
+                    active[f] = -(fibre[f] - 1.0).powi(2) / c.kshape_active;
+                    passive[f] = c.kshape_passive * (fibre[f] - 1.0) / c.fmax_muscle_strain;
+                }
+                for exponent in &mut active {
+                    *exponent = exponent.exp();
+                }
+                for f in 0..n {
+                    passive[f] = if fibre[f] > 1.0 {
+                        (passive[f].exp() - 1.0) / passive_scale
+                    } else {
+                        0.0
+                    };
+                }
+                for f in 0..n {
+                    let a = activation[f];
+                    per_max_force[f] = a * active[f] * thelen_force_velocity(c, speed[f], a)
+                        + passive[f]
+                        + damping * speed[f];
+                }
+            }
+            _ => {
+                for f in 0..n {
+                    let (active, passive, damping) =
+                        self.fiber_force_components(activation[f], fibre[f], speed[f]);
+                    per_max_force[f] = active + passive + damping;
+                }
+            }
+        }
+        // Stage 3, the tendon force: what a slack unit gives is fixed.
+        let f_max = self.max_force();
+        let mut force = per_max_force;
+        for f in 0..n {
+            if slack[f] {
+                force[f] = 0.0;
+                fibre[f] = slack_fibre;
+            } else {
+                force[f] = (f_max * force[f]).max(0.0) * cos[f];
+            }
+        }
+        (force, fibre)
     }
 
     /// The fibre's length (m) and speed (m/s) with `guess` (fibre length, normalised fibre
@@ -1066,5 +1188,72 @@ mod equilibrium_tests {
         // Slack: no force.
         let unit = soleus();
         assert_eq!(unit.force_near(1.0, 0.1, 0.0, None).tendon_force, 0.0);
+    }
+
+    /// The series path gives the force-only path's numbers frame by frame, bit for bit: every
+    /// curve family, pennation model, tendon, an activation-dependent optimal length, damping,
+    /// and frames where the unit is slack or the fibre shortens faster than the curve allows.
+    #[test]
+    fn force_series_matches_frame_by_frame_forces() {
+        let mut cases = 0;
+        for family in ["thelen2003", "degroote2016", "vilimek"] {
+            for pennation in [
+                Pennation::ConstantThickness,
+                Pennation::ConstantAngle,
+                Pennation::None,
+            ] {
+                for (tendon, lambda, damping) in [
+                    (Tendon::Rigid, 0.0, 0.0),
+                    (Tendon::Rigid, 0.15, 0.0),
+                    (Tendon::Rigid, 0.0, 0.1),
+                    (Tendon::Elastic, 0.0, 0.0),
+                ] {
+                    if tendon == Tendon::Elastic && family == "vilimek" {
+                        continue; // no tendon curve
+                    }
+                    let mut p = soleus().parameters;
+                    p.curves = Curves::by_name(family).unwrap();
+                    p.pennation = pennation;
+                    p.tendon = tendon;
+                    p.activation_fiber_length_change = lambda;
+                    p.fiber_damping = damping;
+                    p.strength_gain = 1.3;
+                    let unit = MuscleTendonUnit::new(p).unwrap();
+                    // Lengths from slack (0.24 m < l_TS = 0.25 m) to stretched, speeds up
+                    // to ±3 m/s (beyond v_max·l_opt = 0.5 m/s).
+                    let frames: Vec<(f64, f64, f64)> = (0..300)
+                        .map(|i| {
+                            let (a, l, v) = frame(i, 0.06);
+                            (a, l, v * 8.0)
+                        })
+                        .collect();
+                    let column = |k: usize| -> Vec<f64> {
+                        frames.iter().map(|f| [f.0, f.1, f.2][k]).collect()
+                    };
+                    let (force, fibre) = unit.force_series(&column(0), &column(1), &column(2));
+                    let mut previous = None;
+                    let mut slack = 0;
+                    for (i, &(a, l, v)) in frames.iter().enumerate() {
+                        let e = unit.force_near(a, l, v, previous.as_ref());
+                        let label =
+                            format!("{family} {pennation:?} {tendon:?} λ {lambda} frame {i}");
+                        assert_eq!(force[i].to_bits(), e.tendon_force.to_bits(), "{label}");
+                        assert_eq!(
+                            fibre[i].to_bits(),
+                            e.normalized_fiber_length.to_bits(),
+                            "{label}"
+                        );
+                        slack += (l <= 0.25) as usize;
+                        if l <= 0.25 && tendon == Tendon::Rigid {
+                            assert_eq!(force[i], 0.0, "{label}");
+                        }
+                        previous = Some(e);
+                    }
+                    assert!(slack > 0 && slack < 300, "{family} {pennation:?}: {slack}");
+                    cases += 1;
+                }
+            }
+        }
+        assert_eq!(cases, 33);
     }
 }
