@@ -729,13 +729,17 @@ fn search(
         return (outcome.best, history, outcome.evaluations);
     }
     // Differential evolution's best, polished by a bounded simplex search (as scipy polishes
-    // its differential evolution): kept only if better.
+    // its differential evolution): kept only if better. Three rounds of fresh simplices
+    // (steps 5 %, 1 %, 0.2 % of the box): on the lower-limb example the shape factor's optimum
+    // is on its bound, where one simplex crawled (objective 2.212679 after 113 evaluations;
+    // three rounds: after 89).
     let polished = nelder_mead::minimize(
         objective,
         &bounds,
         &outcome.best,
         &nelder_mead::Settings {
-            max_evaluations: 40 * bounds.len(),
+            max_evaluations: 30 * bounds.len(),
+            rounds: 3,
             ..nelder_mead::Settings::default()
         },
     );

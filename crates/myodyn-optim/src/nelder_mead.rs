@@ -13,8 +13,14 @@ pub struct Settings {
     pub value_tolerance: f64,
     /// ...and its points within this fraction of the box width (default 1e-6).
     pub point_tolerance: f64,
-    /// Evaluation cap (default 200).
+    /// Evaluation cap (default 200) over all rounds, checked before each step (a step takes
+    /// one to d + 1 evaluations, so the last may pass it by up to d).
     pub max_evaluations: usize,
+    /// Rounds (default 1): a round ends at its share of the cap or at the tolerances, and the
+    /// next starts a fresh simplex at the best point so far with a fifth of the previous
+    /// round's step. A simplex whose points have been projected onto a face of the box has
+    /// lost a dimension and crawls along the face; a fresh one has not.
+    pub rounds: usize,
 }
 
 impl Default for Settings {
@@ -24,6 +30,7 @@ impl Default for Settings {
             value_tolerance: 1e-10,
             point_tolerance: 1e-6,
             max_evaluations: 200,
+            rounds: 1,
         }
     }
 }
@@ -40,6 +47,41 @@ pub fn minimize(
     f: impl Fn(&[f64]) -> f64,
     bounds: &[(f64, f64)],
     start: &[f64],
+    settings: &Settings,
+) -> Outcome {
+    let rounds = settings.rounds.max(1);
+    let mut outcome = Outcome {
+        best: start.to_vec(),
+        value: f64::INFINITY,
+        evaluations: 0,
+    };
+    let mut step = settings.initial_step;
+    for round in 0..rounds {
+        // The cap's share of this round, the last taking what the others left.
+        let cap = if round + 1 == rounds {
+            settings.max_evaluations.saturating_sub(outcome.evaluations)
+        } else {
+            settings.max_evaluations / rounds
+        };
+        let this = simplex_search(&f, bounds, &outcome.best, step, cap, settings);
+        outcome.evaluations += this.evaluations;
+        if this.value < outcome.value {
+            outcome.best = this.best;
+            outcome.value = this.value;
+        }
+        step /= 5.0;
+    }
+    outcome
+}
+
+/// One round of [`minimize`]: a simplex with `initial_step` from `start`, at most `cap`
+/// evaluations.
+fn simplex_search(
+    f: impl Fn(&[f64]) -> f64,
+    bounds: &[(f64, f64)],
+    start: &[f64],
+    initial_step: f64,
+    cap: usize,
     settings: &Settings,
 ) -> Outcome {
     let d = bounds.len();
@@ -63,7 +105,7 @@ pub fn minimize(
     let mut simplex: Vec<(Vec<f64>, f64)> = vec![(first.clone(), eval(&first))];
     for k in 0..d {
         let (lo, hi) = bounds[k];
-        let step = settings.initial_step * (hi - lo);
+        let step = initial_step * (hi - lo);
         let mut x = first.clone();
         x[k] = if x[k] + step <= hi {
             x[k] + step
@@ -74,7 +116,7 @@ pub fn minimize(
         let v = eval(&x);
         simplex.push((x, v));
     }
-    while evaluations.get() < settings.max_evaluations {
+    while evaluations.get() < cap {
         simplex.sort_by(|a, b| a.1.total_cmp(&b.1));
         let (best, worst) = (simplex[0].1, simplex[d].1);
         let spread_points = (1..=d)
@@ -189,5 +231,36 @@ mod tests {
             "{out:?}"
         );
         assert!((out.value - 2.0).abs() < 1e-9);
+    }
+
+    /// A curved valley whose floor lies on a face of the box (z = 0): three rounds, each a
+    /// fresh simplex at the best point so far, reach its minimum (1, 1, 0), value 0, within
+    /// the cap, as one round does.
+    #[test]
+    fn rounds_reach_a_minimum_on_a_face_within_the_cap() {
+        let valley = |x: &[f64]| {
+            100.0 * (x[1] - x[0] * x[0]).powi(2) + (1.0 - x[0]).powi(2) + (x[2] + 0.5).powi(2)
+                - 0.25
+        };
+        let bounds = [(-2.0, 2.0), (-1.0, 3.0), (0.0, 1.0)];
+        let start = [-0.5, 0.5, 0.6];
+        let run = |rounds: usize| {
+            minimize(
+                valley,
+                &bounds,
+                &start,
+                &Settings {
+                    max_evaluations: 300,
+                    rounds,
+                    ..Settings::default()
+                },
+            )
+        };
+        for rounds in [1, 3] {
+            let out = run(rounds);
+            assert!(out.value < 1e-8, "{rounds} round(s): {out:?}");
+            assert!(out.best[2] < 1e-6, "{out:?}");
+            assert!(out.evaluations <= 300 + bounds.len(), "{out:?}");
+        }
     }
 }
