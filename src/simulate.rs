@@ -53,10 +53,31 @@ fn movement(sim: &SimulationSection, trial: usize, t: f64) -> (f64, f64) {
 
 fn excitation(sim: &SimulationSection, trial: usize, channel: &str, t: f64) -> f64 {
     let p = sim.excitation[channel];
-    let burst = (2.0 * PI * (t / cycle_of(sim, trial) - p.phase))
-        .sin()
-        .max(0.0);
-    p.baseline + (p.peak - p.baseline) * burst * burst
+    let cycles = t / cycle_of(sim, trial) - p.phase;
+    let burst = (2.0 * PI * cycles).sin().max(0.0);
+    p.baseline + (p.peak - p.baseline) * burst_factor(sim, trial, channel, cycles) * burst * burst
+}
+
+/// The factor on burst `cycles.floor()` of `channel` in `trial`: uniform in
+/// [1 − burst_variation, 1 + burst_variation], its own draw from the seed (1 without variation).
+fn burst_factor(sim: &SimulationSection, trial: usize, channel: &str, cycles: f64) -> f64 {
+    if sim.burst_variation == 0.0 {
+        return 1.0;
+    }
+    let channel_index = sim
+        .excitation
+        .keys()
+        .position(|c| c == channel)
+        .unwrap_or(0) as u64;
+    let burst = cycles.floor() as i64 as u64;
+    let mut draw = Noise::new(
+        sim.seed ^ ((trial as u64 + 1) << 48) ^ (channel_index << 40) ^ burst.wrapping_mul(0x9E37),
+    );
+    // The first draws of xorshift from nearby seeds are correlated: skip a few.
+    for _ in 0..4 {
+        draw.uniform();
+    }
+    1.0 + sim.burst_variation * (2.0 * draw.uniform() - 1.0)
 }
 
 /// Raw EMG of one channel whose RMS follows `amplitude(t)` (V).
@@ -99,6 +120,19 @@ fn check(sim: &SimulationSection, subject: &Subject, config: &Config) -> Result<
         || !positive(sim.emg_amplitude_v)
     {
         return bad("trials, duration_s, cycle_s and emg_amplitude_v must be positive".into());
+    }
+    if !(0.0..1.0).contains(&sim.burst_variation) {
+        return bad(format!(
+            "burst_variation must lie in [0, 1) (a relative variation of each burst), not {}",
+            sim.burst_variation
+        ));
+    }
+    for (channel, p) in &sim.excitation {
+        if p.baseline + (p.peak - p.baseline) * (1.0 + sim.burst_variation) > 1.0 {
+            return bad(format!(
+                "[simulation.excitation] {channel}: its largest burst, baseline + (peak − baseline)·(1 + burst_variation), passes excitation 1"
+            ));
+        }
     }
     if subject.dofs != [sim.coordinate.clone()] {
         return bad(format!(

@@ -318,6 +318,111 @@ fn calibration_on_noisy_raw_emg_predicts_held_out_trials() {
     assert!(html.contains("not identifiable") && html.contains("poorly determined"));
 }
 
+/// configs/elbow_identifiability.toml: noisy raw EMG on five channels for seven muscles, two
+/// pairs of same-path muscles each on one channel. What the data determine is recovered — the
+/// three muscles with channels of their own within 5 % of their true gains, each pair's combined
+/// strength Σ gain·F_max within 5 % — and what they do not is flagged: each pair "not
+/// identifiable", the two named together. Validation R² ≥ 0.95.
+#[test]
+fn calibration_recovers_what_the_data_determine_and_flags_the_rest() {
+    let dir = scratch("identifiability");
+    let text = std::fs::read_to_string(root().join("configs/elbow_identifiability.toml"))
+        .unwrap()
+        .replace(
+            "\"../runs/elbow_identifiability_sim/",
+            &format!("\"{}/sim/", dir.display()),
+        )
+        .replace(
+            "\"../runs/elbow_identifiability\"",
+            &format!("\"{}/out\"", dir.display()),
+        )
+        .replace(
+            "\"subjects/",
+            &format!("\"{}/configs/subjects/", root().display()),
+        );
+    let config = dir.join("identifiability.toml");
+    std::fs::write(&config, text).unwrap();
+    let config = config.to_str().unwrap();
+    let sim = dir.join("sim");
+    let (ok, _, err) = myodyn(&["simulate", config, "-o", sim.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    let (ok, out, err) = myodyn(&["calibrate", config]);
+    assert!(ok, "{err}");
+    let truth = json(&sim.join("truth/truth.json"))["true_strength_gain"].clone();
+    let report = json(&dir.join("out/calibration.json"));
+    let parameter = |muscle: &str| {
+        report["parameters"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|p| p["parameter"] == format!("strength_gain {muscle}"))
+            .unwrap()
+            .clone()
+    };
+    let gain = |muscle: &str| parameter(muscle)["calibrated"].as_f64().unwrap();
+    let true_gain = |muscle: &str| truth[muscle].as_f64().unwrap();
+    for muscle in ["BRA", "BRD", "TRIlong"] {
+        let (g, t) = (gain(muscle), true_gain(muscle));
+        assert!(
+            (g - t).abs() <= 0.05 * t,
+            "{muscle}: {g} against the true {t}\n{out}"
+        );
+    }
+    // F_max per muscle, from the subject file.
+    let subject =
+        std::fs::read_to_string(root().join("configs/subjects/elbow_identifiability.toml"))
+            .unwrap();
+    let max_force = |muscle: &str| -> f64 {
+        let at = subject.find(&format!("name = \"{muscle}\"")).unwrap();
+        let line = subject[at..]
+            .lines()
+            .find(|l| l.starts_with("max_isometric_force"))
+            .unwrap();
+        line.split('=').nth(1).unwrap().trim().parse().unwrap()
+    };
+    let warnings: Vec<String> = report["warnings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|w| w.as_str().unwrap().to_string())
+        .collect();
+    for (a, b) in [("BIClong", "BICshort"), ("TRIlat", "TRImed")] {
+        for muscle in [a, b] {
+            let flags = parameter(muscle)["flags"].clone();
+            assert!(
+                flags
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .any(|f| f == "not identifiable"),
+                "{muscle}: {flags}"
+            );
+        }
+        assert!(
+            warnings.iter().any(|w| w.starts_with(&format!(
+                "strength_gain {a} and strength_gain {b} cannot be told apart"
+            ))),
+            "{a}, {b}: {warnings:#?}"
+        );
+        let strength = gain(a) * max_force(a) + gain(b) * max_force(b);
+        let true_strength = true_gain(a) * max_force(a) + true_gain(b) * max_force(b);
+        assert!(
+            (strength - true_strength).abs() <= 0.05 * true_strength,
+            "{a} + {b}: {strength} N against the true {true_strength} N"
+        );
+    }
+    let metrics = json(&dir.join("out/metrics.json"));
+    let mut validated = 0;
+    for t in metrics["trials"].as_array().unwrap() {
+        if t["role"] == "validation" {
+            let r2 = t["dofs"][0]["r_squared"].as_f64().unwrap();
+            assert!(r2 >= 0.95, "{}: R² {r2}", t["trial"]);
+            validated += 1;
+        }
+    }
+    assert_eq!(validated, 2);
+}
+
 /// `myodyn calibrate` on the two example configurations with real data (the vilimek one is
 /// tested above), shortened for CI; the calibrated file feeds back into `myodyn run`.
 #[test]

@@ -586,6 +586,11 @@ pub struct SimulationSection {
     pub mvc_duration_s: f64,
     /// Per EMG channel: the true excitation, baseline + (peak − baseline)·max(0, sin(2π(t/T − phase)))².
     pub excitation: BTreeMap<String, ExcitationPattern>,
+    /// Cycle-to-cycle variation of each burst (default 0): every burst of every channel has its
+    /// peak − baseline scaled by its own factor drawn uniformly from [1 − v, 1 + v] (from the
+    /// seed), as real bursts vary from stride to stride.
+    #[serde(default)]
+    pub burst_variation: f64,
     /// True strength gain per muscle (default 1): what calibration should recover.
     #[serde(default)]
     pub true_strength_gain: BTreeMap<String, f64>,
