@@ -357,3 +357,32 @@ fn a_tendon_override_the_curves_cannot_take_is_named() {
         &["stiff", "rigid", "elastic"],
     );
 }
+
+#[test]
+fn a_burst_variation_out_of_range_is_named() {
+    let dir = scratch("burst_variation");
+    let sim = dir.join("sim");
+    for (value, expected) in [
+        ("1.5", vec!["burst_variation", "[0, 1)", "1.5"]),
+        // BIClong's largest burst with its peak at 0.8: 0.03 + 0.77·1.5 > 1.
+        ("0.5", vec!["BIClong", "passes excitation 1"]),
+    ] {
+        let config = config_copy("vilimek_elbow.toml", &dir, move |t: String| {
+            t.replace(
+                "mvc_duration_s = 3.0\n",
+                &format!("mvc_duration_s = 3.0\nburst_variation = {value}\n"),
+            )
+            .replace("peak = 0.45", "peak = 0.8")
+        });
+        fails_with(
+            &[
+                "simulate",
+                config.to_str().unwrap(),
+                "-o",
+                sim.to_str().unwrap(),
+            ],
+            &expected,
+        );
+    }
+    assert!(!sim.exists(), "nothing is written on an error");
+}
