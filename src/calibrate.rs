@@ -15,7 +15,7 @@ use myodyn_io::{write_atomic, Error, Result};
 use myodyn_model::subject::subject_to_toml;
 use myodyn_model::Subject;
 use myodyn_muscle::{MuscleTendonUnit, Tendon};
-use myodyn_optim::identify::identifiability;
+use myodyn_optim::identify::{autocorrelation_robust, identifiability};
 use myodyn_optim::lsq::{bounded_least_squares, bounded_least_squares_normal};
 use myodyn_optim::{de, nelder_mead, OptimError};
 use nalgebra::{DMatrix, DVector};
@@ -414,6 +414,24 @@ fn muscle_outputs(
             })
         })
         .collect()
+}
+
+/// Lengths of the runs of consecutive frame indices in `frames` (a flagged cycle left out
+/// breaks a run).
+fn unbroken_runs(frames: &[usize]) -> Vec<usize> {
+    let mut runs = Vec::new();
+    let mut length = 0;
+    for (q, &f) in frames.iter().enumerate() {
+        if q > 0 && f != frames[q - 1] + 1 {
+            runs.push(length);
+            length = 0;
+        }
+        length += 1;
+    }
+    if length > 0 {
+        runs.push(length);
+    }
+    runs
 }
 
 /// Rows of the weighted linear problem: every calibration trial's dofs × kept frames.
@@ -961,6 +979,17 @@ pub fn calibrate(config: &Config) -> Result<String> {
         residual.norm_squared(),
         section.correlation_threshold,
     );
+    // Confidence intervals allow for the residuals' correlation in time, within each unbroken
+    // run of kept frames of one trial and dof (the residuals' order, see `gain_rows`).
+    let series: Vec<usize> = trials
+        .iter()
+        .flat_map(|t| {
+            let runs = unbroken_runs(&t.kept_frames);
+            t.weighted_arms.iter().flat_map(move |_| runs.clone())
+        })
+        .collect();
+    let robust = autocorrelation_robust(&jacobian, &residual, &series, None);
+    let standard_errors = &robust.standard_errors;
 
     let names = subject.muscle_names();
     let mut labels: Vec<String> = names.iter().map(|n| format!("strength_gain {n}")).collect();
@@ -1019,7 +1048,7 @@ pub fn calibrate(config: &Config) -> Result<String> {
     }
     let poorly_determined: Vec<bool> = (0..values.len())
         .map(|k| {
-            let half_width = 1.96 * ident.standard_errors[k];
+            let half_width = 1.96 * standard_errors[k];
             !at_bound[k]
                 && (half_width.is_nan()
                     || half_width > section.relative_ci_threshold * values[k].abs())
@@ -1045,8 +1074,8 @@ pub fn calibrate(config: &Config) -> Result<String> {
         warnings.push(format!(
             "{} is poorly determined by these data (95 % CI ±{:.4}, {:.0} % of its value)",
             labels[k],
-            1.96 * ident.standard_errors[k],
-            100.0 * 1.96 * ident.standard_errors[k] / values[k].abs()
+            1.96 * standard_errors[k],
+            100.0 * 1.96 * standard_errors[k] / values[k].abs()
         ));
     }
     for (k, &b) in at_bound.iter().enumerate() {
@@ -1079,7 +1108,7 @@ pub fn calibrate(config: &Config) -> Result<String> {
         let mut line =
             format!(
             "calibrated strength_gain {:.6} (initial {}, bounds [{low}, {high}], 95 % CI ±{:.4})",
-            values[i], initials[i], 1.96 * ident.standard_errors[i]
+            values[i], initials[i], 1.96 * standard_errors[i]
         );
         if at_bound[i] {
             line.push_str(", AT BOUND");
@@ -1115,7 +1144,7 @@ pub fn calibrate(config: &Config) -> Result<String> {
             v.initial,
             v.lower,
             v.upper,
-            1.96 * ident.standard_errors[index],
+            1.96 * standard_errors[index],
             if at_bound[index] { ", AT BOUND" } else { "" }
         ));
     }
@@ -1134,17 +1163,23 @@ pub fn calibrate(config: &Config) -> Result<String> {
                 "lower": bounds[k].0,
                 "upper": bounds[k].1,
                 "at_bound": at_bound[k],
-                "standard_error": ident.standard_errors[k],
+                "standard_error": standard_errors[k],
+                "standard_error_if_independent": ident.standard_errors[k],
                 "multiple_correlation": ident.multiple_correlations[k],
                 "poorly_determined": poorly_determined[k],
                 "flags": flags[k],
-                "ci95_half_width": 1.96 * ident.standard_errors[k],
+                "ci95_half_width": 1.96 * standard_errors[k],
             })
         })
         .collect();
     let residuals = residual.len() as f64;
     let summary_json = serde_json::json!({
         "config": config.source,
+        "standard_errors": {
+            "method": "Newey–West (Bartlett window), residual series per trial and dof",
+            "lags": robust.lags,
+            "lag1_autocorrelation": robust.lag1_autocorrelation,
+        },
         "calibration_trials": section.trials,
         "objective": best.objective,
         "objective_initial": as_given,
@@ -1191,7 +1226,7 @@ pub fn calibrate(config: &Config) -> Result<String> {
             initials[k],
             values[k],
             format!("[{:.3}, {:.3}]", bounds[k].0, bounds[k].1),
-            1.96 * ident.standard_errors[k],
+            1.96 * standard_errors[k],
             if flags[k].is_empty() {
                 String::new()
             } else {

@@ -74,6 +74,46 @@ fn inner_bounded_least_squares_matches_scipy_lsq_linear() {
     }
 }
 
+/// The autocorrelation-robust standard errors agree with statsmodels' Newey–West (HAC,
+/// Bartlett kernel, small-sample correction) at the same lags to 1e-9, and on smooth noise
+/// exceed the ones that take residuals as independent.
+#[test]
+fn autocorrelation_robust_errors_match_statsmodels_newey_west() {
+    let fixture = json(&root().join("tests/fixtures/hac_newey_west.json"));
+    for case in fixture["cases"].as_array().unwrap() {
+        let rows: Vec<Vec<f64>> = case["x"].as_array().unwrap().iter().map(floats).collect();
+        let (n, p) = (rows.len(), rows[0].len());
+        let x = DMatrix::from_fn(n, p, |i, j| rows[i][j]);
+        let residuals = DVector::from_vec(floats(&case["residuals"]));
+        let lags = case["lags"].as_u64().unwrap() as usize;
+        let robust =
+            myodyn_optim::identify::autocorrelation_robust(&x, &residuals, &[n], Some(lags));
+        assert_eq!(robust.lags, lags);
+        let classical = myodyn_optim::identify::identifiability(&x, residuals.norm_squared(), 0.95);
+        for (k, reference) in floats(&case["standard_errors"]).into_iter().enumerate() {
+            let ours = robust.standard_errors[k];
+            assert!(
+                (ours - reference).abs() <= 1e-9 * reference,
+                "lags {lags}, parameter {k}: {ours} vs statsmodels {reference}"
+            );
+        }
+        for (k, reference) in floats(&case["ols_standard_errors"]).into_iter().enumerate() {
+            let ours = classical.standard_errors[k];
+            assert!(
+                (ours - reference).abs() <= 1e-9 * reference,
+                "{ours} vs {reference}"
+            );
+        }
+        if robust.lag1_autocorrelation > 0.8 {
+            assert!(robust
+                .standard_errors
+                .iter()
+                .zip(&classical.standard_errors)
+                .all(|(r, c)| r > c));
+        }
+    }
+}
+
 /// Simulate the vilimek elbow into `dir` with `subject` as the truth, returning the config path
 /// of the example rewritten to read there.
 fn simulated(dir: &Path, subject: &str) -> PathBuf {

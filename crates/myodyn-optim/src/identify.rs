@@ -1,8 +1,9 @@
 //! What the data can and cannot tell apart, from the Jacobian of the weighted residuals at the
 //! optimum (Gauss–Newton): condition number, covariance s²(JᵀJ)⁻¹ with s² = SSR/(n − p),
-//! correlations (pairwise and multiple), approximate 95 % confidence intervals, AIC and BIC.
+//! correlations (pairwise and multiple), approximate 95 % confidence intervals, AIC and BIC;
+//! and standard errors that allow for residuals correlated in time ([`autocorrelation_robust`]).
 
-use nalgebra::DMatrix;
+use nalgebra::{DMatrix, DVector};
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct Identifiability {
@@ -92,6 +93,93 @@ pub fn identifiability(jacobian: &DMatrix<f64>, ssr: f64, threshold: f64) -> Ide
         multiple_correlations,
         aic: log_likelihood_term + 2.0 * p as f64,
         bic: log_likelihood_term + p as f64 * n_f.ln(),
+    }
+}
+
+/// Standard errors that allow for residuals correlated in time, and how they were formed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RobustErrors {
+    pub standard_errors: Vec<f64>,
+    /// Bartlett-window lags L.
+    pub lags: usize,
+    /// The residuals' lag-1 autocorrelation ρ̂ (pooled over the series).
+    pub lag1_autocorrelation: f64,
+}
+
+/// Newey–West (1987) heteroscedasticity- and autocorrelation-consistent standard errors of the
+/// least-squares estimates: the covariance (JᵀJ)⁻¹ S (JᵀJ)⁻¹ · n/(n − p) with
+/// S = Σ_series Σ_|k|≤L (1 − |k|/(L+1)) Σ_t u_t u_{t−k}ᵀ, u_t = e_t·J_t (row t of J times its
+/// residual). Moment errors at 100 Hz are smooth, so s²(JᵀJ)⁻¹, which takes every residual as
+/// independent, understates the uncertainty.
+///
+/// The rows of `jacobian` and `residuals` are consecutive `series` (e.g. one per trial and
+/// dof), each in time order; lags do not cross a series boundary. `lags`: L, or None for
+/// Andrews' (1991) AR(1) plug-in L = 1.1447·(α̂·n)^{1/3}, α̂ = 4ρ̂²/((1 − ρ̂)²(1 + ρ̂)²), at most the
+/// shortest series' length − 1.
+pub fn autocorrelation_robust(
+    jacobian: &DMatrix<f64>,
+    residuals: &DVector<f64>,
+    series: &[usize],
+    lags: Option<usize>,
+) -> RobustErrors {
+    let (n, p) = jacobian.shape();
+    let mut blocks = Vec::new();
+    let mut start = 0;
+    for &length in series {
+        let end = (start + length).min(n);
+        if end > start {
+            blocks.push(start..end);
+        }
+        start = end;
+    }
+    if start < n {
+        blocks.push(start..n);
+    }
+    let (mut lagged, mut squared) = (0.0, 0.0);
+    for b in &blocks {
+        let e = &residuals.as_slice()[b.clone()];
+        squared += e.iter().map(|v| v * v).sum::<f64>();
+        lagged += e.windows(2).map(|w| w[0] * w[1]).sum::<f64>();
+    }
+    let rho = if squared > 0.0 { lagged / squared } else { 0.0 };
+    let shortest = blocks.iter().map(|b| b.len()).min().unwrap_or(1);
+    let lags = lags
+        .unwrap_or_else(|| {
+            let r = rho.clamp(-0.999, 0.999);
+            let alpha = 4.0 * r * r / ((1.0 - r).powi(2) * (1.0 + r).powi(2));
+            (1.1447 * (alpha * n as f64).cbrt()).ceil() as usize
+        })
+        .min(shortest.saturating_sub(1));
+    // Bartlett's weights are the autocorrelation of a window of L + 1 ones: Σ_s v_s v_sᵀ over
+    // the moving sums v_s = Σ_{j=0..L} u_{s−j} (zero outside the series) is exactly
+    // Σ_k (L + 1 − |k|) Γ_k, in (n + L)·p² operations instead of n·L·p².
+    let mut meat = DMatrix::<f64>::zeros(p, p);
+    let mut window = DVector::<f64>::zeros(p);
+    for b in &blocks {
+        window.fill(0.0);
+        let score = |t: usize| jacobian.row(t).transpose() * residuals[t];
+        for s in b.start..b.end + lags {
+            if s < b.end {
+                window += score(s);
+            }
+            if s > b.start + lags {
+                window -= score(s - lags - 1);
+            }
+            meat.ger(1.0, &window, &window, 1.0);
+        }
+    }
+    meat /= (lags + 1) as f64;
+    let information = jacobian.transpose() * jacobian;
+    let bread = information
+        .clone()
+        .pseudo_inverse(1e-12 * information.norm())
+        .unwrap_or_else(|_| DMatrix::from_element(p, p, f64::NAN));
+    let correction = n as f64 / (n as f64 - p as f64).max(1.0);
+    let covariance = &bread * meat * &bread * correction;
+    RobustErrors {
+        standard_errors: (0..p).map(|i| covariance[(i, i)].max(0.0).sqrt()).collect(),
+        lags,
+        lag1_autocorrelation: rho,
     }
 }
 
