@@ -305,3 +305,28 @@ fn bad_csv_and_c3d_files_are_named() {
         &["unknown file type"],
     );
 }
+
+/// A file read again in the same process is not parsed again — unless it changed: a rewritten
+/// file (another length, another modification time) is read anew, and the options are part of
+/// what is kept (a second read with other options parses again).
+#[test]
+fn a_file_read_twice_gives_its_current_content() {
+    let path = scratch("reread.csv");
+    std::fs::write(&path, "time,a\n0,1\n0.01,2\n").unwrap();
+    let first = read_table(&path, &ReadOptions::default()).unwrap();
+    assert_eq!(first.column("a").unwrap(), &[1.0, 2.0]);
+    let again = read_table(&path, &ReadOptions::default()).unwrap();
+    assert_eq!(first, again);
+    std::fs::write(&path, "time,a\n0,1\n0.01,2\n0.02,30\n").unwrap();
+    let changed = read_table(&path, &ReadOptions::default()).unwrap();
+    assert_eq!(changed.column("a").unwrap(), &[1.0, 2.0, 30.0]);
+    // A gap is an error by default, NaN with allow_gaps: the two reads are kept apart.
+    std::fs::write(&path, "time,a\n0,1\n0.01,\n").unwrap();
+    assert!(read_table(&path, &ReadOptions::default()).is_err());
+    let gaps = ReadOptions {
+        allow_gaps: true,
+        ..ReadOptions::default()
+    };
+    assert!(read_table(&path, &gaps).unwrap().column("a").unwrap()[1].is_nan());
+    assert!(read_table(&path, &ReadOptions::default()).is_err());
+}

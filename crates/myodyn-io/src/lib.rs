@@ -11,6 +11,7 @@ mod c3d;
 pub mod config;
 mod delimited;
 mod error;
+mod memo;
 mod sto;
 mod table;
 mod text;
@@ -52,12 +53,15 @@ impl Format {
 }
 
 /// Read a table, choosing the reader by the file's extension.
+/// A file read before in this process, unchanged since, is not parsed again (its table is
+/// copied).
 pub fn read_table(path: &Path, options: &ReadOptions) -> Result<Table> {
-    match Format::of(path)? {
+    let format = Format::of(path)?;
+    memo::read_kept(path, options, || match format {
         Format::Csv => read_csv(path, options),
         Format::Storage => read_sto(path, options),
         Format::C3d => read_c3d_analogs(path),
-    }
+    })
 }
 
 /// Write a table as CSV or OpenSim storage, by the file's extension (atomically).
