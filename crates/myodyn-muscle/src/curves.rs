@@ -48,6 +48,23 @@ pub struct ThelenCurves {
     pub fv_linear_extrap_threshold: f64,
 }
 
+impl ThelenCurves {
+    /// The active curve's exponent at l̃: f_L = exp(−(l̃ − 1)²/γ).
+    pub(crate) fn active_exponent(&self, l: f64) -> f64 {
+        -(l - 1.0).powi(2) / self.kshape_active
+    }
+
+    /// The passive curve's exponent at l̃ > 1: f_P = (exp(k_PE(l̃ − 1)/e0) − 1)/(e^{k_PE} − 1).
+    pub(crate) fn passive_exponent(&self, l: f64) -> f64 {
+        self.kshape_passive * (l - 1.0) / self.fmax_muscle_strain
+    }
+
+    /// The passive curve's denominator e^{k_PE} − 1.
+    pub(crate) fn passive_scale(&self) -> f64 {
+        self.kshape_passive.exp() - 1.0
+    }
+}
+
 impl Default for ThelenCurves {
     fn default() -> Self {
         ThelenCurves {
@@ -370,7 +387,7 @@ impl Curves {
                 }
             }
             Curves::Thelen2003(c) => {
-                let f = (-(l - 1.0).powi(2) / c.kshape_active).exp();
+                let f = c.active_exponent(l).exp();
                 (f, -2.0 * (l - 1.0) / c.kshape_active * f)
             }
             Curves::DeGroote2016(_) => DEGROOTE_B.iter().fold((0.0, 0.0), |(f, df), b| {
@@ -400,8 +417,8 @@ impl Curves {
             Curves::Thelen2003(c) => {
                 if l > 1.0 {
                     let rate = c.kshape_passive / c.fmax_muscle_strain;
-                    let e = (c.kshape_passive * (l - 1.0) / c.fmax_muscle_strain).exp();
-                    let scale = c.kshape_passive.exp() - 1.0;
+                    let e = c.passive_exponent(l).exp();
+                    let scale = c.passive_scale();
                     ((e - 1.0) / scale, rate * e / scale)
                 } else {
                     (0.0, 0.0)

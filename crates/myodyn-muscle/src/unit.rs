@@ -540,12 +540,14 @@ impl MuscleTendonUnit {
         let damping = p.fiber_damping;
         match &p.curves {
             Curves::Thelen2003(c) if p.activation_fiber_length_change == 0.0 => {
-                let passive_scale = c.kshape_passive.exp() - 1.0;
+                // The curves of `Curves::active_force_length` and `passive_force_length`,
+                // each exponential in a loop of its own.
+                let passive_scale = c.passive_scale();
                 let mut active = vec![0.0; n];
                 let mut passive = vec![0.0; n];
                 for f in 0..n {
-                    active[f] = -(fibre[f] - 1.0).powi(2) / c.kshape_active;
-                    passive[f] = c.kshape_passive * (fibre[f] - 1.0) / c.fmax_muscle_strain;
+                    active[f] = c.active_exponent(fibre[f]);
+                    passive[f] = c.passive_exponent(fibre[f]);
                 }
                 for exponent in &mut active {
                     *exponent = exponent.exp();
