@@ -499,6 +499,7 @@ fn gain_normal_equations(
             fill_gain_column(&mut buffer[i * rows..(i + 1) * rows], trials, outputs, i);
         }
         let column = |i: usize| &buffer[i * rows..(i + 1) * rows];
+        // AᵀA is symmetric: its lower half is summed and mirrored.
         let mut gram = DMatrix::zeros(muscles, muscles);
         for i in 0..muscles {
             for j in 0..=i {
@@ -514,8 +515,7 @@ fn gain_normal_equations(
 }
 
 /// Σ xᵢyᵢ in eight interleaved partial sums, which the compiler keeps in vector registers (one
-/// running sum cannot be: floating-point addition is not reassociated for it). AᵀA is
-/// symmetric, so only its lower half is summed.
+/// running sum cannot be: floating-point addition is not reassociated for it).
 fn dot(x: &[f64], y: &[f64]) -> f64 {
     let mut partial = [0.0; 8];
     let (x_chunks, y_chunks) = (x.chunks_exact(8), y.chunks_exact(8));
@@ -1360,4 +1360,29 @@ pub fn benchmark(
     let fresh = Problem::new(&setup.subject, &setup.variables, &setup.trials, section);
     let with_reuse = anneal(&fresh, "the same annealing, reusing unchanged muscles");
     Ok(vec![ours, baseline, with_reuse])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn runs_of_kept_frames_break_where_a_cycle_was_left_out() {
+        assert_eq!(unbroken_runs(&[0, 1, 2, 5, 6, 9]), vec![3, 2, 1]);
+        assert_eq!(unbroken_runs(&[4, 5, 6]), vec![3]);
+        assert!(unbroken_runs(&[]).is_empty());
+    }
+
+    #[test]
+    fn the_eight_sum_dot_product_is_the_dot_product() {
+        for n in [0, 3, 8, 19, 1000] {
+            let x: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin()).collect();
+            let y: Vec<f64> = (0..n).map(|i| (i as f64 * 0.11).cos() - 0.2).collect();
+            let plain: f64 = x.iter().zip(&y).map(|(a, b)| a * b).sum();
+            assert!(
+                (dot(&x, &y) - plain).abs() <= 1e-12 * (n as f64).max(1.0),
+                "{n}"
+            );
+        }
+    }
 }
