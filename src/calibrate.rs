@@ -714,12 +714,14 @@ impl<'a> Problem<'a> {
 
 /// The nonlinear parameters by differential evolution (the subject's values first), each
 /// candidate with its exact best gains: (best, best objective per generation, evaluations).
+/// `progress(step, best)` after each generation (steps 1..=generations) and after the polish
+/// (step generations + 1).
 fn search(
     problem: &Problem,
     section: &CalibrationSection,
     initial_theta: &[f64],
     initial_objective: f64,
-    progress: impl FnMut(usize, f64),
+    mut progress: impl FnMut(usize, f64),
 ) -> (Vec<f64>, Vec<f64>, usize) {
     if problem.variables.is_empty() {
         return (Vec::new(), vec![initial_objective], 1);
@@ -741,7 +743,13 @@ fn search(
             .map(|e| e.objective)
             .unwrap_or(f64::INFINITY)
     };
-    let outcome = de::minimize(objective, &bounds, &settings, Some(initial_theta), progress);
+    let outcome = de::minimize(
+        objective,
+        &bounds,
+        &settings,
+        Some(initial_theta),
+        &mut progress,
+    );
     let mut history = outcome.history;
     if !section.polish {
         return (outcome.best, history, outcome.evaluations);
@@ -762,6 +770,7 @@ fn search(
         },
     );
     let evaluations = outcome.evaluations + polished.evaluations;
+    progress(section.generations + 1, polished.value.min(outcome.value));
     if polished.value < outcome.value {
         history.push(polished.value);
         (polished.best, history, evaluations)
@@ -771,26 +780,39 @@ fn search(
     }
 }
 
-fn progress_reporter(total: usize) -> Box<dyn FnMut(usize, f64)> {
+/// Progress on stderr for `generations` generations and then the polish (step
+/// generations + 1): a bar on a terminal, plain lines otherwise.
+fn progress_reporter(generations: usize, polish: bool) -> Box<dyn FnMut(usize, f64)> {
     use std::io::IsTerminal;
+    let total = generations + polish as usize;
+    let step_name = move |step: usize| {
+        if step > generations {
+            "polish".to_string()
+        } else {
+            format!("generation {step}/{generations}")
+        }
+    };
     if std::io::stderr().is_terminal() {
         let bar = indicatif::ProgressBar::new(total as u64);
         bar.set_style(
-            indicatif::ProgressStyle::with_template(
-                "calibrating {bar:30} generation {pos}/{len} best objective {msg}",
-            )
-            .expect("valid template"),
+            indicatif::ProgressStyle::with_template("calibrating {bar:30} {msg}")
+                .expect("valid template"),
         );
-        Box::new(move |generation, best| {
-            bar.set_position(generation as u64);
-            bar.set_message(format!("{best:.6}"));
-            if generation == total {
+        Box::new(move |step, best| {
+            bar.set_position(step as u64);
+            let next = if step < generations {
+                step_name(step + 1)
+            } else {
+                step_name(generations + 1)
+            };
+            bar.set_message(format!("{next}, best objective so far {best:.6}"));
+            if step >= total {
                 bar.finish_and_clear();
             }
         })
     } else {
-        Box::new(|generation, best| {
-            eprintln!("calibration generation {generation}: best objective {best:.6}")
+        Box::new(move |step, best| {
+            eprintln!("calibration {}: best objective {best:.6}", step_name(step))
         })
     }
 }
@@ -945,7 +967,7 @@ pub fn calibrate(config: &Config) -> Result<String> {
         section,
         &initial_theta,
         initial.objective,
-        progress_reporter(section.generations),
+        progress_reporter(section.generations, section.polish),
     );
     let best = problem.evaluate(&theta).map_err(Error::new)?;
     let search_seconds = search_started.elapsed().as_secs_f64();
