@@ -12,14 +12,15 @@
 //! - [`de::minimize`]: differential evolution (rand/1/bin) for the nonlinear parameters, each
 //!   generation evaluated in parallel with rayon, deterministic for a seed whatever the number
 //!   of threads.
-//! - [`nelder_mead::minimize`]: a bounded Nelder–Mead simplex that polishes differential
-//!   evolution's best point.
+//! - [`nelder_mead::minimize`]: a bounded Nelder–Mead simplex, in rounds of fresh simplices,
+//!   that polishes differential evolution's best point.
 //! - [`anneal::minimize`]: simulated annealing over all parameters at once, the CEINMS-style
 //!   baseline of the benchmark.
 //! - [`static_opt::solve_frame`]: static optimisation of one frame (Σ a² or min–max
 //!   activation) under the moment constraint with penalised reserves.
 //! - [`identify`]: what the data cannot tell apart — condition number, Gauss–Newton covariance,
-//!   correlations and multiple correlations, confidence intervals, AIC and BIC.
+//!   correlations and multiple correlations, AIC and BIC, and standard errors robust to
+//!   residuals correlated in time (Newey–West) for the confidence intervals.
 
 // Numerical kernels index several arrays by one counter; iterators would hide that.
 #![allow(clippy::needless_range_loop)]
