@@ -9,6 +9,9 @@
 //! F_MT = gain · F_max · [a · f_L(l̃) · f_V(ṽ) + f_P(l̃) + β·ṽ] · cos φ   (Zajac 1989; Vilimek eq. 5)
 //!
 //! Curve families in [`curves`] (REFERENCES §3); every parameter can be overridden per muscle.
+//! For optimisation loops, [`MuscleTendonUnit::force_near`] gives only the tendon force and
+//! fibre state, and [`MuscleTendonUnit::force_series`] the same over a whole frame series (a
+//! rigid tendon's frames a stage at a time), bit for bit.
 
 pub mod curves;
 mod unit;
