@@ -469,19 +469,8 @@ fn run_trial(
         .par_iter()
         .enumerate()
         .map(|(i, m): (usize, &SubjectMuscle)| {
-            let mut previous: Option<MuscleState> = None;
-            (0..inputs.times.len())
-                .map(|t| {
-                    let s = m.unit.evaluate_near(
-                        activations[i][t],
-                        inputs.lengths[i][t],
-                        inputs.velocities[i][t],
-                        previous.as_ref(),
-                    );
-                    previous = Some(s);
-                    s
-                })
-                .collect()
+            m.unit
+                .evaluate_series(&activations[i], &inputs.lengths[i], &inputs.velocities[i])
         })
         .collect();
     let field = |f: fn(&MuscleState) -> f64| -> Vec<Vec<f64>> {

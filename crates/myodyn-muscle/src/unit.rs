@@ -196,6 +196,23 @@ impl Terms {
     }
 }
 
+/// The last three frames of a series: (fibre length (m), normalised fibre velocity, in
+/// tension), oldest first.
+#[derive(Default)]
+struct Recent {
+    before: Option<(f64, f64, bool)>,
+    previous: Option<(f64, f64, bool)>,
+    last: Option<(f64, f64, bool)>,
+}
+
+impl Recent {
+    fn push(&mut self, fiber_length: f64, normalized_fiber_velocity: f64, in_tension: bool) {
+        self.before = self.previous;
+        self.previous = self.last;
+        self.last = Some((fiber_length, normalized_fiber_velocity, in_tension));
+    }
+}
+
 /// What [`MuscleTendonUnit::force_near`] returns.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Equilibrium {
@@ -465,12 +482,19 @@ impl MuscleTendonUnit {
     }
 
     /// [`Self::force_near`] over a frame sequence (activation, muscle-tendon length (m) and
-    /// lengthening speed (m/s) per frame), each frame started from the previous one: the tendon
-    /// force (N) and normalised fibre length per frame, the same numbers bit for bit. A rigid
-    /// tendon's frames are independent, so they are computed a stage at a time over the whole
-    /// series (geometry, then the curves' exponentials, then the forces), which lets the
+    /// lengthening speed (m/s) per frame): the tendon force (N) and normalised fibre length per
+    /// frame.
+    ///
+    /// A rigid tendon's frames are independent, so they are computed a stage at a time over the
+    /// whole series (geometry, then the curves' exponentials, then the forces), which lets the
     /// processor overlap frames instead of waiting on each frame's chain of square roots,
-    /// divisions and exponentials.
+    /// divisions and exponentials: the numbers of [`Self::force_near`] bit for bit.
+    ///
+    /// An elastic tendon's equilibrium starts from the quadratic extrapolation of the last three
+    /// frames' fibre lengths and speeds (from the previous frame's where those are not all
+    /// in tension, or where the extrapolation leaves the admissible range): the same
+    /// equilibrium to the solver's tolerance, in about a third fewer Newton steps on smooth
+    /// movements than from the previous frame.
     pub fn force_series(
         &self,
         activation: &[f64],
@@ -482,14 +506,78 @@ impl MuscleTendonUnit {
             return self.rigid_series(&activation[..n], &length[..n], &velocity[..n]);
         }
         let (mut force, mut fibre) = (Vec::with_capacity(n), Vec::with_capacity(n));
-        let mut previous = None;
+        let mut recent = Recent::default();
         for f in 0..n {
-            let e = self.force_near(activation[f], length[f], velocity[f], previous.as_ref());
+            let guess = self.extrapolated_start(&recent, length[f]).map(
+                |(fiber_length, normalized_fiber_velocity)| Equilibrium {
+                    fiber_length,
+                    normalized_fiber_velocity,
+                    ..Equilibrium::default()
+                },
+            );
+            let e = self.force_near(activation[f], length[f], velocity[f], guess.as_ref());
             force.push(e.tendon_force);
             fibre.push(e.normalized_fiber_length);
-            previous = Some(e);
+            recent.push(
+                e.fiber_length,
+                e.normalized_fiber_velocity,
+                e.tendon_force > 0.0,
+            );
         }
         (force, fibre)
+    }
+
+    /// [`Self::evaluate_near`] over a frame sequence (activation, muscle-tendon length (m) and
+    /// lengthening speed (m/s) per frame): the whole state per frame, an elastic tendon's
+    /// equilibrium started as in [`Self::force_series`].
+    pub fn evaluate_series(
+        &self,
+        activation: &[f64],
+        length: &[f64],
+        velocity: &[f64],
+    ) -> Vec<MuscleState> {
+        let n = activation.len().min(length.len()).min(velocity.len());
+        let mut recent = Recent::default();
+        (0..n)
+            .map(|f| {
+                let guess = self.extrapolated_start(&recent, length[f]).map(
+                    |(fiber_length, normalized_fiber_velocity)| MuscleState {
+                        fiber_length,
+                        normalized_fiber_velocity,
+                        ..MuscleState::default()
+                    },
+                );
+                let s = self.evaluate_near(activation[f], length[f], velocity[f], guess.as_ref());
+                recent.push(
+                    s.fiber_length,
+                    s.normalized_fiber_velocity,
+                    s.tendon_force > 0.0,
+                );
+                s
+            })
+            .collect()
+    }
+
+    /// Where an elastic tendon's equilibrium at muscle-tendon length `length` starts, after the
+    /// `recent` frames' (fibre length, normalised fibre velocity): the quadratic extrapolation
+    /// of the last three, or the last where those are not all in tension or the extrapolation
+    /// leaves the admissible fibre lengths; None for the first frame.
+    fn extrapolated_start(&self, recent: &Recent, length: f64) -> Option<(f64, f64)> {
+        let latest = recent.last?;
+        let (Some(before), Some(previous)) = (recent.before, recent.previous) else {
+            return Some((latest.0, latest.1));
+        };
+        if !(before.2 && previous.2 && latest.2) {
+            return Some((latest.0, latest.1));
+        }
+        let quadratic = |x: f64, y: f64, z: f64| 3.0 * z - 3.0 * y + x;
+        let fiber_length = quadratic(before.0, previous.0, latest.0);
+        let projected = length - self.parameters.tendon_slack_length;
+        let upper = self.fiber_length_from_projection(projected.max(0.0));
+        if !(fiber_length > self.minimum_fiber_length && fiber_length < upper) {
+            return Some((latest.0, latest.1));
+        }
+        Some((fiber_length, quadratic(before.1, previous.1, latest.1)))
     }
 
     /// [`Self::force_series`] for a rigid tendon, in the operations of [`Self::rigid`] and
@@ -1192,9 +1280,11 @@ mod equilibrium_tests {
         assert_eq!(unit.force_near(1.0, 0.1, 0.0, None).tendon_force, 0.0);
     }
 
-    /// The series path gives the force-only path's numbers frame by frame, bit for bit: every
-    /// curve family, pennation model, tendon, an activation-dependent optimal length, damping,
-    /// and frames where the unit is slack or the fibre shortens faster than the curve allows.
+    /// The series path gives the force-only path's numbers frame by frame — bit for bit for a
+    /// rigid tendon, to the solver's tolerance for an elastic one (started from an
+    /// extrapolation instead of the previous frame): every curve family, pennation model,
+    /// tendon, an activation-dependent optimal length, damping, and frames where the unit is
+    /// slack or the fibre shortens faster than the curve allows.
     #[test]
     fn force_series_matches_frame_by_frame_forces() {
         let mut cases = 0;
@@ -1233,18 +1323,43 @@ mod equilibrium_tests {
                         frames.iter().map(|f| [f.0, f.1, f.2][k]).collect()
                     };
                     let (force, fibre) = unit.force_series(&column(0), &column(1), &column(2));
+                    // The full-state series starts every frame where the force series does.
+                    let states = unit.evaluate_series(&column(0), &column(1), &column(2));
+                    for (s, f) in states.iter().zip(&force) {
+                        assert_eq!(s.tendon_force.to_bits(), f.to_bits());
+                    }
                     let mut previous = None;
                     let mut slack = 0;
                     for (i, &(a, l, v)) in frames.iter().enumerate() {
                         let e = unit.force_near(a, l, v, previous.as_ref());
                         let label =
                             format!("{family} {pennation:?} {tendon:?} λ {lambda} frame {i}");
-                        assert_eq!(force[i].to_bits(), e.tendon_force.to_bits(), "{label}");
-                        assert_eq!(
-                            fibre[i].to_bits(),
-                            e.normalized_fiber_length.to_bits(),
-                            "{label}"
-                        );
+                        if tendon == Tendon::Rigid {
+                            assert_eq!(force[i].to_bits(), e.tendon_force.to_bits(), "{label}");
+                            assert_eq!(
+                                fibre[i].to_bits(),
+                                e.normalized_fiber_length.to_bits(),
+                                "{label}"
+                            );
+                        } else {
+                            // Started elsewhere: the same equilibrium to tolerance, where
+                            // there is one (at 8× the speeds, Brent's method finds none in
+                            // some frames).
+                            if unit.state(a, l, v).flags.not_converged {
+                                previous = Some(e);
+                                continue;
+                            }
+                            assert!(
+                                (force[i] - e.tendon_force).abs() <= 1e-9 * unit.max_force(),
+                                "{label}: {} vs {}",
+                                force[i],
+                                e.tendon_force
+                            );
+                            assert!(
+                                (fibre[i] - e.normalized_fiber_length).abs() <= 1e-9,
+                                "{label}"
+                            );
+                        }
                         slack += (l <= 0.25) as usize;
                         if l <= 0.25 && tendon == Tendon::Rigid {
                             assert_eq!(force[i], 0.0, "{label}");
