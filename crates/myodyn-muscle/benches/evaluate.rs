@@ -108,6 +108,16 @@ fn bench(c: &mut Criterion) {
                 .sum::<f64>()
         })
     });
+    // The same sequence as one series: each equilibrium started from the quadratic
+    // extrapolation of the last three frames.
+    group.bench_function("elastic_force_series", |b| {
+        b.iter(|| {
+            u.force_series(&activation, &length, &velocity)
+                .0
+                .iter()
+                .sum::<f64>()
+        })
+    });
     group.finish();
 }
 
