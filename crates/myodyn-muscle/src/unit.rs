@@ -505,26 +505,22 @@ impl MuscleTendonUnit {
         if self.parameters.tendon == Tendon::Rigid {
             return self.rigid_series(&activation[..n], &length[..n], &velocity[..n]);
         }
-        let (mut force, mut fibre) = (Vec::with_capacity(n), Vec::with_capacity(n));
-        let mut recent = Recent::default();
-        for f in 0..n {
-            let guess = self.extrapolated_start(&recent, length[f]).map(
-                |(fiber_length, normalized_fiber_velocity)| Equilibrium {
+        let solved = self.walk_series(
+            &length[..n],
+            |f, start| {
+                let guess = start.map(|(fiber_length, normalized_fiber_velocity)| Equilibrium {
                     fiber_length,
                     normalized_fiber_velocity,
                     ..Equilibrium::default()
-                },
-            );
-            let e = self.force_near(activation[f], length[f], velocity[f], guess.as_ref());
-            force.push(e.tendon_force);
-            fibre.push(e.normalized_fiber_length);
-            recent.push(
-                e.fiber_length,
-                e.normalized_fiber_velocity,
-                e.tendon_force > 0.0,
-            );
-        }
-        (force, fibre)
+                });
+                self.force_near(activation[f], length[f], velocity[f], guess.as_ref())
+            },
+            |e| (e.fiber_length, e.normalized_fiber_velocity, e.tendon_force),
+        );
+        (
+            solved.iter().map(|e| e.tendon_force).collect(),
+            solved.iter().map(|e| e.normalized_fiber_length).collect(),
+        )
     }
 
     /// [`Self::evaluate_near`] over a frame sequence (activation, muscle-tendon length (m) and
@@ -537,23 +533,36 @@ impl MuscleTendonUnit {
         velocity: &[f64],
     ) -> Vec<MuscleState> {
         let n = activation.len().min(length.len()).min(velocity.len());
+        self.walk_series(
+            &length[..n],
+            |f, start| {
+                let guess = start.map(|(fiber_length, normalized_fiber_velocity)| MuscleState {
+                    fiber_length,
+                    normalized_fiber_velocity,
+                    ..MuscleState::default()
+                });
+                self.evaluate_near(activation[f], length[f], velocity[f], guess.as_ref())
+            },
+            |s| (s.fiber_length, s.normalized_fiber_velocity, s.tendon_force),
+        )
+    }
+
+    /// `solve(frame, start)` for every frame of a series with muscle-tendon lengths `length`,
+    /// each started where [`Self::extrapolated_start`] says from the frames before (`fiber` of
+    /// a solution: its fibre length, normalised fibre velocity and tendon force).
+    fn walk_series<S>(
+        &self,
+        length: &[f64],
+        mut solve: impl FnMut(usize, Option<(f64, f64)>) -> S,
+        fiber: impl Fn(&S) -> (f64, f64, f64),
+    ) -> Vec<S> {
         let mut recent = Recent::default();
-        (0..n)
+        (0..length.len())
             .map(|f| {
-                let guess = self.extrapolated_start(&recent, length[f]).map(
-                    |(fiber_length, normalized_fiber_velocity)| MuscleState {
-                        fiber_length,
-                        normalized_fiber_velocity,
-                        ..MuscleState::default()
-                    },
-                );
-                let s = self.evaluate_near(activation[f], length[f], velocity[f], guess.as_ref());
-                recent.push(
-                    s.fiber_length,
-                    s.normalized_fiber_velocity,
-                    s.tendon_force > 0.0,
-                );
-                s
+                let solution = solve(f, self.extrapolated_start(&recent, length[f]));
+                let (fiber_length, normalized_fiber_velocity, tendon_force) = fiber(&solution);
+                recent.push(fiber_length, normalized_fiber_velocity, tendon_force > 0.0);
+                solution
             })
             .collect()
     }

@@ -17,12 +17,7 @@ pub struct Settings {
     pub seed: u64,
 }
 
-#[derive(Debug, Clone, PartialEq)]
-pub struct Outcome {
-    pub best: Vec<f64>,
-    pub value: f64,
-    pub evaluations: usize,
-}
+pub use crate::Minimum as Outcome;
 
 pub fn minimize(
     f: impl Fn(&[f64]) -> f64,

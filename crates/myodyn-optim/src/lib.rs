@@ -33,6 +33,15 @@ pub mod lsq;
 pub mod nelder_mead;
 pub mod static_opt;
 
+/// What a minimiser of [`nelder_mead`] or [`anneal`] returns: the best point, its value and
+/// the evaluations spent.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Minimum {
+    pub best: Vec<f64>,
+    pub value: f64,
+    pub evaluations: usize,
+}
+
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum OptimError {
     #[error("{0}")]

@@ -35,12 +35,7 @@ impl Default for Settings {
     }
 }
 
-#[derive(Debug, Clone, PartialEq)]
-pub struct Outcome {
-    pub best: Vec<f64>,
-    pub value: f64,
-    pub evaluations: usize,
-}
+pub use crate::Minimum as Outcome;
 
 /// Minimise `f` over the box `bounds` from `start` (inside the box).
 pub fn minimize(
