@@ -114,25 +114,30 @@ fn autocorrelation_robust_errors_match_statsmodels_newey_west() {
     }
 }
 
+/// The text of `configs/<example>.toml` with its simulated data (`../runs/<sim>/`) read from
+/// `dir/sim` and its output written to `dir/out`.
+fn example_in(dir: &Path, example: &str, sim: &str) -> String {
+    std::fs::read_to_string(root().join(format!("configs/{example}.toml")))
+        .unwrap()
+        .replace(
+            &format!("\"../runs/{sim}/"),
+            &format!("\"{}/sim/", dir.display()),
+        )
+        .replace(
+            &format!("\"../runs/{example}\""),
+            &format!("\"{}/out\"", dir.display()),
+        )
+}
+
 /// Simulate the vilimek elbow into `dir` with `subject` as the truth, returning the config path
 /// of the example rewritten to read there.
 fn simulated(dir: &Path, subject: &str) -> PathBuf {
     let subject_path = dir.join("subject.toml");
     std::fs::write(&subject_path, subject).unwrap();
-    let text = std::fs::read_to_string(root().join("configs/vilimek_elbow.toml"))
-        .unwrap()
-        .replace(
-            "\"../runs/vilimek_sim/",
-            &format!("\"{}/sim/", dir.display()),
-        )
-        .replace(
-            "\"../runs/vilimek_elbow\"",
-            &format!("\"{}/out\"", dir.display()),
-        )
-        .replace(
-            "\"subjects/vilimek_elbow.toml\"",
-            &format!("{:?}", subject_path.display().to_string()),
-        );
+    let text = example_in(dir, "vilimek_elbow", "vilimek_sim").replace(
+        "\"subjects/vilimek_elbow.toml\"",
+        &format!("{:?}", subject_path.display().to_string()),
+    );
     let config = dir.join("vilimek.toml");
     std::fs::write(&config, text).unwrap();
     let (ok, _, err) = myodyn(&[
@@ -366,20 +371,10 @@ fn calibration_on_noisy_raw_emg_predicts_held_out_trials() {
 #[test]
 fn calibration_recovers_what_the_data_determine_and_flags_the_rest() {
     let dir = scratch("identifiability");
-    let text = std::fs::read_to_string(root().join("configs/elbow_identifiability.toml"))
-        .unwrap()
-        .replace(
-            "\"../runs/elbow_identifiability_sim/",
-            &format!("\"{}/sim/", dir.display()),
-        )
-        .replace(
-            "\"../runs/elbow_identifiability\"",
-            &format!("\"{}/out\"", dir.display()),
-        )
-        .replace(
-            "\"subjects/",
-            &format!("\"{}/configs/subjects/", root().display()),
-        );
+    let text = example_in(&dir, "elbow_identifiability", "elbow_identifiability_sim").replace(
+        "\"subjects/",
+        &format!("\"{}/configs/subjects/", root().display()),
+    );
     let config = dir.join("identifiability.toml");
     std::fs::write(&config, text).unwrap();
     let config = config.to_str().unwrap();
