@@ -90,10 +90,12 @@ fn main() {
         }
         // Best of three for myodyn's method (five without the baselines); the baseline once
         // (it is slow).
-        let result = myodyn::calibrate::benchmark(&config, cap, baselines).unwrap();
+        let plan =
+            myodyn::plan::Plan::build(config.clone(), myodyn::plan::Purpose::Calibrate).unwrap();
+        let result = myodyn::calibrate::benchmark(&plan, cap, baselines).unwrap();
         let mut best_ours = result[0].seconds;
         for _ in 0..if baselines { 2 } else { 4 } {
-            let again = myodyn::calibrate::benchmark(&config, cap, false).unwrap();
+            let again = myodyn::calibrate::benchmark(&plan, cap, false).unwrap();
             best_ours = best_ours.min(again[0].seconds);
         }
         println!("{name}:");

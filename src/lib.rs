@@ -1,17 +1,25 @@
 //! # myodyn — from lab recordings to muscle forces
 //!
-//! The root package: the `myodyn` command and the pipeline that wires the stage crates
-//! together from a configuration file. Each stage lives in a crate of its own:
-//! `myodyn-io` (files and configuration), `myodyn-emg` (EMG conditioning),
-//! `myodyn-activation`, `myodyn-muscle`, `myodyn-model`, `myodyn-optim`, `myodyn-report`.
+//! The root package: the pipeline as a library, and the thin `myodyn` command on top of it.
+//! Each stage lives in a crate of its own: `myodyn-io` (files and configuration),
+//! `myodyn-emg` (EMG conditioning), `myodyn-activation`, `myodyn-muscle`, `myodyn-model`,
+//! `myodyn-optim`, `myodyn-report`.
+//!
+//! The modules form layers that only look down (docs/architecture.md):
+//! `pipeline` (dispatch) → `plan` (a configuration validated against its data) → `modes`
+//! (emg, EMG-driven, static optimisation, EMG-assisted, calibration) → `trial`, `output`,
+//! `cycles`, `emg_stage`, `report` → the stage crates.
 
-pub mod calibrate;
 pub mod curves;
 pub mod cycles;
-pub mod driven;
 pub mod emg_stage;
+pub mod modes;
+pub mod output;
+pub mod parameters;
 pub mod pipeline;
+pub mod plan;
 pub mod report;
-pub mod reuse;
 pub mod simulate;
-pub mod static_opt;
+pub mod trial;
+
+pub use modes::calibrate;

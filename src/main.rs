@@ -200,7 +200,7 @@ fn main() -> ExitCode {
         Command::Run { config } => Config::load(&config).and_then(|c| pipeline::run(&c)),
         Command::Check { config } => Config::load(&config).and_then(|c| pipeline::check(&c)),
         Command::Calibrate { config } => {
-            Config::load(&config).and_then(|c| myodyn::calibrate::calibrate(&c))
+            Config::load(&config).and_then(|c| pipeline::calibrate(&c))
         }
         Command::Emg(args) => emg_command(args),
         Command::Simulate { config, output } => {

@@ -4,7 +4,7 @@
 //! excitation, plus offset, mains hum and electrode noise), an MVC trial, kinematics, and the
 //! inverse-dynamics moments that the true model produces. Deterministic for a given seed.
 
-use crate::driven::load_subject;
+use crate::trial::load_subject;
 use myodyn_emg::{butter, sosfilt, FilterKind};
 use myodyn_io::config::{Config, SimulationSection};
 use myodyn_io::{write_atomic, write_table, Error, Result, Table};

@@ -92,6 +92,22 @@ impl EmgChain {
                 "sampling rate {sampling_rate} Hz is not positive"
             )));
         }
+        if let EnvelopeSettings::Rms { window_s } = settings.envelope {
+            // A window longer than 10⁹ samples cannot be a smoothing window; an infinite one
+            // would overflow the sample count.
+            let samples = window_s * sampling_rate;
+            if !(window_s.is_finite() && window_s > 0.0 && samples < 1e9) {
+                return Err(EmgError::Design(format!(
+                    "RMS window {window_s} s must be positive and finite (shorter than 10⁹ samples)"
+                )));
+            }
+        }
+        if settings.order == 0 || settings.order > MAX_ORDER {
+            return Err(EmgError::Design(format!(
+                "filter order {} must lie in 1–{MAX_ORDER}",
+                settings.order
+            )));
+        }
         let band = settings
             .band_hz
             .map(|(low, high)| {
@@ -298,6 +314,10 @@ pub fn remove_mean(signal: &mut [f64]) {
 pub fn rectify(signal: &mut [f64]) {
     signal.iter_mut().for_each(|v| *v = v.abs());
 }
+
+/// The highest Butterworth order a chain accepts: above it a design in double precision is
+/// no longer accurate.
+pub const MAX_ORDER: usize = 20;
 
 /// Number of samples in the RMS window: 2·round(w·fs/2) + 1 (round half away from zero).
 pub fn rms_window_samples(sampling_rate: f64, window_s: f64) -> usize {

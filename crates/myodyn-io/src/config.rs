@@ -713,6 +713,19 @@ impl Config {
                     format!("trial name '{}' is used twice", trial.name),
                 ));
             }
+            for (key, value) in [("start_s", trial.start_s), ("stop_s", trial.stop_s)] {
+                if let Some(v) = value {
+                    if !v.is_finite() {
+                        return Err(err(
+                            &format!("trial.{key}"),
+                            format!(
+                                "trial '{}': {key} = {v} must be a finite time in s",
+                                trial.name
+                            ),
+                        ));
+                    }
+                }
+            }
             if let (Some(start), Some(stop)) = (trial.start_s, trial.stop_s) {
                 if stop <= start {
                     return Err(err(
@@ -736,8 +749,54 @@ impl Config {
                 ))
             }
         }
-        if emg.order == 0 || emg.lowpass_order == 0 {
-            return Err(err("emg.order", "filter orders must be at least 1".into()));
+        // Above order 20 a Butterworth design loses its accuracy in double precision, and a
+        // huge order would be allocated before any data is read.
+        for (key, order) in [
+            ("emg.order", emg.order),
+            ("emg.lowpass_order", emg.lowpass_order),
+        ] {
+            if !(1..=MAX_FILTER_ORDER).contains(&order) {
+                return Err(err(
+                    key,
+                    format!("filter order {order} must lie in 1–{MAX_FILTER_ORDER}"),
+                ));
+            }
+        }
+        if let Some([low, high]) = emg.band_hz.get(..2).map(|b| [b[0], b[1]]) {
+            if !(low.is_finite() && high.is_finite()) {
+                return Err(err(
+                    "emg.band_hz",
+                    format!("band_hz = [{low}, {high}]: both corners must be finite frequencies"),
+                ));
+            }
+        }
+        if let Some(activation) = &self.activation {
+            return Err(err(
+                "activation.model",
+                format!("[activation] model = \"{}\" is not a run setting: activation dynamics are set per muscle in the subject file (docs/subject.md); remove the [activation] table", activation.model),
+            ));
+        }
+        if let Some(muscle) = &self.muscle {
+            return Err(err(
+                "muscle.family",
+                format!("[muscle] family = \"{}\" is not a run setting: muscle curve families are set per muscle in the subject file (docs/subject.md); remove the [muscle] table", muscle.family),
+            ));
+        }
+        if let Some(mvc) = self
+            .trials
+            .iter()
+            .find(|t| t.mvc.iter().any(|p| p.as_os_str().is_empty()))
+        {
+            return Err(err(
+                "trial.mvc",
+                format!("trial '{}': an empty MVC path", mvc.name),
+            ));
+        }
+        if emg.channels.iter().any(|c| c.trim().is_empty()) {
+            return Err(err(
+                "emg.channels",
+                "an empty channel name; list the channel labels of the EMG files, or leave channels out to use every channel".into(),
+            ));
         }
         if !(emg.mvc_window_s.is_finite() && emg.mvc_window_s >= 0.0) {
             return Err(err(
@@ -745,10 +804,13 @@ impl Config {
                 format!("mvc_window_s = {} must be ≥ 0 s", emg.mvc_window_s),
             ));
         }
-        if emg.rms_window_s <= 0.0 {
+        if !(emg.rms_window_s.is_finite() && emg.rms_window_s > 0.0) {
             return Err(err(
                 "emg.rms_window_s",
-                format!("rms_window_s = {} must be positive", emg.rms_window_s),
+                format!(
+                    "rms_window_s = {} must be a positive, finite window in s",
+                    emg.rms_window_s
+                ),
             ));
         }
         if !(0.0..=100.0).contains(&emg.baseline_percentile) {
@@ -762,7 +824,7 @@ impl Config {
         }
         if emg.baseline == Baseline::Rest {
             match emg.baseline_rest_s {
-                Some([a, b]) if b > a => {}
+                Some([a, b]) if a.is_finite() && b.is_finite() && b > a => {}
                 _ => return Err(err(
                     "emg.baseline_rest_s",
                     "baseline = \"rest\" needs baseline_rest_s = [start, stop] with start < stop"
@@ -780,7 +842,16 @@ impl Config {
                     ),
                 ));
             }
-            if !(c.min_cycle_s > 0.0 && c.max_cycle_s > c.min_cycle_s) {
+            if let Some(threshold) = c.threshold {
+                if !threshold.is_finite() {
+                    return Err(err(
+                        "cycles.threshold",
+                        format!("threshold = {threshold} must be finite"),
+                    ));
+                }
+            }
+            if !(c.min_cycle_s > 0.0 && c.max_cycle_s.is_finite() && c.max_cycle_s > c.min_cycle_s)
+            {
                 return Err(err(
                     "cycles.max_cycle_s",
                     format!(
@@ -824,14 +895,19 @@ impl Config {
                 ));
             }
         }
-        if emg.lowpass_hz <= 0.0 {
+        if !(emg.lowpass_hz.is_finite() && emg.lowpass_hz > 0.0) {
             return Err(err(
                 "emg.lowpass_hz",
-                format!("lowpass_hz = {} must be positive", emg.lowpass_hz),
+                format!(
+                    "lowpass_hz = {} must be a positive, finite frequency",
+                    emg.lowpass_hz
+                ),
             ));
         }
         if let Some(f) = emg.notch_hz {
-            if f <= 0.0
+            if !(f.is_finite() && emg.notch_width_hz.is_finite())
+                || emg.notch_harmonics > MAX_NOTCH_HARMONICS
+                || f <= 0.0
                 || emg.notch_harmonics == 0
                 || emg.notch_width_hz <= 0.0
                 || emg.notch_width_hz >= f
@@ -864,6 +940,11 @@ impl Config {
         })
     }
 }
+
+/// The highest Butterworth order accepted (`order`, `lowpass_order`).
+pub const MAX_FILTER_ORDER: usize = 20;
+/// The most notch harmonics accepted.
+pub const MAX_NOTCH_HARMONICS: usize = 50;
 
 /// `configs/../data/x` → `data/x`, without touching the file system (so that a missing file
 /// is still reported with the path the user wrote, only tidier).

@@ -4,16 +4,22 @@
 
 use crate::{invalid, ModelError};
 
-/// Geometry of every muscle of a subject on one clock.
+/// One trial on its kinematics clock: every muscle's geometry and the inverse-dynamics
+/// moments it is compared with. Rows are frames of `times`; muscles are in subject order.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Geometry {
-    pub time: Vec<f64>,
-    /// `lengths[muscle][frame]`
+pub struct TrialData {
+    /// The frames' times (s).
+    pub times: Vec<f64>,
+    /// Muscle-tendon lengths (m), `lengths[muscle][frame]`.
     pub lengths: Vec<Vec<f64>>,
-    /// `velocities[muscle][frame]`
+    /// Muscle-tendon lengthening speeds (m/s), `velocities[muscle][frame]`.
     pub velocities: Vec<Vec<f64>>,
-    /// `moment_arms[dof][muscle][frame]`
+    /// Moment arms (m), `moment_arms[dof][muscle][frame]`.
     pub moment_arms: Vec<Vec<Vec<f64>>>,
+    /// Inverse-dynamics moments (N·m), `inverse_dynamics[dof][frame]`.
+    pub inverse_dynamics: Vec<Vec<f64>>,
+    /// The degrees of freedom compared, in the order of `moment_arms` and `inverse_dynamics`.
+    pub dofs: Vec<String>,
 }
 
 /// Derivative of uniformly or non-uniformly sampled data by second-order central differences

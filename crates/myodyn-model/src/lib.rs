@@ -11,7 +11,7 @@ pub mod geometry;
 pub mod osim;
 pub mod subject;
 
-pub use geometry::{gradient, Geometry, PolynomialPath};
+pub use geometry::{gradient, PolynomialPath, TrialData};
 pub use subject::{Subject, SubjectMuscle};
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -4,16 +4,17 @@
 //! validation trials with the calibrated model. Method: docs/calibration.md.
 #![allow(clippy::needless_range_loop)]
 
-use crate::driven::{
-    channels_for, excitations, load_subject, run_with_subject, trial_inputs, Inputs,
-};
-use crate::pipeline::condition_session;
-use crate::reuse::{MuscleRun, Reuse};
+use super::driven::run_with_subject;
+use super::reuse::{MuscleRun, Reuse};
+use crate::parameters::{Kind, Variable};
+use crate::plan::Plan;
+use crate::trial::excitations;
 use myodyn_activation::{Dynamics, Shape};
-use myodyn_io::config::{CalibrationParameter, CalibrationSection, Config};
+use myodyn_io::config::CalibrationSection;
 use myodyn_io::{write_atomic, Error, Result};
 use myodyn_model::subject::subject_to_toml;
 use myodyn_model::Subject;
+use myodyn_model::TrialData;
 use myodyn_muscle::{MuscleTendonUnit, Tendon};
 use myodyn_optim::identify::{autocorrelation_robust, identifiability};
 use myodyn_optim::lsq::{bounded_least_squares, bounded_least_squares_normal};
@@ -31,7 +32,7 @@ const LEAD_IN_S: f64 = 1.0;
 /// EMG clock.
 struct Prepared {
     name: String,
-    inputs: Inputs,
+    inputs: TrialData,
     excitation: Vec<Vec<f64>>,
     /// Each kinematics frame's place on the EMG clock.
     emg_to_frames: Vec<(usize, f64)>,
@@ -48,215 +49,6 @@ struct Prepared {
     weighted_moments: Vec<Vec<f64>>,
     /// (cycles, flagged) when `[cycles]` is set.
     cycles: Option<(usize, usize)>,
-}
-
-#[derive(Debug, Clone, Copy, PartialEq)]
-enum Kind {
-    ShapeFactor,
-    Delay,
-    ActivationTimeConstant,
-    DeactivationTimeConstant,
-    RiseTimeConstant,
-    FallTimeConstant,
-    C1,
-    C2,
-    OptimalFiberLengthScale,
-    TendonSlackLengthScale,
-    MaxContractionVelocity,
-}
-
-impl Kind {
-    /// Whether it changes the activation dynamics' response (the delay and the shape are
-    /// applied when the response is read).
-    fn changes_dynamics(self) -> bool {
-        matches!(
-            self,
-            Kind::ActivationTimeConstant
-                | Kind::DeactivationTimeConstant
-                | Kind::RiseTimeConstant
-                | Kind::FallTimeConstant
-                | Kind::C1
-                | Kind::C2
-        )
-    }
-
-    fn parse(name: &str) -> Option<Kind> {
-        Some(match name {
-            "shape_factor" => Kind::ShapeFactor,
-            "delay_s" => Kind::Delay,
-            "activation_time_constant_s" => Kind::ActivationTimeConstant,
-            "deactivation_time_constant_s" => Kind::DeactivationTimeConstant,
-            "rise_time_constant_s" => Kind::RiseTimeConstant,
-            "fall_time_constant_s" => Kind::FallTimeConstant,
-            "c1" => Kind::C1,
-            "c2" => Kind::C2,
-            "optimal_fiber_length_scale" => Kind::OptimalFiberLengthScale,
-            "tendon_slack_length_scale" => Kind::TendonSlackLengthScale,
-            "max_contraction_velocity" => Kind::MaxContractionVelocity,
-            _ => return None,
-        })
-    }
-}
-
-/// A tuned quantity: one number applied to one or more muscles.
-#[derive(Debug, Clone)]
-struct Variable {
-    label: String,
-    kind: Kind,
-    muscles: Vec<usize>,
-    lower: f64,
-    upper: f64,
-    initial: f64,
-}
-
-/// The subject's current value of a parameter for muscle `i` (scales are 1).
-fn current(subject: &Subject, kind: Kind, i: usize) -> Option<f64> {
-    let m = &subject.muscles[i];
-    let d = m.activation.dynamics;
-    match (kind, d) {
-        (Kind::ShapeFactor, _) => match m.activation.shape {
-            Shape::Exponential { shape_factor } => Some(shape_factor),
-            Shape::Linear => Some(-0.01),
-            Shape::Piecewise { .. } => None,
-        },
-        (Kind::Delay, _) => Some(m.activation.delay_s),
-        (
-            Kind::ActivationTimeConstant,
-            Dynamics::FirstOrder {
-                activation_time_constant_s,
-                ..
-            },
-        )
-        | (
-            Kind::ActivationTimeConstant,
-            Dynamics::DeGroote2016 {
-                activation_time_constant_s,
-                ..
-            },
-        ) => Some(activation_time_constant_s),
-        (
-            Kind::DeactivationTimeConstant,
-            Dynamics::FirstOrder {
-                deactivation_time_constant_s,
-                ..
-            },
-        )
-        | (
-            Kind::DeactivationTimeConstant,
-            Dynamics::DeGroote2016 {
-                deactivation_time_constant_s,
-                ..
-            },
-        ) => Some(deactivation_time_constant_s),
-        (
-            Kind::RiseTimeConstant,
-            Dynamics::Vilimek {
-                rise_time_constant_s,
-                ..
-            },
-        ) => Some(rise_time_constant_s),
-        (
-            Kind::FallTimeConstant,
-            Dynamics::Vilimek {
-                fall_time_constant_s,
-                ..
-            },
-        ) => Some(fall_time_constant_s),
-        (Kind::C1, Dynamics::Recursive { c1, .. }) => Some(c1),
-        (Kind::C2, Dynamics::Recursive { c2, .. }) => Some(c2),
-        (Kind::OptimalFiberLengthScale, _) | (Kind::TendonSlackLengthScale, _) => Some(1.0),
-        (Kind::MaxContractionVelocity, _) => Some(m.unit.parameters.max_contraction_velocity),
-        _ => None,
-    }
-}
-
-fn variables(
-    config: &Config,
-    subject: &Subject,
-    section: &CalibrationSection,
-) -> Result<Vec<Variable>> {
-    let mut out = Vec::new();
-    let names = subject.muscle_names();
-    for (k, p) in section.parameters.iter().enumerate() {
-        let place = format!("key calibration.parameter[{}] ({})", k + 1, p.name);
-        let bad = |m: String| Error::in_file(&config.source, m).with_location(place.clone());
-        let kind = Kind::parse(&p.name).ok_or_else(|| bad(format!("unknown parameter '{}': expected shape_factor, delay_s, activation_time_constant_s, deactivation_time_constant_s, rise_time_constant_s, fall_time_constant_s, c1, c2, optimal_fiber_length_scale, tendon_slack_length_scale or max_contraction_velocity", p.name)))?;
-        let muscles: Vec<usize> = if p.muscles.is_empty() {
-            (0..names.len()).collect()
-        } else {
-            p.muscles
-                .iter()
-                .map(|m| {
-                    names
-                        .iter()
-                        .position(|n| n == m)
-                        .ok_or_else(|| bad(format!("no muscle '{m}' in the subject")))
-                })
-                .collect::<Result<_>>()?
-        };
-        let groups: Vec<Vec<usize>> = match p.scope.as_str() {
-            "global" | "group" => vec![muscles.clone()],
-            "per_muscle" => muscles.iter().map(|&i| vec![i]).collect(),
-            other => {
-                return Err(bad(format!(
-                    "scope '{other}': expected global, per_muscle or group"
-                )))
-            }
-        };
-        if p.scope == "group" && p.muscles.is_empty() {
-            return Err(bad("scope = \"group\" needs muscles = [...]".into()));
-        }
-        for group in groups {
-            let values: Vec<f64> = group
-                .iter()
-                .map(|&i| {
-                    current(subject, kind, i).ok_or_else(|| {
-                        bad(format!(
-                            "muscle '{}' has no {} (its activation model or shape does not use it)",
-                            names[i], p.name
-                        ))
-                    })
-                })
-                .collect::<Result<_>>()?;
-            let initial = values[0];
-            let (mut lower, mut upper) = if p.relative {
-                (initial * p.bounds[0], initial * p.bounds[1])
-            } else {
-                (p.bounds[0], p.bounds[1])
-            };
-            if lower > upper {
-                std::mem::swap(&mut lower, &mut upper);
-            }
-            if lower.partial_cmp(&upper) != Some(std::cmp::Ordering::Less) {
-                return Err(bad(format!(
-                    "bounds {:?} must have lower < upper",
-                    p.bounds
-                )));
-            }
-            let label = match (p.scope.as_str(), group.len()) {
-                ("per_muscle", _) => format!("{} {}", p.name, names[group[0]]),
-                ("group", _) => format!(
-                    "{} [{}]",
-                    p.name,
-                    group
-                        .iter()
-                        .map(|&i| names[i].as_str())
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                ),
-                _ => format!("{} (global)", p.name),
-            };
-            out.push(Variable {
-                label,
-                kind,
-                muscles: group,
-                lower,
-                upper,
-                initial: initial.clamp(lower, upper),
-            });
-        }
-    }
-    Ok(out)
 }
 
 /// The subject with the nonlinear parameters `theta` applied and every strength gain set to
@@ -824,17 +616,22 @@ struct Setup {
     trials: Vec<Prepared>,
 }
 
-fn prepare(config: &Config, section: &CalibrationSection) -> Result<Setup> {
-    let subject = load_subject(config)?;
-    let variables = variables(config, &subject, section)?;
-    let channels = channels_for(config, &subject);
-    let session = condition_session(config, Some(&channels))?;
+fn prepare(plan: &Plan, section: &CalibrationSection) -> Result<Setup> {
+    let config = &plan.config;
+    let subject = plan.subject()?.clone();
+    let variables = plan
+        .calibration
+        .as_ref()
+        .expect("a calibration plan has [calibration]")
+        .variables
+        .clone();
     let mut trials = Vec::new();
-    for (trial, emg) in config.trials.iter().zip(&session) {
+    for (k, trial) in config.trials.iter().enumerate() {
         if !section.trials.contains(&trial.name) {
             continue;
         }
-        let inputs = trial_inputs(trial, &subject, &emg.envelopes, config)?;
+        let emg = plan.emg(k);
+        let inputs = plan.inputs(k).clone();
         let (mut excitation, _) = excitations(&subject, &emg.envelopes)?;
         // Activation needs only a lead-in before the window (time constants ≤ 0.1 s, delays
         // ≤ 0.2 s): simulating from 1 s before it gives the same activation in the window as
@@ -851,9 +648,7 @@ fn prepare(config: &Config, section: &CalibrationSection) -> Result<Setup> {
             *e = e[first..=last].to_vec();
         }
         let cycles = match &config.cycles {
-            Some(c) if c.exclude_from_calibration => {
-                crate::cycles::trial_cycles(config, trial, &inputs)?
-            }
+            Some(c) if c.exclude_from_calibration => plan.trials[k].cycles.clone(),
             _ => None,
         };
         let keep = crate::cycles::keep(inputs.times.len(), cycles.as_deref());
@@ -922,33 +717,25 @@ fn prepare(config: &Config, section: &CalibrationSection) -> Result<Setup> {
     })
 }
 
-pub fn calibrate(config: &Config) -> Result<String> {
+/// Calibrate a plan built for [`crate::plan::Purpose::Calibrate`]; returns the summary
+/// `myodyn calibrate` prints.
+pub fn calibrate(plan: &Plan) -> Result<String> {
     let started = Instant::now();
-    let section = config.calibration.as_ref().ok_or_else(|| {
-        Error::in_file(&config.source, "myodyn calibrate needs a [calibration] table with trials = [...] (docs/calibration.md)")
-    })?;
-    if section.trials.is_empty() {
-        return Err(
-            Error::in_file(&config.source, "calibration.trials is empty")
-                .with_location("key calibration.trials"),
-        );
-    }
-    let [low, high] = section.strength_gain_bounds;
-    if !(low > 0.0 && low < high) {
-        return Err(Error::in_file(
-            &config.source,
-            format!(
-                "strength_gain_bounds {:?}: expected 0 < lower < upper",
-                section.strength_gain_bounds
-            ),
-        )
-        .with_location("key calibration.strength_gain_bounds"));
-    }
+    let config = &plan.config;
+    let section = config
+        .calibration
+        .as_ref()
+        .expect("a calibration plan has [calibration]");
+    let (low, high) = plan
+        .calibration
+        .as_ref()
+        .expect("a calibration plan has [calibration]")
+        .strength_gain_bounds;
     let Setup {
         subject,
         variables,
         trials,
-    } = prepare(config, section)?;
+    } = prepare(plan, section)?;
     let elastic = subject
         .muscles
         .iter()
@@ -1290,13 +1077,9 @@ pub fn calibrate(config: &Config) -> Result<String> {
             )
         })
         .collect();
-    out.push_str(&run_with_subject(config, &calibrated, Some(&roles))?);
+    out.push_str(&run_with_subject(plan, &calibrated, Some(&roles))?);
     Ok(out)
 }
-
-/// Keep the unused-parameter lint quiet for the config type used in docs.
-#[allow(dead_code)]
-fn _uses(_: &CalibrationParameter) {}
 
 /// Timing of one calibration method.
 #[derive(Debug, Clone)]
@@ -1312,15 +1095,16 @@ pub struct MethodTiming {
 /// parameter at once, stopped when it reaches myodyn's objective (+0.1 %) or `max_evaluations`.
 /// With `baselines` false, only myodyn's method is timed.
 pub fn benchmark(
-    config: &Config,
+    plan: &Plan,
     max_evaluations: usize,
     baselines: bool,
 ) -> Result<Vec<MethodTiming>> {
-    let section = config
+    let section = plan
+        .config
         .calibration
         .as_ref()
-        .ok_or_else(|| Error::in_file(&config.source, "no [calibration] table"))?;
-    let setup = prepare(config, section)?;
+        .ok_or_else(|| Error::in_file(&plan.config.source, "no [calibration] table"))?;
+    let setup = prepare(plan, section)?;
     let problem = Problem::new(&setup.subject, &setup.variables, &setup.trials, section);
     let initial_theta: Vec<f64> = setup.variables.iter().map(|v| v.initial).collect();
     let started = Instant::now();

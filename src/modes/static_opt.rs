@@ -3,29 +3,14 @@
 //! independent and solved in parallel.
 #![allow(clippy::needless_range_loop)]
 
-use crate::driven::{load_subject, metrics_json, trial_inputs};
-use crate::pipeline::write_output;
-use myodyn_io::config::Config;
-use myodyn_io::{read_table, write_atomic, Error, ReadOptions, Result, Table};
+use crate::output::{metrics_json, write_output, DofMetrics};
+use crate::plan::{CriterionChoice, ForceModel, Plan, StaticOptimizationPlan};
+use myodyn_io::{write_atomic, Error, Result, Table};
 use myodyn_muscle::{MuscleTendonUnit, Tendon};
-use myodyn_optim::static_opt::{
-    solve_emg_assisted, AssistedWeights, Criterion, FrameSolution, FrameSolver,
-};
+use myodyn_optim::static_opt::{solve_emg_assisted, Criterion, FrameSolution, FrameSolver};
 use myodyn_report::{agreement, show};
 use rayon::prelude::*;
-
-/// How a muscle's force depends on its activation (Vilimek 2007's models and OpenSim's).
-#[derive(Debug, Clone, Copy, PartialEq)]
-enum ForceModel {
-    /// F = F_max·a (eq. 8).
-    Fmax,
-    /// F = F_max·f_L·a (eq. 9).
-    FmaxFl,
-    /// F = F_max·(a·f_L·f_V + f_P)·cos φ (eq. 5): the passive part is a constant of the frame.
-    Hill,
-    /// F = F_max·f_L·f_V·cos φ·a, no passive force: OpenSim's Static Optimization.
-    Opensim,
-}
+use serde::Deserialize;
 
 /// (force per unit activation, passive force, normalised fibre length) of a muscle at a frame,
 /// rigid tendon.
@@ -57,7 +42,7 @@ fn force_terms(
 fn frame_problem(
     units: &[MuscleTendonUnit],
     model: ForceModel,
-    inputs: &crate::driven::Inputs,
+    inputs: &myodyn_model::TrialData,
     f: usize,
 ) -> (Vec<(f64, f64, f64)>, Vec<Vec<f64>>, Vec<f64>) {
     let terms: Vec<(f64, f64, f64)> = units
@@ -106,22 +91,6 @@ fn activations_and_forces(
     (activations, forces)
 }
 
-fn parse_model(name: &str, config: &Config, key: &str) -> Result<ForceModel> {
-    Ok(match name {
-        "fmax" => ForceModel::Fmax,
-        "fmax_fl" => ForceModel::FmaxFl,
-        "hill" => ForceModel::Hill,
-        "opensim" => ForceModel::Opensim,
-        other => {
-            return Err(Error::in_file(
-                &config.source,
-                format!("model '{other}': expected fmax, fmax_fl, hill or opensim"),
-            )
-            .with_location(format!("key {key}.model")))
-        }
-    })
-}
-
 fn rigid_units(subject: &myodyn_model::Subject) -> Result<Vec<MuscleTendonUnit>> {
     subject
         .muscles
@@ -136,50 +105,25 @@ fn rigid_units(subject: &myodyn_model::Subject) -> Result<Vec<MuscleTendonUnit>>
 
 /// Mode `emg_assisted`: per frame, activations close to the EMG-driven ones while tracking the
 /// inverse-dynamics moments (a convex QP; muscles without EMG have no tracking term).
-pub fn run_assisted(config: &Config) -> Result<String> {
-    let section = config
-        .emg_assisted
-        .clone()
-        .unwrap_or(myodyn_io::config::EmgAssistedSection {
-            moment_weight: 1.0,
-            emg_weight: 1.0,
-            activation_weight: 0.01,
-            model: "opensim".into(),
-        });
-    for (key, w) in [
-        ("moment_weight", section.moment_weight),
-        ("emg_weight", section.emg_weight),
-        ("activation_weight", section.activation_weight),
-    ] {
-        if !(w.is_finite() && w >= 0.0) {
-            return Err(
-                Error::in_file(&config.source, format!("{key} = {w} must be ≥ 0"))
-                    .with_location(format!("key emg_assisted.{key}")),
-            );
-        }
-    }
-    let weights = AssistedWeights {
-        moment: section.moment_weight,
-        emg: section.emg_weight,
-        activation: section.activation_weight,
-    };
-    let model = parse_model(&section.model, config, "emg_assisted")?;
-    let subject = load_subject(config)?;
-    let units = rigid_units(&subject)?;
+pub fn run_assisted(plan: &Plan) -> Result<String> {
+    let config = &plan.config;
+    let assisted = plan.emg_assisted.expect("built for mode emg_assisted");
+    let (weights, model) = (assisted.weights, assisted.model);
+    let subject = plan.subject()?;
+    let units = rigid_units(subject)?;
     let names = subject.muscle_names();
-    let channels = crate::driven::channels_for(config, &subject);
-    let session = crate::pipeline::condition_session(config, Some(&channels))?;
     let mut summary = format!(
         "myodyn run '{}' (mode emg_assisted, model {}, subject '{}', {} muscles)\n\n",
         config.run_name(),
-        section.model,
+        model.name(),
         subject.name,
         names.len()
     );
     let mut trials_json = Vec::new();
     let mut outputs = Vec::new();
-    for (trial, emg) in config.trials.iter().zip(&session) {
-        let inputs = trial_inputs(trial, &subject, &emg.envelopes, config)?;
+    for (k, trial) in config.trials.iter().enumerate() {
+        let emg = plan.emg(k);
+        let inputs = plan.inputs(k);
         let frames = inputs.times.len();
         // Activation from EMG at the EMG rate, then on the kinematics clock (None without EMG).
         let mut emg_activation: Vec<Option<Vec<f64>>> = Vec::with_capacity(names.len());
@@ -291,7 +235,7 @@ pub fn run_assisted(config: &Config) -> Result<String> {
             write_output(&dir.join(name), stem, table, config.output.format)?;
         }
     }
-    let json = serde_json::json!({"run": config.run_name(), "mode": "emg_assisted", "model": section.model, "config": config.source, "subject": subject.name, "trials": trials_json});
+    let json = serde_json::json!({"run": config.run_name(), "mode": "emg_assisted", "model": model.name(), "config": config.source, "subject": subject.name, "trials": trials_json});
     let text = serde_json::to_string_pretty(&json).map_err(|e| Error::new(e.to_string()))?;
     write_atomic(&dir.join("metrics.json"), text.as_bytes())?;
     summary.push_str(&format!("\nwrote {}\n", dir.display()));
@@ -309,83 +253,36 @@ struct Combination {
     trials_json: Vec<serde_json::Value>,
 }
 
-fn parse_criterion(name: &str, exponent: f64, muscles: usize) -> Option<Criterion> {
-    Some(match name {
-        "activation_squared" if exponent == 2.0 => Criterion::ActivationSquared,
-        "activation_squared" => Criterion::ActivationPower { exponent },
-        "min_max_activation" => Criterion::MinMaxActivation { tie_break: 1e-4 },
+fn criterion_of(choice: CriterionChoice, exponent: f64, muscles: usize) -> Criterion {
+    match choice {
+        CriterionChoice::ActivationSquared if exponent == 2.0 => Criterion::ActivationSquared,
+        CriterionChoice::ActivationSquared => Criterion::ActivationPower { exponent },
+        CriterionChoice::MinMaxActivation => Criterion::MinMaxActivation { tie_break: 1e-4 },
         // Stress at full activation over the seed's specific tension, filled per frame.
-        "stress_cubed" => Criterion::StressCubed {
+        CriterionChoice::StressCubed => Criterion::StressCubed {
             stress_per_activation: vec![0.0; muscles],
         },
-        _ => None?,
-    })
+    }
 }
 
-pub fn run(config: &Config) -> Result<String> {
-    let section = config.static_optimization.clone().unwrap_or_default();
-    let bad = |key: &str, m: String| {
-        Error::in_file(&config.source, m).with_location(format!("key static_optimization.{key}"))
-    };
-    let subject = load_subject(config)?;
-    if !(section.reserve_weight.is_finite() && section.reserve_weight > 0.0) {
-        return Err(bad(
-            "reserve_weight",
-            format!(
-                "reserve_weight = {} must be positive",
-                section.reserve_weight
-            ),
-        ));
-    }
-    if !(section.activation_exponent.is_finite() && section.activation_exponent >= 1.0) {
-        return Err(bad(
-            "activation_exponent",
-            format!(
-                "activation_exponent = {} must be ≥ 1 (Σ a^p is convex only then)",
-                section.activation_exponent
-            ),
-        ));
-    }
-    if !(0.0..1.0).contains(&section.minimum_activation) {
-        return Err(bad(
-            "minimum_activation",
-            format!(
-                "minimum_activation = {} must be in [0, 1)",
-                section.minimum_activation
-            ),
-        ));
-    }
-    let criteria = section.criterion.names();
-    let models = section.model.names();
-    if criteria.is_empty() || models.is_empty() {
-        return Err(bad(
-            if criteria.is_empty() {
-                "criterion"
-            } else {
-                "model"
-            },
-            "an empty list: give at least one name".into(),
-        ));
-    }
-    for c in &criteria {
-        if parse_criterion(c, section.activation_exponent, 0).is_none() {
-            return Err(bad("criterion", format!("criterion '{c}': expected activation_squared, stress_cubed or min_max_activation")));
-        }
-    }
-    for m in &models {
-        parse_model(m, config, "static_optimization")?;
-    }
+/// Run a plan of mode `static_optimization`: every criterion × model combination.
+pub fn run(plan: &Plan) -> Result<String> {
+    let config = &plan.config;
+    let section = plan
+        .static_optimization
+        .as_ref()
+        .expect("built for mode static_optimization");
+    let subject = plan.subject()?;
+    let (criteria, models) = (&section.criteria, &section.models);
     let mut combinations = Vec::new();
-    for criterion in &criteria {
-        for model in &models {
-            combinations.push(run_combination(
-                config, &subject, &section, criterion, model,
-            )?);
+    for criterion in criteria {
+        for model in models {
+            combinations.push(run_combination(plan, subject, section, *criterion, *model)?);
         }
     }
     let dir = &config.output.dir;
     if let [only] = combinations.as_slice() {
-        let summary = write_combination(config, &subject, &section, only, dir)?;
+        let summary = write_combination(config, subject, section, only, dir)?;
         return Ok(summary + &crate::report::write_report(dir)?);
     }
     // Several combinations: one folder (with its report) each, and one table over all of them.
@@ -412,14 +309,23 @@ pub fn run(config: &Config) -> Result<String> {
                 ));
             }
             for d in t["dofs"].as_array().into_iter().flatten() {
+                let metrics = DofMetrics::deserialize(d)
+                    .map_err(|e| Error::new(format!("a dof entry of metrics.json: {e}")))?;
+                let cell = |v: f64| {
+                    if v.is_finite() {
+                        v.to_string()
+                    } else {
+                        String::new()
+                    }
+                };
                 moments.push_str(&format!(
                     "{},{},{},{},{},{},{}\n",
                     c.criterion,
                     c.model,
                     t["trial"].as_str().unwrap_or(""),
-                    d["dof"].as_str().unwrap_or(""),
-                    d["rmse"],
-                    d["r_squared"],
+                    metrics.dof,
+                    cell(metrics.rmse_nm),
+                    metrics.r_squared.map(|r| r.to_string()).unwrap_or_default(),
                     d["peak_reserve_nm"]
                 ));
             }
@@ -428,7 +334,7 @@ pub fn run(config: &Config) -> Result<String> {
     summary.push_str(&combination_table(&combinations, &subject.muscle_names()));
     for c in &combinations {
         let sub = dir.join(format!("{}-{}", c.criterion, c.model));
-        write_combination(config, &subject, &section, c, &sub)?;
+        write_combination(config, subject, section, c, &sub)?;
         crate::report::write_report(&sub)?;
     }
     write_atomic(&dir.join("combinations_forces.csv"), forces.as_bytes())?;
@@ -487,27 +393,22 @@ fn short(criterion: &str) -> &str {
 }
 
 fn run_combination(
-    config: &Config,
+    plan: &Plan,
     subject: &myodyn_model::Subject,
-    section: &myodyn_io::config::StaticOptimizationSection,
-    criterion_name: &str,
-    model_name: &str,
+    section: &StaticOptimizationPlan,
+    choice: CriterionChoice,
+    model: ForceModel,
 ) -> Result<Combination> {
-    let criterion = parse_criterion(
-        criterion_name,
-        section.activation_exponent,
-        subject.muscles.len(),
-    )
-    .expect("validated by run");
-    let model = parse_model(model_name, config, "static_optimization")?;
+    let config = &plan.config;
+    let criterion = criterion_of(choice, section.activation_exponent, subject.muscles.len());
     // Static optimisation assumes a rigid tendon (as OpenSim's does).
     let units = rigid_units(subject)?;
     let names = subject.muscle_names();
     let mut outputs = Vec::new();
     let mut summary = String::new();
     let mut trials_json = Vec::new();
-    for trial in &config.trials {
-        let inputs = inputs_of(config, subject, trial)?;
+    for (k, trial) in config.trials.iter().enumerate() {
+        let inputs = plan.inputs(k);
         let frames = inputs.times.len();
         // One solver per worker: the problem is built once and updated frame to frame.
         let solutions: Vec<_> = (0..frames)
@@ -622,8 +523,8 @@ fn run_combination(
         ));
     }
     Ok(Combination {
-        criterion: criterion_name.to_string(),
-        model: model_name.to_string(),
+        criterion: choice.name().to_string(),
+        model: model.name().to_string(),
         summary,
         outputs,
         trials_json,
@@ -632,9 +533,9 @@ fn run_combination(
 
 /// Write one combination's tables and metrics.json into `dir`; returns its summary.
 fn write_combination(
-    config: &Config,
+    config: &myodyn_io::config::Config,
     subject: &myodyn_model::Subject,
-    section: &myodyn_io::config::StaticOptimizationSection,
+    section: &StaticOptimizationPlan,
     combination: &Combination,
     dir: &std::path::Path,
 ) -> Result<String> {
@@ -665,50 +566,4 @@ fn write_combination(
         combination.summary,
         dir.display()
     ))
-}
-
-/// `myodyn check` for static optimisation: the subject parses and every trial's inverse
-/// dynamics and geometry exist, name the subject's muscles and overlap.
-/// A trial's inputs for static optimisation: its inverse dynamics and geometry (the window is
-/// theirs: there is no EMG).
-fn inputs_of(
-    config: &Config,
-    subject: &myodyn_model::Subject,
-    trial: &myodyn_io::config::TrialSection,
-) -> Result<crate::driven::Inputs> {
-    let id_path = trial.inverse_dynamics.as_ref().ok_or_else(|| {
-        Error::in_file(
-            &config.source,
-            format!(
-                "trial '{}': static optimisation needs inverse_dynamics and dofs",
-                trial.name
-            ),
-        )
-    })?;
-    let id = read_table(id_path, &ReadOptions::default())?;
-    trial_inputs(trial, subject, &id, config)
-}
-
-pub fn check(config: &Config) -> Result<String> {
-    let subject = load_subject(config)?;
-    let mut out = format!(
-        "{}: mode static_optimization, {} trial(s); subject '{}': {} muscles\n",
-        config.source.display(),
-        config.trials.len(),
-        subject.name,
-        subject.muscles.len()
-    );
-    for trial in &config.trials {
-        let inputs = inputs_of(config, &subject, trial)?;
-        out.push_str(&format!(
-            "  trial {}: {} frames in [{:.4}, {:.4}] s on {}\n",
-            trial.name,
-            inputs.times.len(),
-            inputs.times[0],
-            inputs.times[inputs.times.len() - 1],
-            inputs.dofs.join(", ")
-        ));
-    }
-    out.push_str("configuration and data are consistent\n");
-    Ok(out)
 }

@@ -1,0 +1,345 @@
+//! The EMG-driven mode: EMG → excitation → activation → muscle forces → joint moments,
+//! compared with inverse dynamics, per trial.
+
+use crate::output::{cycles_csv, cycles_json, metrics_json, quality_json, write_output};
+use crate::plan::Plan;
+use crate::trial::excitations;
+use myodyn_io::{write_atomic, Error, Result, Table};
+use myodyn_model::{joint_moments, Subject, SubjectMuscle};
+use myodyn_muscle::MuscleState;
+use myodyn_report::{agreement, show, Agreement};
+use rayon::prelude::*;
+
+struct TrialOutcome {
+    name: String,
+    summary: serde_json::Value,
+    tables: Vec<(&'static str, Table)>,
+    metrics: Vec<(String, Agreement)>,
+    without_flagged: Option<WithoutFlagged>,
+}
+
+/// With `[cycles]`: the agreement without the flagged cycles, (count, flagged) and the text of
+/// cycles.csv.
+type WithoutFlagged = (Vec<(String, Agreement)>, (usize, usize), String);
+
+fn muscle_table(
+    times: &[f64],
+    subject: &Subject,
+    columns: Vec<Vec<f64>>,
+    name: &str,
+) -> Result<Table> {
+    let mut t = Table::new(times.to_vec(), subject.muscle_names(), columns)?;
+    t.name = name.to_string();
+    Ok(t)
+}
+
+fn run_trial(plan: &Plan, k: usize, subject: &Subject) -> Result<TrialOutcome> {
+    let trial = &plan.config.trials[k];
+    let emg = &plan.emg(k).envelopes;
+    let rate = plan.emg(k).sampling_rate;
+    let inputs = plan.inputs(k);
+    let (excitation, clamped) = excitations(subject, emg)?;
+    // Activation at the EMG rate over the whole file, then onto the kinematics clock.
+    let activation_on_emg_clock: Vec<Vec<f64>> = subject
+        .muscles
+        .par_iter()
+        .zip(&excitation)
+        .map(|(m, e)| {
+            m.activation
+                .simulate(e, rate)
+                .map_err(|err| Error::new(format!("muscle '{}': {err}", m.name())))
+        })
+        .collect::<Result<_>>()?;
+    let activation_table =
+        muscle_table(emg.time(), subject, activation_on_emg_clock, "activations")?;
+    let activations = activation_table
+        .interpolate_onto(&inputs.times)?
+        .columns()
+        .to_vec();
+    let states: Vec<Vec<MuscleState>> = subject
+        .muscles
+        .par_iter()
+        .enumerate()
+        .map(|(i, m): (usize, &SubjectMuscle)| {
+            m.unit
+                .evaluate_series(&activations[i], &inputs.lengths[i], &inputs.velocities[i])
+        })
+        .collect();
+    let field = |f: fn(&MuscleState) -> f64| -> Vec<Vec<f64>> {
+        states.iter().map(|s| s.iter().map(f).collect()).collect()
+    };
+    let forces = field(|s| s.tendon_force);
+    let moments = joint_moments(&inputs.moment_arms, &forces);
+    let metrics: Vec<(String, Agreement)> = inputs
+        .dofs
+        .iter()
+        .zip(moments.iter().zip(&inputs.inverse_dynamics))
+        .map(|(d, (m, r))| (d.clone(), agreement(m, r)))
+        .collect();
+
+    let times = &inputs.times;
+    let mut moment_table = Table::new(times.clone(), Vec::new(), Vec::new())?;
+    moment_table.name = "joint moments (N·m): model and inverse dynamics".into();
+    for ((dof, m), r) in inputs
+        .dofs
+        .iter()
+        .zip(&moments)
+        .zip(&inputs.inverse_dynamics)
+    {
+        moment_table.push_column(format!("{dof}_model"), m.clone())?;
+        moment_table.push_column(format!("{dof}_inverse_dynamics"), r.clone())?;
+    }
+    let (start, stop) = (times[0], times[times.len() - 1]);
+    let mut excitation_table =
+        muscle_table(emg.time(), subject, excitation, "excitations")?.slice_time(start, stop)?;
+    excitation_table.name = "excitations".into();
+    let tables = vec![
+        ("excitations", excitation_table),
+        (
+            "activations",
+            muscle_table(times, subject, activations, "activations")?,
+        ),
+        (
+            "fiber_lengths",
+            muscle_table(
+                times,
+                subject,
+                field(|s| s.fiber_length),
+                "fiber lengths (m)",
+            )?,
+        ),
+        (
+            "normalized_fiber_lengths",
+            muscle_table(
+                times,
+                subject,
+                field(|s| s.normalized_fiber_length),
+                "normalised fibre lengths",
+            )?,
+        ),
+        (
+            "fiber_velocities",
+            muscle_table(
+                times,
+                subject,
+                field(|s| s.fiber_velocity),
+                "fibre velocities (m/s)",
+            )?,
+        ),
+        (
+            "pennation_angles",
+            muscle_table(
+                times,
+                subject,
+                field(|s| s.pennation_angle),
+                "pennation angles (rad)",
+            )?,
+        ),
+        (
+            "muscle_forces",
+            muscle_table(times, subject, forces, "muscle forces (N)")?,
+        ),
+        (
+            "fiber_velocity_beyond_max",
+            muscle_table(
+                times,
+                subject,
+                field(|s| f64::from(u8::from(s.flags.fiber_velocity_beyond_max))),
+                "1 where the fibre velocity is beyond ±v_max (or too fast for the curve to give force)",
+            )?,
+        ),
+        ("moments", moment_table),
+    ];
+    let count = |i: usize, f: fn(&MuscleState) -> bool| states[i].iter().filter(|s| f(s)).count();
+    let muscles_json: Vec<serde_json::Value> = subject
+        .muscles
+        .iter()
+        .enumerate()
+        .map(|(i, m)| {
+            serde_json::json!({
+                "muscle": m.name(),
+                "excitation_samples_clamped": clamped[i],
+                "frames_not_converged": count(i, |s| s.flags.not_converged),
+                "frames_fiber_length_out_of_range": count(i, |s| s.flags.fiber_length_out_of_range),
+                "frames_slack": count(i, |s| s.flags.slack),
+                "frames_negative_stiffness": count(i, |s| s.flags.negative_stiffness),
+                "frames_fiber_velocity_beyond_max": count(i, |s| s.flags.fiber_velocity_beyond_max),
+            })
+        })
+        .collect();
+    let cycles = plan.trials[k].cycles.clone();
+    let without_flagged = cycles.as_ref().map(|c| {
+        let keep = crate::cycles::keep(times.len(), Some(c));
+        let kept: Vec<(String, Agreement)> = inputs
+            .dofs
+            .iter()
+            .zip(moments.iter().zip(&inputs.inverse_dynamics))
+            .map(|(d, (m, r))| (d.clone(), crate::cycles::agreement_kept(m, r, &keep)))
+            .collect();
+        let flagged = c.iter().filter(|c| c.flag.is_some()).count();
+        (kept, (c.len(), flagged), cycles_csv(c, &inputs.dofs))
+    });
+    let mut dofs_json: Vec<serde_json::Value> =
+        metrics.iter().map(|(d, a)| metrics_json(d, a)).collect();
+    if let Some((kept, _, _)) = &without_flagged {
+        for (j, (d, a)) in kept.iter().enumerate() {
+            dofs_json[j]["without_flagged_cycles"] = metrics_json(d, a);
+        }
+    }
+    let mut summary = serde_json::json!({
+        "trial": trial.name,
+        "start_s": start,
+        "stop_s": stop,
+        "frames": times.len(),
+        "emg_rate_hz": rate,
+        "dofs": dofs_json,
+        "muscles": muscles_json,
+    });
+    if let Some(c) = &cycles {
+        summary["cycles"] = cycles_json(c, &inputs.dofs);
+    }
+    Ok(TrialOutcome {
+        name: trial.name.clone(),
+        summary,
+        tables,
+        metrics,
+        without_flagged,
+    })
+}
+
+/// Run a plan of mode `emg_driven` with its own subject.
+pub fn run(plan: &Plan) -> Result<String> {
+    run_with_subject(plan, plan.subject()?, None)
+}
+
+/// Run every trial with `subject`; `roles` marks trials (e.g. calibration / validation) in the
+/// summary and metrics.
+pub fn run_with_subject(
+    plan: &Plan,
+    subject: &Subject,
+    roles: Option<&std::collections::BTreeMap<String, String>>,
+) -> Result<String> {
+    let config = &plan.config;
+    let outcomes: Vec<TrialOutcome> = (0..plan.trials.len())
+        .map(|k| run_trial(plan, k, subject))
+        .collect::<Result<_>>()?;
+    let session: Vec<_> = (0..plan.trials.len()).map(|k| plan.emg(k)).collect();
+    // Everything is computed before anything is written.
+    let dir = &config.output.dir;
+    // Formatting the tables dominates a short run's time: one table per thread.
+    outcomes
+        .iter()
+        .flat_map(|o| o.tables.iter().map(move |(stem, table)| (o, stem, table)))
+        .collect::<Vec<_>>()
+        .par_iter()
+        .map(|(o, stem, table)| write_output(&dir.join(&o.name), stem, table, config.output.format))
+        .collect::<Result<Vec<()>>>()?;
+    for o in &outcomes {
+        if let Some((_, _, csv)) = &o.without_flagged {
+            write_atomic(&dir.join(&o.name).join("cycles.csv"), csv.as_bytes())?;
+        }
+    }
+    let mut trials_json: Vec<serde_json::Value> =
+        outcomes.iter().map(|o| o.summary.clone()).collect();
+    for (t, emg) in trials_json.iter_mut().zip(session) {
+        if let Some(b) = &emg.baselines {
+            t["emg_baselines"] = emg
+                .envelopes
+                .labels()
+                .iter()
+                .zip(b)
+                .map(|(c, b)| serde_json::json!({"channel": c, "baseline": b}))
+                .collect();
+        }
+        if let Some(q) = &emg.quality {
+            t["emg_quality"] = q
+                .iter()
+                .map(|(channel, q)| {
+                    let mut v = quality_json(q);
+                    v["channel"] = serde_json::json!(channel);
+                    v
+                })
+                .collect();
+        }
+    }
+    if let Some(roles) = roles {
+        for t in &mut trials_json {
+            let name = t["trial"].as_str().unwrap_or_default().to_string();
+            t["role"] = serde_json::json!(roles.get(&name));
+        }
+    }
+    let json = serde_json::json!({
+        "run": config.run_name(),
+        "mode": "emg_driven",
+        "config": config.source,
+        "subject": subject.name,
+        "trials": trials_json,
+    });
+    let text = serde_json::to_string_pretty(&json).map_err(|e| Error::new(e.to_string()))?;
+    write_atomic(&dir.join("metrics.json"), text.as_bytes())?;
+    let label = |name: &str| match roles.and_then(|r| r.get(name)) {
+        Some(role) => format!("{name} ({role})"),
+        None => name.to_string(),
+    };
+    let trial_width = outcomes
+        .iter()
+        .map(|o| label(&o.name).chars().count())
+        .max()
+        .unwrap_or(5)
+        .max(5);
+    let dof_width = outcomes
+        .iter()
+        .flat_map(|o| o.metrics.iter().map(|(d, _)| d.len()))
+        .max()
+        .unwrap_or(3)
+        .max(3);
+    let mut summary = format!(
+        "myodyn run '{}' (mode emg_driven, subject '{}', {} muscles)\n\n{:<trial_width$}  {:<dof_width$} {:>10} {:>8} {:>9} {:>9}\n",
+        config.run_name(),
+        subject.name,
+        subject.muscles.len(),
+        "trial",
+        "dof",
+        "RMSE N·m",
+        "nRMSE",
+        "R²",
+        "Pearson r"
+    );
+    let row = |trial: &str, dof: &str, a: &Agreement| {
+        format!(
+            "{:<trial_width$}  {:<dof_width$} {:>10.3} {:>8} {:>9} {:>9}",
+            label(trial),
+            dof,
+            a.rmse,
+            show(a.nrmse, 3),
+            show(a.r_squared, 3),
+            show(a.pearson_r, 3)
+        )
+    };
+    for o in &outcomes {
+        for (dof, a) in &o.metrics {
+            summary.push_str(&row(&o.name, dof, a));
+            summary.push('\n');
+        }
+    }
+    if outcomes.iter().any(|o| o.without_flagged.is_some()) {
+        summary.push_str("\nwithout flagged cycles ([cycles]):\n");
+        for o in &outcomes {
+            let Some((kept, (count, flagged), _)) = &o.without_flagged else {
+                continue;
+            };
+            for (dof, a) in kept {
+                summary.push_str(&format!(
+                    "{}   {flagged} of {count} cycles flagged\n",
+                    row(&o.name, dof, a)
+                ));
+            }
+        }
+    }
+    summary.push_str(&format!(
+        "\nwrote {} (per-trial tables and metrics.json)\n",
+        dir.display()
+    ));
+    summary.push_str(&crate::report::write_report(dir)?);
+    Ok(summary)
+}

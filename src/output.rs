@@ -1,0 +1,152 @@
+//! Writers: tables, JSON summaries and cycle files of a computed outcome. Nothing here
+//! computes a result.
+
+use myodyn_emg::quality::ChannelQuality;
+use myodyn_io::config::TableFormat;
+use myodyn_io::{write_table, Result, Table};
+use myodyn_report::cycles::{Cycle, FlagReason};
+use myodyn_report::Agreement;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// Write a table in the configured format(s) as `<dir>/<stem>.sto` and/or `.csv`.
+pub fn write_output(dir: &Path, stem: &str, table: &Table, format: TableFormat) -> Result<()> {
+    if matches!(format, TableFormat::Sto | TableFormat::Both) {
+        write_table(&dir.join(format!("{stem}.sto")), table)?;
+    }
+    if matches!(format, TableFormat::Csv | TableFormat::Both) {
+        write_table(&dir.join(format!("{stem}.csv")), table)?;
+    }
+    Ok(())
+}
+
+pub(crate) fn quality_json(quality: &ChannelQuality) -> serde_json::Value {
+    serde_json::json!({
+        "samples": quality.samples,
+        "clipped_fraction": quality.clipped_fraction,
+        "clipped": quality.clipped,
+        "flat": quality.flat,
+        "mains_hz": quality.mains_hz,
+        "mains_ratio": quality.mains_ratio,
+        "mean_frequency_hz": quality.mean_frequency_hz,
+        "median_frequency_hz": quality.median_frequency_hz,
+        "baseline_noise": quality.baseline_noise,
+        "signal_to_noise": quality.signal_to_noise,
+    })
+}
+
+/// One degree of freedom's agreement in `metrics.json` (`dofs[]` of each trial): the type the
+/// writers serialise and the readers (the static-optimisation combination tables) read back.
+/// Undefined figures (NaN) are written as `null` and read back as NaN.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DofMetrics {
+    /// The degree of freedom.
+    pub dof: String,
+    /// Frames compared.
+    pub samples: usize,
+    /// Root-mean-square difference model − inverse dynamics (N·m).
+    #[serde(deserialize_with = "nullable")]
+    pub rmse_nm: f64,
+    /// RMSE over the inverse dynamics' range (None where undefined: a constant reference).
+    pub nrmse: Option<f64>,
+    /// Coefficient of determination of the model against inverse dynamics (None where undefined: a constant reference).
+    pub r_squared: Option<f64>,
+    /// Pearson's correlation coefficient (None where undefined: a constant reference).
+    pub pearson_r: Option<f64>,
+    /// Largest |model moment| (N·m).
+    #[serde(deserialize_with = "nullable")]
+    pub peak_model_nm: f64,
+    /// Largest |inverse-dynamics moment| (N·m).
+    #[serde(deserialize_with = "nullable")]
+    pub peak_inverse_dynamics_nm: f64,
+}
+
+impl DofMetrics {
+    /// The figures of an agreement.
+    pub fn of(dof: &str, a: &Agreement) -> DofMetrics {
+        DofMetrics {
+            dof: dof.to_string(),
+            samples: a.samples,
+            rmse_nm: a.rmse,
+            nrmse: a.nrmse,
+            r_squared: a.r_squared,
+            pearson_r: a.pearson_r,
+            peak_model_nm: a.peak_model,
+            peak_inverse_dynamics_nm: a.peak_reference,
+        }
+    }
+}
+
+fn nullable<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+}
+
+/// A dof's agreement as a JSON object ([`DofMetrics`]), for entries that add keys to it.
+pub fn metrics_json(dof: &str, a: &Agreement) -> serde_json::Value {
+    serde_json::to_value(DofMetrics::of(dof, a)).expect("plain numbers and strings serialise")
+}
+
+fn reason(c: &Cycle) -> &'static str {
+    match c.flag {
+        None => "",
+        Some(FlagReason::Outlier) => "outlier",
+        Some(FlagReason::Duration) => "duration",
+    }
+}
+
+/// metrics.json's "cycles" entry of a trial.
+pub(crate) fn cycles_json(cycles: &[Cycle], dofs: &[String]) -> serde_json::Value {
+    let number = |v: f64| {
+        if v.is_finite() {
+            serde_json::json!(v)
+        } else {
+            serde_json::Value::Null
+        }
+    };
+    serde_json::json!({
+        "count": cycles.len(),
+        "flagged": cycles.iter().filter(|c| c.flag.is_some()).count(),
+        "cycles": cycles.iter().map(|c| serde_json::json!({
+            "start_s": c.start_s,
+            "end_s": c.end_s,
+            "flag": reason(c),
+            "distance": dofs.iter().zip(&c.distance).map(|(d, v)| (d.clone(), number(*v))).collect::<serde_json::Map<_, _>>(),
+            "distance_ratio": dofs.iter().zip(&c.distance_ratio).map(|(d, v)| (d.clone(), number(*v))).collect::<serde_json::Map<_, _>>(),
+        })).collect::<Vec<_>>(),
+    })
+}
+
+/// cycles.csv of a trial: one row per cycle; empty cells where a value is undefined.
+pub(crate) fn cycles_csv(cycles: &[Cycle], dofs: &[String]) -> String {
+    let mut out = String::from("cycle,start_s,end_s,duration_s,flag");
+    for d in dofs {
+        out.push_str(&format!(",distance_{d},distance_ratio_{d}"));
+    }
+    out.push('\n');
+    let cell = |v: f64| {
+        if v.is_finite() {
+            format!("{v}")
+        } else {
+            String::new()
+        }
+    };
+    for (k, c) in cycles.iter().enumerate() {
+        out.push_str(&format!(
+            "{},{},{},{},{}",
+            k + 1,
+            c.start_s,
+            c.end_s,
+            c.end_s - c.start_s,
+            reason(c)
+        ));
+        for j in 0..dofs.len() {
+            out.push_str(&format!(
+                ",{},{}",
+                cell(c.distance[j]),
+                cell(c.distance_ratio[j])
+            ));
+        }
+        out.push('\n');
+    }
+    out
+}

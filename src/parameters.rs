@@ -1,0 +1,224 @@
+//! The nonlinear calibration parameters of `[[calibration.parameter]]`, validated against the
+//! subject: which muscles each applies to, its bounds and its starting value.
+
+use myodyn_activation::{Dynamics, Shape};
+use myodyn_io::config::{CalibrationSection, Config};
+use myodyn_io::{Error, Result};
+use myodyn_model::Subject;
+
+/// What a calibration parameter changes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Kind {
+    ShapeFactor,
+    Delay,
+    ActivationTimeConstant,
+    DeactivationTimeConstant,
+    RiseTimeConstant,
+    FallTimeConstant,
+    C1,
+    C2,
+    OptimalFiberLengthScale,
+    TendonSlackLengthScale,
+    MaxContractionVelocity,
+}
+
+impl Kind {
+    /// Whether it changes the activation dynamics' response (the delay and the shape are
+    /// applied when the response is read).
+    pub fn changes_dynamics(self) -> bool {
+        matches!(
+            self,
+            Kind::ActivationTimeConstant
+                | Kind::DeactivationTimeConstant
+                | Kind::RiseTimeConstant
+                | Kind::FallTimeConstant
+                | Kind::C1
+                | Kind::C2
+        )
+    }
+
+    pub fn parse(name: &str) -> Option<Kind> {
+        Some(match name {
+            "shape_factor" => Kind::ShapeFactor,
+            "delay_s" => Kind::Delay,
+            "activation_time_constant_s" => Kind::ActivationTimeConstant,
+            "deactivation_time_constant_s" => Kind::DeactivationTimeConstant,
+            "rise_time_constant_s" => Kind::RiseTimeConstant,
+            "fall_time_constant_s" => Kind::FallTimeConstant,
+            "c1" => Kind::C1,
+            "c2" => Kind::C2,
+            "optimal_fiber_length_scale" => Kind::OptimalFiberLengthScale,
+            "tendon_slack_length_scale" => Kind::TendonSlackLengthScale,
+            "max_contraction_velocity" => Kind::MaxContractionVelocity,
+            _ => return None,
+        })
+    }
+}
+
+/// A tuned quantity: one number applied to one or more muscles.
+#[derive(Debug, Clone)]
+pub struct Variable {
+    pub label: String,
+    pub kind: Kind,
+    pub muscles: Vec<usize>,
+    pub lower: f64,
+    pub upper: f64,
+    pub initial: f64,
+}
+
+/// The subject's current value of a parameter for muscle `i` (scales are 1).
+pub fn current(subject: &Subject, kind: Kind, i: usize) -> Option<f64> {
+    let m = &subject.muscles[i];
+    let d = m.activation.dynamics;
+    match (kind, d) {
+        (Kind::ShapeFactor, _) => match m.activation.shape {
+            Shape::Exponential { shape_factor } => Some(shape_factor),
+            Shape::Linear => Some(-0.01),
+            Shape::Piecewise { .. } => None,
+        },
+        (Kind::Delay, _) => Some(m.activation.delay_s),
+        (
+            Kind::ActivationTimeConstant,
+            Dynamics::FirstOrder {
+                activation_time_constant_s,
+                ..
+            },
+        )
+        | (
+            Kind::ActivationTimeConstant,
+            Dynamics::DeGroote2016 {
+                activation_time_constant_s,
+                ..
+            },
+        ) => Some(activation_time_constant_s),
+        (
+            Kind::DeactivationTimeConstant,
+            Dynamics::FirstOrder {
+                deactivation_time_constant_s,
+                ..
+            },
+        )
+        | (
+            Kind::DeactivationTimeConstant,
+            Dynamics::DeGroote2016 {
+                deactivation_time_constant_s,
+                ..
+            },
+        ) => Some(deactivation_time_constant_s),
+        (
+            Kind::RiseTimeConstant,
+            Dynamics::Vilimek {
+                rise_time_constant_s,
+                ..
+            },
+        ) => Some(rise_time_constant_s),
+        (
+            Kind::FallTimeConstant,
+            Dynamics::Vilimek {
+                fall_time_constant_s,
+                ..
+            },
+        ) => Some(fall_time_constant_s),
+        (Kind::C1, Dynamics::Recursive { c1, .. }) => Some(c1),
+        (Kind::C2, Dynamics::Recursive { c2, .. }) => Some(c2),
+        (Kind::OptimalFiberLengthScale, _) | (Kind::TendonSlackLengthScale, _) => Some(1.0),
+        (Kind::MaxContractionVelocity, _) => Some(m.unit.parameters.max_contraction_velocity),
+        _ => None,
+    }
+}
+
+pub fn variables(
+    config: &Config,
+    subject: &Subject,
+    section: &CalibrationSection,
+) -> Result<Vec<Variable>> {
+    let mut out = Vec::new();
+    let names = subject.muscle_names();
+    for (k, p) in section.parameters.iter().enumerate() {
+        let place = format!("key calibration.parameter[{}] ({})", k + 1, p.name);
+        let bad = |m: String| Error::in_file(&config.source, m).with_location(place.clone());
+        let kind = Kind::parse(&p.name).ok_or_else(|| bad(format!("unknown parameter '{}': expected shape_factor, delay_s, activation_time_constant_s, deactivation_time_constant_s, rise_time_constant_s, fall_time_constant_s, c1, c2, optimal_fiber_length_scale, tendon_slack_length_scale or max_contraction_velocity", p.name)))?;
+        let muscles: Vec<usize> = if p.muscles.is_empty() {
+            (0..names.len()).collect()
+        } else {
+            p.muscles
+                .iter()
+                .map(|m| {
+                    names
+                        .iter()
+                        .position(|n| n == m)
+                        .ok_or_else(|| bad(format!("no muscle '{m}' in the subject")))
+                })
+                .collect::<Result<_>>()?
+        };
+        let groups: Vec<Vec<usize>> = match p.scope.as_str() {
+            "global" | "group" => vec![muscles.clone()],
+            "per_muscle" => muscles.iter().map(|&i| vec![i]).collect(),
+            other => {
+                return Err(bad(format!(
+                    "scope '{other}': expected global, per_muscle or group"
+                )))
+            }
+        };
+        if p.scope == "group" && p.muscles.is_empty() {
+            return Err(bad("scope = \"group\" needs muscles = [...]".into()));
+        }
+        for group in groups {
+            let values: Vec<f64> = group
+                .iter()
+                .map(|&i| {
+                    current(subject, kind, i).ok_or_else(|| {
+                        bad(format!(
+                            "muscle '{}' has no {} (its activation model or shape does not use it)",
+                            names[i], p.name
+                        ))
+                    })
+                })
+                .collect::<Result<_>>()?;
+            let initial = values[0];
+            let [first, second] = p.bounds;
+            if !(first.is_finite() && second.is_finite() && first < second) {
+                return Err(bad(format!(
+                    "bounds = [{first}, {second}]: expected two finite numbers, lower < upper"
+                )));
+            }
+            let (mut lower, mut upper) = if p.relative {
+                (initial * p.bounds[0], initial * p.bounds[1])
+            } else {
+                (p.bounds[0], p.bounds[1])
+            };
+            // Relative bounds on a negative value (a shape factor) come out reversed.
+            if lower > upper {
+                std::mem::swap(&mut lower, &mut upper);
+            }
+            if lower.partial_cmp(&upper) != Some(std::cmp::Ordering::Less) {
+                return Err(bad(format!(
+                    "bounds {:?} must have lower < upper",
+                    p.bounds
+                )));
+            }
+            let label = match (p.scope.as_str(), group.len()) {
+                ("per_muscle", _) => format!("{} {}", p.name, names[group[0]]),
+                ("group", _) => format!(
+                    "{} [{}]",
+                    p.name,
+                    group
+                        .iter()
+                        .map(|&i| names[i].as_str())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+                _ => format!("{} (global)", p.name),
+            };
+            out.push(Variable {
+                label,
+                kind,
+                muscles: group,
+                lower,
+                upper,
+                initial: initial.clamp(lower, upper),
+            });
+        }
+    }
+    Ok(out)
+}

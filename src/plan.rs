@@ -1,0 +1,560 @@
+//! A run's plan: a configuration checked against its data, with every input read once.
+//!
+//! Building the plan is where a run is refused: `myodyn check` builds it and prints it, and
+//! `run` and `calibrate` build the same plan and then compute from it without reading an input
+//! file again. So whatever `run` would reject, `check` rejects.
+
+use crate::cycles::trial_cycles;
+use crate::parameters::{variables, Variable};
+use crate::trial::{
+    channels_for, condition_session, excitations, inputs_of, load_subject, trial_inputs, TrialEmg,
+};
+use myodyn_io::config::{Config, Mode};
+use myodyn_io::{Error, Result};
+use myodyn_model::{Subject, TrialData};
+use myodyn_optim::static_opt::AssistedWeights;
+use myodyn_report::cycles::Cycle;
+
+/// How a muscle's force depends on its activation in static and EMG-assisted optimisation
+/// (Vilimek 2007's models and OpenSim's); `model = "..."` in the configuration.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ForceModel {
+    /// "fmax": F = F_max·a (Vilimek 2007, eq. 8).
+    Fmax,
+    /// "fmax_fl": F = F_max·f_L·a (eq. 9).
+    FmaxFl,
+    /// "hill": F = F_max·(a·f_L·f_V + f_P)·cos φ (eq. 5): the passive part is a constant of
+    /// the frame.
+    Hill,
+    /// "opensim": F = F_max·f_L·f_V·cos φ·a, no passive force: OpenSim's Static Optimization.
+    Opensim,
+}
+
+impl ForceModel {
+    /// Every choice, as written in a configuration.
+    pub const NAMES: [&'static str; 4] = ["fmax", "fmax_fl", "hill", "opensim"];
+
+    /// The model a configuration names, or None.
+    pub fn parse(name: &str) -> Option<ForceModel> {
+        Some(match name {
+            "fmax" => ForceModel::Fmax,
+            "fmax_fl" => ForceModel::FmaxFl,
+            "hill" => ForceModel::Hill,
+            "opensim" => ForceModel::Opensim,
+            _ => return None,
+        })
+    }
+
+    /// The name a configuration uses for it.
+    pub fn name(self) -> &'static str {
+        match self {
+            ForceModel::Fmax => "fmax",
+            ForceModel::FmaxFl => "fmax_fl",
+            ForceModel::Hill => "hill",
+            ForceModel::Opensim => "opensim",
+        }
+    }
+}
+
+/// A static-optimisation criterion, as written in `[static_optimization] criterion`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CriterionChoice {
+    /// Σ a^p (p = `activation_exponent`, 2 by default).
+    ActivationSquared,
+    /// Σ (F/PCSA)³ (Crowninshield and Brand 1981).
+    StressCubed,
+    /// min max a (with a small Σ a² tie-break).
+    MinMaxActivation,
+}
+
+impl CriterionChoice {
+    /// The criterion a configuration names, or None.
+    pub fn parse(name: &str) -> Option<CriterionChoice> {
+        Some(match name {
+            "activation_squared" => CriterionChoice::ActivationSquared,
+            "stress_cubed" => CriterionChoice::StressCubed,
+            "min_max_activation" => CriterionChoice::MinMaxActivation,
+            _ => return None,
+        })
+    }
+
+    /// The name a configuration uses for it.
+    pub fn name(self) -> &'static str {
+        match self {
+            CriterionChoice::ActivationSquared => "activation_squared",
+            CriterionChoice::StressCubed => "stress_cubed",
+            CriterionChoice::MinMaxActivation => "min_max_activation",
+        }
+    }
+}
+
+/// `[static_optimization]`, validated: the criteria × models to run.
+#[derive(Debug, Clone)]
+pub struct StaticOptimizationPlan {
+    /// Every criterion to run, in the configuration's order.
+    pub criteria: Vec<CriterionChoice>,
+    /// Every muscle force model to run, in the configuration's order.
+    pub models: Vec<ForceModel>,
+    /// p of Σ a^p (≥ 1).
+    pub activation_exponent: f64,
+    /// Weight of Σ reserve² (per (N·m)²).
+    pub reserve_weight: f64,
+    /// Lower bound of every activation, in [0, 1).
+    pub minimum_activation: f64,
+}
+
+/// `[emg_assisted]`, validated.
+#[derive(Debug, Clone, Copy)]
+pub struct EmgAssistedPlan {
+    /// The objective's weights.
+    pub weights: AssistedWeights,
+    /// The muscle force model.
+    pub model: ForceModel,
+}
+
+/// `[calibration]`, validated against the subject.
+#[derive(Debug, Clone)]
+pub struct CalibrationPlan {
+    /// Absolute bounds of every strength gain, 0 < lower < upper.
+    pub strength_gain_bounds: (f64, f64),
+    /// The nonlinear parameters, one per tuned number.
+    pub variables: Vec<Variable>,
+}
+
+/// One trial of the plan, in the configuration's order.
+#[derive(Debug, Clone)]
+pub struct PlannedTrial {
+    /// Its conditioned EMG (modes that use EMG).
+    pub emg: Option<TrialEmg>,
+    /// Geometry and inverse dynamics on its kinematics clock (modes with muscles).
+    pub inputs: Option<TrialData>,
+    /// Its cycles, with `[cycles]`.
+    pub cycles: Option<Vec<Cycle>>,
+}
+
+/// What the plan is for: a run in the configuration's mode, or a calibration (which runs the
+/// EMG-driven model whatever the mode).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Purpose {
+    /// `myodyn run` or `myodyn check`.
+    Run,
+    /// `myodyn calibrate`.
+    Calibrate,
+}
+
+/// A run, validated against its data: every input read and prepared once.
+#[derive(Debug, Clone)]
+pub struct Plan {
+    /// The configuration it was built from.
+    pub config: Config,
+    /// What it is for.
+    pub purpose: Purpose,
+    /// The subject (modes with muscles).
+    pub subject: Option<Subject>,
+    /// The trials, in the configuration's order.
+    pub trials: Vec<PlannedTrial>,
+    /// With `[static_optimization]` mode.
+    pub static_optimization: Option<StaticOptimizationPlan>,
+    /// With `[emg_assisted]` mode.
+    pub emg_assisted: Option<EmgAssistedPlan>,
+    /// With a `[calibration]` table.
+    pub calibration: Option<CalibrationPlan>,
+}
+
+fn setting_error(config: &Config, key: &str, message: String) -> Error {
+    Error::in_file(&config.source, message).with_location(format!("key {key}"))
+}
+
+fn static_optimization_plan(config: &Config) -> Result<StaticOptimizationPlan> {
+    let section = config.static_optimization.clone().unwrap_or_default();
+    let bad =
+        |key: &str, m: String| setting_error(config, &format!("static_optimization.{key}"), m);
+    if !(section.reserve_weight.is_finite() && section.reserve_weight > 0.0) {
+        return Err(bad(
+            "reserve_weight",
+            format!(
+                "reserve_weight = {} must be positive",
+                section.reserve_weight
+            ),
+        ));
+    }
+    if !(section.activation_exponent.is_finite() && section.activation_exponent >= 1.0) {
+        return Err(bad(
+            "activation_exponent",
+            format!(
+                "activation_exponent = {} must be ≥ 1 (Σ a^p is convex only then)",
+                section.activation_exponent
+            ),
+        ));
+    }
+    if !(0.0..1.0).contains(&section.minimum_activation) {
+        return Err(bad(
+            "minimum_activation",
+            format!(
+                "minimum_activation = {} must be in [0, 1)",
+                section.minimum_activation
+            ),
+        ));
+    }
+    let criteria = section
+        .criterion
+        .names()
+        .iter()
+        .map(|c| {
+            CriterionChoice::parse(c).ok_or_else(|| {
+                bad(
+                    "criterion",
+                    format!("criterion '{c}': expected activation_squared, stress_cubed or min_max_activation"),
+                )
+            })
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let models = section
+        .model
+        .names()
+        .iter()
+        .map(|m| {
+            ForceModel::parse(m).ok_or_else(|| {
+                bad(
+                    "model",
+                    format!("model '{m}': expected {}", ForceModel::NAMES.join(", ")),
+                )
+            })
+        })
+        .collect::<Result<Vec<_>>>()?;
+    if criteria.is_empty() || models.is_empty() {
+        return Err(bad(
+            if criteria.is_empty() {
+                "criterion"
+            } else {
+                "model"
+            },
+            "an empty list: give at least one name".into(),
+        ));
+    }
+    Ok(StaticOptimizationPlan {
+        criteria,
+        models,
+        activation_exponent: section.activation_exponent,
+        reserve_weight: section.reserve_weight,
+        minimum_activation: section.minimum_activation,
+    })
+}
+
+fn emg_assisted_plan(config: &Config) -> Result<EmgAssistedPlan> {
+    let section = config
+        .emg_assisted
+        .clone()
+        .unwrap_or(myodyn_io::config::EmgAssistedSection {
+            moment_weight: 1.0,
+            emg_weight: 1.0,
+            activation_weight: 0.01,
+            model: "opensim".into(),
+        });
+    for (key, w) in [
+        ("moment_weight", section.moment_weight),
+        ("emg_weight", section.emg_weight),
+        ("activation_weight", section.activation_weight),
+    ] {
+        if !(w.is_finite() && w >= 0.0) {
+            return Err(setting_error(
+                config,
+                &format!("emg_assisted.{key}"),
+                format!("{key} = {w} must be a finite number ≥ 0"),
+            ));
+        }
+    }
+    let model = ForceModel::parse(&section.model).ok_or_else(|| {
+        setting_error(
+            config,
+            "emg_assisted.model",
+            format!(
+                "model '{}': expected {}",
+                section.model,
+                ForceModel::NAMES.join(", ")
+            ),
+        )
+    })?;
+    Ok(EmgAssistedPlan {
+        weights: AssistedWeights {
+            moment: section.moment_weight,
+            emg: section.emg_weight,
+            activation: section.activation_weight,
+        },
+        model,
+    })
+}
+
+fn calibration_plan(config: &Config, subject: &Subject) -> Result<Option<CalibrationPlan>> {
+    let Some(section) = &config.calibration else {
+        return Ok(None);
+    };
+    if section.trials.is_empty() {
+        return Err(setting_error(
+            config,
+            "calibration.trials",
+            "calibration.trials is empty: name the trials to calibrate on".into(),
+        ));
+    }
+    let [low, high] = section.strength_gain_bounds;
+    if !(low.is_finite() && high.is_finite() && low > 0.0 && low < high) {
+        return Err(setting_error(
+            config,
+            "calibration.strength_gain_bounds",
+            format!(
+                "strength_gain_bounds = [{low}, {high}]: expected 0 < lower < upper, both finite"
+            ),
+        ));
+    }
+    for (key, [a, b]) in [("fiber_length_range", section.fiber_length_range)] {
+        if !(a.is_finite() && b.is_finite() && a < b) {
+            return Err(setting_error(
+                config,
+                &format!("calibration.{key}"),
+                format!("{key} = [{a}, {b}]: expected two finite numbers, lower < upper"),
+            ));
+        }
+    }
+    for (key, value) in [
+        ("fiber_length_penalty", section.fiber_length_penalty),
+        ("prior_weight", section.prior_weight),
+    ] {
+        if !(value.is_finite() && value >= 0.0) {
+            return Err(setting_error(
+                config,
+                &format!("calibration.{key}"),
+                format!("{key} = {value} must be a finite number ≥ 0"),
+            ));
+        }
+    }
+    for (key, value) in [
+        ("correlation_threshold", section.correlation_threshold),
+        ("relative_ci_threshold", section.relative_ci_threshold),
+    ] {
+        if !(value.is_finite() && value > 0.0) {
+            return Err(setting_error(
+                config,
+                &format!("calibration.{key}"),
+                format!("{key} = {value} must be a positive number"),
+            ));
+        }
+    }
+    Ok(Some(CalibrationPlan {
+        strength_gain_bounds: (low, high),
+        variables: variables(config, subject, section)?,
+    }))
+}
+
+/// The trials with their EMG conditioned and, given a subject, their geometry and cycles.
+fn emg_trials(
+    config: &Config,
+    subject: Option<&Subject>,
+    driven: bool,
+) -> Result<Vec<PlannedTrial>> {
+    let channels = subject.map(|s| channels_for(config, s));
+    let session = condition_session(config, channels.as_deref())?;
+    config
+        .trials
+        .iter()
+        .zip(session)
+        .map(|(trial, emg)| {
+            let Some(subject) = subject else {
+                return Ok(PlannedTrial {
+                    emg: Some(emg),
+                    inputs: None,
+                    cycles: None,
+                });
+            };
+            emg.envelopes
+                .uniform_rate(crate::emg_stage::RATE_TOLERANCE)
+                .map_err(|e| e.with_path(&emg.file))?;
+            if driven {
+                // Every muscle must be driven by channels the file has.
+                excitations(subject, &emg.envelopes).map_err(|e| e.with_path(&emg.file))?;
+            }
+            let inputs = trial_inputs(trial, subject, &emg.envelopes, config)?;
+            let cycles = trial_cycles(config, trial, &inputs)?;
+            Ok(PlannedTrial {
+                emg: Some(emg),
+                inputs: Some(inputs),
+                cycles,
+            })
+        })
+        .collect()
+}
+
+impl Plan {
+    /// Validate `config` against its data and read every input: the plan a run computes from.
+    pub fn build(config: Config, purpose: Purpose) -> Result<Plan> {
+        let mode = match purpose {
+            Purpose::Calibrate => {
+                if config.calibration.is_none() {
+                    return Err(Error::in_file(
+                        &config.source,
+                        "myodyn calibrate needs a [calibration] table with trials = [...] (docs/calibration.md)",
+                    ));
+                }
+                Mode::EmgDriven
+            }
+            Purpose::Run => config.run.mode,
+        };
+        let needs_subject = mode != Mode::Emg || config.calibration.is_some();
+        let subject = if needs_subject {
+            Some(load_subject(&config)?)
+        } else {
+            None
+        };
+        let mut static_optimization = None;
+        let mut emg_assisted = None;
+        let trials = match mode {
+            Mode::Emg => emg_trials(&config, None, false)?,
+            Mode::EmgDriven => emg_trials(&config, subject.as_ref(), true)?,
+            Mode::EmgAssisted => {
+                emg_assisted = Some(emg_assisted_plan(&config)?);
+                emg_trials(&config, subject.as_ref(), false)?
+            }
+            Mode::StaticOptimization => {
+                static_optimization = Some(static_optimization_plan(&config)?);
+                let subject = subject.as_ref().expect("loaded for this mode");
+                config
+                    .trials
+                    .iter()
+                    .map(|trial| {
+                        Ok(PlannedTrial {
+                            emg: None,
+                            inputs: Some(inputs_of(&config, subject, trial)?),
+                            cycles: None,
+                        })
+                    })
+                    .collect::<Result<_>>()?
+            }
+        };
+        let calibration = match &subject {
+            Some(subject) => calibration_plan(&config, subject)?,
+            None => None,
+        };
+        Ok(Plan {
+            config,
+            purpose,
+            subject,
+            trials,
+            static_optimization,
+            emg_assisted,
+            calibration,
+        })
+    }
+
+    /// The mode the plan runs (EMG-driven for a calibration).
+    pub fn mode(&self) -> Mode {
+        match self.purpose {
+            Purpose::Calibrate => Mode::EmgDriven,
+            Purpose::Run => self.config.run.mode,
+        }
+    }
+
+    /// The subject; only for plans of modes with muscles.
+    pub fn subject(&self) -> Result<&Subject> {
+        self.subject
+            .as_ref()
+            .ok_or_else(|| Error::in_file(&self.config.source, "this run has no [subject] table"))
+    }
+
+    /// A trial's conditioned EMG.
+    pub fn emg(&self, trial: usize) -> &TrialEmg {
+        self.trials[trial]
+            .emg
+            .as_ref()
+            .expect("the plan conditions the EMG of every trial of a mode that uses it")
+    }
+
+    /// A trial's inputs on its kinematics clock.
+    pub fn inputs(&self, trial: usize) -> &TrialData {
+        self.trials[trial]
+            .inputs
+            .as_ref()
+            .expect("the plan reads the geometry of every trial of a mode with muscles")
+    }
+
+    /// What `myodyn check` prints: the plan, trial by trial.
+    pub fn summary(&self) -> String {
+        let config = &self.config;
+        let mut out = format!(
+            "{}: mode {}, {} trial(s)\n",
+            config.source.display(),
+            self.mode().name(),
+            config.trials.len()
+        );
+        if let Some(s) = &self.subject {
+            out.push_str(&format!(
+                "  subject '{}': {} muscles, dofs {}\n",
+                s.name,
+                s.muscles.len(),
+                s.dofs.join(", ")
+            ));
+        }
+        for (trial, planned) in config.trials.iter().zip(&self.trials) {
+            out.push_str(&format!("  trial {}:\n", trial.name));
+            if let Some(emg) = &planned.emg {
+                let e = &emg.envelopes;
+                out.push_str(&format!(
+                    "    EMG {}: {} channel(s) at {:.6} Hz over [{:.4}, {:.4}] s; window [{:.4}, {:.4}] s\n",
+                    emg.file.display(),
+                    e.n_columns(),
+                    emg.sampling_rate,
+                    e.time()[0],
+                    e.time()[e.n_rows() - 1],
+                    emg.window.0,
+                    emg.window.1
+                ));
+                out.push_str(&format!("    channels: {}\n", e.labels().join(", ")));
+                for mvc in &trial.mvc {
+                    out.push_str(&format!("    MVC {}\n", mvc.display()));
+                }
+            }
+            if let Some(inputs) = &planned.inputs {
+                out.push_str(&format!(
+                    "    {} frames in [{:.4}, {:.4}] s compared on {}\n",
+                    inputs.times.len(),
+                    inputs.times[0],
+                    inputs.times[inputs.times.len() - 1],
+                    inputs.dofs.join(", ")
+                ));
+            }
+            if let Some(cycles) = &planned.cycles {
+                out.push_str(&format!(
+                    "    {} cycles, {} flagged by [cycles]\n",
+                    cycles.len(),
+                    cycles.iter().filter(|c| c.flag.is_some()).count()
+                ));
+            }
+        }
+        if let Some(so) = &self.static_optimization {
+            out.push_str(&format!(
+                "  static optimisation: criteria {}; models {}\n",
+                so.criteria
+                    .iter()
+                    .map(|c| c.name())
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                so.models
+                    .iter()
+                    .map(|m| m.name())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ));
+        }
+        if let Some(c) = &self.calibration {
+            out.push_str(&format!(
+                "  calibration: strength gains in [{}, {}]{}\n",
+                c.strength_gain_bounds.0,
+                c.strength_gain_bounds.1,
+                c.variables
+                    .iter()
+                    .map(|v| format!("; {} in [{}, {}]", v.label, v.lower, v.upper))
+                    .collect::<String>()
+            ));
+        }
+        out.push_str("configuration and data are consistent\n");
+        out
+    }
+}

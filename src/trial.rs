@@ -1,0 +1,693 @@
+//! A trial's inputs, read and prepared for the stages: conditioned EMG on its own clock,
+//! the subject, and the geometry and inverse dynamics on the kinematics clock. Everything
+//! here reads input files; nothing writes.
+
+use crate::emg_stage::{self, RATE_TOLERANCE};
+use myodyn_emg::chain::Exceedance;
+use myodyn_emg::quality::ChannelQuality;
+use myodyn_emg::ChainSettings;
+use myodyn_io::config::{Config, EmgInput, Normalisation, TendonChoice, TrialSection};
+use myodyn_io::{read_table, Error, ReadOptions, Result, Table};
+use myodyn_model::{gradient, Subject, TrialData};
+use myodyn_muscle::{MuscleTendonUnit, Tendon};
+use std::path::{Path, PathBuf};
+
+/// The most samples per channel `[emg] resample_hz` may make (10⁸: 800 MB a channel).
+const MAX_RESAMPLED_SAMPLES: f64 = 1e8;
+
+/// The conditioned EMG of one trial, on its own clock, inside the trial's window.
+#[derive(Debug, Clone)]
+pub struct TrialEmg {
+    pub trial: String,
+    pub file: PathBuf,
+    pub sampling_rate: f64,
+    /// Normalised envelopes (or envelopes in the input's units with normalisation = none), over
+    /// the whole file: activation dynamics need what precedes the window.
+    pub envelopes: Table,
+    /// The trial's analysis window (s).
+    pub window: (f64, f64),
+    /// Per channel: the divisor used (MVC or session peak), if any.
+    pub peaks: Option<Vec<f64>>,
+    pub exceedances: Vec<Exceedance>,
+    /// Signal quality of the raw channels (raw input only).
+    pub quality: Option<Vec<(String, ChannelQuality)>>,
+    /// Per channel, the envelope baseline removed before normalisation (if any).
+    pub baselines: Option<Vec<f64>>,
+}
+
+/// The resting level of each envelope channel, per `[emg] baseline`.
+fn baselines(config: &Config, envelopes: &Table) -> Result<Option<Vec<f64>>> {
+    use myodyn_io::config::Baseline;
+    match config.emg.baseline {
+        Baseline::None => Ok(None),
+        Baseline::Percentile => Ok(Some(
+            envelopes
+                .columns()
+                .iter()
+                .map(|c| myodyn_emg::chain::percentile(c, config.emg.baseline_percentile))
+                .collect(),
+        )),
+        Baseline::Rest => {
+            let [start, stop] = config
+                .emg
+                .baseline_rest_s
+                .expect("validated with the configuration");
+            let time = envelopes.time();
+            let (t0, t1) = (time[0], time[time.len() - 1]);
+            if start < t0 || stop > t1 {
+                let file = envelopes.source.clone().unwrap_or_default();
+                return Err(Error::in_file(
+                    &config.source,
+                    format!(
+                        "baseline_rest_s = [{start}, {stop}] lies outside the EMG file {} ([{t0}, {t1}] s)",
+                        file.display()
+                    ),
+                )
+                .with_location("key emg.baseline_rest_s"));
+            }
+            let rest = envelopes.slice_time(start, stop)?;
+            Ok(Some(
+                rest.columns()
+                    .iter()
+                    .map(|c| c.iter().sum::<f64>() / c.len() as f64)
+                    .collect(),
+            ))
+        }
+    }
+}
+
+fn read_options(trial: &TrialSection, allow_gaps: bool) -> ReadOptions {
+    ReadOptions {
+        time_column: trial.time_column.clone(),
+        allow_gaps,
+    }
+}
+
+/// The trial's analysis window, checked against a table's time range.
+pub fn trial_window(trial: &TrialSection, table: &Table, what: &str) -> Result<(f64, f64)> {
+    let (t0, t1) = (table.time()[0], table.time()[table.n_rows() - 1]);
+    let start = trial.start_s.unwrap_or(t0);
+    let stop = trial.stop_s.unwrap_or(t1);
+    let step = if table.n_rows() > 1 {
+        (t1 - t0) / (table.n_rows() - 1) as f64
+    } else {
+        0.0
+    };
+    let slack = 1e-6 * step.max(1e-9);
+    if start < t0 - slack || stop > t1 + slack {
+        let path = table.source.clone().unwrap_or_default();
+        return Err(Error::in_file(
+            &path,
+            format!(
+                "trial '{}': the {what} covers [{t0}, {t1}] s, shorter than the trial window [{start}, {stop}] s",
+                trial.name
+            ),
+        ));
+    }
+    Ok((start, stop))
+}
+
+/// A table linearly resampled onto a uniform clock at `rate_hz` over its own time span (for
+/// EMG-like inputs logged at irregular times, such as OpenSim CMC controls).
+pub fn resample_uniform(table: &Table, rate_hz: f64) -> Result<Table> {
+    let (t0, t1) = (table.time()[0], table.time()[table.n_rows() - 1]);
+    let samples = ((t1 - t0) * rate_hz).floor() + 1.0;
+    if !(samples.is_finite() && samples <= MAX_RESAMPLED_SAMPLES) {
+        let path = table.source.clone().unwrap_or_default();
+        return Err(Error::in_file(
+            &path,
+            format!(
+                "resample_hz = {rate_hz} over [{t0}, {t1}] s would make {samples:.3e} samples per channel (at most {MAX_RESAMPLED_SAMPLES:.0e}); choose a lower rate"
+            ),
+        ));
+    }
+    let n = samples as usize;
+    let times: Vec<f64> = (0..n).map(|i| t0 + i as f64 / rate_hz).collect();
+    table.interpolate_onto(&times)
+}
+
+/// Condition the EMG of every trial of a configuration and normalise it. `channels` overrides
+/// `[emg] channels` (the EMG-driven mode processes the channels the subject uses).
+pub fn condition_session(config: &Config, channels: Option<&[String]>) -> Result<Vec<TrialEmg>> {
+    let settings: ChainSettings = emg_stage::chain_settings(&config.emg);
+    let input = config.emg.input;
+    struct Processed {
+        raw: Table,
+        channels: Vec<String>,
+        envelopes: Table,
+        rate: f64,
+        mvc: Vec<Table>,
+    }
+    let mut processed = Vec::with_capacity(config.trials.len());
+    for trial in &config.trials {
+        let read = |path: &Path| -> Result<Table> {
+            let table = read_table(path, &read_options(trial, config.emg.allow_gaps))?;
+            match config.emg.resample_hz {
+                Some(rate) => resample_uniform(&table, rate),
+                None => Ok(table),
+            }
+        };
+        let raw = read(trial.emg()?)?;
+        let channels = emg_stage::channels_of(&raw, channels.unwrap_or(&config.emg.channels))?;
+        let (envelopes, rate) = emg_stage::condition(&raw, &channels, &settings, input)?;
+        let mvc = trial
+            .mvc
+            .iter()
+            .map(|p| read(p))
+            .collect::<Result<Vec<_>>>()?;
+        for (path, table) in trial.mvc.iter().zip(&mvc) {
+            // The chain's filters and windows are designed per file, but an MVC recorded at
+            // another rate is almost always the wrong file (or another system's export).
+            let Ok(selected) = table.select(&channels) else {
+                continue; // a missing channel is reported with the MVC peaks
+            };
+            let mvc_rate = selected
+                .uniform_rate(RATE_TOLERANCE)
+                .map_err(|e| e.with_path(path))?;
+            if (mvc_rate - rate).abs() > 1e-6 * rate {
+                return Err(Error::in_file(
+                    path,
+                    format!(
+                        "the MVC file is sampled at {mvc_rate} Hz but trial '{}' ({}) at {rate} Hz; record or export the MVC at the trial's rate, or resample both with [emg] resample_hz",
+                        trial.name,
+                        trial.emg()?.display()
+                    ),
+                ));
+            }
+        }
+        processed.push(Processed {
+            raw,
+            channels,
+            envelopes,
+            rate,
+            mvc,
+        });
+    }
+    let session_peaks = if config.emg.normalisation == Normalisation::SessionPeak {
+        let channels = &processed[0].channels;
+        let mut peaks = vec![f64::NEG_INFINITY; channels.len()];
+        for p in &processed {
+            let mut tables = vec![p.envelopes.clone()];
+            for m in &p.mvc {
+                tables.push(emg_stage::condition(m, channels, &settings, input)?.0);
+            }
+            for t in tables {
+                for (k, c) in channels.iter().enumerate() {
+                    let column = t.column(c)?;
+                    peaks[k] = peaks[k].max(myodyn_emg::chain::peak(column));
+                }
+            }
+        }
+        Some(peaks)
+    } else {
+        None
+    };
+
+    let mut out = Vec::with_capacity(processed.len());
+    for (trial, p) in config.trials.iter().zip(processed) {
+        let peaks = match config.emg.normalisation {
+            Normalisation::None => None,
+            Normalisation::SessionPeak => session_peaks.clone(),
+            Normalisation::Mvc => {
+                if p.mvc.is_empty() {
+                    return Err(Error::in_file(
+                        &config.source,
+                        format!(
+                            "trial '{}' lists no mvc files but [emg] normalisation = \"mvc\"; add mvc = [\"...\"] to the trial, or set normalisation = \"session_peak\" or \"none\"",
+                            trial.name
+                        ),
+                    ));
+                }
+                Some(emg_stage::mvc_peaks(
+                    trial.emg()?,
+                    &p.mvc,
+                    &p.channels,
+                    &settings,
+                    input,
+                    config.emg.mvc_window_s,
+                )?)
+            }
+        };
+        let mut envelopes = p.envelopes;
+        // Baseline first: (e − b)/(peak − b), so a resting channel reads 0 and the MVC reads 1.
+        let baselines = baselines(config, &envelopes)?;
+        let peaks = match (&baselines, peaks) {
+            (Some(b), Some(peaks)) => {
+                Some(peaks.iter().zip(b).map(|(p, b)| p - b).collect::<Vec<_>>())
+            }
+            (_, peaks) => peaks,
+        };
+        if let Some(b) = &baselines {
+            let labels = envelopes.labels().to_vec();
+            for (label, b) in labels.iter().zip(b) {
+                envelopes
+                    .column_mut(label)?
+                    .iter_mut()
+                    .for_each(|v| *v -= b);
+            }
+        }
+        let exceedances = match &peaks {
+            Some(peaks) => emg_stage::normalise_table(&mut envelopes, peaks)?,
+            None => Vec::new(),
+        };
+        let window = trial_window(trial, &envelopes, "EMG")?;
+        let quality = match input {
+            EmgInput::Raw => Some(emg_stage::quality_of(&p.raw, &p.channels)?),
+            EmgInput::Envelope => None,
+        };
+        out.push(TrialEmg {
+            trial: trial.name.clone(),
+            file: trial.emg()?.clone(),
+            sampling_rate: p.rate,
+            envelopes,
+            window,
+            peaks,
+            exceedances,
+            quality,
+            baselines,
+        });
+    }
+    Ok(out)
+}
+
+pub fn load_subject(config: &Config) -> Result<Subject> {
+    let section = config.subject.as_ref().ok_or_else(|| {
+        Error::in_file(
+            &config.source,
+            "mode 'emg_driven' needs a [subject] table with file = \"subject.toml\"",
+        )
+    })?;
+    let text = std::fs::read_to_string(&section.file).map_err(|e| Error::io(&section.file, &e))?;
+    let mut subject = Subject::parse(&text, &section.file.display().to_string())
+        .map_err(|e| Error::new(e.to_string()))?;
+    if let Some(choice) = section.tendon {
+        let tendon = match choice {
+            TendonChoice::Rigid => Tendon::Rigid,
+            TendonChoice::Elastic => Tendon::Elastic,
+        };
+        for m in subject.muscles.iter_mut() {
+            let mut p = m.unit.parameters.clone();
+            p.tendon = tendon;
+            m.unit = MuscleTendonUnit::new(p).map_err(|e| {
+                Error::in_file(
+                    &config.source,
+                    format!("[subject] tendon = {choice:?}: {e}"),
+                )
+                .with_location("key subject.tendon")
+            })?;
+        }
+    }
+    Ok(subject)
+}
+
+fn read(path: &Path) -> Result<Table> {
+    read_table(path, &ReadOptions::default())
+}
+
+/// The trial's window: the configured start and stop, or the overlap of every file, checked to
+/// lie inside every file.
+fn effective_window(trial: &TrialSection, tables: &[(&str, &Table)]) -> Result<(f64, f64)> {
+    let first = |t: &Table| t.time()[0];
+    let last = |t: &Table| t.time()[t.n_rows() - 1];
+    let start = trial.start_s.unwrap_or_else(|| {
+        tables
+            .iter()
+            .map(|(_, t)| first(t))
+            .fold(f64::NEG_INFINITY, f64::max)
+    });
+    let stop = trial.stop_s.unwrap_or_else(|| {
+        tables
+            .iter()
+            .map(|(_, t)| last(t))
+            .fold(f64::INFINITY, f64::min)
+    });
+    if start >= stop {
+        let ranges: Vec<String> = tables
+            .iter()
+            .map(|(what, t)| {
+                format!(
+                    "{what} {} covers [{}, {}] s",
+                    t.source.as_deref().unwrap_or(Path::new("?")).display(),
+                    first(t),
+                    last(t)
+                )
+            })
+            .collect();
+        return Err(Error::new(format!(
+            "trial '{}': the files' time ranges do not overlap: {}",
+            trial.name,
+            ranges.join("; ")
+        )));
+    }
+    for (what, table) in tables {
+        let step = (last(table) - first(table)) / (table.n_rows().max(2) - 1) as f64;
+        let slack = 1e-6 * step;
+        if start < first(table) - slack || stop > last(table) + slack {
+            return Err(Error::in_file(
+                table.source.as_deref().unwrap_or(Path::new("?")),
+                format!(
+                    "trial '{}': the {what} covers [{}, {}] s, shorter than the trial window [{start}, {stop}] s",
+                    trial.name,
+                    first(table),
+                    last(table)
+                ),
+            ));
+        }
+    }
+    Ok((start, stop))
+}
+
+/// `labels` of `table` low-passed zero-phase (butter(2) at `cutoff_hz`), the other columns as
+/// they are.
+fn lowpass_columns(table: &Table, labels: &[String], cutoff_hz: f64) -> Result<Table> {
+    let rate = table.uniform_rate(RATE_TOLERANCE)?;
+    let source = table.source.as_deref();
+    let sections = myodyn_emg::butter(2, myodyn_emg::FilterKind::Lowpass(cutoff_hz), rate)
+        .map_err(|e| crate::emg_stage::emg_error(source, e))?;
+    let mut out = table.clone();
+    for label in labels {
+        let smooth = myodyn_emg::sosfiltfilt(&sections, table.column(label)?)
+            .map_err(|e| crate::emg_stage::emg_error(source, e))?;
+        *out.column_mut(label)? = smooth;
+    }
+    Ok(out)
+}
+
+/// Lengthening speeds from lengths low-passed zero-phase (butter(2) at `cutoff_hz`, as OpenSim's
+/// tools filter coordinates at 6 Hz) and differentiated, on the lengths' clock.
+fn smoothed_speeds(lengths: &Table, subject: &Subject, cutoff_hz: f64) -> Result<Table> {
+    let names = subject.muscle_names();
+    let selected = lengths.select(&names)?;
+    let rate = selected.uniform_rate(RATE_TOLERANCE)?;
+    let source = lengths.source.as_deref();
+    let sections = myodyn_emg::butter(2, myodyn_emg::FilterKind::Lowpass(cutoff_hz), rate)
+        .map_err(|e| crate::emg_stage::emg_error(source, e))?;
+    let speeds = selected
+        .columns()
+        .iter()
+        .map(|c| {
+            let smooth = myodyn_emg::sosfiltfilt(&sections, c)
+                .map_err(|e| crate::emg_stage::emg_error(source, e))?;
+            Ok(gradient(selected.time(), &smooth))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let mut table = Table::new(selected.time().to_vec(), names, speeds)?;
+    table.source = lengths.source.clone();
+    Ok(table)
+}
+
+/// Per-muscle columns of a geometry table in subject order, interpolated onto `times`.
+fn muscle_columns(table: &Table, subject: &Subject, times: &[f64]) -> Result<Vec<Vec<f64>>> {
+    let names = subject.muscle_names();
+    let selected = table.select(&names)?;
+    Ok(selected.interpolate_onto(times)?.columns().to_vec())
+}
+
+pub fn trial_inputs(
+    trial: &TrialSection,
+    subject: &Subject,
+    emg: &Table,
+    config: &Config,
+) -> Result<TrialData> {
+    let id_path = trial.inverse_dynamics.as_ref().ok_or_else(|| {
+        Error::in_file(
+            &config.source,
+            format!(
+                "trial '{}': mode 'emg_driven' needs inverse_dynamics and dofs",
+                trial.name
+            ),
+        )
+    })?;
+    if trial.dofs.is_empty() {
+        return Err(Error::in_file(
+            &config.source,
+            format!(
+                "trial '{}': no dofs = {{ dof = \"column\" }} to compare",
+                trial.name
+            ),
+        ));
+    }
+    let dofs: Vec<String> = trial.dofs.keys().cloned().collect();
+    for dof in &dofs {
+        if !subject.dofs.contains(dof) {
+            return Err(Error::in_file(
+                &config.source,
+                format!(
+                    "trial '{}': dof '{dof}' is not a degree of freedom of the subject ({})",
+                    trial.name,
+                    subject.dofs.join(", ")
+                ),
+            ));
+        }
+    }
+    let id = read(id_path)?;
+    for column in trial.dofs.values() {
+        id.index_of(column)?;
+    }
+    if trial.muscle_tendon_lengths.is_none() {
+        return polynomial_inputs(trial, subject, emg, &id, dofs, config);
+    }
+    let lengths_path = trial.muscle_tendon_lengths.as_ref().expect("checked above");
+    let mut lengths = read(lengths_path)?;
+    let raw_lengths = lengths.clone();
+    if let Some(cutoff) = config.geometry.length_lowpass_hz {
+        lengths = lowpass_columns(&lengths, &subject.muscle_names(), cutoff)?;
+    }
+    let velocities = trial
+        .muscle_tendon_velocities
+        .as_ref()
+        .map(|p| read(p))
+        .transpose()?;
+    let mut arms = Vec::with_capacity(dofs.len());
+    for dof in &dofs {
+        let path = trial.moment_arms.get(dof).ok_or_else(|| {
+            Error::in_file(
+                &config.source,
+                format!(
+                    "trial '{}': no moment_arms file for dof '{dof}'",
+                    trial.name
+                ),
+            )
+        })?;
+        arms.push(read(path)?);
+    }
+    let mut ranges: Vec<(&str, &Table)> = vec![
+        ("EMG", emg),
+        ("inverse dynamics", &id),
+        ("muscle-tendon lengths", &lengths),
+    ];
+    if let Some(v) = &velocities {
+        ranges.push(("muscle-tendon velocities", v));
+    }
+    for a in &arms {
+        ranges.push(("moment arms", a));
+    }
+    let (start, stop) = effective_window(trial, &ranges)?;
+    let window = id.slice_time(start, stop)?;
+    let times = window.time().to_vec();
+    let inverse_dynamics = trial
+        .dofs
+        .values()
+        .map(|c| window.column(c).map(<[f64]>::to_vec))
+        .collect::<Result<Vec<_>>>()?;
+    let length_columns = muscle_columns(&lengths, subject, &times)?;
+    let velocity_columns = match (&velocities, config.geometry.velocity_lowpass_hz) {
+        (_, Some(cutoff)) => smoothed_speeds(&raw_lengths, subject, cutoff)?
+            .interpolate_onto(&times)?
+            .columns()
+            .to_vec(),
+        (Some(v), None) => muscle_columns(v, subject, &times)?,
+        (None, None) => {
+            // Lengthening speed as the derivative of the lengths on their own clock.
+            let names = subject.muscle_names();
+            let selected = lengths.select(&names)?;
+            let derivatives: Vec<Vec<f64>> = selected
+                .columns()
+                .iter()
+                .map(|c| gradient(selected.time(), c))
+                .collect();
+            let mut speed = Table::new(selected.time().to_vec(), names, derivatives)?;
+            speed.source = lengths.source.clone();
+            speed.interpolate_onto(&times)?.columns().to_vec()
+        }
+    };
+    let moment_arms = arms
+        .iter()
+        .map(|a| muscle_columns(a, subject, &times))
+        .collect::<Result<Vec<_>>>()?;
+    Ok(TrialData {
+        times,
+        lengths: length_columns,
+        velocities: velocity_columns,
+        moment_arms,
+        inverse_dynamics,
+        dofs,
+    })
+}
+
+/// Geometry from the subject's polynomial paths, evaluated on the trial's kinematics (joint
+/// angles in rad; an OpenSim `.mot` with inDegrees=yes is converted). Moment arms are
+/// r_j = −∂l_MT/∂q_j, speeds the derivative of the lengths on the kinematics clock.
+fn polynomial_inputs(
+    trial: &TrialSection,
+    subject: &Subject,
+    emg: &Table,
+    id: &Table,
+    dofs: Vec<String>,
+    config: &Config,
+) -> Result<TrialData> {
+    let kinematics_path = trial.kinematics.as_ref().ok_or_else(|| {
+        Error::in_file(
+            &config.source,
+            format!("trial '{}': no muscle_tendon_lengths file, and no kinematics file for polynomial paths", trial.name),
+        )
+    })?;
+    let mut kinematics = read(kinematics_path)?;
+    kinematics.degrees_to_radians(|label| {
+        !label.ends_with("_tx") && !label.ends_with("_ty") && !label.ends_with("_tz")
+    });
+    for m in &subject.muscles {
+        let path = m.path.as_ref().ok_or_else(|| {
+            Error::new(format!(
+                "muscle '{}' has no path in the subject file, and trial '{}' has no muscle_tendon_lengths file",
+                m.name(),
+                trial.name
+            ))
+        })?;
+        for c in &path.coordinates {
+            kinematics.index_of(c)?;
+        }
+    }
+    if let Some(cutoff) = config.geometry.coordinate_lowpass_hz {
+        let mut used: Vec<String> = Vec::new();
+        for m in &subject.muscles {
+            for c in &m.path.as_ref().expect("checked above").coordinates {
+                if !used.contains(c) {
+                    used.push(c.clone());
+                }
+            }
+        }
+        kinematics = lowpass_columns(&kinematics, &used, cutoff)?;
+    }
+    let (start, stop) = effective_window(
+        trial,
+        &[
+            ("EMG", emg),
+            ("inverse dynamics", id),
+            ("kinematics", &kinematics),
+        ],
+    )?;
+    let window = id.slice_time(start, stop)?;
+    let times = window.time().to_vec();
+    let inverse_dynamics = trial
+        .dofs
+        .values()
+        .map(|c| window.column(c).map(<[f64]>::to_vec))
+        .collect::<Result<Vec<_>>>()?;
+    let clock = kinematics.time().to_vec();
+    let mut lengths = Vec::new();
+    let mut velocities = Vec::new();
+    let mut moment_arms = vec![Vec::new(); dofs.len()];
+    for m in &subject.muscles {
+        let path = m.path.as_ref().expect("checked above");
+        let columns: Vec<&[f64]> = path
+            .coordinates
+            .iter()
+            .map(|c| kinematics.column(c))
+            .collect::<Result<_>>()?;
+        let q_at = |frame: usize| -> Vec<f64> { columns.iter().map(|c| c[frame]).collect() };
+        let length: Vec<f64> = (0..clock.len()).map(|f| path.length(&q_at(f))).collect();
+        let speed = gradient(&clock, &length);
+        let mut per_muscle = Table::new(
+            clock.clone(),
+            vec!["length".into(), "speed".into()],
+            vec![length, speed],
+        )?;
+        for (j, dof) in dofs.iter().enumerate() {
+            let arm: Vec<f64> = match path.coordinates.iter().position(|c| c == dof) {
+                Some(k) => (0..clock.len())
+                    .map(|f| path.moment_arm(&q_at(f), k))
+                    .collect(),
+                None => vec![0.0; clock.len()],
+            };
+            per_muscle.push_column(format!("arm{j}"), arm)?;
+        }
+        per_muscle.source = kinematics.source.clone();
+        let on_times = per_muscle.interpolate_onto(&times)?;
+        lengths.push(on_times.columns()[0].clone());
+        velocities.push(on_times.columns()[1].clone());
+        for (j, arms) in moment_arms.iter_mut().enumerate() {
+            arms.push(on_times.columns()[2 + j].clone());
+        }
+    }
+    Ok(TrialData {
+        times,
+        lengths,
+        velocities,
+        moment_arms,
+        inverse_dynamics,
+        dofs,
+    })
+}
+
+/// Excitation of each muscle: the weighted mean of its channels, clamped to [0, 1] (the number
+/// of clamped samples is reported).
+pub fn excitations(subject: &Subject, emg: &Table) -> Result<(Vec<Vec<f64>>, Vec<usize>)> {
+    let mut out = Vec::with_capacity(subject.muscles.len());
+    let mut clamped = Vec::with_capacity(subject.muscles.len());
+    for m in &subject.muscles {
+        if m.channels.is_empty() {
+            return Err(Error::new(format!(
+                "muscle '{}' is declared without EMG (channels = []), but mode 'emg_driven' needs every muscle driven by EMG",
+                m.name()
+            )));
+        }
+        let mut e = vec![0.0; emg.n_rows()];
+        for (c, w) in m.channels.iter().zip(&m.weights) {
+            let column = emg.column(c).map_err(|err| Error {
+                message: format!("muscle '{}': {}", m.name(), err.message),
+                ..err
+            })?;
+            e.iter_mut().zip(column).for_each(|(x, v)| *x += w * v);
+        }
+        let mut count = 0;
+        for x in e.iter_mut() {
+            if *x < 0.0 || *x > 1.0 {
+                count += 1;
+                *x = x.clamp(0.0, 1.0);
+            }
+        }
+        out.push(e);
+        clamped.push(count);
+    }
+    Ok((out, clamped))
+}
+
+/// The EMG channels a run processes: `[emg] channels`, or those the subject uses.
+pub fn channels_for(config: &Config, subject: &Subject) -> Vec<String> {
+    if config.emg.channels.is_empty() {
+        subject.channels()
+    } else {
+        config.emg.channels.clone()
+    }
+}
+
+/// A trial's inputs for static optimisation: its inverse dynamics and geometry (the window is
+/// theirs: there is no EMG).
+pub fn inputs_of(
+    config: &Config,
+    subject: &myodyn_model::Subject,
+    trial: &myodyn_io::config::TrialSection,
+) -> Result<TrialData> {
+    let id_path = trial.inverse_dynamics.as_ref().ok_or_else(|| {
+        Error::in_file(
+            &config.source,
+            format!(
+                "trial '{}': static optimisation needs inverse_dynamics and dofs",
+                trial.name
+            ),
+        )
+    })?;
+    let id = read_table(id_path, &ReadOptions::default())?;
+    trial_inputs(trial, subject, &id, config)
+}
