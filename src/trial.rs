@@ -198,6 +198,17 @@ pub fn condition_session(config: &Config, channels: Option<&[String]>) -> Result
                 }
             }
         }
+        for (c, p) in processed[0].channels.iter().zip(&peaks) {
+            if !(p.is_finite() && *p > 0.0) {
+                return Err(Error::in_file(
+                    &config.source,
+                    format!(
+                        "channel '{c}' peaks at {p} over the session: a flat channel cannot be normalised; list the EMG channels in [emg] channels (every channel of the file is used when it is left out)"
+                    ),
+                )
+                .with_location("key emg.normalisation"));
+            }
+        }
         Some(peaks)
     } else {
         None

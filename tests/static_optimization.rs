@@ -128,6 +128,7 @@ fn vilimek_extensors_carry_force_only_with_the_hill_model() {
     );
     let out_dir = dir.join("runs").join("vilimek_elbow_so");
     let table = std::fs::read_to_string(out_dir.join("combinations_forces.csv")).unwrap();
+    let moments_table = std::fs::read_to_string(out_dir.join("combinations_moments.csv")).unwrap();
     assert_eq!(
         table.lines().count(),
         1 + 9 * 7,
@@ -161,6 +162,29 @@ fn vilimek_extensors_carry_force_only_with_the_hill_model() {
                 read("moments"),
             );
             let id = moments.column("r_elbow_flex_inverse_dynamics").unwrap();
+            // combinations_moments.csv's RMSE is that of the combination's moments table.
+            let model_moment = moments.column("r_elbow_flex_model").unwrap();
+            let rmse = (model_moment
+                .iter()
+                .zip(id)
+                .map(|(m, r)| (m - r).powi(2))
+                .sum::<f64>()
+                / id.len() as f64)
+                .sqrt();
+            let row = moments_table
+                .lines()
+                .find(|l| l.starts_with(&format!("{criterion},{model},trial_1,r_elbow_flex,")))
+                .unwrap();
+            let listed: f64 = row
+                .split(',')
+                .nth(4)
+                .unwrap()
+                .parse()
+                .unwrap_or_else(|_| panic!("combinations_moments.csv has no RMSE in '{row}'"));
+            assert!(
+                (listed - rmse).abs() <= 1e-6 * rmse.max(1e-3),
+                "{row}: {rmse}"
+            );
             let mut stretched_somewhere = false;
             for extensor in ["TRIlong", "TRIlat", "TRImed"] {
                 let f = forces.column(extensor).unwrap();

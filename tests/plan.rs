@@ -1,0 +1,233 @@
+//! `check` builds the plan that `run` and `calibrate` build: each configuration that `run` or
+//! `calibrate` rejects, `check` rejects with the same message, naming the file and the key.
+
+mod common;
+use common::*;
+use std::path::{Path, PathBuf};
+
+fn scratch(name: &str) -> PathBuf {
+    scratch_in("plan", name)
+}
+
+/// `check` and `command` both fail on `config`, and both messages contain every needle.
+fn rejected_by_check_and(command: &str, config: &Path, needles: &[&str]) {
+    for cmd in ["check", command] {
+        let (ok, _, err) = myodyn(&[cmd, config.to_str().unwrap()]);
+        assert!(!ok, "myodyn {cmd} accepted {}", config.display());
+        for n in needles {
+            assert!(
+                err.contains(n),
+                "myodyn {cmd}: '{err}' does not contain '{n}'"
+            );
+        }
+        assert!(!err.contains("panicked"), "myodyn {cmd} panicked: {err}");
+    }
+}
+
+#[test]
+fn every_shipped_example_that_has_its_data_passes_check() {
+    for example in [
+        "arm26_elbow.toml",
+        "arm26_elbow_so.toml",
+        "gait_c3d_emg.toml",
+        "gait_lowerlimb.toml",
+        "gait_lowerlimb_so.toml",
+        "gait_lowerlimb_assisted.toml",
+        "mega_knee_emg.toml",
+    ] {
+        let config = root().join("configs").join(example);
+        let (ok, out, err) = myodyn(&["check", config.to_str().unwrap()]);
+        assert!(ok, "{example}: {err}");
+        assert!(
+            out.contains("configuration and data are consistent"),
+            "{out}"
+        );
+    }
+}
+
+#[test]
+fn an_unknown_static_optimisation_model_is_refused_by_check() {
+    let dir = scratch("so_model");
+    let config = config_copy("arm26_elbow_so.toml", &dir, |t| {
+        t.replace("model = \"opensim\"", "model = \"fmaxfl\"")
+    });
+    rejected_by_check_and(
+        "run",
+        &config,
+        &[
+            "arm26_elbow_so.toml",
+            "key static_optimization.model",
+            "'fmaxfl'",
+            "fmax_fl",
+        ],
+    );
+}
+
+#[test]
+fn a_misspelt_calibration_parameter_is_refused_by_check() {
+    let dir = scratch("parameter_name");
+    let config = config_copy("gait_lowerlimb.toml", &dir, |t| {
+        t.replace("name = \"delay_s\"", "name = \"delay\"")
+    });
+    for command in ["run", "calibrate"] {
+        rejected_by_check_and(
+            command,
+            &config,
+            &[
+                "key calibration.parameter[1] (delay)",
+                "unknown parameter 'delay'",
+            ],
+        );
+    }
+}
+
+#[test]
+fn reversed_or_infinite_bounds_are_refused_by_check() {
+    let dir = scratch("bounds");
+    let reversed = config_copy("gait_lowerlimb.toml", &dir, |t| {
+        t.replace("bounds = [0.0, 0.15]", "bounds = [0.15, 0.0]")
+    });
+    rejected_by_check_and(
+        "calibrate",
+        &reversed,
+        &["key calibration.parameter[1] (delay_s)", "lower < upper"],
+    );
+    let dir = scratch("gain_bounds");
+    let gains = config_copy("gait_lowerlimb.toml", &dir, |t| {
+        t.replace(
+            "strength_gain_bounds = [0.5, 2.5]",
+            "strength_gain_bounds = [2.5, 0.5]",
+        )
+    });
+    rejected_by_check_and(
+        "calibrate",
+        &gains,
+        &["key calibration.strength_gain_bounds", "0 < lower < upper"],
+    );
+    let dir = scratch("infinite_bounds");
+    let infinite = config_copy("gait_lowerlimb.toml", &dir, |t| {
+        t.replace("bounds = [0.0, 0.15]", "bounds = [0.0, inf]")
+    });
+    rejected_by_check_and(
+        "calibrate",
+        &infinite,
+        &["key calibration.parameter[1] (delay_s)", "finite"],
+    );
+}
+
+#[test]
+fn an_infinite_rms_window_is_refused_before_anything_runs() {
+    let dir = scratch("rms_inf");
+    let config = config_copy("gait_c3d_emg.toml", &dir, |t| {
+        t.replace("rms_window_s = 0.075", "rms_window_s = inf")
+    });
+    rejected_by_check_and("run", &config, &["key emg.rms_window_s", "finite"]);
+    let nan = config_copy("gait_c3d_emg.toml", &dir, |t| {
+        t.replace("rms_window_s = 0.075", "rms_window_s = nan")
+    });
+    rejected_by_check_and("run", &nan, &["key emg.rms_window_s"]);
+}
+
+#[test]
+fn a_huge_filter_order_is_refused_before_anything_is_allocated() {
+    let dir = scratch("order");
+    let config = config_copy("gait_c3d_emg.toml", &dir, |t| {
+        t.replace("order = 2", "order = 4294967296")
+    });
+    rejected_by_check_and("run", &config, &["key emg.order", "1–20"]);
+}
+
+#[test]
+fn mvc_normalisation_without_an_mvc_file_is_refused_by_check() {
+    let dir = scratch("no_mvc");
+    let config = config_copy("gait_c3d_emg.toml", &dir, |t| {
+        t.replace("normalisation = \"session_peak\"", "")
+    });
+    rejected_by_check_and("run", &config, &["gait_c3d_emg.toml", "lists no mvc files"]);
+}
+
+#[test]
+fn an_mvc_at_another_rate_than_its_trial_is_refused() {
+    let dir = scratch("mvc_rate");
+    // An MVC file with the trial's channels at half its 1080 Hz.
+    let channels = [
+        "RVAS", "RLAT", "RGAS", "RTIB", "LVAS", "LLAT", "LGAS", "LTIB",
+    ];
+    let mut csv = format!("time,{}\n", channels.join(","));
+    for i in 0..1620 {
+        let t = i as f64 / 540.0;
+        let cells: Vec<String> = (0..channels.len())
+            .map(|k| format!("{}", 1e-4 * ((i * (k + 3)) as f64 * 0.7).sin()))
+            .collect();
+        csv.push_str(&format!("{t},{}\n", cells.join(",")));
+    }
+    let mvc = dir.join("mvc_540hz.csv");
+    std::fs::write(&mvc, csv).unwrap();
+    let config = config_copy("gait_c3d_emg.toml", &dir, |t| {
+        t.replace(
+            "normalisation = \"session_peak\"",
+            "normalisation = \"mvc\"",
+        )
+        .replace(
+            "emg = \"",
+            &format!("mvc = [\"{}\"]\nemg = \"", mvc.display()),
+        )
+    });
+    rejected_by_check_and("run", &config, &["mvc_540hz.csv", "540 Hz", "1080 Hz"]);
+}
+
+#[test]
+fn every_channel_of_a_c3d_with_flat_analogs_is_refused_with_the_channel_named() {
+    let dir = scratch("all_channels");
+    let config = config_copy("gait_c3d_emg.toml", &dir, |t| {
+        let start = t.find("channels = [").unwrap();
+        let end = start + t[start..].find('\n').unwrap();
+        format!("{}channels = []{}", &t[..start], &t[end..])
+    });
+    rejected_by_check_and("run", &config, &["key emg.normalisation", "flat channel"]);
+}
+
+#[test]
+fn a_rest_window_outside_the_emg_is_refused_by_check() {
+    let dir = scratch("rest");
+    let config = config_copy("gait_c3d_emg.toml", &dir, |t| {
+        t.replace(
+            "rms_window_s = 0.075\n",
+            "rms_window_s = 0.075\nbaseline = \"rest\"\nbaseline_rest_s = [5.0, 6.0]\n",
+        )
+    });
+    rejected_by_check_and("run", &config, &["key emg.baseline_rest_s", "gait_emg.c3d"]);
+}
+
+#[test]
+fn reserved_tables_are_errors_naming_the_key() {
+    let dir = scratch("reserved");
+    let activation = config_copy("gait_c3d_emg.toml", &dir, |t| {
+        format!("{t}\n[activation]\nmodel = \"first_order\"\n")
+    });
+    rejected_by_check_and(
+        "run",
+        &activation,
+        &["key activation.model", "subject file"],
+    );
+    let muscle = config_copy("gait_c3d_emg.toml", &dir, |t| {
+        format!("{t}\n[muscle]\nfamily = \"thelen2003\"\n")
+    });
+    rejected_by_check_and("run", &muscle, &["key muscle.family", "subject file"]);
+}
+
+#[test]
+fn the_plan_is_a_library_value_that_runs_without_reading_again() {
+    use myodyn::plan::{Plan, Purpose};
+    let config =
+        myodyn_io::config::Config::load(&root().join("configs/arm26_elbow_so.toml")).unwrap();
+    let plan = Plan::build(config, Purpose::Run).unwrap();
+    let subject = plan.subject().unwrap();
+    assert_eq!(subject.muscles.len(), 6);
+    let inputs = plan.inputs(0);
+    assert_eq!(inputs.dofs, ["r_elbow_flex", "r_shoulder_elev"]);
+    assert_eq!(inputs.lengths.len(), 6);
+    let so = plan.static_optimization.as_ref().unwrap();
+    assert_eq!(so.models, [myodyn::plan::ForceModel::Opensim]);
+    assert_eq!(so.minimum_activation, 0.01);
+}
