@@ -231,3 +231,17 @@ fn the_plan_is_a_library_value_that_runs_without_reading_again() {
     assert_eq!(so.models, [myodyn::plan::ForceModel::Opensim]);
     assert_eq!(so.minimum_activation, 0.01);
 }
+
+#[test]
+fn a_bad_validation_trial_stops_calibrate_before_anything_is_written() {
+    let dir = scratch("validation_trial");
+    let config = config_copy("gait_lowerlimb.toml", &dir, |t| {
+        t.replace("walk45/id.sto\"", "walk45/no_such_id.sto\"")
+    });
+    rejected_by_check_and("calibrate", &config, &["no_such_id.sto", "does not exist"]);
+    let out = dir.join("runs").join("gait_lowerlimb");
+    assert!(
+        !out.join("calibration.json").exists() && !out.join("calibrated_subject.toml").exists(),
+        "calibrate wrote its results before failing"
+    );
+}

@@ -4,7 +4,7 @@
 //! validation trials with the calibrated model. Method: docs/calibration.md.
 #![allow(clippy::needless_range_loop)]
 
-use super::driven::run_with_subject;
+use super::driven::{drive, write_driven};
 use super::reuse::{MuscleRun, Reuse};
 use crate::parameters::{Kind, Variable};
 use crate::plan::Plan;
@@ -962,7 +962,9 @@ pub fn calibrate(plan: &Plan) -> Result<String> {
     }
     let toml = subject_to_toml(&calibrated, &header, &comments);
     let dir = &config.output.dir;
-    write_atomic(&dir.join("calibrated_subject.toml"), toml.as_bytes())?;
+    // The calibrated model on every trial, before anything is written: a failing validation
+    // run leaves the folder as it was.
+    let driven = drive(plan, &calibrated)?;
     let parameters_json: Vec<serde_json::Value> = (0..values.len())
         .map(|k| {
             serde_json::json!({
@@ -1014,7 +1016,6 @@ pub fn calibrate(plan: &Plan) -> Result<String> {
     });
     let text =
         serde_json::to_string_pretty(&summary_json).map_err(|e| Error::new(e.to_string()))?;
-    write_atomic(&dir.join("calibration.json"), text.as_bytes())?;
     let calibration_seconds = started.elapsed().as_secs_f64();
 
     let mut out = format!(
@@ -1077,7 +1078,9 @@ pub fn calibrate(plan: &Plan) -> Result<String> {
             )
         })
         .collect();
-    out.push_str(&run_with_subject(plan, &calibrated, Some(&roles))?);
+    write_atomic(&dir.join("calibrated_subject.toml"), toml.as_bytes())?;
+    write_atomic(&dir.join("calibration.json"), text.as_bytes())?;
+    out.push_str(&write_driven(plan, &driven, Some(&roles))?);
     Ok(out)
 }
 

@@ -219,10 +219,48 @@ pub fn run_with_subject(
     subject: &Subject,
     roles: Option<&std::collections::BTreeMap<String, String>>,
 ) -> Result<String> {
-    let config = &plan.config;
+    write_driven(plan, &drive(plan, subject)?, roles)
+}
+
+/// The EMG-driven model run on every trial of a plan: computed, not yet written.
+pub struct Driven {
+    subject_name: String,
+    muscles: usize,
+    outcomes: Vec<TrialOutcome>,
+}
+
+impl Driven {
+    /// Per trial: its name and, per dof, the agreement of the model with inverse dynamics.
+    pub fn agreement(&self) -> Vec<(&str, &[(String, Agreement)])> {
+        self.outcomes
+            .iter()
+            .map(|o| (o.name.as_str(), o.metrics.as_slice()))
+            .collect()
+    }
+}
+
+/// Run every trial of `plan` with `subject`, writing nothing.
+pub fn drive(plan: &Plan, subject: &Subject) -> Result<Driven> {
     let outcomes: Vec<TrialOutcome> = (0..plan.trials.len())
         .map(|k| run_trial(plan, k, subject))
         .collect::<Result<_>>()?;
+    Ok(Driven {
+        subject_name: subject.name.clone(),
+        muscles: subject.muscles.len(),
+        outcomes,
+    })
+}
+
+/// Write what [`drive`] computed into the run folder (tables, cycles.csv, metrics.json, the
+/// report); `roles` marks trials (e.g. calibration / validation) in the summary and metrics.
+/// Returns the summary `myodyn run` prints.
+pub fn write_driven(
+    plan: &Plan,
+    driven: &Driven,
+    roles: Option<&std::collections::BTreeMap<String, String>>,
+) -> Result<String> {
+    let config = &plan.config;
+    let outcomes = &driven.outcomes;
     let session: Vec<_> = (0..plan.trials.len()).map(|k| plan.emg(k)).collect();
     // Everything is computed before anything is written.
     let dir = &config.output.dir;
@@ -234,7 +272,7 @@ pub fn run_with_subject(
         .par_iter()
         .map(|(o, stem, table)| write_output(&dir.join(&o.name), stem, table, config.output.format))
         .collect::<Result<Vec<()>>>()?;
-    for o in &outcomes {
+    for o in outcomes {
         if let Some((_, _, csv)) = &o.without_flagged {
             write_atomic(&dir.join(&o.name).join("cycles.csv"), csv.as_bytes())?;
         }
@@ -272,7 +310,7 @@ pub fn run_with_subject(
         "run": config.run_name(),
         "mode": "emg_driven",
         "config": config.source,
-        "subject": subject.name,
+        "subject": driven.subject_name,
         "trials": trials_json,
     });
     let text = serde_json::to_string_pretty(&json).map_err(|e| Error::new(e.to_string()))?;
@@ -296,8 +334,8 @@ pub fn run_with_subject(
     let mut summary = format!(
         "myodyn run '{}' (mode emg_driven, subject '{}', {} muscles)\n\n{:<trial_width$}  {:<dof_width$} {:>10} {:>8} {:>9} {:>9}\n",
         config.run_name(),
-        subject.name,
-        subject.muscles.len(),
+        driven.subject_name,
+        driven.muscles,
         "trial",
         "dof",
         "RMSE N·m",
@@ -316,7 +354,7 @@ pub fn run_with_subject(
             show(a.pearson_r, 3)
         )
     };
-    for o in &outcomes {
+    for o in outcomes {
         for (dof, a) in &o.metrics {
             summary.push_str(&row(&o.name, dof, a));
             summary.push('\n');
@@ -324,7 +362,7 @@ pub fn run_with_subject(
     }
     if outcomes.iter().any(|o| o.without_flagged.is_some()) {
         summary.push_str("\nwithout flagged cycles ([cycles]):\n");
-        for o in &outcomes {
+        for o in outcomes {
             let Some((kept, (count, flagged), _)) = &o.without_flagged else {
                 continue;
             };
