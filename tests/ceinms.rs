@@ -6,7 +6,6 @@
 mod common;
 use common::*;
 use myodyn_activation::{Dynamics, Shape};
-use myodyn_muscle::Curves;
 
 fn import(xml: &str, extra: &[&str]) -> (myodyn_model::Subject, String) {
     let dir = scratch_in("ceinms", xml.trim_end_matches(".xml"));
@@ -38,33 +37,6 @@ fn xml_value(xml: &str, name: &str, tag: &str) -> f64 {
     let from = rest.find(&open).unwrap() + open.len();
     let to = rest[from..].find('<').unwrap();
     rest[from..from + to].trim().parse().unwrap()
-}
-
-#[test]
-fn point_curves_match_opensim_simmspline() {
-    let fixture = json(&root().join("tests/fixtures/ceinms_points.json"));
-    let Some(Curves::Points(points)) = Curves::by_name("points") else {
-        panic!("points family");
-    };
-    for (name, curve) in [
-        ("activeForceLength", &points.active_force_length),
-        ("passiveForceLength", &points.passive_force_length),
-        ("forceVelocity", &points.force_velocity),
-    ] {
-        let x = floats(&fixture["curves"][name]["x"]);
-        let y = floats(&fixture["curves"][name]["y"]);
-        for (at, expected) in x.iter().zip(&y) {
-            let ours = curve.value(*at);
-            assert!(
-                (ours - expected).abs() <= 1e-12 * expected.abs().max(1.0),
-                "{name}({at}) = {ours}, SimmSpline {expected}"
-            );
-        }
-    }
-    // Outside the points the curve stays at its end values (CEINMS), and the family clamps ṽ.
-    let c = Curves::by_name("points").unwrap();
-    assert_eq!(c.active_force_length(7.0), 0.0);
-    assert_eq!(c.force_velocity(3.0, 1.0), c.force_velocity(1.0, 1.0));
 }
 
 #[test]

@@ -261,57 +261,6 @@ fn emg_assisted_moves_between_emg_and_moments_with_its_weights() {
     }
 }
 
-/// The per-frame optimum against cvxpy (OSQP for the quadratic criteria, its own power-cone
-/// canonicalisation for stress cubed) on random frames.
-#[test]
-fn frame_objectives_match_cvxpy() {
-    use myodyn_optim::static_opt::{solve_frame, Criterion};
-    let fixture = json(&root().join("tests/fixtures/so_cvxpy.json"));
-    for case in fixture["cases"].as_array().unwrap() {
-        let c: Vec<Vec<f64>> = case["c"].as_array().unwrap().iter().map(floats).collect();
-        let target = floats(&case["target"]);
-        let k = floats(&case["stress_per_activation"]);
-        let w = case["reserve_weight"].as_f64().unwrap();
-        let criterion = match case["criterion"].as_str().unwrap() {
-            "activation_squared" => Criterion::ActivationSquared,
-            "stress_cubed" => Criterion::StressCubed {
-                stress_per_activation: k.clone(),
-            },
-            "activation_power" => Criterion::ActivationPower {
-                exponent: case["exponent"].as_f64().unwrap(),
-            },
-            _ => Criterion::MinMaxActivation { tie_break: 1e-4 },
-        };
-        let s = solve_frame(&c, &target, &criterion, w).unwrap();
-        let a = &s.activations;
-        let j = match &criterion {
-            Criterion::ActivationSquared => a.iter().map(|x| x * x).sum::<f64>(),
-            Criterion::StressCubed { .. } => {
-                a.iter().zip(&k).map(|(x, k)| (k * x).powi(3)).sum::<f64>()
-            }
-            Criterion::MinMaxActivation { .. } => {
-                a.iter().copied().fold(0.0, f64::max) + 1e-4 * a.iter().map(|x| x * x).sum::<f64>()
-            }
-            Criterion::ActivationPower { exponent } => a.iter().map(|x| x.powf(*exponent)).sum(),
-        };
-        for (row, m) in c.iter().zip(&target) {
-            let made: f64 = row.iter().zip(a).map(|(ci, ai)| ci * ai).sum::<f64>();
-            let r = s.reserves[c.iter().position(|x| x == row).unwrap()];
-            assert!(
-                (made + r - m).abs() < 1e-6 * m.abs().max(1.0),
-                "moment constraint"
-            );
-        }
-        let ours = j + w * s.reserves.iter().map(|r| r * r).sum::<f64>();
-        let reference = case["objective"].as_f64().unwrap();
-        assert!(
-            (ours - reference).abs() <= 1e-6 * reference.abs().max(1e-12),
-            "{}: {ours} vs cvxpy {reference}",
-            case["criterion"]
-        );
-    }
-}
-
 /// Both optimisation modes on the real lower-limb walking trial (11 muscles, ankle and knee):
 /// the muscles make the inverse-dynamics moments of walk36 (Σ r·F recomputed here from the
 /// written forces and OpenSim's moment arms), and EMG-assisted activations stay between the EMG

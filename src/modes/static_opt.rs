@@ -158,7 +158,7 @@ pub fn run_assisted(plan: &Plan) -> Result<String> {
         let solutions: Vec<_> = (0..frames)
             .into_par_iter()
             .map(|f| {
-                let (terms, per_activation, target) = frame_problem(&units, model, &inputs, f);
+                let (terms, per_activation, target) = frame_problem(&units, model, inputs, f);
                 let e: Vec<Option<f64>> = emg_activation
                     .iter()
                     .map(|a| a.as_ref().map(|a| a[f]))
@@ -419,7 +419,7 @@ fn run_combination(
                         .with_minimum_activation(section.minimum_activation)
                 },
                 |solver, f| {
-                    let (terms, per_activation, target) = frame_problem(&units, model, &inputs, f);
+                    let (terms, per_activation, target) = frame_problem(&units, model, inputs, f);
                     // σ_i/σ_ref at full activation = (force per activation / F_max)·(F_max/PCSA)/σ_ref;
                     // with PCSA = F_max/σ_ref this is the force per activation over F_max.
                     let stress: Option<Vec<f64>> =

@@ -704,8 +704,9 @@ mod tests {
             (seed >> 11) as f64 / (1u64 << 53) as f64
         };
         for trial in 0..200 {
+            // Every rate × dynamics × excitation kind (32 combinations) about six times.
             let rate = [50.0, 100.0, 1000.0, 2000.0][trial % 4];
-            let jumpy = trial % 2 == 0;
+            let jumpy = (trial / 16) % 2 == 0;
             let e: Vec<f64> = (0..300)
                 .map(|_| {
                     let x = random();
@@ -732,7 +733,7 @@ mod tests {
                     c2: -0.05 - 0.9 * random(),
                     reference_rate_hz: 100.0,
                 },
-            ][trial % 4 + (trial / 4) % 1];
+            ][(trial / 4) % 4];
             for shape in [
                 Shape::Linear,
                 Shape::Exponential {

@@ -631,7 +631,7 @@ mod tests {
                     c.passive_force_length(x)
                 });
             }
-            if let Some(_) = c.tendon_force_length(1.0) {
+            if c.tendon_force_length(1.0).is_some() {
                 for i in 0..50 {
                     let l = 0.999 + 0.0011 * i as f64 + 1e-5;
                     check(

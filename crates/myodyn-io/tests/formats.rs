@@ -6,7 +6,10 @@ use serde_json::Value;
 use std::path::{Path, PathBuf};
 
 fn data(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("data").join(rel)
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../..")
+        .join("data")
+        .join(rel)
 }
 
 fn read(rel: &str) -> Table {
@@ -76,7 +79,9 @@ fn lower_limb_inverse_dynamics() {
 
 #[test]
 fn c3d_analogs_match_ezc3d() {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/c3d_ezc3d.json");
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../..")
+        .join("tests/fixtures/c3d_ezc3d.json");
     let fixture: Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
     for file in fixture["files"].as_array().unwrap() {
         let name = file["file"].as_str().unwrap();

@@ -1,8 +1,6 @@
 //! myodyn-muscle against OpenSim 4.6: De Groote curves on a grid and arm26's Thelen muscles at
-//! static equilibrium. Fixture: tests/fixtures/make_opensim_fixtures.py.
-
-mod common;
-use common::floats;
+//! static equilibrium (fixture: tests/fixtures/make_opensim_fixtures.py); the `points` family
+//! against OpenSim's SimmSpline (tests/fixtures/make_ceinms_fixture.py).
 
 use myodyn_muscle::{
     Curves, DeGrooteCurves, MuscleParameters, MuscleTendonUnit, Pennation, Tendon, ThelenCurves,
@@ -10,8 +8,18 @@ use myodyn_muscle::{
 use serde_json::Value;
 use std::path::Path;
 
+/// A JSON array of numbers.
+fn floats(v: &Value) -> Vec<f64> {
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect()
+}
 fn fixture() -> Value {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/opensim_muscles.json");
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../..")
+        .join("tests/fixtures/opensim_muscles.json");
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
 
@@ -192,4 +200,35 @@ fn descending_limb_dip_is_flagged() {
     assert!(at(1.15).flags.negative_stiffness);
     assert!(!at(0.9).flags.negative_stiffness);
     assert!(at(1.15).stiffness < 0.0);
+}
+
+#[test]
+fn point_curves_match_opensim_simmspline() {
+    let fixture = {
+        let path =
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/fixtures/ceinms_points.json");
+        serde_json::from_str::<Value>(&std::fs::read_to_string(path).unwrap()).unwrap()
+    };
+    let Some(Curves::Points(points)) = Curves::by_name("points") else {
+        panic!("points family");
+    };
+    for (name, curve) in [
+        ("activeForceLength", &points.active_force_length),
+        ("passiveForceLength", &points.passive_force_length),
+        ("forceVelocity", &points.force_velocity),
+    ] {
+        let x = floats(&fixture["curves"][name]["x"]);
+        let y = floats(&fixture["curves"][name]["y"]);
+        for (at, expected) in x.iter().zip(&y) {
+            let ours = curve.value(*at);
+            assert!(
+                (ours - expected).abs() <= 1e-12 * expected.abs().max(1.0),
+                "{name}({at}) = {ours}, SimmSpline {expected}"
+            );
+        }
+    }
+    // Outside the points the curve stays at its end values (CEINMS), and the family clamps ṽ.
+    let c = Curves::by_name("points").unwrap();
+    assert_eq!(c.active_force_length(7.0), 0.0);
+    assert_eq!(c.force_velocity(3.0, 1.0), c.force_velocity(1.0, 1.0));
 }

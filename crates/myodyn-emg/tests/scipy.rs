@@ -2,16 +2,22 @@
 //! on random signals at 2000 and 1111 Hz, and the full chain on the real C3D EMG.
 //! Fixtures: tests/fixtures/make_fixtures.py.
 
-mod common;
-use common::floats;
-
 use myodyn_emg::chain::{rms_envelope, ChainSettings, EmgChain, EnvelopeSettings, NotchSettings};
 use myodyn_emg::{butter, quality, sosfilt, sosfiltfilt, FilterKind};
 use serde_json::Value;
 use std::path::Path;
 
+/// A JSON array of numbers.
+fn floats(v: &Value) -> Vec<f64> {
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect()
+}
 fn fixture(name: &str) -> Value {
     let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../..")
         .join("tests/fixtures")
         .join(name);
     serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap()
@@ -155,6 +161,7 @@ fn full_chain_on_real_c3d_emg_matches_scipy() {
         let file = run["file"].as_str().unwrap();
         let table = myodyn_io::read_c3d_analogs(
             &Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("../..")
                 .join("data/c3d")
                 .join(file),
         )
@@ -202,7 +209,9 @@ fn full_chain_on_real_c3d_emg_matches_scipy() {
 
 #[test]
 fn quality_flags_the_clipped_and_flat_channels_of_gait_emg() {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/c3d/gait_emg.c3d");
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../..")
+        .join("data/c3d/gait_emg.c3d");
     let table = myodyn_io::read_c3d_analogs(&path).unwrap();
     let fs = table.uniform_rate(1e-9).unwrap();
     let q = |label: &str| quality::channel_quality(table.column(label).unwrap(), fs);
