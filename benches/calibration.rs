@@ -8,8 +8,88 @@
 //! Arguments (after `--`): words that a case's name must contain (e.g. `rigid`), and
 //! `--no-baseline` to time myodyn's method alone (best of five, for quick checks).
 
+use myodyn::plan::Plan;
+use myodyn_calibrate::problem::{fiber_penalty, gain_matrix};
+use myodyn_calibrate::search::search;
+use myodyn_calibrate::Problem;
 use myodyn_io::config::Config;
+use nalgebra::DVector;
 use std::path::Path;
+use std::time::Instant;
+
+/// One method's time to its objective.
+struct MethodTiming {
+    method: &'static str,
+    seconds: f64,
+    evaluations: usize,
+    objective: f64,
+}
+
+fn benchmark(plan: &Plan, max_evaluations: usize, baselines: bool) -> Vec<MethodTiming> {
+    let setup = myodyn::calibrate::setup(plan).unwrap();
+    let section = &setup.settings;
+    let problem = Problem::new(&setup.subject, &setup.variables, &setup.trials, section);
+    let initial_theta: Vec<f64> = setup.variables.iter().map(|v| v.initial).collect();
+    let started = Instant::now();
+    let (theta, _, evaluations) = search(&problem, section, &initial_theta, f64::NAN, |_, _| {});
+    let best = problem.evaluate(&theta).unwrap();
+    let ours = MethodTiming {
+        method: "myodyn: exact bounded least squares for gains + differential evolution",
+        seconds: started.elapsed().as_secs_f64(),
+        evaluations,
+        objective: best.objective,
+    };
+    if !baselines {
+        return vec![ours];
+    }
+    // Simulated annealing over gains and nonlinear parameters jointly, on the same objective
+    // (moment term + fibre-length penalty; no prior).
+    let n = setup.subject.muscles.len();
+    let [low, high] = section.strength_gain_bounds;
+    let mut bounds: Vec<(f64, f64)> = vec![(low, high); n];
+    bounds.extend(setup.variables.iter().map(|v| (v.lower, v.upper)));
+    let mut start = problem.initial_gains();
+    start.extend(initial_theta.iter().copied());
+    let anneal = |problem: &Problem, method: &'static str| -> MethodTiming {
+        let objective = |x: &[f64]| -> f64 {
+            let (gains, theta) = x.split_at(n);
+            let Ok(outputs) = problem.unit_outputs(theta) else {
+                return f64::INFINITY;
+            };
+            let a = gain_matrix(problem.trials, &outputs);
+            let moments = a * DVector::from_column_slice(gains) - &problem.target;
+            let penalty = fiber_penalty(&outputs, section);
+            moments.norm_squared() + penalty
+        };
+        let started = Instant::now();
+        let settings = myodyn_optim::anneal::Settings {
+            initial_temperature: objective(&start).max(1e-6),
+            cooling: 0.85,
+            sweeps_per_stage: 5,
+            max_evaluations,
+            target: best.objective * 1.001,
+            seed: section.seed,
+        };
+        let annealed = myodyn_optim::anneal::minimize(objective, &bounds, &start, &settings);
+        MethodTiming {
+            method,
+            seconds: started.elapsed().as_secs_f64(),
+            evaluations: annealed.evaluations,
+            objective: annealed.value,
+        }
+    };
+    // CEINMS evaluates every muscle at every step; the second run lets the annealing reuse
+    // unchanged muscles as myodyn does (a move of one gain then recomputes nothing).
+    let mut ceinms = Problem::new(&setup.subject, &setup.variables, &setup.trials, section);
+    ceinms.reuse = ceinms.reuse.disabled();
+    let baseline = anneal(
+        &ceinms,
+        "CEINMS-style simulated annealing over all parameters",
+    );
+    let fresh = Problem::new(&setup.subject, &setup.variables, &setup.trials, section);
+    let with_reuse = anneal(&fresh, "the same annealing, reusing unchanged muscles");
+    vec![ours, baseline, with_reuse]
+}
 
 fn main() {
     let arguments: Vec<String> = std::env::args()
@@ -92,10 +172,10 @@ fn main() {
         // (it is slow).
         let plan =
             myodyn::plan::Plan::build(config.clone(), myodyn::plan::Purpose::Calibrate).unwrap();
-        let result = myodyn::calibrate::benchmark(&plan, cap, baselines).unwrap();
+        let result = benchmark(&plan, cap, baselines);
         let mut best_ours = result[0].seconds;
         for _ in 0..if baselines { 2 } else { 4 } {
-            let again = myodyn::calibrate::benchmark(&plan, cap, false).unwrap();
+            let again = benchmark(&plan, cap, false);
             best_ours = best_ours.min(again[0].seconds);
         }
         println!("{name}:");

@@ -1,132 +1,14 @@
 //! The nonlinear calibration parameters of `[[calibration.parameter]]`, validated against the
 //! subject: which muscles each applies to, its bounds and its starting value.
 
-use myodyn_activation::{Dynamics, Shape};
+use myodyn_calibrate::parameters::current;
+use myodyn_calibrate::{Kind, Variable};
 use myodyn_io::config::{CalibrationSection, Config};
 use myodyn_io::{Error, Result};
 use myodyn_model::Subject;
 
-/// What a calibration parameter changes.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Kind {
-    ShapeFactor,
-    Delay,
-    ActivationTimeConstant,
-    DeactivationTimeConstant,
-    RiseTimeConstant,
-    FallTimeConstant,
-    C1,
-    C2,
-    OptimalFiberLengthScale,
-    TendonSlackLengthScale,
-    MaxContractionVelocity,
-}
-
-impl Kind {
-    /// Whether it changes the activation dynamics' response (the delay and the shape are
-    /// applied when the response is read).
-    pub fn changes_dynamics(self) -> bool {
-        matches!(
-            self,
-            Kind::ActivationTimeConstant
-                | Kind::DeactivationTimeConstant
-                | Kind::RiseTimeConstant
-                | Kind::FallTimeConstant
-                | Kind::C1
-                | Kind::C2
-        )
-    }
-
-    pub fn parse(name: &str) -> Option<Kind> {
-        Some(match name {
-            "shape_factor" => Kind::ShapeFactor,
-            "delay_s" => Kind::Delay,
-            "activation_time_constant_s" => Kind::ActivationTimeConstant,
-            "deactivation_time_constant_s" => Kind::DeactivationTimeConstant,
-            "rise_time_constant_s" => Kind::RiseTimeConstant,
-            "fall_time_constant_s" => Kind::FallTimeConstant,
-            "c1" => Kind::C1,
-            "c2" => Kind::C2,
-            "optimal_fiber_length_scale" => Kind::OptimalFiberLengthScale,
-            "tendon_slack_length_scale" => Kind::TendonSlackLengthScale,
-            "max_contraction_velocity" => Kind::MaxContractionVelocity,
-            _ => return None,
-        })
-    }
-}
-
-/// A tuned quantity: one number applied to one or more muscles.
-#[derive(Debug, Clone)]
-pub struct Variable {
-    pub label: String,
-    pub kind: Kind,
-    pub muscles: Vec<usize>,
-    pub lower: f64,
-    pub upper: f64,
-    pub initial: f64,
-}
-
-/// The subject's current value of a parameter for muscle `i` (scales are 1).
-pub fn current(subject: &Subject, kind: Kind, i: usize) -> Option<f64> {
-    let m = &subject.muscles[i];
-    let d = m.activation.dynamics;
-    match (kind, d) {
-        (Kind::ShapeFactor, _) => match m.activation.shape {
-            Shape::Exponential { shape_factor } => Some(shape_factor),
-            Shape::Linear => Some(-0.01),
-            Shape::Piecewise { .. } => None,
-        },
-        (Kind::Delay, _) => Some(m.activation.delay_s),
-        (
-            Kind::ActivationTimeConstant,
-            Dynamics::FirstOrder {
-                activation_time_constant_s,
-                ..
-            },
-        )
-        | (
-            Kind::ActivationTimeConstant,
-            Dynamics::DeGroote2016 {
-                activation_time_constant_s,
-                ..
-            },
-        ) => Some(activation_time_constant_s),
-        (
-            Kind::DeactivationTimeConstant,
-            Dynamics::FirstOrder {
-                deactivation_time_constant_s,
-                ..
-            },
-        )
-        | (
-            Kind::DeactivationTimeConstant,
-            Dynamics::DeGroote2016 {
-                deactivation_time_constant_s,
-                ..
-            },
-        ) => Some(deactivation_time_constant_s),
-        (
-            Kind::RiseTimeConstant,
-            Dynamics::Vilimek {
-                rise_time_constant_s,
-                ..
-            },
-        ) => Some(rise_time_constant_s),
-        (
-            Kind::FallTimeConstant,
-            Dynamics::Vilimek {
-                fall_time_constant_s,
-                ..
-            },
-        ) => Some(fall_time_constant_s),
-        (Kind::C1, Dynamics::Recursive { c1, .. }) => Some(c1),
-        (Kind::C2, Dynamics::Recursive { c2, .. }) => Some(c2),
-        (Kind::OptimalFiberLengthScale, _) | (Kind::TendonSlackLengthScale, _) => Some(1.0),
-        (Kind::MaxContractionVelocity, _) => Some(m.unit.parameters.max_contraction_velocity),
-        _ => None,
-    }
-}
-
+/// The nonlinear parameters of `[[calibration.parameter]]` for `subject`, one per tuned number
+/// (a `per_muscle` parameter gives one per muscle); errors name the key.
 pub fn variables(
     config: &Config,
     subject: &Subject,

@@ -5,10 +5,11 @@
 //! file again. So whatever `run` would reject, `check` rejects.
 
 use crate::cycles::trial_cycles;
-use crate::parameters::{variables, Variable};
+use crate::parameters::variables;
 use crate::trial::{
     channels_for, condition_session, excitations, inputs_of, load_subject, trial_inputs, TrialEmg,
 };
+use myodyn_calibrate::Variable;
 use myodyn_io::config::{Config, Mode};
 use myodyn_io::{Error, Result};
 use myodyn_model::{Subject, TrialData};

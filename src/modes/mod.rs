@@ -4,5 +4,4 @@
 pub mod calibrate;
 pub mod driven;
 pub mod emg;
-pub mod reuse;
 pub mod static_opt;

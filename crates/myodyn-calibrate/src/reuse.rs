@@ -36,6 +36,7 @@ struct Kept {
     order: VecDeque<Vec<u64>>,
 }
 
+/// The outputs and responses kept between candidates, with counts of what was reused.
 pub struct Reuse {
     /// Per muscle: the variables (indices into θ) that apply to it.
     muscle_variables: Vec<Vec<usize>>,
@@ -49,7 +50,9 @@ pub struct Reuse {
     capacity: usize,
     /// False: every request is computed (the CEINMS-style baseline of the benchmark).
     enabled: bool,
+    /// Muscle runs served from what was kept.
     pub reused: AtomicUsize,
+    /// Muscle runs computed.
     pub computed: AtomicUsize,
 }
 

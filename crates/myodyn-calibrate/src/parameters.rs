@@ -1,0 +1,244 @@
+//! The nonlinear calibration parameters: what each changes, its current value in a subject,
+//! and a subject with candidate values applied.
+
+use crate::CalibrateError;
+use myodyn_activation::{Dynamics, Shape};
+use myodyn_model::Subject;
+use myodyn_muscle::MuscleTendonUnit;
+
+/// What a calibration parameter changes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Kind {
+    /// `shape_factor`: A of the exponential excitation–activation shape.
+    ShapeFactor,
+    /// `delay_s`: the electromechanical delay (s).
+    Delay,
+    /// `activation_time_constant_s` of first-order or De Groote dynamics (s).
+    ActivationTimeConstant,
+    /// `deactivation_time_constant_s` of first-order or De Groote dynamics (s).
+    DeactivationTimeConstant,
+    /// `rise_time_constant_s` of Vilimek's dynamics (s).
+    RiseTimeConstant,
+    /// `fall_time_constant_s` of Vilimek's dynamics (s).
+    FallTimeConstant,
+    /// `c1` of the recursive (CEINMS) dynamics.
+    C1,
+    /// `c2` of the recursive (CEINMS) dynamics.
+    C2,
+    /// `optimal_fiber_length_scale`: a factor on the optimal fibre length.
+    OptimalFiberLengthScale,
+    /// `tendon_slack_length_scale`: a factor on the tendon slack length.
+    TendonSlackLengthScale,
+    /// `max_contraction_velocity` in optimal fibre lengths per second.
+    MaxContractionVelocity,
+}
+
+impl Kind {
+    /// Whether it changes the activation dynamics' response (the delay and the shape are
+    /// applied when the response is read).
+    pub fn changes_dynamics(self) -> bool {
+        matches!(
+            self,
+            Kind::ActivationTimeConstant
+                | Kind::DeactivationTimeConstant
+                | Kind::RiseTimeConstant
+                | Kind::FallTimeConstant
+                | Kind::C1
+                | Kind::C2
+        )
+    }
+
+    /// The kind a configuration names (`[[calibration.parameter]] name`), or None.
+    pub fn parse(name: &str) -> Option<Kind> {
+        Some(match name {
+            "shape_factor" => Kind::ShapeFactor,
+            "delay_s" => Kind::Delay,
+            "activation_time_constant_s" => Kind::ActivationTimeConstant,
+            "deactivation_time_constant_s" => Kind::DeactivationTimeConstant,
+            "rise_time_constant_s" => Kind::RiseTimeConstant,
+            "fall_time_constant_s" => Kind::FallTimeConstant,
+            "c1" => Kind::C1,
+            "c2" => Kind::C2,
+            "optimal_fiber_length_scale" => Kind::OptimalFiberLengthScale,
+            "tendon_slack_length_scale" => Kind::TendonSlackLengthScale,
+            "max_contraction_velocity" => Kind::MaxContractionVelocity,
+            _ => return None,
+        })
+    }
+}
+
+/// A tuned quantity: one number applied to one or more muscles.
+#[derive(Debug, Clone)]
+pub struct Variable {
+    /// How reports name it, e.g. "delay_s (global)" or "tendon_slack_length_scale soleus_r".
+    pub label: String,
+    /// What it changes.
+    pub kind: Kind,
+    /// The muscles it applies to (indices in subject order).
+    pub muscles: Vec<usize>,
+    /// Its lower bound.
+    pub lower: f64,
+    /// Its upper bound.
+    pub upper: f64,
+    /// Where the search starts: the subject's value, clamped into the bounds.
+    pub initial: f64,
+}
+
+/// The subject's current value of a parameter for muscle `i` (scales are 1).
+pub fn current(subject: &Subject, kind: Kind, i: usize) -> Option<f64> {
+    let m = &subject.muscles[i];
+    let d = m.activation.dynamics;
+    match (kind, d) {
+        (Kind::ShapeFactor, _) => match m.activation.shape {
+            Shape::Exponential { shape_factor } => Some(shape_factor),
+            Shape::Linear => Some(-0.01),
+            Shape::Piecewise { .. } => None,
+        },
+        (Kind::Delay, _) => Some(m.activation.delay_s),
+        (
+            Kind::ActivationTimeConstant,
+            Dynamics::FirstOrder {
+                activation_time_constant_s,
+                ..
+            },
+        )
+        | (
+            Kind::ActivationTimeConstant,
+            Dynamics::DeGroote2016 {
+                activation_time_constant_s,
+                ..
+            },
+        ) => Some(activation_time_constant_s),
+        (
+            Kind::DeactivationTimeConstant,
+            Dynamics::FirstOrder {
+                deactivation_time_constant_s,
+                ..
+            },
+        )
+        | (
+            Kind::DeactivationTimeConstant,
+            Dynamics::DeGroote2016 {
+                deactivation_time_constant_s,
+                ..
+            },
+        ) => Some(deactivation_time_constant_s),
+        (
+            Kind::RiseTimeConstant,
+            Dynamics::Vilimek {
+                rise_time_constant_s,
+                ..
+            },
+        ) => Some(rise_time_constant_s),
+        (
+            Kind::FallTimeConstant,
+            Dynamics::Vilimek {
+                fall_time_constant_s,
+                ..
+            },
+        ) => Some(fall_time_constant_s),
+        (Kind::C1, Dynamics::Recursive { c1, .. }) => Some(c1),
+        (Kind::C2, Dynamics::Recursive { c2, .. }) => Some(c2),
+        (Kind::OptimalFiberLengthScale, _) | (Kind::TendonSlackLengthScale, _) => Some(1.0),
+        (Kind::MaxContractionVelocity, _) => Some(m.unit.parameters.max_contraction_velocity),
+        _ => None,
+    }
+}
+/// The subject with the nonlinear parameters `theta` applied and every strength gain set to
+/// `gains` (None: kept). Fails if a value makes a muscle invalid.
+pub fn apply(
+    subject: &Subject,
+    variables: &[Variable],
+    theta: &[f64],
+    gains: Option<&[f64]>,
+) -> Result<Subject, CalibrateError> {
+    let mut s = subject.clone();
+    for (v, &x) in variables.iter().zip(theta) {
+        for &i in &v.muscles {
+            let m = &mut s.muscles[i];
+            let a = &mut m.activation;
+            match (v.kind, &mut a.dynamics) {
+                (Kind::ShapeFactor, _) => a.shape = Shape::Exponential { shape_factor: x },
+                (Kind::Delay, _) => a.delay_s = x,
+                (
+                    Kind::ActivationTimeConstant,
+                    Dynamics::FirstOrder {
+                        activation_time_constant_s,
+                        ..
+                    },
+                )
+                | (
+                    Kind::ActivationTimeConstant,
+                    Dynamics::DeGroote2016 {
+                        activation_time_constant_s,
+                        ..
+                    },
+                ) => *activation_time_constant_s = x,
+                (
+                    Kind::DeactivationTimeConstant,
+                    Dynamics::FirstOrder {
+                        deactivation_time_constant_s,
+                        ..
+                    },
+                )
+                | (
+                    Kind::DeactivationTimeConstant,
+                    Dynamics::DeGroote2016 {
+                        deactivation_time_constant_s,
+                        ..
+                    },
+                ) => *deactivation_time_constant_s = x,
+                (
+                    Kind::RiseTimeConstant,
+                    Dynamics::Vilimek {
+                        rise_time_constant_s,
+                        ..
+                    },
+                ) => *rise_time_constant_s = x,
+                (
+                    Kind::FallTimeConstant,
+                    Dynamics::Vilimek {
+                        fall_time_constant_s,
+                        ..
+                    },
+                ) => *fall_time_constant_s = x,
+                (Kind::C1, Dynamics::Recursive { c1, .. }) => *c1 = x,
+                (Kind::C2, Dynamics::Recursive { c2, .. }) => *c2 = x,
+                (Kind::OptimalFiberLengthScale, _)
+                | (Kind::TendonSlackLengthScale, _)
+                | (Kind::MaxContractionVelocity, _) => {}
+                _ => {
+                    return Err(CalibrateError::NotApplicable {
+                        parameter: v.label.clone(),
+                        muscle: m.name().to_string(),
+                    })
+                }
+            }
+            a.validate().map_err(|source| CalibrateError::Activation {
+                muscle: m.name().to_string(),
+                source,
+            })?;
+        }
+    }
+    for (i, m) in s.muscles.iter_mut().enumerate() {
+        let mut p = subject.muscles[i].unit.parameters.clone();
+        for (v, &x) in variables.iter().zip(theta) {
+            if v.muscles.contains(&i) {
+                match v.kind {
+                    Kind::OptimalFiberLengthScale => p.optimal_fiber_length *= x,
+                    Kind::TendonSlackLengthScale => p.tendon_slack_length *= x,
+                    Kind::MaxContractionVelocity => p.max_contraction_velocity = x,
+                    _ => {}
+                }
+            }
+        }
+        if let Some(g) = gains {
+            p.strength_gain = g[i];
+        }
+        m.unit = MuscleTendonUnit::new(p).map_err(|source| CalibrateError::Muscle {
+            muscle: subject.muscles[i].name().to_string(),
+            source,
+        })?;
+    }
+    Ok(s)
+}
