@@ -1,6 +1,7 @@
 //! `myodyn curves`: the normalised curves of a muscle family as a CSV people can plot.
 
-use myodyn_io::{write_atomic, Error, Result};
+use crate::error::{Error, Result};
+use myodyn_io::write_atomic;
 use myodyn_muscle::Curves;
 use std::fmt::Write as _;
 use std::path::Path;

@@ -2,8 +2,9 @@
 //! dynamics), their plausibility against the trial's median cycle, and agreement figures with
 //! the flagged cycles left out. The algorithm is `myodyn_report::cycles`.
 
+use crate::error::{Error, Result};
 use myodyn_io::config::{Config, CyclesSection, TrialSection};
-use myodyn_io::{read_table, Error, ReadOptions, Result};
+use myodyn_io::{read_table, ReadOptions};
 use myodyn_model::TrialData;
 use myodyn_report::cycles::{assess_cycles, keep_mask, Crossing, Cycle, CycleSettings};
 use myodyn_report::{agreement, Agreement};

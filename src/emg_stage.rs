@@ -1,11 +1,12 @@
 //! The EMG stage as the pipeline and `myodyn emg` use it: tables in, conditioned and
 //! normalised envelope tables out, with errors that name the file and the channel.
 
+use crate::error::{Error, Result};
 use myodyn_emg::chain::{chain_for_channel, fill_gaps, normalise, windowed_peak, Exceedance};
 use myodyn_emg::quality::{channel_quality, ChannelQuality};
 use myodyn_emg::{ChainSettings, EmgError, EnvelopeSettings, GapPolicy, NotchSettings, Offset};
 use myodyn_io::config::{EmgInput, EmgSection, Envelope, OffsetRemoval};
-use myodyn_io::{Error, Result, Table};
+use myodyn_io::Table;
 use std::path::Path;
 
 /// Tolerance on the time step when deciding a file is uniformly sampled: files print times
@@ -47,10 +48,9 @@ pub fn chain_settings(emg: &EmgSection) -> ChainSettings {
 }
 
 pub fn emg_error(path: Option<&Path>, e: EmgError) -> Error {
-    let err = Error::new(e.to_string());
-    match path {
-        Some(p) => err.with_path(p),
-        None => err,
+    Error::Emg {
+        path: path.map(Path::to_path_buf),
+        source: e,
     }
 }
 

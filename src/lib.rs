@@ -13,6 +13,7 @@
 pub mod curves;
 pub mod cycles;
 pub mod emg_stage;
+pub mod error;
 pub mod modes;
 pub mod output;
 pub mod parameters;
@@ -22,4 +23,5 @@ pub mod report;
 pub mod simulate;
 pub mod trial;
 
+pub use error::{Error, Result};
 pub use modes::calibrate;

@@ -3,9 +3,10 @@
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use myodyn::emg_stage;
 use myodyn::pipeline;
+use myodyn::Error;
 use myodyn_emg::{ChainSettings, EnvelopeSettings, GapPolicy, NotchSettings, Offset};
 use myodyn_io::config::{Config, EmgInput};
-use myodyn_io::{read_table, write_table, Error, ReadOptions};
+use myodyn_io::{read_table, write_table, ReadOptions};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -194,17 +195,20 @@ struct EmgArgs {
     qa: bool,
 }
 
+/// A configuration file, read and checked.
+fn load(path: &std::path::Path) -> Result<Config, Error> {
+    Ok(Config::load(path)?)
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Run { config } => Config::load(&config).and_then(|c| pipeline::run(&c)),
-        Command::Check { config } => Config::load(&config).and_then(|c| pipeline::check(&c)),
-        Command::Calibrate { config } => {
-            Config::load(&config).and_then(|c| pipeline::calibrate(&c))
-        }
+        Command::Run { config } => load(&config).and_then(|c| pipeline::run(&c)),
+        Command::Check { config } => load(&config).and_then(|c| pipeline::check(&c)),
+        Command::Calibrate { config } => load(&config).and_then(|c| pipeline::calibrate(&c)),
         Command::Emg(args) => emg_command(args),
         Command::Simulate { config, output } => {
-            Config::load(&config).and_then(|c| myodyn::simulate::simulate(&c, &output))
+            load(&config).and_then(|c| myodyn::simulate::simulate(&c, &output))
         }
         Command::ImportOsim {
             model,
@@ -413,10 +417,10 @@ fn import_ceinms(
         delay_s,
     };
     let text = myodyn_model::ceinms::import_ceinms(&text, &subject.display().to_string(), &options)
-        .map_err(|e| Error::new(e.to_string()))?;
+        .map_err(|source| Error::Model { path: None, source })?;
     // The written file must read back as a valid subject.
     let parsed = myodyn_model::Subject::parse(&text, &output.display().to_string())
-        .map_err(|e| Error::new(e.to_string()))?;
+        .map_err(|source| Error::Model { path: None, source })?;
     myodyn_io::write_atomic(output, text.as_bytes())?;
     Ok(format!(
         "wrote {} ({} muscles, dofs {})\n",
@@ -473,10 +477,10 @@ fn import_osim(
         channel_map,
     };
     let subject = myodyn_model::osim::import_subject(&text, &model.display().to_string(), &options)
-        .map_err(|e| Error::new(e.to_string()))?;
+        .map_err(|source| Error::Model { path: None, source })?;
     // The written file must read back as a valid subject.
     myodyn_model::Subject::parse(&subject, &output.display().to_string())
-        .map_err(|e| Error::new(e.to_string()))?;
+        .map_err(|source| Error::Model { path: None, source })?;
     myodyn_io::write_atomic(output, subject.as_bytes())?;
     Ok(format!("wrote {}\n", output.display()))
 }

@@ -1,9 +1,10 @@
 //! Writers: tables, JSON summaries and cycle files of a computed outcome. Nothing here
 //! computes a result.
 
+use crate::error::Result;
 use myodyn_emg::quality::ChannelQuality;
 use myodyn_io::config::TableFormat;
-use myodyn_io::{write_table, Result, Table};
+use myodyn_io::{write_table, Table};
 use myodyn_report::cycles::{Cycle, FlagReason};
 use myodyn_report::Agreement;
 use serde::{Deserialize, Serialize};

@@ -1,10 +1,10 @@
 //! The nonlinear calibration parameters of `[[calibration.parameter]]`, validated against the
 //! subject: which muscles each applies to, its bounds and its starting value.
 
+use crate::error::{Error, Result};
 use myodyn_calibrate::parameters::current;
 use myodyn_calibrate::{Kind, Variable};
 use myodyn_io::config::{CalibrationSection, Config};
-use myodyn_io::{Error, Result};
 use myodyn_model::Subject;
 
 /// The nonlinear parameters of `[[calibration.parameter]]` for `subject`, one per tuned number

@@ -1,8 +1,8 @@
 //! Dispatch: a configuration's plan to the mode that runs it.
 
+use crate::error::Result;
 use crate::plan::{Plan, Purpose};
 use myodyn_io::config::{Config, Mode};
-use myodyn_io::Result;
 
 /// Run a configuration; returns the text summary that `myodyn run` prints.
 pub fn run(config: &Config) -> Result<String> {

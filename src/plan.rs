@@ -5,13 +5,13 @@
 //! file again. So whatever `run` would reject, `check` rejects.
 
 use crate::cycles::trial_cycles;
+use crate::error::{Error, Result};
 use crate::parameters::variables;
 use crate::trial::{
     channels_for, condition_session, excitations, inputs_of, load_subject, trial_inputs, TrialEmg,
 };
 use myodyn_calibrate::Variable;
 use myodyn_io::config::{Config, Mode};
-use myodyn_io::{Error, Result};
 use myodyn_model::{Subject, TrialData};
 use myodyn_optim::static_opt::AssistedWeights;
 use myodyn_report::cycles::Cycle;
@@ -387,6 +387,8 @@ fn emg_trials(
 impl Plan {
     /// Validate `config` against its data and read every input: the plan a run computes from.
     pub fn build(config: Config, purpose: Purpose) -> Result<Plan> {
+        // Trials that share a file (an MVC trial, two windows of one recording) parse it once.
+        let _scope = myodyn_io::read_scope();
         let mode = match purpose {
             Purpose::Calibrate => {
                 if config.calibration.is_none() {

@@ -2,7 +2,8 @@
 //! wrote (so `myodyn report RUN_DIR` rebuilds it at any time, and its numbers are those of
 //! `metrics.json`).
 
-use myodyn_io::{read_table, write_atomic, Error, ReadOptions, Result, Table};
+use crate::error::{Error, Result};
+use myodyn_io::{read_table, write_atomic, ReadOptions, Table};
 use myodyn_report::html::{
     metrics_csv, render, CalibrationSection, DofComparison, ParameterRow, Report, Series,
     TrialSection,
@@ -57,7 +58,7 @@ pub fn write_report(dir: &Path) -> Result<String> {
             } else {
                 trial_dir.join(format!("{stem}.csv"))
             };
-            read_table(&path, &ReadOptions::default())
+            Ok(read_table(&path, &ReadOptions::default())?)
         };
         let moments = table("moments")?;
         let mut dofs = Vec::new();

@@ -4,10 +4,11 @@
 //! excitation, plus offset, mains hum and electrode noise), an MVC trial, kinematics, and the
 //! inverse-dynamics moments that the true model produces. Deterministic for a given seed.
 
+use crate::error::{Error, Result};
 use crate::trial::load_subject;
 use myodyn_emg::{butter, sosfilt, FilterKind};
 use myodyn_io::config::{Config, SimulationSection};
-use myodyn_io::{write_atomic, write_table, Error, Result, Table};
+use myodyn_io::{write_atomic, write_table, Table};
 use myodyn_model::Subject;
 use myodyn_muscle::MuscleTendonUnit;
 use std::f64::consts::PI;
@@ -193,7 +194,10 @@ pub fn simulate(config: &Config, dir: &Path) -> Result<String> {
         .map(|m| {
             let mut p = m.unit.parameters.clone();
             p.strength_gain = sim.true_strength_gain.get(m.name()).copied().unwrap_or(1.0);
-            MuscleTendonUnit::new(p).map_err(|e| Error::new(e.to_string()))
+            MuscleTendonUnit::new(p).map_err(|source| Error::Muscle {
+                context: format!("muscle '{}'", m.name()),
+                source,
+            })
         })
         .collect::<Result<_>>()?;
     let mut files: Vec<(std::path::PathBuf, Table)> = Vec::new();
@@ -252,7 +256,10 @@ pub fn simulate(config: &Config, dir: &Path) -> Result<String> {
             let a = m
                 .activation
                 .simulate(&e, sim.emg_rate_hz)
-                .map_err(|err| Error::new(format!("muscle '{}': {err}", m.name())))?;
+                .map_err(|source| Error::Activation {
+                    muscle: m.name().to_string(),
+                    source,
+                })?;
             let a_table = Table::new(emg_time.clone(), vec!["a".into()], vec![a])?;
             let a_kin = a_table.interpolate_onto(&kin_time)?.columns()[0].clone();
             let path = m.path.as_ref().expect("checked");
@@ -323,7 +330,7 @@ pub fn simulate(config: &Config, dir: &Path) -> Result<String> {
     for (path, table) in &files {
         write_table(path, table)?;
     }
-    let text = serde_json::to_string_pretty(&truth).map_err(|e| Error::new(e.to_string()))?;
+    let text = serde_json::to_string_pretty(&truth).map_err(|e| Error::json("truth.json", e))?;
     write_atomic(&dir.join("truth").join("truth.json"), text.as_bytes())?;
     summary.push_str(&format!(
         "wrote {} files and truth/truth.json\n",

@@ -3,11 +3,12 @@
 //! here reads input files; nothing writes.
 
 use crate::emg_stage::{self, RATE_TOLERANCE};
+use crate::error::{Error, Result};
 use myodyn_emg::chain::Exceedance;
 use myodyn_emg::quality::ChannelQuality;
 use myodyn_emg::ChainSettings;
 use myodyn_io::config::{Config, EmgInput, Normalisation, TendonChoice, TrialSection};
-use myodyn_io::{read_table, Error, ReadOptions, Result, Table};
+use myodyn_io::{read_table, ReadOptions, Table};
 use myodyn_model::{gradient, Subject, TrialData};
 use myodyn_muscle::{MuscleTendonUnit, Tendon};
 use std::path::{Path, PathBuf};
@@ -123,7 +124,7 @@ pub fn resample_uniform(table: &Table, rate_hz: f64) -> Result<Table> {
     }
     let n = samples as usize;
     let times: Vec<f64> = (0..n).map(|i| t0 + i as f64 / rate_hz).collect();
-    table.interpolate_onto(&times)
+    Ok(table.interpolate_onto(&times)?)
 }
 
 /// Condition the EMG of every trial of a configuration and normalise it. `channels` overrides
@@ -290,7 +291,7 @@ pub fn load_subject(config: &Config) -> Result<Subject> {
     })?;
     let text = std::fs::read_to_string(&section.file).map_err(|e| Error::io(&section.file, &e))?;
     let mut subject = Subject::parse(&text, &section.file.display().to_string())
-        .map_err(|e| Error::new(e.to_string()))?;
+        .map_err(|source| Error::Model { path: None, source })?;
     if let Some(choice) = section.tendon {
         let tendon = match choice {
             TendonChoice::Rigid => Tendon::Rigid,
@@ -299,12 +300,12 @@ pub fn load_subject(config: &Config) -> Result<Subject> {
         for m in subject.muscles.iter_mut() {
             let mut p = m.unit.parameters.clone();
             p.tendon = tendon;
-            m.unit = MuscleTendonUnit::new(p).map_err(|e| {
-                Error::in_file(
-                    &config.source,
-                    format!("[subject] tendon = {choice:?}: {e}"),
-                )
-                .with_location("key subject.tendon")
+            m.unit = MuscleTendonUnit::new(p).map_err(|source| Error::Muscle {
+                context: format!(
+                    "{}: key subject.tendon: [subject] tendon = {choice:?}",
+                    config.source.display()
+                ),
+                source,
             })?;
         }
     }
@@ -312,7 +313,7 @@ pub fn load_subject(config: &Config) -> Result<Subject> {
 }
 
 fn read(path: &Path) -> Result<Table> {
-    read_table(path, &ReadOptions::default())
+    Ok(read_table(path, &ReadOptions::default())?)
 }
 
 /// The trial's window: the configured start and stop, or the overlap of every file, checked to
@@ -500,7 +501,7 @@ pub fn trial_inputs(
         .dofs
         .values()
         .map(|c| window.column(c).map(<[f64]>::to_vec))
-        .collect::<Result<Vec<_>>>()?;
+        .collect::<myodyn_io::Result<Vec<_>>>()?;
     let length_columns = muscle_columns(&lengths, subject, &times)?;
     let velocity_columns = match (&velocities, config.geometry.velocity_lowpass_hz) {
         (_, Some(cutoff)) => smoothed_speeds(&raw_lengths, subject, cutoff)?
@@ -594,7 +595,7 @@ fn polynomial_inputs(
         .dofs
         .values()
         .map(|c| window.column(c).map(<[f64]>::to_vec))
-        .collect::<Result<Vec<_>>>()?;
+        .collect::<myodyn_io::Result<Vec<_>>>()?;
     let clock = kinematics.time().to_vec();
     let mut lengths = Vec::new();
     let mut velocities = Vec::new();
@@ -605,7 +606,7 @@ fn polynomial_inputs(
             .coordinates
             .iter()
             .map(|c| kinematics.column(c))
-            .collect::<Result<_>>()?;
+            .collect::<myodyn_io::Result<_>>()?;
         let q_at = |frame: usize| -> Vec<f64> { columns.iter().map(|c| c[frame]).collect() };
         let length: Vec<f64> = (0..clock.len()).map(|f| path.length(&q_at(f))).collect();
         let speed = gradient(&clock, &length);
@@ -655,7 +656,7 @@ pub fn excitations(subject: &Subject, emg: &Table) -> Result<(Vec<Vec<f64>>, Vec
         }
         let mut e = vec![0.0; emg.n_rows()];
         for (c, w) in m.channels.iter().zip(&m.weights) {
-            let column = emg.column(c).map_err(|err| Error {
+            let column = emg.column(c).map_err(|err| myodyn_io::Error {
                 message: format!("muscle '{}': {}", m.name(), err.message),
                 ..err
             })?;

@@ -4,11 +4,12 @@
 //! model. Method: docs/calibration.md.
 
 use super::driven::{drive, write_driven};
+use crate::error::{Error, Result};
 use crate::plan::Plan;
 use crate::trial::excitations;
 use myodyn_calibrate::{Calibration, CalibrationSettings, CalibrationTrial, Variable};
 use myodyn_io::config::CalibrationSection;
-use myodyn_io::{write_atomic, Error, Result};
+use myodyn_io::write_atomic;
 use myodyn_model::subject::subject_to_toml;
 use myodyn_model::Subject;
 use myodyn_muscle::Tendon;
@@ -114,7 +115,10 @@ pub fn setup(plan: &Plan) -> Result<Setup> {
 
 /// A calibration error, with the configuration it came from.
 fn calibration_error(config: &Path, e: myodyn_calibrate::CalibrateError) -> Error {
-    Error::in_file(config, e.to_string())
+    Error::Calibration {
+        config: config.to_path_buf(),
+        source: e,
+    }
 }
 
 fn progress_reporter(generations: usize, polish: bool) -> Box<dyn FnMut(usize, f64)> {
@@ -309,8 +313,8 @@ pub fn calibrate(plan: &Plan) -> Result<String> {
             .collect(),
         calibration: &calibration,
     };
-    let text = serde_json::to_string_pretty(&json)
-        .map_err(|e| Error::new(format!("calibration.json: {e}")))?;
+    let text =
+        serde_json::to_string_pretty(&json).map_err(|e| Error::json("calibration.json", e))?;
 
     let estimates = &calibration.parameters;
     let mut out = format!(

@@ -1,10 +1,11 @@
 //! The EMG-driven mode: EMG → excitation → activation → muscle forces → joint moments,
 //! compared with inverse dynamics, per trial.
 
+use crate::error::{Error, Result};
 use crate::output::{cycles_csv, cycles_json, metrics_json, quality_json, write_output};
 use crate::plan::Plan;
 use crate::trial::excitations;
-use myodyn_io::{write_atomic, Error, Result, Table};
+use myodyn_io::{write_atomic, Table};
 use myodyn_model::{joint_moments, Subject, SubjectMuscle};
 use myodyn_muscle::MuscleState;
 use myodyn_report::{agreement, show, Agreement};
@@ -47,7 +48,10 @@ fn run_trial(plan: &Plan, k: usize, subject: &Subject) -> Result<TrialOutcome> {
         .map(|(m, e)| {
             m.activation
                 .simulate(e, rate)
-                .map_err(|err| Error::new(format!("muscle '{}': {err}", m.name())))
+                .map_err(|source| Error::Activation {
+                    muscle: m.name().to_string(),
+                    source,
+                })
         })
         .collect::<Result<_>>()?;
     let activation_table =
@@ -313,7 +317,7 @@ pub fn write_driven(
         "subject": driven.subject_name,
         "trials": trials_json,
     });
-    let text = serde_json::to_string_pretty(&json).map_err(|e| Error::new(e.to_string()))?;
+    let text = serde_json::to_string_pretty(&json).map_err(|e| Error::json("metrics.json", e))?;
     write_atomic(&dir.join("metrics.json"), text.as_bytes())?;
     let label = |name: &str| match roles.and_then(|r| r.get(name)) {
         Some(role) => format!("{name} ({role})"),

@@ -1,9 +1,10 @@
 //! Mode `emg`: condition the EMG of every trial and write envelopes and signal quality.
 
 use crate::emg_stage;
+use crate::error::{Error, Result};
 use crate::output::{quality_json, write_output};
 use crate::plan::Plan;
-use myodyn_io::{write_atomic, Error, Result};
+use myodyn_io::write_atomic;
 
 /// Run a plan of mode `emg`.
 pub fn run(plan: &Plan) -> Result<String> {
@@ -104,7 +105,8 @@ pub fn run(plan: &Plan) -> Result<String> {
         "config": config.source,
         "trials": trials_json,
     });
-    let text = serde_json::to_string_pretty(&json).map_err(|e| Error::new(e.to_string()))?;
+    let text =
+        serde_json::to_string_pretty(&json).map_err(|e| Error::json("emg_summary.json", e))?;
     write_atomic(&dir.join("emg_summary.json"), text.as_bytes())?;
     summary.push_str(&format!("\nwrote {}\n", dir.display()));
     Ok(summary)

@@ -3,9 +3,10 @@
 //! independent and solved in parallel.
 #![allow(clippy::needless_range_loop)]
 
+use crate::error::{Error, Result};
 use crate::output::{metrics_json, write_output, DofMetrics};
 use crate::plan::{CriterionChoice, ForceModel, Plan, StaticOptimizationPlan};
-use myodyn_io::{write_atomic, Error, Result, Table};
+use myodyn_io::{write_atomic, Table};
 use myodyn_muscle::{MuscleTendonUnit, Tendon};
 use myodyn_optim::static_opt::{solve_emg_assisted, Criterion, FrameSolution, FrameSolver};
 use myodyn_report::{agreement, show};
@@ -69,8 +70,12 @@ fn frame_problem(
 }
 
 /// A frame's solver failure, naming the trial and the time.
-fn frame_error(trial: &str, time: f64, error: impl std::fmt::Display) -> Error {
-    Error::new(format!("trial '{trial}', t = {time} s: {error}"))
+fn frame_error(trial: &str, time: f64, error: myodyn_optim::OptimError) -> Error {
+    Error::Frame {
+        trial: trial.to_string(),
+        time_s: time,
+        source: error,
+    }
 }
 
 /// Activations and forces [muscle][frame] of a trial's solved frames.
@@ -98,7 +103,10 @@ fn rigid_units(subject: &myodyn_model::Subject) -> Result<Vec<MuscleTendonUnit>>
         .map(|m| {
             let mut p = m.unit.parameters.clone();
             p.tendon = Tendon::Rigid;
-            MuscleTendonUnit::new(p).map_err(|e| Error::new(e.to_string()))
+            MuscleTendonUnit::new(p).map_err(|source| Error::Muscle {
+                context: format!("muscle '{}' with a rigid tendon", m.name()),
+                source,
+            })
         })
         .collect()
 }
@@ -236,7 +244,7 @@ pub fn run_assisted(plan: &Plan) -> Result<String> {
         }
     }
     let json = serde_json::json!({"run": config.run_name(), "mode": "emg_assisted", "model": model.name(), "config": config.source, "subject": subject.name, "trials": trials_json});
-    let text = serde_json::to_string_pretty(&json).map_err(|e| Error::new(e.to_string()))?;
+    let text = serde_json::to_string_pretty(&json).map_err(|e| Error::json("metrics.json", e))?;
     write_atomic(&dir.join("metrics.json"), text.as_bytes())?;
     summary.push_str(&format!("\nwrote {}\n", dir.display()));
     summary.push_str(&crate::report::write_report(dir)?);
@@ -554,7 +562,7 @@ fn write_combination(
         "subject": subject.name,
         "trials": combination.trials_json,
     });
-    let text = serde_json::to_string_pretty(&json).map_err(|e| Error::new(e.to_string()))?;
+    let text = serde_json::to_string_pretty(&json).map_err(|e| Error::json("metrics.json", e))?;
     write_atomic(&dir.join("metrics.json"), text.as_bytes())?;
     Ok(format!(
         "myodyn run '{}' (mode static_optimization, criterion {}, model {}, subject '{}', {} muscles)\n\n{}\nwrote {}\n",

@@ -12,6 +12,7 @@ pub mod config;
 mod delimited;
 mod error;
 mod memo;
+pub use memo::{read_scope, ReadScope};
 mod sto;
 mod table;
 mod text;
@@ -53,8 +54,8 @@ impl Format {
 }
 
 /// Read a table, choosing the reader by the file's extension.
-/// A file read before in this process, unchanged since, is not parsed again (its table is
-/// copied).
+/// Inside a [`ReadScope`] a file read before, unchanged since, is not parsed again (its table
+/// is copied).
 pub fn read_table(path: &Path, options: &ReadOptions) -> Result<Table> {
     let format = Format::of(path)?;
     memo::read_kept(path, options, || match format {

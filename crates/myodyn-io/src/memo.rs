@@ -1,11 +1,13 @@
-//! Tables already read in this process. A calibration reads its trials, then runs every trial
-//! again; each trial reads the same MVC files: parsed once, each file is copied thereafter.
-//! An entry is keyed by the file's canonical path, length and modification time and the read
-//! options, so a file changed on disk since is read again; errors are not kept.
+//! Tables already read within a [`ReadScope`]: while a run's inputs are read (the plan), a file
+//! that several trials share (an MVC trial, the trial file that two windows cut) is parsed once
+//! and copied thereafter. Outside a scope every read goes to the disk. An entry is keyed by the
+//! file's canonical path, length and modification time and the read options, so a file changed
+//! on disk since is read again; errors are not kept. The last scope to end empties the store.
 
 use crate::{Result, Table};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Mutex, OnceLock};
 use std::time::SystemTime;
 
@@ -32,6 +34,29 @@ fn kept() -> &'static Mutex<Kept> {
     KEPT.get_or_init(Mutex::default)
 }
 
+/// Scopes open now.
+static SCOPES: AtomicUsize = AtomicUsize::new(0);
+
+/// While a value of this type lives, a file read again with the same options, unchanged since,
+/// is copied instead of parsed ([`read_scope`]).
+pub struct ReadScope(());
+
+/// Open a read scope: until it is dropped, each file is parsed once.
+pub fn read_scope() -> ReadScope {
+    SCOPES.fetch_add(1, Ordering::SeqCst);
+    ReadScope(())
+}
+
+impl Drop for ReadScope {
+    fn drop(&mut self) {
+        let mut kept = kept().lock().expect("not poisoned");
+        if SCOPES.fetch_sub(1, Ordering::SeqCst) == 1 {
+            kept.tables.clear();
+            kept.values = 0;
+        }
+    }
+}
+
 fn key(path: &Path, options: &crate::ReadOptions) -> Option<Key> {
     let metadata = std::fs::metadata(path).ok()?;
     Some(Key {
@@ -49,6 +74,9 @@ pub(crate) fn read_kept(
     options: &crate::ReadOptions,
     read: impl FnOnce() -> Result<Table>,
 ) -> Result<Table> {
+    if SCOPES.load(Ordering::SeqCst) == 0 {
+        return read();
+    }
     let Some(key) = key(path, options) else {
         return read();
     };

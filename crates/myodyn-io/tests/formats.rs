@@ -316,6 +316,7 @@ fn bad_csv_and_c3d_files_are_named() {
 /// what is kept (a second read with other options parses again).
 #[test]
 fn a_file_read_twice_gives_its_current_content() {
+    let _scope = myodyn_io::read_scope();
     let path = scratch("reread.csv");
     std::fs::write(&path, "time,a\n0,1\n0.01,2\n").unwrap();
     let first = read_table(&path, &ReadOptions::default()).unwrap();
