@@ -3,7 +3,7 @@
 //! the flagged cycles left out. The algorithm is `myodyn_report::cycles`.
 
 use crate::error::{Error, Result};
-use myodyn_io::config::{Config, CyclesSection, TrialSection};
+use myodyn_io::config::{Config, CrossingChoice, CyclesSection, TrialSection};
 use myodyn_io::{read_table, ReadOptions};
 use myodyn_model::TrialData;
 use myodyn_report::cycles::{assess_cycles, keep_mask, Crossing, Cycle, CycleSettings};
@@ -11,10 +11,9 @@ use myodyn_report::{agreement, Agreement};
 
 fn settings(section: &CyclesSection) -> CycleSettings {
     CycleSettings {
-        crossing: if section.crossing == "rising" {
-            Crossing::Rising
-        } else {
-            Crossing::Falling
+        crossing: match section.crossing {
+            CrossingChoice::Rising => Crossing::Rising,
+            CrossingChoice::Falling => Crossing::Falling,
         },
         threshold: section.threshold,
         hysteresis: section.hysteresis,

@@ -158,13 +158,13 @@ struct EmgArgs {
     no_band: bool,
     /// Butterworth prototype order N, as scipy.signal.butter(N, ...): the band-pass has order
     /// 2N, doubled again by zero-phase filtering.
-    #[arg(long, default_value_t = 2)]
+    #[arg(long, default_value_t = myodyn_emg::defaults::ORDER)]
     order: usize,
     /// Mains frequency to notch out (Hz), e.g. 50 or 60.
     #[arg(long)]
     notch: Option<f64>,
     /// Number of mains harmonics to notch (1 = the fundamental only).
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = myodyn_emg::defaults::NOTCH_HARMONICS)]
     notch_harmonics: usize,
     /// Centred RMS envelope over this window in ms (default: 75 ms, the seed protocol).
     #[arg(long)]
@@ -173,7 +173,7 @@ struct EmgArgs {
     #[arg(long)]
     lowpass: Option<f64>,
     /// Order N of the envelope low-pass.
-    #[arg(long, default_value_t = 2)]
+    #[arg(long, default_value_t = myodyn_emg::defaults::ORDER)]
     lowpass_order: usize,
     /// MVC trial(s) processed the same way; each channel is divided by its largest peak.
     /// Repeat the option for several MVC files.
@@ -273,16 +273,17 @@ fn emg_command(args: EmgArgs) -> Result<String, Error> {
                 )))
             }
             None => {
-                let high = if 500.0 < rate / 2.0 {
-                    500.0
+                let (low, high) = myodyn_emg::defaults::BAND_HZ;
+                let high = if high < rate / 2.0 {
+                    high
                 } else {
                     let lowered = (0.95 * rate / 2.0 * 10.0).floor() / 10.0;
                     notes.push_str(&format!(
-                        "note: 500 Hz is not below the Nyquist frequency of this {rate} Hz file; band-pass 20–{lowered} Hz used instead (choose with --band)\n"
+                        "note: {high} Hz is not below the Nyquist frequency of this {rate} Hz file; band-pass {low}–{lowered} Hz used instead (choose with --band)\n"
                     ));
                     lowered
                 };
-                Some((20.0, high))
+                Some((low, high))
             }
         }
     };
@@ -294,7 +295,9 @@ fn emg_command(args: EmgArgs) -> Result<String, Error> {
         (Some(ms), None) => EnvelopeSettings::Rms {
             window_s: ms / 1000.0,
         },
-        (None, None) => EnvelopeSettings::Rms { window_s: 0.075 },
+        (None, None) => EnvelopeSettings::Rms {
+            window_s: myodyn_emg::defaults::RMS_WINDOW_S,
+        },
     };
     let settings = ChainSettings {
         offset: match args.offset {
@@ -306,7 +309,7 @@ fn emg_command(args: EmgArgs) -> Result<String, Error> {
         notch: args.notch.map(|frequency_hz| NotchSettings {
             frequency_hz,
             harmonics: args.notch_harmonics,
-            width_hz: 2.0,
+            width_hz: myodyn_emg::defaults::NOTCH_WIDTH_HZ,
         }),
         rectify: true,
         envelope,

@@ -4,7 +4,7 @@
 use crate::error::{Error, Result};
 use myodyn_calibrate::parameters::current;
 use myodyn_calibrate::{Kind, Variable};
-use myodyn_io::config::{CalibrationSection, Config};
+use myodyn_io::config::{CalibrationSection, Config, Scope};
 use myodyn_model::Subject;
 
 /// The nonlinear parameters of `[[calibration.parameter]]` for `subject`, one per tuned number
@@ -33,16 +33,11 @@ pub fn variables(
                 })
                 .collect::<Result<_>>()?
         };
-        let groups: Vec<Vec<usize>> = match p.scope.as_str() {
-            "global" | "group" => vec![muscles.clone()],
-            "per_muscle" => muscles.iter().map(|&i| vec![i]).collect(),
-            other => {
-                return Err(bad(format!(
-                    "scope '{other}': expected global, per_muscle or group"
-                )))
-            }
+        let groups: Vec<Vec<usize>> = match p.scope {
+            Scope::Global | Scope::Group => vec![muscles.clone()],
+            Scope::PerMuscle => muscles.iter().map(|&i| vec![i]).collect(),
         };
-        if p.scope == "group" && p.muscles.is_empty() {
+        if p.scope == Scope::Group && p.muscles.is_empty() {
             return Err(bad("scope = \"group\" needs muscles = [...]".into()));
         }
         for group in groups {
@@ -79,9 +74,9 @@ pub fn variables(
                     p.bounds
                 )));
             }
-            let label = match (p.scope.as_str(), group.len()) {
-                ("per_muscle", _) => format!("{} {}", p.name, names[group[0]]),
-                ("group", _) => format!(
+            let label = match (p.scope, group.len()) {
+                (Scope::PerMuscle, _) => format!("{} {}", p.name, names[group[0]]),
+                (Scope::Group, _) => format!(
                     "{} [{}]",
                     p.name,
                     group

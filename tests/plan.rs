@@ -245,3 +245,27 @@ fn a_bad_validation_trial_stops_calibrate_before_anything_is_written() {
         "calibrate wrote its results before failing"
     );
 }
+
+#[test]
+fn choices_are_enums_whose_errors_list_the_choices() {
+    let dir = scratch("choices");
+    let crossing = config_copy("gait_lowerlimb.toml", &dir, |t| {
+        t.replace("crossing = \"falling\"", "crossing = \"down\"")
+    });
+    rejected_by_check_and(
+        "run",
+        &crossing,
+        &["gait_lowerlimb.toml", "`falling`", "`rising`"],
+    );
+    let scope = config_copy("gait_lowerlimb.toml", &dir, |t| {
+        t.replace(
+            "name = \"delay_s\"\n",
+            "name = \"delay_s\"\nscope = \"everywhere\"\n",
+        )
+    });
+    rejected_by_check_and(
+        "calibrate",
+        &scope,
+        &["`global`", "`per_muscle`", "`group`"],
+    );
+}

@@ -57,16 +57,35 @@ pub struct ChainSettings {
     pub gaps: GapPolicy,
 }
 
+/// The seed protocol's values (Vilimek 2007), the defaults of [`ChainSettings`], of a
+/// configuration's `[emg]` table and of `myodyn emg`: one place for each.
+pub mod defaults {
+    /// Band-pass corners (Hz).
+    pub const BAND_HZ: (f64, f64) = (20.0, 500.0);
+    /// Butterworth prototype order N of the band-pass and of the envelope low-pass.
+    pub const ORDER: usize = 2;
+    /// Centred RMS window (s).
+    pub const RMS_WINDOW_S: f64 = 0.075;
+    /// Cutoff of a linear envelope's low-pass (Hz).
+    pub const LOWPASS_HZ: f64 = 6.0;
+    /// Width of each mains notch (Hz).
+    pub const NOTCH_WIDTH_HZ: f64 = 2.0;
+    /// Mains multiples notched (1: the fundamental only).
+    pub const NOTCH_HARMONICS: usize = 1;
+}
+
 impl Default for ChainSettings {
     /// The seed protocol (Vilimek 2007): offset, band-pass 20–500 Hz, rectify, 75 ms RMS.
     fn default() -> Self {
         ChainSettings {
             offset: Offset::Mean,
-            band_hz: Some((20.0, 500.0)),
-            order: 2,
+            band_hz: Some(defaults::BAND_HZ),
+            order: defaults::ORDER,
             notch: None,
             rectify: true,
-            envelope: EnvelopeSettings::Rms { window_s: 0.075 },
+            envelope: EnvelopeSettings::Rms {
+                window_s: defaults::RMS_WINDOW_S,
+            },
             gaps: GapPolicy::Error,
         }
     }

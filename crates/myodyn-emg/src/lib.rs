@@ -16,7 +16,9 @@ pub mod design;
 pub mod filter;
 pub mod quality;
 
-pub use chain::{ChainSettings, EmgChain, EnvelopeSettings, GapPolicy, NotchSettings, Offset};
+pub use chain::{
+    defaults, ChainSettings, EmgChain, EnvelopeSettings, GapPolicy, NotchSettings, Offset,
+};
 pub use design::{butter, FilterKind, Section};
 pub use filter::{sosfilt, sosfilt_zi, sosfiltfilt};
 

@@ -3,6 +3,8 @@
 //! the configuration file. Each key is documented in `docs/configuration.md`.
 
 use crate::error::{Error, Result};
+use myodyn_emg::defaults as emg_defaults;
+use myodyn_report::cycles::defaults as cycle_defaults;
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -223,6 +225,17 @@ pub struct GeometrySection {
     pub coordinate_lowpass_hz: Option<f64>,
 }
 
+/// Which threshold crossing starts a cycle.
+#[derive(Debug, Clone, Copy, Default, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum CrossingChoice {
+    /// The signal falls through the threshold.
+    #[default]
+    Falling,
+    /// The signal rises through the threshold.
+    Rising,
+}
+
 /// `[cycles]`: segment cyclic trials and flag implausible cycles (docs/configuration.md).
 #[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -230,9 +243,9 @@ pub struct CyclesSection {
     /// Column that segments the trial: in the trial's kinematics file, else its
     /// inverse-dynamics file (e.g. "knee_angle_r").
     pub signal: String,
-    /// "falling" or "rising": the threshold crossing that starts a cycle.
-    #[serde(default = "default_crossing")]
-    pub crossing: String,
+    /// The threshold crossing that starts a cycle: "falling" (default) or "rising".
+    #[serde(default)]
+    pub crossing: CrossingChoice,
     /// Threshold; default midway between the signal's 10th and 90th percentiles.
     pub threshold: Option<f64>,
     /// Fraction of the 10th–90th percentile range the signal must recross before the next event.
@@ -254,39 +267,37 @@ pub struct CyclesSection {
 fn default_true() -> bool {
     true
 }
-fn default_crossing() -> String {
-    "falling".into()
-}
+// Defaults are the stage crates' (myodyn_report::cycles::defaults, myodyn_emg::defaults).
 fn default_hysteresis() -> f64 {
-    0.1
+    cycle_defaults::HYSTERESIS
 }
 fn default_min_cycle_s() -> f64 {
-    0.4
+    cycle_defaults::MIN_CYCLE_S
 }
 fn default_max_cycle_s() -> f64 {
-    2.5
+    cycle_defaults::MAX_CYCLE_S
 }
 fn default_outlier_ratio() -> f64 {
-    2.5
+    cycle_defaults::OUTLIER_RATIO
 }
 
 fn default_band() -> Vec<f64> {
-    vec![20.0, 500.0]
+    vec![emg_defaults::BAND_HZ.0, emg_defaults::BAND_HZ.1]
 }
 fn default_order() -> usize {
-    2
+    emg_defaults::ORDER
 }
 fn default_harmonics() -> usize {
-    1
+    emg_defaults::NOTCH_HARMONICS
 }
 fn default_notch_width() -> f64 {
-    2.0
+    emg_defaults::NOTCH_WIDTH_HZ
 }
 fn default_rms_window() -> f64 {
-    0.075
+    emg_defaults::RMS_WINDOW_S
 }
 fn default_lowpass() -> f64 {
-    6.0
+    emg_defaults::LOWPASS_HZ
 }
 
 impl Default for EmgSection {
@@ -445,9 +456,10 @@ pub struct CalibrationParameter {
     /// rise_time_constant_s | fall_time_constant_s | c1 | c2 | optimal_fiber_length_scale |
     /// tendon_slack_length_scale | max_contraction_velocity
     pub name: String,
-    /// global | per_muscle | group
-    #[serde(default = "default_scope")]
-    pub scope: String,
+    /// One value for every muscle it names ("global", default), one per muscle
+    /// ("per_muscle"), or one for a named group ("group").
+    #[serde(default)]
+    pub scope: Scope,
     /// Muscles it applies to (default: every muscle).
     #[serde(default)]
     pub muscles: Vec<String>,
@@ -457,8 +469,17 @@ pub struct CalibrationParameter {
     pub relative: bool,
 }
 
-fn default_scope() -> String {
-    "global".into()
+/// How many values a calibration parameter has.
+#[derive(Debug, Clone, Copy, Default, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Scope {
+    /// One value for every muscle it applies to.
+    #[default]
+    Global,
+    /// One value per muscle.
+    PerMuscle,
+    /// One value for the muscles listed.
+    Group,
 }
 
 /// `[static_optimization]` (docs/static_optimization.md).
@@ -833,15 +854,6 @@ impl Config {
             }
         }
         if let Some(c) = &self.cycles {
-            if c.crossing != "falling" && c.crossing != "rising" {
-                return Err(err(
-                    "cycles.crossing",
-                    format!(
-                        "crossing = \"{}\": expected \"falling\" or \"rising\"",
-                        c.crossing
-                    ),
-                ));
-            }
             if let Some(threshold) = c.threshold {
                 if !threshold.is_finite() {
                     return Err(err(

@@ -29,15 +29,27 @@ pub struct CycleSettings {
     pub outlier_ratio: f64,
 }
 
+/// The defaults of [`CycleSettings`] and of a configuration's `[cycles]` table: one place.
+pub mod defaults {
+    /// Fraction of the 10th–90th percentile range recrossed before the next event.
+    pub const HYSTERESIS: f64 = 0.1;
+    /// Shortest plausible cycle (s).
+    pub const MIN_CYCLE_S: f64 = 0.4;
+    /// Longest plausible cycle (s).
+    pub const MAX_CYCLE_S: f64 = 2.5;
+    /// Distance to the median cycle, in trial medians, beyond which a cycle is flagged.
+    pub const OUTLIER_RATIO: f64 = 2.5;
+}
+
 impl Default for CycleSettings {
     fn default() -> Self {
         CycleSettings {
             crossing: Crossing::Falling,
             threshold: None,
-            hysteresis: 0.1,
-            min_cycle_s: 0.4,
-            max_cycle_s: 2.5,
-            outlier_ratio: 2.5,
+            hysteresis: defaults::HYSTERESIS,
+            min_cycle_s: defaults::MIN_CYCLE_S,
+            max_cycle_s: defaults::MAX_CYCLE_S,
+            outlier_ratio: defaults::OUTLIER_RATIO,
         }
     }
 }
