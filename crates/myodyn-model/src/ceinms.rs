@@ -100,7 +100,7 @@ fn list(values: &[f64]) -> String {
 fn quoted(values: &[String]) -> String {
     values
         .iter()
-        .map(|v| format!("{v:?}"))
+        .map(|v| crate::toml_string(v))
         .collect::<Vec<_>>()
         .join(", ")
 }
@@ -292,8 +292,8 @@ pub fn import_ceinms(
     );
     let _ = writeln!(
         out,
-        "name = {:?}",
-        root.attribute("name").unwrap_or("ceinms")
+        "name = {}",
+        crate::toml_string(root.attribute("name").unwrap_or("ceinms"))
     );
     let _ = writeln!(out, "dofs = [{}]", quoted(&dofs));
     let _ = writeln!(
@@ -330,7 +330,7 @@ pub fn import_ceinms(
                 .copied()
                 .ok_or_else(|| invalid(&place, format!("no <{tag}>")))
         };
-        let _ = writeln!(out, "\n[[muscle]]\nname = {name:?}");
+        let _ = writeln!(out, "\n[[muscle]]\nname = {}", crate::toml_string(name));
         let _ = writeln!(
             out,
             "max_isometric_force = {:?}",

@@ -47,3 +47,14 @@ pub fn joint_moments(moment_arms: &[Vec<Vec<f64>>], forces: &[Vec<f64>]) -> Vec<
         })
         .collect()
 }
+
+/// A string as a TOML basic string, quoted and escaped by the toml serializer (Rust's `{:?}`
+/// escapes, such as `\u{1b}`, are not TOML's).
+pub(crate) fn toml_string(s: &str) -> String {
+    toml::Value::String(s.to_string()).to_string()
+}
+
+/// A comment line of a written TOML file: a newline inside it would end the comment.
+pub(crate) fn toml_comment(line: &str) -> String {
+    format!("# {}", line.replace(['\r', '\n'], " "))
+}

@@ -117,13 +117,13 @@ pub fn import_subject(
         out,
         "# to the EMG channels (labels of your EMG files) that drive each muscle."
     );
-    let _ = writeln!(out, "name = {:?}", model_name);
+    let _ = writeln!(out, "name = {}", crate::toml_string(model_name));
     let _ = writeln!(
         out,
         "dofs = [{}]",
         coordinates
             .iter()
-            .map(|c| format!("{c:?}"))
+            .map(|c| crate::toml_string(c))
             .collect::<Vec<_>>()
             .join(", ")
     );
@@ -160,11 +160,11 @@ fn write_muscle(
         _ => ("degroote2016", Some("Millard2012EquilibriumMuscle: its Bezier curves are approximated by the degroote2016 family; parameters are the model's")),
     };
     let _ = writeln!(out, "\n[[muscle]]");
-    let _ = writeln!(out, "name = {:?}", m.name);
+    let _ = writeln!(out, "name = {}", crate::toml_string(&m.name));
     if let Some(note) = note {
-        let _ = writeln!(out, "note = {:?}", note);
+        let _ = writeln!(out, "note = {}", crate::toml_string(note));
     }
-    let _ = writeln!(out, "family = {family:?}");
+    let _ = writeln!(out, "family = {}", crate::toml_string(family));
     let _ = writeln!(
         out,
         "max_isometric_force = {:?}",
@@ -224,7 +224,7 @@ fn write_muscle(
         "channels = [{}]",
         channels
             .iter()
-            .map(|c| format!("{c:?}"))
+            .map(|c| crate::toml_string(c))
             .collect::<Vec<_>>()
             .join(", ")
     );

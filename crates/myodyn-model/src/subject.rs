@@ -611,16 +611,16 @@ pub fn subject_to_toml(
     use std::fmt::Write as _;
     let mut out = String::new();
     for line in header {
-        let _ = writeln!(out, "# {line}");
+        let _ = writeln!(out, "{}", crate::toml_comment(line));
     }
-    let _ = writeln!(out, "name = {:?}", subject.name);
+    let _ = writeln!(out, "name = {}", crate::toml_string(&subject.name));
     let _ = writeln!(
         out,
         "dofs = [{}]",
         subject
             .dofs
             .iter()
-            .map(|d| format!("{d:?}"))
+            .map(|d| crate::toml_string(d))
             .collect::<Vec<_>>()
             .join(", ")
     );
@@ -628,10 +628,14 @@ pub fn subject_to_toml(
         let p = &m.unit.parameters;
         let _ = writeln!(out, "\n[[muscle]]");
         for line in comments.get(&p.name).into_iter().flatten() {
-            let _ = writeln!(out, "# {line}");
+            let _ = writeln!(out, "{}", crate::toml_comment(line));
         }
-        let _ = writeln!(out, "name = {:?}", p.name);
-        let _ = writeln!(out, "family = {:?}", p.curves.family_name());
+        let _ = writeln!(out, "name = {}", crate::toml_string(&p.name));
+        let _ = writeln!(
+            out,
+            "family = {}",
+            crate::toml_string(p.curves.family_name())
+        );
         let _ = writeln!(out, "max_isometric_force = {:?}", p.max_isometric_force);
         let _ = writeln!(out, "optimal_fiber_length = {:?}", p.optimal_fiber_length);
         let _ = writeln!(out, "tendon_slack_length = {:?}", p.tendon_slack_length);
@@ -683,7 +687,7 @@ pub fn subject_to_toml(
             "channels = [{}]",
             m.channels
                 .iter()
-                .map(|c| format!("{c:?}"))
+                .map(|c| crate::toml_string(c))
                 .collect::<Vec<_>>()
                 .join(", ")
         );
@@ -799,7 +803,7 @@ pub fn subject_to_toml(
                 "coordinates = [{}]",
                 path.coordinates
                     .iter()
-                    .map(|c| format!("{c:?}"))
+                    .map(|c| crate::toml_string(c))
                     .collect::<Vec<_>>()
                     .join(", ")
             );
@@ -820,4 +824,39 @@ pub fn subject_to_toml(
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Names with quotes, control characters and non-ASCII letters, and comments with
+    /// newlines, survive writing and reading back (Rust's `{:?}` escaping did not: `\u{1b}`
+    /// is not TOML).
+    #[test]
+    fn written_subjects_read_back_with_any_name() {
+        let text = r#"
+name = "knee \"left\"\t\u001b ß"
+dofs = ["knee\u001b"]
+[[muscle]]
+name = "vas \"lat\"\u0007"
+family = "thelen2003"
+max_isometric_force = 1000.0
+optimal_fiber_length = 0.1
+tendon_slack_length = 0.2
+channels = ["VL\u001b"]
+"#;
+        let subject = Subject::parse(text, "subject.toml").unwrap();
+        let mut comments = std::collections::BTreeMap::new();
+        comments.insert(
+            subject.muscles[0].name().to_string(),
+            vec!["a note\nname = \"not a key\"".to_string()],
+        );
+        let written = subject_to_toml(&subject, &["header\nwith a newline".into()], &comments);
+        let again = Subject::parse(&written, "written.toml").unwrap();
+        assert_eq!(again.name, subject.name);
+        assert_eq!(again.dofs, subject.dofs);
+        assert_eq!(again.muscles[0].name(), subject.muscles[0].name());
+        assert_eq!(again.muscles[0].channels, subject.muscles[0].channels);
+    }
 }
