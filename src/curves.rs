@@ -46,6 +46,7 @@ pub fn curves_csv(family: &str, points: usize) -> Result<String> {
     Ok(out)
 }
 
+/// Write [`curves_csv`] to `output`; returns the line `myodyn curves` prints.
 pub fn write_curves(family: &str, points: usize, output: &Path) -> Result<String> {
     let text = curves_csv(family, points)?;
     write_atomic(output, text.as_bytes())?;

@@ -13,6 +13,7 @@ use std::path::Path;
 /// with a few digits (OpenSim: 8 decimals), so 0.1 % of a step.
 pub const RATE_TOLERANCE: f64 = 1e-3;
 
+/// The EMG chain of an `[emg]` table.
 pub fn chain_settings(emg: &EmgSection) -> ChainSettings {
     ChainSettings {
         offset: match emg.offset {
@@ -47,6 +48,7 @@ pub fn chain_settings(emg: &EmgSection) -> ChainSettings {
     }
 }
 
+/// An EMG-chain error with the file it came from.
 pub fn emg_error(path: Option<&Path>, e: EmgError) -> Error {
     Error::Emg {
         path: path.map(Path::to_path_buf),

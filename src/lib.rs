@@ -10,6 +10,8 @@
 //! (emg, EMG-driven, static optimisation, EMG-assisted, calibration) → `trial`, `output`,
 //! `cycles`, `emg_stage`, `report` → the stage crates.
 
+#![warn(missing_docs)]
+
 pub mod curves;
 pub mod cycles;
 pub mod emg_stage;

@@ -19,8 +19,11 @@ const MAX_RESAMPLED_SAMPLES: f64 = 1e8;
 /// The conditioned EMG of one trial, on its own clock, inside the trial's window.
 #[derive(Debug, Clone)]
 pub struct TrialEmg {
+    /// The trial's name.
     pub trial: String,
+    /// Its EMG file.
     pub file: PathBuf,
+    /// Its EMG rate (Hz).
     pub sampling_rate: f64,
     /// Normalised envelopes (or envelopes in the input's units with normalisation = none), over
     /// the whole file: activation dynamics need what precedes the window.
@@ -29,6 +32,7 @@ pub struct TrialEmg {
     pub window: (f64, f64),
     /// Per channel: the divisor used (MVC or session peak), if any.
     pub peaks: Option<Vec<f64>>,
+    /// Per channel: how far the normalised envelope went above 1.
     pub exceedances: Vec<Exceedance>,
     /// Signal quality of the raw channels (raw input only).
     pub quality: Option<Vec<(String, ChannelQuality)>>,
@@ -282,6 +286,7 @@ pub fn condition_session(config: &Config, channels: Option<&[String]>) -> Result
     Ok(out)
 }
 
+/// The subject of `[subject]`, with the tendon override applied.
 pub fn load_subject(config: &Config) -> Result<Subject> {
     let section = config.subject.as_ref().ok_or_else(|| {
         Error::in_file(
@@ -415,6 +420,8 @@ fn muscle_columns(table: &Table, subject: &Subject, times: &[f64]) -> Result<Vec
     Ok(selected.interpolate_onto(times)?.columns().to_vec())
 }
 
+/// A trial's geometry and inverse dynamics on its kinematics clock, inside its window
+/// (checked against every file and `emg`).
 pub fn trial_inputs(
     trial: &TrialSection,
     subject: &Subject,

@@ -269,3 +269,64 @@ fn choices_are_enums_whose_errors_list_the_choices() {
         &["`global`", "`per_muscle`", "`group`"],
     );
 }
+
+/// The library flow of examples/calibrate_elbow.rs, checked: simulate, build the plan,
+/// calibrate, read typed estimates — every gain within 5 % of the truth or flagged.
+#[test]
+fn the_library_calibrates_the_elbow_and_returns_typed_estimates() {
+    use myodyn::plan::{Plan, Purpose};
+    let dir = scratch("library");
+    let path = config_copy("vilimek_elbow.toml", &dir, |t| {
+        t.replace(
+            &format!("\"{}/runs/vilimek_sim/", dir.display()),
+            &format!("\"{}/sim/", dir.display()),
+        )
+    });
+    let config = myodyn_io::config::Config::load(&path).unwrap();
+    myodyn::simulate::simulate(&config, &dir.join("sim")).unwrap();
+    let truth = config
+        .simulation
+        .as_ref()
+        .unwrap()
+        .true_strength_gain
+        .clone();
+    let plan = Plan::build(config, Purpose::Calibrate).unwrap();
+    let setup = myodyn::calibrate::setup(&plan).unwrap();
+    let calibration = myodyn_calibrate::calibrate(
+        &setup.subject,
+        &setup.variables,
+        &setup.trials,
+        &setup.settings,
+        |_, _| {},
+    )
+    .unwrap();
+    assert_eq!(calibration.parameters.len(), 7);
+    for (muscle, estimate) in setup.subject.muscles.iter().zip(&calibration.parameters) {
+        assert_eq!(
+            estimate.parameter,
+            format!("strength_gain {}", muscle.name())
+        );
+        let truth = truth[muscle.name()];
+        let close = (estimate.calibrated - truth).abs() <= 0.05 * truth;
+        assert!(
+            close || !estimate.flags.is_empty(),
+            "{}: {} against the truth {truth}, unflagged",
+            estimate.parameter,
+            estimate.calibrated
+        );
+    }
+    // The same calibration as `myodyn calibrate` would apply: the calibrated subject carries
+    // the calibrated gains.
+    for (muscle, estimate) in calibration
+        .subject
+        .muscles
+        .iter()
+        .zip(&calibration.parameters)
+    {
+        assert_eq!(muscle.unit.parameters.strength_gain, estimate.calibrated);
+    }
+    assert!(
+        !calibration.warnings.is_empty(),
+        "shared channels are warned about"
+    );
+}

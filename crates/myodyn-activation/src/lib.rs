@@ -23,20 +23,43 @@
 //! recursive filter's C1, C2 are per-sample coefficients *at `reference_rate_hz`*: they are
 //! converted to the two time constants τᵢ = −Δt_ref / ln(−Cᵢ) and rediscretised at the internal
 //! step, so a configured filter gives the same activation whatever the EMG rate.
+//!
+//! ```
+//! use myodyn_activation::Activation;
+//! // A step of excitation to 1 held for 1 s: first-order dynamics reach full activation.
+//! let excitation = vec![1.0; 1000];
+//! let activation = Activation::default().simulate(&excitation, 1000.0)?;
+//! assert!(activation[999] > 0.999);
+//! assert!(activation.iter().all(|a| (0.0..=1.0).contains(a)));
+//! # Ok::<(), myodyn_activation::ActivationError>(())
+//! ```
 
+#![warn(missing_docs)]
 use std::f64::consts::FRAC_1_SQRT_2;
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+/// Why activation dynamics cannot run.
 pub enum ActivationError {
     #[error("activation parameter {name} = {value}: {expected}")]
+    /// A parameter outside its range.
     Parameter {
+        /// The parameter.
         name: &'static str,
+        /// Its value.
         value: f64,
+        /// What was expected.
         expected: &'static str,
     },
     #[error("excitation sample {index} is {value}: expected a finite number")]
-    NonFinite { index: usize, value: f64 },
+    /// An excitation sample is NaN or infinite.
+    NonFinite {
+        /// The sample's index.
+        index: usize,
+        /// Its value.
+        value: f64,
+    },
     #[error("sampling rate {0} Hz is not positive")]
+    /// The sampling rate is not positive.
     Rate(f64),
 }
 
@@ -45,23 +68,36 @@ pub enum ActivationError {
 pub enum Dynamics {
     /// No dynamics: activation = excitation (then shape and delay).
     None,
+    /// Vilimek (2007): two first-order time constants, rise and fall.
     Vilimek {
+        /// Time constant while excitation exceeds activation (s).
         rise_time_constant_s: f64,
+        /// Time constant while it is below (s).
         fall_time_constant_s: f64,
     },
+    /// Thelen (2003), as OpenSim's FirstOrderMuscleActivationDynamics.
     FirstOrder {
+        /// Activation time constant (s).
         activation_time_constant_s: f64,
+        /// Deactivation time constant (s).
         deactivation_time_constant_s: f64,
+        /// The lowest activation (OpenSim's minimum_activation).
         minimum_activation: f64,
     },
+    /// De Groote et al. (2016): smooth switch between the time constants.
     DeGroote2016 {
+        /// Activation time constant (s).
         activation_time_constant_s: f64,
+        /// Deactivation time constant (s).
         deactivation_time_constant_s: f64,
         /// The tanh smoothing b (0.1 in the paper's table; 10 recommended).
         smoothing: f64,
     },
+    /// CEINMS's second-order recursive filter, u_t = α e_{t−d} − β₁ u_{t−1} − β₂ u_{t−2}.
     Recursive {
+        /// C1 of β₁ = C1 + C2, β₂ = C1·C2 (−1 < C1 < 1).
         c1: f64,
+        /// C2 (−1 < C2 < 1).
         c2: f64,
         /// Rate at which C1 and C2 are per-sample coefficients.
         reference_rate_hz: f64,
@@ -82,19 +118,23 @@ impl Dynamics {
 /// The nonlinear excitation-to-activation shape applied after the dynamics.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Shape {
+    /// a = u.
     Linear,
     /// a = (e^{A·u} − 1)/(e^{A} − 1), A ∈ [−3, 3], A ≠ 0 (CEINMS shape factor; Lloyd & Besier use [−3, 0)).
     Exponential {
+        /// A.
         shape_factor: f64,
     },
     /// Manal & Buchanan (2003), A ∈ (0, 0.12]: logarithmic below x₀ = 0.3085 − A·cos 45°,
     /// linear from (x₀, y₀ = 0.3085 + A·sin 45°) to (1, 1); value and slope continuous at x₀.
     Piecewise {
+        /// A.
         shape_factor: f64,
     },
 }
 
 impl Shape {
+    /// Whether the parameters are within their ranges.
     pub fn validate(&self) -> Result<(), ActivationError> {
         match *self {
             Shape::Linear => Ok(()),
@@ -227,7 +267,9 @@ fn m_ln(c: f64, x0: f64, m: f64) -> f64 {
 /// A configured activation model.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Activation {
+    /// Excitation → neural activation over time.
     pub dynamics: Dynamics,
+    /// Neural activation → muscle activation.
     pub shape: Shape,
     /// Electromechanical delay d (s): activation at t is the dynamics' response at t − d.
     pub delay_s: f64,
@@ -259,6 +301,7 @@ fn positive(name: &'static str, value: f64) -> Result<(), ActivationError> {
 }
 
 impl Activation {
+    /// Whether every part is within its range.
     pub fn validate(&self) -> Result<(), ActivationError> {
         self.shape.validate()?;
         if !(self.delay_s.is_finite() && self.delay_s >= 0.0) {

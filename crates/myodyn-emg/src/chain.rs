@@ -9,12 +9,16 @@ use std::borrow::Cow;
 use std::cell::RefCell;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// What is removed from a channel before filtering.
 pub enum Offset {
+    /// Its mean.
     Mean,
+    /// Nothing.
     None,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
+/// A mains notch: band-stops around the mains frequency and its multiples.
 pub struct NotchSettings {
     /// Mains frequency (Hz).
     pub frequency_hz: f64,
@@ -25,16 +29,26 @@ pub struct NotchSettings {
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
+/// How the rectified signal becomes an envelope.
 pub enum EnvelopeSettings {
     /// Centred RMS over a window of `window_s` seconds (2·round(w·fs/2) + 1 samples).
-    Rms { window_s: f64 },
+    Rms {
+        /// Window length (s).
+        window_s: f64,
+    },
     /// Zero-phase Butterworth low-pass of prototype order `order` at `cutoff_hz`.
-    Lowpass { cutoff_hz: f64, order: usize },
+    Lowpass {
+        /// Cutoff (Hz).
+        cutoff_hz: f64,
+        /// Butterworth prototype order N.
+        order: usize,
+    },
     /// No envelope: the rectified signal.
     None,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// What a NaN sample does.
 pub enum GapPolicy {
     /// A NaN sample is an error naming its index.
     Error,
@@ -45,15 +59,20 @@ pub enum GapPolicy {
 /// Everything that defines a chain, independent of the sampling rate.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ChainSettings {
+    /// Offset removal before filtering.
     pub offset: Offset,
     /// Band-pass corners (Hz), or none.
     pub band_hz: Option<(f64, f64)>,
     /// Butterworth prototype order N (scipy's `butter(N, ...)`); the band-pass has order 2N
     /// and twice that again after forward–backward filtering.
     pub order: usize,
+    /// Mains notch, if any.
     pub notch: Option<NotchSettings>,
+    /// Full-wave rectification.
     pub rectify: bool,
+    /// The envelope.
     pub envelope: EnvelopeSettings,
+    /// What a NaN sample does.
     pub gaps: GapPolicy,
 }
 
@@ -94,7 +113,9 @@ impl Default for ChainSettings {
 /// A chain designed for one sampling rate.
 #[derive(Debug, Clone)]
 pub struct EmgChain {
+    /// What it does.
     pub settings: ChainSettings,
+    /// The rate it was designed for (Hz).
     pub sampling_rate: f64,
     band: Option<Vec<Section>>,
     notches: Vec<Vec<Section>>,
@@ -324,6 +345,7 @@ fn mean(signal: &[f64]) -> f64 {
     signal.iter().sum::<f64>() / signal.len().max(1) as f64
 }
 
+/// Subtract the signal's mean.
 pub fn remove_mean(signal: &mut [f64]) {
     let mean = mean(signal);
     signal.iter_mut().for_each(|v| *v -= mean);
@@ -410,7 +432,9 @@ pub fn windowed_peak(envelope: &[f64], window: usize) -> f64 {
 /// How often and how far a normalised envelope went above 1.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Exceedance {
+    /// Samples above 1.
     pub samples_above_one: usize,
+    /// The largest value.
     pub peak: f64,
 }
 

@@ -11,10 +11,15 @@ use std::f64::consts::PI;
 pub type Section = [f64; 6];
 
 #[derive(Debug, Clone, Copy, PartialEq)]
+/// A Butterworth filter's kind and corner frequencies (Hz).
 pub enum FilterKind {
+    /// Low-pass at the cutoff.
     Lowpass(f64),
+    /// High-pass at the cutoff.
     Highpass(f64),
+    /// Band-pass between the corners.
     Bandpass(f64, f64),
+    /// Band-stop between the corners.
     Bandstop(f64, f64),
 }
 
@@ -26,6 +31,7 @@ impl FilterKind {
         }
     }
 
+    /// A short description for messages, e.g. "band-pass 20–500 Hz".
     pub fn describe(&self) -> String {
         match *self {
             FilterKind::Lowpass(f) => format!("low-pass {f} Hz"),

@@ -11,6 +11,7 @@ use std::f64::consts::PI;
 /// Power spectral density on a one-sided frequency grid.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Spectrum {
+    /// Frequencies (Hz).
     pub frequency_hz: Vec<f64>,
     /// V²/Hz for a signal in volts.
     pub density: Vec<f64>,
@@ -118,6 +119,7 @@ impl Spectrum {
 /// The quality figures of one channel.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ChannelQuality {
+    /// Samples in the channel.
     pub samples: usize,
     /// Fraction of samples at the channel's minimum or maximum (within 1e-6 of the range).
     pub clipped_fraction: f64,
@@ -131,6 +133,7 @@ pub struct ChannelQuality {
     pub mains_ratio: f64,
     /// None for a flat channel (no spectrum to speak of).
     pub mean_frequency_hz: Option<f64>,
+    /// None for a flat channel.
     pub median_frequency_hz: Option<f64>,
     /// RMS of the quietest 100 ms windows (10th percentile), offset removed, in signal units.
     pub baseline_noise: f64,
@@ -143,6 +146,7 @@ pub fn emg_band(sampling_rate: f64) -> (f64, f64) {
     (20.0, 500.0_f64.min(sampling_rate / 2.0 - 1.0))
 }
 
+/// The quality figures of one raw channel.
 pub fn channel_quality(signal: &[f64], sampling_rate: f64) -> ChannelQuality {
     let n = signal.len();
     let finite: Vec<f64> = signal.iter().copied().filter(|v| v.is_finite()).collect();

@@ -89,6 +89,7 @@ pub fn read_c3d_analogs(path: &Path) -> Result<Table> {
     parse_c3d_analogs(path, &bytes)
 }
 
+/// The analog channels of a C3D file's bytes; `path` names it in errors.
 pub fn parse_c3d_analogs(path: &Path, bytes: &[u8]) -> Result<Table> {
     if bytes.is_empty() {
         return Err(Error::in_file(path, "the file is empty"));

@@ -11,25 +11,34 @@ use std::path::{Path, PathBuf};
 
 #[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
+/// A run configuration: one TOML file (docs/configuration.md), its paths resolved.
 pub struct Config {
     #[serde(default)]
+    /// `[run]`: the run's name and mode.
     pub run: RunSection,
     #[serde(default)]
+    /// `[subject]`: the subject file (modes with muscles).
     pub subject: Option<SubjectSection>,
     #[serde(default)]
+    /// `[emg]`: how EMG is conditioned.
     pub emg: EmgSection,
     #[serde(default)]
+    /// `[geometry]`: smoothing of kinematics-derived quantities.
     pub geometry: GeometrySection,
     /// Cycle segmentation and plausibility of the inverse dynamics (cyclic trials).
     #[serde(default)]
     pub cycles: Option<CyclesSection>,
     #[serde(default)]
+    /// A reserved table: refused with a message (activation is set per muscle).
     pub activation: Option<ActivationSection>,
     #[serde(default)]
+    /// A reserved table: refused with a message (families are set per muscle).
     pub muscle: Option<MuscleSection>,
     #[serde(default, rename = "trial")]
+    /// `[[trial]]`: the trials, in order.
     pub trials: Vec<TrialSection>,
     #[serde(default)]
+    /// `[calibration]`: what `myodyn calibrate` tunes.
     pub calibration: Option<CalibrationSection>,
     /// Mode static_optimization: criterion, muscle force model, reserves.
     #[serde(default)]
@@ -40,11 +49,13 @@ pub struct Config {
     /// Only for `myodyn simulate`: the synthetic dataset to generate.
     #[serde(default)]
     pub simulation: Option<SimulationSection>,
+    /// `[output]`: where and how results are written.
     pub output: OutputSection,
     /// Folder of the configuration file; every relative path was resolved against it.
     #[serde(skip)]
     pub base_dir: PathBuf,
     #[serde(skip)]
+    /// The configuration file itself.
     pub source: PathBuf,
 }
 
@@ -64,6 +75,7 @@ pub enum Mode {
 }
 
 impl Mode {
+    /// The mode's name as a configuration writes it.
     pub fn name(self) -> &'static str {
         match self {
             Mode::Emg => "emg",
@@ -76,15 +88,18 @@ impl Mode {
 
 #[derive(Debug, Clone, Default, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
+/// `[run]`.
 pub struct RunSection {
     /// A name for the run (default: the configuration file's stem).
     pub name: Option<String>,
     #[serde(default)]
+    /// What the run does (default `emg`).
     pub mode: Mode,
 }
 
 #[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
+/// `[subject]`.
 pub struct SubjectSection {
     /// The subject file (TOML): degrees of freedom, muscles, excitation map.
     pub file: PathBuf,
@@ -94,8 +109,11 @@ pub struct SubjectSection {
 
 #[derive(Debug, Clone, Copy, Deserialize, PartialEq, Eq)]
 #[serde(rename_all = "snake_case")]
+/// `[subject] tendon`: every muscle's tendon, overriding the subject file.
 pub enum TendonChoice {
+    /// An inextensible tendon.
     Rigid,
+    /// An elastic tendon.
     Elastic,
 }
 
@@ -104,20 +122,26 @@ pub enum TendonChoice {
 #[serde(rename_all = "snake_case")]
 pub enum EmgInput {
     #[default]
+    /// Raw signals (V): conditioned by the whole chain.
     Raw,
+    /// Envelopes already processed: only normalised.
     Envelope,
 }
 
 #[derive(Debug, Clone, Copy, Default, Deserialize, PartialEq, Eq)]
 #[serde(rename_all = "snake_case")]
+/// `[emg] offset`: what is removed before filtering.
 pub enum OffsetRemoval {
     #[default]
+    /// The channel's mean.
     Mean,
+    /// Nothing.
     None,
 }
 
 #[derive(Debug, Clone, Copy, Default, Deserialize, PartialEq, Eq)]
 #[serde(rename_all = "snake_case")]
+/// `[emg] envelope`: how the rectified signal is smoothed.
 pub enum Envelope {
     /// Centred moving RMS window of `rms_window_s`.
     #[default]
@@ -128,6 +152,7 @@ pub enum Envelope {
 
 #[derive(Debug, Clone, Copy, Default, Deserialize, PartialEq, Eq)]
 #[serde(rename_all = "snake_case")]
+/// `[emg] normalisation`: what each channel is divided by.
 pub enum Normalisation {
     /// Each channel ÷ the peak of its processed MVC trial(s).
     #[default]
@@ -144,11 +169,13 @@ pub enum Normalisation {
 #[serde(deny_unknown_fields)]
 pub struct EmgSection {
     #[serde(default)]
+    /// Raw EMG (default) or envelopes.
     pub input: EmgInput,
     /// Channels to process (labels in the EMG files). Empty: every channel of the first trial.
     #[serde(default)]
     pub channels: Vec<String>,
     #[serde(default)]
+    /// Offset removal before filtering (default the mean).
     pub offset: OffsetRemoval,
     /// Band-pass corner frequencies (Hz); `[]` for no band-pass.
     #[serde(default = "default_band")]
@@ -165,15 +192,19 @@ pub struct EmgSection {
     #[serde(default = "default_notch_width")]
     pub notch_width_hz: f64,
     #[serde(default)]
+    /// RMS (default) or linear envelope.
     pub envelope: Envelope,
     #[serde(default = "default_rms_window")]
+    /// Centred RMS window (s; default 0.075).
     pub rms_window_s: f64,
     #[serde(default = "default_lowpass")]
+    /// Cutoff of the linear envelope's low-pass (Hz; default 6).
     pub lowpass_hz: f64,
     /// Butterworth order N of the envelope low-pass.
     #[serde(default = "default_order")]
     pub lowpass_order: usize,
     #[serde(default)]
+    /// MVC (default), session peak or none.
     pub normalisation: Normalisation,
     /// Accept empty or NaN cells in EMG files (they are then an error only if used).
     #[serde(default)]
@@ -200,6 +231,7 @@ pub struct EmgSection {
 #[serde(rename_all = "snake_case")]
 pub enum Baseline {
     #[default]
+    /// No baseline removed.
     None,
     /// A low percentile of the trial's own envelope.
     Percentile,
@@ -252,8 +284,10 @@ pub struct CyclesSection {
     #[serde(default = "default_hysteresis")]
     pub hysteresis: f64,
     #[serde(default = "default_min_cycle_s")]
+    /// Shortest plausible cycle (s; default 0.4).
     pub min_cycle_s: f64,
     #[serde(default = "default_max_cycle_s")]
+    /// Longest plausible cycle (s; default 2.5).
     pub max_cycle_s: f64,
     /// A cycle is flagged when its distance to the median cycle exceeds this many times the
     /// trial's median distance.
@@ -328,6 +362,7 @@ impl Default for EmgSection {
 
 #[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
+/// A reserved table of older configurations; refused.
 pub struct ActivationSection {
     /// vilimek | first_order | degroote2016 | recursive
     pub model: String,
@@ -335,6 +370,7 @@ pub struct ActivationSection {
 
 #[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
+/// A reserved table of older configurations; refused.
 pub struct MuscleSection {
     /// vilimek | thelen2003 | degroote2016
     pub family: String,
@@ -342,7 +378,9 @@ pub struct MuscleSection {
 
 #[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
+/// `[[trial]]`: one trial's files and window.
 pub struct TrialSection {
+    /// The trial's name (unique): its folder in the output.
     pub name: String,
     /// EMG file (C3D, .sto/.mot or CSV): raw EMG or envelopes, per `[emg] input`. Every mode
     /// but static optimisation needs it.
@@ -369,6 +407,7 @@ pub struct TrialSection {
     pub kinematics: Option<PathBuf>,
     /// Start and stop of the analysed window (s); default: the whole overlap of the files.
     pub start_s: Option<f64>,
+    /// End of the analysed window (s).
     pub stop_s: Option<f64>,
 }
 
@@ -387,6 +426,7 @@ impl TrialSection {
 
 #[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
+/// `[calibration]` (docs/calibration.md).
 pub struct CalibrationSection {
     /// Names of the trials used for calibration; the others are validation trials.
     pub trials: Vec<String>,
@@ -406,10 +446,12 @@ pub struct CalibrationSection {
     #[serde(default)]
     pub prior_weight: f64,
     #[serde(default = "default_seed")]
+    /// Seed of differential evolution (default 1).
     pub seed: u64,
     /// Differential-evolution population (default 15 per nonlinear parameter, at least 10).
     pub population: Option<usize>,
     #[serde(default = "default_generations")]
+    /// Differential-evolution generations (default 30).
     pub generations: usize,
     /// Estimates correlated beyond this are reported as not identifiable apart.
     #[serde(default = "default_correlation_threshold")]
@@ -463,6 +505,7 @@ pub struct CalibrationParameter {
     /// Muscles it applies to (default: every muscle).
     #[serde(default)]
     pub muscles: Vec<String>,
+    /// Its bounds [lower, upper], lower < upper.
     pub bounds: [f64; 2],
     /// Bounds are multiples of the subject's value rather than absolute values.
     #[serde(default)]
@@ -519,11 +562,14 @@ impl Default for StaticOptimizationSection {
 #[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(untagged)]
 pub enum OneOrMany {
+    /// One name.
     One(String),
+    /// A list of names.
     Many(Vec<String>),
 }
 
 impl OneOrMany {
+    /// The names, one or many.
     pub fn names(&self) -> Vec<String> {
         match self {
             OneOrMany::One(name) => vec![name.clone()],
@@ -581,29 +627,38 @@ pub struct SimulationSection {
     pub seed: u64,
     /// Number of movement trials.
     pub trials: usize,
+    /// Length of each trial (s).
     pub duration_s: f64,
     #[serde(default = "default_emg_rate")]
+    /// EMG sampling rate (Hz; default 2000).
     pub emg_rate_hz: f64,
     #[serde(default = "default_kinematics_rate")]
+    /// Kinematics and inverse-dynamics rate (Hz; default 100).
     pub kinematics_rate_hz: f64,
     /// The joint angle that moves (a polynomial-path coordinate of the subject).
     pub coordinate: String,
+    /// Smallest joint angle of the movement (°).
     pub min_angle_deg: f64,
+    /// Largest joint angle of the movement (°).
     pub max_angle_deg: f64,
     /// Period of one flexion–extension cycle; trial k uses cycle_s · (1 + 0.15·(k − 1)).
     pub cycle_s: f64,
     /// RMS of the EMG (V) at excitation 1.
     pub emg_amplitude_v: f64,
     #[serde(default)]
+    /// DC offset added to the EMG (V).
     pub offset_v: f64,
     #[serde(default)]
+    /// Mains interference frequency (Hz), if any.
     pub mains_hz: Option<f64>,
     #[serde(default)]
+    /// Mains interference amplitude (V).
     pub mains_amplitude_v: f64,
     /// RMS of white electrode noise added to every sample (V).
     #[serde(default)]
     pub noise_v: f64,
     #[serde(default = "default_mvc_duration")]
+    /// Length of the MVC trial (s; default 3).
     pub mvc_duration_s: f64,
     /// Per EMG channel: the true excitation, baseline + (peak − baseline)·max(0, sin(2π(t/T − phase)))².
     pub excitation: BTreeMap<String, ExcitationPattern>,
@@ -619,8 +674,11 @@ pub struct SimulationSection {
 
 #[derive(Debug, Clone, Copy, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
+/// One channel's true excitation over a cycle.
 pub struct ExcitationPattern {
+    /// Excitation between bursts.
     pub baseline: f64,
+    /// Excitation at a burst's peak.
     pub peak: f64,
     /// Fraction of the cycle at which the burst starts.
     pub phase: f64,
@@ -638,19 +696,25 @@ fn default_mvc_duration() -> f64 {
 
 #[derive(Debug, Clone, Copy, Default, Deserialize, PartialEq, Eq)]
 #[serde(rename_all = "snake_case")]
+/// `[output] format`: the tables' file format.
 pub enum TableFormat {
     #[default]
+    /// OpenSim storage (.sto), the default.
     Sto,
+    /// CSV.
     Csv,
+    /// Both .sto and .csv.
     Both,
 }
 
 #[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
+/// `[output]`.
 pub struct OutputSection {
     /// Folder the run writes into (created if missing).
     pub dir: PathBuf,
     #[serde(default)]
+    /// The tables' file format (default .sto).
     pub format: TableFormat,
 }
 
@@ -661,6 +725,8 @@ impl Config {
         Config::parse(&text, path)
     }
 
+    /// Parse and check a configuration's text; `path` is where it came from (paths resolve
+    /// against its folder).
     pub fn parse(text: &str, path: &Path) -> Result<Config> {
         let mut config: Config = toml::from_str(text).map_err(|e| {
             let location = e.span().map(|span| {
@@ -943,6 +1009,7 @@ impl Config {
         Ok(())
     }
 
+    /// The run's name: `[run] name`, or the configuration file's stem.
     pub fn run_name(&self) -> String {
         self.run.name.clone().unwrap_or_else(|| {
             self.source

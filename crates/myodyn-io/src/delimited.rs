@@ -7,6 +7,7 @@ use crate::table::Table;
 use crate::text::{build_table, ReadOptions, Row};
 use std::path::Path;
 
+/// Read a CSV table.
 pub fn read_csv(path: &Path, options: &ReadOptions) -> Result<Table> {
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, &e))?;
     if bytes.iter().all(|b| b.is_ascii_whitespace()) {
@@ -50,6 +51,7 @@ pub fn read_csv(path: &Path, options: &ReadOptions) -> Result<Table> {
     build_table(path, labels, rows, options)
 }
 
+/// A table as CSV text (time first; refuses NaN and infinite cells).
 pub fn format_csv(table: &Table) -> Result<String> {
     let mut header = csv::WriterBuilder::new().from_writer(Vec::new());
     let mut labels = vec!["time".to_string()];
@@ -63,6 +65,7 @@ pub fn format_csv(table: &Table) -> Result<String> {
     Ok(out)
 }
 
+/// Write a table as CSV, atomically.
 pub fn write_csv(path: &Path, table: &Table) -> Result<()> {
     let text = format_csv(table).map_err(|e| e.with_path(path))?;
     write_atomic(path, text.as_bytes())

@@ -5,7 +5,22 @@
 //! works on the [`Table`] this crate produces and never touches a file itself.
 //!
 //! The format follows the file's extension: `.csv`, `.sto`, `.mot`, `.c3d`.
+//!
+//! ```
+//! use myodyn_io::{read_table, write_table, ReadOptions, Table};
+//! let table = Table::new(
+//!     vec![0.0, 0.01, 0.02],
+//!     vec!["soleus_r".into()],
+//!     vec![vec![0.31, 0.32, 0.33]],
+//! )?;
+//! let path = std::env::temp_dir().join("myodyn_io_doc_example.sto");
+//! write_table(&path, &table)?; // OpenSim storage, by the extension; written whole or not at all
+//! let again = read_table(&path, &ReadOptions::default())?;
+//! assert_eq!(again.column("soleus_r")?, &[0.31, 0.32, 0.33]);
+//! # Ok::<(), myodyn_io::Error>(())
+//! ```
 
+#![warn(missing_docs)]
 mod atomic;
 mod c3d;
 pub mod config;
@@ -30,12 +45,16 @@ use std::path::Path;
 /// The file formats myodyn reads and writes, chosen by extension.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Format {
+    /// CSV with a header row whose first column is `time`.
     Csv,
+    /// OpenSim storage (.sto) or motion (.mot).
     Storage,
+    /// C3D (analog channels).
     C3d,
 }
 
 impl Format {
+    /// The format of a file, by its extension.
     pub fn of(path: &Path) -> Result<Format> {
         let extension = path
             .extension()

@@ -19,11 +19,13 @@ pub struct StoHeader {
     pub in_degrees: bool,
 }
 
+/// Read an OpenSim storage or motion file.
 pub fn read_sto(path: &Path, options: &ReadOptions) -> Result<Table> {
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, &e))?;
     parse_sto(path, &text_of(&bytes), options)
 }
 
+/// Parse an OpenSim storage or motion file's text; `path` names it in errors.
 pub fn parse_sto(path: &Path, text: &str, options: &ReadOptions) -> Result<Table> {
     if text.trim().is_empty() {
         return Err(Error::in_file(path, "the file is empty"));
@@ -185,6 +187,7 @@ pub(crate) fn write_rows(table: &Table, separator: char, out: &mut String) -> Re
     Ok(())
 }
 
+/// Write a table as OpenSim storage, atomically.
 pub fn write_sto(path: &Path, table: &Table) -> Result<()> {
     let text = format_sto(table).map_err(|e| e.with_path(path))?;
     write_atomic(path, text.as_bytes())

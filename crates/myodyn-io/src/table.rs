@@ -4,6 +4,7 @@ use crate::error::{Error, Result};
 use std::path::PathBuf;
 
 #[derive(Debug, Clone, PartialEq)]
+/// A time column and named columns of equal length.
 pub struct Table {
     /// A name for the table (the first header line of an OpenSim file, or the file stem).
     pub name: String,
@@ -58,22 +59,27 @@ impl Table {
         })
     }
 
+    /// The time column (s).
     pub fn time(&self) -> &[f64] {
         &self.time
     }
 
+    /// The column labels, in order.
     pub fn labels(&self) -> &[String] {
         &self.labels
     }
 
+    /// The columns, in the order of the labels.
     pub fn columns(&self) -> &[Vec<f64>] {
         &self.columns
     }
 
+    /// Number of rows.
     pub fn n_rows(&self) -> usize {
         self.time.len()
     }
 
+    /// Number of columns besides time.
     pub fn n_columns(&self) -> usize {
         self.labels.len()
     }
@@ -100,6 +106,7 @@ impl Table {
         Ok(&self.columns[self.index_of(label)?])
     }
 
+    /// A column by label, to change in place.
     pub fn column_mut(&mut self, label: &str) -> Result<&mut Vec<f64>> {
         let index = self.index_of(label)?;
         Ok(&mut self.columns[index])

@@ -46,12 +46,14 @@ pub fn gradient(time: &[f64], values: &[f64]) -> Vec<f64> {
 /// l_MT(q) = Σ_k c_k · Π_j q_j^{p_kj}; moment arms r_j = −∂l_MT/∂q_j, consistent by construction.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PolynomialPath {
+    /// The joint angles q_j it depends on (rad).
     pub coordinates: Vec<String>,
     /// (coefficient c_k, exponents p_kj per coordinate)
     pub terms: Vec<(f64, Vec<u32>)>,
 }
 
 impl PolynomialPath {
+    /// A path; `place` names it in errors (exponents per coordinate, at least one term).
     pub fn new(
         coordinates: Vec<String>,
         terms: Vec<(f64, Vec<u32>)>,

@@ -5,7 +5,28 @@
 //! excitation map from EMG channels to muscles, the per-trial geometry (muscle-tendon lengths,
 //! velocities and moment arms) and the joint moments M_j = Σ_i r_ij · F_i. Subjects are read
 //! from a TOML subject file ([`subject`]) or imported from an OpenSim model ([`osim`]).
+//!
+//! ```
+//! use myodyn_model::{joint_moments, Subject};
+//! let subject = Subject::parse(r#"
+//! name = "knee"
+//! dofs = ["knee_angle_r"]
+//! [[muscle]]
+//! name = "vas_lat_r"
+//! family = "thelen2003"
+//! max_isometric_force = 1870.0
+//! optimal_fiber_length = 0.084
+//! tendon_slack_length = 0.157
+//! channels = ["VL"]
+//! "#, "subject.toml")?;
+//! assert_eq!(subject.muscle_names(), ["vas_lat_r"]);
+//! // M = Σ r·F: a 4 cm moment arm and 1000 N give 40 N·m.
+//! let moments = joint_moments(&[vec![vec![0.04]]], &[vec![1000.0]]);
+//! assert!((moments[0][0] - 40.0).abs() < 1e-12);
+//! # Ok::<(), myodyn_model::ModelError>(())
+//! ```
 
+#![warn(missing_docs)]
 pub mod ceinms;
 pub mod geometry;
 pub mod osim;
@@ -15,10 +36,16 @@ pub use geometry::{gradient, PolynomialPath, TrialData};
 pub use subject::{Subject, SubjectMuscle};
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+/// A problem in a subject file or model.
 pub enum ModelError {
     /// A problem in a subject file or model, with where it is ("muscle 'BIClong'", "key ...").
     #[error("{place}: {message}")]
-    Invalid { place: String, message: String },
+    Invalid {
+        /// Where: "muscle 'BIClong'", "key ...".
+        place: String,
+        /// What is wrong and what was expected.
+        message: String,
+    },
 }
 
 pub(crate) fn invalid(place: impl Into<String>, message: impl Into<String>) -> ModelError {

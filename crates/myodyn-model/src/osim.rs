@@ -16,8 +16,11 @@ const CLASSES: [&str; 3] = [
 /// One imported muscle: class, name and its scalar properties as written in the model.
 #[derive(Debug, Clone, PartialEq)]
 pub struct OsimMuscle {
+    /// Its OpenSim class, e.g. "Thelen2003Muscle".
     pub class: String,
+    /// Its name.
     pub name: String,
+    /// Its scalar properties, as written in the file.
     pub properties: BTreeMap<String, String>,
 }
 

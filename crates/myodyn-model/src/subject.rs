@@ -13,13 +13,17 @@ use serde::Deserialize;
 
 #[derive(Debug, Clone, Deserialize, Default)]
 #[serde(deny_unknown_fields)]
+/// A subject file as written (TOML), before validation: see [`Subject::parse`].
 pub struct SubjectFile {
+    /// The subject's name.
     pub name: Option<String>,
     /// Degrees of freedom (coordinate names) the subject's moments are computed about.
     pub dofs: Vec<String>,
     #[serde(default)]
+    /// `[defaults]`: values every muscle takes unless it sets its own.
     pub defaults: MuscleSpec,
     #[serde(default, rename = "muscle")]
+    /// `[[muscle]]`: the muscles, in order.
     pub muscles: Vec<MuscleSpec>,
 }
 
@@ -28,16 +32,27 @@ pub struct SubjectFile {
 #[derive(Debug, Clone, Deserialize, Default)]
 #[serde(deny_unknown_fields)]
 pub struct MuscleSpec {
+    /// The muscle's name (the column of the geometry tables).
     pub name: Option<String>,
+    /// Subject-file key `max_isometric_force`, N (docs/subject.md).
     pub max_isometric_force: Option<f64>,
+    /// Subject-file key `pcsa_cm2`, cm² (with the specific tension instead of F_max) (docs/subject.md).
     pub pcsa_cm2: Option<f64>,
+    /// Subject-file key `specific_tension_n_per_cm2`, N/cm² (docs/subject.md).
     pub specific_tension_n_per_cm2: Option<f64>,
+    /// Subject-file key `optimal_fiber_length`, m (docs/subject.md).
     pub optimal_fiber_length: Option<f64>,
+    /// Subject-file key `tendon_slack_length`, m (docs/subject.md).
     pub tendon_slack_length: Option<f64>,
+    /// Subject-file key `pennation_angle_at_optimal`, rad (docs/subject.md).
     pub pennation_angle_at_optimal: Option<f64>,
+    /// Subject-file key `max_contraction_velocity`, optimal fibre lengths per s (docs/subject.md).
     pub max_contraction_velocity: Option<f64>,
+    /// Subject-file key `maximum_pennation_angle`, rad (docs/subject.md).
     pub maximum_pennation_angle: Option<f64>,
+    /// Subject-file key `strength_gain`: the factor on F_max calibration tunes (docs/subject.md).
     pub strength_gain: Option<f64>,
+    /// Subject-file key `fiber_damping`, normalised (docs/subject.md).
     pub fiber_damping: Option<f64>,
     /// λ: the optimal fibre length grows as l_opt·(λ(1 − a) + 1) at low activation (CEINMS's
     /// `percentageChange`, Lloyd & Besier 2003); 0 for none.
@@ -48,13 +63,16 @@ pub struct MuscleSpec {
     pub pennation: Option<String>,
     /// rigid | elastic
     pub tendon: Option<String>,
+    /// `[muscle.curve]`: the family's curve parameters.
     pub curve: Option<CurveSpec>,
+    /// `[muscle.activation]`: the activation model.
     pub activation: Option<ActivationSpec>,
     /// EMG channels whose weighted mean is this muscle's excitation; `[]` for a muscle
     /// declared without EMG.
     pub channels: Option<Vec<String>>,
     /// Weights of `channels` (default: equal).
     pub weights: Option<Vec<f64>>,
+    /// `[muscle.path]`: a polynomial path in the joint angles.
     pub path: Option<PathSpec>,
     /// Free text (e.g. how an import mapped the muscle).
     pub note: Option<String>,
@@ -65,32 +83,50 @@ pub struct MuscleSpec {
 #[serde(deny_unknown_fields)]
 pub struct CurveSpec {
     // vilimek
+    /// Subject-file key `active_half_width` (vilimek) (docs/subject.md).
     pub active_half_width: Option<f64>,
+    /// Subject-file key `hill_curvature` (vilimek) (docs/subject.md).
     pub hill_curvature: Option<f64>,
+    /// Subject-file key `eccentric_plateau` (vilimek) (docs/subject.md).
     pub eccentric_plateau: Option<f64>,
+    /// Subject-file key `eccentric_curvature` (vilimek) (docs/subject.md).
     pub eccentric_curvature: Option<f64>,
     // thelen2003 (OpenSim property names)
     #[serde(rename = "FmaxTendonStrain")]
+    /// Subject-file key `FmaxTendonStrain` (thelen2003) (docs/subject.md).
     pub fmax_tendon_strain: Option<f64>,
     #[serde(rename = "FmaxMuscleStrain")]
+    /// Subject-file key `FmaxMuscleStrain` (thelen2003) (docs/subject.md).
     pub fmax_muscle_strain: Option<f64>,
     #[serde(rename = "KshapeActive")]
+    /// Subject-file key `KshapeActive` (thelen2003) (docs/subject.md).
     pub kshape_active: Option<f64>,
     #[serde(rename = "KshapePassive")]
+    /// Subject-file key `KshapePassive` (thelen2003) (docs/subject.md).
     pub kshape_passive: Option<f64>,
     #[serde(rename = "Af")]
+    /// Subject-file key `Af` (thelen2003) (docs/subject.md).
     pub af: Option<f64>,
     #[serde(rename = "Flen")]
+    /// Subject-file key `Flen` (thelen2003) (docs/subject.md).
     pub flen: Option<f64>,
+    /// Subject-file key `fv_linear_extrap_threshold` (thelen2003) (docs/subject.md).
     pub fv_linear_extrap_threshold: Option<f64>,
     // degroote2016
+    /// Subject-file key `passive_fiber_strain_at_one_norm_force` (degroote2016) (docs/subject.md).
     pub passive_fiber_strain_at_one_norm_force: Option<f64>,
+    /// Subject-file key `passive_shape` (degroote2016) (docs/subject.md).
     pub passive_shape: Option<f64>,
+    /// Subject-file key `tendon_strain_at_one_norm_force` (degroote2016) (docs/subject.md).
     pub tendon_strain_at_one_norm_force: Option<f64>,
     // points: curves through points (default: CEINMS's curves)
+    /// Subject-file key `active_force_length` (points) (docs/subject.md).
     pub active_force_length: Option<PointsSpec>,
+    /// Subject-file key `passive_force_length` (points) (docs/subject.md).
     pub passive_force_length: Option<PointsSpec>,
+    /// Subject-file key `force_velocity` (points) (docs/subject.md).
     pub force_velocity: Option<PointsSpec>,
+    /// Subject-file key `tendon_force_length` (points) (docs/subject.md).
     pub tendon_force_length: Option<PointsSpec>,
 }
 
@@ -98,33 +134,49 @@ pub struct CurveSpec {
 #[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct PointsSpec {
+    /// Abscissae, increasing.
     pub x: Vec<f64>,
+    /// Ordinates, one per abscissa.
     pub y: Vec<f64>,
 }
 
 #[derive(Debug, Clone, Deserialize, Default)]
 #[serde(deny_unknown_fields)]
+/// `[muscle.activation]` as written.
 pub struct ActivationSpec {
     /// none | vilimek | first_order | degroote2016 | recursive
     pub model: Option<String>,
+    /// Subject-file key `activation_time_constant_s`, s (docs/subject.md).
     pub activation_time_constant_s: Option<f64>,
+    /// Subject-file key `deactivation_time_constant_s`, s (docs/subject.md).
     pub deactivation_time_constant_s: Option<f64>,
+    /// Subject-file key `minimum_activation` (docs/subject.md).
     pub minimum_activation: Option<f64>,
+    /// Subject-file key `rise_time_constant_s`, s (docs/subject.md).
     pub rise_time_constant_s: Option<f64>,
+    /// Subject-file key `fall_time_constant_s`, s (docs/subject.md).
     pub fall_time_constant_s: Option<f64>,
+    /// Subject-file key `smoothing` (degroote2016 dynamics) (docs/subject.md).
     pub smoothing: Option<f64>,
+    /// Subject-file key `c1` (recursive) (docs/subject.md).
     pub c1: Option<f64>,
+    /// Subject-file key `c2` (recursive) (docs/subject.md).
     pub c2: Option<f64>,
+    /// Subject-file key `reference_rate_hz` (recursive), Hz (docs/subject.md).
     pub reference_rate_hz: Option<f64>,
+    /// Subject-file key `delay_s`: electromechanical delay, s (docs/subject.md).
     pub delay_s: Option<f64>,
     /// linear | exponential | piecewise
     pub shape: Option<String>,
+    /// Subject-file key `shape_factor` (docs/subject.md).
     pub shape_factor: Option<f64>,
+    /// Subject-file key `max_step_s`: the longest integration step, s (docs/subject.md).
     pub max_step_s: Option<f64>,
 }
 
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
+/// `[muscle.path]` as written: coordinates and terms [c, p_1, …, p_n].
 pub struct PathSpec {
     /// Joint angles (rad) the polynomial is in, as named in the kinematics file.
     pub coordinates: Vec<String>,
@@ -135,24 +187,33 @@ pub struct PathSpec {
 /// One muscle of a subject, ready to evaluate.
 #[derive(Debug, Clone)]
 pub struct SubjectMuscle {
+    /// Its muscle-tendon unit.
     pub unit: MuscleTendonUnit,
+    /// Its activation model.
     pub activation: Activation,
+    /// The EMG channels that drive it.
     pub channels: Vec<String>,
     /// Normalised to sum to one.
     pub weights: Vec<f64>,
+    /// Its polynomial path, if its geometry comes from joint angles.
     pub path: Option<PolynomialPath>,
 }
 
 impl SubjectMuscle {
+    /// Its name.
     pub fn name(&self) -> &str {
         &self.unit.parameters.name
     }
 }
 
 #[derive(Debug, Clone)]
+/// A subject: its degrees of freedom and muscles, validated.
 pub struct Subject {
+    /// Its name.
     pub name: String,
+    /// Its degrees of freedom.
     pub dofs: Vec<String>,
+    /// Its muscles, in order.
     pub muscles: Vec<SubjectMuscle>,
 }
 
@@ -180,6 +241,7 @@ impl Subject {
         Subject::from_file(file, source)
     }
 
+    /// A subject from a parsed subject file; `source` names it in errors.
     pub fn from_file(file: SubjectFile, source: &str) -> Result<Subject, ModelError> {
         if file.dofs.is_empty() {
             return Err(invalid(
@@ -211,6 +273,7 @@ impl Subject {
         })
     }
 
+    /// The muscles' names, in order.
     pub fn muscle_names(&self) -> Vec<String> {
         self.muscles.iter().map(|m| m.name().to_string()).collect()
     }

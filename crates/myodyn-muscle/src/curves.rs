@@ -200,14 +200,17 @@ impl PointCurve {
         Ok(PointCurve { x, y, b, c, d })
     }
 
+    /// The points' abscissae, increasing.
     pub fn x(&self) -> &[f64] {
         &self.x
     }
 
+    /// The points' ordinates.
     pub fn y(&self) -> &[f64] {
         &self.y
     }
 
+    /// The curve at `at` (its end values outside the points).
     pub fn value(&self, at: f64) -> f64 {
         let n = self.x.len();
         if at <= self.x[0] {
@@ -239,9 +242,13 @@ impl PointCurve {
 /// does), and optionally the tendon force over the normalised tendon length.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PointCurves {
+    /// f_L(l̃).
     pub active_force_length: PointCurve,
+    /// f_P(l̃).
     pub passive_force_length: PointCurve,
+    /// f_V(ṽ).
     pub force_velocity: PointCurve,
+    /// f_T(ε), if given.
     pub tendon_force_length: Option<PointCurve>,
 }
 
@@ -280,15 +287,20 @@ impl PointCurves {
 }
 
 #[derive(Debug, Clone, PartialEq)]
+/// A muscle's normalised curves: one family with its parameters.
 pub enum Curves {
+    /// Vilimek (2007).
     Vilimek(VilimekCurves),
+    /// Thelen (2003), as OpenSim's Thelen2003Muscle.
     Thelen2003(ThelenCurves),
+    /// De Groote et al. (2016), as OpenSim's DeGrooteFregly2016Muscle.
     DeGroote2016(DeGrooteCurves),
     /// Curves through points (shared, so cloning a muscle does not copy them).
     Points(std::sync::Arc<PointCurves>),
 }
 
 impl Curves {
+    /// The family's name, as a subject file writes it.
     pub fn family_name(&self) -> &'static str {
         match self {
             Curves::Vilimek(_) => "vilimek",
@@ -359,10 +371,12 @@ impl Curves {
         }
     }
 
+    /// f_L at normalised fibre length l.
     pub fn active_force_length(&self, l: f64) -> f64 {
         self.active_force_length_with_slope(l).0
     }
 
+    /// f_P at normalised fibre length l.
     pub fn passive_force_length(&self, l: f64) -> f64 {
         self.passive_force_length_with_slope(l).0
     }

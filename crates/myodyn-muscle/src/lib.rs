@@ -12,7 +12,22 @@
 //! For optimisation loops, [`MuscleTendonUnit::force_near`] gives only the tendon force and
 //! fibre state, and [`MuscleTendonUnit::force_series`] the same over a whole frame series (a
 //! rigid tendon's frames a stage at a time), bit for bit.
+//!
+//! ```
+//! use myodyn_muscle::{Curves, MuscleParameters, MuscleTendonUnit};
+//! let mut parameters = MuscleParameters::new("soleus", Curves::by_name("thelen2003").unwrap());
+//! parameters.max_isometric_force = 3000.0;
+//! parameters.optimal_fiber_length = 0.05;
+//! parameters.tendon_slack_length = 0.25;
+//! parameters.pennation_angle_at_optimal = 0.0;
+//! let unit = MuscleTendonUnit::new(parameters)?;
+//! // Fully active, isometric, fibres at their optimal length: F_max (no passive force there).
+//! let state = unit.evaluate(1.0, 0.30, 0.0);
+//! assert!((state.tendon_force - 3000.0).abs() < 1.0);
+//! # Ok::<(), myodyn_muscle::MuscleError>(())
+//! ```
 
+#![warn(missing_docs)]
 pub mod curves;
 mod unit;
 

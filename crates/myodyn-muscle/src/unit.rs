@@ -5,22 +5,32 @@ use crate::curves::{thelen_force_velocity, Curves};
 /// The seed's specific tension (Vilimek 2007): F_max = PCSA · 31.8 N/cm².
 pub const DEFAULT_SPECIFIC_TENSION_N_PER_CM2: f64 = 31.8;
 
+/// F_max (N) = PCSA (cm²) × specific tension (N/cm²).
 pub fn max_isometric_force_from_pcsa(pcsa_cm2: f64, specific_tension_n_per_cm2: f64) -> f64 {
     pcsa_cm2 * specific_tension_n_per_cm2
 }
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+/// Why a muscle's parameters cannot be used.
 pub enum MuscleError {
     #[error("muscle '{muscle}': {parameter} = {value}: {expected}")]
+    /// A parameter outside its range.
     Parameter {
+        /// The muscle.
         muscle: String,
+        /// The parameter.
         parameter: &'static str,
+        /// Its value.
         value: f64,
+        /// What was expected.
         expected: &'static str,
     },
     #[error("muscle '{muscle}': the {family} family has no tendon force-length curve; use a rigid tendon or the thelen2003 or degroote2016 family")]
+    /// An elastic tendon with a family that has no tendon curve.
     NoTendonCurve {
+        /// The muscle.
         muscle: String,
+        /// The family.
         family: &'static str,
     },
 }
@@ -37,6 +47,7 @@ pub enum Pennation {
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
+/// The tendon model.
 pub enum Tendon {
     /// Tendon length = tendon slack length.
     Rigid,
@@ -47,17 +58,25 @@ pub enum Tendon {
 /// Everything that defines one muscle-tendon unit. Lengths in m, forces in N, angles in rad.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MuscleParameters {
+    /// The muscle's name.
     pub name: String,
+    /// F_max (N).
     pub max_isometric_force: f64,
+    /// l_o (m).
     pub optimal_fiber_length: f64,
+    /// l_s (m).
     pub tendon_slack_length: f64,
+    /// φ_o (rad).
     pub pennation_angle_at_optimal: f64,
     /// Maximum contraction velocity in optimal fibre lengths per second.
     pub max_contraction_velocity: f64,
     /// Scales F_max (calibration tunes it).
     pub strength_gain: f64,
+    /// The normalised curves.
     pub curves: Curves,
+    /// How pennation changes with fibre length.
     pub pennation: Pennation,
+    /// Rigid or elastic tendon.
     pub tendon: Tendon,
     /// Fibre damping β (force per F_max per unit normalised velocity); 0 for none.
     pub fiber_damping: f64,
@@ -70,6 +89,7 @@ pub struct MuscleParameters {
 }
 
 impl MuscleParameters {
+    /// Parameters with defaults for everything but the name and curves.
     pub fn new(name: &str, curves: Curves) -> MuscleParameters {
         MuscleParameters {
             name: name.to_string(),
@@ -106,6 +126,7 @@ pub struct MuscleFlags {
 }
 
 impl MuscleFlags {
+    /// Whether any flag is set.
     pub fn any(&self) -> bool {
         self.not_converged
             || self.fiber_length_out_of_range
@@ -118,27 +139,36 @@ impl MuscleFlags {
 /// The state of a unit at one instant.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct MuscleState {
+    /// l_M (m).
     pub fiber_length: f64,
+    /// l̃ = l_M/l_o.
     pub normalized_fiber_length: f64,
     /// m/s, lengthening positive.
     pub fiber_velocity: f64,
+    /// ṽ = v_M/(v_max·l_o).
     pub normalized_fiber_velocity: f64,
+    /// φ (rad).
     pub pennation_angle: f64,
+    /// l_T (m).
     pub tendon_length: f64,
     /// N, along the fibre.
     pub active_fiber_force: f64,
+    /// F_max·f_P (N), along the fibre.
     pub passive_fiber_force: f64,
+    /// Active + passive (+ damping) force along the fibre (N).
     pub fiber_force: f64,
     /// N, along the tendon: the force the unit applies.
     pub tendon_force: f64,
     /// dF_tendon/dl_MT (N/m) at constant activation and velocity.
     pub stiffness: f64,
+    /// What to be wary of at this frame.
     pub flags: MuscleFlags,
 }
 
 /// A validated muscle-tendon unit.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MuscleTendonUnit {
+    /// Its parameters, validated.
     pub parameters: MuscleParameters,
     /// h = l_opt·sin φ₀ (constant-thickness pennation).
     thickness: f64,
@@ -220,7 +250,9 @@ pub struct Equilibrium {
     pub tendon_force: f64,
     /// m
     pub fiber_length: f64,
+    /// l̃.
     pub normalized_fiber_length: f64,
+    /// ṽ.
     pub normalized_fiber_velocity: f64,
 }
 
@@ -235,6 +267,7 @@ const MAXIMUM_NEWTON_STEPS: usize = 30;
 const MAXIMUM_SPLIT_PASSES: usize = 50;
 
 impl MuscleTendonUnit {
+    /// A unit from validated parameters.
     pub fn new(parameters: MuscleParameters) -> Result<MuscleTendonUnit, MuscleError> {
         let p = &parameters;
         let check = |parameter: &'static str, value: f64, ok: bool, expected: &'static str| {

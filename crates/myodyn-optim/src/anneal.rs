@@ -5,20 +5,25 @@
 use crate::Random;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
+/// Simulated annealing's settings (the CEINMS-style baseline).
 pub struct Settings {
+    /// Starting temperature.
     pub initial_temperature: f64,
     /// Temperature factor per stage (0.85).
     pub cooling: f64,
     /// Sweeps over all coordinates per temperature stage (20).
     pub sweeps_per_stage: usize,
+    /// Evaluations before it stops.
     pub max_evaluations: usize,
     /// Stop when the objective reaches this value.
     pub target: f64,
+    /// Seed of its random moves.
     pub seed: u64,
 }
 
 pub use crate::Minimum as Outcome;
 
+/// Minimise `f` in the box `bounds` from `start`.
 pub fn minimize(
     f: impl Fn(&[f64]) -> f64,
     bounds: &[(f64, f64)],

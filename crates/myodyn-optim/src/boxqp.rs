@@ -12,8 +12,11 @@
 /// Where a variable sits at the solution.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Bound {
+    /// Inside its bounds.
     Free,
+    /// At its lower bound.
     Lower,
+    /// At its upper bound.
     Upper,
 }
 

@@ -14,6 +14,7 @@ pub struct Settings {
     pub weight: f64,
     /// Crossover probability CR (default 0.9).
     pub crossover: f64,
+    /// Seed of the population and mutations.
     pub seed: u64,
     /// Stop when the population's objective spread falls below this relative value (1e-8).
     pub tolerance: f64,
@@ -33,9 +34,13 @@ impl Default for Settings {
 }
 
 #[derive(Debug, Clone, PartialEq)]
+/// Differential evolution's result.
 pub struct Outcome {
+    /// The best point.
     pub best: Vec<f64>,
+    /// Its value.
     pub value: f64,
+    /// Evaluations made.
     pub evaluations: usize,
     /// Best objective after each generation (the convergence curve).
     pub history: Vec<f64>,

@@ -6,6 +6,7 @@
 use nalgebra::{DMatrix, DVector};
 
 #[derive(Debug, Clone, PartialEq)]
+/// What a least-squares fit's Jacobian says of its estimates.
 pub struct Identifiability {
     /// σ_max/σ_min of J with unit-norm columns (∞ if a column is zero or J is rank-deficient).
     pub condition_number: f64,
@@ -20,7 +21,9 @@ pub struct Identifiability {
     /// others, which pairwise correlations miss when three or more share the work (NaN where
     /// undefined).
     pub multiple_correlations: Vec<f64>,
+    /// Akaike's information criterion, n·ln(RSS/n) + 2k.
     pub aic: f64,
+    /// Schwarz's criterion, n·ln(RSS/n) + k·ln n.
     pub bic: f64,
 }
 
@@ -99,6 +102,7 @@ pub fn identifiability(jacobian: &DMatrix<f64>, ssr: f64, threshold: f64) -> Ide
 /// Standard errors that allow for residuals correlated in time, and how they were formed.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RobustErrors {
+    /// Standard errors per parameter.
     pub standard_errors: Vec<f64>,
     /// Bartlett-window lags L.
     pub lags: usize,

@@ -21,8 +21,20 @@
 //! - [`identify`]: what the data cannot tell apart — condition number, Gauss–Newton covariance,
 //!   correlations and multiple correlations, AIC and BIC, and standard errors robust to
 //!   residuals correlated in time (Newey–West) for the confidence intervals.
+//!
+//! ```
+//! use myodyn_optim::lsq::bounded_least_squares;
+//! use nalgebra::{DMatrix, DVector};
+//! // min ‖A x − b‖² with 0 ≤ x ≤ 1: the unconstrained optimum (2, 0.5) is clipped to (1, 0.5).
+//! let a = DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 0.0, 1.0]);
+//! let b = DVector::from_vec(vec![2.0, 0.5]);
+//! let s = bounded_least_squares(&a, &b, &[0.0, 0.0], &[1.0, 1.0])?;
+//! assert!((s.x[0] - 1.0).abs() < 1e-9 && (s.x[1] - 0.5).abs() < 1e-9);
+//! # Ok::<(), myodyn_optim::OptimError>(())
+//! ```
 
 // Numerical kernels index several arrays by one counter; iterators would hide that.
+#![warn(missing_docs)]
 #![allow(clippy::needless_range_loop)]
 
 pub mod anneal;
@@ -37,16 +49,22 @@ pub mod static_opt;
 /// the evaluations spent.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Minimum {
+    /// The best point.
     pub best: Vec<f64>,
+    /// Its value.
     pub value: f64,
+    /// Evaluations made.
     pub evaluations: usize,
 }
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+/// Why a solver gave no answer.
 pub enum OptimError {
     #[error("{0}")]
+    /// The problem is malformed.
     Problem(String),
     #[error("the convex solver did not converge: {0}")]
+    /// The solver failed or did not converge.
     Solver(String),
 }
 
@@ -55,6 +73,7 @@ pub enum OptimError {
 pub struct Random(u64);
 
 impl Random {
+    /// A generator from a seed (the same seed, the same sequence).
     pub fn new(seed: u64) -> Random {
         Random(seed.wrapping_mul(0x9E3779B97F4A7C15) ^ 0xD1B54A32D192ED03 | 1)
     }
@@ -65,6 +84,7 @@ impl Random {
         self.0 ^= self.0 >> 27;
         ((self.0.wrapping_mul(0x2545F4914F6CDD1D) >> 11) as f64 + 0.5) / (1u64 << 53) as f64
     }
+    /// A uniform integer in [0, n).
     pub fn below(&mut self, n: usize) -> usize {
         ((self.uniform() * n as f64) as usize).min(n - 1)
     }

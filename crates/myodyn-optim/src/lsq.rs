@@ -10,7 +10,9 @@ use clarabel::solver::{
 use nalgebra::{DMatrix, DVector};
 
 #[derive(Debug, Clone, PartialEq)]
+/// A bounded least-squares solution.
 pub struct BoundedSolution {
+    /// The solution.
     pub x: Vec<f64>,
     /// ‖A x − b‖²
     pub residual_sum_of_squares: f64,

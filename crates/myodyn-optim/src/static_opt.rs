@@ -12,25 +12,38 @@ use clarabel::solver::{
 };
 
 #[derive(Debug, Clone, PartialEq)]
+/// A static-optimisation criterion.
 pub enum Criterion {
     /// Σ a² (OpenSim's Static Optimization with its default exponent 2).
     ActivationSquared,
     /// Σ a^p for p ≥ 1 (p ≠ 2): each term an epigraph t_i ≥ a_i^p, i.e. (t_i, 1, a_i) in the
     /// power cone K_pow(1/p); p = 1 is the linear Σ a.
-    ActivationPower { exponent: f64 },
+    ActivationPower {
+        /// p ≥ 1.
+        exponent: f64,
+    },
     /// max a, as an epigraph t ≥ a_i, plus `tie_break`·Σ a² to choose among equal maxima.
-    MinMaxActivation { tie_break: f64 },
+    MinMaxActivation {
+        /// Weight of the Σ a² that picks one of the min–max optima.
+        tie_break: f64,
+    },
     /// Σ (k_i·a_i)³ — with k_i the muscle's stress at full activation over a reference stress,
     /// Σ (σ_i/σ_ref)³ — each term an epigraph t_i ≥ (k_i a_i)³, i.e. (t_i, 1, k_i a_i) in the
     /// power cone K_pow(1/3).
-    StressCubed { stress_per_activation: Vec<f64> },
+    StressCubed {
+        /// Per muscle: its stress at full activation over the reference stress.
+        stress_per_activation: Vec<f64>,
+    },
 }
 
 #[derive(Debug, Clone, PartialEq)]
+/// One frame's optimum.
 pub struct FrameSolution {
+    /// Activation per muscle.
     pub activations: Vec<f64>,
     /// Reserve moment per dof (N·m).
     pub reserves: Vec<f64>,
+    /// The solver's status ("Solved", "AlmostSolved").
     pub status: String,
 }
 

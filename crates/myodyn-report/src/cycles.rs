@@ -8,13 +8,16 @@
 /// Which crossing of the threshold starts a cycle.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Crossing {
+    /// The signal rises through the threshold.
     Rising,
+    /// The signal falls through the threshold.
     Falling,
 }
 
 /// How cycles are found and judged (defaults in `docs/configuration.md`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct CycleSettings {
+    /// The crossing that starts a cycle.
     pub crossing: Crossing,
     /// Threshold of the segmenting signal; None: midway between its 10th and 90th percentiles.
     pub threshold: Option<f64>,
@@ -23,6 +26,7 @@ pub struct CycleSettings {
     pub hysteresis: f64,
     /// Cycles shorter or longer than this are flagged as irregular (a missed or extra event).
     pub min_cycle_s: f64,
+    /// Longest plausible cycle (s).
     pub max_cycle_s: f64,
     /// A cycle whose distance to the median cycle is more than this many times the trial's
     /// median distance, for any degree of freedom, is flagged.
@@ -66,15 +70,20 @@ pub enum FlagReason {
 /// One cycle: frames `start..end` (end exclusive, the next cycle's first frame).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Cycle {
+    /// Its first frame.
     pub start: usize,
+    /// The frame after its last.
     pub end: usize,
+    /// Its start (s).
     pub start_s: f64,
+    /// Its end (s).
     pub end_s: f64,
     /// Per degree of freedom: RMS difference from the median cycle over the median cycle's RMS
     /// (time-normalised to 101 points); NaN for a cycle flagged for its duration.
     pub distance: Vec<f64>,
     /// Per degree of freedom: the distance over the median distance of the trial's cycles.
     pub distance_ratio: Vec<f64>,
+    /// Why it is flagged, if it is.
     pub flag: Option<FlagReason>,
 }
 

@@ -7,18 +7,26 @@ use std::fmt::Write as _;
 /// A named time series.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Series {
+    /// Its legend.
     pub label: String,
+    /// Times (s).
     pub time: Vec<f64>,
+    /// Values, one per time.
     pub values: Vec<f64>,
 }
 
 /// Model against inverse dynamics for one degree of freedom of one trial.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DofComparison {
+    /// The degree of freedom.
     pub dof: String,
+    /// Times (s).
     pub time: Vec<f64>,
+    /// The model's moment (N·m).
     pub model: Vec<f64>,
+    /// The inverse-dynamics moment (N·m).
     pub inverse_dynamics: Vec<f64>,
+    /// Their agreement.
     pub agreement: Agreement,
     /// The agreement with the cycles flagged by `[cycles]` left out, when cycles were assessed.
     pub without_flagged_cycles: Option<Agreement>,
@@ -27,8 +35,11 @@ pub struct DofComparison {
 /// One cycle of a trial segmented by `[cycles]`; `flag` is empty, "outlier" or "duration".
 #[derive(Debug, Clone, PartialEq)]
 pub struct CycleRow {
+    /// Start (s).
     pub start_s: f64,
+    /// End (s).
     pub end_s: f64,
+    /// Why it is flagged ("" if not).
     pub flag: String,
 }
 
@@ -83,33 +94,49 @@ impl DofComparison {
 pub type QualityRow = (String, Vec<(String, String)>, bool);
 
 #[derive(Debug, Clone, PartialEq)]
+/// One trial's part of the report.
 pub struct TrialSection {
+    /// The trial.
     pub name: String,
     /// "calibration", "validation" or none.
     pub role: Option<String>,
+    /// Model against inverse dynamics per dof.
     pub dofs: Vec<DofComparison>,
+    /// Excitations per muscle.
     pub excitations: Vec<Series>,
+    /// Activations per muscle.
     pub activations: Vec<Series>,
+    /// Forces per muscle (N).
     pub forces: Vec<Series>,
     /// Static optimisation: reserve moment per dof over time, and how many frames the solver
     /// did not report as exactly solved.
     pub reserves: Vec<Series>,
+    /// Static optimisation: frames solved only to reduced tolerances.
     pub frames_not_solved: Option<u64>,
     /// The trial's cycles (`[cycles]`), empty without them.
     pub cycles: Vec<CycleRow>,
     /// Per muscle: (flag, frames) pairs with a non-zero count.
     pub flags: Vec<(String, Vec<(String, u64)>)>,
+    /// Signal quality of the raw EMG channels.
     pub quality: Vec<QualityRow>,
 }
 
 #[derive(Debug, Clone, PartialEq)]
+/// One calibrated parameter.
 pub struct ParameterRow {
+    /// Its label.
     pub name: String,
+    /// Its initial value.
     pub initial: f64,
+    /// Its calibrated value.
     pub calibrated: f64,
+    /// Its lower bound.
     pub lower: f64,
+    /// Its upper bound.
     pub upper: f64,
+    /// It ended on a bound.
     pub at_bound: bool,
+    /// Its 95 % confidence half-width.
     pub ci95: f64,
     /// Why the value should not be read as the truth: at bound, not identifiable, poorly
     /// determined.
@@ -126,25 +153,40 @@ fn flags_text(p: &ParameterRow) -> String {
 }
 
 #[derive(Debug, Clone, PartialEq)]
+/// The calibration part of the report.
 pub struct CalibrationSection {
+    /// The calibration trials.
     pub trials: Vec<String>,
+    /// Every estimate.
     pub parameters: Vec<ParameterRow>,
+    /// What to know before reading the estimates.
     pub warnings: Vec<String>,
+    /// Condition number of JᵀJ.
     pub condition_number: f64,
+    /// AIC of the fit.
     pub aic: f64,
+    /// BIC of the fit.
     pub bic: f64,
+    /// The best objective.
     pub objective: f64,
     /// The moment term of the objective (without the fibre-length penalty and the prior).
     pub moment_term: Option<f64>,
+    /// The subject as given.
     pub objective_initial: f64,
+    /// Best objective per generation.
     pub history: Vec<f64>,
 }
 
 #[derive(Debug, Clone, PartialEq)]
+/// A run's report: rendered by [`render`] into one self-contained HTML page.
 pub struct Report {
+    /// Its title.
     pub title: String,
+    /// Its subtitle.
     pub subtitle: String,
+    /// One section per trial.
     pub trials: Vec<TrialSection>,
+    /// The calibration, if the run was one.
     pub calibration: Option<CalibrationSection>,
 }
 

@@ -6,13 +6,24 @@
 //! and Pearson r. Where a metric is undefined (a constant reference has no R²) it is `None`, and
 //! reports say so instead of printing NaN. [`cycles`] judges the reference itself: it segments
 //! cyclic trials and flags cycles far from the median cycle. [`html`] writes the comparison report.
+//!
+//! ```
+//! use myodyn_report::agreement;
+//! let inverse_dynamics = [0.0, 10.0, 20.0, 10.0];
+//! let model = [1.0, 11.0, 21.0, 11.0];
+//! let a = agreement(&model, &inverse_dynamics);
+//! assert!((a.rmse - 1.0).abs() < 1e-12); // N·m
+//! assert!((a.pearson_r.unwrap() - 1.0).abs() < 1e-12);
+//! ```
 
+#![warn(missing_docs)]
 pub mod cycles;
 pub mod html;
 
 /// Agreement of a model series with a reference series.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Agreement {
+    /// Samples compared.
     pub samples: usize,
     /// Root-mean-square error, in the series' unit (N·m for moments).
     pub rmse: f64,
@@ -22,7 +33,9 @@ pub struct Agreement {
     pub r_squared: Option<f64>,
     /// Pearson correlation; `None` when either series is constant.
     pub pearson_r: Option<f64>,
+    /// Largest |model|.
     pub peak_model: f64,
+    /// Largest |reference|.
     pub peak_reference: f64,
 }
 
