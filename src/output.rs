@@ -151,3 +151,49 @@ pub(crate) fn cycles_csv(cycles: &[Cycle], dofs: &[String]) -> String {
     }
     out
 }
+
+/// What a mode computed, not yet written: every table, document and file of the run folder,
+/// and the summary `myodyn run` prints. Paths are relative to the run's output folder.
+/// [`write`] writes it; nothing is written while a mode computes, so a failing run leaves the
+/// folder as it was.
+#[derive(Debug, Clone, Default)]
+pub struct Outcome {
+    /// The summary (the lines saying where results went included).
+    pub summary: String,
+    /// (folder, file stem, table): written as .sto and/or .csv per `[output] format`.
+    pub tables: Vec<(std::path::PathBuf, &'static str, Table)>,
+    /// (file, JSON document): metrics.json, calibration.json, …
+    pub documents: Vec<(std::path::PathBuf, serde_json::Value)>,
+    /// (file, text): cycles.csv, calibrated_subject.toml, combination tables, …
+    pub files: Vec<(std::path::PathBuf, String)>,
+    /// Folders whose report.html is built from what was written, last.
+    pub reports: Vec<std::path::PathBuf>,
+}
+
+/// Write an outcome into `dir`: tables (one per thread: formatting dominates a short run),
+/// files, documents, then the reports built from them. Returns the summary with the reports'
+/// lines.
+pub fn write(dir: &Path, format: TableFormat, outcome: &Outcome) -> crate::error::Result<String> {
+    use rayon::prelude::*;
+    outcome
+        .tables
+        .par_iter()
+        .map(|(folder, stem, table)| write_output(&dir.join(folder), stem, table, format))
+        .collect::<Result<Vec<()>>>()?;
+    for (file, text) in &outcome.files {
+        myodyn_io::write_atomic(&dir.join(file), text.as_bytes())?;
+    }
+    for (file, document) in &outcome.documents {
+        let text = serde_json::to_string_pretty(document)
+            .map_err(|e| crate::error::Error::json(&file.display().to_string(), e))?;
+        myodyn_io::write_atomic(&dir.join(file), text.as_bytes())?;
+    }
+    let mut summary = outcome.summary.clone();
+    for folder in &outcome.reports {
+        let line = crate::report::write_report(&dir.join(folder))?;
+        if folder.as_os_str().is_empty() {
+            summary.push_str(&line);
+        }
+    }
+    Ok(summary)
+}

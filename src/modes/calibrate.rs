@@ -3,13 +3,13 @@
 //! the writers: calibrated_subject.toml, calibration.json and the run folder of the calibrated
 //! model. Method: docs/calibration.md.
 
-use super::driven::{drive, write_driven};
+use super::driven::{drive, outcome};
 use crate::error::{Error, Result};
+use crate::output::Outcome;
 use crate::plan::Plan;
 use crate::trial::excitations;
 use myodyn_calibrate::{Calibration, CalibrationSettings, CalibrationTrial, Variable};
 use myodyn_io::config::CalibrationSection;
-use myodyn_io::write_atomic;
 use myodyn_model::subject::subject_to_toml;
 use myodyn_model::Subject;
 use myodyn_muscle::Tendon;
@@ -245,10 +245,10 @@ fn subject_comments(
     (header, comments)
 }
 
-/// Calibrate a plan built for [`crate::plan::Purpose::Calibrate`]; returns the summary
-/// `myodyn calibrate` prints. Everything is computed (the calibration and the calibrated model
-/// on every trial) before anything is written.
-pub fn calibrate(plan: &Plan) -> Result<String> {
+/// Calibrate a plan built for [`crate::plan::Purpose::Calibrate`]: the calibration, the
+/// calibrated model on every trial, and the files that say what was found — computed, not
+/// yet written.
+pub fn calibrate(plan: &Plan) -> Result<Outcome> {
     let started = Instant::now();
     let config = &plan.config;
     let section = config
@@ -384,8 +384,11 @@ pub fn calibrate(plan: &Plan) -> Result<String> {
             (t.name.clone(), role.to_string())
         })
         .collect();
-    write_atomic(&dir.join("calibrated_subject.toml"), toml.as_bytes())?;
-    write_atomic(&dir.join("calibration.json"), text.as_bytes())?;
-    out.push_str(&write_driven(plan, &driven, Some(&roles))?);
-    Ok(out)
+    let mut run = outcome(plan, &driven, Some(&roles))?;
+    out.push_str(&run.summary);
+    run.summary = out;
+    // Before the documents: the report reads calibration.json.
+    run.files.push(("calibrated_subject.toml".into(), toml));
+    run.files.push(("calibration.json".into(), text));
+    Ok(run)
 }

@@ -2,14 +2,15 @@
 //! compared with inverse dynamics, per trial.
 
 use crate::error::{Error, Result};
-use crate::output::{cycles_csv, cycles_json, metrics_json, quality_json, write_output};
+use crate::output::{cycles_csv, cycles_json, metrics_json, quality_json, Outcome};
 use crate::plan::Plan;
 use crate::trial::excitations;
-use myodyn_io::{write_atomic, Table};
+use myodyn_io::Table;
 use myodyn_model::{joint_moments, Subject, SubjectMuscle};
 use myodyn_muscle::MuscleState;
 use myodyn_report::{agreement, show, Agreement};
 use rayon::prelude::*;
+use std::path::{Path, PathBuf};
 
 struct TrialOutcome {
     name: String,
@@ -211,19 +212,9 @@ fn run_trial(plan: &Plan, k: usize, subject: &Subject) -> Result<TrialOutcome> {
     })
 }
 
-/// Run a plan of mode `emg_driven` with its own subject.
-pub fn run(plan: &Plan) -> Result<String> {
-    run_with_subject(plan, plan.subject()?, None)
-}
-
-/// Run every trial with `subject`; `roles` marks trials (e.g. calibration / validation) in the
-/// summary and metrics.
-pub fn run_with_subject(
-    plan: &Plan,
-    subject: &Subject,
-    roles: Option<&std::collections::BTreeMap<String, String>>,
-) -> Result<String> {
-    write_driven(plan, &drive(plan, subject)?, roles)
+/// Compute a plan of mode `emg_driven` with its own subject.
+pub fn compute(plan: &Plan) -> Result<Outcome> {
+    outcome(plan, &drive(plan, plan.subject()?)?, None)
 }
 
 /// The EMG-driven model run on every trial of a plan: computed, not yet written.
@@ -255,32 +246,34 @@ pub fn drive(plan: &Plan, subject: &Subject) -> Result<Driven> {
     })
 }
 
-/// Write what [`drive`] computed into the run folder (tables, cycles.csv, metrics.json, the
-/// report); `roles` marks trials (e.g. calibration / validation) in the summary and metrics.
-/// Returns the summary `myodyn run` prints.
-pub fn write_driven(
+/// What [`drive`] computed, as the run folder's contents (tables, cycles.csv, metrics.json,
+/// the report); `roles` marks trials (e.g. calibration / validation) in the summary and
+/// metrics.
+pub fn outcome(
     plan: &Plan,
     driven: &Driven,
     roles: Option<&std::collections::BTreeMap<String, String>>,
-) -> Result<String> {
+) -> Result<Outcome> {
     let config = &plan.config;
     let outcomes = &driven.outcomes;
     let session: Vec<_> = (0..plan.trials.len()).map(|k| plan.emg(k)).collect();
-    // Everything is computed before anything is written.
     let dir = &config.output.dir;
-    // Formatting the tables dominates a short run's time: one table per thread.
-    outcomes
+    let tables = outcomes
         .iter()
-        .flat_map(|o| o.tables.iter().map(move |(stem, table)| (o, stem, table)))
-        .collect::<Vec<_>>()
-        .par_iter()
-        .map(|(o, stem, table)| write_output(&dir.join(&o.name), stem, table, config.output.format))
-        .collect::<Result<Vec<()>>>()?;
-    for o in outcomes {
-        if let Some((_, _, csv)) = &o.without_flagged {
-            write_atomic(&dir.join(&o.name).join("cycles.csv"), csv.as_bytes())?;
-        }
-    }
+        .flat_map(|o| {
+            o.tables
+                .iter()
+                .map(move |(stem, table)| (PathBuf::from(&o.name), *stem, table.clone()))
+        })
+        .collect();
+    let files = outcomes
+        .iter()
+        .filter_map(|o| {
+            o.without_flagged
+                .as_ref()
+                .map(|(_, _, csv)| (Path::new(&o.name).join("cycles.csv"), csv.clone()))
+        })
+        .collect();
     let mut trials_json: Vec<serde_json::Value> =
         outcomes.iter().map(|o| o.summary.clone()).collect();
     for (t, emg) in trials_json.iter_mut().zip(session) {
@@ -317,8 +310,6 @@ pub fn write_driven(
         "subject": driven.subject_name,
         "trials": trials_json,
     });
-    let text = serde_json::to_string_pretty(&json).map_err(|e| Error::json("metrics.json", e))?;
-    write_atomic(&dir.join("metrics.json"), text.as_bytes())?;
     let label = |name: &str| match roles.and_then(|r| r.get(name)) {
         Some(role) => format!("{name} ({role})"),
         None => name.to_string(),
@@ -382,6 +373,11 @@ pub fn write_driven(
         "\nwrote {} (per-trial tables and metrics.json)\n",
         dir.display()
     ));
-    summary.push_str(&crate::report::write_report(dir)?);
-    Ok(summary)
+    Ok(Outcome {
+        summary,
+        tables,
+        documents: vec![(PathBuf::from("metrics.json"), json)],
+        files,
+        reports: vec![PathBuf::new()],
+    })
 }

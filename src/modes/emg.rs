@@ -1,13 +1,13 @@
 //! Mode `emg`: condition the EMG of every trial and write envelopes and signal quality.
 
 use crate::emg_stage;
-use crate::error::{Error, Result};
-use crate::output::{quality_json, write_output};
+use crate::error::Result;
+use crate::output::{quality_json, Outcome};
 use crate::plan::Plan;
-use myodyn_io::write_atomic;
+use std::path::PathBuf;
 
-/// Run a plan of mode `emg`.
-pub fn run(plan: &Plan) -> Result<String> {
+/// Compute a plan of mode `emg`: the envelopes in each trial's window and their summary.
+pub fn compute(plan: &Plan) -> Result<Outcome> {
     let config = &plan.config;
     let session = (0..plan.trials.len())
         .map(|k| {
@@ -91,23 +91,22 @@ pub fn run(plan: &Plan) -> Result<String> {
         }));
     }
     let dir = &config.output.dir;
-    for t in &session {
-        write_output(
-            &dir.join(&t.trial),
-            "emg_envelopes",
-            &t.envelopes,
-            config.output.format,
-        )?;
-    }
-    let json = serde_json::json!({
-        "run": config.run_name(),
-        "mode": "emg",
-        "config": config.source,
-        "trials": trials_json,
-    });
-    let text =
-        serde_json::to_string_pretty(&json).map_err(|e| Error::json("emg_summary.json", e))?;
-    write_atomic(&dir.join("emg_summary.json"), text.as_bytes())?;
     summary.push_str(&format!("\nwrote {}\n", dir.display()));
-    Ok(summary)
+    Ok(Outcome {
+        summary,
+        tables: session
+            .into_iter()
+            .map(|t| (PathBuf::from(&t.trial), "emg_envelopes", t.envelopes))
+            .collect(),
+        documents: vec![(
+            PathBuf::from("emg_summary.json"),
+            serde_json::json!({
+                "run": config.run_name(),
+                "mode": "emg",
+                "config": config.source,
+                "trials": trials_json,
+            }),
+        )],
+        ..Outcome::default()
+    })
 }

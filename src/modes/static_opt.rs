@@ -4,14 +4,15 @@
 #![allow(clippy::needless_range_loop)]
 
 use crate::error::{Error, Result};
-use crate::output::{metrics_json, write_output, DofMetrics};
+use crate::output::{metrics_json, DofMetrics, Outcome};
 use crate::plan::{CriterionChoice, ForceModel, Plan, StaticOptimizationPlan};
-use myodyn_io::{write_atomic, Table};
+use myodyn_io::Table;
 use myodyn_muscle::{MuscleTendonUnit, Tendon};
 use myodyn_optim::static_opt::{solve_emg_assisted, Criterion, FrameSolution, FrameSolver};
 use myodyn_report::{agreement, show};
 use rayon::prelude::*;
 use serde::Deserialize;
+use std::path::{Path, PathBuf};
 
 /// (force per unit activation, passive force, normalised fibre length) of a muscle at a frame,
 /// rigid tendon.
@@ -113,7 +114,7 @@ fn rigid_units(subject: &myodyn_model::Subject) -> Result<Vec<MuscleTendonUnit>>
 
 /// Mode `emg_assisted`: per frame, activations close to the EMG-driven ones while tracking the
 /// inverse-dynamics moments (a convex QP; muscles without EMG have no tracking term).
-pub fn run_assisted(plan: &Plan) -> Result<String> {
+pub fn compute_assisted(plan: &Plan) -> Result<Outcome> {
     let config = &plan.config;
     let assisted = plan.emg_assisted.expect("built for mode emg_assisted");
     let (weights, model) = (assisted.weights, assisted.model);
@@ -238,17 +239,22 @@ pub fn run_assisted(plan: &Plan) -> Result<String> {
         ));
     }
     let dir = &config.output.dir;
-    for (name, tables) in &outputs {
-        for (stem, table) in tables {
-            write_output(&dir.join(name), stem, table, config.output.format)?;
-        }
-    }
     let json = serde_json::json!({"run": config.run_name(), "mode": "emg_assisted", "model": model.name(), "config": config.source, "subject": subject.name, "trials": trials_json});
-    let text = serde_json::to_string_pretty(&json).map_err(|e| Error::json("metrics.json", e))?;
-    write_atomic(&dir.join("metrics.json"), text.as_bytes())?;
     summary.push_str(&format!("\nwrote {}\n", dir.display()));
-    summary.push_str(&crate::report::write_report(dir)?);
-    Ok(summary)
+    Ok(Outcome {
+        summary,
+        tables: outputs
+            .into_iter()
+            .flat_map(|(name, tables)| {
+                tables
+                    .into_iter()
+                    .map(move |(stem, table)| (PathBuf::from(&name), stem, table))
+            })
+            .collect(),
+        documents: vec![(PathBuf::from("metrics.json"), json)],
+        files: Vec::new(),
+        reports: vec![PathBuf::new()],
+    })
 }
 
 /// One criterion × model combination of a static-optimisation run, computed but not written.
@@ -273,8 +279,8 @@ fn criterion_of(choice: CriterionChoice, exponent: f64, muscles: usize) -> Crite
     }
 }
 
-/// Run a plan of mode `static_optimization`: every criterion × model combination.
-pub fn run(plan: &Plan) -> Result<String> {
+/// Compute a plan of mode `static_optimization`: every criterion × model combination.
+pub fn compute(plan: &Plan) -> Result<Outcome> {
     let config = &plan.config;
     let section = plan
         .static_optimization
@@ -289,9 +295,11 @@ pub fn run(plan: &Plan) -> Result<String> {
         }
     }
     let dir = &config.output.dir;
+    let mut outcome = Outcome::default();
     if let [only] = combinations.as_slice() {
-        let summary = write_combination(config, subject, section, only, dir)?;
-        return Ok(summary + &crate::report::write_report(dir)?);
+        outcome.summary =
+            add_combination(config, subject, section, only, Path::new(""), &mut outcome);
+        return Ok(outcome);
     }
     // Several combinations: one folder (with its report) each, and one table over all of them.
     let mut summary = format!(
@@ -341,17 +349,21 @@ pub fn run(plan: &Plan) -> Result<String> {
     }
     summary.push_str(&combination_table(&combinations, &subject.muscle_names()));
     for c in &combinations {
-        let sub = dir.join(format!("{}-{}", c.criterion, c.model));
-        write_combination(config, subject, section, c, &sub)?;
-        crate::report::write_report(&sub)?;
+        let sub = PathBuf::from(format!("{}-{}", c.criterion, c.model));
+        add_combination(config, subject, section, c, &sub, &mut outcome);
     }
-    write_atomic(&dir.join("combinations_forces.csv"), forces.as_bytes())?;
-    write_atomic(&dir.join("combinations_moments.csv"), moments.as_bytes())?;
+    outcome
+        .files
+        .push(("combinations_forces.csv".into(), forces));
+    outcome
+        .files
+        .push(("combinations_moments.csv".into(), moments));
     summary.push_str(&format!(
         "\nwrote {} (one folder per combination, combinations_forces.csv, combinations_moments.csv)\n",
         dir.display()
     ));
-    Ok(summary)
+    outcome.summary = summary;
+    Ok(outcome)
 }
 
 /// Peak / mean force per muscle (rows) for every combination (columns), first trial.
@@ -539,32 +551,38 @@ fn run_combination(
     })
 }
 
-/// Write one combination's tables and metrics.json into `dir`; returns its summary.
-fn write_combination(
+/// One combination's tables and metrics.json, in `folder` of the run's output; returns its
+/// summary.
+fn add_combination(
     config: &myodyn_io::config::Config,
     subject: &myodyn_model::Subject,
     section: &StaticOptimizationPlan,
     combination: &Combination,
-    dir: &std::path::Path,
-) -> Result<String> {
+    folder: &Path,
+    outcome: &mut Outcome,
+) -> String {
     for (name, tables) in &combination.outputs {
         for (stem, table) in tables {
-            write_output(&dir.join(name), stem, table, config.output.format)?;
+            outcome
+                .tables
+                .push((folder.join(name), stem, table.clone()));
         }
     }
-    let json = serde_json::json!({
-        "run": config.run_name(),
-        "mode": "static_optimization",
-        "criterion": combination.criterion,
-        "model": combination.model,
-        "activation_exponent": section.activation_exponent,
-        "config": config.source,
-        "subject": subject.name,
-        "trials": combination.trials_json,
-    });
-    let text = serde_json::to_string_pretty(&json).map_err(|e| Error::json("metrics.json", e))?;
-    write_atomic(&dir.join("metrics.json"), text.as_bytes())?;
-    Ok(format!(
+    outcome.documents.push((
+        folder.join("metrics.json"),
+        serde_json::json!({
+            "run": config.run_name(),
+            "mode": "static_optimization",
+            "criterion": combination.criterion,
+            "model": combination.model,
+            "activation_exponent": section.activation_exponent,
+            "config": config.source,
+            "subject": subject.name,
+            "trials": combination.trials_json,
+        }),
+    ));
+    outcome.reports.push(folder.to_path_buf());
+    format!(
         "myodyn run '{}' (mode static_optimization, criterion {}, model {}, subject '{}', {} muscles)\n\n{}\nwrote {}\n",
         config.run_name(),
         combination.criterion,
@@ -572,6 +590,11 @@ fn write_combination(
         subject.name,
         subject.muscles.len(),
         combination.summary,
-        dir.display()
-    ))
+        if folder.as_os_str().is_empty() {
+            config.output.dir.clone()
+        } else {
+            config.output.dir.join(folder)
+        }
+        .display()
+    )
 }
