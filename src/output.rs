@@ -36,6 +36,27 @@ pub(crate) fn quality_json(quality: &ChannelQuality) -> serde_json::Value {
     })
 }
 
+/// moments.sto: per dof, the model's moment (`DOF_model`) beside inverse dynamics
+/// (`DOF_inverse_dynamics`), on the trial's frames.
+pub fn moment_table(
+    inputs: &myodyn_model::TrialData,
+    moments: &[Vec<f64>],
+    name: &str,
+) -> Result<Table> {
+    let mut table = Table::new(inputs.times.clone(), Vec::new(), Vec::new())?;
+    table.name = name.to_string();
+    for ((dof, m), r) in inputs
+        .dofs
+        .iter()
+        .zip(moments)
+        .zip(&inputs.inverse_dynamics)
+    {
+        table.push_column(format!("{dof}_model"), m.clone())?;
+        table.push_column(format!("{dof}_inverse_dynamics"), r.clone())?;
+    }
+    Ok(table)
+}
+
 /// One degree of freedom's agreement in `metrics.json` (`dofs[]` of each trial): the type the
 /// writers serialise and the readers (the static-optimisation combination tables) read back.
 /// Undefined figures (NaN) are written as `null` and read back as NaN.

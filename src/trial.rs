@@ -413,6 +413,22 @@ fn smoothed_speeds(lengths: &Table, subject: &Subject, cutoff_hz: f64) -> Result
     Ok(table)
 }
 
+/// The frames of the inverse-dynamics file in [start, stop] and each dof's moment on them.
+fn inverse_dynamics_in(
+    trial: &TrialSection,
+    id: &Table,
+    start: f64,
+    stop: f64,
+) -> Result<(Vec<f64>, Vec<Vec<f64>>)> {
+    let window = id.slice_time(start, stop)?;
+    let moments = trial
+        .dofs
+        .values()
+        .map(|c| window.column(c).map(<[f64]>::to_vec))
+        .collect::<myodyn_io::Result<Vec<_>>>()?;
+    Ok((window.time().to_vec(), moments))
+}
+
 /// Per-muscle columns of a geometry table in subject order, interpolated onto `times`.
 fn muscle_columns(table: &Table, subject: &Subject, times: &[f64]) -> Result<Vec<Vec<f64>>> {
     let names = subject.muscle_names();
@@ -502,13 +518,7 @@ pub fn trial_inputs(
         ranges.push(("moment arms", a));
     }
     let (start, stop) = effective_window(trial, &ranges)?;
-    let window = id.slice_time(start, stop)?;
-    let times = window.time().to_vec();
-    let inverse_dynamics = trial
-        .dofs
-        .values()
-        .map(|c| window.column(c).map(<[f64]>::to_vec))
-        .collect::<myodyn_io::Result<Vec<_>>>()?;
+    let (times, inverse_dynamics) = inverse_dynamics_in(trial, &id, start, stop)?;
     let length_columns = muscle_columns(&lengths, subject, &times)?;
     let velocity_columns = match (&velocities, config.geometry.velocity_lowpass_hz) {
         (_, Some(cutoff)) => smoothed_speeds(&raw_lengths, subject, cutoff)?
@@ -596,13 +606,7 @@ fn polynomial_inputs(
             ("kinematics", &kinematics),
         ],
     )?;
-    let window = id.slice_time(start, stop)?;
-    let times = window.time().to_vec();
-    let inverse_dynamics = trial
-        .dofs
-        .values()
-        .map(|c| window.column(c).map(<[f64]>::to_vec))
-        .collect::<myodyn_io::Result<Vec<_>>>()?;
+    let (times, inverse_dynamics) = inverse_dynamics_in(trial, id, start, stop)?;
     let clock = kinematics.time().to_vec();
     let mut lengths = Vec::new();
     let mut velocities = Vec::new();

@@ -2,7 +2,7 @@
 //! compared with inverse dynamics, per trial.
 
 use crate::error::{Error, Result};
-use crate::output::{cycles_csv, cycles_json, metrics_json, quality_json, Outcome};
+use crate::output::{cycles_csv, cycles_json, metrics_json, moment_table, quality_json, Outcome};
 use crate::plan::Plan;
 use crate::trial::excitations;
 use myodyn_io::Table;
@@ -83,17 +83,11 @@ fn run_trial(plan: &Plan, k: usize, subject: &Subject) -> Result<TrialOutcome> {
         .collect();
 
     let times = &inputs.times;
-    let mut moment_table = Table::new(times.clone(), Vec::new(), Vec::new())?;
-    moment_table.name = "joint moments (N·m): model and inverse dynamics".into();
-    for ((dof, m), r) in inputs
-        .dofs
-        .iter()
-        .zip(&moments)
-        .zip(&inputs.inverse_dynamics)
-    {
-        moment_table.push_column(format!("{dof}_model"), m.clone())?;
-        moment_table.push_column(format!("{dof}_inverse_dynamics"), r.clone())?;
-    }
+    let moment_table = moment_table(
+        inputs,
+        &moments,
+        "joint moments (N·m): model and inverse dynamics",
+    )?;
     let (start, stop) = (times[0], times[times.len() - 1]);
     let mut excitation_table =
         muscle_table(emg.time(), subject, excitation, "excitations")?.slice_time(start, stop)?;

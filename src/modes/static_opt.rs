@@ -4,7 +4,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use crate::error::{Error, Result};
-use crate::output::{metrics_json, DofMetrics, Outcome};
+use crate::output::{metrics_json, moment_table, DofMetrics, Outcome};
 use crate::plan::{CriterionChoice, ForceModel, Plan, StaticOptimizationPlan};
 use myodyn_io::Table;
 use myodyn_muscle::{MuscleTendonUnit, Tendon};
@@ -179,14 +179,13 @@ pub fn compute_assisted(plan: &Plan) -> Result<Outcome> {
             .collect::<Result<Vec<_>>>()?;
         let (activations, forces) = activations_and_forces(&solutions, units.len());
         let moments = myodyn_model::joint_moments(&inputs.moment_arms, &forces);
-        let mut moment_table = Table::new(inputs.times.clone(), Vec::new(), Vec::new())?;
+        let moment_table = moment_table(
+            inputs,
+            &moments,
+            "joint moments (N·m): muscles and inverse dynamics",
+        )?;
         let mut dofs_json = Vec::new();
         for (j, dof) in inputs.dofs.iter().enumerate() {
-            moment_table.push_column(format!("{dof}_model"), moments[j].clone())?;
-            moment_table.push_column(
-                format!("{dof}_inverse_dynamics"),
-                inputs.inverse_dynamics[j].clone(),
-            )?;
             let a = agreement(&moments[j], &inputs.inverse_dynamics[j]);
             summary.push_str(&format!(
                 "{:<16} {:<18} RMSE {:.4} N·m, R² {}\n",
@@ -482,16 +481,15 @@ fn run_combination(
             }
         }
         let moments = myodyn_model::joint_moments(&inputs.moment_arms, &forces);
-        let mut moment_table = Table::new(inputs.times.clone(), Vec::new(), Vec::new())?;
+        let moment_table = moment_table(
+            inputs,
+            &moments,
+            "joint moments (N·m): muscles and inverse dynamics",
+        )?;
         let mut reserve_table = Table::new(inputs.times.clone(), Vec::new(), Vec::new())?;
         reserve_table.push_column("solved_exactly", solved_exactly)?;
         let mut dofs_json = Vec::new();
         for (j, dof) in inputs.dofs.iter().enumerate() {
-            moment_table.push_column(format!("{dof}_model"), moments[j].clone())?;
-            moment_table.push_column(
-                format!("{dof}_inverse_dynamics"),
-                inputs.inverse_dynamics[j].clone(),
-            )?;
             reserve_table.push_column(format!("{dof}_reserve"), reserves[j].clone())?;
             let a = agreement(&moments[j], &inputs.inverse_dynamics[j]);
             let peak_reserve = reserves[j].iter().map(|r| r.abs()).fold(0.0, f64::max);
@@ -511,7 +509,6 @@ fn run_combination(
         activation_table.name = "static optimisation activations".into();
         let mut force_table = Table::new(inputs.times.clone(), names.clone(), forces)?;
         force_table.name = "static optimisation muscle forces (N)".into();
-        moment_table.name = "joint moments (N·m): muscles and inverse dynamics".into();
         reserve_table.name = "reserve moments (N·m) and solver status per frame".into();
         let peaks: Vec<serde_json::Value> = names
             .iter()

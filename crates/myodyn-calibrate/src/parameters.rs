@@ -2,7 +2,7 @@
 //! and a subject with candidate values applied.
 
 use crate::CalibrateError;
-use myodyn_activation::{Dynamics, Shape};
+use myodyn_activation::{Activation, Dynamics, Shape};
 use myodyn_model::Subject;
 use myodyn_muscle::MuscleTendonUnit;
 
@@ -84,27 +84,19 @@ pub struct Variable {
     pub initial: f64,
 }
 
-/// The subject's current value of a parameter for muscle `i` (scales are 1).
-pub fn current(subject: &Subject, kind: Kind, i: usize) -> Option<f64> {
-    let m = &subject.muscles[i];
-    let d = m.activation.dynamics;
-    match (kind, d) {
-        (Kind::ShapeFactor, _) => match m.activation.shape {
-            Shape::Exponential { shape_factor } => Some(shape_factor),
-            Shape::Linear => Some(-0.01),
-            Shape::Piecewise { .. } => None,
-        },
-        (Kind::Delay, _) => Some(m.activation.delay_s),
+/// The activation-dynamics number a kind names (the delay, a time constant, C1, C2), if the
+/// muscle's activation model has it: the one place that maps kinds to fields, for reading and
+/// for setting.
+fn dynamics_value(kind: Kind, activation: &mut Activation) -> Option<&mut f64> {
+    match (kind, &mut activation.dynamics) {
+        (Kind::Delay, _) => Some(&mut activation.delay_s),
         (
             Kind::ActivationTimeConstant,
             Dynamics::FirstOrder {
                 activation_time_constant_s,
                 ..
-            },
-        )
-        | (
-            Kind::ActivationTimeConstant,
-            Dynamics::DeGroote2016 {
+            }
+            | Dynamics::DeGroote2016 {
                 activation_time_constant_s,
                 ..
             },
@@ -114,11 +106,8 @@ pub fn current(subject: &Subject, kind: Kind, i: usize) -> Option<f64> {
             Dynamics::FirstOrder {
                 deactivation_time_constant_s,
                 ..
-            },
-        )
-        | (
-            Kind::DeactivationTimeConstant,
-            Dynamics::DeGroote2016 {
+            }
+            | Dynamics::DeGroote2016 {
                 deactivation_time_constant_s,
                 ..
             },
@@ -139,11 +128,25 @@ pub fn current(subject: &Subject, kind: Kind, i: usize) -> Option<f64> {
         ) => Some(fall_time_constant_s),
         (Kind::C1, Dynamics::Recursive { c1, .. }) => Some(c1),
         (Kind::C2, Dynamics::Recursive { c2, .. }) => Some(c2),
-        (Kind::OptimalFiberLengthScale, _) | (Kind::TendonSlackLengthScale, _) => Some(1.0),
-        (Kind::MaxContractionVelocity, _) => Some(m.unit.parameters.max_contraction_velocity),
         _ => None,
     }
 }
+
+/// The subject's current value of a parameter for muscle `i` (scales are 1).
+pub fn current(subject: &Subject, kind: Kind, i: usize) -> Option<f64> {
+    let m = &subject.muscles[i];
+    match kind {
+        Kind::ShapeFactor => match m.activation.shape {
+            Shape::Exponential { shape_factor } => Some(shape_factor),
+            Shape::Linear => Some(-0.01),
+            Shape::Piecewise { .. } => None,
+        },
+        Kind::OptimalFiberLengthScale | Kind::TendonSlackLengthScale => Some(1.0),
+        Kind::MaxContractionVelocity => Some(m.unit.parameters.max_contraction_velocity),
+        _ => dynamics_value(kind, &mut m.activation.clone()).map(|v| *v),
+    }
+}
+
 /// The subject with the nonlinear parameters `theta` applied and every strength gain set to
 /// `gains` (None: kept). Fails if a value makes a muscle invalid.
 pub fn apply(
@@ -157,62 +160,20 @@ pub fn apply(
         for &i in &v.muscles {
             let m = &mut s.muscles[i];
             let a = &mut m.activation;
-            match (v.kind, &mut a.dynamics) {
-                (Kind::ShapeFactor, _) => a.shape = Shape::Exponential { shape_factor: x },
-                (Kind::Delay, _) => a.delay_s = x,
-                (
-                    Kind::ActivationTimeConstant,
-                    Dynamics::FirstOrder {
-                        activation_time_constant_s,
-                        ..
-                    },
-                )
-                | (
-                    Kind::ActivationTimeConstant,
-                    Dynamics::DeGroote2016 {
-                        activation_time_constant_s,
-                        ..
-                    },
-                ) => *activation_time_constant_s = x,
-                (
-                    Kind::DeactivationTimeConstant,
-                    Dynamics::FirstOrder {
-                        deactivation_time_constant_s,
-                        ..
-                    },
-                )
-                | (
-                    Kind::DeactivationTimeConstant,
-                    Dynamics::DeGroote2016 {
-                        deactivation_time_constant_s,
-                        ..
-                    },
-                ) => *deactivation_time_constant_s = x,
-                (
-                    Kind::RiseTimeConstant,
-                    Dynamics::Vilimek {
-                        rise_time_constant_s,
-                        ..
-                    },
-                ) => *rise_time_constant_s = x,
-                (
-                    Kind::FallTimeConstant,
-                    Dynamics::Vilimek {
-                        fall_time_constant_s,
-                        ..
-                    },
-                ) => *fall_time_constant_s = x,
-                (Kind::C1, Dynamics::Recursive { c1, .. }) => *c1 = x,
-                (Kind::C2, Dynamics::Recursive { c2, .. }) => *c2 = x,
-                (Kind::OptimalFiberLengthScale, _)
-                | (Kind::TendonSlackLengthScale, _)
-                | (Kind::MaxContractionVelocity, _) => {}
-                _ => {
-                    return Err(CalibrateError::NotApplicable {
-                        parameter: v.label.clone(),
-                        muscle: m.name().to_string(),
-                    })
-                }
+            match v.kind {
+                Kind::ShapeFactor => a.shape = Shape::Exponential { shape_factor: x },
+                Kind::OptimalFiberLengthScale
+                | Kind::TendonSlackLengthScale
+                | Kind::MaxContractionVelocity => {}
+                kind => match dynamics_value(kind, a) {
+                    Some(value) => *value = x,
+                    None => {
+                        return Err(CalibrateError::NotApplicable {
+                            parameter: v.label.clone(),
+                            muscle: m.name().to_string(),
+                        })
+                    }
+                },
             }
             a.validate().map_err(|source| CalibrateError::Activation {
                 muscle: m.name().to_string(),
