@@ -218,3 +218,206 @@ pub fn write(dir: &Path, format: TableFormat, outcome: &Outcome) -> crate::error
     }
     Ok(summary)
 }
+
+fn nullable_list<'de, D: serde::Deserializer<'de>>(
+    d: D,
+) -> std::result::Result<Vec<f64>, D::Error> {
+    Ok(Vec::<Option<f64>>::deserialize(d)?
+        .into_iter()
+        .map(|v| v.unwrap_or(f64::NAN))
+        .collect())
+}
+
+/// calibration.json: what `myodyn calibrate` wrote and the report reads back, one type for
+/// both. Undefined figures (NaN, an infinite condition number) are `null` in the file and read
+/// back as NaN.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CalibrationFile {
+    /// The configuration calibrated.
+    pub config: std::path::PathBuf,
+    /// The calibration trials.
+    pub calibration_trials: Vec<String>,
+    /// Seconds from the start of the calibration to its validation run's end.
+    #[serde(deserialize_with = "nullable")]
+    pub seconds: f64,
+    /// How the gains relate to the forces with this tendon model.
+    pub tendon: String,
+    /// What a user should know before reading the estimates.
+    pub warnings: Vec<String>,
+    /// Per trial with `[cycles]`: the cycles left out of the objective.
+    pub flagged_cycles_excluded: Vec<FlaggedCycles>,
+    /// Every estimate: the strength gains in subject order, then the nonlinear parameters.
+    pub parameters: Vec<EstimateRow>,
+    /// The best objective: moment term + fibre-length penalty + prior.
+    #[serde(deserialize_with = "nullable")]
+    pub objective: f64,
+    /// The moment term of the subject as given.
+    #[serde(deserialize_with = "nullable")]
+    pub objective_initial: f64,
+    /// The objective at the initial nonlinear parameters with their best gains.
+    #[serde(deserialize_with = "nullable")]
+    pub objective_initial_with_best_gains: f64,
+    /// The moment term at the optimum.
+    #[serde(deserialize_with = "nullable")]
+    pub moment_term: f64,
+    /// The fibre-length penalty at the optimum.
+    #[serde(deserialize_with = "nullable")]
+    pub fiber_length_penalty: f64,
+    /// The prior at the optimum.
+    #[serde(deserialize_with = "nullable")]
+    pub prior: f64,
+    /// Candidates evaluated.
+    pub evaluations: usize,
+    /// Muscle runs computed.
+    pub muscle_runs_computed: usize,
+    /// Muscle runs reused.
+    pub muscle_runs_reused: usize,
+    /// Best objective after each generation (and the polish).
+    #[serde(deserialize_with = "nullable_list")]
+    pub objective_history: Vec<f64>,
+    /// Seconds in the search.
+    #[serde(deserialize_with = "nullable")]
+    pub search_seconds: f64,
+    /// How the standard errors were computed.
+    pub standard_errors: StandardErrorsRow,
+    /// Condition number of JᵀJ.
+    #[serde(deserialize_with = "nullable")]
+    pub condition_number: f64,
+    /// Estimates the data cannot tell apart.
+    pub correlated_pairs: Vec<CorrelatedPairRow>,
+    /// Residuals in the objective.
+    #[serde(deserialize_with = "nullable")]
+    pub residuals: f64,
+    /// Akaike's information criterion of the fit.
+    #[serde(deserialize_with = "nullable")]
+    pub aic: f64,
+    /// Schwarz's criterion of the fit.
+    #[serde(deserialize_with = "nullable")]
+    pub bic: f64,
+}
+
+/// A trial's cycles left out of the objective.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FlaggedCycles {
+    /// The trial.
+    pub trial: String,
+    /// Its cycles.
+    pub cycles: usize,
+    /// Those flagged and left out.
+    pub flagged_and_excluded: usize,
+}
+
+/// One estimate in calibration.json ([`myodyn_calibrate::Estimate`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[allow(missing_docs)]
+pub struct EstimateRow {
+    pub parameter: String,
+    #[serde(deserialize_with = "nullable")]
+    pub initial: f64,
+    #[serde(deserialize_with = "nullable")]
+    pub calibrated: f64,
+    #[serde(deserialize_with = "nullable")]
+    pub lower: f64,
+    #[serde(deserialize_with = "nullable")]
+    pub upper: f64,
+    pub at_bound: bool,
+    #[serde(deserialize_with = "nullable")]
+    pub standard_error: f64,
+    #[serde(deserialize_with = "nullable")]
+    pub standard_error_if_independent: f64,
+    #[serde(deserialize_with = "nullable")]
+    pub multiple_correlation: f64,
+    pub poorly_determined: bool,
+    pub flags: Vec<String>,
+    #[serde(deserialize_with = "nullable")]
+    pub ci95_half_width: f64,
+}
+
+/// How calibration.json's standard errors were computed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[allow(missing_docs)]
+pub struct StandardErrorsRow {
+    pub method: String,
+    pub lags: usize,
+    #[serde(deserialize_with = "nullable")]
+    pub lag1_autocorrelation: f64,
+}
+
+/// Two estimates the data cannot tell apart.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[allow(missing_docs)]
+pub struct CorrelatedPairRow {
+    pub a: String,
+    pub b: String,
+    #[serde(deserialize_with = "nullable")]
+    pub correlation: f64,
+}
+
+impl CalibrationFile {
+    /// The file of a calibration, with where it came from.
+    pub fn new(
+        calibration: &myodyn_calibrate::Calibration,
+        config: &Path,
+        calibration_trials: &[String],
+        seconds: f64,
+        tendon: &str,
+        flagged_cycles_excluded: Vec<FlaggedCycles>,
+    ) -> CalibrationFile {
+        let c = calibration;
+        CalibrationFile {
+            config: config.to_path_buf(),
+            calibration_trials: calibration_trials.to_vec(),
+            seconds,
+            tendon: tendon.to_string(),
+            warnings: c.warnings.iter().map(|w| w.to_string()).collect(),
+            flagged_cycles_excluded,
+            parameters: c
+                .parameters
+                .iter()
+                .map(|e| EstimateRow {
+                    parameter: e.parameter.clone(),
+                    initial: e.initial,
+                    calibrated: e.calibrated,
+                    lower: e.lower,
+                    upper: e.upper,
+                    at_bound: e.at_bound,
+                    standard_error: e.standard_error,
+                    standard_error_if_independent: e.standard_error_if_independent,
+                    multiple_correlation: e.multiple_correlation,
+                    poorly_determined: e.poorly_determined,
+                    flags: e.flags.iter().map(|f| f.to_string()).collect(),
+                    ci95_half_width: e.ci95_half_width,
+                })
+                .collect(),
+            objective: c.objective,
+            objective_initial: c.objective_initial,
+            objective_initial_with_best_gains: c.objective_initial_with_best_gains,
+            moment_term: c.moment_term,
+            fiber_length_penalty: c.fiber_length_penalty,
+            prior: c.prior,
+            evaluations: c.evaluations,
+            muscle_runs_computed: c.muscle_runs_computed,
+            muscle_runs_reused: c.muscle_runs_reused,
+            objective_history: c.objective_history.clone(),
+            search_seconds: c.search_seconds,
+            standard_errors: StandardErrorsRow {
+                method: c.standard_errors.method.to_string(),
+                lags: c.standard_errors.lags,
+                lag1_autocorrelation: c.standard_errors.lag1_autocorrelation,
+            },
+            condition_number: c.condition_number,
+            correlated_pairs: c
+                .correlated_pairs
+                .iter()
+                .map(|p| CorrelatedPairRow {
+                    a: p.a.clone(),
+                    b: p.b.clone(),
+                    correlation: p.correlation,
+                })
+                .collect(),
+            residuals: c.residuals,
+            aic: c.aic,
+            bic: c.bic,
+        }
+    }
+}

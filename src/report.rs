@@ -3,12 +3,14 @@
 //! `metrics.json`).
 
 use crate::error::{Error, Result};
+use crate::output::{CalibrationFile, DofMetrics};
 use myodyn_io::{read_table, write_atomic, ReadOptions, Table};
 use myodyn_report::html::{
     metrics_csv, render, CalibrationSection, DofComparison, ParameterRow, Report, Series,
     TrialSection,
 };
 use myodyn_report::Agreement;
+use serde::Deserialize;
 use serde_json::Value;
 use std::path::Path;
 
@@ -28,12 +30,6 @@ fn series(table: &Table) -> Vec<Series> {
             values: c.clone(),
         })
         .collect()
-}
-
-fn number(v: &Value, key: &str, path: &Path) -> Result<f64> {
-    v[key]
-        .as_f64()
-        .ok_or_else(|| Error::in_file(path, format!("'{key}' is missing or not a number")))
 }
 
 /// Build the report of `dir` (a folder written by `myodyn run` in mode emg_driven or by
@@ -64,15 +60,19 @@ pub fn write_report(dir: &Path) -> Result<String> {
         let mut dofs = Vec::new();
         for d in t["dofs"].as_array().into_iter().flatten() {
             let dof = d["dof"].as_str().unwrap_or_default().to_string();
+            // The writers' own type: a renamed or missing key is an error naming the file.
             let read_agreement = |d: &serde_json::Value| -> Result<Agreement> {
+                let m = DofMetrics::deserialize(d).map_err(|e| {
+                    Error::in_file(&metrics_path, format!("a dof of trial '{name}': {e}"))
+                })?;
                 Ok(Agreement {
-                    samples: d["samples"].as_u64().unwrap_or(0) as usize,
-                    rmse: number(d, "rmse_nm", &metrics_path)?,
-                    nrmse: d["nrmse"].as_f64(),
-                    r_squared: d["r_squared"].as_f64(),
-                    pearson_r: d["pearson_r"].as_f64(),
-                    peak_model: number(d, "peak_model_nm", &metrics_path)?,
-                    peak_reference: number(d, "peak_inverse_dynamics_nm", &metrics_path)?,
+                    samples: m.samples,
+                    rmse: m.rmse_nm,
+                    nrmse: m.nrmse,
+                    r_squared: m.r_squared,
+                    pearson_r: m.pearson_r,
+                    peak_model: m.peak_model_nm,
+                    peak_reference: m.peak_inverse_dynamics_nm,
                 })
             };
             let agreement = read_agreement(d)?;
@@ -202,44 +202,32 @@ pub fn write_report(dir: &Path) -> Result<String> {
     }
     let calibration_path = dir.join("calibration.json");
     let calibration = if calibration_path.exists() {
-        let c = read_json(&calibration_path)?;
-        let strings = |v: &Value| -> Vec<String> {
-            v.as_array()
-                .into_iter()
-                .flatten()
-                .filter_map(|s| s.as_str().map(str::to_string))
-                .collect()
-        };
+        let c: CalibrationFile = serde_json::from_value(read_json(&calibration_path)?)
+            .map_err(|e| Error::in_file(&calibration_path, e.to_string()))?;
         Some(CalibrationSection {
-            trials: strings(&c["calibration_trials"]),
-            parameters: c["parameters"]
-                .as_array()
+            trials: c.calibration_trials,
+            parameters: c
+                .parameters
                 .into_iter()
-                .flatten()
                 .map(|p| ParameterRow {
-                    name: p["parameter"].as_str().unwrap_or_default().to_string(),
-                    initial: p["initial"].as_f64().unwrap_or(f64::NAN),
-                    calibrated: p["calibrated"].as_f64().unwrap_or(f64::NAN),
-                    lower: p["lower"].as_f64().unwrap_or(f64::NAN),
-                    upper: p["upper"].as_f64().unwrap_or(f64::NAN),
-                    at_bound: p["at_bound"].as_bool().unwrap_or(false),
-                    ci95: p["ci95_half_width"].as_f64().unwrap_or(f64::NAN),
-                    flags: strings(&p["flags"]),
+                    name: p.parameter,
+                    initial: p.initial,
+                    calibrated: p.calibrated,
+                    lower: p.lower,
+                    upper: p.upper,
+                    at_bound: p.at_bound,
+                    ci95: p.ci95_half_width,
+                    flags: p.flags,
                 })
                 .collect(),
-            warnings: strings(&c["warnings"]),
-            condition_number: c["condition_number"].as_f64().unwrap_or(f64::INFINITY),
-            aic: number(&c, "aic", &calibration_path)?,
-            bic: number(&c, "bic", &calibration_path)?,
-            objective: number(&c, "objective", &calibration_path)?,
-            objective_initial: number(&c, "objective_initial", &calibration_path)?,
-            moment_term: c["moment_term"].as_f64(),
-            history: c["objective_history"]
-                .as_array()
-                .into_iter()
-                .flatten()
-                .filter_map(|v| v.as_f64())
-                .collect(),
+            warnings: c.warnings,
+            condition_number: c.condition_number,
+            aic: c.aic,
+            bic: c.bic,
+            objective: c.objective,
+            objective_initial: c.objective_initial,
+            moment_term: c.moment_term.is_finite().then_some(c.moment_term),
+            history: c.objective_history,
         })
     } else {
         None

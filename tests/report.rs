@@ -152,4 +152,14 @@ fn example_runs_write_a_report_that_matches_metrics_json() {
     check_report(&run);
     let (ok, _, err) = myodyn(&["report", dir.to_str().unwrap()]);
     assert!(!ok && err.contains("no metrics.json"), "{err}");
+    // The report reads metrics.json with the writers' own type: a renamed key is an error
+    // naming the file and the key, not a silent null (as combinations_moments.csv once had).
+    let metrics = run.join("metrics.json");
+    let text = std::fs::read_to_string(&metrics).unwrap();
+    std::fs::write(&metrics, text.replace("\"rmse_nm\"", "\"rmse\"")).unwrap();
+    let (ok, _, err) = myodyn(&["report", run.to_str().unwrap()]);
+    assert!(
+        !ok && err.contains("metrics.json") && err.contains("rmse_nm"),
+        "{err}"
+    );
 }

@@ -5,7 +5,7 @@
 
 use super::driven::{drive, outcome};
 use crate::error::{Error, Result};
-use crate::output::Outcome;
+use crate::output::{CalibrationFile, FlaggedCycles, Outcome};
 use crate::plan::Plan;
 use crate::trial::excitations;
 use myodyn_calibrate::{Calibration, CalibrationSettings, CalibrationTrial, Variable};
@@ -13,7 +13,6 @@ use myodyn_io::config::CalibrationSection;
 use myodyn_model::subject::subject_to_toml;
 use myodyn_model::Subject;
 use myodyn_muscle::Tendon;
-use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::Path;
 use std::time::Instant;
@@ -156,27 +155,6 @@ fn progress_reporter(generations: usize, polish: bool) -> Box<dyn FnMut(usize, f
     }
 }
 
-/// A trial's cycles left out of the objective, in calibration.json.
-#[derive(Serialize)]
-struct FlaggedCycles<'a> {
-    trial: &'a str,
-    cycles: usize,
-    flagged_and_excluded: usize,
-}
-
-/// calibration.json: the calibration's outcome and where it came from.
-#[derive(Serialize)]
-struct CalibrationJson<'a> {
-    config: &'a Path,
-    calibration_trials: &'a [String],
-    seconds: f64,
-    tendon: &'static str,
-    warnings: Vec<String>,
-    flagged_cycles_excluded: Vec<FlaggedCycles<'a>>,
-    #[serde(flatten)]
-    calibration: &'a Calibration,
-}
-
 /// The comments calibrated_subject.toml carries: a header, and per muscle its gain's line.
 fn subject_comments(
     calibration: &Calibration,
@@ -290,31 +268,32 @@ pub fn calibrate(plan: &Plan) -> Result<Outcome> {
     // run leaves the folder as it was.
     let driven = drive(plan, &calibration.subject)?;
     let calibration_seconds = started.elapsed().as_secs_f64();
-    let warnings: Vec<String> = calibration.warnings.iter().map(|w| w.to_string()).collect();
-    let json = CalibrationJson {
-        config: &config.source,
-        calibration_trials: &section.trials,
-        seconds: calibration_seconds,
-        tendon: if elastic {
-            "elastic: forces are exactly proportional to the gains (the gain scales tendon and fibre force alike), one exact bounded least squares per candidate"
-        } else {
-            "rigid: gains by one exact bounded least squares per candidate"
-        },
-        warnings: warnings.clone(),
-        flagged_cycles_excluded: trials
-            .iter()
-            .filter_map(|t| {
-                t.cycles.map(|(cycles, flagged)| FlaggedCycles {
-                    trial: &t.name,
-                    cycles,
-                    flagged_and_excluded: flagged,
-                })
-            })
-            .collect(),
-        calibration: &calibration,
+    let tendon = if elastic {
+        "elastic: forces are exactly proportional to the gains (the gain scales tendon and fibre force alike), one exact bounded least squares per candidate"
+    } else {
+        "rigid: gains by one exact bounded least squares per candidate"
     };
+    let flagged = trials
+        .iter()
+        .filter_map(|t| {
+            t.cycles.map(|(cycles, flagged)| FlaggedCycles {
+                trial: t.name.clone(),
+                cycles,
+                flagged_and_excluded: flagged,
+            })
+        })
+        .collect();
+    let file = CalibrationFile::new(
+        &calibration,
+        &config.source,
+        &section.trials,
+        calibration_seconds,
+        tendon,
+        flagged,
+    );
+    let warnings = file.warnings.clone();
     let text =
-        serde_json::to_string_pretty(&json).map_err(|e| Error::json("calibration.json", e))?;
+        serde_json::to_string_pretty(&file).map_err(|e| Error::json("calibration.json", e))?;
 
     let estimates = &calibration.parameters;
     let mut out = format!(

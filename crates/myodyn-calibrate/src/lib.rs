@@ -36,7 +36,6 @@ use myodyn_optim::identify::{autocorrelation_robust, identifiability};
 use myodyn_optim::OptimError;
 use nalgebra::{DMatrix, DVector};
 use problem::{interpolation_weights, unbroken_runs};
-use serde::Serialize;
 use std::time::Instant;
 
 /// Why a calibration could not be done.
@@ -208,7 +207,7 @@ impl CalibrationTrial {
 }
 
 /// One calibrated number: a muscle's strength gain or a nonlinear parameter.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Estimate {
     /// "strength_gain MUSCLE", or the parameter's label.
     pub parameter: String,
@@ -238,8 +237,7 @@ pub struct Estimate {
 }
 
 /// Something about a calibration's estimates that a user should know before reading them.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-#[serde(tag = "kind", rename_all = "snake_case")]
+#[derive(Debug, Clone, PartialEq)]
 pub enum Warning {
     /// Two estimates cannot be told apart by these data.
     CorrelatedPair {
@@ -331,7 +329,7 @@ impl std::fmt::Display for Warning {
 }
 
 /// How the standard errors were computed.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct StandardErrors {
     /// The estimator.
     pub method: &'static str,
@@ -342,7 +340,7 @@ pub struct StandardErrors {
 }
 
 /// Two estimates that the data cannot tell apart.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct CorrelatedPair {
     /// One estimate.
     pub a: String,
@@ -353,15 +351,13 @@ pub struct CorrelatedPair {
 }
 
 /// The outcome of a calibration.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone)]
 pub struct Calibration {
     /// The calibrated subject.
-    #[serde(skip)]
     pub subject: Subject,
     /// Every estimate: the strength gains in subject order, then the nonlinear parameters.
     pub parameters: Vec<Estimate>,
     /// What a user should know before reading the estimates.
-    #[serde(skip)]
     pub warnings: Vec<Warning>,
     /// The best objective: moment term + fibre-length penalty + prior.
     pub objective: f64,
@@ -398,7 +394,6 @@ pub struct Calibration {
     /// Schwarz's Bayesian information criterion of the fit.
     pub bic: f64,
     /// Pairwise correlations of the estimates, in the order of `parameters`.
-    #[serde(skip)]
     pub correlations: Vec<Vec<f64>>,
 }
 
