@@ -10,7 +10,8 @@ use crate::parameters::variables;
 use crate::trial::{
     channels_for, condition_session, excitations, inputs_of, load_subject, trial_inputs, TrialEmg,
 };
-use myodyn_calibrate::Variable;
+use myodyn_calibrate::{CalibrationSettings, Variable};
+use myodyn_io::config::CalibrationSection;
 use myodyn_io::config::{Config, Mode};
 use myodyn_model::{Subject, TrialData};
 use myodyn_optim::static_opt::AssistedWeights;
@@ -116,8 +117,8 @@ pub struct EmgAssistedPlan {
 /// `[calibration]`, validated against the subject.
 #[derive(Debug, Clone)]
 pub struct CalibrationPlan {
-    /// Absolute bounds of every strength gain, 0 < lower < upper.
-    pub strength_gain_bounds: (f64, f64),
+    /// The calibration stage's settings: `[calibration]` over the stage's defaults, checked.
+    pub settings: CalibrationSettings,
     /// The nonlinear parameters, one per tuned number.
     pub variables: Vec<Variable>,
 }
@@ -286,6 +287,31 @@ fn emg_assisted_plan(config: &Config) -> Result<EmgAssistedPlan> {
     })
 }
 
+/// The calibration stage's settings: each `[calibration]` key, or the stage's default.
+pub fn calibration_settings(section: &CalibrationSection) -> CalibrationSettings {
+    let d = CalibrationSettings::default();
+    CalibrationSettings {
+        strength_gain_bounds: section
+            .strength_gain_bounds
+            .unwrap_or(d.strength_gain_bounds),
+        fiber_length_range: section.fiber_length_range.unwrap_or(d.fiber_length_range),
+        fiber_length_penalty: section
+            .fiber_length_penalty
+            .unwrap_or(d.fiber_length_penalty),
+        prior_weight: section.prior_weight.unwrap_or(d.prior_weight),
+        seed: section.seed.unwrap_or(d.seed),
+        population: section.population.or(d.population),
+        generations: section.generations.unwrap_or(d.generations),
+        correlation_threshold: section
+            .correlation_threshold
+            .unwrap_or(d.correlation_threshold),
+        relative_ci_threshold: section
+            .relative_ci_threshold
+            .unwrap_or(d.relative_ci_threshold),
+        polish: section.polish.unwrap_or(d.polish),
+    }
+}
+
 fn calibration_plan(config: &Config, subject: &Subject) -> Result<Option<CalibrationPlan>> {
     let Some(section) = &config.calibration else {
         return Ok(None);
@@ -297,7 +323,8 @@ fn calibration_plan(config: &Config, subject: &Subject) -> Result<Option<Calibra
             "calibration.trials is empty: name the trials to calibrate on".into(),
         ));
     }
-    let [low, high] = section.strength_gain_bounds;
+    let settings = calibration_settings(section);
+    let [low, high] = settings.strength_gain_bounds;
     if !(low.is_finite() && high.is_finite() && low > 0.0 && low < high) {
         return Err(setting_error(
             config,
@@ -307,18 +334,17 @@ fn calibration_plan(config: &Config, subject: &Subject) -> Result<Option<Calibra
             ),
         ));
     }
-    for (key, [a, b]) in [("fiber_length_range", section.fiber_length_range)] {
-        if !(a.is_finite() && b.is_finite() && a < b) {
-            return Err(setting_error(
-                config,
-                &format!("calibration.{key}"),
-                format!("{key} = [{a}, {b}]: expected two finite numbers, lower < upper"),
-            ));
-        }
+    let [a, b] = settings.fiber_length_range;
+    if !(a.is_finite() && b.is_finite() && a < b) {
+        return Err(setting_error(
+            config,
+            "calibration.fiber_length_range",
+            format!("fiber_length_range = [{a}, {b}]: expected two finite numbers, lower < upper"),
+        ));
     }
     for (key, value) in [
-        ("fiber_length_penalty", section.fiber_length_penalty),
-        ("prior_weight", section.prior_weight),
+        ("fiber_length_penalty", settings.fiber_length_penalty),
+        ("prior_weight", settings.prior_weight),
     ] {
         if !(value.is_finite() && value >= 0.0) {
             return Err(setting_error(
@@ -329,8 +355,8 @@ fn calibration_plan(config: &Config, subject: &Subject) -> Result<Option<Calibra
         }
     }
     for (key, value) in [
-        ("correlation_threshold", section.correlation_threshold),
-        ("relative_ci_threshold", section.relative_ci_threshold),
+        ("correlation_threshold", settings.correlation_threshold),
+        ("relative_ci_threshold", settings.relative_ci_threshold),
     ] {
         if !(value.is_finite() && value > 0.0) {
             return Err(setting_error(
@@ -341,8 +367,8 @@ fn calibration_plan(config: &Config, subject: &Subject) -> Result<Option<Calibra
         }
     }
     Ok(Some(CalibrationPlan {
-        strength_gain_bounds: (low, high),
         variables: variables(config, subject, section)?,
+        settings,
     }))
 }
 
@@ -549,8 +575,8 @@ impl Plan {
         if let Some(c) = &self.calibration {
             out.push_str(&format!(
                 "  calibration: strength gains in [{}, {}]{}\n",
-                c.strength_gain_bounds.0,
-                c.strength_gain_bounds.1,
+                c.settings.strength_gain_bounds[0],
+                c.settings.strength_gain_bounds[1],
                 c.variables
                     .iter()
                     .map(|v| format!("; {} in [{}, {}]", v.label, v.lower, v.upper))

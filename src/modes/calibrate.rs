@@ -9,7 +9,6 @@ use crate::output::{CalibrationFile, FlaggedCycles, Outcome};
 use crate::plan::Plan;
 use crate::trial::excitations;
 use myodyn_calibrate::{Calibration, CalibrationSettings, CalibrationTrial, Variable};
-use myodyn_io::config::CalibrationSection;
 use myodyn_model::subject::subject_to_toml;
 use myodyn_model::Subject;
 use myodyn_muscle::Tendon;
@@ -19,22 +18,6 @@ use std::time::Instant;
 
 /// Seconds of EMG before a calibration window that activation is simulated over.
 const LEAD_IN_S: f64 = 1.0;
-
-/// The calibration stage's settings from `[calibration]`.
-pub fn settings(section: &CalibrationSection) -> CalibrationSettings {
-    CalibrationSettings {
-        strength_gain_bounds: section.strength_gain_bounds,
-        fiber_length_range: section.fiber_length_range,
-        fiber_length_penalty: section.fiber_length_penalty,
-        prior_weight: section.prior_weight,
-        seed: section.seed,
-        population: section.population,
-        generations: section.generations,
-        correlation_threshold: section.correlation_threshold,
-        relative_ci_threshold: section.relative_ci_threshold,
-        polish: section.polish,
-    }
-}
 
 /// Everything a calibration needs, from a plan built for calibration.
 pub struct Setup {
@@ -108,7 +91,7 @@ pub fn setup(plan: &Plan) -> Result<Setup> {
         subject,
         variables: calibration.variables.clone(),
         trials,
-        settings: settings(section),
+        settings: calibration.settings.clone(),
     })
 }
 

@@ -424,70 +424,37 @@ impl TrialSection {
     }
 }
 
+/// `[calibration]` (docs/calibration.md). A setting left out takes the value of
+/// `myodyn_calibrate::CalibrationSettings::default()`, where every default is documented.
 #[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
-/// `[calibration]` (docs/calibration.md).
 pub struct CalibrationSection {
     /// Names of the trials used for calibration; the others are validation trials.
     pub trials: Vec<String>,
     /// Absolute bounds of every muscle's strength gain.
-    #[serde(default = "default_gain_bounds")]
-    pub strength_gain_bounds: [f64; 2],
+    pub strength_gain_bounds: Option<[f64; 2]>,
     /// Nonlinear parameters to tune besides the gains.
     #[serde(default, rename = "parameter")]
     pub parameters: Vec<CalibrationParameter>,
     /// Normalised fibre lengths outside this range are penalised.
-    #[serde(default = "default_fiber_range")]
-    pub fiber_length_range: [f64; 2],
+    pub fiber_length_range: Option<[f64; 2]>,
     /// Weight of the fibre-length penalty (mean squared excess per muscle and trial).
-    #[serde(default = "default_fiber_penalty")]
-    pub fiber_length_penalty: f64,
+    pub fiber_length_penalty: Option<f64>,
     /// Weight of the prior pulling parameters to their initial values (0: none).
-    #[serde(default)]
-    pub prior_weight: f64,
-    #[serde(default = "default_seed")]
-    /// Seed of differential evolution (default 1).
-    pub seed: u64,
+    pub prior_weight: Option<f64>,
+    /// Seed of differential evolution.
+    pub seed: Option<u64>,
     /// Differential-evolution population (default 15 per nonlinear parameter, at least 10).
     pub population: Option<usize>,
-    #[serde(default = "default_generations")]
-    /// Differential-evolution generations (default 30).
-    pub generations: usize,
+    /// Differential-evolution generations.
+    pub generations: Option<usize>,
     /// Estimates correlated beyond this are reported as not identifiable apart.
-    #[serde(default = "default_correlation_threshold")]
-    pub correlation_threshold: f64,
+    pub correlation_threshold: Option<f64>,
     /// A parameter whose 95 % confidence half-width exceeds this fraction of its value is
     /// reported as poorly determined.
-    #[serde(default = "default_relative_ci_threshold")]
-    pub relative_ci_threshold: f64,
+    pub relative_ci_threshold: Option<f64>,
     /// Polish differential evolution's best point with a bounded Nelder–Mead search.
-    #[serde(default = "default_polish")]
-    pub polish: bool,
-}
-
-fn default_gain_bounds() -> [f64; 2] {
-    [0.5, 2.5]
-}
-fn default_fiber_range() -> [f64; 2] {
-    [0.5, 1.5]
-}
-fn default_fiber_penalty() -> f64 {
-    100.0
-}
-fn default_seed() -> u64 {
-    1
-}
-fn default_generations() -> usize {
-    30
-}
-fn default_correlation_threshold() -> f64 {
-    0.95
-}
-fn default_relative_ci_threshold() -> f64 {
-    0.1
-}
-fn default_polish() -> bool {
-    true
+    pub polish: Option<bool>,
 }
 
 /// One nonlinear calibration parameter: `[[calibration.parameter]]`.
