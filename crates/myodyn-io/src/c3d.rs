@@ -132,10 +132,21 @@ pub fn parse_c3d_analogs(path: &Path, bytes: &[u8]) -> Result<Table> {
     };
 
     let header_word = |i: usize| reader.u16_from([bytes[2 * i - 2], bytes[2 * i - 1]]);
-    let n_points = number("POINT", "USED")
-        .and_then(|v| v.first().copied())
-        .map(|v| v as usize)
-        .unwrap_or(header_word(2) as usize);
+    // A count must be a whole number in [0, limit] before anything is sized by it.
+    let count = |group: &str, name: &str, limit: f64| -> Result<Option<usize>> {
+        match number(group, name).and_then(|v| v.first().copied()) {
+            None => Ok(None),
+            Some(v) if v.is_finite() && v >= 0.0 && v <= limit && v.fract() == 0.0 => {
+                Ok(Some(v as usize))
+            }
+            Some(v) => Err(Error::in_file(
+                path,
+                format!("{group}:{name} = {v}: expected a whole number from 0 to {limit}"),
+            )
+            .with_location(format!("parameter {group}:{name}"))),
+        }
+    };
+    let n_points = count("POINT", "USED", 65535.0)?.unwrap_or(header_word(2) as usize);
     let first_frame = header_word(4) as usize;
     let last_frame = header_word(5) as usize;
     let mut n_frames = (last_frame + 1).saturating_sub(first_frame);
@@ -153,35 +164,60 @@ pub fn parse_c3d_analogs(path: &Path, bytes: &[u8]) -> Result<Table> {
         .and_then(|v| v.first().copied())
         .unwrap_or_else(|| reader.f32_from([bytes[12], bytes[13], bytes[14], bytes[15]]) as f64);
     let stored_as_float = point_scale < 0.0;
-    let data_start_block = number("POINT", "DATA_START")
-        .and_then(|v| v.first().copied())
-        .map(|v| v as usize)
-        .unwrap_or(header_word(9) as usize);
-    let n_channels = number("ANALOG", "USED")
-        .and_then(|v| v.first().copied())
-        .unwrap_or(0.0) as usize;
+    let data_start_block =
+        count("POINT", "DATA_START", 65535.0)?.unwrap_or(header_word(9) as usize);
+    // The data follow the parameter section: its first block and its block count are the
+    // first bytes of the header and of the section.
+    let parameter_blocks = bytes.get(parameter_start + 2).copied().unwrap_or(0) as usize;
+    let first_data_block = bytes[0] as usize + parameter_blocks.max(1);
+    if data_start_block < first_data_block {
+        return Err(Error::in_file(
+            path,
+            format!(
+                "the data start at block {data_start_block}, inside the header or the parameters (they end before block {first_data_block})"
+            ),
+        )
+        .with_location("parameter POINT:DATA_START"));
+    }
+    let n_channels = count("ANALOG", "USED", 65535.0)?.unwrap_or(0);
     if n_channels == 0 {
         return Err(Error::in_file(
             path,
             "the C3D file has no analog channels (ANALOG:USED is 0 or missing)",
         ));
     }
+    let rate_error = |name: &str, rate: f64| {
+        Error::in_file(
+            path,
+            format!("{name} = {rate} Hz: expected a finite rate from 0.1 Hz to 1 MHz"),
+        )
+        .with_location(format!("parameter {name}"))
+    };
+    let plausible_rate = |r: f64| r.is_finite() && (0.1..=1e6).contains(&r);
     let analog_rate = number("ANALOG", "RATE")
         .and_then(|v| v.first().copied())
-        .filter(|&r| r > 0.0)
-        .ok_or_else(|| Error::in_file(path, "ANALOG:RATE is missing or not positive"))?;
+        .ok_or_else(|| Error::in_file(path, "ANALOG:RATE is missing"))?;
+    if !plausible_rate(analog_rate) {
+        return Err(rate_error("ANALOG:RATE", analog_rate));
+    }
     let point_rate = number("POINT", "RATE")
         .and_then(|v| v.first().copied())
-        .filter(|&r| r > 0.0)
         .unwrap_or_else(|| reader.f32_from([bytes[20], bytes[21], bytes[22], bytes[23]]) as f64);
-    let samples_per_frame = if point_rate > 0.0 {
-        (analog_rate / point_rate).round() as usize
-    } else {
-        header_word(10) as usize
-    };
-    if samples_per_frame == 0 {
-        return Err(Error::in_file(path, "zero analog samples per frame"));
+    if !plausible_rate(point_rate) {
+        return Err(rate_error("POINT:RATE", point_rate));
     }
+    // Analog samples come in whole numbers per point frame.
+    let ratio = analog_rate / point_rate;
+    if !(1.0..=10_000.0).contains(&ratio.round()) || (ratio - ratio.round()).abs() > 1e-3 * ratio {
+        return Err(Error::in_file(
+            path,
+            format!(
+                "ANALOG:RATE {analog_rate} Hz over POINT:RATE {point_rate} Hz is {ratio}: expected a whole number of analog samples per frame (1 to 10000)"
+            ),
+        )
+        .with_location("parameter ANALOG:RATE"));
+    }
+    let samples_per_frame = ratio.round() as usize;
     let unsigned = get("ANALOG", "FORMAT")
         .map(|p| {
             parameter_strings(p)
@@ -214,12 +250,17 @@ pub fn parse_c3d_analogs(path: &Path, bytes: &[u8]) -> Result<Table> {
     let value_size = if stored_as_float { 4 } else { 2 };
     let frame_values = n_points * 4 + samples_per_frame * n_channels;
     let data_start = data_start_block.saturating_sub(1) * BLOCK;
-    let needed = data_start + n_frames * frame_values * value_size;
+    let needed = n_frames
+        .checked_mul(frame_values)
+        .and_then(|v| v.checked_mul(value_size))
+        .and_then(|v| v.checked_add(data_start))
+        .unwrap_or(usize::MAX);
     if bytes.len() < needed {
         return Err(Error::in_file(
             path,
             format!(
-                "truncated C3D file: {n_frames} frames of {n_points} points and {n_channels} analog channels need {needed} bytes, the file has {}",
+                "truncated C3D file: {n_frames} frames of {n_points} points and {n_channels} analog channels need {} bytes, the file has {}",
+                if needed == usize::MAX { "more than 2^64".to_string() } else { needed.to_string() },
                 bytes.len()
             ),
         ));

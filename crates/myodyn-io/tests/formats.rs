@@ -336,3 +336,57 @@ fn a_file_read_twice_gives_its_current_content() {
     assert!(read_table(&path, &gaps).unwrap().column("a").unwrap()[1].is_nan());
     assert!(read_table(&path, &ReadOptions::default()).is_err());
 }
+
+/// No byte of a C3D file's header and parameter section, set to any of a few values (including
+/// the exponent bytes that make a float rate infinite or 1e30 and the counts that go negative),
+/// panics or aborts the reader: it reads a table or names the file in an error.
+#[test]
+fn no_byte_of_a_c3d_header_or_parameters_panics_the_reader() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/c3d/gait_emg.c3d");
+    let original = std::fs::read(&path).unwrap();
+    let parameter_blocks = original[512 + 2] as usize;
+    let end = 512 * (1 + parameter_blocks);
+    let mut mutants = 0;
+    // Every byte paired with the next as a float's top bytes (0x80, 0x7f: +inf), every third
+    // also as about 1e38 (0x00, 0x7f) and about 1e-30 (0x00, 0x0d), every eighth set alone.
+    let mut cases: Vec<Vec<(usize, u8)>> = Vec::new();
+    for offset in 0..end - 1 {
+        cases.push(vec![(offset, 0x80), (offset + 1, 0x7f)]);
+        if offset % 3 == 0 {
+            for (low, high) in [(0x00u8, 0x7fu8), (0x00, 0x0d)] {
+                cases.push(vec![(offset, low), (offset + 1, high)]);
+            }
+        }
+        if offset % 8 == 0 {
+            for value in [0x00u8, 0x80, 0xff] {
+                cases.push(vec![(offset, value)]);
+            }
+        }
+    }
+    for case in cases {
+        let mut bytes = original.clone();
+        for &(offset, value) in &case {
+            bytes[offset] = value;
+        }
+        if bytes == original {
+            continue;
+        }
+        let outcome = std::panic::catch_unwind(|| myodyn_io::parse_c3d_analogs(&path, &bytes));
+        let result = outcome.unwrap_or_else(|_| panic!("{case:?} panicked"));
+        match result {
+            Ok(table) => {
+                assert!(table.n_rows() > 0, "{case:?}: an empty table");
+                assert!(
+                    table.time().iter().all(|t| t.is_finite()),
+                    "{case:?}: a non-finite time"
+                );
+            }
+            Err(e) => assert!(
+                e.to_string().contains("gait_emg.c3d"),
+                "{case:?}: {e} names no file"
+            ),
+        }
+        mutants += 1;
+    }
+    assert!(mutants > 30_000);
+}
