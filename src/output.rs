@@ -191,11 +191,151 @@ pub struct Outcome {
     pub reports: Vec<std::path::PathBuf>,
 }
 
-/// Write an outcome into `dir`: tables (one per thread: formatting dominates a short run),
-/// files, documents, then the reports built from them. Returns the summary with the reports'
-/// lines.
-pub fn write(dir: &Path, format: TableFormat, outcome: &Outcome) -> crate::error::Result<String> {
+/// Where a run came from, for its folder's manifest (run.json).
+#[derive(Debug, Clone)]
+pub struct Provenance {
+    /// The command that made the folder: "run" or "calibrate".
+    pub command: &'static str,
+    /// The configuration file.
+    pub config: std::path::PathBuf,
+    /// Every input file the run read (subject, EMG, MVC, inverse dynamics, geometry).
+    pub inputs: Vec<std::path::PathBuf>,
+}
+
+/// run.json: what a run folder holds and what made it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Manifest {
+    /// The command that made the folder.
+    pub command: String,
+    /// myodyn's version.
+    pub version: String,
+    /// The configuration file and its FNV-1a 64-bit hash (hex).
+    pub config: FileHash,
+    /// Every input file the run read, with its hash.
+    pub inputs: Vec<FileHash>,
+    /// Every file written, relative to the folder.
+    pub files: Vec<std::path::PathBuf>,
+}
+
+/// A file and the FNV-1a 64-bit hash of its bytes (hex), to tell whether it changed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FileHash {
+    /// The file.
+    pub path: std::path::PathBuf,
+    /// FNV-1a 64 of its bytes, 16 hex digits.
+    pub fnv1a64: String,
+}
+
+fn file_hash(path: &Path) -> crate::error::Result<FileHash> {
+    let bytes = std::fs::read(path).map_err(|e| crate::error::Error::io(path, &e))?;
+    let mut hash: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in bytes {
+        hash ^= u64::from(b);
+        hash = hash.wrapping_mul(0x0100_0000_01b3);
+    }
+    Ok(FileHash {
+        path: path.to_path_buf(),
+        fnv1a64: format!("{hash:016x}"),
+    })
+}
+
+/// Whether a folder may be replaced by a run: it does not exist, is empty, or was written by
+/// myodyn (it has run.json, or the metrics of an older version).
+fn is_run_folder(dir: &Path) -> bool {
+    match std::fs::read_dir(dir) {
+        Err(_) => true,
+        Ok(mut entries) => {
+            entries.next().is_none()
+                || [
+                    "run.json",
+                    "metrics.json",
+                    "emg_summary.json",
+                    "calibration.json",
+                ]
+                .iter()
+                .any(|f| dir.join(f).is_file())
+        }
+    }
+}
+
+/// Write an outcome as the run folder `dir`, as one unit: everything is written into a staging
+/// folder beside it (tables in parallel, files, documents, run.json, then the reports built
+/// from them), which then replaces `dir`. A failed run removes its staging folder and leaves
+/// `dir` as it was; stale staging folders of killed runs are removed first. A folder that
+/// myodyn did not write is never replaced. Returns the summary with the reports' lines.
+pub fn write(
+    dir: &Path,
+    format: TableFormat,
+    outcome: &Outcome,
+    provenance: &Provenance,
+) -> crate::error::Result<String> {
+    use crate::error::Error;
+    if !is_run_folder(dir) {
+        return Err(Error::in_file(
+            dir,
+            "the output folder exists and was not written by myodyn (no run.json or metrics.json): a run replaces its whole folder, so choose a new or empty [output] dir",
+        ));
+    }
+    let name = dir
+        .file_name()
+        .ok_or_else(|| Error::in_file(dir, "the output folder has no name"))?
+        .to_string_lossy()
+        .into_owned();
+    let parent = match dir.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => std::path::PathBuf::from("."),
+    };
+    std::fs::create_dir_all(&parent).map_err(|e| Error::io(&parent, &e))?;
+    // Stale staging and previous folders of killed runs.
+    if let Ok(entries) = std::fs::read_dir(&parent) {
+        for entry in entries.flatten() {
+            let file = entry.file_name().to_string_lossy().into_owned();
+            if file.starts_with(&format!(".{name}.staging-"))
+                || file.starts_with(&format!(".{name}.previous-"))
+            {
+                let _ = std::fs::remove_dir_all(entry.path());
+            }
+        }
+    }
+    let pid = std::process::id();
+    let staging = parent.join(format!(".{name}.staging-{pid}"));
+    let result = write_into(&staging, format, outcome, provenance);
+    let summary = match result {
+        Ok(summary) => summary,
+        Err(e) => {
+            let _ = std::fs::remove_dir_all(&staging);
+            return Err(e);
+        }
+    };
+    let previous = parent.join(format!(".{name}.previous-{pid}"));
+    let swap = (|| -> std::io::Result<()> {
+        if dir.exists() {
+            std::fs::rename(dir, &previous)?;
+        }
+        if let Err(e) = std::fs::rename(&staging, dir) {
+            // Put the old folder back.
+            let _ = std::fs::rename(&previous, dir);
+            return Err(e);
+        }
+        Ok(())
+    })();
+    if let Err(e) = swap {
+        let _ = std::fs::remove_dir_all(&staging);
+        return Err(Error::io(dir, &e));
+    }
+    let _ = std::fs::remove_dir_all(&previous);
+    // The reports' lines name the staging folder: say where the files are now.
+    Ok(summary.replace(&staging.display().to_string(), &dir.display().to_string()))
+}
+
+fn write_into(
+    dir: &Path,
+    format: TableFormat,
+    outcome: &Outcome,
+    provenance: &Provenance,
+) -> crate::error::Result<String> {
     use rayon::prelude::*;
+    std::fs::create_dir_all(dir).map_err(|e| crate::error::Error::io(dir, &e))?;
     outcome
         .tables
         .par_iter()
@@ -216,7 +356,38 @@ pub fn write(dir: &Path, format: TableFormat, outcome: &Outcome) -> crate::error
             summary.push_str(&line);
         }
     }
+    let mut files = Vec::new();
+    list_files(dir, Path::new(""), &mut files);
+    files.sort();
+    let manifest = Manifest {
+        command: provenance.command.to_string(),
+        version: env!("CARGO_PKG_VERSION").to_string(),
+        config: file_hash(&provenance.config)?,
+        inputs: provenance
+            .inputs
+            .iter()
+            .map(|p| file_hash(p))
+            .collect::<crate::error::Result<_>>()?,
+        files,
+    };
+    let text = serde_json::to_string_pretty(&manifest)
+        .map_err(|e| crate::error::Error::json("run.json", e))?;
+    myodyn_io::write_atomic(&dir.join("run.json"), text.as_bytes())?;
     Ok(summary)
+}
+
+fn list_files(root: &Path, relative: &Path, out: &mut Vec<std::path::PathBuf>) {
+    let Ok(entries) = std::fs::read_dir(root.join(relative)) else {
+        return;
+    };
+    for entry in entries.flatten() {
+        let path = relative.join(entry.file_name());
+        if entry.path().is_dir() {
+            list_files(root, &path, out);
+        } else {
+            out.push(path);
+        }
+    }
 }
 
 fn nullable_list<'de, D: serde::Deserializer<'de>>(

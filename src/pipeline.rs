@@ -1,7 +1,7 @@
 //! Dispatch: a configuration's plan to the mode that runs it.
 
 use crate::error::Result;
-use crate::output::Outcome;
+use crate::output::{Outcome, Provenance};
 use crate::plan::{Plan, Purpose};
 use myodyn_io::config::{Config, Mode};
 
@@ -12,7 +12,7 @@ pub fn run(config: &Config) -> Result<String> {
 
 /// Run a plan built for [`Purpose::Run`]: compute everything, then write the run folder.
 pub fn run_plan(plan: &Plan) -> Result<String> {
-    write(plan, &compute(plan)?)
+    write(plan, &compute(plan)?, "run")
 }
 
 /// Compute a plan built for [`Purpose::Run`] in its mode, writing nothing.
@@ -25,15 +25,44 @@ pub fn compute(plan: &Plan) -> Result<Outcome> {
     }
 }
 
-/// Write an outcome into the plan's output folder; returns the summary to print.
-pub fn write(plan: &Plan, outcome: &Outcome) -> Result<String> {
-    crate::output::write(&plan.config.output.dir, plan.config.output.format, outcome)
+/// Write an outcome as the plan's output folder (replacing it whole); returns the summary to
+/// print. `command` ("run", "calibrate") goes into the folder's run.json.
+pub fn write(plan: &Plan, outcome: &Outcome, command: &'static str) -> Result<String> {
+    let config = &plan.config;
+    let mut inputs: Vec<std::path::PathBuf> =
+        config.subject.iter().map(|s| s.file.clone()).collect();
+    for t in &config.trials {
+        inputs.extend(t.emg_file.iter().cloned());
+        inputs.extend(t.mvc.iter().cloned());
+        inputs.extend(t.inverse_dynamics.iter().cloned());
+        inputs.extend(t.muscle_tendon_lengths.iter().cloned());
+        inputs.extend(t.muscle_tendon_velocities.iter().cloned());
+        inputs.extend(t.moment_arms.values().cloned());
+        inputs.extend(t.kinematics.iter().cloned());
+    }
+    inputs.sort();
+    inputs.dedup();
+    let provenance = Provenance {
+        command,
+        config: config.source.clone(),
+        inputs,
+    };
+    crate::output::write(
+        &config.output.dir,
+        config.output.format,
+        outcome,
+        &provenance,
+    )
 }
 
 /// Calibrate a configuration (`myodyn calibrate`); returns the text summary it prints.
 pub fn calibrate(config: &Config) -> Result<String> {
     let plan = Plan::build(config.clone(), Purpose::Calibrate)?;
-    write(&plan, &crate::modes::calibrate::calibrate(&plan)?)
+    write(
+        &plan,
+        &crate::modes::calibrate::calibrate(&plan)?,
+        "calibrate",
+    )
 }
 
 /// `myodyn check`: build the plan that `run` would build, and print it.
