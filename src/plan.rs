@@ -372,6 +372,51 @@ fn calibration_plan(config: &Config, subject: &Subject) -> Result<Option<Calibra
     }))
 }
 
+/// Longest plausible fibre, in optimal fibre lengths: active force is gone by 1.8 and passive
+/// curves are calibrated to about 1.6; beyond 3, the lengths or the muscle's parameters are
+/// wrong (a zero tendon slack length, millimetres for metres).
+const MAX_NORMALIZED_FIBER_LENGTH: f64 = 3.0;
+
+/// Muscle-tendon lengths and muscle parameters that cannot belong together: with an
+/// inextensible tendon (the longest the fibre can be), the fibre would be longer than
+/// [`MAX_NORMALIZED_FIBER_LENGTH`] optimal lengths.
+fn plausible_fibres(
+    subject: &Subject,
+    inputs: &TrialData,
+    trial: &str,
+    config: &Config,
+) -> Result<()> {
+    for (m, lengths) in subject.muscles.iter().zip(&inputs.lengths) {
+        let p = &m.unit.parameters;
+        let thickness = p.optimal_fiber_length * p.pennation_angle_at_optimal.sin();
+        let (frame, longest) = lengths
+            .iter()
+            .enumerate()
+            .map(|(f, l)| {
+                let along = (l - p.tendon_slack_length).max(0.0);
+                (
+                    f,
+                    (along * along + thickness * thickness).sqrt() / p.optimal_fiber_length,
+                )
+            })
+            .fold((0, 0.0f64), |a, b| if b.1 > a.1 { b } else { a });
+        if longest.is_nan() || longest > MAX_NORMALIZED_FIBER_LENGTH {
+            return Err(Error::in_file(
+                &config.source,
+                format!(
+                    "muscle '{}', trial '{trial}': at t = {} s its muscle-tendon length {:.4} m with tendon_slack_length {} m and optimal_fiber_length {} m makes fibres {longest:.2} optimal lengths long (at most {MAX_NORMALIZED_FIBER_LENGTH}): check the subject's lengths (m) against the geometry",
+                    m.name(),
+                    inputs.times[frame],
+                    lengths[frame],
+                    p.tendon_slack_length,
+                    p.optimal_fiber_length
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// The trials with their EMG conditioned and, given a subject, their geometry and cycles.
 fn emg_trials(
     config: &Config,
@@ -400,6 +445,21 @@ fn emg_trials(
                 excitations(subject, &emg.envelopes).map_err(|e| e.with_path(&emg.file))?;
             }
             let inputs = trial_inputs(trial, subject, &emg.envelopes, config)?;
+            plausible_fibres(subject, &inputs, &trial.name, config)?;
+            let duration = emg.envelopes.time()[emg.envelopes.n_rows() - 1] - emg.envelopes.time()[0];
+            for m in &subject.muscles {
+                if m.activation.delay_s >= duration {
+                    return Err(Error::in_file(
+                        &config.source,
+                        format!(
+                            "muscle '{}': delay_s = {} s is not shorter than trial '{}''s EMG ({duration} s)",
+                            m.name(),
+                            m.activation.delay_s,
+                            trial.name
+                        ),
+                    ));
+                }
+            }
             let cycles = trial_cycles(config, trial, &inputs)?;
             Ok(PlannedTrial {
                 emg: Some(emg),
@@ -449,9 +509,11 @@ impl Plan {
                     .trials
                     .iter()
                     .map(|trial| {
+                        let inputs = inputs_of(&config, subject, trial)?;
+                        plausible_fibres(subject, &inputs, &trial.name, &config)?;
                         Ok(PlannedTrial {
                             emg: None,
-                            inputs: Some(inputs_of(&config, subject, trial)?),
+                            inputs: Some(inputs),
                             cycles: None,
                         })
                     })

@@ -13,6 +13,74 @@ use myodyn_model::{gradient, Subject, TrialData};
 use myodyn_muscle::{MuscleTendonUnit, Tendon};
 use std::path::{Path, PathBuf};
 
+/// A raw sample further than this many robust scales (1.4826 × the median absolute
+/// deviation) from its channel's median is an artefact: the strongest bursts of a quiet
+/// surface EMG channel reach a few hundred.
+const ARTEFACT_ROBUST_SCALES: f64 = 1e4;
+/// Beyond this magnitude a sample's square overflows the filters and envelopes.
+const MAX_EMG_MAGNITUDE: f64 = 1e100;
+
+/// The median of `values` (NaN ignored; NaN if none).
+fn median(values: &mut [f64]) -> f64 {
+    let finite: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
+    if finite.is_empty() {
+        return f64::NAN;
+    }
+    let mut finite = finite;
+    let mid = finite.len() / 2;
+    *finite.select_nth_unstable_by(mid, f64::total_cmp).1
+}
+
+/// EMG that cannot be what `[emg] input` says: raw channels with artefacts (a sample orders of
+/// magnitude beyond the channel's robust scale, or one whose square overflows), envelopes that
+/// go negative (raw EMG, or a negated signal, given as an envelope).
+fn plausible_emg(table: &Table, channels: &[String], input: EmgInput, file: &Path) -> Result<()> {
+    for channel in channels {
+        let column = table.column(channel)?;
+        let at = |i: usize| table.time()[i];
+        match input {
+            EmgInput::Raw => {
+                let mut values = column.to_vec();
+                let centre = median(&mut values);
+                let mut deviations: Vec<f64> = column.iter().map(|v| (v - centre).abs()).collect();
+                let scale = 1.4826 * median(&mut deviations);
+                let beyond = column.iter().position(|v| {
+                    v.abs() > MAX_EMG_MAGNITUDE
+                        || (scale > 0.0 && (v - centre).abs() > ARTEFACT_ROBUST_SCALES * scale)
+                });
+                if let Some(i) = beyond {
+                    return Err(Error::in_file(
+                        file,
+                        format!(
+                            "channel '{channel}': the sample at t = {} s is {:e}, {:.1e} times the channel's robust scale ({scale:.3e}): an artefact or a corrupt file (remove or repair it before processing)",
+                            at(i),
+                            column[i],
+                            (column[i] - centre).abs() / scale
+                        ),
+                    ));
+                }
+            }
+            EmgInput::Envelope => {
+                let peak = column.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                let negative = column.iter().filter(|&&v| v < -0.01 * peak).count();
+                // Zero-phase low-pass filters undershoot a little after sharp bursts; raw EMG
+                // or a negated envelope is negative about half the time.
+                if negative as f64 > 0.05 * column.len() as f64 {
+                    let lowest = column.iter().copied().fold(f64::INFINITY, f64::min);
+                    return Err(Error::in_file(
+                        file,
+                        format!(
+                            "channel '{channel}' is negative in {negative} of {} samples (down to {lowest:e}): an envelope is ≥ 0 — is this raw EMG (set [emg] input = \"raw\") or a negated signal?",
+                            column.len()
+                        ),
+                    ));
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
 /// The most samples per channel `[emg] resample_hz` may make (10⁸: 800 MB a channel).
 const MAX_RESAMPLED_SAMPLES: f64 = 1e8;
 
@@ -154,7 +222,22 @@ pub fn condition_session(config: &Config, channels: Option<&[String]>) -> Result
         };
         let raw = read(trial.emg()?)?;
         let channels = emg_stage::channels_of(&raw, channels.unwrap_or(&config.emg.channels))?;
+        plausible_emg(&raw, &channels, input, trial.emg()?)?;
         let (envelopes, rate) = emg_stage::condition(&raw, &channels, &settings, input)?;
+        let duration = raw.time()[raw.n_rows() - 1] - raw.time()[0];
+        if config.emg.envelope == myodyn_io::config::Envelope::Rms
+            && input == EmgInput::Raw
+            && config.emg.rms_window_s >= duration
+        {
+            return Err(Error::in_file(
+                &config.source,
+                format!(
+                    "rms_window_s = {} s is not shorter than trial '{}''s EMG ({duration} s)",
+                    config.emg.rms_window_s, trial.name
+                ),
+            )
+            .with_location("key emg.rms_window_s"));
+        }
         let mvc = trial
             .mvc
             .iter()
@@ -554,6 +637,45 @@ pub fn trial_inputs(
     })
 }
 
+/// Joint angles whose range only makes sense in the other unit than the file's header says: in
+/// radians, no joint angle goes beyond 2π; in degrees, a moving joint goes beyond π.
+fn plausible_angles(kinematics: &Table, coordinates: &[&str], file: &Path) -> Result<()> {
+    let mut largest = (0.0f64, "");
+    let mut moving = false;
+    for &c in coordinates {
+        let Ok(column) = kinematics.column(c) else {
+            continue; // a missing coordinate is reported with the paths
+        };
+        let (low, high) = column
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| {
+                (l.min(v), h.max(v))
+            });
+        if low.abs().max(high.abs()) > largest.0 {
+            largest = (low.abs().max(high.abs()), c);
+        }
+        moving |= high - low > 0.1;
+    }
+    let (magnitude, coordinate) = largest;
+    if kinematics.in_degrees && moving && magnitude <= std::f64::consts::PI {
+        return Err(Error::in_file(
+            file,
+            format!(
+                "the header says inDegrees=yes, but no joint angle of the paths goes beyond {magnitude:.3} ({coordinate}): these look like radians; set inDegrees=no"
+            ),
+        ));
+    }
+    if !kinematics.in_degrees && magnitude > 2.0 * std::f64::consts::PI {
+        return Err(Error::in_file(
+            file,
+            format!(
+                "the angles are read as radians (inDegrees=no or no inDegrees line), but {coordinate} reaches {magnitude:.3}: beyond 2π, these look like degrees; set inDegrees=yes"
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// Geometry from the subject's polynomial paths, evaluated on the trial's kinematics (joint
 /// angles in rad; an OpenSim `.mot` with inDegrees=yes is converted). Moment arms are
 /// r_j = −∂l_MT/∂q_j, speeds the derivative of the lengths on the kinematics clock.
@@ -572,6 +694,13 @@ fn polynomial_inputs(
         )
     })?;
     let mut kinematics = read(kinematics_path)?;
+    let used: Vec<&str> = subject
+        .muscles
+        .iter()
+        .filter_map(|m| m.path.as_ref())
+        .flat_map(|p| p.coordinates.iter().map(String::as_str))
+        .collect();
+    plausible_angles(&kinematics, &used, kinematics_path)?;
     kinematics.degrees_to_radians(|label| {
         !label.ends_with("_tx") && !label.ends_with("_ty") && !label.ends_with("_tz")
     });

@@ -1,0 +1,203 @@
+//! Impossible input is refused at the plan, naming the input: artefacts in raw EMG, envelopes
+//! that are not envelopes, angles in the other unit than the header says, muscle parameters
+//! that cannot fit the geometry, delays and windows longer than the trial.
+
+mod common;
+use common::*;
+use std::path::{Path, PathBuf};
+
+fn scratch(name: &str) -> PathBuf {
+    scratch_in("plausibility", name)
+}
+
+/// `check` and `run` both refuse `config`, both naming every needle.
+fn refused(config: &Path, needles: &[&str]) {
+    for command in ["check", "run"] {
+        let (ok, _, err) = myodyn(&[command, config.to_str().unwrap()]);
+        assert!(!ok, "myodyn {command} accepted {}", config.display());
+        for n in needles {
+            assert!(
+                err.contains(n),
+                "myodyn {command}: '{err}' does not contain '{n}'"
+            );
+        }
+    }
+}
+
+/// The shipped gait C3D's EMG channels as an .sto, with `edit` applied to the table.
+fn raw_emg_copy(dir: &Path, edit: impl Fn(&mut myodyn_io::Table)) -> PathBuf {
+    let c3d = myodyn_io::read_c3d_analogs(&root().join("data/c3d/gait_emg.c3d")).unwrap();
+    let mut table = c3d
+        .select(&["RGAS".to_string(), "RTIB".to_string()])
+        .unwrap();
+    edit(&mut table);
+    let path = dir.join("raw.sto");
+    myodyn_io::write_table(&path, &table).unwrap();
+    path
+}
+
+fn raw_config(dir: &Path, emg: &Path) -> PathBuf {
+    config_copy("gait_c3d_emg.toml", dir, |t| {
+        let start = t.find("emg = \"").unwrap();
+        let end = start + t[start..].find('\n').unwrap();
+        let channels_start = t.find("channels = [").unwrap();
+        let channels_end = channels_start + t[channels_start..].find('\n').unwrap();
+        let t = format!(
+            "{}emg = {:?}{}",
+            &t[..start],
+            emg.display().to_string(),
+            &t[end..]
+        );
+        let (a, b) = (channels_start, channels_end);
+        format!("{}channels = [\"RGAS\", \"RTIB\"]{}", &t[..a], &t[b..])
+    })
+}
+
+#[test]
+fn a_raw_emg_artefact_is_an_error_naming_the_file_channel_and_time() {
+    let dir = scratch("artefact");
+    // The clean copy runs; one sample of 1e308 does not.
+    let clean = raw_emg_copy(&dir, |_| {});
+    let config = raw_config(&dir, &clean);
+    let (ok, _, err) = myodyn(&["check", config.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    let spiked = raw_emg_copy(&dir, |t| t.column_mut("RTIB").unwrap()[1000] = 1e308);
+    let config = raw_config(&dir, &spiked);
+    refused(&config, &["raw.sto", "channel 'RTIB'", "artefact"]);
+    // A whole column × 1e160: its squares overflow.
+    let scaled = raw_emg_copy(&dir, |t| {
+        t.column_mut("RGAS")
+            .unwrap()
+            .iter_mut()
+            .for_each(|v| *v *= 1e160)
+    });
+    let config = raw_config(&dir, &scaled);
+    refused(&config, &["raw.sto", "channel 'RGAS'"]);
+}
+
+#[test]
+fn an_envelope_that_is_not_one_is_an_error() {
+    let dir = scratch("envelope");
+    let source = root().join("data/gait_lowerlimb/walk36/emgFilt.sto");
+    let mut table = myodyn_io::read_table(&source, &Default::default()).unwrap();
+    for label in table.labels().to_vec() {
+        table
+            .column_mut(&label)
+            .unwrap()
+            .iter_mut()
+            .for_each(|v| *v = -*v);
+    }
+    let negated = dir.join("negated.sto");
+    myodyn_io::write_table(&negated, &table).unwrap();
+    let config = config_copy("gait_lowerlimb.toml", &dir, |t| {
+        t.replacen(
+            &format!(
+                "{}/data/gait_lowerlimb/walk36/emgFilt.sto",
+                root().display()
+            ),
+            &negated.display().to_string(),
+            1,
+        )
+    });
+    refused(&config, &["negated.sto", "negative", "input = \"raw\""]);
+}
+
+#[test]
+fn angles_in_the_other_unit_than_the_header_says_are_an_error() {
+    let dir = scratch("angles");
+    let sim_config = config_copy("vilimek_elbow.toml", &dir, |t| t);
+    let (ok, _, err) = myodyn(&[
+        "simulate",
+        sim_config.to_str().unwrap(),
+        "-o",
+        dir.join("sim").to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let config = config_copy("vilimek_elbow.toml", &dir, |t| {
+        t.replace(
+            &format!("\"{}/runs/vilimek_sim/", dir.display()),
+            &format!("\"{}/sim/", dir.display()),
+        )
+    });
+    let (ok, _, err) = myodyn(&["check", config.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    let kinematics = dir.join("sim/trial_1/kinematics.mot");
+    let text = std::fs::read_to_string(&kinematics).unwrap();
+    // Degrees marked as radians.
+    std::fs::write(&kinematics, text.replace("inDegrees=yes", "inDegrees=no")).unwrap();
+    refused(
+        &config,
+        &["kinematics.mot", "inDegrees=yes", "r_elbow_flex"],
+    );
+    // Radians marked as degrees.
+    let mut table = myodyn_io::read_table(&kinematics, &Default::default()).unwrap();
+    table
+        .column_mut("r_elbow_flex")
+        .unwrap()
+        .iter_mut()
+        .for_each(|v| *v = v.to_radians());
+    table.in_degrees = true;
+    myodyn_io::write_table(&kinematics, &table).unwrap();
+    refused(&config, &["kinematics.mot", "look like radians"]);
+}
+
+#[test]
+fn muscle_parameters_that_cannot_fit_the_geometry_are_an_error() {
+    let dir = scratch("slack");
+    let subject =
+        std::fs::read_to_string(root().join("configs/subjects/gait2392_right_leg.toml")).unwrap();
+    // soleus_r's tendon slack length set to 0: its fibres would span the whole muscle-tendon
+    // unit (the run went on to 2.4e16 N).
+    let start = subject.find("name = \"soleus_r\"").unwrap();
+    let slack = start + subject[start..].find("tendon_slack_length = ").unwrap();
+    let end = slack + subject[slack..].find('\n').unwrap();
+    let edited = format!(
+        "{}tendon_slack_length = 0.0{}",
+        &subject[..slack],
+        &subject[end..]
+    );
+    let subject_path = dir.join("subject.toml");
+    std::fs::write(&subject_path, edited).unwrap();
+    let config = config_copy("gait_lowerlimb.toml", &dir, |t| {
+        t.replace(
+            &format!(
+                "{}/configs/subjects/gait2392_right_leg.toml",
+                root().display()
+            ),
+            &subject_path.display().to_string(),
+        )
+    });
+    refused(
+        &config,
+        &[
+            "muscle 'soleus_r'",
+            "tendon_slack_length 0 m",
+            "optimal lengths",
+        ],
+    );
+}
+
+#[test]
+fn a_delay_or_a_window_longer_than_the_trial_is_an_error() {
+    let dir = scratch("delay");
+    let subject =
+        std::fs::read_to_string(root().join("configs/subjects/gait2392_right_leg.toml")).unwrap();
+    let edited = subject.replacen("delay_s = ", "delay_s = 100.0 # was ", 1);
+    assert_ne!(edited, subject, "the subject sets a delay");
+    let subject_path = dir.join("subject.toml");
+    std::fs::write(&subject_path, edited).unwrap();
+    let config = config_copy("gait_lowerlimb.toml", &dir, |t| {
+        t.replace(
+            &format!(
+                "{}/configs/subjects/gait2392_right_leg.toml",
+                root().display()
+            ),
+            &subject_path.display().to_string(),
+        )
+    });
+    refused(&config, &["delay_s = 100 s", "not shorter than trial"]);
+    let window = config_copy("gait_c3d_emg.toml", &dir, |t| {
+        t.replace("rms_window_s = 0.075", "rms_window_s = 30.0")
+    });
+    refused(&window, &["key emg.rms_window_s", "not shorter than trial"]);
+}
