@@ -20,6 +20,43 @@ const ARTEFACT_ROBUST_SCALES: f64 = 1e4;
 /// Beyond this magnitude a sample's square overflows the filters and envelopes.
 const MAX_EMG_MAGNITUDE: f64 = 1e100;
 
+/// Bounds beyond which a geometry or inverse-dynamics value cannot be a body's (they are
+/// generous: a horse's moment arms and an athlete's moments sit far inside them) and products
+/// of them would overflow.
+const MAX_MOMENT_ARM_M: f64 = 1.0;
+const MAX_LENGTH_M: f64 = 10.0;
+const MAX_SPEED_M_PER_S: f64 = 100.0;
+const MAX_MOMENT_NM: f64 = 1e6;
+
+/// Every value of `columns` in `table` within ±`limit`: an error naming the file, the column and
+/// the row otherwise.
+fn bounded<'a>(
+    table: &Table,
+    columns: impl Iterator<Item = &'a String>,
+    limit: f64,
+    what: &str,
+    unit: &str,
+) -> Result<()> {
+    for c in columns {
+        let Ok(column) = table.column(c) else {
+            continue; // a missing column is reported where it is used
+        };
+        if let Some(row) = column.iter().position(|v| !(v.abs() <= limit)) {
+            let path = table.source.clone().unwrap_or_default();
+            return Err(Error::in_file(
+                &path,
+                format!(
+                    "{what} of {:e} {unit} in column '{c}' at t = {} s (data row {}): beyond ±{limit} {unit}, it cannot be a body's",
+                    column[row],
+                    table.time()[row],
+                    row + 1
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// The median of `values` (NaN ignored; NaN if none).
 fn median(values: &mut [f64]) -> f64 {
     let finite: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
@@ -221,7 +258,14 @@ pub fn condition_session(config: &Config, channels: Option<&[String]>) -> Result
             }
         };
         let raw = read(trial.emg()?)?;
-        let channels = emg_stage::channels_of(&raw, channels.unwrap_or(&config.emg.channels))?;
+        let channels = emg_stage::channels_of(&raw, channels.unwrap_or(&config.emg.channels))
+            .map_err(|e| {
+                if channels.is_some() && config.emg.channels.is_empty() {
+                    from_subject(e, config, "EMG channels")
+                } else {
+                    e
+                }
+            })?;
         plausible_emg(&raw, &channels, input, trial.emg()?)?;
         let (envelopes, rate) = emg_stage::condition(&raw, &channels, &settings, input)?;
         let duration = raw.time()[raw.n_rows() - 1] - raw.time()[0];
@@ -512,6 +556,22 @@ fn inverse_dynamics_in(
     Ok((window.time().to_vec(), moments))
 }
 
+/// A missing column that the subject file asked for (a muscle, an EMG channel): the message
+/// says which subject file names it.
+fn from_subject(e: Error, config: &Config, what: &str) -> Error {
+    match (e, &config.subject) {
+        (Error::Input(inner), Some(subject)) => Error::Input(myodyn_io::Error {
+            message: format!(
+                "{} (the {what} of the subject file {})",
+                inner.message,
+                subject.file.display()
+            ),
+            ..inner
+        }),
+        (e, _) => e,
+    }
+}
+
 /// Per-muscle columns of a geometry table in subject order, interpolated onto `times`.
 fn muscle_columns(table: &Table, subject: &Subject, times: &[f64]) -> Result<Vec<Vec<f64>>> {
     let names = subject.muscle_names();
@@ -559,6 +619,13 @@ pub fn trial_inputs(
         }
     }
     let id = read(id_path)?;
+    bounded(
+        &id,
+        trial.dofs.values(),
+        MAX_MOMENT_NM,
+        "an inverse-dynamics moment",
+        "N·m",
+    )?;
     for column in trial.dofs.values() {
         id.index_of(column)?;
     }
@@ -567,6 +634,14 @@ pub fn trial_inputs(
     }
     let lengths_path = trial.muscle_tendon_lengths.as_ref().expect("checked above");
     let mut lengths = read(lengths_path)?;
+    let names = subject.muscle_names();
+    bounded(
+        &lengths,
+        names.iter(),
+        MAX_LENGTH_M,
+        "a muscle-tendon length",
+        "m",
+    )?;
     let raw_lengths = lengths.clone();
     if let Some(cutoff) = config.geometry.length_lowpass_hz {
         lengths = lowpass_columns(&lengths, &subject.muscle_names(), cutoff)?;
@@ -576,6 +651,15 @@ pub fn trial_inputs(
         .as_ref()
         .map(|p| read(p))
         .transpose()?;
+    if let Some(v) = &velocities {
+        bounded(
+            v,
+            names.iter(),
+            MAX_SPEED_M_PER_S,
+            "a muscle-tendon speed",
+            "m/s",
+        )?;
+    }
     let mut arms = Vec::with_capacity(dofs.len());
     for dof in &dofs {
         let path = trial.moment_arms.get(dof).ok_or_else(|| {
@@ -587,7 +671,9 @@ pub fn trial_inputs(
                 ),
             )
         })?;
-        arms.push(read(path)?);
+        let table = read(path)?;
+        bounded(&table, names.iter(), MAX_MOMENT_ARM_M, "a moment arm", "m")?;
+        arms.push(table);
     }
     let mut ranges: Vec<(&str, &Table)> = vec![
         ("EMG", emg),
@@ -602,6 +688,9 @@ pub fn trial_inputs(
     }
     let (start, stop) = effective_window(trial, &ranges)?;
     let (times, inverse_dynamics) = inverse_dynamics_in(trial, &id, start, stop)?;
+    let muscle_columns = |table: &Table, subject: &Subject, times: &[f64]| {
+        muscle_columns(table, subject, times).map_err(|e| from_subject(e, config, "muscles"))
+    };
     let length_columns = muscle_columns(&lengths, subject, &times)?;
     let velocity_columns = match (&velocities, config.geometry.velocity_lowpass_hz) {
         (_, Some(cutoff)) => smoothed_speeds(&raw_lengths, subject, cutoff)?

@@ -201,3 +201,51 @@ fn a_delay_or_a_window_longer_than_the_trial_is_an_error() {
     });
     refused(&window, &["key emg.rms_window_s", "not shorter than trial"]);
 }
+
+/// Defects the fuzz harness found (tests/fuzz.rs), kept as regression tests.
+#[test]
+fn fuzz_findings_stay_fixed() {
+    // A moment arm of 1e308 made moments of ±inf.
+    let dir = scratch("fuzz_moment_arm");
+    let source = root().join("data/arm26/moment_arms_r_elbow_flex.sto");
+    let text = std::fs::read_to_string(&source).unwrap();
+    let arms = dir.join("moment_arms_r_elbow_flex.sto");
+    std::fs::write(&arms, text.replacen("0.0465968594", "1e308", 1)).unwrap();
+    let config = config_copy("arm26_elbow.toml", &dir, |t| {
+        t.replace(&source.display().to_string(), &arms.display().to_string())
+    });
+    refused(
+        &config,
+        &[
+            "moment_arms_r_elbow_flex.sto",
+            "a moment arm of 1e308",
+            "column '",
+        ],
+    );
+
+    // Flen = 1 made Thelen's force–velocity curve divide by zero (forces of inf).
+    let dir = scratch("fuzz_flen");
+    let subject = std::fs::read_to_string(root().join("configs/subjects/arm26.toml")).unwrap();
+    let subject_path = dir.join("arm26.toml");
+    std::fs::write(&subject_path, subject.replacen("Flen = 1.8", "Flen = 1", 1)).unwrap();
+    let config = config_copy("arm26_elbow.toml", &dir, |t| {
+        t.replace(
+            &format!("{}/configs/subjects/arm26.toml", root().display()),
+            &subject_path.display().to_string(),
+        )
+    });
+    refused(&config, &["arm26.toml", "Flen = 1 must exceed 1"]);
+
+    // A float C3D sample of -inf was read into the table.
+    let path = root().join("data/c3d/gait_emg.c3d");
+    let mut bytes = std::fs::read(&path).unwrap();
+    bytes[101138] = 0x80;
+    bytes[101139] = 0x7f;
+    let err = myodyn_io::parse_c3d_analogs(&path, &bytes)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("gait_emg.c3d") && err.contains("analog channel"),
+        "{err}"
+    );
+}

@@ -280,7 +280,20 @@ pub fn parse_c3d_analogs(path: &Path, bytes: &[u8]) -> Result<Table> {
                 } else {
                     reader.i16_from([bytes[at], bytes[at + 1]]) as f64
                 };
-                column.push((raw - offset[channel]) * scale[channel] * general_scale);
+                let value = (raw - offset[channel]) * scale[channel] * general_scale;
+                if !value.is_finite() {
+                    let label = labels.get(channel).map(|l| l.trim()).unwrap_or("");
+                    return Err(Error::in_file(
+                        path,
+                        format!(
+                            "analog channel {} ('{label}'), frame {}, sample {}: the value is {value} (a corrupt sample or scale)",
+                            channel + 1,
+                            first_frame + frame,
+                            sample + 1
+                        ),
+                    ));
+                }
+                column.push(value);
             }
         }
     }

@@ -578,6 +578,22 @@ fn apply_curve_overrides(
     {
         check_positive(k, *v)?;
     }
+    // Where the curves' formulas need more than a positive number.
+    if let Curves::Thelen2003(c) = curves {
+        if c.flen <= 1.0 {
+            return Err(invalid(
+                place,
+                format!("curve key Flen = {} must exceed 1 (the eccentric force plateau is Flen × F_max; at 1 Thelen's force–velocity curve divides by zero)", c.flen),
+            ));
+        }
+        let threshold = c.fv_linear_extrap_threshold;
+        if !(threshold * c.flen > 1.0 && threshold < 1.0) {
+            return Err(invalid(
+                place,
+                format!("curve key fv_linear_extrap_threshold = {threshold} must lie in (1/Flen, 1) = ({:.4}, 1): the force–velocity curve is extrapolated from there", 1.0 / c.flen),
+            ));
+        }
+    }
     Ok(())
 }
 
