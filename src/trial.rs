@@ -41,7 +41,7 @@ fn bounded<'a>(
         let Ok(column) = table.column(c) else {
             continue; // a missing column is reported where it is used
         };
-        if let Some(row) = column.iter().position(|v| !(v.abs() <= limit)) {
+        if let Some(row) = column.iter().position(|v| v.is_nan() || v.abs() > limit) {
             let path = table.source.clone().unwrap_or_default();
             return Err(Error::in_file(
                 &path,
