@@ -259,7 +259,7 @@ fn mutants_of_the_shipped_files_end_in_a_result_or_an_error_naming_the_input() {
     while started.elapsed() < Duration::from_secs_f64(seconds) && defects.len() < 10 {
         let k = random.below(seeds.len());
         let (path, target) = &seeds[k];
-        let text = !path.extension().is_some_and(|e| e == "c3d");
+        let text = path.extension() != Some(std::ffi::OsStr::new("c3d"));
         let (bytes, what) = mutate(&originals[k], &mut random, text);
         let mutant = dir
             .join(format!("m{}", mutants % 8))
