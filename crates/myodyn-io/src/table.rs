@@ -142,12 +142,17 @@ impl Table {
         }
         let n = self.time.len();
         let mean_step = (self.time[n - 1] - self.time[0]) / (n - 1) as f64;
+        // Against the median step: one gap inflates the mean, and every row would differ
+        // from it but the gap's.
+        let mut steps: Vec<f64> = self.time.windows(2).map(|w| w[1] - w[0]).collect();
+        let middle = steps.len() / 2;
+        let typical_step = *steps.select_nth_unstable_by(middle, f64::total_cmp).1;
         for i in 1..n {
             let step = self.time[i] - self.time[i - 1];
-            if (step - mean_step).abs() > relative_tolerance * mean_step {
+            if (step - typical_step).abs() > relative_tolerance * typical_step {
                 return Err(self.described(
                     Error::new(format!(
-                        "time step {step} s between data rows {i} and {} differs from the mean step {mean_step} s by more than {:.3} %: the sampling is not uniform",
+                        "time step {step} s between data rows {i} and {} differs from the typical (median) step {typical_step} s by more than {:.3} %: the sampling is not uniform (rows missing, or a jittered clock)",
                         i + 1,
                         relative_tolerance * 100.0
                     ))
@@ -330,6 +335,17 @@ mod tests {
         let t = Table::new(vec![0.0, 0.1, 0.25, 0.3], vec![], vec![]).unwrap();
         let err = t.uniform_rate(0.01).unwrap_err();
         assert_eq!(err.location.as_deref(), Some("data row 3"));
+        // One second of rows missing from a 1 kHz recording: the gap is blamed, not row 2
+        // (as against the mean step, which the gap inflates).
+        let time: Vec<f64> = (0..3000)
+            .filter(|i| !(1200..2200).contains(i))
+            .map(|i| i as f64 / 1000.0)
+            .collect();
+        let err = Table::new(time, vec![], vec![])
+            .unwrap()
+            .uniform_rate(1e-3)
+            .unwrap_err();
+        assert_eq!(err.location.as_deref(), Some("data row 1201"), "{err}");
     }
 
     #[test]

@@ -50,10 +50,25 @@ pub(crate) fn build_table(
             .iter()
             .position(|l| l.eq_ignore_ascii_case("time"))
             .ok_or_else(|| {
+                // One label holding separators: the file is delimited by something else than
+                // this format expects.
+                let hint = match labels.as_slice() {
+                    [only] => [',', ';', '\t', '|']
+                        .iter()
+                        .find(|d| only.contains(**d))
+                        .map(|d| {
+                            format!(
+                                " — the header is one label separated by {:?}: a .sto/.mot is separated by tabs or spaces, a .csv by commas; export the file accordingly or give it the matching extension",
+                                d
+                            )
+                        })
+                        .unwrap_or_default(),
+                    _ => String::new(),
+                };
                 Error::in_file(
                     path,
                     format!(
-                        "no column named 'time' (name another with the time_column option); the columns are: {}",
+                        "no column named 'time' (name another with the time_column option); the columns are: {}{hint}",
                         labels.join(", ")
                     ),
                 )

@@ -390,3 +390,22 @@ fn no_byte_of_a_c3d_header_or_parameters_panics_the_reader() {
     }
     assert!(mutants > 30_000);
 }
+
+/// A file separated by another delimiter than its extension's says so.
+#[test]
+fn a_file_with_the_wrong_delimiter_says_which_it_has() {
+    for (name, text, delimiter) in [
+        ("semicolons.csv", "time;a;b\n0;1;2\n0.01;1;2\n", "';'"),
+        (
+            "commas.sto",
+            "x\nendheader\ntime,a,b\n0,1,2\n0.01,1,2\n",
+            "','",
+        ),
+    ] {
+        let err = read_text(name, text).unwrap_err().to_string();
+        assert!(
+            err.contains(name) && err.contains(delimiter) && err.contains("separated"),
+            "{err}"
+        );
+    }
+}
