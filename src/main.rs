@@ -258,6 +258,7 @@ fn emg_command(args: EmgArgs) -> Result<String, Error> {
     };
     let table = read_table(&args.input, &options)?;
     let channels = emg_stage::channels_of(&table, &args.channels)?;
+    myodyn::trial::plausible_emg(&table, &channels, EmgInput::Raw, &args.input)?;
     let rate = table
         .select(&channels)?
         .uniform_rate(emg_stage::RATE_TOLERANCE)?;

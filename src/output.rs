@@ -285,7 +285,15 @@ pub fn write(
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => std::path::PathBuf::from("."),
     };
-    std::fs::create_dir_all(&parent).map_err(|e| Error::io(&parent, &e))?;
+    std::fs::create_dir_all(&parent).map_err(|e| {
+        Error::in_file(
+            dir,
+            format!(
+                "cannot create the output folder's parent {}: {e}",
+                parent.display()
+            ),
+        )
+    })?;
     // Stale staging and previous folders of killed runs.
     if let Ok(entries) = std::fs::read_dir(&parent) {
         for entry in entries.flatten() {
@@ -335,7 +343,9 @@ fn write_into(
     provenance: &Provenance,
 ) -> crate::error::Result<String> {
     use rayon::prelude::*;
-    std::fs::create_dir_all(dir).map_err(|e| crate::error::Error::io(dir, &e))?;
+    std::fs::create_dir_all(dir).map_err(|e| {
+        crate::error::Error::in_file(dir, format!("cannot create the output folder: {e}"))
+    })?;
     outcome
         .tables
         .par_iter()

@@ -71,7 +71,12 @@ fn median(values: &mut [f64]) -> f64 {
 /// EMG that cannot be what `[emg] input` says: raw channels with artefacts (a sample orders of
 /// magnitude beyond the channel's robust scale, or one whose square overflows), envelopes that
 /// go negative (raw EMG, or a negated signal, given as an envelope).
-fn plausible_emg(table: &Table, channels: &[String], input: EmgInput, file: &Path) -> Result<()> {
+pub fn plausible_emg(
+    table: &Table,
+    channels: &[String],
+    input: EmgInput,
+    file: &Path,
+) -> Result<()> {
     for channel in channels {
         let column = table.column(channel)?;
         let at = |i: usize| table.time()[i];

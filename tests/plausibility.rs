@@ -249,3 +249,73 @@ fn fuzz_findings_stay_fixed() {
         "{err}"
     );
 }
+
+#[test]
+fn what_a_lab_should_see_is_said_on_the_terminal() {
+    // An MVC below the trial's activity: the clamped excitation is a warning, not only a count
+    // in metrics.json.
+    let dir = scratch("mvc_below");
+    let sim_config = config_copy("vilimek_elbow.toml", &dir, |t| t);
+    let sim = dir.join("sim");
+    let (ok, _, err) = myodyn(&[
+        "simulate",
+        sim_config.to_str().unwrap(),
+        "-o",
+        sim.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let mvc = sim.join("mvc.sto");
+    let mut table = myodyn_io::read_table(&mvc, &Default::default()).unwrap();
+    for label in table.labels().to_vec() {
+        table
+            .column_mut(&label)
+            .unwrap()
+            .iter_mut()
+            .for_each(|v| *v *= 0.2);
+    }
+    myodyn_io::write_table(&mvc, &table).unwrap();
+    let config = config_copy("vilimek_elbow.toml", &dir, |t| {
+        t.replace(
+            &format!("\"{}/runs/vilimek_sim/", dir.display()),
+            &format!("\"{}/sim/", dir.display()),
+        )
+    });
+    let (ok, out, err) = myodyn(&["run", config.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    assert!(
+        out.contains("warning: trial trial_1: channel") && out.contains("clamped"),
+        "{out}"
+    );
+
+    // `myodyn emg` refuses an artefact as the pipeline does.
+    let raw = dir.join("raw.sto");
+    let c3d = myodyn_io::read_c3d_analogs(&root().join("data/c3d/gait_emg.c3d")).unwrap();
+    let mut t = c3d.select(&["RGAS".to_string()]).unwrap();
+    t.column_mut("RGAS").unwrap()[500] = 1e308;
+    myodyn_io::write_table(&raw, &t).unwrap();
+    let out_file = dir.join("envelopes.sto");
+    let (ok, _, err) = myodyn(&[
+        "emg",
+        raw.to_str().unwrap(),
+        "-o",
+        out_file.to_str().unwrap(),
+    ]);
+    assert!(
+        !ok && err.contains("raw.sto") && err.contains("artefact"),
+        "{err}"
+    );
+    assert!(!out_file.exists());
+
+    // An output folder that cannot be made says so, not "file does not exist".
+    let proc_config = config_copy("arm26_elbow_so.toml", &dir, |t| {
+        t.replace(
+            &format!("\"{}/runs/arm26_elbow_so\"", dir.display()),
+            "\"/proc/myodyn_cannot_write_here/run\"",
+        )
+    });
+    let (ok, _, err) = myodyn(&["run", proc_config.to_str().unwrap()]);
+    assert!(
+        !ok && err.contains("cannot create the output folder"),
+        "{err}"
+    );
+}
