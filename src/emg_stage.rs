@@ -60,7 +60,8 @@ pub fn emg_error(path: Option<&Path>, e: EmgError) -> Error {
 pub fn channels_of(table: &Table, configured: &[String]) -> Result<Vec<String>> {
     if configured.is_empty() {
         if table.n_columns() == 0 {
-            return Err(Error::new("the EMG file has no channels"));
+            let path = table.source.clone().unwrap_or_default();
+            return Err(Error::in_file(&path, "the EMG file has no channels"));
         }
         return Ok(table.labels().to_vec());
     }
@@ -162,9 +163,17 @@ pub fn mvc_peaks(
     }
     for (c, p) in channels.iter().zip(&peaks) {
         if !(p.is_finite() && *p > 0.0) {
-            return Err(Error::new(format!(
-                "channel '{c}': the MVC peak is {p}; a channel needs a positive MVC peak to be normalised (is the MVC channel flat?)"
-            )));
+            let files: Vec<String> = mvc_tables
+                .iter()
+                .filter_map(|t| t.source.as_ref().map(|s| s.display().to_string()))
+                .collect();
+            return Err(Error::in_file(
+                trial_file,
+                format!(
+                    "channel '{c}': the MVC peak over {} is {p}; a channel needs a positive MVC peak to be normalised (is the MVC channel flat?)",
+                    files.join(", ")
+                ),
+            ));
         }
     }
     Ok(peaks)

@@ -486,7 +486,13 @@ fn effective_window(trial: &TrialSection, tables: &[(&str, &Table)]) -> Result<(
             "trial '{}': the files' time ranges do not overlap: {}",
             trial.name,
             ranges.join("; ")
-        )));
+        ))
+        .with_path(
+            trial
+                .emg_file
+                .as_deref()
+                .unwrap_or(Path::new("the trial's files")),
+        ));
     }
     for (what, table) in tables {
         let step = (last(table) - first(table)) / (table.n_rows().max(2) - 1) as f64;
@@ -800,11 +806,14 @@ fn polynomial_inputs(
     });
     for m in &subject.muscles {
         let path = m.path.as_ref().ok_or_else(|| {
-            Error::new(format!(
-                "muscle '{}' has no path in the subject file, and trial '{}' has no muscle_tendon_lengths file",
-                m.name(),
-                trial.name
-            ))
+            Error::in_file(
+                config.subject.as_ref().map(|s| s.file.as_path()).unwrap_or(&config.source),
+                format!(
+                    "muscle '{}' has no path in the subject file, and trial '{}' has no muscle_tendon_lengths file",
+                    m.name(),
+                    trial.name
+                ),
+            )
         })?;
         for c in &path.coordinates {
             kinematics.index_of(c)?;

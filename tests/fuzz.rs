@@ -207,7 +207,8 @@ fn mutants_of_the_shipped_files_end_in_a_result_or_an_error_naming_the_input() {
         .ok()
         .and_then(|s| s.parse().ok())
         .unwrap_or(2007);
-    let dir = scratch_in("fuzz", "mutants");
+    // One folder per process: two harnesses at once must not share their mutants.
+    let dir = scratch_in("fuzz", &format!("mutants-{}", std::process::id()));
     let data = root().join("data");
     let seeds: Vec<(PathBuf, Target)> = vec![
         (data.join("c3d/gait_emg.c3d"), Target::Table),

@@ -150,7 +150,10 @@ pub fn compute_assisted(plan: &Plan) -> Result<Outcome> {
             let a = m
                 .activation
                 .simulate(&e, emg.sampling_rate)
-                .map_err(|err| Error::new(format!("muscle '{}': {err}", m.name())))?;
+                .map_err(|source| Error::Activation {
+                    muscle: m.name().to_string(),
+                    source,
+                })?;
             let table = Table::new(emg.envelopes.time().to_vec(), vec!["a".into()], vec![a])?;
             emg_activation.push(Some(
                 table.interpolate_onto(&inputs.times)?.columns()[0].clone(),
