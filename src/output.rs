@@ -175,7 +175,7 @@ pub(crate) fn cycles_csv(cycles: &[Cycle], dofs: &[String]) -> String {
 
 /// What a mode computed, not yet written: every table, document and file of the run folder,
 /// and the summary `myodyn run` prints. Paths are relative to the run's output folder.
-/// [`write`] writes it; nothing is written while a mode computes, so a failing run leaves the
+/// [`write()`] writes it; nothing is written while a mode computes, so a failing run leaves the
 /// folder as it was.
 #[derive(Debug, Clone, Default)]
 pub struct Outcome {

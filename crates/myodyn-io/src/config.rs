@@ -558,7 +558,7 @@ pub struct EmgAssistedSection {
     /// w_A on Σ a².
     #[serde(default = "default_activation_weight")]
     pub activation_weight: f64,
-    /// Muscle force model, as in [static_optimization]: fmax | fmax_fl | hill | opensim.
+    /// Muscle force model, as in `[static_optimization]`: fmax | fmax_fl | hill | opensim.
     #[serde(default = "default_force_model")]
     pub model: String,
 }
