@@ -276,14 +276,8 @@ fn choices_are_enums_whose_errors_list_the_choices() {
 fn the_library_calibrates_the_elbow_and_returns_typed_estimates() {
     use myodyn::plan::{Plan, Purpose};
     let dir = scratch("library");
-    let path = config_copy("vilimek_elbow.toml", &dir, |t| {
-        t.replace(
-            &format!("\"{}/runs/vilimek_sim/", dir.display()),
-            &format!("\"{}/sim/", dir.display()),
-        )
-    });
+    let path = simulated_elbow(&dir, "vilimek_elbow.toml");
     let config = myodyn_io::config::Config::load(&path).unwrap();
-    myodyn::simulate::simulate(&config, &dir.join("sim")).unwrap();
     let truth = config
         .simulation
         .as_ref()

@@ -105,20 +105,7 @@ fn an_envelope_that_is_not_one_is_an_error() {
 #[test]
 fn angles_in_the_other_unit_than_the_header_says_are_an_error() {
     let dir = scratch("angles");
-    let sim_config = config_copy("vilimek_elbow.toml", &dir, |t| t);
-    let (ok, _, err) = myodyn(&[
-        "simulate",
-        sim_config.to_str().unwrap(),
-        "-o",
-        dir.join("sim").to_str().unwrap(),
-    ]);
-    assert!(ok, "{err}");
-    let config = config_copy("vilimek_elbow.toml", &dir, |t| {
-        t.replace(
-            &format!("\"{}/runs/vilimek_sim/", dir.display()),
-            &format!("\"{}/sim/", dir.display()),
-        )
-    });
+    let config = simulated_elbow(&dir, "vilimek_elbow.toml");
     let (ok, _, err) = myodyn(&["check", config.to_str().unwrap()]);
     assert!(ok, "{err}");
     let kinematics = dir.join("sim/trial_1/kinematics.mot");
@@ -156,17 +143,12 @@ fn muscle_parameters_that_cannot_fit_the_geometry_are_an_error() {
         &subject[..slack],
         &subject[end..]
     );
-    let subject_path = dir.join("subject.toml");
-    std::fs::write(&subject_path, edited).unwrap();
-    let config = config_copy("gait_lowerlimb.toml", &dir, |t| {
-        t.replace(
-            &format!(
-                "{}/configs/subjects/gait2392_right_leg.toml",
-                root().display()
-            ),
-            &subject_path.display().to_string(),
-        )
-    });
+    let config = config_with_subject(
+        "gait_lowerlimb.toml",
+        &dir,
+        "gait2392_right_leg.toml",
+        &edited,
+    );
     refused(
         &config,
         &[
@@ -184,17 +166,12 @@ fn a_delay_or_a_window_longer_than_the_trial_is_an_error() {
         std::fs::read_to_string(root().join("configs/subjects/gait2392_right_leg.toml")).unwrap();
     let edited = subject.replacen("delay_s = ", "delay_s = 100.0 # was ", 1);
     assert_ne!(edited, subject, "the subject sets a delay");
-    let subject_path = dir.join("subject.toml");
-    std::fs::write(&subject_path, edited).unwrap();
-    let config = config_copy("gait_lowerlimb.toml", &dir, |t| {
-        t.replace(
-            &format!(
-                "{}/configs/subjects/gait2392_right_leg.toml",
-                root().display()
-            ),
-            &subject_path.display().to_string(),
-        )
-    });
+    let config = config_with_subject(
+        "gait_lowerlimb.toml",
+        &dir,
+        "gait2392_right_leg.toml",
+        &edited,
+    );
     refused(&config, &["delay_s = 100 s", "not shorter than trial"]);
     let window = config_copy("gait_c3d_emg.toml", &dir, |t| {
         t.replace("rms_window_s = 0.075", "rms_window_s = 30.0")
@@ -226,15 +203,13 @@ fn fuzz_findings_stay_fixed() {
     // Flen = 1 made Thelen's force–velocity curve divide by zero (forces of inf).
     let dir = scratch("fuzz_flen");
     let subject = std::fs::read_to_string(root().join("configs/subjects/arm26.toml")).unwrap();
-    let subject_path = dir.join("arm26.toml");
-    std::fs::write(&subject_path, subject.replacen("Flen = 1.8", "Flen = 1", 1)).unwrap();
-    let config = config_copy("arm26_elbow.toml", &dir, |t| {
-        t.replace(
-            &format!("{}/configs/subjects/arm26.toml", root().display()),
-            &subject_path.display().to_string(),
-        )
-    });
-    refused(&config, &["arm26.toml", "Flen = 1 must exceed 1"]);
+    let config = config_with_subject(
+        "arm26_elbow.toml",
+        &dir,
+        "arm26.toml",
+        &subject.replacen("Flen = 1.8", "Flen = 1", 1),
+    );
+    refused(&config, &["subject.toml", "Flen = 1 must exceed 1"]);
 
     // A float C3D sample of -inf was read into the table.
     let path = root().join("data/c3d/gait_emg.c3d");
@@ -255,15 +230,8 @@ fn what_a_lab_should_see_is_said_on_the_terminal() {
     // An MVC below the trial's activity: the clamped excitation is a warning, not only a count
     // in metrics.json.
     let dir = scratch("mvc_below");
-    let sim_config = config_copy("vilimek_elbow.toml", &dir, |t| t);
+    let config = simulated_elbow(&dir, "vilimek_elbow.toml");
     let sim = dir.join("sim");
-    let (ok, _, err) = myodyn(&[
-        "simulate",
-        sim_config.to_str().unwrap(),
-        "-o",
-        sim.to_str().unwrap(),
-    ]);
-    assert!(ok, "{err}");
     let mvc = sim.join("mvc.sto");
     let mut table = myodyn_io::read_table(&mvc, &Default::default()).unwrap();
     for label in table.labels().to_vec() {
@@ -274,12 +242,6 @@ fn what_a_lab_should_see_is_said_on_the_terminal() {
             .for_each(|v| *v *= 0.2);
     }
     myodyn_io::write_table(&mvc, &table).unwrap();
-    let config = config_copy("vilimek_elbow.toml", &dir, |t| {
-        t.replace(
-            &format!("\"{}/runs/vilimek_sim/", dir.display()),
-            &format!("\"{}/sim/", dir.display()),
-        )
-    });
     let (ok, out, err) = myodyn(&["run", config.to_str().unwrap()]);
     assert!(ok, "{err}");
     assert!(

@@ -59,3 +59,36 @@ pub fn floats(v: &Value) -> Vec<f64> {
         .map(|x| x.as_f64().unwrap())
         .collect()
 }
+
+/// The seed's elbow simulated into `dir/sim` (`myodyn simulate` of configs/vilimek_elbow.toml),
+/// and a copy of `example` in `dir` that reads it.
+pub fn simulated_elbow(dir: &Path, example: &str) -> PathBuf {
+    let sim_config = config_copy("vilimek_elbow.toml", dir, |t| t);
+    let sim = dir.join("sim");
+    let (ok, _, err) = myodyn(&[
+        "simulate",
+        sim_config.to_str().unwrap(),
+        "-o",
+        sim.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    config_copy(example, dir, |t| {
+        t.replace(
+            &format!("\"{}/runs/vilimek_sim/", dir.display()),
+            &format!("\"{}/sim/", dir.display()),
+        )
+    })
+}
+
+/// A copy of `example` in `dir` whose subject file is `subject` (the text of an edited
+/// subject, written to `dir/subject.toml`); `shipped` is the subject file the example names.
+pub fn config_with_subject(example: &str, dir: &Path, shipped: &str, subject: &str) -> PathBuf {
+    let subject_path = dir.join("subject.toml");
+    std::fs::write(&subject_path, subject).unwrap();
+    config_copy(example, dir, |t| {
+        t.replace(
+            &format!("{}/configs/subjects/{shipped}", root().display()),
+            &subject_path.display().to_string(),
+        )
+    })
+}
