@@ -8,7 +8,8 @@ use crate::cycles::trial_cycles;
 use crate::error::{Error, Result};
 use crate::parameters::variables;
 use crate::trial::{
-    channels_for, condition_session, excitations, inputs_of, load_subject, trial_inputs, TrialEmg,
+    channels_for, condition_session, excitation_columns, inputs_of, load_subject, trial_inputs,
+    TrialEmg,
 };
 use myodyn_calibrate::{CalibrationSettings, Variable};
 use myodyn_io::config::CalibrationSection;
@@ -442,7 +443,7 @@ fn emg_trials(
                 .map_err(|e| e.with_path(&emg.file))?;
             if driven {
                 // Every muscle must be driven by channels the file has.
-                excitations(subject, &emg.envelopes).map_err(|e| e.with_path(&emg.file))?;
+                excitation_columns(subject, &emg.envelopes).map_err(|e| e.with_path(&emg.file))?;
             }
             let inputs = trial_inputs(trial, subject, &emg.envelopes, config)?;
             plausible_fibres(subject, &inputs, &trial.name, config)?;

@@ -890,20 +890,14 @@ fn polynomial_inputs(
 pub fn excitations(subject: &Subject, emg: &Table) -> Result<(Vec<Vec<f64>>, Vec<usize>)> {
     let mut out = Vec::with_capacity(subject.muscles.len());
     let mut clamped = Vec::with_capacity(subject.muscles.len());
-    for m in &subject.muscles {
-        if m.channels.is_empty() {
-            return Err(Error::new(format!(
-                "muscle '{}' is declared without EMG (channels = []), but mode 'emg_driven' needs every muscle driven by EMG",
-                m.name()
-            )));
-        }
+    for (m, columns) in subject
+        .muscles
+        .iter()
+        .zip(excitation_columns(subject, emg)?)
+    {
         let mut e = vec![0.0; emg.n_rows()];
-        for (c, w) in m.channels.iter().zip(&m.weights) {
-            let column = emg.column(c).map_err(|err| myodyn_io::Error {
-                message: format!("muscle '{}': {}", m.name(), err.message),
-                ..err
-            })?;
-            e.iter_mut().zip(column).for_each(|(x, v)| *x += w * v);
+        for (column, w) in columns.iter().zip(&m.weights) {
+            e.iter_mut().zip(*column).for_each(|(x, v)| *x += w * v);
         }
         let mut count = 0;
         for x in e.iter_mut() {
@@ -916,6 +910,35 @@ pub fn excitations(subject: &Subject, emg: &Table) -> Result<(Vec<Vec<f64>>, Vec
         clamped.push(count);
     }
     Ok((out, clamped))
+}
+
+/// Per muscle, the EMG columns that drive it: an error for a muscle without channels or a
+/// channel the EMG does not have. The plan checks the map with this alone, without mapping.
+pub fn excitation_columns<'a>(subject: &Subject, emg: &'a Table) -> Result<Vec<Vec<&'a [f64]>>> {
+    subject
+        .muscles
+        .iter()
+        .map(|m| {
+            if m.channels.is_empty() {
+                return Err(Error::new(format!(
+                    "muscle '{}' is declared without EMG (channels = []), but mode 'emg_driven' needs every muscle driven by EMG",
+                    m.name()
+                )));
+            }
+            m.channels
+                .iter()
+                .map(|c| {
+                    emg.column(c).map_err(|err| {
+                        myodyn_io::Error {
+                            message: format!("muscle '{}': {}", m.name(), err.message),
+                            ..err
+                        }
+                        .into()
+                    })
+                })
+                .collect()
+        })
+        .collect()
 }
 
 /// The EMG channels a run processes: `[emg] channels`, or those the subject uses.

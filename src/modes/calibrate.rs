@@ -346,7 +346,7 @@ pub fn calibrate(plan: &Plan) -> Result<Outcome> {
             (t.name.clone(), role.to_string())
         })
         .collect();
-    let mut run = outcome(plan, &driven, Some(&roles))?;
+    let mut run = outcome(plan, driven, Some(&roles))?;
     out.push_str(&run.summary);
     run.summary = out;
     // Before the documents: the report reads calibration.json.

@@ -208,7 +208,7 @@ fn run_trial(plan: &Plan, k: usize, subject: &Subject) -> Result<TrialOutcome> {
 
 /// Compute a plan of mode `emg_driven` with its own subject.
 pub fn compute(plan: &Plan) -> Result<Outcome> {
-    outcome(plan, &drive(plan, plan.subject()?)?, None)
+    outcome(plan, drive(plan, plan.subject()?)?, None)
 }
 
 /// The EMG-driven model run on every trial of a plan: computed, not yet written.
@@ -245,21 +245,24 @@ pub fn drive(plan: &Plan, subject: &Subject) -> Result<Driven> {
 /// metrics.
 pub fn outcome(
     plan: &Plan,
-    driven: &Driven,
+    mut driven: Driven,
     roles: Option<&std::collections::BTreeMap<String, String>>,
 ) -> Result<Outcome> {
     let config = &plan.config;
+    // The tables move into the outcome: they are the largest part of a run, not to be copied.
+    let tables = driven
+        .outcomes
+        .iter_mut()
+        .flat_map(|o| {
+            let folder = PathBuf::from(&o.name);
+            std::mem::take(&mut o.tables)
+                .into_iter()
+                .map(move |(stem, table)| (folder.clone(), stem, table))
+        })
+        .collect();
     let outcomes = &driven.outcomes;
     let session: Vec<_> = (0..plan.trials.len()).map(|k| plan.emg(k)).collect();
     let dir = &config.output.dir;
-    let tables = outcomes
-        .iter()
-        .flat_map(|o| {
-            o.tables
-                .iter()
-                .map(move |(stem, table)| (PathBuf::from(&o.name), *stem, table.clone()))
-        })
-        .collect();
     let files = outcomes
         .iter()
         .filter_map(|o| {
