@@ -1,7 +1,8 @@
 //! Normalised muscle curves: active and passive force–length, force–velocity and tendon
-//! force–length, in three families (REFERENCES §3). Lengths are normalised by the optimal fibre
+//! force–length, in five families (REFERENCES §3; Millard's in [`crate::bezier`]). Lengths are normalised by the optimal fibre
 //! length (l̃) or the tendon slack length; velocities by v_max·l_opt, lengthening positive.
 
+pub use crate::bezier::{MillardCurves, MillardInUse, MillardShape, SegmentedCurve};
 use std::f64::consts::E;
 
 /// Vilimek (2007): parabolic active curve, exponential passive curve, Hill concentric and
@@ -297,6 +298,9 @@ pub enum Curves {
     DeGroote2016(DeGrooteCurves),
     /// Curves through points (shared, so cloning a muscle does not copy them).
     Points(std::sync::Arc<PointCurves>),
+    /// Millard et al. (2013), OpenSim's quintic Bézier curves as Millard2012EquilibriumMuscle
+    /// builds them (shared, like the points).
+    Millard2012(std::sync::Arc<MillardCurves>),
 }
 
 impl Curves {
@@ -307,6 +311,7 @@ impl Curves {
             Curves::Thelen2003(_) => "thelen2003",
             Curves::DeGroote2016(_) => "degroote2016",
             Curves::Points(_) => "points",
+            Curves::Millard2012(_) => "millard2012",
         }
     }
 
@@ -319,6 +324,9 @@ impl Curves {
             "points" => Some(Curves::Points(std::sync::Arc::new(
                 PointCurves::ceinms_default(),
             ))),
+            "millard2012" => Some(Curves::Millard2012(std::sync::Arc::new(
+                MillardCurves::new(MillardShape::default()).expect("OpenSim's defaults are valid"),
+            ))),
             _ => None,
         }
     }
@@ -328,6 +336,10 @@ impl Curves {
         match self {
             Curves::Vilimek(c) => (1.0 - c.active_half_width, 1.0 + c.active_half_width),
             Curves::Thelen2003(_) | Curves::DeGroote2016(_) => (0.4, 1.8),
+            Curves::Millard2012(m) => (
+                m.shape.min_norm_active_fiber_length,
+                m.shape.max_norm_active_fiber_length,
+            ),
             // Where the active force–length curve is above zero.
             Curves::Points(p) => {
                 let c = &p.active_force_length;
@@ -368,6 +380,7 @@ impl Curves {
                 d1 * (t + (t * t + 1.0).sqrt()).ln() + d4
             }
             Curves::Points(p) => p.force_velocity.value(v.clamp(-1.0, 1.0)),
+            Curves::Millard2012(m) => m.force_velocity.value(v),
         }
     }
 
@@ -418,6 +431,7 @@ impl Curves {
                 p.active_force_length.value(l),
                 p.active_force_length.slope(l),
             ),
+            Curves::Millard2012(m) => m.active_force_length.value_and_slope(l),
         }
     }
 
@@ -452,6 +466,7 @@ impl Curves {
                 p.passive_force_length.value(l),
                 p.passive_force_length.slope(l),
             ),
+            Curves::Millard2012(m) => m.fiber_force_length.value_and_slope(l),
         }
     }
 
@@ -490,6 +505,10 @@ impl Curves {
                     c.slope(normalized_tendon_length),
                 )
             }),
+            Curves::Millard2012(m) => Some(
+                m.tendon_force_length
+                    .value_and_slope(normalized_tendon_length),
+            ),
         }
     }
 }
@@ -625,7 +644,13 @@ mod tests {
     /// Every slope against a central difference of its curve, every family.
     #[test]
     fn slopes_are_the_derivatives_of_the_curves() {
-        let families = ["vilimek", "thelen2003", "degroote2016", "points"];
+        let families = [
+            "vilimek",
+            "thelen2003",
+            "degroote2016",
+            "points",
+            "millard2012",
+        ];
         for name in families {
             let c = Curves::by_name(name).unwrap();
             let h = 1e-6;

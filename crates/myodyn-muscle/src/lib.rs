@@ -28,10 +28,14 @@
 //! ```
 
 #![warn(missing_docs)]
+pub mod bezier;
 pub mod curves;
 mod unit;
 
-pub use curves::{Curves, DeGrooteCurves, PointCurve, PointCurves, ThelenCurves, VilimekCurves};
+pub use curves::{
+    Curves, DeGrooteCurves, MillardCurves, MillardShape, PointCurve, PointCurves, ThelenCurves,
+    VilimekCurves,
+};
 pub use unit::{
     max_isometric_force_from_pcsa, Equilibrium, MuscleError, MuscleFlags, MuscleParameters,
     MuscleState, MuscleTendonUnit, Pennation, Tendon, DEFAULT_SPECIFIC_TENSION_N_PER_CM2,

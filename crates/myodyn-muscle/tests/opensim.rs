@@ -232,3 +232,146 @@ fn point_curves_match_opensim_simmspline() {
     assert_eq!(c.active_force_length(7.0), 0.0);
     assert_eq!(c.force_velocity(3.0, 1.0), c.force_velocity(1.0, 1.0));
 }
+
+fn millard_fixture() -> Value {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../..")
+        .join("tests/fixtures/millard_curves.json");
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+/// The shape a fixture entry describes, from OpenSim's property names.
+fn millard_shape(parameters: &Value) -> myodyn_muscle::MillardShape {
+    let mut s = myodyn_muscle::MillardShape::default();
+    let get = |curve: &str, key: &str| parameters[curve][key].as_f64();
+    let set = |target: &mut f64, v: Option<f64>| {
+        if let Some(v) = v {
+            *target = v;
+        }
+    };
+    set(
+        &mut s.min_norm_active_fiber_length,
+        get("active", "min_norm_active_fiber_length"),
+    );
+    set(
+        &mut s.transition_norm_fiber_length,
+        get("active", "transition_norm_fiber_length"),
+    );
+    set(
+        &mut s.max_norm_active_fiber_length,
+        get("active", "max_norm_active_fiber_length"),
+    );
+    set(
+        &mut s.shallow_ascending_slope,
+        get("active", "shallow_ascending_slope"),
+    );
+    set(&mut s.minimum_value, get("active", "minimum_value"));
+    set(
+        &mut s.concentric_slope_at_vmax,
+        get("fv", "concentric_slope_at_vmax"),
+    );
+    set(
+        &mut s.concentric_slope_near_vmax,
+        get("fv", "concentric_slope_near_vmax"),
+    );
+    set(&mut s.isometric_slope, get("fv", "isometric_slope"));
+    set(
+        &mut s.eccentric_slope_at_vmax,
+        get("fv", "eccentric_slope_at_vmax"),
+    );
+    set(
+        &mut s.eccentric_slope_near_vmax,
+        get("fv", "eccentric_slope_near_vmax"),
+    );
+    set(
+        &mut s.max_eccentric_velocity_force_multiplier,
+        get("fv", "max_eccentric_velocity_force_multiplier"),
+    );
+    set(
+        &mut s.concentric_curviness,
+        get("fv", "concentric_curviness"),
+    );
+    set(&mut s.eccentric_curviness, get("fv", "eccentric_curviness"));
+    set(
+        &mut s.fiber_strain_at_zero_force,
+        get("fiber", "strain_at_zero_force"),
+    );
+    set(
+        &mut s.fiber_strain_at_one_norm_force,
+        get("fiber", "strain_at_one_norm_force"),
+    );
+    s.fiber_stiffness_at_low_force = get("fiber", "stiffness_at_low_force");
+    s.fiber_stiffness_at_one_norm_force = get("fiber", "stiffness_at_one_norm_force");
+    s.fiber_curviness = get("fiber", "curviness");
+    set(
+        &mut s.tendon_strain_at_one_norm_force,
+        get("tendon", "strain_at_one_norm_force"),
+    );
+    s.tendon_stiffness_at_one_norm_force = get("tendon", "stiffness_at_one_norm_force");
+    s.tendon_norm_force_at_toe_end = get("tendon", "norm_force_at_toe_end");
+    s.tendon_curviness = get("tendon", "curviness");
+    s
+}
+
+/// Every Millard curve, value and slope, against OpenSim 4.6 to 1e-9 over and beyond its
+/// domain, for the default shape, a shape with every parameter moved, and one with only the
+/// strains moved (OpenSim then fills the optional parameters itself).
+#[test]
+fn millard_curves_match_opensim() {
+    let data = millard_fixture();
+    for (name, entry) in data["shapes"].as_object().unwrap() {
+        let shape = millard_shape(&entry["parameters"]);
+        let in_use = shape.in_use();
+        for (key, ours) in [
+            (
+                "fiber_stiffness_at_low_force",
+                in_use.fiber_stiffness_at_low_force,
+            ),
+            (
+                "fiber_stiffness_at_one_norm_force",
+                in_use.fiber_stiffness_at_one_norm_force,
+            ),
+            ("fiber_curviness", in_use.fiber_curviness),
+            (
+                "tendon_stiffness_at_one_norm_force",
+                in_use.tendon_stiffness_at_one_norm_force,
+            ),
+            (
+                "tendon_norm_force_at_toe_end",
+                in_use.tendon_norm_force_at_toe_end,
+            ),
+            ("tendon_curviness", in_use.tendon_curviness),
+        ] {
+            let theirs = entry["in_use"][key].as_f64().unwrap();
+            assert!(
+                (ours - theirs).abs() <= 1e-12 * theirs.abs(),
+                "{name} {key}: {ours} vs {theirs}"
+            );
+        }
+        let curves = myodyn_muscle::MillardCurves::new(shape).unwrap();
+        let mut worst = 0.0f64;
+        for (curve, ours) in [
+            ("active_force_length", &curves.active_force_length),
+            ("force_velocity", &curves.force_velocity),
+            ("force_velocity_inverse", &curves.force_velocity_inverse),
+            ("fiber_force_length", &curves.fiber_force_length),
+            ("tendon_force_length", &curves.tendon_force_length),
+        ] {
+            let c = &entry[curve];
+            for ((x, value), slope) in floats(&c["x"])
+                .iter()
+                .zip(floats(&c["value"]))
+                .zip(floats(&c["slope"]))
+            {
+                let (v, s) = ours.value_and_slope(*x);
+                let (dv, ds) = ((v - value).abs(), (s - slope).abs());
+                worst = worst.max(dv).max(ds / slope.abs().max(1.0));
+                assert!(
+                    dv <= 1e-9 * value.abs().max(1.0) && ds <= 1e-9 * slope.abs().max(1.0),
+                    "{name} {curve} at {x}: ({v}, {s}) vs OpenSim ({value}, {slope})"
+                );
+            }
+        }
+        eprintln!("{name}: largest difference from OpenSim 4.6 {worst:.2e}");
+    }
+}
