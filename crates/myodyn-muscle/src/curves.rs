@@ -653,7 +653,7 @@ mod tests {
         ];
         for name in families {
             let c = Curves::by_name(name).unwrap();
-            let h = 1e-6;
+            let h = 1e-7;
             let check = |what: &str, at: f64, slope: f64, value: &dyn Fn(f64) -> f64| {
                 let difference = (value(at + h) - value(at - h)) / (2.0 * h);
                 assert!(
