@@ -85,6 +85,10 @@ enum Command {
         /// (default: each muscle by a channel of its own name).
         #[arg(long)]
         emg_map: Option<PathBuf>,
+        /// The degrees of freedom, comma-separated (default: every coordinate that is neither a
+        /// translation nor driven by a coupler constraint).
+        #[arg(long, value_delimiter = ',')]
+        dofs: Vec<String>,
         /// The subject file to write (.toml).
         #[arg(short, long)]
         output: PathBuf,
@@ -214,8 +218,9 @@ fn main() -> ExitCode {
             model,
             muscles,
             emg_map,
+            dofs,
             output,
-        } => import_osim(&model, muscles, emg_map.as_deref(), &output),
+        } => import_osim(&model, muscles, emg_map.as_deref(), dofs, &output),
         Command::ImportCeinms {
             subject,
             excitations,
@@ -438,6 +443,7 @@ fn import_osim(
     model: &std::path::Path,
     muscles: Vec<String>,
     emg_map: Option<&std::path::Path>,
+    dofs: Vec<String>,
     output: &std::path::Path,
 ) -> Result<String, Error> {
     let text = std::fs::read_to_string(model).map_err(|e| Error::io(model, &e))?;
@@ -479,12 +485,23 @@ fn import_osim(
     let options = myodyn_model::osim::ImportOptions {
         muscles,
         channel_map,
+        dofs,
     };
-    let subject = myodyn_model::osim::import_subject(&text, &model.display().to_string(), &options)
-        .map_err(|source| Error::Model { path: None, source })?;
+    let imported =
+        myodyn_model::osim::import_subject(&text, &model.display().to_string(), &options)
+            .map_err(|source| Error::Model { path: None, source })?;
     // The written file must read back as a valid subject.
-    myodyn_model::Subject::parse(&subject, &output.display().to_string())
+    let subject = myodyn_model::Subject::parse(&imported.text, &output.display().to_string())
         .map_err(|source| Error::Model { path: None, source })?;
-    myodyn_io::write_atomic(output, subject.as_bytes())?;
-    Ok(format!("wrote {}\n", output.display()))
+    myodyn_io::write_atomic(output, imported.text.as_bytes())?;
+    let mut summary = format!(
+        "wrote {}: {} muscles, dofs {}\n",
+        output.display(),
+        subject.muscles.len(),
+        subject.dofs.join(", ")
+    );
+    for note in &imported.notes {
+        summary.push_str(&format!("note: {note}\n"));
+    }
+    Ok(summary)
 }

@@ -57,7 +57,7 @@ pub struct MuscleSpec {
     /// λ: the optimal fibre length grows as l_opt·(λ(1 − a) + 1) at low activation (CEINMS's
     /// `percentageChange`, Lloyd & Besier 2003); 0 for none.
     pub activation_fiber_length_change: Option<f64>,
-    /// vilimek | thelen2003 | degroote2016 | points
+    /// vilimek | thelen2003 | degroote2016 | millard2012 | points
     pub family: Option<String>,
     /// constant_thickness | constant_angle | none
     pub pennation: Option<String>,
@@ -119,6 +119,50 @@ pub struct CurveSpec {
     pub passive_shape: Option<f64>,
     /// Subject-file key `tendon_strain_at_one_norm_force` (degroote2016) (docs/subject.md).
     pub tendon_strain_at_one_norm_force: Option<f64>,
+    // millard2012 (OpenSim property names; the fibre and tendon curves' prefixed fiber_/tendon_;
+    // tendon_strain_at_one_norm_force is shared with degroote2016)
+    /// Subject-file key `min_norm_active_fiber_length` (millard2012; OpenSim's property) (docs/subject.md).
+    pub min_norm_active_fiber_length: Option<f64>,
+    /// Subject-file key `transition_norm_fiber_length` (millard2012; OpenSim's property) (docs/subject.md).
+    pub transition_norm_fiber_length: Option<f64>,
+    /// Subject-file key `max_norm_active_fiber_length` (millard2012; OpenSim's property) (docs/subject.md).
+    pub max_norm_active_fiber_length: Option<f64>,
+    /// Subject-file key `shallow_ascending_slope` (millard2012; OpenSim's property) (docs/subject.md).
+    pub shallow_ascending_slope: Option<f64>,
+    /// Subject-file key `minimum_value` (millard2012; OpenSim's property) (docs/subject.md).
+    pub minimum_value: Option<f64>,
+    /// Subject-file key `concentric_slope_at_vmax` (millard2012; OpenSim's property) (docs/subject.md).
+    pub concentric_slope_at_vmax: Option<f64>,
+    /// Subject-file key `concentric_slope_near_vmax` (millard2012; OpenSim's property) (docs/subject.md).
+    pub concentric_slope_near_vmax: Option<f64>,
+    /// Subject-file key `isometric_slope` (millard2012; OpenSim's property) (docs/subject.md).
+    pub isometric_slope: Option<f64>,
+    /// Subject-file key `eccentric_slope_at_vmax` (millard2012; OpenSim's property) (docs/subject.md).
+    pub eccentric_slope_at_vmax: Option<f64>,
+    /// Subject-file key `eccentric_slope_near_vmax` (millard2012; OpenSim's property) (docs/subject.md).
+    pub eccentric_slope_near_vmax: Option<f64>,
+    /// Subject-file key `max_eccentric_velocity_force_multiplier` (millard2012; OpenSim's property) (docs/subject.md).
+    pub max_eccentric_velocity_force_multiplier: Option<f64>,
+    /// Subject-file key `concentric_curviness` (millard2012; OpenSim's property) (docs/subject.md).
+    pub concentric_curviness: Option<f64>,
+    /// Subject-file key `eccentric_curviness` (millard2012; OpenSim's property) (docs/subject.md).
+    pub eccentric_curviness: Option<f64>,
+    /// Subject-file key `fiber_strain_at_zero_force` (millard2012; OpenSim's property) (docs/subject.md).
+    pub fiber_strain_at_zero_force: Option<f64>,
+    /// Subject-file key `fiber_strain_at_one_norm_force` (millard2012; OpenSim's property) (docs/subject.md).
+    pub fiber_strain_at_one_norm_force: Option<f64>,
+    /// Subject-file key `fiber_stiffness_at_low_force` (millard2012; OpenSim's property) (docs/subject.md).
+    pub fiber_stiffness_at_low_force: Option<f64>,
+    /// Subject-file key `fiber_stiffness_at_one_norm_force` (millard2012; OpenSim's property) (docs/subject.md).
+    pub fiber_stiffness_at_one_norm_force: Option<f64>,
+    /// Subject-file key `fiber_curviness` (millard2012; OpenSim's property) (docs/subject.md).
+    pub fiber_curviness: Option<f64>,
+    /// Subject-file key `tendon_stiffness_at_one_norm_force` (millard2012; OpenSim's property) (docs/subject.md).
+    pub tendon_stiffness_at_one_norm_force: Option<f64>,
+    /// Subject-file key `tendon_norm_force_at_toe_end` (millard2012; OpenSim's property) (docs/subject.md).
+    pub tendon_norm_force_at_toe_end: Option<f64>,
+    /// Subject-file key `tendon_curviness` (millard2012; OpenSim's property) (docs/subject.md).
+    pub tendon_curviness: Option<f64>,
     // points: curves through points (default: CEINMS's curves)
     /// Subject-file key `active_force_length` (points) (docs/subject.md).
     pub active_force_length: Option<PointsSpec>,
@@ -309,7 +353,7 @@ fn build_muscle(
     let mut curves = Curves::by_name(&family).ok_or_else(|| {
         invalid(
             &place,
-            format!("family '{family}': expected vilimek, thelen2003, degroote2016 or points"),
+            format!("family '{family}': expected vilimek, thelen2003, degroote2016, millard2012 or points"),
         )
     })?;
     let merged_curve = merge_curve(d.curve.as_ref(), m.curve.as_ref());
@@ -445,6 +489,49 @@ fn merge_curve(d: Option<&CurveSpec>, m: Option<&CurveSpec>) -> CurveSpec {
         tendon_strain_at_one_norm_force: m
             .tendon_strain_at_one_norm_force
             .or(d.tendon_strain_at_one_norm_force),
+        min_norm_active_fiber_length: m
+            .min_norm_active_fiber_length
+            .or(d.min_norm_active_fiber_length),
+        transition_norm_fiber_length: m
+            .transition_norm_fiber_length
+            .or(d.transition_norm_fiber_length),
+        max_norm_active_fiber_length: m
+            .max_norm_active_fiber_length
+            .or(d.max_norm_active_fiber_length),
+        shallow_ascending_slope: m.shallow_ascending_slope.or(d.shallow_ascending_slope),
+        minimum_value: m.minimum_value.or(d.minimum_value),
+        concentric_slope_at_vmax: m.concentric_slope_at_vmax.or(d.concentric_slope_at_vmax),
+        concentric_slope_near_vmax: m
+            .concentric_slope_near_vmax
+            .or(d.concentric_slope_near_vmax),
+        isometric_slope: m.isometric_slope.or(d.isometric_slope),
+        eccentric_slope_at_vmax: m.eccentric_slope_at_vmax.or(d.eccentric_slope_at_vmax),
+        eccentric_slope_near_vmax: m.eccentric_slope_near_vmax.or(d.eccentric_slope_near_vmax),
+        max_eccentric_velocity_force_multiplier: m
+            .max_eccentric_velocity_force_multiplier
+            .or(d.max_eccentric_velocity_force_multiplier),
+        concentric_curviness: m.concentric_curviness.or(d.concentric_curviness),
+        eccentric_curviness: m.eccentric_curviness.or(d.eccentric_curviness),
+        fiber_strain_at_zero_force: m
+            .fiber_strain_at_zero_force
+            .or(d.fiber_strain_at_zero_force),
+        fiber_strain_at_one_norm_force: m
+            .fiber_strain_at_one_norm_force
+            .or(d.fiber_strain_at_one_norm_force),
+        fiber_stiffness_at_low_force: m
+            .fiber_stiffness_at_low_force
+            .or(d.fiber_stiffness_at_low_force),
+        fiber_stiffness_at_one_norm_force: m
+            .fiber_stiffness_at_one_norm_force
+            .or(d.fiber_stiffness_at_one_norm_force),
+        fiber_curviness: m.fiber_curviness.or(d.fiber_curviness),
+        tendon_stiffness_at_one_norm_force: m
+            .tendon_stiffness_at_one_norm_force
+            .or(d.tendon_stiffness_at_one_norm_force),
+        tendon_norm_force_at_toe_end: m
+            .tendon_norm_force_at_toe_end
+            .or(d.tendon_norm_force_at_toe_end),
+        tendon_curviness: m.tendon_curviness.or(d.tendon_curviness),
         active_force_length: m.active_force_length.or(d.active_force_length),
         passive_force_length: m.passive_force_length.or(d.passive_force_length),
         force_velocity: m.force_velocity.or(d.force_velocity),
@@ -493,6 +580,56 @@ fn apply_curve_overrides(
             s.tendon_strain_at_one_norm_force,
         ),
     ];
+    let millard_keys = [
+        (
+            "min_norm_active_fiber_length",
+            s.min_norm_active_fiber_length,
+        ),
+        (
+            "transition_norm_fiber_length",
+            s.transition_norm_fiber_length,
+        ),
+        (
+            "max_norm_active_fiber_length",
+            s.max_norm_active_fiber_length,
+        ),
+        ("shallow_ascending_slope", s.shallow_ascending_slope),
+        ("minimum_value", s.minimum_value),
+        ("concentric_slope_at_vmax", s.concentric_slope_at_vmax),
+        ("concentric_slope_near_vmax", s.concentric_slope_near_vmax),
+        ("isometric_slope", s.isometric_slope),
+        ("eccentric_slope_at_vmax", s.eccentric_slope_at_vmax),
+        ("eccentric_slope_near_vmax", s.eccentric_slope_near_vmax),
+        (
+            "max_eccentric_velocity_force_multiplier",
+            s.max_eccentric_velocity_force_multiplier,
+        ),
+        ("concentric_curviness", s.concentric_curviness),
+        ("eccentric_curviness", s.eccentric_curviness),
+        ("fiber_strain_at_zero_force", s.fiber_strain_at_zero_force),
+        (
+            "fiber_strain_at_one_norm_force",
+            s.fiber_strain_at_one_norm_force,
+        ),
+        (
+            "fiber_stiffness_at_low_force",
+            s.fiber_stiffness_at_low_force,
+        ),
+        (
+            "fiber_stiffness_at_one_norm_force",
+            s.fiber_stiffness_at_one_norm_force,
+        ),
+        ("fiber_curviness", s.fiber_curviness),
+        (
+            "tendon_stiffness_at_one_norm_force",
+            s.tendon_stiffness_at_one_norm_force,
+        ),
+        (
+            "tendon_norm_force_at_toe_end",
+            s.tendon_norm_force_at_toe_end,
+        ),
+        ("tendon_curviness", s.tendon_curviness),
+    ];
     let point_keys = [
         ("active_force_length", s.active_force_length.as_ref()),
         ("passive_force_length", s.passive_force_length.as_ref()),
@@ -512,6 +649,7 @@ fn apply_curve_overrides(
             foreign(&vilimek_keys)?;
             foreign(&thelen_keys)?;
             foreign(&degroote_keys)?;
+            foreign(&millard_keys)?;
             let mut points = (**shared).clone();
             let build = |key: &str, spec: &PointsSpec| {
                 PointCurve::new(spec.x.clone(), spec.y.clone())
@@ -534,6 +672,7 @@ fn apply_curve_overrides(
         Curves::Vilimek(c) => {
             foreign(&thelen_keys)?;
             foreign(&degroote_keys)?;
+            foreign(&millard_keys)?;
             c.active_half_width = s.active_half_width.unwrap_or(c.active_half_width);
             c.hill_curvature = s.hill_curvature.unwrap_or(c.hill_curvature);
             c.eccentric_plateau = s.eccentric_plateau.unwrap_or(c.eccentric_plateau);
@@ -542,6 +681,7 @@ fn apply_curve_overrides(
         Curves::Thelen2003(c) => {
             foreign(&vilimek_keys)?;
             foreign(&degroote_keys)?;
+            foreign(&millard_keys)?;
             c.fmax_tendon_strain = s.fmax_tendon_strain.unwrap_or(c.fmax_tendon_strain);
             c.fmax_muscle_strain = s.fmax_muscle_strain.unwrap_or(c.fmax_muscle_strain);
             c.kshape_active = s.kshape_active.unwrap_or(c.kshape_active);
@@ -555,6 +695,7 @@ fn apply_curve_overrides(
         Curves::DeGroote2016(c) => {
             foreign(&vilimek_keys)?;
             foreign(&thelen_keys)?;
+            foreign(&millard_keys)?;
             c.passive_fiber_strain_at_one_norm_force = s
                 .passive_fiber_strain_at_one_norm_force
                 .unwrap_or(c.passive_fiber_strain_at_one_norm_force);
@@ -562,6 +703,82 @@ fn apply_curve_overrides(
             c.tendon_strain_at_one_norm_force = s
                 .tendon_strain_at_one_norm_force
                 .unwrap_or(c.tendon_strain_at_one_norm_force);
+        }
+        Curves::Millard2012(shared) => {
+            foreign(&vilimek_keys)?;
+            foreign(&thelen_keys)?;
+            foreign(&degroote_keys[..2])?;
+            let mut shape = shared.shape;
+            shape.min_norm_active_fiber_length = s
+                .min_norm_active_fiber_length
+                .unwrap_or(shape.min_norm_active_fiber_length);
+            shape.transition_norm_fiber_length = s
+                .transition_norm_fiber_length
+                .unwrap_or(shape.transition_norm_fiber_length);
+            shape.max_norm_active_fiber_length = s
+                .max_norm_active_fiber_length
+                .unwrap_or(shape.max_norm_active_fiber_length);
+            shape.shallow_ascending_slope = s
+                .shallow_ascending_slope
+                .unwrap_or(shape.shallow_ascending_slope);
+            shape.minimum_value = s.minimum_value.unwrap_or(shape.minimum_value);
+            shape.concentric_slope_at_vmax = s
+                .concentric_slope_at_vmax
+                .unwrap_or(shape.concentric_slope_at_vmax);
+            shape.concentric_slope_near_vmax = s
+                .concentric_slope_near_vmax
+                .unwrap_or(shape.concentric_slope_near_vmax);
+            shape.isometric_slope = s.isometric_slope.unwrap_or(shape.isometric_slope);
+            shape.eccentric_slope_at_vmax = s
+                .eccentric_slope_at_vmax
+                .unwrap_or(shape.eccentric_slope_at_vmax);
+            shape.eccentric_slope_near_vmax = s
+                .eccentric_slope_near_vmax
+                .unwrap_or(shape.eccentric_slope_near_vmax);
+            shape.max_eccentric_velocity_force_multiplier = s
+                .max_eccentric_velocity_force_multiplier
+                .unwrap_or(shape.max_eccentric_velocity_force_multiplier);
+            shape.concentric_curviness =
+                s.concentric_curviness.unwrap_or(shape.concentric_curviness);
+            shape.eccentric_curviness = s.eccentric_curviness.unwrap_or(shape.eccentric_curviness);
+            shape.fiber_strain_at_zero_force = s
+                .fiber_strain_at_zero_force
+                .unwrap_or(shape.fiber_strain_at_zero_force);
+            shape.fiber_strain_at_one_norm_force = s
+                .fiber_strain_at_one_norm_force
+                .unwrap_or(shape.fiber_strain_at_one_norm_force);
+            shape.fiber_stiffness_at_low_force = s
+                .fiber_stiffness_at_low_force
+                .or(shape.fiber_stiffness_at_low_force);
+            shape.fiber_stiffness_at_one_norm_force = s
+                .fiber_stiffness_at_one_norm_force
+                .or(shape.fiber_stiffness_at_one_norm_force);
+            shape.fiber_curviness = s.fiber_curviness.or(shape.fiber_curviness);
+            shape.tendon_stiffness_at_one_norm_force = s
+                .tendon_stiffness_at_one_norm_force
+                .or(shape.tendon_stiffness_at_one_norm_force);
+            shape.tendon_norm_force_at_toe_end = s
+                .tendon_norm_force_at_toe_end
+                .or(shape.tendon_norm_force_at_toe_end);
+            shape.tendon_curviness = s.tendon_curviness.or(shape.tendon_curviness);
+            shape.tendon_strain_at_one_norm_force = s
+                .tendon_strain_at_one_norm_force
+                .unwrap_or(shape.tendon_strain_at_one_norm_force);
+            for (key, value) in &millard_keys {
+                if let Some(v) = value {
+                    if !v.is_finite() {
+                        return Err(invalid(
+                            place,
+                            format!("curve key {key} = {v} is not a finite number"),
+                        ));
+                    }
+                }
+            }
+            let curves = myodyn_muscle::MillardCurves::new(shape)
+                .map_err(|e| invalid(place, format!("millard2012 curves: {e}")))?;
+            *shared = std::sync::Arc::new(curves);
+            // Checked by the curve builder (OpenSim's own ranges), not as positive numbers.
+            return Ok(());
         }
     }
     let check_positive = |name: &str, v: Option<f64>| match v {
@@ -814,6 +1031,76 @@ pub fn subject_to_toml(
                     "FmaxTendonStrain = {:?}\nFmaxMuscleStrain = {:?}\nKshapeActive = {:?}\nKshapePassive = {:?}\nAf = {:?}\nFlen = {:?}\nfv_linear_extrap_threshold = {:?}",
                     c.fmax_tendon_strain, c.fmax_muscle_strain, c.kshape_active, c.kshape_passive, c.af, c.flen, c.fv_linear_extrap_threshold
                 );
+            }
+            Curves::Millard2012(m) => {
+                let c = &m.shape;
+                for (key, value) in [
+                    (
+                        "min_norm_active_fiber_length",
+                        Some(c.min_norm_active_fiber_length),
+                    ),
+                    (
+                        "transition_norm_fiber_length",
+                        Some(c.transition_norm_fiber_length),
+                    ),
+                    (
+                        "max_norm_active_fiber_length",
+                        Some(c.max_norm_active_fiber_length),
+                    ),
+                    ("shallow_ascending_slope", Some(c.shallow_ascending_slope)),
+                    ("minimum_value", Some(c.minimum_value)),
+                    ("concentric_slope_at_vmax", Some(c.concentric_slope_at_vmax)),
+                    (
+                        "concentric_slope_near_vmax",
+                        Some(c.concentric_slope_near_vmax),
+                    ),
+                    ("isometric_slope", Some(c.isometric_slope)),
+                    ("eccentric_slope_at_vmax", Some(c.eccentric_slope_at_vmax)),
+                    (
+                        "eccentric_slope_near_vmax",
+                        Some(c.eccentric_slope_near_vmax),
+                    ),
+                    (
+                        "max_eccentric_velocity_force_multiplier",
+                        Some(c.max_eccentric_velocity_force_multiplier),
+                    ),
+                    ("concentric_curviness", Some(c.concentric_curviness)),
+                    ("eccentric_curviness", Some(c.eccentric_curviness)),
+                    (
+                        "fiber_strain_at_zero_force",
+                        Some(c.fiber_strain_at_zero_force),
+                    ),
+                    (
+                        "fiber_strain_at_one_norm_force",
+                        Some(c.fiber_strain_at_one_norm_force),
+                    ),
+                    (
+                        "tendon_strain_at_one_norm_force",
+                        Some(c.tendon_strain_at_one_norm_force),
+                    ),
+                    (
+                        "fiber_stiffness_at_low_force",
+                        c.fiber_stiffness_at_low_force,
+                    ),
+                    (
+                        "fiber_stiffness_at_one_norm_force",
+                        c.fiber_stiffness_at_one_norm_force,
+                    ),
+                    ("fiber_curviness", c.fiber_curviness),
+                    (
+                        "tendon_stiffness_at_one_norm_force",
+                        c.tendon_stiffness_at_one_norm_force,
+                    ),
+                    (
+                        "tendon_norm_force_at_toe_end",
+                        c.tendon_norm_force_at_toe_end,
+                    ),
+                    ("tendon_curviness", c.tendon_curviness),
+                ] {
+                    if let Some(v) = value {
+                        let _ = writeln!(out, "{key} = {v:?}");
+                    }
+                }
             }
             Curves::DeGroote2016(c) => {
                 let _ = writeln!(out, "passive_fiber_strain_at_one_norm_force = {:?}\npassive_shape = {:?}\ntendon_strain_at_one_norm_force = {:?}", c.passive_fiber_strain_at_one_norm_force, c.passive_shape, c.tendon_strain_at_one_norm_force);
