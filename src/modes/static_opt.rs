@@ -34,7 +34,43 @@ fn force_terms(
         ForceModel::Fmax => (f_max, 0.0, l),
         ForceModel::FmaxFl => (f_max * f_l, 0.0, l),
         ForceModel::Hill => (s.active_fiber_force * cos, s.passive_fiber_force * cos, l),
-        ForceModel::Opensim => (s.active_fiber_force * cos, 0.0, l),
+        ForceModel::Opensim => (opensim_active_force(unit, &s), 0.0, l),
+    }
+}
+
+/// The force per unit activation OpenSim 4.6's Static Optimization takes for the muscle:
+/// `calcInextensibleTendonActiveFiberForce(s, 1)`, F_max·f_L·f_V·cos φ with the tendon rigid.
+/// Where OpenSim 4.6 departs from the paper it is reproduced: Millard2012EquilibriumMuscle
+/// evaluates the pennation angle of that force at the *normalised* fibre length taken as metres
+/// (`calcPennationAngle(lceN)` in `calcActiveFiberForceAlongTendon`), so cos φ ≈ 1 there, and
+/// returns 0 at or below its minimum fibre length (tests/fixtures/make_millard_fixture.py,
+/// docs/models.md).
+fn opensim_active_force(unit: &MuscleTendonUnit, s: &myodyn_muscle::MuscleState) -> f64 {
+    let p = &unit.parameters;
+    match &p.curves {
+        myodyn_muscle::Curves::Millard2012(curves) => {
+            let thickness = p.optimal_fiber_length * p.pennation_angle_at_optimal.sin();
+            let maximum_sin = p.maximum_pennation_angle.sin();
+            let minimum_fiber_length = (curves.shape.min_norm_active_fiber_length
+                * p.optimal_fiber_length)
+                .max(if maximum_sin > 0.0 {
+                    thickness / maximum_sin
+                } else {
+                    0.0
+                });
+            let fiber_length = s.normalized_fiber_length * p.optimal_fiber_length;
+            if fiber_length <= minimum_fiber_length {
+                return 0.0;
+            }
+            let sin_as_opensim = thickness / s.normalized_fiber_length;
+            let cos_as_opensim = if sin_as_opensim < maximum_sin {
+                (1.0 - sin_as_opensim * sin_as_opensim).sqrt()
+            } else {
+                p.maximum_pennation_angle.cos()
+            };
+            s.active_fiber_force * cos_as_opensim
+        }
+        _ => s.active_fiber_force * s.pennation_angle.cos(),
     }
 }
 
@@ -425,6 +461,18 @@ fn run_combination(
     let criterion = criterion_of(choice, section.activation_exponent, subject.muscles.len());
     // Static optimisation assumes a rigid tendon (as OpenSim's does).
     let units = rigid_units(subject)?;
+    // Each muscle is bounded below by its own minimum activation (as OpenSim bounds each by its
+    // minimum control), or by the run's minimum_activation where that is higher.
+    let minimum_activations: Vec<f64> = subject
+        .muscles
+        .iter()
+        .map(|m| {
+            m.activation
+                .dynamics
+                .minimum_activation()
+                .max(section.minimum_activation)
+        })
+        .collect();
     let names = subject.muscle_names();
     let mut outputs = Vec::new();
     let mut summary = String::new();
@@ -438,7 +486,7 @@ fn run_combination(
             .map_init(
                 || {
                     FrameSolver::new(criterion.clone(), section.reserve_weight)
-                        .with_minimum_activation(section.minimum_activation)
+                        .with_minimum_activations(minimum_activations.clone())
                 },
                 |solver, f| {
                     let (terms, per_activation, target) = frame_problem(&units, model, inputs, f);
@@ -597,4 +645,52 @@ fn add_combination(
         }
         .display()
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use myodyn_muscle::{Curves, MillardCurves, MillardShape, MuscleParameters, Pennation};
+
+    /// OpenSim 4.6's calcInextensibleTendonActiveFiberForce of a pennated, damped Millard muscle
+    /// over lengths and speeds (tests/fixtures/make_millard_fixture.py) against `model =
+    /// "opensim"`'s force per unit activation.
+    #[test]
+    fn millard_force_per_activation_is_opensims() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/fixtures/millard_curves.json");
+        let data: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+        let case = &data["inextensible_active_fiber_force"];
+        let number = |k: &str| case[k].as_f64().unwrap();
+        // The damped model as OpenSim uses it.
+        let shape = MillardShape::default().as_opensim_uses(true);
+        let curves = Curves::Millard2012(std::sync::Arc::new(MillardCurves::new(shape).unwrap()));
+        let mut p = MuscleParameters::new("soleus", curves);
+        p.max_isometric_force = number("max_isometric_force");
+        p.optimal_fiber_length = number("optimal_fiber_length");
+        p.tendon_slack_length = number("tendon_slack_length");
+        p.pennation_angle_at_optimal = number("pennation_angle_at_optimal");
+        p.max_contraction_velocity = number("max_contraction_velocity");
+        p.fiber_damping = number("fiber_damping");
+        p.pennation = Pennation::ConstantThickness;
+        p.tendon = Tendon::Rigid;
+        let unit = MuscleTendonUnit::new(p).unwrap();
+        let mut worst = 0.0f64;
+        for row in case["rows"].as_array().unwrap() {
+            let (length, speed) = (
+                row["length"].as_f64().unwrap(),
+                row["speed"].as_f64().unwrap(),
+            );
+            let theirs = row["force_per_activation"].as_f64().unwrap();
+            let (ours, passive, _) = force_terms(&unit, ForceModel::Opensim, length, speed);
+            assert_eq!(passive, 0.0);
+            worst = worst.max((ours - theirs).abs());
+            assert!(
+                (ours - theirs).abs() <= 1e-9 * theirs.abs().max(1.0),
+                "l = {length}, v = {speed}: {ours} vs OpenSim {theirs}"
+            );
+        }
+        eprintln!("largest difference from OpenSim 4.6: {worst:.2e} N");
+    }
 }

@@ -105,6 +105,16 @@ pub enum Dynamics {
 }
 
 impl Dynamics {
+    /// The lowest activation the dynamics allow (the first-order model's minimum; 0 otherwise).
+    pub fn minimum_activation(&self) -> f64 {
+        match self {
+            Dynamics::FirstOrder {
+                minimum_activation, ..
+            } => *minimum_activation,
+            _ => 0.0,
+        }
+    }
+
     /// OpenSim's Thelen2003Muscle defaults.
     pub fn first_order_default() -> Dynamics {
         Dynamics::FirstOrder {

@@ -132,6 +132,8 @@ pub struct FrameSolver {
     /// Lower bound of every activation (0 unless set; OpenSim 4's Static Optimization bounds
     /// each muscle by its minimum control, 0.01 for Thelen2003Muscle).
     minimum_activation: f64,
+    /// Per-muscle lower bounds, when given (they replace `minimum_activation`).
+    minimum_activations: Vec<f64>,
     muscles: usize,
     dofs: usize,
     solver: Option<DefaultSolver<f64>>,
@@ -152,7 +154,7 @@ fn build_frame(
     target: &[f64],
     criterion: &Criterion,
     reserve_weight: f64,
-    minimum_activation: f64,
+    minimum_activation: &[f64],
 ) -> (
     CscMatrix<f64>,
     Vec<f64>,
@@ -204,7 +206,7 @@ fn build_frame(
     let criterion_row0 = dofs + 2 * muscles;
     let mut b: Vec<f64> = target.to_vec();
     b.extend(std::iter::repeat_n(1.0, muscles));
-    b.extend(std::iter::repeat_n(-minimum_activation, muscles));
+    b.extend(minimum_activation.iter().map(|m| -m));
     let mut cones: Vec<SupportedConeT<f64>> = vec![ZeroConeT(dofs), NonnegativeConeT(2 * muscles)];
     // Entries column by column, rows increasing.
     let mut columns: Vec<Vec<(usize, f64)>> = vec![Vec::new(); n];
@@ -287,6 +289,7 @@ impl FrameSolver {
             criterion,
             reserve_weight,
             minimum_activation: 0.0,
+            minimum_activations: Vec::new(),
             muscles: 0,
             dofs: 0,
             solver: None,
@@ -301,8 +304,34 @@ impl FrameSolver {
     /// Bound every activation below by `minimum_activation` (in [0, 1)) instead of 0.
     pub fn with_minimum_activation(mut self, minimum_activation: f64) -> Self {
         self.minimum_activation = minimum_activation.clamp(0.0, 1.0);
+        self.minimum_activations.clear();
         self.solver = None;
         self
+    }
+
+    /// Bound each muscle's activation below by its own minimum (in [0, 1)), e.g. the minimum
+    /// control OpenSim's Static Optimization bounds each muscle by; one per muscle.
+    pub fn with_minimum_activations(mut self, minimum_activations: Vec<f64>) -> Self {
+        self.minimum_activations = minimum_activations
+            .into_iter()
+            .map(|m| m.clamp(0.0, 1.0))
+            .collect();
+        self.solver = None;
+        self
+    }
+
+    /// The lower bound of each of `muscles` activations.
+    fn lower_bounds(&self, muscles: usize) -> Result<Vec<f64>, OptimError> {
+        if self.minimum_activations.is_empty() {
+            Ok(vec![self.minimum_activation; muscles])
+        } else if self.minimum_activations.len() == muscles {
+            Ok(self.minimum_activations.clone())
+        } else {
+            Err(OptimError::Solver(format!(
+                "{} minimum activations for {muscles} muscles",
+                self.minimum_activations.len()
+            )))
+        }
     }
 
     /// Solve one frame. `stress_per_activation` is required for `StressCubed` (one per muscle)
@@ -334,8 +363,9 @@ impl FrameSolver {
             }
             (other, _) => other.clone(),
         };
+        let lower = self.lower_bounds(muscles)?;
         if criterion == Criterion::ActivationSquared {
-            if let Some(solution) = self.solve_squared(moment_per_activation, target) {
+            if let Some(solution) = self.solve_squared(moment_per_activation, target, &lower) {
                 return Ok(solution);
             }
         }
@@ -373,7 +403,7 @@ impl FrameSolver {
             target,
             &criterion,
             self.reserve_weight,
-            self.minimum_activation,
+            &lower,
         );
         let mut solver = DefaultSolver::new(&p, &q, &a, &b, &cones, settings()?)
             .map_err(|e| OptimError::Solver(format!("{e:?}")))?;
@@ -395,6 +425,7 @@ impl FrameSolver {
         &mut self,
         moment_per_activation: &[Vec<f64>],
         target: &[f64],
+        lower: &[f64],
     ) -> Option<FrameSolution> {
         let muscles = moment_per_activation.first().map(Vec::len).unwrap_or(0);
         let w = self.reserve_weight;
@@ -412,13 +443,7 @@ impl FrameSolver {
             h[i * muscles + i] += 2.0;
         }
         let start = self.last_sets.as_deref().filter(|s| s.len() == muscles);
-        let (a, sets) = solve_box_qp(
-            &h,
-            &g,
-            &vec![self.minimum_activation; muscles],
-            &vec![1.0; muscles],
-            start,
-        )?;
+        let (a, sets) = solve_box_qp(&h, &g, lower, &vec![1.0; muscles], start)?;
         self.last_sets = Some(sets);
         let reserves = moment_per_activation
             .iter()
