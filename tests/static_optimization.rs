@@ -67,6 +67,16 @@ fn arm26_static_optimization_reproduces_opensim() {
         ),
     ] {
         let name = format!("{model}_{minimum}");
+        // Each muscle is bounded by the higher of its own minimum activation and the run's: the
+        // older OpenSim's bound of 0 needs a subject whose muscles allow 0.
+        let subject = std::fs::read_to_string(root().join("configs/subjects/arm26.toml"))
+            .unwrap()
+            .replace(
+                "minimum_activation = 0.01",
+                &format!("minimum_activation = {minimum}"),
+            );
+        let subject_path = dir.join(format!("{name}.toml"));
+        std::fs::write(&subject_path, subject).unwrap();
         let config = config_copy("arm26_elbow_so.toml", &dir, |t| {
             t.replace("model = \"opensim\"", &format!("model = \"{model}\""))
                 .replace(
@@ -74,6 +84,10 @@ fn arm26_static_optimization_reproduces_opensim() {
                     &format!("minimum_activation = {minimum}"),
                 )
                 .replace("runs/arm26_elbow_so", &format!("runs/{name}"))
+                .replace(
+                    &format!("{}/configs/subjects/arm26.toml", root().display()),
+                    subject_path.to_str().unwrap(),
+                )
         });
         let (ok, out, err) = myodyn(&["run", config.to_str().unwrap()]);
         assert!(ok, "{err}");
@@ -95,6 +109,44 @@ fn arm26_static_optimization_reproduces_opensim() {
         assert!(
             html.contains("Reserves and solver status")
                 && html.contains("reserve moments per frame")
+        );
+    }
+}
+
+/// OpenSim 4.6's Static Optimization of arm26 with Millard2012EquilibriumMuscle in place of its
+/// Thelen muscles (tests/fixtures/make_millard_so_fixture.py): the subject straight from
+/// `import-osim`, no hand edit, `model = "opensim"`, and the subject's minimum activation (the
+/// run sets none).
+#[test]
+fn arm26_millard_static_optimization_reproduces_opensim() {
+    let dir = scratch_in("static_optimization", "arm26_millard");
+    let subject = dir.join("arm26_millard.toml");
+    let (ok, _, err) = myodyn(&[
+        "import-osim",
+        root().join("tests/fixtures/arm26_millard.osim").to_str().unwrap(),
+        "-o",
+        subject.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let config = config_copy("arm26_elbow_so.toml", &dir, |t| {
+        t.replace(
+            &format!("{}/configs/subjects/arm26.toml", root().display()),
+            subject.to_str().unwrap(),
+        )
+        .replace("minimum_activation = 0.01", "")
+    });
+    let (ok, _, err) = myodyn(&["run", config.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    let run = dir.join("runs").join("arm26_elbow_so");
+    let differences = activation_differences(
+        &run,
+        "tests/fixtures/arm26_millard_so_opensim46_activation.sto",
+    );
+    for (muscle, rms, max) in &differences {
+        eprintln!("{muscle}: RMS {rms:.5}, max {max:.5}");
+        assert!(
+            *rms <= 0.002 && *max <= 0.01,
+            "{muscle}: RMS {rms:.4}, max {max:.4} from OpenSim 4.6"
         );
     }
 }
