@@ -123,7 +123,10 @@ fn arm26_millard_static_optimization_reproduces_opensim() {
     let subject = dir.join("arm26_millard.toml");
     let (ok, _, err) = myodyn(&[
         "import-osim",
-        root().join("tests/fixtures/arm26_millard.osim").to_str().unwrap(),
+        root()
+            .join("tests/fixtures/arm26_millard.osim")
+            .to_str()
+            .unwrap(),
         "-o",
         subject.to_str().unwrap(),
     ]);
@@ -146,6 +149,87 @@ fn arm26_millard_static_optimization_reproduces_opensim() {
         eprintln!("{muscle}: RMS {rms:.5}, max {max:.5}");
         assert!(
             *rms <= 0.002 && *max <= 0.01,
+            "{muscle}: RMS {rms:.4}, max {max:.4} from OpenSim 4.6"
+        );
+    }
+}
+
+/// OpenSim 4.6's Static Optimization of gait2392's right leg with its 43 muscles replaced by
+/// Millard2012EquilibriumMuscle (tests/fixtures/make_millard_so_fixture.py: walk36, 20.0–20.6 s,
+/// gravity ×4 in place of the ground reaction forces the shared data lack, reserves of optimal
+/// force 1 on the seven right-leg dofs): per-muscle activation RMS ≤ 0.002.
+#[test]
+fn gait2392_millard_leg_static_optimization_reproduces_opensim() {
+    let dir = scratch_in("static_optimization", "gait2392_millard");
+    let fixtures = root().join("tests/fixtures/gait2392_millard");
+    let subject = dir.join("leg.toml");
+    let dofs = [
+        "hip_flexion_r",
+        "hip_adduction_r",
+        "hip_rotation_r",
+        "knee_angle_r",
+        "ankle_angle_r",
+        "subtalar_angle_r",
+        "mtp_angle_r",
+    ];
+    let (ok, _, err) = myodyn(&[
+        "import-osim",
+        fixtures
+            .join("gait2392_right_leg_millard.osim")
+            .to_str()
+            .unwrap(),
+        "--dofs",
+        &dofs.join(","),
+        "-o",
+        subject.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let file = |name: &str| format!("\"{}\"", fixtures.join(name).display());
+    let config = dir.join("leg_so.toml");
+    std::fs::write(
+        &config,
+        format!(
+            "[run]\nname = \"leg\"\nmode = \"static_optimization\"\n\n[subject]\nfile = \"{}\"\n\n\
+             [static_optimization]\ncriterion = \"activation_squared\"\nmodel = \"opensim\"\nreserve_weight = 1.0\n\n\
+             [[trial]]\nname = \"elbow_flexion\"\ninverse_dynamics = {}\ndofs = {{ {} }}\n\
+             muscle_tendon_lengths = {}\nmuscle_tendon_velocities = {}\nmoment_arms = {{ {} }}\n\n\
+             [output]\ndir = \"{}\"\n",
+            subject.display(),
+            file("moments_balanced.sto"),
+            dofs.iter()
+                .map(|d| format!("{d} = \"{d}_moment\""))
+                .collect::<Vec<_>>()
+                .join(", "),
+            file("muscle_tendon_lengths.sto"),
+            file("muscle_tendon_velocities.sto"),
+            dofs.iter()
+                .map(|d| format!("{d} = {}", file(&format!("moment_arms_{d}.sto"))))
+                .collect::<Vec<_>>()
+                .join(", "),
+            dir.join("run").display()
+        ),
+    )
+    .unwrap();
+    let (ok, _, err) = myodyn(&["run", config.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    let differences = activation_differences(
+        &dir.join("run"),
+        "tests/fixtures/gait2392_millard/so_opensim46_activation.sto",
+    );
+    let worst = differences
+        .iter()
+        .map(|(_, rms, _)| *rms)
+        .fold(0.0, f64::max);
+    let mut sorted: Vec<f64> = differences.iter().map(|(_, rms, _)| *rms).collect();
+    sorted.sort_by(f64::total_cmp);
+    eprintln!(
+        "largest RMS {worst:.5}, median {:.5}, largest single frame {:.5}",
+        sorted[sorted.len() / 2],
+        differences.iter().map(|(_, _, m)| *m).fold(0.0, f64::max)
+    );
+    for (muscle, rms, max) in &differences {
+        assert!(
+            *rms <= 0.002,
             "{muscle}: RMS {rms:.4}, max {max:.4} from OpenSim 4.6"
         );
     }
