@@ -433,6 +433,7 @@ pub fn load_subject(config: &Config) -> Result<Subject> {
         let tendon = match choice {
             TendonChoice::Rigid => Tendon::Rigid,
             TendonChoice::Elastic => Tendon::Elastic,
+            TendonChoice::QuasiStatic => Tendon::QuasiStatic,
         };
         for m in subject.muscles.iter_mut() {
             let mut p = m.unit.parameters.clone();

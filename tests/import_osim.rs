@@ -7,6 +7,9 @@ mod common;
 use common::*;
 use myodyn_muscle::Curves;
 
+/// A curve's (value, slope) at x.
+type Curve<'a> = dyn Fn(f64) -> (f64, f64) + 'a;
+
 fn import(dir: &std::path::Path, extra: &[&str]) -> (bool, String, String, std::path::PathBuf) {
     let out = dir.join("subject.toml");
     let model = root().join("tests/fixtures/osim_all_classes.osim");
@@ -98,7 +101,7 @@ fn every_muscle_class_imports_with_its_own_curves() {
     let fixture = json(&root().join("tests/fixtures/osim_all_classes_curves.json"));
     for name in ["millard", "accel"] {
         let curves = &unit(name).curves;
-        let checks: [(&str, &dyn Fn(f64) -> (f64, f64)); 4] = [
+        let checks: [(&str, &Curve); 4] = [
             ("active_force_length", &|x| {
                 curves.active_force_length_with_slope(x)
             }),

@@ -66,8 +66,12 @@ fn run_trial(plan: &Plan, k: usize, subject: &Subject) -> Result<TrialOutcome> {
         .par_iter()
         .enumerate()
         .map(|(i, m): (usize, &SubjectMuscle)| {
-            m.unit
-                .evaluate_series(&activations[i], &inputs.lengths[i], &inputs.velocities[i])
+            m.unit.evaluate_series(
+                &inputs.times,
+                &activations[i],
+                &inputs.lengths[i],
+                &inputs.velocities[i],
+            )
         })
         .collect();
     let field = |f: fn(&MuscleState) -> f64| -> Vec<Vec<f64>> {

@@ -96,8 +96,12 @@ pub fn muscle_outputs(
                     .map(|(t, response)| {
                         let a = m.activation.read(response);
                         let a = interpolate(&a, &t.emg_to_frames);
-                        m.unit
-                            .force_series(&a, &t.inputs.lengths[i], &t.inputs.velocities[i])
+                        m.unit.force_series(
+                            &t.inputs.times,
+                            &a,
+                            &t.inputs.lengths[i],
+                            &t.inputs.velocities[i],
+                        )
                     })
                     .collect())
             })

@@ -113,8 +113,10 @@ pub struct SubjectSection {
 pub enum TendonChoice {
     /// An inextensible tendon.
     Rigid,
-    /// An elastic tendon.
+    /// An elastic tendon with fibre dynamics.
     Elastic,
+    /// An elastic tendon in quasi-static equilibrium frame by frame.
+    QuasiStatic,
 }
 
 /// Whether the EMG files hold raw signals (volts) or already-processed envelopes.

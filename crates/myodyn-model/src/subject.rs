@@ -395,16 +395,18 @@ fn build_muscle(
             ))
         }
     };
-    p.tendon = match pick!(m, d, tendon).as_deref().unwrap_or("rigid") {
-        "rigid" => Tendon::Rigid,
-        "elastic" => Tendon::Elastic,
-        other => {
-            return Err(invalid(
+    p.tendon =
+        match pick!(m, d, tendon).as_deref().unwrap_or("rigid") {
+            "rigid" => Tendon::Rigid,
+            "elastic" => Tendon::Elastic,
+            "quasi_static" => Tendon::QuasiStatic,
+            other => return Err(invalid(
                 &place,
-                format!("tendon '{other}': expected rigid or elastic"),
-            ))
-        }
-    };
+                format!(
+                    "tendon '{other}': expected rigid, elastic (fibre dynamics) or quasi_static"
+                ),
+            )),
+        };
     let unit = MuscleTendonUnit::new(p).map_err(|e| invalid(source, e.to_string()))?;
     let activation_spec = merge_activation(d.activation.as_ref(), m.activation.as_ref());
     let activation = build_activation(&activation_spec, &place)?;
@@ -976,6 +978,7 @@ pub fn subject_to_toml(
             match p.tendon {
                 Tendon::Rigid => "rigid",
                 Tendon::Elastic => "elastic",
+                Tendon::QuasiStatic => "quasi_static",
             }
         );
         let _ = writeln!(

@@ -1,6 +1,7 @@
 //! Evaluations per second of one muscle-tendon unit (arm26's BIClong with its Thelen
-//! parameters) over a sweep of lengths and activations, rigid and elastic tendon, force only
-//! and the full state (with stiffness, three evaluations).
+//! parameters) over a sweep of lengths and activations, rigid and quasi-static elastic tendon,
+//! force only and the full state (with stiffness, three evaluations); and frame series at
+//! 100 Hz: rigid, quasi-static and dynamic elastic tendon (fibre dynamics), Thelen and Millard.
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use myodyn_muscle::{Curves, MuscleParameters, MuscleTendonUnit, Pennation, Tendon, ThelenCurves};
@@ -39,7 +40,10 @@ fn bench(c: &mut Criterion) {
         .collect();
     let mut group = c.benchmark_group("muscle_evaluations");
     group.throughput(Throughput::Elements(inputs.len() as u64));
-    for (name, tendon) in [("rigid", Tendon::Rigid), ("elastic", Tendon::Elastic)] {
+    for (name, tendon) in [
+        ("rigid", Tendon::Rigid),
+        ("quasi_static", Tendon::QuasiStatic),
+    ] {
         let u = unit(tendon);
         group.bench_function(format!("{name}_tendon_force"), |b| {
             b.iter(|| {
@@ -81,6 +85,7 @@ fn bench(c: &mut Criterion) {
                 .sum::<f64>()
         })
     });
+    let times: Vec<f64> = (0..frames.len()).map(|i| i as f64 / 100.0).collect();
     let (activation, length, velocity): (Vec<f64>, Vec<f64>, Vec<f64>) = (
         frames.iter().map(|f| f.0).collect(),
         frames.iter().map(|f| f.1).collect(),
@@ -88,14 +93,14 @@ fn bench(c: &mut Criterion) {
     );
     group.bench_function("rigid_force_series", |b| {
         b.iter(|| {
-            u.force_series(&activation, &length, &velocity)
+            u.force_series(&times, &activation, &length, &velocity)
                 .0
                 .iter()
                 .sum::<f64>()
         })
     });
-    let u = unit(Tendon::Elastic);
-    group.bench_function("elastic_warm_started_sequence", |b| {
+    let u = unit(Tendon::QuasiStatic);
+    group.bench_function("quasi_static_warm_started_sequence", |b| {
         b.iter(|| {
             let mut guess = None;
             frames
@@ -110,9 +115,31 @@ fn bench(c: &mut Criterion) {
     });
     // The same sequence as one series: each equilibrium started from the quadratic
     // extrapolation of the last three frames.
-    group.bench_function("elastic_force_series", |b| {
+    group.bench_function("quasi_static_force_series", |b| {
         b.iter(|| {
-            u.force_series(&activation, &length, &velocity)
+            u.force_series(&times, &activation, &length, &velocity)
+                .0
+                .iter()
+                .sum::<f64>()
+        })
+    });
+    // Fibre dynamics: Thelen's curves, and Millard's (damped, as OpenSim's default).
+    let u = unit(Tendon::Elastic);
+    group.bench_function("dynamic_thelen_force_series", |b| {
+        b.iter(|| {
+            u.force_series(&times, &activation, &length, &velocity)
+                .0
+                .iter()
+                .sum::<f64>()
+        })
+    });
+    let mut p = unit(Tendon::Elastic).parameters;
+    p.curves = Curves::by_name("millard2012").unwrap();
+    p.fiber_damping = 0.1;
+    let u = MuscleTendonUnit::new(p).unwrap();
+    group.bench_function("dynamic_millard_force_series", |b| {
+        b.iter(|| {
+            u.force_series(&times, &activation, &length, &velocity)
                 .0
                 .iter()
                 .sum::<f64>()

@@ -39,4 +39,5 @@ pub use curves::{
 pub use unit::{
     max_isometric_force_from_pcsa, Equilibrium, MuscleError, MuscleFlags, MuscleParameters,
     MuscleState, MuscleTendonUnit, Pennation, Tendon, DEFAULT_SPECIFIC_TENSION_N_PER_CM2,
+    FIBER_STEP_S,
 };

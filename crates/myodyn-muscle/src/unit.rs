@@ -2,6 +2,9 @@
 
 use crate::curves::{thelen_force_velocity, Curves};
 
+mod dynamics;
+pub use dynamics::FIBER_STEP_S;
+
 /// The seed's specific tension (Vilimek 2007): F_max = PCSA · 31.8 N/cm².
 pub const DEFAULT_SPECIFIC_TENSION_N_PER_CM2: f64 = 31.8;
 
@@ -51,8 +54,14 @@ pub enum Pennation {
 pub enum Tendon {
     /// Tendon length = tendon slack length.
     Rigid,
-    /// Tendon force = fibre force · cos φ, solved for the fibre length.
+    /// An elastic tendon with fibre dynamics: the fibre length is a state integrated over the
+    /// frames (as OpenSim's Thelen2003Muscle and Millard2012EquilibriumMuscle); see
+    /// [`crate::FIBER_STEP_S`]. A single frame on its own is solved quasi-statically.
     Elastic,
+    /// An elastic tendon in quasi-static equilibrium frame by frame: tendon force = fibre
+    /// force · cos φ, with the lengthening speed shared between fibre and tendon by their
+    /// stiffnesses (an approximation, not an integration of fibre dynamics).
+    QuasiStatic,
 }
 
 /// Everything that defines one muscle-tendon unit. Lengths in m, forces in N, angles in rad.
@@ -337,19 +346,24 @@ impl MuscleTendonUnit {
             p.fiber_damping >= 0.0,
             "must be zero or positive",
         )?;
-        if p.tendon == Tendon::Elastic && p.curves.tendon_force_length(1.0).is_none() {
+        if p.tendon != Tendon::Rigid && p.curves.tendon_force_length(1.0).is_none() {
             return Err(MuscleError::NoTendonCurve {
                 muscle: p.name.clone(),
                 family: p.curves.family_name(),
             });
         }
         let thickness = p.optimal_fiber_length * p.pennation_angle_at_optimal.sin();
-        let minimum_fiber_length = match p.pennation {
+        let mut minimum_fiber_length = match p.pennation {
             Pennation::ConstantThickness if thickness > 0.0 => {
                 (thickness / p.maximum_pennation_angle.sin()).max(0.01 * p.optimal_fiber_length)
             }
             _ => 0.01 * p.optimal_fiber_length,
         };
+        if let Curves::Millard2012(m) = &p.curves {
+            // OpenSim's Millard muscle also holds the fibre at the active curve's shortest length.
+            minimum_fiber_length = minimum_fiber_length
+                .max(m.shape.min_norm_active_fiber_length * p.optimal_fiber_length);
+        }
         Ok(MuscleTendonUnit {
             thickness,
             maximum_pennation_sin: parameters.maximum_pennation_angle.sin(),
@@ -470,7 +484,7 @@ impl MuscleTendonUnit {
                 let cos = self.cos_pennation(f.fiber_length);
                 let tendon_length = match self.parameters.tendon {
                     Tendon::Rigid => self.parameters.tendon_slack_length,
-                    Tendon::Elastic => length - f.fiber_length * cos,
+                    Tendon::Elastic | Tendon::QuasiStatic => length - f.fiber_length * cos,
                 };
                 self.finish(
                     activation,
@@ -530,13 +544,24 @@ impl MuscleTendonUnit {
     /// movements than from the previous frame.
     pub fn force_series(
         &self,
+        times: &[f64],
         activation: &[f64],
         length: &[f64],
         velocity: &[f64],
     ) -> (Vec<f64>, Vec<f64>) {
         let n = activation.len().min(length.len()).min(velocity.len());
-        if self.parameters.tendon == Tendon::Rigid {
-            return self.rigid_series(&activation[..n], &length[..n], &velocity[..n]);
+        match self.parameters.tendon {
+            Tendon::Rigid => {
+                return self.rigid_series(&activation[..n], &length[..n], &velocity[..n])
+            }
+            Tendon::Elastic => {
+                let states = self.integrate_series(times, activation, length, velocity);
+                return (
+                    states.iter().map(|s| s.tendon_force).collect(),
+                    states.iter().map(|s| s.normalized_fiber_length).collect(),
+                );
+            }
+            Tendon::QuasiStatic => {}
         }
         let solved = self.walk_series(
             &length[..n],
@@ -561,11 +586,15 @@ impl MuscleTendonUnit {
     /// equilibrium started as in [`Self::force_series`].
     pub fn evaluate_series(
         &self,
+        times: &[f64],
         activation: &[f64],
         length: &[f64],
         velocity: &[f64],
     ) -> Vec<MuscleState> {
         let n = activation.len().min(length.len()).min(velocity.len());
+        if self.parameters.tendon == Tendon::Elastic {
+            return self.integrate_series(times, activation, length, velocity);
+        }
         self.walk_series(
             &length[..n],
             |f, start| {
@@ -729,7 +758,9 @@ impl MuscleTendonUnit {
     ) -> Option<Fiber> {
         match self.parameters.tendon {
             Tendon::Rigid => self.rigid(activation, length, velocity),
-            Tendon::Elastic => self.elastic(activation, length, velocity, guess),
+            Tendon::Elastic | Tendon::QuasiStatic => {
+                self.elastic(activation, length, velocity, guess)
+            }
         }
     }
 
@@ -1192,7 +1223,7 @@ mod gain_tests {
         p.optimal_fiber_length = 0.05;
         p.tendon_slack_length = 0.25;
         p.pennation_angle_at_optimal = 0.436;
-        p.tendon = Tendon::Elastic;
+        p.tendon = Tendon::QuasiStatic;
         let unit = MuscleTendonUnit::new(p.clone()).unwrap();
         p.strength_gain = 1.7;
         let stronger = MuscleTendonUnit::new(p).unwrap();
@@ -1224,7 +1255,7 @@ mod equilibrium_tests {
         p.optimal_fiber_length = 0.05;
         p.tendon_slack_length = 0.25;
         p.pennation_angle_at_optimal = 0.436;
-        p.tendon = Tendon::Elastic;
+        p.tendon = Tendon::QuasiStatic;
         MuscleTendonUnit::new(p).unwrap()
     }
 
@@ -1301,7 +1332,7 @@ mod equilibrium_tests {
     /// The force-only path gives the full state's numbers, bit for bit, rigid and elastic.
     #[test]
     fn force_only_path_matches_the_full_state() {
-        for tendon in [Tendon::Rigid, Tendon::Elastic] {
+        for tendon in [Tendon::Rigid, Tendon::QuasiStatic] {
             let mut p = soleus().parameters;
             p.tendon = tendon;
             let unit = MuscleTendonUnit::new(p).unwrap();
@@ -1340,9 +1371,9 @@ mod equilibrium_tests {
                     (Tendon::Rigid, 0.0, 0.0),
                     (Tendon::Rigid, 0.15, 0.0),
                     (Tendon::Rigid, 0.0, 0.1),
-                    (Tendon::Elastic, 0.0, 0.0),
+                    (Tendon::QuasiStatic, 0.0, 0.0),
                 ] {
-                    if tendon == Tendon::Elastic && family == "vilimek" {
+                    if tendon == Tendon::QuasiStatic && family == "vilimek" {
                         continue; // no tendon curve
                     }
                     let mut p = soleus().parameters;
@@ -1364,9 +1395,11 @@ mod equilibrium_tests {
                     let column = |k: usize| -> Vec<f64> {
                         frames.iter().map(|f| [f.0, f.1, f.2][k]).collect()
                     };
-                    let (force, fibre) = unit.force_series(&column(0), &column(1), &column(2));
+                    let times: Vec<f64> = (0..frames.len()).map(|i| i as f64 * 0.01).collect();
+                    let (force, fibre) =
+                        unit.force_series(&times, &column(0), &column(1), &column(2));
                     // The full-state series starts every frame where the force series does.
-                    let states = unit.evaluate_series(&column(0), &column(1), &column(2));
+                    let states = unit.evaluate_series(&times, &column(0), &column(1), &column(2));
                     for (s, f) in states.iter().zip(&force) {
                         assert_eq!(s.tendon_force.to_bits(), f.to_bits());
                     }

@@ -375,3 +375,104 @@ fn millard_curves_match_opensim() {
         eprintln!("{name}: largest difference from OpenSim 4.6 {worst:.2e}");
     }
 }
+
+/// The elastic tendon's fibre dynamics against OpenSim 4.6 forward simulations of one muscle
+/// with a prescribed muscle-tendon length and excitation (tests/fixtures/
+/// make_fiber_dynamics_fixture.py; OpenSim's integrator at accuracy 1e-9): a sine with two
+/// bursts of excitation, and gait2392's soleus on its walk36 length and EMG, for the damped and
+/// classic Millard muscle and Thelen's. Fibre length within 1e-4 relative and tendon force within
+/// 1e-4 of F_max; for the Millard muscles, whose activation OpenSim takes as given, the force
+/// also within 1e-4 of the larger of itself and 1 % of F_max. (Thelen2003Muscle cannot ignore
+/// its activation dynamics: the fixture's activation lags its excitation by its 0.01 ms time
+/// constant, which a millisecond frame does not resolve where the activation is 0.01.)
+#[test]
+fn elastic_tendon_fibre_dynamics_match_opensim() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../..")
+        .join("tests/fixtures/fiber_dynamics.json");
+    let data: Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let mut failures = Vec::new();
+    for (name, case) in data["cases"].as_object().unwrap() {
+        let kind = case["kind"].as_str().unwrap();
+        let samples = &case["samples"];
+        let parameter = |k: &str| case["parameters"][k].as_f64().unwrap();
+        let curves = match kind {
+            "thelen" => {
+                let t = &samples["thelen"];
+                let get = |k: &str| t[k].as_f64().unwrap();
+                Curves::Thelen2003(ThelenCurves {
+                    fmax_tendon_strain: get("FmaxTendonStrain"),
+                    fmax_muscle_strain: get("FmaxMuscleStrain"),
+                    kshape_active: get("KshapeActive"),
+                    kshape_passive: get("KshapePassive"),
+                    af: get("Af"),
+                    flen: get("Flen"),
+                    fv_linear_extrap_threshold: get("fv_linear_extrap_threshold"),
+                })
+            }
+            _ => Curves::Millard2012(std::sync::Arc::new(
+                myodyn_muscle::MillardCurves::new(
+                    myodyn_muscle::MillardShape::default()
+                        .as_opensim_uses(kind == "millard_damped"),
+                )
+                .unwrap(),
+            )),
+        };
+        let mut p = MuscleParameters::new("muscle", curves);
+        p.max_isometric_force = parameter("max_isometric_force");
+        p.optimal_fiber_length = parameter("optimal_fiber_length");
+        p.tendon_slack_length = parameter("tendon_slack_length");
+        p.pennation_angle_at_optimal = parameter("pennation_angle_at_optimal");
+        p.max_contraction_velocity = parameter("max_contraction_velocity");
+        p.fiber_damping = if kind == "millard_damped" { 0.1 } else { 0.0 };
+        p.pennation = Pennation::ConstantThickness;
+        p.tendon = Tendon::Elastic;
+        let unit = MuscleTendonUnit::new(p).unwrap();
+        let (times, activation, length, speed) = (
+            floats(&samples["time"]),
+            floats(&samples["activation"]),
+            floats(&samples["length"]),
+            floats(&samples["speed"]),
+        );
+        // Every `stride`-th sample: 1 ms frames, and (Millard) 10 ms frames as gait data come.
+        for stride in [1usize, 10] {
+            if stride == 10 && !kind.starts_with("millard") {
+                continue;
+            }
+            let name = format!("{name} ({stride} ms frames)");
+            let pick = |v: &Vec<f64>| -> Vec<f64> { v.iter().copied().step_by(stride).collect() };
+            let (times, activation, length, speed) =
+                (pick(&times), pick(&activation), pick(&length), pick(&speed));
+            let states = unit.evaluate_series(&times, &activation, &length, &speed);
+            let (fibre, force) = (
+                pick(&floats(&samples["fiber_length"])),
+                pick(&floats(&samples["tendon_force"])),
+            );
+            let f_max = parameter("max_isometric_force");
+            let (mut worst_length, mut worst_force, mut worst_of_max) = (0.0f64, 0.0f64, 0.0f64);
+            for (i, s) in states.iter().enumerate() {
+                let length_error = (s.fiber_length - fibre[i]).abs() / fibre[i];
+                let force_error =
+                    (s.tendon_force - force[i]).abs() / force[i].abs().max(0.01 * f_max);
+                worst_length = worst_length.max(length_error);
+                if force_error > worst_force && std::env::var("MYODYN_DEBUG").is_ok() {
+                    eprintln!(
+                        "  worst so far at t {:.3}: ours {:.3} OpenSim {:.3}",
+                        times[i], s.tendon_force, force[i]
+                    );
+                }
+                worst_force = worst_force.max(force_error);
+                worst_of_max = worst_of_max.max((s.tendon_force - force[i]).abs() / f_max);
+            }
+            eprintln!("{name}: fibre length {worst_length:.2e} relative; tendon force {worst_of_max:.2e} of F_max, {worst_force:.2e} relative");
+            let millard = kind.starts_with("millard");
+            if !(worst_length <= 1e-4 && worst_of_max <= 1e-4 && (!millard || worst_force <= 1e-4))
+            {
+                failures.push(format!(
+                "{name}: fibre length {worst_length:.2e}, tendon force {worst_force:.2e} from OpenSim 4.6"
+            ));
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{failures:?}");
+}

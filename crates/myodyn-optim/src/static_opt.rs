@@ -723,8 +723,13 @@ mod active_set_tests {
         for f in 0..300 {
             let (c, m) = frame(f, 5 + f % 7);
             let fast = solver.solve(&c, &m, None).unwrap();
-            let (p, q, a, b, cones, _, _) =
-                build_frame(&c, &m, &Criterion::ActivationSquared, 1e2, 0.0);
+            let (p, q, a, b, cones, _, _) = build_frame(
+                &c,
+                &m,
+                &Criterion::ActivationSquared,
+                1e2,
+                &vec![0.0; c[0].len()],
+            );
             let (x, _) = solve_qp(&p, &q, &a, &b, &cones).unwrap();
             for (i, v) in fast.activations.iter().enumerate() {
                 assert!(

@@ -1,0 +1,448 @@
+//! Fibre dynamics of an elastic tendon ([`Tendon::Elastic`]): the fibre length is a state,
+//! integrated over a frame series. At every instant the tendon force equals the fibre force
+//! along the tendon,
+//!
+//!   f_T(l_T/l_TS) = [a·f_L(l̃)·f_V(ṽ) + f_P(l̃) + β·ṽ]·cos φ,   l_T = l_MT − l_M·cos φ,
+//!
+//! which fixes the fibre velocity ṽ through the force–velocity curve, as OpenSim's
+//! Thelen2003Muscle and Millard2012EquilibriumMuscle (its damped model with β > 0) do. The
+//! equation is stiff (its time constant falls to milliseconds at low activation), so it is
+//! integrated implicitly, by the 3-stage Radau IIA method (order 5, L-stable; Hairer & Wanner,
+//! Solving ODEs II, IV.5), from the equilibrium OpenSim's `computeInitialFiberEquilibrium`
+//! finds (Millard's static, Thelen's with the lengthening speed shared by stiffness). The rate dl_M/dt at a fibre
+//! length is the fibre velocity that balances the forces, found by a bracketed Newton
+//! iteration. Between frames, activation is
+//! interpolated linearly and the muscle-tendon length by the cubic Hermite interpolant of its
+//! lengths and lengthening speeds; each frame interval is cut into steps of at most
+//! [`FIBER_STEP_S`].
+
+use super::{MuscleFlags, MuscleState, MuscleTendonUnit, Tendon};
+use crate::curves::Curves;
+
+/// The longest integration step of the fibre dynamics (s). At 2 ms, on frames 1 ms or 10 ms
+/// apart, the fibre length and tendon force of the Millard muscle stay within 2e-5 (relative)
+/// of OpenSim 4.6's integration at accuracy 1e-9 (tests/opensim.rs).
+pub const FIBER_STEP_S: f64 = 0.002;
+
+/// The cubic Hermite interpolant at fraction `s` of an interval of `interval` s between
+/// (length, speed) at its ends: the muscle-tendon length between frames, to fourth order (the
+/// tendon force is so sensitive to it that linear interpolation between millisecond frames
+/// would move it by 0.5 % of F_max).
+fn hermite(start: (f64, f64), end: (f64, f64), interval: f64, s: f64) -> f64 {
+    let (s2, s3) = (s * s, s * s * s);
+    (2.0 * s3 - 3.0 * s2 + 1.0) * start.0
+        + (s3 - 2.0 * s2 + s) * interval * start.1
+        + (-2.0 * s3 + 3.0 * s2) * end.0
+        + (s3 - s2) * interval * end.1
+}
+
+/// One integrated instant: fibre length (m), fibre velocity (m/s).
+#[derive(Debug, Clone, Copy)]
+struct FiberPoint {
+    fiber_length: f64,
+    fiber_velocity: f64,
+    clamped: bool,
+}
+
+impl MuscleTendonUnit {
+    /// The force–velocity multiplier the fibre dynamics use. Thelen's curve, which OpenSim
+    /// gives as velocity from force, continues linearly below zero force (OpenSim's
+    /// `calcdlceN` extrapolates there) so that every tendon force has a fibre velocity.
+    fn dynamic_force_velocity(&self, normalized_velocity: f64, activation: f64) -> f64 {
+        let c = &self.parameters.curves;
+        if let Curves::Thelen2003(t) = c {
+            let k = 0.25 + 0.75 * activation;
+            if normalized_velocity < -k {
+                return (normalized_velocity + k) / (k * (1.0 + 1.0 / t.af));
+            }
+        }
+        c.force_velocity(normalized_velocity, activation)
+    }
+
+    /// Force balance per F_max at fibre length `fiber_length` (m), normalised fibre velocity
+    /// `normalized_velocity`, muscle-tendon length `length` (m): tendon force minus fibre force
+    /// along the tendon. Decreasing in the velocity.
+    fn dynamic_residual(
+        &self,
+        activation: f64,
+        length: f64,
+        fiber_length: f64,
+        normalized_velocity: f64,
+    ) -> f64 {
+        let p = &self.parameters;
+        let cos = self.cos_pennation(fiber_length);
+        let tendon_length = length - fiber_length * cos;
+        let tendon = p
+            .curves
+            .tendon_force_length(tendon_length / p.tendon_slack_length)
+            .expect("checked in new");
+        let normalized_length = fiber_length / p.optimal_fiber_length;
+        let stretch = p.activation_fiber_length_change * (1.0 - activation) + 1.0;
+        let active = activation
+            * p.curves.active_force_length(normalized_length / stretch)
+            * self.dynamic_force_velocity(normalized_velocity, activation);
+        let passive = p.curves.passive_force_length(normalized_length);
+        let damping = p.fiber_damping * normalized_velocity;
+        tendon - (active + passive + damping) * cos
+    }
+
+    /// dl_M/dt (m/s) at fibre length `fiber_length` (m): the normalised fibre velocity where the
+    /// force balance holds (bracketed Newton in ṽ from `guess`), zero where the fibre is held
+    /// at its minimum length and would shorten (as OpenSim's `isFiberStateClamped`).
+    fn fiber_rate(&self, activation: f64, length: f64, fiber_length: f64, guess: f64) -> f64 {
+        let p = &self.parameters;
+        let r = |v: f64| self.dynamic_residual(activation, length, fiber_length, v);
+        // The residual falls with ṽ: bracket the root, widening from the guess.
+        let mut v = if guess.is_finite() { guess } else { 0.0 };
+        let (mut lo, mut hi) = (v - 0.05, v + 0.05);
+        let (mut r_lo, mut r_hi) = (r(lo), r(hi));
+        let mut width = 0.05;
+        while r_lo < 0.0 && width < 1e6 {
+            (hi, r_hi) = (lo, r_lo);
+            width *= 2.0;
+            lo = hi - width;
+            r_lo = r(lo);
+        }
+        let mut width = 0.05;
+        while r_hi > 0.0 && width < 1e6 {
+            (lo, r_lo) = (hi, r_hi);
+            width *= 2.0;
+            hi = lo + width;
+            r_hi = r(hi);
+        }
+        if r_lo < 0.0 || r_hi > 0.0 {
+            // No velocity balances the forces (a curve family that is flat beyond ±v_max):
+            // the bound the forces point to.
+            v = if r_lo < 0.0 { lo } else { hi };
+        } else {
+            v = v.clamp(lo, hi);
+            let delta = 1e-9;
+            for _ in 0..60 {
+                let value = r(v);
+                if value > 0.0 {
+                    lo = v;
+                } else {
+                    hi = v;
+                }
+                let slope = (r(v + delta) - value) / delta;
+                let newton = v - value / slope;
+                let next = if slope < 0.0 && newton > lo && newton < hi {
+                    newton
+                } else {
+                    0.5 * (lo + hi)
+                };
+                let step = (next - v).abs();
+                v = next;
+                if step <= 1e-13 || hi - lo <= 1e-13 {
+                    break;
+                }
+            }
+        }
+        if fiber_length <= self.minimum_fiber_length && v < 0.0 {
+            return 0.0;
+        }
+        v * p.max_contraction_velocity * p.optimal_fiber_length
+    }
+
+    /// One step of the 3-stage Radau IIA method (order 5, L-stable) from fibre length
+    /// `fiber_length` at fraction `s0` of the frame interval to `s0 + ds`: the fibre length at
+    /// the step's end and its rate there. `inputs(s)` gives (activation, muscle-tendon length) at
+    /// fraction s, `h` is the step (s). The stage equations are solved by simplified Newton with
+    /// the rate's slope at the step's start.
+    fn radau_step(
+        &self,
+        fiber_length: f64,
+        rate: f64,
+        h: f64,
+        s0: f64,
+        ds: f64,
+        inputs: &impl Fn(f64) -> (f64, f64),
+    ) -> Option<(f64, f64)> {
+        let p = &self.parameters;
+        let scale = p.optimal_fiber_length;
+        let velocity_scale = p.max_contraction_velocity * p.optimal_fiber_length;
+        let sqrt6 = 6f64.sqrt();
+        let c = [(4.0 - sqrt6) / 10.0, (4.0 + sqrt6) / 10.0, 1.0];
+        let a = [
+            [
+                (88.0 - 7.0 * sqrt6) / 360.0,
+                (296.0 - 169.0 * sqrt6) / 1800.0,
+                (-2.0 + 3.0 * sqrt6) / 225.0,
+            ],
+            [
+                (296.0 + 169.0 * sqrt6) / 1800.0,
+                (88.0 + 7.0 * sqrt6) / 360.0,
+                (-2.0 - 3.0 * sqrt6) / 225.0,
+            ],
+            [(16.0 - sqrt6) / 36.0, (16.0 + sqrt6) / 36.0, 1.0 / 9.0],
+        ];
+        let stage_inputs: Vec<(f64, f64)> = c.iter().map(|ci| inputs(s0 + ci * ds)).collect();
+        let g = |i: usize, l: f64, guess: f64| {
+            let (activation, length) = stage_inputs[i];
+            self.fiber_rate(activation, length, l, guess / velocity_scale)
+        };
+        // The rate's slope in the fibre length at the start (for the Newton matrix).
+        let (a0, l0) = inputs(s0);
+        let delta = 1e-7 * scale;
+        let slope =
+            (self.fiber_rate(a0, l0, fiber_length + delta, rate / velocity_scale) - rate) / delta;
+        // M = I − h·slope·A, factorised once.
+        let mut m = [[0.0; 3]; 3];
+        for i in 0..3 {
+            for j in 0..3 {
+                m[i][j] = if i == j { 1.0 } else { 0.0 } - h * slope * a[i][j];
+            }
+        }
+        let solve = |rhs: [f64; 3]| -> [f64; 3] {
+            // Cramer's rule on the 3×3 system.
+            let det = |m: &[[f64; 3]; 3]| {
+                m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
+                    - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+                    + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
+            };
+            let d = det(&m);
+            let mut out = [0.0; 3];
+            for k in 0..3 {
+                let mut mk = m;
+                for i in 0..3 {
+                    mk[i][k] = rhs[i];
+                }
+                out[k] = det(&mk) / d;
+            }
+            out
+        };
+        // Stage increments Z_i = l_i − l_n, from the rate at the start.
+        let mut z = [c[0] * h * rate, c[1] * h * rate, h * rate];
+        let mut rates = [rate; 3];
+        let mut converged = false;
+        for _ in 0..12 {
+            for i in 0..3 {
+                rates[i] = g(i, fiber_length + z[i], rates[i]);
+            }
+            let mut residual = [0.0; 3];
+            for i in 0..3 {
+                residual[i] =
+                    -(z[i] - h * (a[i][0] * rates[0] + a[i][1] * rates[1] + a[i][2] * rates[2]));
+            }
+            let dz = solve(residual);
+            let mut largest = 0.0f64;
+            for i in 0..3 {
+                z[i] += dz[i];
+                largest = largest.max(dz[i].abs());
+            }
+            if !largest.is_finite() {
+                return None;
+            }
+            if largest <= 1e-12 * scale {
+                converged = true;
+                break;
+            }
+        }
+        if !converged {
+            return None;
+        }
+        let end = (fiber_length + z[2]).max(self.minimum_fiber_length);
+        let end_rate = g(2, end, rates[2]);
+        Some((end, end_rate))
+    }
+
+    /// [`Self::radau_step`], halving the step where its stage equations do not converge (down
+    /// to 1/1024 of it; then backward Euler, which always has a solution).
+    #[allow(clippy::too_many_arguments)]
+    fn adaptive_step(
+        &self,
+        fiber_length: f64,
+        rate: f64,
+        h: f64,
+        s0: f64,
+        ds: f64,
+        inputs: &impl Fn(f64) -> (f64, f64),
+        depth: u32,
+    ) -> (f64, f64) {
+        if let Some(end) = self.radau_step(fiber_length, rate, h, s0, ds, inputs) {
+            return end;
+        }
+        if depth >= 10 {
+            return self.euler_step(fiber_length, h, s0 + ds, inputs);
+        }
+        let (middle, middle_rate) =
+            self.adaptive_step(fiber_length, rate, 0.5 * h, s0, 0.5 * ds, inputs, depth + 1);
+        self.adaptive_step(
+            middle,
+            middle_rate,
+            0.5 * h,
+            s0 + 0.5 * ds,
+            0.5 * ds,
+            inputs,
+            depth + 1,
+        )
+    }
+
+    /// A backward Euler step to fraction `s1`: the fibre length l where l = l_n + h·rate(l),
+    /// by bisection (the difference falls with l: the rate does not rise faster than 1/h).
+    fn euler_step(
+        &self,
+        fiber_length: f64,
+        h: f64,
+        s1: f64,
+        inputs: &impl Fn(f64) -> (f64, f64),
+    ) -> (f64, f64) {
+        let (activation, length) = inputs(s1);
+        let lower = self.minimum_fiber_length;
+        let upper = self
+            .fiber_length_from_projection(length.max(lower))
+            .max(lower * 1.000001);
+        let f = |l: f64| fiber_length + h * self.fiber_rate(activation, length, l, 0.0) - l;
+        let (mut lo, mut hi) = (lower, upper);
+        if f(lo) <= 0.0 {
+            return (lo, 0.0);
+        }
+        for _ in 0..200 {
+            let mid = 0.5 * (lo + hi);
+            if f(mid) > 0.0 {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+            if hi - lo <= 1e-13 * self.parameters.optimal_fiber_length {
+                break;
+            }
+        }
+        let l = 0.5 * (lo + hi);
+        (l, (l - fiber_length) / h)
+    }
+
+    /// The fibre dynamics over a frame series: `times` (s, increasing), activation, muscle-tendon
+    /// length (m) and lengthening speed (m/s) per frame; the state at every frame.
+    pub(super) fn integrate_series(
+        &self,
+        times: &[f64],
+        activation: &[f64],
+        length: &[f64],
+        velocity: &[f64],
+    ) -> Vec<MuscleState> {
+        let n = times
+            .len()
+            .min(activation.len())
+            .min(length.len())
+            .min(velocity.len());
+        if n == 0 {
+            return Vec::new();
+        }
+        debug_assert_eq!(self.parameters.tendon, Tendon::Elastic);
+        // The first frame's equilibrium as OpenSim 4.6 initialises each muscle: Millard2012-
+        // EquilibriumMuscle's is static (fibre velocity zero), Thelen2003Muscle's shares the
+        // lengthening speed between fibre and tendon by their stiffnesses.
+        let initial_speed = match self.parameters.curves {
+            Curves::Thelen2003(_) => velocity[0],
+            _ => 0.0,
+        };
+        let start = match self.elastic(activation[0], length[0], initial_speed, None) {
+            Some(f) => f.fiber_length,
+            None => self.minimum_fiber_length,
+        };
+        let mut states = Vec::with_capacity(n);
+        let mut fiber_length = start;
+        let mut rate = self.fiber_rate(activation[0], length[0], start, 0.0);
+        states.push(self.dynamic_state(
+            activation[0],
+            length[0],
+            FiberPoint {
+                fiber_length: start,
+                fiber_velocity: rate,
+                clamped: false,
+            },
+        ));
+        // A gap in the frames (a cycle left out) restarts the fibre at its equilibrium.
+        let mut intervals: Vec<f64> = times[..n].windows(2).map(|w| w[1] - w[0]).collect();
+        intervals.sort_by(f64::total_cmp);
+        let typical = intervals.get(intervals.len() / 2).copied().unwrap_or(0.0);
+        for k in 1..n {
+            let interval = times[k] - times[k - 1];
+            if interval <= 0.0 || interval.is_nan() {
+                // A repeated time: the same state.
+                let last = *states.last().expect("one state");
+                states.push(last);
+                continue;
+            }
+            if interval > 5.0 * typical {
+                let speed = match self.parameters.curves {
+                    Curves::Thelen2003(_) => velocity[k],
+                    _ => 0.0,
+                };
+                fiber_length = match self.elastic(activation[k], length[k], speed, None) {
+                    Some(f) => f.fiber_length,
+                    None => self.minimum_fiber_length,
+                };
+                rate = self.fiber_rate(activation[k], length[k], fiber_length, 0.0);
+                states.push(self.dynamic_state(
+                    activation[k],
+                    length[k],
+                    FiberPoint {
+                        fiber_length,
+                        fiber_velocity: rate,
+                        clamped: false,
+                    },
+                ));
+                continue;
+            }
+            let steps = (interval / FIBER_STEP_S).ceil().max(1.0) as usize;
+            let h = interval / steps as f64;
+            let inputs = |s: f64| {
+                (
+                    activation[k - 1] + s * (activation[k] - activation[k - 1]),
+                    hermite(
+                        (length[k - 1], velocity[k - 1]),
+                        (length[k], velocity[k]),
+                        interval,
+                        s,
+                    ),
+                )
+            };
+            for j in 0..steps {
+                let ds = 1.0 / steps as f64;
+                (fiber_length, rate) =
+                    self.adaptive_step(fiber_length, rate, h, j as f64 * ds, ds, &inputs, 0);
+            }
+            let clamped = fiber_length <= self.minimum_fiber_length && rate == 0.0;
+            states.push(self.dynamic_state(
+                activation[k],
+                length[k],
+                FiberPoint {
+                    fiber_length,
+                    fiber_velocity: rate,
+                    clamped,
+                },
+            ));
+        }
+        states
+    }
+
+    /// The state at a frame from its integrated fibre length and velocity.
+    fn dynamic_state(&self, activation: f64, length: f64, point: FiberPoint) -> MuscleState {
+        let p = &self.parameters;
+        let cos = self.cos_pennation(point.fiber_length);
+        let tendon_length = length - point.fiber_length * cos;
+        let tendon = p
+            .curves
+            .tendon_force_length(tendon_length / p.tendon_slack_length)
+            .expect("checked in new");
+        let mut state = self.finish(
+            activation,
+            point.fiber_length,
+            point.fiber_velocity,
+            tendon_length,
+            MuscleFlags {
+                slack: tendon <= 0.0,
+                ..MuscleFlags::default()
+            },
+        );
+        // The force the unit applies is the tendon's (equal to the fibre's along the tendon
+        // but where the fibre is held at its minimum length).
+        state.tendon_force = self.max_force() * tendon.max(0.0);
+        if point.clamped {
+            state.flags.fiber_length_out_of_range = true;
+        }
+        state
+    }
+}
