@@ -12,7 +12,7 @@ pub fn run(config: &Config) -> Result<String> {
 
 /// Run a plan built for [`Purpose::Run`]: compute everything, then write the run folder.
 pub fn run_plan(plan: &Plan) -> Result<String> {
-    write(plan, &compute(plan)?, "run")
+    write(plan, compute(plan)?, "run")
 }
 
 /// Compute a plan built for [`Purpose::Run`] in its mode, writing nothing.
@@ -27,7 +27,7 @@ pub fn compute(plan: &Plan) -> Result<Outcome> {
 
 /// Write an outcome as the plan's output folder (replacing it whole); returns the summary to
 /// print. `command` ("run", "calibrate") goes into the folder's run.json.
-pub fn write(plan: &Plan, outcome: &Outcome, command: &'static str) -> Result<String> {
+pub fn write(plan: &Plan, mut outcome: Outcome, command: &'static str) -> Result<String> {
     let config = &plan.config;
     let mut inputs: Vec<std::path::PathBuf> =
         config.subject.iter().map(|s| s.file.clone()).collect();
@@ -47,10 +47,31 @@ pub fn write(plan: &Plan, outcome: &Outcome, command: &'static str) -> Result<St
         config: config.source.clone(),
         inputs,
     };
+    // The subject's notes (what an import could not reproduce) go into every metrics.json, so
+    // that the report shows them.
+    let notes: Vec<String> = plan
+        .subject
+        .iter()
+        .flat_map(|s| &s.muscles)
+        .filter_map(|m| {
+            m.note
+                .as_ref()
+                .map(|n| format!("muscle '{}': {n}", m.name()))
+        })
+        .collect();
+    if !notes.is_empty() {
+        for (file, document) in outcome.documents.iter_mut() {
+            if file.file_name().is_some_and(|n| n == "metrics.json") {
+                if let Some(object) = document.as_object_mut() {
+                    object.insert("model_notes".into(), serde_json::json!(notes));
+                }
+            }
+        }
+    }
     crate::output::write(
         &config.output.dir,
         config.output.format,
-        outcome,
+        &outcome,
         &provenance,
     )
 }
@@ -60,7 +81,7 @@ pub fn calibrate(config: &Config) -> Result<String> {
     let plan = Plan::build(config.clone(), Purpose::Calibrate)?;
     write(
         &plan,
-        &crate::modes::calibrate::calibrate(&plan)?,
+        crate::modes::calibrate::calibrate(&plan)?,
         "calibrate",
     )
 }

@@ -245,6 +245,15 @@ pub fn write_report(dir: &Path) -> Result<String> {
         ),
         trials,
         calibration,
+        model_notes: metrics["model_notes"]
+            .as_array()
+            .map(|notes| {
+                notes
+                    .iter()
+                    .filter_map(|n| n.as_str().map(str::to_string))
+                    .collect()
+            })
+            .unwrap_or_default(),
     };
     write_atomic(&dir.join("report.html"), render(&report).as_bytes())?;
     write_atomic(&dir.join("metrics.csv"), metrics_csv(&report).as_bytes())?;

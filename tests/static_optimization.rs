@@ -131,6 +131,13 @@ fn arm26_millard_static_optimization_reproduces_opensim() {
         subject.to_str().unwrap(),
     ]);
     assert!(ok, "{err}");
+    // A note in the subject file (what an import could not reproduce) reaches the report.
+    let text = std::fs::read_to_string(&subject).unwrap().replacen(
+        "name = \"TRIlong\"",
+        "name = \"TRIlong\"\nnote = \"a note the report shows\"",
+        1,
+    );
+    std::fs::write(&subject, text).unwrap();
     let config = config_copy("arm26_elbow_so.toml", &dir, |t| {
         t.replace(
             &format!("{}/configs/subjects/arm26.toml", root().display()),
@@ -141,6 +148,12 @@ fn arm26_millard_static_optimization_reproduces_opensim() {
     let (ok, _, err) = myodyn(&["run", config.to_str().unwrap()]);
     assert!(ok, "{err}");
     let run = dir.join("runs").join("arm26_elbow_so");
+    let html = std::fs::read_to_string(run.join("report.html")).unwrap();
+    assert!(
+        html.contains("muscle &#x27;TRIlong&#x27;: a note the report shows")
+            || html.contains("muscle 'TRIlong': a note the report shows"),
+        "the subject's note is in the report"
+    );
     let differences = activation_differences(
         &run,
         "tests/fixtures/arm26_millard_so_opensim46_activation.sto",

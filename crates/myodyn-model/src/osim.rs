@@ -660,6 +660,8 @@ fn write_muscle(
     };
     let _ = writeln!(out, "\n[[muscle]]");
     let _ = writeln!(out, "name = {}", crate::toml_string(&m.name));
+    // Where the muscle's notes go once known (what the import cannot reproduce).
+    let note_at = out.len();
     let _ = writeln!(out, "family = {}", crate::toml_string(family));
     let _ = writeln!(
         out,
@@ -925,9 +927,12 @@ fn write_muscle(
             }
         }
     }
-    for line in &notes {
-        // The notes also go beside the muscle in the file.
-        let _ = writeln!(out, "{}", crate::toml_comment(&format!("import: {line}")));
+    if !notes.is_empty() {
+        let line = format!(
+            "note = {}\n",
+            crate::toml_string(&format!("import from {class}: {}", notes.join("; ")))
+        );
+        out.insert_str(note_at, &line);
     }
     Ok(notes)
 }

@@ -241,6 +241,9 @@ pub struct SubjectMuscle {
     pub weights: Vec<f64>,
     /// Its polynomial path, if its geometry comes from joint angles.
     pub path: Option<PolynomialPath>,
+    /// The subject file's `note`, e.g. what an import could not reproduce (the report shows
+    /// it).
+    pub note: Option<String>,
 }
 
 impl SubjectMuscle {
@@ -395,18 +398,19 @@ fn build_muscle(
             ))
         }
     };
-    p.tendon =
-        match pick!(m, d, tendon).as_deref().unwrap_or("rigid") {
-            "rigid" => Tendon::Rigid,
-            "elastic" => Tendon::Elastic,
-            "quasi_static" => Tendon::QuasiStatic,
-            other => return Err(invalid(
+    p.tendon = match pick!(m, d, tendon).as_deref().unwrap_or("rigid") {
+        "rigid" => Tendon::Rigid,
+        "elastic" => Tendon::Elastic,
+        "quasi_static" => Tendon::QuasiStatic,
+        other => {
+            return Err(invalid(
                 &place,
                 format!(
                     "tendon '{other}': expected rigid, elastic (fibre dynamics) or quasi_static"
                 ),
-            )),
-        };
+            ))
+        }
+    };
     let unit = MuscleTendonUnit::new(p).map_err(|e| invalid(source, e.to_string()))?;
     let activation_spec = merge_activation(d.activation.as_ref(), m.activation.as_ref());
     let activation = build_activation(&activation_spec, &place)?;
@@ -464,6 +468,7 @@ fn build_muscle(
         channels,
         weights,
         path,
+        note: m.note.clone(),
     })
 }
 
@@ -929,6 +934,9 @@ pub fn subject_to_toml(
             let _ = writeln!(out, "{}", crate::toml_comment(line));
         }
         let _ = writeln!(out, "name = {}", crate::toml_string(&p.name));
+        if let Some(note) = &m.note {
+            let _ = writeln!(out, "note = {}", crate::toml_string(note));
+        }
         let _ = writeln!(
             out,
             "family = {}",

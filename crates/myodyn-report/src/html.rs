@@ -188,6 +188,8 @@ pub struct Report {
     pub trials: Vec<TrialSection>,
     /// The calibration, if the run was one.
     pub calibration: Option<CalibrationSection>,
+    /// What the subject's model departs from (e.g. an OpenSim curve it approximates), per muscle.
+    pub model_notes: Vec<String>,
 }
 
 fn escape(text: &str) -> String {
@@ -465,6 +467,16 @@ pub fn render(report: &Report) -> String {
         escape(&report.title),
         escape(&report.subtitle)
     );
+    if !report.model_notes.is_empty() {
+        out.push_str("<h2>Model</h2>");
+        for note in &report.model_notes {
+            let _ = write!(
+                out,
+                "<div class=\"warning model-note\">{}</div>",
+                escape(note)
+            );
+        }
+    }
     out.push_str("<h2>Agreement with inverse dynamics</h2><p class=\"note\">RMSE in N·m; nRMSE = RMSE / range of the inverse-dynamics moment; R² = 1 − SS<sub>res</sub>/SS<sub>tot</sub> (the coefficient of determination, negative when the model is worse than the mean); r = Pearson correlation; time shift = the lag (within ±0.5 s) at which the model correlates best with inverse dynamics, positive when the model is late.</p>");
     out.push_str("<table id=\"summary\"><thead><tr><th class=\"text\">trial</th><th class=\"text\">role</th><th class=\"text\">dof</th><th>RMSE (N·m)</th><th>nRMSE (%)</th><th>R²</th><th>r</th><th>peak model (N·m)</th><th>peak ID (N·m)</th><th>time shift (s)</th></tr></thead><tbody>");
     for t in &report.trials {
