@@ -1,7 +1,8 @@
 //! Calibration benchmark (run with `cargo bench --bench calibration`): the vilimek elbow
 //! (7 muscles, 4 trials, 2 for calibration) simulated with `myodyn simulate`, and the lower-limb
 //! gait example (11 muscles, walk36 10 s + run81 20 s at 100 Hz; gains + delay + shape factor +
-//! tendon-slack scale) with rigid and with elastic tendons, calibrated by myodyn's method and by
+//! tendon-slack scale) with rigid, quasi-static elastic and dynamic elastic tendons (fibre
+//! dynamics), calibrated by myodyn's method and by
 //! a CEINMS-style simulated annealing baseline on the same objective. Figures go in
 //! docs/PERFORMANCE.md.
 //!
@@ -147,7 +148,8 @@ fn main() {
     let gait = std::fs::read_to_string(root.join("configs/gait_lowerlimb.toml")).unwrap();
     for (name, tendon, cap) in [
         ("rigid tendons", "tendon = \"rigid\"", 20_000),
-        ("elastic tendons", "", 1_000),
+        ("quasi-static elastic tendons", "tendon = \"quasi_static\"", 1_000),
+        ("dynamic elastic tendons", "tendon = \"elastic\"", 1_000),
     ] {
         let text = gait
             .replace("tendon = \"rigid\"", tendon)

@@ -36,6 +36,45 @@ fn hermite(start: (f64, f64), end: (f64, f64), interval: f64, s: f64) -> f64 {
         + (s3 - s2) * interval * end.1
 }
 
+/// Thelen's normalised fibre velocity at active force `demanded` = a·f_L·f_V (per F_max) with
+/// a·f_L = `active_length`: Thelen (2003) eqs. 6–7 as OpenSim's `calcdlceN` writes them,
+/// continued linearly below zero force and beyond the eccentric threshold.
+fn thelen_velocity(
+    t: &crate::curves::ThelenCurves,
+    activation: f64,
+    active_length: f64,
+    demanded: f64,
+) -> f64 {
+    let (af, flen) = (t.af, t.flen);
+    let k = 0.25 + 0.75 * activation;
+    let afl = active_length;
+    let eccentric_asymptote = afl * flen;
+    let threshold = t.fv_linear_extrap_threshold;
+    let b_and_slope = |force: f64| {
+        if force <= afl {
+            (afl + force / af, 1.0 / af)
+        } else {
+            (
+                (2.0 + 2.0 / af) * (afl * flen - force) / (flen - 1.0),
+                -(2.0 + 2.0 / af) / (flen - 1.0),
+            )
+        }
+    };
+    if demanded > 0.0 && demanded < eccentric_asymptote * threshold {
+        let (b, _) = b_and_slope(demanded);
+        return k * (demanded - afl) / b;
+    }
+    let edge = if demanded <= 0.0 {
+        0.0
+    } else {
+        threshold * eccentric_asymptote
+    };
+    let (b, db) = b_and_slope(edge);
+    let at_edge = k * (edge - afl) / b;
+    let slope = k / b - k * (edge - afl) / (b * b) * db;
+    at_edge + slope * (demanded - edge)
+}
+
 /// One integrated instant: fibre length (m), fibre velocity (m/s).
 #[derive(Debug, Clone, Copy)]
 struct FiberPoint {
@@ -59,40 +98,75 @@ impl MuscleTendonUnit {
         c.force_velocity(normalized_velocity, activation)
     }
 
-    /// Force balance per F_max at fibre length `fiber_length` (m), normalised fibre velocity
-    /// `normalized_velocity`, muscle-tendon length `length` (m): tendon force minus fibre force
-    /// along the tendon. Decreasing in the velocity.
-    fn dynamic_residual(
-        &self,
-        activation: f64,
-        length: f64,
-        fiber_length: f64,
-        normalized_velocity: f64,
-    ) -> f64 {
+    /// dl_M/dt (m/s) at fibre length `fiber_length` (m): the fibre velocity where the force
+    /// balance holds, zero where the fibre is held at its minimum length and would shorten (as
+    /// OpenSim's `isFiberStateClamped`). `guess` is a nearby normalised velocity.
+    ///
+    /// The curves at the fibre length are evaluated once; then the velocity: Thelen's from its
+    /// published inverse in closed form (OpenSim's `calcdlceN`), Millard's by Newton's method
+    /// on its force–velocity curve and damping from the inverse curve's estimate (as OpenSim's
+    /// damped model), any other family by a bracketed Newton iteration.
+    fn fiber_rate(&self, activation: f64, length: f64, fiber_length: f64, guess: f64) -> f64 {
         let p = &self.parameters;
+        let c = &p.curves;
         let cos = self.cos_pennation(fiber_length);
-        let tendon_length = length - fiber_length * cos;
-        let tendon = p
-            .curves
-            .tendon_force_length(tendon_length / p.tendon_slack_length)
+        let tendon = c
+            .tendon_force_length((length - fiber_length * cos) / p.tendon_slack_length)
             .expect("checked in new");
         let normalized_length = fiber_length / p.optimal_fiber_length;
         let stretch = p.activation_fiber_length_change * (1.0 - activation) + 1.0;
-        let active = activation
-            * p.curves.active_force_length(normalized_length / stretch)
-            * self.dynamic_force_velocity(normalized_velocity, activation);
-        let passive = p.curves.passive_force_length(normalized_length);
-        let damping = p.fiber_damping * normalized_velocity;
-        tendon - (active + passive + damping) * cos
+        let active_length = activation * c.active_force_length(normalized_length / stretch);
+        let passive = c.passive_force_length(normalized_length);
+        let beta = p.fiber_damping;
+        // The active force the tendon asks of the fibre (per F_max, along the fibre, without
+        // damping).
+        let demanded = tendon / cos - passive;
+        let v = match c {
+            Curves::Thelen2003(t) if beta == 0.0 => thelen_velocity(t, activation, active_length, demanded),
+            Curves::Millard2012(m) => {
+                // Start from the inverse curve at the undamped force–velocity demand.
+                let start = if active_length > 1e-12 {
+                    m.force_velocity_inverse.value(demanded / active_length)
+                } else {
+                    guess
+                };
+                let mut v = if beta > 0.0 { start.clamp(-1.0, 1.0) } else { start };
+                if beta > 0.0 {
+                    for _ in 0..50 {
+                        let (f_v, slope) = m.force_velocity.value_and_slope(v);
+                        let residual = demanded - active_length * f_v - beta * v;
+                        let derivative = active_length * slope + beta;
+                        let step = residual / derivative;
+                        v += step;
+                        if step.abs() <= 1e-13 {
+                            break;
+                        }
+                    }
+                }
+                v
+            }
+            _ => self.bracketed_velocity(activation, active_length, demanded, guess),
+        };
+        if fiber_length <= self.minimum_fiber_length && v < 0.0 {
+            return 0.0;
+        }
+        v * p.max_contraction_velocity * p.optimal_fiber_length
     }
 
-    /// dl_M/dt (m/s) at fibre length `fiber_length` (m): the normalised fibre velocity where the
-    /// force balance holds (bracketed Newton in ṽ from `guess`), zero where the fibre is held
-    /// at its minimum length and would shorten (as OpenSim's `isFiberStateClamped`).
-    fn fiber_rate(&self, activation: f64, length: f64, fiber_length: f64, guess: f64) -> f64 {
-        let p = &self.parameters;
-        let r = |v: f64| self.dynamic_residual(activation, length, fiber_length, v);
-        // The residual falls with ṽ: bracket the root, widening from the guess.
+    /// The normalised velocity where a·f_L·f_V(ṽ) + β·ṽ equals `demanded`, bracketed Newton:
+    /// for families without an inverse of their force–velocity curve.
+    fn bracketed_velocity(
+        &self,
+        activation: f64,
+        active_length: f64,
+        demanded: f64,
+        guess: f64,
+    ) -> f64 {
+        let beta = self.parameters.fiber_damping;
+        // Falls with ṽ.
+        let r = |v: f64| {
+            demanded - active_length * self.dynamic_force_velocity(v, activation) - beta * v
+        };
         let mut v = if guess.is_finite() { guess } else { 0.0 };
         let (mut lo, mut hi) = (v - 0.05, v + 0.05);
         let (mut r_lo, mut r_hi) = (r(lo), r(hi));
@@ -113,35 +187,31 @@ impl MuscleTendonUnit {
         if r_lo < 0.0 || r_hi > 0.0 {
             // No velocity balances the forces (a curve family that is flat beyond ±v_max):
             // the bound the forces point to.
-            v = if r_lo < 0.0 { lo } else { hi };
-        } else {
-            v = v.clamp(lo, hi);
-            let delta = 1e-9;
-            for _ in 0..60 {
-                let value = r(v);
-                if value > 0.0 {
-                    lo = v;
-                } else {
-                    hi = v;
-                }
-                let slope = (r(v + delta) - value) / delta;
-                let newton = v - value / slope;
-                let next = if slope < 0.0 && newton > lo && newton < hi {
-                    newton
-                } else {
-                    0.5 * (lo + hi)
-                };
-                let step = (next - v).abs();
-                v = next;
-                if step <= 1e-13 || hi - lo <= 1e-13 {
-                    break;
-                }
+            return if r_lo < 0.0 { lo } else { hi };
+        }
+        v = v.clamp(lo, hi);
+        let delta = 1e-9;
+        for _ in 0..60 {
+            let value = r(v);
+            if value > 0.0 {
+                lo = v;
+            } else {
+                hi = v;
+            }
+            let slope = (r(v + delta) - value) / delta;
+            let newton = v - value / slope;
+            let next = if slope < 0.0 && newton > lo && newton < hi {
+                newton
+            } else {
+                0.5 * (lo + hi)
+            };
+            let step = (next - v).abs();
+            v = next;
+            if step <= 1e-13 || hi - lo <= 1e-13 {
+                break;
             }
         }
-        if fiber_length <= self.minimum_fiber_length && v < 0.0 {
-            return 0.0;
-        }
-        v * p.max_contraction_velocity * p.optimal_fiber_length
+        v
     }
 
     /// One step of the 3-stage Radau IIA method (order 5, L-stable) from fibre length
