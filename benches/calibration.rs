@@ -148,7 +148,11 @@ fn main() {
     let gait = std::fs::read_to_string(root.join("configs/gait_lowerlimb.toml")).unwrap();
     for (name, tendon, cap) in [
         ("rigid tendons", "tendon = \"rigid\"", 20_000),
-        ("quasi-static elastic tendons", "tendon = \"quasi_static\"", 1_000),
+        (
+            "quasi-static elastic tendons",
+            "tendon = \"quasi_static\"",
+            1_000,
+        ),
         ("dynamic elastic tendons", "tendon = \"elastic\"", 1_000),
     ] {
         let text = gait

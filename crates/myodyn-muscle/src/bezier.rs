@@ -12,10 +12,96 @@ pub struct SegmentedCurve {
     x: Vec<[f64; 6]>,
     /// Control-point ordinates of each section.
     y: Vec<[f64; 6]>,
+    /// Each section's x(u) and y(u) in powers of u (for Horner's rule), and x at 16 equal steps
+    /// of u (Newton's method starts from the table's interpolation).
+    fast: Vec<FastSection>,
     /// (x, y, dy/dx) at the left end of the domain.
     start: (f64, f64, f64),
     /// (x, y, dy/dx) at the right end of the domain.
     end: (f64, f64, f64),
+}
+
+const TABLE_STEPS: usize = 16;
+
+#[derive(Debug, Clone, PartialEq)]
+struct FastSection {
+    x: [f64; 6],
+    y: [f64; 6],
+    table: [f64; TABLE_STEPS + 1],
+}
+
+/// The power-basis coefficients c_k of a quintic Bézier, B(u) = Σ c_k u^k.
+fn power_basis(p: &[f64; 6]) -> [f64; 6] {
+    [
+        p[0],
+        5.0 * (p[1] - p[0]),
+        10.0 * (p[2] - 2.0 * p[1] + p[0]),
+        10.0 * (p[3] - 3.0 * p[2] + 3.0 * p[1] - p[0]),
+        5.0 * (p[4] - 4.0 * p[3] + 6.0 * p[2] - 4.0 * p[1] + p[0]),
+        p[5] - 5.0 * p[4] + 10.0 * p[3] - 10.0 * p[2] + 5.0 * p[1] - p[0],
+    ]
+}
+
+/// (B(u), dB/du) by Horner's rule from power-basis coefficients.
+fn horner(c: &[f64; 6], u: f64) -> (f64, f64) {
+    let value = c[0] + u * (c[1] + u * (c[2] + u * (c[3] + u * (c[4] + u * c[5]))));
+    let slope = c[1] + u * (2.0 * c[2] + u * (3.0 * c[3] + u * (4.0 * c[4] + u * 5.0 * c[5])));
+    (value, slope)
+}
+
+impl FastSection {
+    fn new(x: &[f64; 6], y: &[f64; 6]) -> FastSection {
+        let mut table = [0.0; TABLE_STEPS + 1];
+        for (j, t) in table.iter_mut().enumerate() {
+            *t = bezier(x, j as f64 / TABLE_STEPS as f64).0;
+        }
+        FastSection {
+            x: power_basis(x),
+            y: power_basis(y),
+            table,
+        }
+    }
+
+    /// The u where x(u) = `at` (x increasing or decreasing along the section): Newton's method
+    /// from the table's interpolation, kept in the table's bracket.
+    fn parameter(&self, at: f64) -> f64 {
+        let t = &self.table;
+        let increasing = t[TABLE_STEPS] >= t[0];
+        let below = |v: f64| if increasing { v <= at } else { v >= at };
+        // The table interval holding `at`.
+        let j = (1..TABLE_STEPS).take_while(|&j| below(t[j])).count();
+        let (x0, x1) = (t[j], t[j + 1]);
+        let step = 1.0 / TABLE_STEPS as f64;
+        let (mut low, mut high) = (j as f64 * step, (j + 1) as f64 * step);
+        let mut u = if x1 != x0 {
+            low + step * ((at - x0) / (x1 - x0)).clamp(0.0, 1.0)
+        } else {
+            0.5 * (low + high)
+        };
+        let tolerance = 4.0 * f64::EPSILON * at.abs().max(t[0].abs()).max(t[TABLE_STEPS].abs());
+        for _ in 0..60 {
+            let (value, slope) = horner(&self.x, u);
+            let error = value - at;
+            if error.abs() <= tolerance {
+                break;
+            }
+            if (error < 0.0) == increasing {
+                low = u;
+            } else {
+                high = u;
+            }
+            let newton = u - error / slope;
+            u = if slope != 0.0 && newton > low && newton < high {
+                newton
+            } else {
+                0.5 * (low + high)
+            };
+            if high - low <= f64::EPSILON {
+                break;
+            }
+        }
+        u
+    }
 }
 
 /// OpenSim's curviness in [0, 1] mapped to the control-point fraction used by the corners.
@@ -89,8 +175,19 @@ impl SegmentedCurve {
         let slope = |x: &[f64; 6], y: &[f64; 6], u: f64| bezier(y, u).1 / bezier(x, u).1;
         let start = (first.0[0], first.1[0], slope(&first.0, &first.1, 0.0));
         let end = (last.0[5], last.1[5], slope(&last.0, &last.1, 1.0));
-        let (x, y) = corners.into_iter().unzip();
-        SegmentedCurve { x, y, start, end }
+        let (x, y): (Vec<[f64; 6]>, Vec<[f64; 6]>) = corners.into_iter().unzip();
+        let fast = x
+            .iter()
+            .zip(&y)
+            .map(|(x, y)| FastSection::new(x, y))
+            .collect();
+        SegmentedCurve {
+            x,
+            y,
+            fast,
+            start,
+            end,
+        }
     }
 
     /// The same curve with x and y exchanged (its inverse; the curve must be monotonic).
@@ -99,6 +196,12 @@ impl SegmentedCurve {
         SegmentedCurve {
             x: self.y.clone(),
             y: self.x.clone(),
+            fast: self
+                .y
+                .iter()
+                .zip(&self.x)
+                .map(|(x, y)| FastSection::new(x, y))
+                .collect(),
             start: flip(self.start),
             end: flip(self.end),
         }
@@ -124,10 +227,10 @@ impl SegmentedCurve {
             .iter()
             .position(|p| x <= p[5])
             .unwrap_or(self.x.len() - 1);
-        let (px, py) = (&self.x[k], &self.y[k]);
-        let u = solve_parameter(px, x);
-        let (y, dy_du) = bezier(py, u);
-        let dx_du = bezier(px, u).1;
+        let section = &self.fast[k];
+        let u = section.parameter(x);
+        let (y, dy_du) = horner(&section.y, u);
+        let dx_du = horner(&section.x, u).1;
         (y, dy_du / dx_du)
     }
 
@@ -135,42 +238,6 @@ impl SegmentedCurve {
     pub fn value(&self, x: f64) -> f64 {
         self.value_and_slope(x).0
     }
-}
-
-/// The u in [0, 1] where the (monotonic) Bézier with control points p takes the value x:
-/// Newton's method, kept inside a shrinking bracket by bisection.
-fn solve_parameter(p: &[f64; 6], x: f64) -> f64 {
-    let increasing = p[5] >= p[0];
-    let (mut low, mut high) = (0.0f64, 1.0f64);
-    let span = p[5] - p[0];
-    let mut u = if span != 0.0 {
-        ((x - p[0]) / span).clamp(0.0, 1.0)
-    } else {
-        0.5
-    };
-    let tolerance = 4.0 * f64::EPSILON * x.abs().max(p[0].abs()).max(p[5].abs());
-    for _ in 0..100 {
-        let (value, slope) = bezier(p, u);
-        let error = value - x;
-        if error.abs() <= tolerance {
-            return u;
-        }
-        if (error < 0.0) == increasing {
-            low = u;
-        } else {
-            high = u;
-        }
-        let newton = u - error / slope;
-        u = if slope != 0.0 && newton > low && newton < high {
-            newton
-        } else {
-            0.5 * (low + high)
-        };
-        if high - low <= f64::EPSILON {
-            return u;
-        }
-    }
-    u
 }
 
 /// Shape parameters of OpenSim's Millard2012EquilibriumMuscle curves, with OpenSim 4.6's

@@ -122,7 +122,9 @@ impl MuscleTendonUnit {
         // damping).
         let demanded = tendon / cos - passive;
         let v = match c {
-            Curves::Thelen2003(t) if beta == 0.0 => thelen_velocity(t, activation, active_length, demanded),
+            Curves::Thelen2003(t) if beta == 0.0 => {
+                thelen_velocity(t, activation, active_length, demanded)
+            }
             Curves::Millard2012(m) => {
                 // Start from the inverse curve at the undamped force–velocity demand.
                 let start = if active_length > 1e-12 {
@@ -130,7 +132,11 @@ impl MuscleTendonUnit {
                 } else {
                     guess
                 };
-                let mut v = if beta > 0.0 { start.clamp(-1.0, 1.0) } else { start };
+                let mut v = if beta > 0.0 {
+                    start.clamp(-1.0, 1.0)
+                } else {
+                    start
+                };
                 if beta > 0.0 {
                     for _ in 0..50 {
                         let (f_v, slope) = m.force_velocity.value_and_slope(v);
@@ -303,7 +309,7 @@ impl MuscleTendonUnit {
             if !largest.is_finite() {
                 return None;
             }
-            if largest <= 1e-12 * scale {
+            if largest <= 1e-10 * scale {
                 converged = true;
                 break;
             }
@@ -311,9 +317,14 @@ impl MuscleTendonUnit {
         if !converged {
             return None;
         }
-        let end = (fiber_length + z[2]).max(self.minimum_fiber_length);
-        let end_rate = g(2, end, rates[2]);
-        Some((end, end_rate))
+        // Radau IIA is stiffly accurate: the step ends at the last stage, whose rate the last
+        // iteration evaluated (within the tolerance of the converged increment).
+        let end = fiber_length + z[2];
+        if end <= self.minimum_fiber_length {
+            let end = self.minimum_fiber_length;
+            return Some((end, g(2, end, rates[2])));
+        }
+        Some((end, rates[2]))
     }
 
     /// [`Self::radau_step`], halving the step where its stage equations do not converge (down
