@@ -214,6 +214,9 @@ impl PointCurve {
     /// The curve at `at` (its end values outside the points).
     pub fn value(&self, at: f64) -> f64 {
         let n = self.x.len();
+        if at.is_nan() {
+            return f64::NAN;
+        }
         if at <= self.x[0] {
             return self.y[0];
         }
@@ -229,6 +232,9 @@ impl PointCurve {
     /// d(value)/d(at): the spline's own derivative, 0 outside the points.
     pub fn slope(&self, at: f64) -> f64 {
         let n = self.x.len();
+        if at.is_nan() {
+            return f64::NAN;
+        }
         if at <= self.x[0] || at >= self.x[n - 1] {
             return 0.0;
         }

@@ -75,6 +75,9 @@ fn thelen_velocity(
     at_edge + slope * (demanded - edge)
 }
 
+/// The lowest activation the fibre dynamics of an undamped muscle take (OpenSim's 0.01).
+pub const UNDAMPED_MINIMUM_ACTIVATION: f64 = 0.01;
+
 /// One integrated instant: fibre length (m), fibre velocity (m/s).
 #[derive(Debug, Clone, Copy)]
 struct FiberPoint {
@@ -127,7 +130,7 @@ impl MuscleTendonUnit {
             }
             Curves::Millard2012(m) => {
                 // Start from the inverse curve at the undamped force–velocity demand.
-                let start = if active_length > 1e-12 {
+                let start = if active_length > 1e-9 {
                     m.force_velocity_inverse.value(demanded / active_length)
                 } else {
                     guess
@@ -153,6 +156,11 @@ impl MuscleTendonUnit {
             }
             _ => self.bracketed_velocity(activation, active_length, demanded, guess),
         };
+        let v = if v.is_finite() {
+            v
+        } else {
+            self.bracketed_velocity(activation, active_length, demanded, 0.0)
+        };
         if fiber_length <= self.minimum_fiber_length && v < 0.0 {
             return 0.0;
         }
@@ -173,6 +181,16 @@ impl MuscleTendonUnit {
         let r = |v: f64| {
             demanded - active_length * self.dynamic_force_velocity(v, activation) - beta * v
         };
+        // Curves through points are flat beyond ±v_max (as CEINMS): the velocity stays there.
+        if matches!(self.parameters.curves, Curves::Points(_)) && beta == 0.0 {
+            let (r_low, r_high) = (r(-1.0), r(1.0));
+            if r_low <= 0.0 {
+                return -1.0;
+            }
+            if r_high >= 0.0 {
+                return 1.0;
+            }
+        }
         let mut v = if guess.is_finite() { guess } else { 0.0 };
         let (mut lo, mut hi) = (v - 0.05, v + 0.05);
         let (mut r_lo, mut r_hi) = (r(lo), r(hi));
@@ -328,7 +346,7 @@ impl MuscleTendonUnit {
     }
 
     /// [`Self::radau_step`], halving the step where its stage equations do not converge (down
-    /// to 1/1024 of it; then backward Euler, which always has a solution).
+    /// to 1/16 of it; then backward Euler, which always has a solution).
     #[allow(clippy::too_many_arguments)]
     fn adaptive_step(
         &self,
@@ -343,7 +361,7 @@ impl MuscleTendonUnit {
         if let Some(end) = self.radau_step(fiber_length, rate, h, s0, ds, inputs) {
             return end;
         }
-        if depth >= 10 {
+        if depth >= 4 {
             return self.euler_step(fiber_length, h, s0 + ds, inputs);
         }
         let (middle, middle_rate) =
@@ -411,6 +429,18 @@ impl MuscleTendonUnit {
             return Vec::new();
         }
         debug_assert_eq!(self.parameters.tendon, Tendon::Elastic);
+        // Without damping, a fibre with no activation has no velocity that balances its forces:
+        // OpenSim holds such muscles at an activation of at least 0.01 (Millard's classic model
+        // requires it, Thelen's clamps to its minimum activation); so do the fibre dynamics.
+        let undamped = self.parameters.fiber_damping == 0.0;
+        let floor = |a: f64| {
+            if undamped {
+                a.max(UNDAMPED_MINIMUM_ACTIVATION)
+            } else {
+                a
+            }
+        };
+        let activation: Vec<f64> = activation[..n].iter().map(|&a| floor(a)).collect();
         // The first frame's equilibrium as OpenSim 4.6 initialises each muscle: Millard2012-
         // EquilibriumMuscle's is static (fibre velocity zero), Thelen2003Muscle's shares the
         // lengthening speed between fibre and tendon by their stiffnesses.
@@ -471,7 +501,7 @@ impl MuscleTendonUnit {
             let h = interval / steps as f64;
             let inputs = |s: f64| {
                 (
-                    activation[k - 1] + s * (activation[k] - activation[k - 1]),
+                    floor(activation[k - 1] + s * (activation[k] - activation[k - 1])),
                     hermite(
                         (length[k - 1], velocity[k - 1]),
                         (length[k], velocity[k]),
@@ -525,5 +555,73 @@ impl MuscleTendonUnit {
             state.flags.fiber_length_out_of_range = true;
         }
         state
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{MuscleParameters, Pennation};
+
+    /// Activation 0 (no active force to balance an undamped fibre), a slack tendon, a fibre at
+    /// its minimum length and speeds beyond v_max: every family's fibre dynamics stay finite.
+    #[test]
+    fn fibre_dynamics_stay_finite_where_the_force_balance_has_no_velocity() {
+        for family in ["thelen2003", "millard2012", "degroote2016", "points"] {
+            for damping in [0.0, 0.1] {
+                let mut p = MuscleParameters::new("soleus", Curves::by_name(family).unwrap());
+                p.max_isometric_force = 3549.0;
+                p.optimal_fiber_length = 0.05;
+                p.tendon_slack_length = 0.25;
+                p.pennation_angle_at_optimal = 0.4363;
+                p.pennation = Pennation::ConstantThickness;
+                p.tendon = Tendon::Elastic;
+                p.fiber_damping = damping;
+                if family == "points" {
+                    let mut points = crate::PointCurves::ceinms_default();
+                    points.tendon_force_length = Some(
+                        crate::PointCurve::new(
+                            vec![1.0, 1.02, 1.04, 1.1],
+                            vec![0.0, 0.3, 1.0, 4.0],
+                        )
+                        .unwrap(),
+                    );
+                    p.curves = Curves::Points(std::sync::Arc::new(points));
+                }
+                let unit = MuscleTendonUnit::new(p).unwrap();
+                let n = 400;
+                let times: Vec<f64> = (0..n).map(|i| i as f64 * 0.01).collect();
+                let activation: Vec<f64> = (0..n)
+                    .map(|i| {
+                        if (100..200).contains(&i) {
+                            0.0
+                        } else {
+                            0.5 * (i % 7) as f64 / 6.0
+                        }
+                    })
+                    .collect();
+                // From slack (0.22 m < l_TS) to stretched, fast.
+                let length: Vec<f64> = times
+                    .iter()
+                    .map(|t| 0.29 + 0.07 * (9.0 * t).sin())
+                    .collect();
+                let velocity: Vec<f64> = times.iter().map(|t| 0.63 * (9.0 * t).cos()).collect();
+                let started = std::time::Instant::now();
+                let states = unit.evaluate_series(&times, &activation, &length, &velocity);
+                eprintln!(
+                    "{family} β {damping}: {:.3} s for {n} frames",
+                    started.elapsed().as_secs_f64()
+                );
+                for (i, s) in states.iter().enumerate() {
+                    assert!(
+                        s.fiber_length.is_finite()
+                            && s.tendon_force.is_finite()
+                            && s.fiber_velocity.is_finite()
+                            && s.tendon_force >= 0.0,
+                        "{family} β {damping} frame {i}: {s:?}"
+                    );
+                }
+            }
+        }
     }
 }
