@@ -380,9 +380,9 @@ fn millard_curves_match_opensim() {
 /// with a prescribed muscle-tendon length and excitation (tests/fixtures/
 /// make_fiber_dynamics_fixture.py; OpenSim's integrator at accuracy 1e-9): a sine with two
 /// bursts of excitation, and gait2392's soleus on its walk36 length and EMG, for the damped and
-/// classic Millard muscle and Thelen's. Fibre length within 1e-4 relative and tendon force within
-/// 1e-4 of F_max; for the Millard muscles, whose activation OpenSim takes as given, the force
-/// also within 1e-4 of the larger of itself and 1 % of F_max. (Thelen2003Muscle cannot ignore
+/// classic Millard muscle, De Groote's and Thelen's. Fibre length within 1e-4 relative and
+/// tendon force within 1e-4 of F_max; for the muscles whose activation OpenSim takes as given
+/// (all but Thelen's), the force also within 1e-4 of the larger of itself and 1 % of F_max. (Thelen2003Muscle cannot ignore
 /// its activation dynamics: the fixture's activation lags its excitation by its 0.01 ms time
 /// constant, which a millisecond frame does not resolve where the activation is 0.01.)
 #[test]
@@ -410,6 +410,7 @@ fn elastic_tendon_fibre_dynamics_match_opensim() {
                     fv_linear_extrap_threshold: get("fv_linear_extrap_threshold"),
                 })
             }
+            "degroote" => Curves::DeGroote2016(DeGrooteCurves::default()),
             _ => Curves::Millard2012(std::sync::Arc::new(
                 myodyn_muscle::MillardCurves::new(
                     myodyn_muscle::MillardShape::default()
@@ -434,9 +435,9 @@ fn elastic_tendon_fibre_dynamics_match_opensim() {
             floats(&samples["length"]),
             floats(&samples["speed"]),
         );
-        // Every `stride`-th sample: 1 ms frames, and (Millard) 10 ms frames as gait data come.
+        // Every `stride`-th sample: 1 ms frames, and 10 ms frames as gait data come.
         for stride in [1usize, 10] {
-            if stride == 10 && !kind.starts_with("millard") {
+            if stride == 10 && kind == "thelen" {
                 continue;
             }
             let name = format!("{name} ({stride} ms frames)");

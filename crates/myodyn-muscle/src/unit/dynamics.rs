@@ -9,7 +9,8 @@
 //! equation is stiff (its time constant falls to milliseconds at low activation), so it is
 //! integrated implicitly, by the 3-stage Radau IIA method (order 5, L-stable; Hairer & Wanner,
 //! Solving ODEs II, IV.5), from the equilibrium OpenSim's `computeInitialFiberEquilibrium`
-//! finds (Millard's static, Thelen's with the lengthening speed shared by stiffness). The rate dl_M/dt at a fibre
+//! finds (Millard's static, Thelen's with the lengthening speed shared by stiffness, De Groote's
+//! with the tendon force constant). The rate dl_M/dt at a fibre
 //! length is the fibre velocity that balances the forces, found by a bracketed Newton
 //! iteration. Between frames, activation is
 //! interpolated linearly and the muscle-tendon length by the cubic Hermite interpolant of its
@@ -444,14 +445,7 @@ impl MuscleTendonUnit {
         // The first frame's equilibrium as OpenSim 4.6 initialises each muscle: Millard2012-
         // EquilibriumMuscle's is static (fibre velocity zero), Thelen2003Muscle's shares the
         // lengthening speed between fibre and tendon by their stiffnesses.
-        let initial_speed = match self.parameters.curves {
-            Curves::Thelen2003(_) => velocity[0],
-            _ => 0.0,
-        };
-        let start = match self.elastic(activation[0], length[0], initial_speed, None) {
-            Some(f) => f.fiber_length,
-            None => self.minimum_fiber_length,
-        };
+        let start = self.initial_fiber_length(activation[0], length[0], velocity[0]);
         let mut states = Vec::with_capacity(n);
         let mut fiber_length = start;
         let mut rate = self.fiber_rate(activation[0], length[0], start, 0.0);
@@ -477,14 +471,7 @@ impl MuscleTendonUnit {
                 continue;
             }
             if interval > 5.0 * typical {
-                let speed = match self.parameters.curves {
-                    Curves::Thelen2003(_) => velocity[k],
-                    _ => 0.0,
-                };
-                fiber_length = match self.elastic(activation[k], length[k], speed, None) {
-                    Some(f) => f.fiber_length,
-                    None => self.minimum_fiber_length,
-                };
+                fiber_length = self.initial_fiber_length(activation[k], length[k], velocity[k]);
                 rate = self.fiber_rate(activation[k], length[k], fiber_length, 0.0);
                 states.push(self.dynamic_state(
                     activation[k],
@@ -527,6 +514,60 @@ impl MuscleTendonUnit {
             ));
         }
         states
+    }
+
+    /// The fibre length a series starts from, as OpenSim 4.6's `computeInitialFiberEquilibrium`
+    /// of each class: Millard's static equilibrium (fibre velocity 0), Thelen's with the
+    /// lengthening speed shared by the series stiffnesses, De Groote's with the tendon force
+    /// constant (the whole lengthening speed in the fibre, v_M = v_MT·cos φ).
+    fn initial_fiber_length(&self, activation: f64, length: f64, velocity: f64) -> f64 {
+        let p = &self.parameters;
+        let (speed, rigid_split) = match p.curves {
+            Curves::Thelen2003(_) => (velocity, false),
+            Curves::DeGroote2016(_) => (velocity, true),
+            _ => (0.0, false),
+        };
+        if !rigid_split || velocity == 0.0 {
+            return match self.elastic(activation, length, speed, None) {
+                Some(f) => f.fiber_length,
+                None => self.minimum_fiber_length,
+            };
+        }
+        // Bisection on the force balance with the fibre at the rigid tendon's velocity.
+        let balance = |l: f64| {
+            let cos = self.cos_pennation(l);
+            let tendon = p
+                .curves
+                .tendon_force_length((length - l * cos) / p.tendon_slack_length)
+                .expect("checked in new");
+            let v = velocity * cos / (p.max_contraction_velocity * p.optimal_fiber_length);
+            let normalized = l / p.optimal_fiber_length;
+            let fiber = activation
+                * p.curves.active_force_length(normalized)
+                * p.curves.force_velocity(v, activation)
+                + p.curves.passive_force_length(normalized)
+                + p.fiber_damping * v;
+            tendon - fiber * cos
+        };
+        let (mut lo, mut hi) = (
+            self.minimum_fiber_length,
+            self.fiber_length_from_projection(length.max(self.minimum_fiber_length)),
+        );
+        if balance(lo) <= 0.0 {
+            return lo;
+        }
+        for _ in 0..200 {
+            let mid = 0.5 * (lo + hi);
+            if balance(mid) > 0.0 {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+            if hi - lo <= 1e-14 * p.optimal_fiber_length {
+                break;
+            }
+        }
+        0.5 * (lo + hi)
     }
 
     /// The state at a frame from its integrated fibre length and velocity.
