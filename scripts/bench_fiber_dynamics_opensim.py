@@ -1,8 +1,10 @@
 """OpenSim 4.6's forward simulation of one muscle with fibre dynamics, timed (docs/PERFORMANCE.md,
 'Fibre dynamics'): gait2392's soleus as Millard2012EquilibriumMuscle (damped) and as
 Thelen2003Muscle, its walk36 length (19.5-21.5 s) prescribed and its EMG as excitation, as
-tests/fixtures/make_fiber_dynamics_fixture.py builds it; integrated at accuracy 1e-9 (the
-fixture's) and 1e-6, reported as 100 Hz frames per second of wall time (integration only).
+tests/fixtures/make_fiber_dynamics_fixture.py builds it; one integration over the 2 s at
+accuracy 1e-9 (the fixture's) and 1e-6, model building and initialisation included, reported as
+100 Hz frames per second of wall time. (The Thelen case keeps the fixture's 0.01 ms activation
+time constants, which make it stiff: an upper bound on OpenSim's time for it.)
 Run: python3 scripts/bench_fiber_dynamics_opensim.py   (pip install opensim==4.6)
 """
 import os
@@ -28,7 +30,8 @@ def timed(kind, accuracy):
                   max_contraction_velocity=soleus.getMaxContractionVelocity(),
                   FmaxTendonStrain=soleus.get_FmaxTendonStrain())
     start = time.perf_counter()
-    fixture.simulate(kind, params, fixture.length, fixture.excitation, 0.0, 2.0, accuracy=accuracy)
+    fixture.simulate(kind, params, fixture.length, fixture.excitation, 0.0, 2.0, accuracy=accuracy,
+                     sample=False)
     return time.perf_counter() - start
 
 

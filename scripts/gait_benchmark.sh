@@ -3,7 +3,7 @@
 # walk36 19–29 s and run81 0–20 s, predict walk45 and run81 after 20 s, and compare with the
 # uncalibrated subject and with CEINMS-RT's own calibrated subject (imported, CEINMS's model
 # choices) on the same trials and the same data handling. Writes runs/gait_benchmark/table.md.
-# Run from the repository root:  bash scripts/gait_benchmark.sh     (about 40 s on 2 cores)
+# Run from the repository root:  bash scripts/gait_benchmark.sh     (about 80 s on 2 cores)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release --quiet
@@ -20,8 +20,11 @@ trap 'rm -f configs/.benchmark_*.toml' EXIT
 # 1. myodyn calibrated (writes the calibration and validation runs).
 config calibrated "subjects/gait2392_right_leg.toml" "$out/calibrated"
 $bin calibrate configs/.benchmark_calibrated.toml | tee "$out/calibrate.txt"
-# 1b. The same calibration with gait2392's elastic tendons.
-config elastic "subjects/gait2392_right_leg.toml" "$out/calibrated_elastic" "# elastic tendons"
+# 1b. The same calibration with gait2392's elastic tendons, quasi-static (frame by frame) and
+#     with fibre dynamics.
+config quasi_static "subjects/gait2392_right_leg.toml" "$out/calibrated_quasi_static" "tendon = \"quasi_static\""
+$bin calibrate configs/.benchmark_quasi_static.toml > "$out/calibrate_quasi_static.txt"
+config elastic "subjects/gait2392_right_leg.toml" "$out/calibrated_elastic" "tendon = \"elastic\""
 $bin calibrate configs/.benchmark_elastic.toml > "$out/calibrate_elastic.txt"
 # 2. myodyn uncalibrated: gait2392's own parameters.
 config uncalibrated "subjects/gait2392_right_leg.toml" "$out/uncalibrated"
@@ -34,7 +37,8 @@ config ceinms ".benchmark_ceinms_subject.toml" "$out/ceinms"
 $bin run configs/.benchmark_ceinms.toml > "$out/ceinms.txt"
 cp configs/.benchmark_ceinms_subject.toml "$out/ceinms_calibrated_subject.toml"
 $bin compare "myodyn calibrated=$out/calibrated" \
-  "myodyn calibrated, elastic tendons=$out/calibrated_elastic" \
+  "myodyn calibrated, quasi-static elastic tendons=$out/calibrated_quasi_static" \
+  "myodyn calibrated, dynamic elastic tendons=$out/calibrated_elastic" \
   "myodyn uncalibrated=$out/uncalibrated" \
   "CEINMS-RT calibrated=$out/ceinms" -o "$out/table.md"
 cat "$out/table.md"
