@@ -300,14 +300,20 @@ impl MuscleTendonUnit {
         check(
             "optimal_fiber_length",
             p.optimal_fiber_length,
-            p.optimal_fiber_length > 0.0,
-            "must be positive (m)",
+            p.optimal_fiber_length > 0.0 && p.optimal_fiber_length <= 2.0,
+            "must be positive and at most 2 m (the longest human fibres, sartorius', are about 0.5 m)",
         )?;
         check(
             "tendon_slack_length",
             p.tendon_slack_length,
-            p.tendon_slack_length >= 0.0,
-            "must be zero or positive (m)",
+            p.tendon_slack_length >= 0.0 && p.tendon_slack_length <= 5.0,
+            "must be zero or positive and at most 5 m",
+        )?;
+        check(
+            "tendon_slack_length",
+            p.tendon_slack_length,
+            p.tendon == Tendon::Rigid || p.tendon_slack_length > 0.0,
+            "must be positive for an elastic tendon (its strain is over the slack length)",
         )?;
         check(
             "pennation_angle_at_optimal",

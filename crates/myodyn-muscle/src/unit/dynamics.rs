@@ -502,6 +502,16 @@ impl MuscleTendonUnit {
                 (fiber_length, rate) =
                     self.adaptive_step(fiber_length, rate, h, j as f64 * ds, ds, &inputs, 0);
             }
+            if !(fiber_length.is_finite() && rate.is_finite()) {
+                // Never a NaN out: the frame's quasi-static equilibrium, flagged, and the
+                // integration goes on from there.
+                let mut state = self.state(activation[k], length[k], velocity[k]);
+                state.flags.not_converged = true;
+                fiber_length = state.fiber_length;
+                rate = 0.0;
+                states.push(state);
+                continue;
+            }
             let clamped = fiber_length <= self.minimum_fiber_length && rate == 0.0;
             states.push(self.dynamic_state(
                 activation[k],
