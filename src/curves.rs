@@ -10,7 +10,7 @@ use std::path::Path;
 pub fn curves_csv(family: &str, points: usize) -> Result<String> {
     let curves = Curves::by_name(family).ok_or_else(|| {
         Error::new(format!(
-            "unknown muscle family '{family}': expected vilimek, thelen2003, degroote2016 or points (CEINMS's default curves)"
+            "unknown muscle family '{family}': expected vilimek, thelen2003, degroote2016, millard2012 (OpenSim's defaults) or points (CEINMS's default curves)"
         ))
     })?;
     if points < 2 {

@@ -52,7 +52,7 @@ enum Command {
     /// (x = ṽ over [−1, 1], full activation, optimal length) and tendon_force_length
     /// (x = tendon length / slack length over [1.0, 1.06]; not for vilimek, which has none).
     Curves {
-        /// vilimek, thelen2003 or degroote2016 (default parameters).
+        /// vilimek, thelen2003, degroote2016, millard2012 or points (default parameters).
         #[arg(long)]
         family: String,
         /// Points per curve.

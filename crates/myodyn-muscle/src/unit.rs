@@ -28,7 +28,7 @@ pub enum MuscleError {
         /// What was expected.
         expected: &'static str,
     },
-    #[error("muscle '{muscle}': the {family} family has no tendon force-length curve; use a rigid tendon or the thelen2003 or degroote2016 family")]
+    #[error("muscle '{muscle}': the {family} family has no tendon force-length curve; use a rigid tendon or the thelen2003, degroote2016 or millard2012 family")]
     /// An elastic tendon with a family that has no tendon curve.
     NoTendonCurve {
         /// The muscle.
