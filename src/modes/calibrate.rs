@@ -225,7 +225,7 @@ pub fn calibrate(plan: &Plan) -> Result<Outcome> {
     let elastic = subject
         .muscles
         .iter()
-        .any(|m| m.unit.parameters.tendon == Tendon::Elastic);
+        .any(|m| m.unit.parameters.tendon != Tendon::Rigid);
     let calibration = myodyn_calibrate::calibrate(
         &subject,
         &variables,
@@ -252,7 +252,7 @@ pub fn calibrate(plan: &Plan) -> Result<Outcome> {
     let driven = drive(plan, &calibration.subject)?;
     let calibration_seconds = started.elapsed().as_secs_f64();
     let tendon = if elastic {
-        "elastic: forces are exactly proportional to the gains (the gain scales tendon and fibre force alike), one exact bounded least squares per candidate"
+        "elastic (fibre dynamics or quasi-static): forces are exactly proportional to the gains (the gain scales tendon and fibre force alike, and the fibre's dynamics are per F_max), one exact bounded least squares per candidate"
     } else {
         "rigid: gains by one exact bounded least squares per candidate"
     };
