@@ -133,28 +133,46 @@ fn muscle_parameters_that_cannot_fit_the_geometry_are_an_error() {
     let dir = scratch("slack");
     let subject =
         std::fs::read_to_string(root().join("configs/subjects/gait2392_right_leg.toml")).unwrap();
-    // soleus_r's tendon slack length set to 0: its fibres would span the whole muscle-tendon
-    // unit (the run went on to 2.4e16 N).
+    // soleus_r's tendon slack length set to 1 cm (0 ran on to 2.4e16 N before): its fibres
+    // would span nearly the whole muscle-tendon unit.
     let start = subject.find("name = \"soleus_r\"").unwrap();
     let slack = start + subject[start..].find("tendon_slack_length = ").unwrap();
     let end = slack + subject[slack..].find('\n').unwrap();
-    let edited = format!(
-        "{}tendon_slack_length = 0.0{}",
-        &subject[..slack],
-        &subject[end..]
-    );
+    let with_slack = |value: &str| {
+        format!(
+            "{}tendon_slack_length = {value}{}",
+            &subject[..slack],
+            &subject[end..]
+        )
+    };
     let config = config_with_subject(
         "gait_lowerlimb.toml",
         &dir,
         "gait2392_right_leg.toml",
-        &edited,
+        &with_slack("0.01"),
     );
     refused(
         &config,
         &[
             "muscle 'soleus_r'",
-            "tendon_slack_length 0 m",
+            "tendon_slack_length 0.01 m",
             "optimal lengths",
+        ],
+    );
+    // A slack length of 0 with the subject's elastic tendon is refused with the subject.
+    let config = config_with_subject(
+        "gait_lowerlimb.toml",
+        &dir,
+        "gait2392_right_leg.toml",
+        &with_slack("0.0"),
+    );
+    refused(
+        &config,
+        &[
+            "subject.toml",
+            "muscle 'soleus_r'",
+            "tendon_slack_length = 0",
+            "elastic tendon",
         ],
     );
 }

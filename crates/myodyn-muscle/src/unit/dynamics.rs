@@ -76,6 +76,41 @@ fn thelen_velocity(
     at_edge + slope * (demanded - edge)
 }
 
+/// The last Radau step's stage increments and step: its collocation polynomial predicts the next
+/// step's stages.
+#[derive(Debug, Clone, Copy)]
+struct Predictor {
+    stages: [f64; 3],
+    step: f64,
+}
+
+impl Predictor {
+    /// The next step's stage increments (relative to its start, the last step's end) from the
+    /// cubic through (0, 0) and (c_i, Z_i) of the last step, at 1 + c_i·h/h_last.
+    fn extrapolate(&self, c: &[f64; 3], h: f64) -> [f64; 3] {
+        let nodes = [0.0, c[0], c[1], c[2]];
+        let values = [0.0, self.stages[0], self.stages[1], self.stages[2]];
+        let at = |tau: f64| -> f64 {
+            (1..4)
+                .map(|j| {
+                    let basis: f64 = (0..4)
+                        .filter(|&k| k != j)
+                        .map(|k| (tau - nodes[k]) / (nodes[j] - nodes[k]))
+                        .product();
+                    values[j] * basis
+                })
+                .sum()
+        };
+        let w = h / self.step;
+        let end = self.stages[2];
+        [
+            at(1.0 + c[0] * w) - end,
+            at(1.0 + c[1] * w) - end,
+            at(1.0 + c[2] * w) - end,
+        ]
+    }
+}
+
 /// The lowest activation the fibre dynamics of an undamped muscle take (OpenSim's 0.01).
 pub const UNDAMPED_MINIMUM_ACTIVATION: f64 = 0.01;
 
@@ -244,6 +279,7 @@ impl MuscleTendonUnit {
     /// the step's end and its rate there. `inputs(s)` gives (activation, muscle-tendon length) at
     /// fraction s, `h` is the step (s). The stage equations are solved by simplified Newton with
     /// the rate's slope at the step's start.
+    #[allow(clippy::too_many_arguments)]
     fn radau_step(
         &self,
         fiber_length: f64,
@@ -252,6 +288,7 @@ impl MuscleTendonUnit {
         s0: f64,
         ds: f64,
         inputs: &impl Fn(f64) -> (f64, f64),
+        predictor: &mut Option<Predictor>,
     ) -> Option<(f64, f64)> {
         let p = &self.parameters;
         let scale = p.optimal_fiber_length;
@@ -306,8 +343,12 @@ impl MuscleTendonUnit {
             }
             out
         };
-        // Stage increments Z_i = l_i − l_n, from the rate at the start.
-        let mut z = [c[0] * h * rate, c[1] * h * rate, h * rate];
+        // Stage increments Z_i = l_i − l_n: from the last step's collocation polynomial where
+        // there is one (Newton's method then starts closer), else from the rate at the start.
+        let mut z = match predictor {
+            Some(previous) => previous.extrapolate(&c, h),
+            None => [c[0] * h * rate, c[1] * h * rate, h * rate],
+        };
         let mut rates = [rate; 3];
         let mut converged = false;
         for _ in 0..12 {
@@ -334,8 +375,10 @@ impl MuscleTendonUnit {
             }
         }
         if !converged {
+            *predictor = None;
             return None;
         }
+        *predictor = Some(Predictor { stages: z, step: h });
         // Radau IIA is stiffly accurate: the step ends at the last stage, whose rate the last
         // iteration evaluated (within the tolerance of the converged increment).
         let end = fiber_length + z[2];
@@ -358,15 +401,25 @@ impl MuscleTendonUnit {
         ds: f64,
         inputs: &impl Fn(f64) -> (f64, f64),
         depth: u32,
+        predictor: &mut Option<Predictor>,
     ) -> (f64, f64) {
-        if let Some(end) = self.radau_step(fiber_length, rate, h, s0, ds, inputs) {
+        if let Some(end) = self.radau_step(fiber_length, rate, h, s0, ds, inputs, predictor) {
             return end;
         }
         if depth >= 4 {
+            *predictor = None;
             return self.euler_step(fiber_length, h, s0 + ds, inputs);
         }
-        let (middle, middle_rate) =
-            self.adaptive_step(fiber_length, rate, 0.5 * h, s0, 0.5 * ds, inputs, depth + 1);
+        let (middle, middle_rate) = self.adaptive_step(
+            fiber_length,
+            rate,
+            0.5 * h,
+            s0,
+            0.5 * ds,
+            inputs,
+            depth + 1,
+            predictor,
+        );
         self.adaptive_step(
             middle,
             middle_rate,
@@ -375,6 +428,7 @@ impl MuscleTendonUnit {
             0.5 * ds,
             inputs,
             depth + 1,
+            predictor,
         )
     }
 
@@ -458,6 +512,7 @@ impl MuscleTendonUnit {
                 clamped: false,
             },
         ));
+        let mut predictor: Option<Predictor> = None;
         // A gap in the frames (a cycle left out) restarts the fibre at its equilibrium.
         let mut intervals: Vec<f64> = times[..n].windows(2).map(|w| w[1] - w[0]).collect();
         intervals.sort_by(f64::total_cmp);
@@ -471,6 +526,7 @@ impl MuscleTendonUnit {
                 continue;
             }
             if interval > 5.0 * typical {
+                predictor = None;
                 fiber_length = self.initial_fiber_length(activation[k], length[k], velocity[k]);
                 rate = self.fiber_rate(activation[k], length[k], fiber_length, 0.0);
                 states.push(self.dynamic_state(
@@ -499,14 +555,23 @@ impl MuscleTendonUnit {
             };
             for j in 0..steps {
                 let ds = 1.0 / steps as f64;
-                (fiber_length, rate) =
-                    self.adaptive_step(fiber_length, rate, h, j as f64 * ds, ds, &inputs, 0);
+                (fiber_length, rate) = self.adaptive_step(
+                    fiber_length,
+                    rate,
+                    h,
+                    j as f64 * ds,
+                    ds,
+                    &inputs,
+                    0,
+                    &mut predictor,
+                );
             }
             if !(fiber_length.is_finite() && rate.is_finite()) {
                 // Never a NaN out: the frame's quasi-static equilibrium, flagged, and the
                 // integration goes on from there.
                 let mut state = self.state(activation[k], length[k], velocity[k]);
                 state.flags.not_converged = true;
+                predictor = None;
                 fiber_length = state.fiber_length;
                 rate = 0.0;
                 states.push(state);
