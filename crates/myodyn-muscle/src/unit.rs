@@ -294,8 +294,8 @@ impl MuscleTendonUnit {
         check(
             "max_isometric_force",
             p.max_isometric_force,
-            p.max_isometric_force > 0.0,
-            "must be positive (N)",
+            p.max_isometric_force > 0.0 && p.max_isometric_force <= 1e5,
+            "must be positive and at most 1e5 N (the strongest human muscles, e.g. soleus, reach about 1e4 N)",
         )?;
         check(
             "optimal_fiber_length",
@@ -331,8 +331,8 @@ impl MuscleTendonUnit {
         check(
             "max_contraction_velocity",
             p.max_contraction_velocity,
-            p.max_contraction_velocity > 0.0,
-            "must be positive (optimal fibre lengths per s)",
+            p.max_contraction_velocity > 0.0 && p.max_contraction_velocity <= 100.0,
+            "must be positive and at most 100 optimal fibre lengths per s (human fibres: 2–20, models use 10)",
         )?;
         check(
             "strength_gain",
@@ -349,8 +349,8 @@ impl MuscleTendonUnit {
         check(
             "fiber_damping",
             p.fiber_damping,
-            p.fiber_damping >= 0.0,
-            "must be zero or positive",
+            (0.0..=10.0).contains(&p.fiber_damping),
+            "must lie in [0, 10] (OpenSim's Millard default 0.1)",
         )?;
         if p.tendon != Tendon::Rigid && p.curves.tendon_force_length(1.0).is_none() {
             return Err(MuscleError::NoTendonCurve {
@@ -1453,5 +1453,42 @@ mod equilibrium_tests {
             }
         }
         assert_eq!(cases, 33);
+    }
+}
+
+#[cfg(test)]
+mod bounds {
+    use crate::{Curves, MuscleError, MuscleParameters, MuscleTendonUnit, Tendon};
+
+    /// Each parameter beyond its physiological bound (docs/configuration.md) is refused, naming it.
+    #[test]
+    fn parameters_beyond_their_bounds_are_refused_by_name() {
+        let base = || {
+            let mut p = MuscleParameters::new("m", Curves::by_name("thelen2003").unwrap());
+            p.tendon = Tendon::Elastic;
+            p
+        };
+        let cases: [(&str, fn(&mut MuscleParameters)); 7] = [
+            ("optimal_fiber_length", |p| p.optimal_fiber_length = 1e308),
+            ("tendon_slack_length", |p| p.tendon_slack_length = 6.0),
+            ("tendon_slack_length", |p| p.tendon_slack_length = 0.0),
+            ("max_isometric_force", |p| p.max_isometric_force = 2e5),
+            ("max_contraction_velocity", |p| {
+                p.max_contraction_velocity = 1e3
+            }),
+            ("fiber_damping", |p| p.fiber_damping = 50.0),
+            ("pennation_angle_at_optimal", |p| {
+                p.pennation_angle_at_optimal = 2.0
+            }),
+        ];
+        assert!(MuscleTendonUnit::new(base()).is_ok());
+        for (name, edit) in cases {
+            let mut p = base();
+            edit(&mut p);
+            match MuscleTendonUnit::new(p) {
+                Err(MuscleError::Parameter { parameter, .. }) => assert_eq!(parameter, name),
+                other => panic!("{name}: {other:?}"),
+            }
+        }
     }
 }
