@@ -1468,7 +1468,8 @@ mod bounds {
             p.tendon = Tendon::Elastic;
             p
         };
-        let cases: [(&str, fn(&mut MuscleParameters)); 7] = [
+        type Edit = fn(&mut MuscleParameters);
+        let cases: [(&str, Edit); 7] = [
             ("optimal_fiber_length", |p| p.optimal_fiber_length = 1e308),
             ("tendon_slack_length", |p| p.tendon_slack_length = 6.0),
             ("tendon_slack_length", |p| p.tendon_slack_length = 0.0),
