@@ -81,8 +81,9 @@ enum Command {
         /// Only these muscles, comma-separated (default: every supported muscle).
         #[arg(long, value_delimiter = ',')]
         muscles: Vec<String>,
-        /// CSV with columns emg_channel,muscle: which EMG channels drive which muscles
-        /// (default: each muscle by a channel of its own name).
+        /// CSV with columns emg_channel,muscle: which EMG channels drive which muscles (a
+        /// channel cell "a;b" drives the muscle by their mean; default: each muscle by a
+        /// channel of its own name).
         #[arg(long)]
         emg_map: Option<PathBuf>,
         /// The degrees of freedom, comma-separated (default: every coordinate that is neither a
@@ -470,7 +471,10 @@ fn import_osim(
             let cells: Vec<&str> = line.split(',').map(str::trim).collect();
             match (cells.get(c), cells.get(m)) {
                 (Some(channel), Some(muscle)) if !channel.is_empty() && !muscle.is_empty() => {
-                    channel_map.push((channel.to_string(), muscle.to_string()))
+                    // "a;b": the muscle is driven by the mean of several channels.
+                    for part in channel.split(';').map(str::trim).filter(|p| !p.is_empty()) {
+                        channel_map.push((part.to_string(), muscle.to_string()));
+                    }
                 }
                 _ => {
                     return Err(Error::at(

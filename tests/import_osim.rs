@@ -160,3 +160,27 @@ fn dofs_are_chosen_and_checked() {
         "{stderr}"
     );
 }
+
+/// An EMG map whose channel cell names two channels ("a;b") drives the muscle by their mean.
+#[test]
+fn an_emg_map_cell_with_two_channels_drives_the_muscle_by_their_mean() {
+    let dir = scratch_in("import_osim", "emg_map");
+    let map = dir.join("map.csv");
+    std::fs::write(
+        &map,
+        "emg_channel,muscle,basis\nVL;VM,millard,mean of the vasti\nTA,thelen,direct\n",
+    )
+    .unwrap();
+    let (ok, _, stderr, out) = import(&dir, &["--emg-map", map.to_str().unwrap()]);
+    assert!(ok, "{stderr}");
+    let subject =
+        myodyn_model::Subject::parse(&std::fs::read_to_string(&out).unwrap(), "subject.toml")
+            .unwrap();
+    let millard = subject
+        .muscles
+        .iter()
+        .find(|m| m.name() == "millard")
+        .unwrap();
+    assert_eq!(millard.channels, ["VL", "VM"]);
+    assert_eq!(millard.weights, [0.5, 0.5]);
+}
