@@ -418,6 +418,37 @@ fn plausible_fibres(
     Ok(())
 }
 
+/// A configuration with a `[simulation]` reads trials that `myodyn simulate` writes: a missing
+/// one is an error that says which command makes it, not only that it does not exist.
+fn simulated_inputs_exist(config: &Config) -> Result<()> {
+    if config.simulation.is_none() {
+        return Ok(());
+    }
+    for t in &config.trials {
+        let files = t
+            .emg_file
+            .iter()
+            .chain(&t.mvc)
+            .chain(&t.inverse_dynamics)
+            .chain(&t.muscle_tendon_lengths)
+            .chain(&t.muscle_tendon_velocities)
+            .chain(t.moment_arms.values());
+        for file in files {
+            if !file.exists() {
+                return Err(Error::in_file(
+                    file,
+                    format!(
+                        "file does not exist (trial '{}'): this configuration has a [simulation], and `myodyn simulate {} -o DIR` writes its trials — run it first, with DIR the folder the [[trial]] paths point into",
+                        t.name,
+                        config.source.display()
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
 /// The trials with their EMG conditioned and, given a subject, their geometry and cycles.
 fn emg_trials(
     config: &Config,
@@ -488,6 +519,7 @@ impl Plan {
             }
             Purpose::Run => config.run.mode,
         };
+        simulated_inputs_exist(&config)?;
         let needs_subject = mode != Mode::Emg || config.calibration.is_some();
         let subject = if needs_subject {
             Some(load_subject(&config)?)

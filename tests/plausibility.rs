@@ -299,3 +299,20 @@ fn what_a_lab_should_see_is_said_on_the_terminal() {
         "{err}"
     );
 }
+
+/// A configuration with a [simulation] whose trials have not been simulated yet says which
+/// command makes them (a fresh clone's `myodyn run configs/vilimek_elbow.toml`).
+#[test]
+fn missing_simulated_trials_name_the_command_that_makes_them() {
+    let dir = scratch("unsimulated");
+    let config = config_copy("vilimek_elbow.toml", &dir, |t| t);
+    refused(
+        &config,
+        &[
+            "trial_1/emg.sto",
+            "file does not exist",
+            "myodyn simulate",
+            "vilimek_elbow.toml",
+        ],
+    );
+}
