@@ -559,13 +559,24 @@ fn inverse_dynamics_in(
     start: f64,
     stop: f64,
 ) -> Result<(Vec<f64>, Vec<Vec<f64>>)> {
-    let window = id.slice_time(start, stop)?;
+    // A frame a thousandth of a step outside the window (an ID clock starting at −5e-7 s against
+    // geometry from 0) is the window's first or last frame, not a frame to drop: it is kept, at
+    // the window's edge.
+    let time = id.time();
+    let step = if time.len() > 1 {
+        (time[time.len() - 1] - time[0]) / (time.len() - 1) as f64
+    } else {
+        0.0
+    };
+    let slack = 1e-3 * step;
+    let window = id.slice_time(start - slack, stop + slack)?;
     let moments = trial
         .dofs
         .values()
         .map(|c| window.column(c).map(<[f64]>::to_vec))
         .collect::<myodyn_io::Result<Vec<_>>>()?;
-    Ok((window.time().to_vec(), moments))
+    let times = window.time().iter().map(|t| t.clamp(start, stop)).collect();
+    Ok((times, moments))
 }
 
 /// A missing column that the subject file asked for (a muscle, an EMG channel): the message

@@ -324,3 +324,46 @@ fn the_library_calibrates_the_elbow_and_returns_typed_estimates() {
         "shared channels are warned about"
     );
 }
+
+/// An inverse-dynamics clock a few tenths of a microsecond off the geometry's keeps every frame:
+/// the one just outside the window is its edge frame, not a frame to drop. arm26's own files show
+/// it (OpenSim's inverse dynamics from −2e-7 s, the geometry from 0), and so does an ID clock
+/// moved to −7e-7 s.
+#[test]
+fn an_id_clock_a_hair_off_the_geometry_keeps_every_frame() {
+    let dir = scratch_in("plan", "id_clock");
+    let id_path = root().join("data/arm26/arm26_InverseDynamics_filtered.sto");
+    let id = myodyn_io::read_table(&id_path, &Default::default()).unwrap();
+    let shifted_time: Vec<f64> = id.time().iter().map(|t| t - 5e-7).collect();
+    let shifted =
+        myodyn_io::Table::new(shifted_time, id.labels().to_vec(), id.columns().to_vec()).unwrap();
+    let shifted_path = dir.join("id_shifted.sto");
+    myodyn_io::write_sto(&shifted_path, &shifted).unwrap();
+    let rows = |edit: &dyn Fn(String) -> String, name: &str| {
+        let config = config_copy("arm26_elbow_so.toml", &dir, |t| {
+            edit(t).replace("runs/arm26_elbow_so", &format!("runs/{name}"))
+        });
+        let (ok, _, err) = myodyn(&["run", config.to_str().unwrap()]);
+        assert!(ok, "{err}");
+        myodyn_io::read_table(
+            &dir.join("runs")
+                .join(name)
+                .join("elbow_flexion/activations.sto"),
+            &Default::default(),
+        )
+        .unwrap()
+        .n_rows()
+    };
+    let original = rows(&|t| t, "original");
+    let shifted_rows = rows(
+        &|t| {
+            t.replace(
+                &format!("{}", id_path.display()),
+                &format!("{}", shifted_path.display()),
+            )
+        },
+        "shifted",
+    );
+    assert_eq!(original, id.n_rows(), "arm26: no frame dropped");
+    assert_eq!(shifted_rows, id.n_rows(), "shifted: no frame dropped");
+}
