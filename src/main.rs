@@ -45,7 +45,8 @@ enum Command {
         /// The run's TOML configuration file.
         config: PathBuf,
     },
-    /// Condition EMG from one file: offset → band-pass → notch → rectify → envelope → ÷ MVC.
+    /// Condition EMG from one file: offset → band-pass → notch → rectify → envelope, then ÷ MVC
+    /// with --mvc (without it the envelopes stay in the file's units, e.g. volts).
     Emg(EmgArgs),
     /// Write the normalised curves of a muscle family as CSV with columns curve,x,y:
     /// active_force_length and passive_force_length (x = l̃ over [0.4, 1.8]), force_velocity
@@ -181,7 +182,8 @@ struct EmgArgs {
     #[arg(long, default_value_t = myodyn_emg::defaults::ORDER)]
     lowpass_order: usize,
     /// MVC trial(s) processed the same way; each channel is divided by its largest peak.
-    /// Repeat the option for several MVC files.
+    /// Repeat the option for several MVC files. Without it nothing is normalised: the
+    /// envelopes are written in the input's units.
     #[arg(long)]
     mvc: Vec<PathBuf>,
     /// MVC reference: the peak of the envelope's moving average over this window (s); 0 takes
