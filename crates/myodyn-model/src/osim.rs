@@ -540,70 +540,7 @@ fn millard_shape(m: &OsimMuscle, source: &str) -> Result<MillardShape, ModelErro
 
 /// `key = value` lines of a Millard shape, in the subject file's key names.
 fn write_millard_curve(out: &mut String, s: &MillardShape) {
-    let fields: [(&str, Option<f64>); 22] = [
-        (
-            "min_norm_active_fiber_length",
-            Some(s.min_norm_active_fiber_length),
-        ),
-        (
-            "transition_norm_fiber_length",
-            Some(s.transition_norm_fiber_length),
-        ),
-        (
-            "max_norm_active_fiber_length",
-            Some(s.max_norm_active_fiber_length),
-        ),
-        ("shallow_ascending_slope", Some(s.shallow_ascending_slope)),
-        ("minimum_value", Some(s.minimum_value)),
-        ("concentric_slope_at_vmax", Some(s.concentric_slope_at_vmax)),
-        (
-            "concentric_slope_near_vmax",
-            Some(s.concentric_slope_near_vmax),
-        ),
-        ("isometric_slope", Some(s.isometric_slope)),
-        ("eccentric_slope_at_vmax", Some(s.eccentric_slope_at_vmax)),
-        (
-            "eccentric_slope_near_vmax",
-            Some(s.eccentric_slope_near_vmax),
-        ),
-        (
-            "max_eccentric_velocity_force_multiplier",
-            Some(s.max_eccentric_velocity_force_multiplier),
-        ),
-        ("concentric_curviness", Some(s.concentric_curviness)),
-        ("eccentric_curviness", Some(s.eccentric_curviness)),
-        (
-            "fiber_strain_at_zero_force",
-            Some(s.fiber_strain_at_zero_force),
-        ),
-        (
-            "fiber_strain_at_one_norm_force",
-            Some(s.fiber_strain_at_one_norm_force),
-        ),
-        (
-            "fiber_stiffness_at_low_force",
-            s.fiber_stiffness_at_low_force,
-        ),
-        (
-            "fiber_stiffness_at_one_norm_force",
-            s.fiber_stiffness_at_one_norm_force,
-        ),
-        ("fiber_curviness", s.fiber_curviness),
-        (
-            "tendon_strain_at_one_norm_force",
-            Some(s.tendon_strain_at_one_norm_force),
-        ),
-        (
-            "tendon_stiffness_at_one_norm_force",
-            s.tendon_stiffness_at_one_norm_force,
-        ),
-        (
-            "tendon_norm_force_at_toe_end",
-            s.tendon_norm_force_at_toe_end,
-        ),
-        ("tendon_curviness", s.tendon_curviness),
-    ];
-    for (key, value) in fields {
+    for (key, value) in s.entries() {
         if let Some(v) = value {
             let _ = writeln!(out, "{key} = {v:?}");
         }

@@ -1044,70 +1044,7 @@ pub fn subject_to_toml(
                 );
             }
             Curves::Millard2012(m) => {
-                let c = &m.shape;
-                for (key, value) in [
-                    (
-                        "min_norm_active_fiber_length",
-                        Some(c.min_norm_active_fiber_length),
-                    ),
-                    (
-                        "transition_norm_fiber_length",
-                        Some(c.transition_norm_fiber_length),
-                    ),
-                    (
-                        "max_norm_active_fiber_length",
-                        Some(c.max_norm_active_fiber_length),
-                    ),
-                    ("shallow_ascending_slope", Some(c.shallow_ascending_slope)),
-                    ("minimum_value", Some(c.minimum_value)),
-                    ("concentric_slope_at_vmax", Some(c.concentric_slope_at_vmax)),
-                    (
-                        "concentric_slope_near_vmax",
-                        Some(c.concentric_slope_near_vmax),
-                    ),
-                    ("isometric_slope", Some(c.isometric_slope)),
-                    ("eccentric_slope_at_vmax", Some(c.eccentric_slope_at_vmax)),
-                    (
-                        "eccentric_slope_near_vmax",
-                        Some(c.eccentric_slope_near_vmax),
-                    ),
-                    (
-                        "max_eccentric_velocity_force_multiplier",
-                        Some(c.max_eccentric_velocity_force_multiplier),
-                    ),
-                    ("concentric_curviness", Some(c.concentric_curviness)),
-                    ("eccentric_curviness", Some(c.eccentric_curviness)),
-                    (
-                        "fiber_strain_at_zero_force",
-                        Some(c.fiber_strain_at_zero_force),
-                    ),
-                    (
-                        "fiber_strain_at_one_norm_force",
-                        Some(c.fiber_strain_at_one_norm_force),
-                    ),
-                    (
-                        "tendon_strain_at_one_norm_force",
-                        Some(c.tendon_strain_at_one_norm_force),
-                    ),
-                    (
-                        "fiber_stiffness_at_low_force",
-                        c.fiber_stiffness_at_low_force,
-                    ),
-                    (
-                        "fiber_stiffness_at_one_norm_force",
-                        c.fiber_stiffness_at_one_norm_force,
-                    ),
-                    ("fiber_curviness", c.fiber_curviness),
-                    (
-                        "tendon_stiffness_at_one_norm_force",
-                        c.tendon_stiffness_at_one_norm_force,
-                    ),
-                    (
-                        "tendon_norm_force_at_toe_end",
-                        c.tendon_norm_force_at_toe_end,
-                    ),
-                    ("tendon_curviness", c.tendon_curviness),
-                ] {
+                for (key, value) in m.shape.entries() {
                     if let Some(v) = value {
                         let _ = writeln!(out, "{key} = {v:?}");
                     }

@@ -371,6 +371,83 @@ impl MillardShape {
         }
     }
 
+    /// Every parameter with its subject-file key (OpenSim's property name; the fibre and tendon
+    /// curves' prefixed `fiber_` and `tendon_`), the optional ones None when not given.
+    pub fn entries(&self) -> [(&'static str, Option<f64>); 22] {
+        [
+            (
+                "min_norm_active_fiber_length",
+                Some(self.min_norm_active_fiber_length),
+            ),
+            (
+                "transition_norm_fiber_length",
+                Some(self.transition_norm_fiber_length),
+            ),
+            (
+                "max_norm_active_fiber_length",
+                Some(self.max_norm_active_fiber_length),
+            ),
+            (
+                "shallow_ascending_slope",
+                Some(self.shallow_ascending_slope),
+            ),
+            ("minimum_value", Some(self.minimum_value)),
+            (
+                "concentric_slope_at_vmax",
+                Some(self.concentric_slope_at_vmax),
+            ),
+            (
+                "concentric_slope_near_vmax",
+                Some(self.concentric_slope_near_vmax),
+            ),
+            ("isometric_slope", Some(self.isometric_slope)),
+            (
+                "eccentric_slope_at_vmax",
+                Some(self.eccentric_slope_at_vmax),
+            ),
+            (
+                "eccentric_slope_near_vmax",
+                Some(self.eccentric_slope_near_vmax),
+            ),
+            (
+                "max_eccentric_velocity_force_multiplier",
+                Some(self.max_eccentric_velocity_force_multiplier),
+            ),
+            ("concentric_curviness", Some(self.concentric_curviness)),
+            ("eccentric_curviness", Some(self.eccentric_curviness)),
+            (
+                "fiber_strain_at_zero_force",
+                Some(self.fiber_strain_at_zero_force),
+            ),
+            (
+                "fiber_strain_at_one_norm_force",
+                Some(self.fiber_strain_at_one_norm_force),
+            ),
+            (
+                "fiber_stiffness_at_low_force",
+                self.fiber_stiffness_at_low_force,
+            ),
+            (
+                "fiber_stiffness_at_one_norm_force",
+                self.fiber_stiffness_at_one_norm_force,
+            ),
+            ("fiber_curviness", self.fiber_curviness),
+            (
+                "tendon_strain_at_one_norm_force",
+                Some(self.tendon_strain_at_one_norm_force),
+            ),
+            (
+                "tendon_stiffness_at_one_norm_force",
+                self.tendon_stiffness_at_one_norm_force,
+            ),
+            (
+                "tendon_norm_force_at_toe_end",
+                self.tendon_norm_force_at_toe_end,
+            ),
+            ("tendon_curviness", self.tendon_curviness),
+        ]
+    }
+
     /// The curves as OpenSim 4.6's Millard2012EquilibriumMuscle uses them. For the damped model
     /// (fibre damping ≥ 0.001) and for a rigid tendon, OpenSim sets the active curve's minimum
     /// value and the force–velocity slopes at ±v_max to 0; the classic undamped elastic model

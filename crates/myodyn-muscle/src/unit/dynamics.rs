@@ -496,22 +496,24 @@ impl MuscleTendonUnit {
             }
         };
         let activation: Vec<f64> = activation[..n].iter().map(|&a| floor(a)).collect();
-        // The first frame's equilibrium as OpenSim 4.6 initialises each muscle: Millard2012-
-        // EquilibriumMuscle's is static (fibre velocity zero), Thelen2003Muscle's shares the
-        // lengthening speed between fibre and tendon by their stiffnesses.
-        let start = self.initial_fiber_length(activation[0], length[0], velocity[0]);
-        let mut states = Vec::with_capacity(n);
-        let mut fiber_length = start;
-        let mut rate = self.fiber_rate(activation[0], length[0], start, 0.0);
-        states.push(self.dynamic_state(
-            activation[0],
-            length[0],
-            FiberPoint {
-                fiber_length: start,
+        // The fibre at frame k in the equilibrium OpenSim 4.6 initialises each muscle with.
+        let restart = |k: usize| {
+            let fiber_length = self.initial_fiber_length(activation[k], length[k], velocity[k]);
+            let rate = self.fiber_rate(activation[k], length[k], fiber_length, 0.0);
+            let point = FiberPoint {
+                fiber_length,
                 fiber_velocity: rate,
                 clamped: false,
-            },
-        ));
+            };
+            (
+                fiber_length,
+                rate,
+                self.dynamic_state(activation[k], length[k], point),
+            )
+        };
+        let mut states = Vec::with_capacity(n);
+        let (mut fiber_length, mut rate, first) = restart(0);
+        states.push(first);
         let mut predictor: Option<Predictor> = None;
         // A gap in the frames (a cycle left out) restarts the fibre at its equilibrium.
         let mut intervals: Vec<f64> = times[..n].windows(2).map(|w| w[1] - w[0]).collect();
@@ -527,24 +529,16 @@ impl MuscleTendonUnit {
             }
             if interval > 5.0 * typical {
                 predictor = None;
-                fiber_length = self.initial_fiber_length(activation[k], length[k], velocity[k]);
-                rate = self.fiber_rate(activation[k], length[k], fiber_length, 0.0);
-                states.push(self.dynamic_state(
-                    activation[k],
-                    length[k],
-                    FiberPoint {
-                        fiber_length,
-                        fiber_velocity: rate,
-                        clamped: false,
-                    },
-                ));
+                let state;
+                (fiber_length, rate, state) = restart(k);
+                states.push(state);
                 continue;
             }
             let steps = (interval / FIBER_STEP_S).ceil().max(1.0) as usize;
             let h = interval / steps as f64;
             let inputs = |s: f64| {
                 (
-                    floor(activation[k - 1] + s * (activation[k] - activation[k - 1])),
+                    activation[k - 1] + s * (activation[k] - activation[k - 1]),
                     hermite(
                         (length[k - 1], velocity[k - 1]),
                         (length[k], velocity[k]),
