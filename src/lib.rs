@@ -23,6 +23,7 @@ pub mod pipeline;
 pub mod plan;
 pub mod report;
 pub mod simulate;
+pub mod stability;
 pub mod trial;
 
 pub use error::{Error, Result};

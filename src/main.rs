@@ -63,6 +63,39 @@ enum Command {
         #[arg(short, long)]
         output: PathBuf,
     },
+    /// The numerical-instability study of Hill-type muscles (the seed review's Figures 3–5):
+    /// two muscles pulling on a mass over a grid of total lengths × activations — every
+    /// equilibrium and its effective stiffness, the unstable fraction per curve family — then
+    /// the perturbed two-muscle simulation and a chain of 100 elements in series. Writes
+    /// stability.json, unstable_fractions.csv, CSV of the simulations, SVG figures and
+    /// stability.html into the folder.
+    Stability {
+        /// Folder to write the study into.
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Curve families (default parameters), comma-separated; the first is simulated.
+        #[arg(
+            long,
+            value_delimiter = ',',
+            default_value = "millard2012,degroote2016,thelen2003,vilimek"
+        )]
+        families: Vec<String>,
+        /// Shortest total length of the two muscles (L⁰).
+        #[arg(long, default_value_t = 1.8)]
+        total_length_min: f64,
+        /// Longest total length (L⁰; the seed's text says 2.7, its Figure 4 2.8).
+        #[arg(long, default_value_t = 2.8)]
+        total_length_max: f64,
+        /// Total lengths, evenly spaced.
+        #[arg(long, default_value_t = 101)]
+        total_lengths: usize,
+        /// Activation levels of each muscle, evenly spaced over [0, 1].
+        #[arg(long, default_value_t = 101)]
+        activations: usize,
+        /// Scan step of the equilibrium search (L⁰).
+        #[arg(long, default_value_t = 1e-3)]
+        scan_step: f64,
+    },
     /// Synthesise a dataset with known truth from a configuration's [simulation] table: raw EMG
     /// at the EMG rate, an MVC trial, kinematics and the inverse-dynamics moments of the true
     /// model (deterministic for a seed); the truth is written to DIR/truth/.
@@ -74,8 +107,8 @@ enum Command {
         output: PathBuf,
     },
     /// Import muscle parameters from an OpenSim model into a myodyn subject file.
-    /// Thelen2003Muscle and DeGrooteFregly2016Muscle map to the families with the same curves;
-    /// Millard2012EquilibriumMuscle maps to degroote2016 (approximate, noted in the file).
+    /// Every OpenSim 4.6 muscle class maps to the family with the same curves (Millard's to
+    /// millard2012); what is not reproduced is printed per muscle and kept as its note.
     ImportOsim {
         /// The OpenSim model (.osim).
         model: PathBuf,
@@ -214,6 +247,29 @@ fn main() -> ExitCode {
         Command::Check { config } => load(&config).and_then(|c| pipeline::check(&c)),
         Command::Calibrate { config } => load(&config).and_then(|c| pipeline::calibrate(&c)),
         Command::Emg(args) => emg_command(args),
+        Command::Stability {
+            output,
+            families,
+            total_length_min,
+            total_length_max,
+            total_lengths,
+            activations,
+            scan_step,
+        } => {
+            let settings = myodyn::stability::StudySettings {
+                families,
+                grid: myodyn_stability::pair::GridSettings {
+                    total_length_min,
+                    total_length_max,
+                    total_lengths,
+                    activations,
+                    scan_step,
+                },
+                ..Default::default()
+            };
+            myodyn::stability::study(&settings)
+                .and_then(|outcome| myodyn::stability::write_study(&output, &outcome))
+        }
         Command::Simulate { config, output } => {
             load(&config).and_then(|c| myodyn::simulate::simulate(&c, &output))
         }
