@@ -10,6 +10,79 @@ use myodyn_report::Agreement;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
+/// joint_stiffness: K per dof (N·m/rad) on the trial's frames.
+pub fn stiffness_table(
+    inputs: &myodyn_model::TrialData,
+    stiffness: &[myodyn_model::stiffness::DofStiffness],
+) -> Result<Table> {
+    let mut t = Table::new(
+        inputs.times.clone(),
+        inputs.dofs.clone(),
+        stiffness.iter().map(|d| d.values.clone()).collect(),
+    )?;
+    t.name = "joint stiffness of the muscles, K = -dM/dq (N·m/rad)".into();
+    Ok(t)
+}
+
+/// A dof's joint stiffness in metrics.json: its range, the frames where it or a co-contracted
+/// antagonist pair is negative, and the pairs (at most ten, most frames first).
+pub fn stiffness_json(
+    d: &myodyn_model::stiffness::DofStiffness,
+    subject: &myodyn_model::Subject,
+) -> serde_json::Value {
+    let mut sorted = d.values.clone();
+    sorted.sort_by(f64::total_cmp);
+    let median = sorted.get(sorted.len() / 2);
+    let names = subject.muscle_names();
+    serde_json::json!({
+        "median_nm_per_rad": median,
+        "min_nm_per_rad": sorted.first(),
+        "max_nm_per_rad": sorted.last(),
+        "frames_negative": d.frames_negative,
+        "frames_with_unstable_pair": d.frames_with_unstable_pair,
+        "unstable_pairs": d.unstable_pairs.iter().take(10).map(|p| serde_json::json!({
+            "agonist": names[p.agonist],
+            "antagonist": names[p.antagonist],
+            "frames": p.frames,
+        })).collect::<Vec<_>>(),
+    })
+}
+
+/// Where the moment-arm slopes of the joint stiffness came from, in words.
+pub fn slopes_source(
+    slopes: &myodyn_model::MomentArmSlopes,
+    subject: &myodyn_model::Subject,
+    dofs: &[String],
+) -> String {
+    use myodyn_model::MomentArmSlopes;
+    match slopes {
+        MomentArmSlopes::Paths(_) => "exact, from the subject's polynomial paths".into(),
+        MomentArmSlopes::Fitted {
+            worst_fit, still, ..
+        } => {
+            let mut text = match worst_fit {
+                Some((r_squared, i, j)) => format!(
+                    "fitted to the moment-arm tables against the kinematics (worst fit R² {r_squared:.4}: '{}' about '{}')",
+                    subject.muscle_names()[*i],
+                    dofs[*j]
+                ),
+                None => "fitted to the moment-arm tables (no muscle crosses a moving compared dof)".into(),
+            };
+            if !still.is_empty() {
+                let names: Vec<&str> = still.iter().map(|j| dofs[*j].as_str()).collect();
+                text.push_str(&format!(
+                    "; left out about {} (moves less than 0.05 rad in the trial)",
+                    names.join(", ")
+                ));
+            }
+            text
+        }
+        MomentArmSlopes::Unavailable(why) => {
+            format!("left out of the joint stiffness (the F·dr/dq term): {why}")
+        }
+    }
+}
+
 /// Write a table in the configured format(s) as `<dir>/<stem>.sto` and/or `.csv`.
 pub fn write_output(dir: &Path, stem: &str, table: &Table, format: TableFormat) -> Result<()> {
     if matches!(format, TableFormat::Sto | TableFormat::Both) {

@@ -32,6 +32,45 @@ fn series(table: &Table) -> Vec<Series> {
         .collect()
 }
 
+/// One line on a dof's joint stiffness from its metrics.json entry.
+fn stiffness_note(d: &Value) -> Option<String> {
+    let k = d.get("joint_stiffness")?;
+    let pairs: Vec<String> = k["unstable_pairs"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .take(3)
+        .map(|p| {
+            format!(
+                "{}–{} ({} frames)",
+                p["agonist"].as_str().unwrap_or("?"),
+                p["antagonist"].as_str().unwrap_or("?"),
+                p["frames"]
+            )
+        })
+        .collect();
+    let number = |key: &str| {
+        k[key]
+            .as_f64()
+            .map(|v| format!("{v:.1}"))
+            .unwrap_or_else(|| "–".into())
+    };
+    Some(format!(
+        "{}: median K {} N·m/rad (range {} to {}); K < 0 in {} frames; an unstable co-contracted pair in {} frames{}",
+        d["dof"].as_str().unwrap_or("?"),
+        number("median_nm_per_rad"),
+        number("min_nm_per_rad"),
+        number("max_nm_per_rad"),
+        k["frames_negative"],
+        k["frames_with_unstable_pair"],
+        if pairs.is_empty() {
+            String::new()
+        } else {
+            format!(", most often {}", pairs.join(", "))
+        }
+    ))
+}
+
 /// Build the report of `dir` (a folder written by `myodyn run` in mode emg_driven or by
 /// `myodyn calibrate`) and write `report.html` and `metrics.csv` into it.
 pub fn write_report(dir: &Path) -> Result<String> {
@@ -197,6 +236,16 @@ pub fn write_report(dir: &Path) -> Result<String> {
                 .unwrap_or_default(),
             flags,
             quality,
+            joint_stiffness: table("joint_stiffness")
+                .map(|t| series(&t))
+                .unwrap_or_default(),
+            stiffness_notes: t["dofs"]
+                .as_array()
+                .into_iter()
+                .flatten()
+                .filter_map(stiffness_note)
+                .collect(),
+            moment_arm_slopes: t["moment_arm_slopes"].as_str().map(str::to_string),
             name,
         });
     }

@@ -9,7 +9,7 @@ use myodyn_emg::quality::ChannelQuality;
 use myodyn_emg::ChainSettings;
 use myodyn_io::config::{Config, EmgInput, Normalisation, TendonChoice, TrialSection};
 use myodyn_io::{read_table, ReadOptions, Table};
-use myodyn_model::{gradient, Subject, TrialData};
+use myodyn_model::{gradient, MomentArmSlopes, Subject, TrialData};
 use myodyn_muscle::{MuscleTendonUnit, Tendon};
 use std::path::{Path, PathBuf};
 
@@ -739,6 +739,7 @@ pub fn trial_inputs(
         .iter()
         .map(|a| muscle_columns(a, subject, &times))
         .collect::<Result<Vec<_>>>()?;
+    let moment_arm_slopes = table_moment_arm_slopes(trial, &dofs, &moment_arms, &times, config)?;
     Ok(TrialData {
         times,
         lengths: length_columns,
@@ -746,6 +747,93 @@ pub fn trial_inputs(
         moment_arms,
         inverse_dynamics,
         dofs,
+        moment_arm_slopes,
+    })
+}
+
+/// Moment arms below this (m) over a whole trial are taken as "does not cross the joint".
+const CROSSES_JOINT_M: f64 = 1e-4;
+
+/// A joint angle that moves less than this (rad, ≈ 3°) over a trial leaves the moment arms'
+/// slopes about it unidentifiable from the trial.
+const MOVES_RAD: f64 = 0.05;
+
+/// ∂r/∂q of moment-arm tables: each muscle's arm about a dof fitted as a polynomial in the
+/// angles of the compared dofs it crosses (from the trial's kinematics, in rad), differentiated.
+/// Unavailable without a kinematics file or where it lacks a dof's column.
+fn table_moment_arm_slopes(
+    trial: &TrialSection,
+    dofs: &[String],
+    moment_arms: &[Vec<Vec<f64>>],
+    times: &[f64],
+    config: &Config,
+) -> Result<MomentArmSlopes> {
+    let Some(path) = trial.kinematics.as_ref() else {
+        return Ok(MomentArmSlopes::Unavailable(format!(
+            "trial '{}' has no kinematics file to fit the moment-arm tables against",
+            trial.name
+        )));
+    };
+    let mut kinematics = read(path)?;
+    if let Some(missing) = dofs.iter().find(|d| kinematics.index_of(d).is_err()) {
+        return Ok(MomentArmSlopes::Unavailable(format!(
+            "{} has no column '{missing}' to fit the moment arms against",
+            path.display()
+        )));
+    }
+    let used: Vec<&str> = dofs.iter().map(String::as_str).collect();
+    plausible_angles(&kinematics, &used, path)?;
+    kinematics.degrees_to_radians(|label| {
+        !label.ends_with("_tx") && !label.ends_with("_ty") && !label.ends_with("_tz")
+    });
+    if let Some(cutoff) = config.geometry.coordinate_lowpass_hz {
+        kinematics = lowpass_columns(&kinematics, dofs, cutoff)?;
+    }
+    let angles = kinematics.select(dofs)?.interpolate_onto(times)?;
+    let angles = angles.columns();
+    let muscles = moment_arms.first().map_or(0, Vec::len);
+    let mut slopes = vec![vec![vec![0.0; times.len()]; muscles]; dofs.len()];
+    let mut worst_fit: Option<(f64, usize, usize)> = None;
+    let range = |c: &[f64]| {
+        c.iter().copied().fold(f64::MIN, f64::max) - c.iter().copied().fold(f64::MAX, f64::min)
+    };
+    let still: Vec<usize> = (0..dofs.len())
+        .filter(|&j| range(&angles[j]) < MOVES_RAD)
+        .collect();
+    for i in 0..muscles {
+        let crossed: Vec<usize> = (0..dofs.len())
+            .filter(|j| !still.contains(j))
+            .filter(|&j| moment_arms[j][i].iter().any(|r| r.abs() > CROSSES_JOINT_M))
+            .collect();
+        let crossed_angles: Vec<&[f64]> = crossed.iter().map(|&j| angles[j].as_slice()).collect();
+        for (k, &j) in crossed.iter().enumerate() {
+            match myodyn_model::geometry::fitted_moment_arm_slopes(
+                &crossed_angles,
+                &moment_arms[j][i],
+                k,
+            ) {
+                Some((values, r_squared)) => {
+                    slopes[j][i] = values;
+                    match worst_fit {
+                        Some((worst, _, _)) if worst <= r_squared => {}
+                        _ => worst_fit = Some((r_squared, i, j)),
+                    }
+                }
+                None => {
+                    return Ok(MomentArmSlopes::Unavailable(format!(
+                        "trial '{}': too few frames, or joint angles that do not move, to fit the moment arms about '{}' against {}",
+                        trial.name,
+                        dofs[j],
+                        path.display()
+                    )))
+                }
+            }
+        }
+    }
+    Ok(MomentArmSlopes::Fitted {
+        slopes,
+        worst_fit,
+        still,
     })
 }
 
@@ -855,6 +943,7 @@ fn polynomial_inputs(
     let mut lengths = Vec::new();
     let mut velocities = Vec::new();
     let mut moment_arms = vec![Vec::new(); dofs.len()];
+    let mut slopes = vec![Vec::new(); dofs.len()];
     for m in &subject.muscles {
         let path = m.path.as_ref().expect("checked above");
         let columns: Vec<&[f64]> = path
@@ -879,12 +968,24 @@ fn polynomial_inputs(
             };
             per_muscle.push_column(format!("arm{j}"), arm)?;
         }
+        for (j, dof) in dofs.iter().enumerate() {
+            let slope: Vec<f64> = match path.coordinates.iter().position(|c| c == dof) {
+                Some(k) => (0..clock.len())
+                    .map(|f| path.moment_arm_slope(&q_at(f), k))
+                    .collect(),
+                None => vec![0.0; clock.len()],
+            };
+            per_muscle.push_column(format!("slope{j}"), slope)?;
+        }
         per_muscle.source = kinematics.source.clone();
         let on_times = per_muscle.interpolate_onto(&times)?;
         lengths.push(on_times.columns()[0].clone());
         velocities.push(on_times.columns()[1].clone());
         for (j, arms) in moment_arms.iter_mut().enumerate() {
             arms.push(on_times.columns()[2 + j].clone());
+        }
+        for (j, s) in slopes.iter_mut().enumerate() {
+            s.push(on_times.columns()[2 + dofs.len() + j].clone());
         }
     }
     Ok(TrialData {
@@ -894,6 +995,7 @@ fn polynomial_inputs(
         moment_arms,
         inverse_dynamics,
         dofs,
+        moment_arm_slopes: MomentArmSlopes::Paths(slopes),
     })
 }
 

@@ -74,3 +74,55 @@ fn impossible_settings_are_refused_before_anything_is_written() {
         assert!(!out.exists());
     }
 }
+
+/// Every run carries the muscles' joint stiffness: the table, and per dof in metrics.json the
+/// frames where it is negative (the same count as the table's) and the unstable pairs.
+#[test]
+fn runs_write_the_joint_stiffness_and_its_unstable_frames() {
+    let dir = scratch_in("stability", "runs");
+    for example in ["arm26_elbow.toml", "arm26_elbow_so.toml"] {
+        let config = config_copy(example, &dir, |t| t);
+        let (ok, _, stderr) = myodyn(&["run", config.to_str().unwrap()]);
+        assert!(ok, "{example}: {stderr}");
+    }
+    for run in ["arm26_elbow", "arm26_elbow_so"] {
+        let folder = dir.join("runs").join(run);
+        let metrics = json(&folder.join("metrics.json"));
+        let trial = &metrics["trials"][0];
+        let source = trial["moment_arm_slopes"].as_str().unwrap();
+        assert!(
+            source.starts_with("fitted to the moment-arm tables"),
+            "{source}"
+        );
+        assert!(
+            source.contains("left out about r_shoulder_elev"),
+            "{source}"
+        );
+        let table = std::fs::read_to_string(folder.join("elbow_flexion/joint_stiffness.sto"))
+            .unwrap_or_else(|_| panic!("{run}: no joint_stiffness.sto"));
+        let rows: Vec<Vec<f64>> = table
+            .lines()
+            .skip_while(|l| *l != "endheader")
+            .skip(2)
+            .map(|l| l.split_whitespace().map(|v| v.parse().unwrap()).collect())
+            .collect();
+        for (j, dof) in trial["dofs"].as_array().unwrap().iter().enumerate() {
+            let k = &dof["joint_stiffness"];
+            let negative = rows.iter().filter(|r| r[1 + j] < 0.0).count();
+            assert_eq!(
+                k["frames_negative"].as_u64().unwrap() as usize,
+                negative,
+                "{run}"
+            );
+            let with_pair = k["frames_with_unstable_pair"].as_u64().unwrap();
+            let listed: u64 = k["unstable_pairs"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|p| p["frames"].as_u64().unwrap())
+                .max()
+                .unwrap_or(0);
+            assert!(listed <= with_pair && with_pair as usize <= rows.len());
+        }
+    }
+}

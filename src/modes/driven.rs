@@ -79,6 +79,7 @@ fn run_trial(plan: &Plan, k: usize, subject: &Subject) -> Result<TrialOutcome> {
     };
     let forces = field(|s| s.tendon_force);
     let moments = joint_moments(&inputs.moment_arms, &forces);
+    let stiffness = super::joint_stiffness_of(inputs, subject, &forces, &field(|s| s.stiffness));
     let metrics: Vec<(String, Agreement)> = inputs
         .dofs
         .iter()
@@ -152,6 +153,10 @@ fn run_trial(plan: &Plan, k: usize, subject: &Subject) -> Result<TrialOutcome> {
             )?,
         ),
         ("moments", moment_table),
+        (
+            "joint_stiffness",
+            crate::output::stiffness_table(inputs, &stiffness)?,
+        ),
     ];
     let count = |i: usize, f: fn(&MuscleState) -> bool| states[i].iter().filter(|s| f(s)).count();
     let muscles_json: Vec<serde_json::Value> = subject
@@ -184,6 +189,9 @@ fn run_trial(plan: &Plan, k: usize, subject: &Subject) -> Result<TrialOutcome> {
     });
     let mut dofs_json: Vec<serde_json::Value> =
         metrics.iter().map(|(d, a)| metrics_json(d, a)).collect();
+    for (j, d) in stiffness.iter().enumerate() {
+        dofs_json[j]["joint_stiffness"] = crate::output::stiffness_json(d, subject);
+    }
     if let Some((kept, _, _)) = &without_flagged {
         for (j, (d, a)) in kept.iter().enumerate() {
             dofs_json[j]["without_flagged_cycles"] = metrics_json(d, a);
@@ -197,6 +205,7 @@ fn run_trial(plan: &Plan, k: usize, subject: &Subject) -> Result<TrialOutcome> {
         "emg_rate_hz": rate,
         "dofs": dofs_json,
         "muscles": muscles_json,
+        "moment_arm_slopes": crate::output::slopes_source(&inputs.moment_arm_slopes, subject, &inputs.dofs),
     });
     if let Some(c) = &cycles {
         summary["cycles"] = cycles_json(c, &inputs.dofs);

@@ -106,6 +106,41 @@ fn frame_problem(
     (terms, per_activation, target)
 }
 
+/// The muscles' joint stiffness under the run's force model at the solved activations (the
+/// joint_stiffness table and one JSON object per dof): each muscle's dF/dl_MT by a central
+/// difference of a·(force per activation) + passive force in the muscle-tendon length.
+fn stiffness_outputs(
+    units: &[MuscleTendonUnit],
+    model: ForceModel,
+    inputs: &myodyn_model::TrialData,
+    subject: &myodyn_model::Subject,
+    activations: &[Vec<f64>],
+    forces: &[Vec<f64>],
+) -> Result<(Table, Vec<serde_json::Value>)> {
+    let unit_stiffness: Vec<Vec<f64>> = units
+        .par_iter()
+        .enumerate()
+        .map(|(i, u)| {
+            let step = 1e-6 * u.parameters.optimal_fiber_length;
+            (0..inputs.times.len())
+                .map(|f| {
+                    let (l, v) = (inputs.lengths[i][f], inputs.velocities[i][f]);
+                    let ahead = force_terms(u, model, l + step, v);
+                    let behind = force_terms(u, model, l - step, v);
+                    (activations[i][f] * (ahead.0 - behind.0) + (ahead.1 - behind.1)) / (2.0 * step)
+                })
+                .collect()
+        })
+        .collect();
+    let stiffness = super::joint_stiffness_of(inputs, subject, forces, &unit_stiffness);
+    let table = crate::output::stiffness_table(inputs, &stiffness)?;
+    let json = stiffness
+        .iter()
+        .map(|d| crate::output::stiffness_json(d, subject))
+        .collect();
+    Ok((table, json))
+}
+
 /// A frame's solver failure, naming the trial and the time.
 fn frame_error(trial: &str, time: f64, error: myodyn_optim::OptimError) -> Error {
     Error::Frame {
@@ -223,6 +258,8 @@ pub fn compute_assisted(plan: &Plan) -> Result<Outcome> {
             &moments,
             "joint moments (N·m): muscles and inverse dynamics",
         )?;
+        let (stiffness_table, stiffness_json) =
+            stiffness_outputs(&units, model, inputs, subject, &activations, &forces)?;
         let mut dofs_json = Vec::new();
         for (j, dof) in inputs.dofs.iter().enumerate() {
             let a = agreement(&moments[j], &inputs.inverse_dynamics[j]);
@@ -233,7 +270,9 @@ pub fn compute_assisted(plan: &Plan) -> Result<Outcome> {
                 a.rmse,
                 show(a.r_squared, 4)
             ));
-            dofs_json.push(metrics_json(dof, &a));
+            let mut m = metrics_json(dof, &a);
+            m["joint_stiffness"] = stiffness_json[j].clone();
+            dofs_json.push(m);
         }
         let emg_columns: Vec<(String, Vec<f64>)> = names
             .iter()
@@ -259,7 +298,13 @@ pub fn compute_assisted(plan: &Plan) -> Result<Outcome> {
             emg_table.push_column(n, a)?;
         }
         emg_table.name = "activations from EMG (the tracking targets)".into();
-        trials_json.push(serde_json::json!({"trial": trial.name, "frames": frames, "dofs": dofs_json, "muscles": distance}));
+        trials_json.push(serde_json::json!({
+            "trial": trial.name,
+            "frames": frames,
+            "dofs": dofs_json,
+            "muscles": distance,
+            "moment_arm_slopes": crate::output::slopes_source(&inputs.moment_arm_slopes, subject, &inputs.dofs),
+        }));
         outputs.push((
             trial.name.clone(),
             vec![
@@ -273,6 +318,7 @@ pub fn compute_assisted(plan: &Plan) -> Result<Outcome> {
                     Table::new(inputs.times.clone(), names.clone(), forces)?,
                 ),
                 ("moments", moment_table),
+                ("joint_stiffness", stiffness_table),
             ],
         ));
     }
@@ -537,6 +583,8 @@ fn run_combination(
             &moments,
             "joint moments (N·m): muscles and inverse dynamics",
         )?;
+        let (stiffness_table, stiffness_json) =
+            stiffness_outputs(&units, model, inputs, subject, &activations, &forces)?;
         let mut reserve_table = Table::new(inputs.times.clone(), Vec::new(), Vec::new())?;
         reserve_table.push_column("solved_exactly", solved_exactly)?;
         let mut dofs_json = Vec::new();
@@ -546,6 +594,7 @@ fn run_combination(
             let peak_reserve = reserves[j].iter().map(|r| r.abs()).fold(0.0, f64::max);
             let mut m = metrics_json(dof, &a);
             m["peak_reserve_nm"] = serde_json::json!(peak_reserve);
+            m["joint_stiffness"] = stiffness_json[j].clone();
             summary.push_str(&format!(
                 "{:<16} {:<18} muscles reproduce ID with RMSE {:.4} N·m (R² {}); largest reserve {:.4} N·m\n",
                 trial.name,
@@ -576,6 +625,7 @@ fn run_combination(
             "frames_not_solved_exactly": not_solved,
             "dofs": dofs_json,
             "muscles": peaks,
+            "moment_arm_slopes": crate::output::slopes_source(&inputs.moment_arm_slopes, subject, &inputs.dofs),
         }));
         let mut fibre_table = Table::new(inputs.times.clone(), names.clone(), fibre_lengths)?;
         fibre_table.name = "normalised fibre lengths (rigid tendon)".into();
@@ -587,6 +637,7 @@ fn run_combination(
                 ("muscle_forces", force_table),
                 ("moments", moment_table),
                 ("reserves", reserve_table),
+                ("joint_stiffness", stiffness_table),
             ],
         ));
     }

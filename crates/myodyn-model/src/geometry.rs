@@ -20,6 +20,186 @@ pub struct TrialData {
     pub inverse_dynamics: Vec<Vec<f64>>,
     /// The degrees of freedom compared, in the order of `moment_arms` and `inverse_dynamics`.
     pub dofs: Vec<String>,
+    /// ∂r/∂q of each moment arm about its own degree of freedom, for the joint stiffness.
+    pub moment_arm_slopes: MomentArmSlopes,
+}
+
+/// ∂r_ij/∂q_j (m/rad): how each moment arm changes with its own joint angle, per
+/// `[dof][muscle][frame]`. The joint stiffness needs it (K_j = Σ r_ij²·k_i − F_i·∂r_ij/∂q_j).
+#[derive(Debug, Clone, PartialEq)]
+pub enum MomentArmSlopes {
+    /// −∂²l_MT/∂q_j² of the subject's polynomial paths (exact).
+    Paths(Vec<Vec<Vec<f64>>>),
+    /// Derivatives of polynomials fitted by least squares to the moment-arm tables against the
+    /// trial's joint angles (see [`fitted_moment_arm_slopes`]), with the worst fit's R², muscle
+    /// and dof.
+    Fitted {
+        /// The slopes.
+        slopes: Vec<Vec<Vec<f64>>>,
+        /// (R², muscle index, dof index) of the worst fit.
+        worst_fit: Option<(f64, usize, usize)>,
+        /// Dofs whose angle hardly moves in the trial, so that no slope about them can be
+        /// fitted: their slopes are 0 (the F·∂r/∂q term left out for them).
+        still: Vec<usize>,
+    },
+    /// Not available (the reason); the joint stiffness then leaves out the F·∂r/∂q term.
+    Unavailable(String),
+}
+
+impl MomentArmSlopes {
+    /// The slopes, when there are any.
+    pub fn values(&self) -> Option<&Vec<Vec<Vec<f64>>>> {
+        match self {
+            MomentArmSlopes::Paths(v) => Some(v),
+            MomentArmSlopes::Fitted { slopes, .. } => Some(slopes),
+            MomentArmSlopes::Unavailable(_) => None,
+        }
+    }
+}
+
+/// Least squares min ‖A·x − b‖ by Householder QR (`a` has `rows` rows of `columns`,
+/// row-major); `None` when A is rank-deficient to working precision.
+fn least_squares(mut a: Vec<f64>, mut b: Vec<f64>, columns: usize) -> Option<Vec<f64>> {
+    let rows = b.len();
+    let mut diagonal = vec![0.0; columns];
+    let largest = a.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    for k in 0..columns {
+        let norm = (k..rows)
+            .map(|i| a[i * columns + k].powi(2))
+            .sum::<f64>()
+            .sqrt();
+        if norm <= 1e-12 * largest * (rows as f64).sqrt() {
+            return None;
+        }
+        let alpha = if a[k * columns + k] > 0.0 {
+            -norm
+        } else {
+            norm
+        };
+        // v = column k below the diagonal − alpha·e_k, kept in place.
+        a[k * columns + k] -= alpha;
+        let v_norm2: f64 = (k..rows).map(|i| a[i * columns + k].powi(2)).sum();
+        for c in k + 1..columns {
+            let dot: f64 = (k..rows)
+                .map(|i| a[i * columns + k] * a[i * columns + c])
+                .sum();
+            let f = 2.0 * dot / v_norm2;
+            for i in k..rows {
+                a[i * columns + c] -= f * a[i * columns + k];
+            }
+        }
+        let dot: f64 = (k..rows).map(|i| a[i * columns + k] * b[i]).sum();
+        let f = 2.0 * dot / v_norm2;
+        for i in k..rows {
+            b[i] -= f * a[i * columns + k];
+        }
+        diagonal[k] = alpha;
+    }
+    let mut x = vec![0.0; columns];
+    for k in (0..columns).rev() {
+        let tail: f64 = (k + 1..columns).map(|c| a[k * columns + c] * x[c]).sum();
+        x[k] = (b[k] - tail) / diagonal[k];
+    }
+    Some(x)
+}
+
+/// ∂r/∂q_j per frame of a moment arm `arm` (m, per frame) that depends on the joint angles
+/// `angles` (rad, one slice per angle, per frame; `j` indexes the one differentiated).
+///
+/// The arm is fitted by least squares as a sum of one cubic regression spline per angle (knots
+/// evenly spaced over the angle's range, one per ten frames, 4 to 16 of them, so that a wrapping
+/// surface's kink is followed closely) plus a bilinear term for every pair of angles, angles
+/// centred and scaled to [−1, 1]; the slope is that fit's derivative. Returns the slopes and the
+/// fit's R² (1 for a constant arm); `None` with too few frames or an angle that does not move.
+pub fn fitted_moment_arm_slopes(
+    angles: &[&[f64]],
+    arm: &[f64],
+    j: usize,
+) -> Option<(Vec<f64>, f64)> {
+    let frames = arm.len();
+    if angles.is_empty() || j >= angles.len() || angles.iter().any(|a| a.len() != frames) {
+        return None;
+    }
+    let knots_per_angle = (frames / 10).clamp(4, 16);
+    let knots: Vec<f64> = (1..=knots_per_angle)
+        .map(|k| -1.0 + 2.0 * k as f64 / (knots_per_angle + 1) as f64)
+        .collect();
+    let per_angle = 3 + knots.len();
+    let pairs = angles.len() * (angles.len() - 1) / 2;
+    let columns = 1 + angles.len() * per_angle + pairs;
+    if frames < 3 * columns {
+        return None;
+    }
+    let (centre, half): (Vec<f64>, Vec<f64>) = angles
+        .iter()
+        .map(|a| {
+            let low = a.iter().copied().fold(f64::MAX, f64::min);
+            let high = a.iter().copied().fold(f64::MIN, f64::max);
+            (0.5 * (low + high), 0.5 * (high - low))
+        })
+        .unzip();
+    if half.iter().any(|h| h.is_nan() || *h <= 1e-9) {
+        return None;
+    }
+    let x = |k: usize, f: usize| (angles[k][f] - centre[k]) / half[k];
+    let basis = |f: usize, row: &mut Vec<f64>| {
+        row.clear();
+        row.push(1.0);
+        for k in 0..angles.len() {
+            let v = x(k, f);
+            row.extend([v, v * v, v * v * v]);
+            row.extend(knots.iter().map(|t| (v - t).max(0.0).powi(3)));
+        }
+        for a in 0..angles.len() {
+            for b in a + 1..angles.len() {
+                row.push(x(a, f) * x(b, f));
+            }
+        }
+    };
+    let mut design = Vec::with_capacity(frames * columns);
+    let mut row = Vec::with_capacity(columns);
+    for f in 0..frames {
+        basis(f, &mut row);
+        design.extend_from_slice(&row);
+    }
+    let coefficients = least_squares(design, arm.to_vec(), columns)?;
+    let mean = arm.iter().sum::<f64>() / frames as f64;
+    let (mut residual, mut total) = (0.0, 0.0);
+    for (f, value) in arm.iter().enumerate() {
+        basis(f, &mut row);
+        let fit: f64 = row.iter().zip(&coefficients).map(|(b, c)| b * c).sum();
+        residual += (value - fit).powi(2);
+        total += (value - mean).powi(2);
+    }
+    let r_squared = if total > 0.0 {
+        1.0 - residual / total
+    } else {
+        1.0
+    };
+    let own = &coefficients[1 + j * per_angle..1 + (j + 1) * per_angle];
+    let slopes = (0..frames)
+        .map(|f| {
+            let v = x(j, f);
+            let mut d = own[0] + 2.0 * own[1] * v + 3.0 * own[2] * v * v;
+            for (t, c) in knots.iter().zip(&own[3..]) {
+                d += 3.0 * c * (v - t).max(0.0).powi(2);
+            }
+            // Bilinear terms in pair order (a < b).
+            let mut index = 1 + angles.len() * per_angle;
+            for a in 0..angles.len() {
+                for b in a + 1..angles.len() {
+                    if a == j {
+                        d += coefficients[index] * x(b, f);
+                    } else if b == j {
+                        d += coefficients[index] * x(a, f);
+                    }
+                    index += 1;
+                }
+            }
+            d / half[j]
+        })
+        .collect();
+    Some((slopes, r_squared))
 }
 
 /// Derivative of uniformly or non-uniformly sampled data by second-order central differences
@@ -93,6 +273,29 @@ impl PolynomialPath {
             .sum()
     }
 
+    /// ∂r_j/∂q_j = −∂²l_MT/∂q_j² (m/rad): how the moment arm about coordinate `j` changes with it.
+    pub fn moment_arm_slope(&self, q: &[f64], j: usize) -> f64 {
+        -self
+            .terms
+            .iter()
+            .filter(|(_, p)| p[j] > 1)
+            .map(|(c, p)| {
+                c * p
+                    .iter()
+                    .zip(q)
+                    .enumerate()
+                    .map(|(k, (&e, &x))| {
+                        if k == j {
+                            (e * (e - 1)) as f64 * x.powi(e as i32 - 2)
+                        } else {
+                            x.powi(e as i32)
+                        }
+                    })
+                    .product::<f64>()
+            })
+            .sum::<f64>()
+    }
+
     /// Moment arm about coordinate `j`: −∂l_MT/∂q_j.
     pub fn moment_arm(&self, q: &[f64], j: usize) -> f64 {
         -self
@@ -153,6 +356,45 @@ mod tests {
             down[j] -= h;
             let numeric = -(p.length(&up) - p.length(&down)) / (2.0 * h);
             assert!((p.moment_arm(&q, j) - numeric).abs() < 1e-9);
+            let slope = (p.moment_arm(&up, j) - p.moment_arm(&down, j)) / (2.0 * h);
+            assert!((p.moment_arm_slope(&q, j) - slope).abs() < 1e-8);
         }
+    }
+
+    #[test]
+    fn a_fitted_moment_arm_has_the_slope_of_the_function_it_samples() {
+        // r(q₁, q₂) = 0.04 + 0.01·q₁ − 0.006·q₁² + 0.002·q₁·q₂ + 0.001·q₂³ on a Lissajous path:
+        // inside the fitted family, so recovered to rounding.
+        let frames = 400;
+        let q1: Vec<f64> = (0..frames)
+            .map(|f| 1.2 * (0.031 * f as f64).sin())
+            .collect();
+        let q2: Vec<f64> = (0..frames)
+            .map(|f| 0.5 + 0.7 * (0.017 * f as f64).cos())
+            .collect();
+        let arm: Vec<f64> = (0..frames)
+            .map(|f| {
+                let (a, b) = (q1[f], q2[f]);
+                0.04 + 0.01 * a - 0.006 * a * a + 0.002 * a * b + 0.001 * b.powi(3)
+            })
+            .collect();
+        let (slopes, r_squared) = fitted_moment_arm_slopes(&[&q1, &q2], &arm, 0).unwrap();
+        assert!((r_squared - 1.0).abs() < 1e-10);
+        for f in 0..frames {
+            let exact = 0.01 - 0.012 * q1[f] + 0.002 * q2[f];
+            assert!(
+                (slopes[f] - exact).abs() < 1e-10,
+                "{f}: {} vs {exact}",
+                slopes[f]
+            );
+        }
+        let (slopes, _) = fitted_moment_arm_slopes(&[&q1, &q2], &arm, 1).unwrap();
+        for f in 0..frames {
+            let exact = 0.002 * q1[f] + 0.003 * q2[f] * q2[f];
+            assert!((slopes[f] - exact).abs() < 1e-10);
+        }
+        // A joint that does not move has no slope to fit.
+        let still = vec![0.3; frames];
+        assert!(fitted_moment_arm_slopes(&[&still], &arm, 0).is_none());
     }
 }

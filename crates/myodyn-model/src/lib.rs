@@ -30,9 +30,10 @@
 pub mod ceinms;
 pub mod geometry;
 pub mod osim;
+pub mod stiffness;
 pub mod subject;
 
-pub use geometry::{gradient, PolynomialPath, TrialData};
+pub use geometry::{gradient, MomentArmSlopes, PolynomialPath, TrialData};
 pub use subject::{Subject, SubjectMuscle};
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -788,10 +788,25 @@ fn apply_curve_overrides(
             return Ok(());
         }
     }
+    // Positive, and no larger than any published curve uses by an order of magnitude: beyond
+    // these the exponentials overflow or the curves lose their shape (docs/subject.md).
+    let largest = |name: &str| -> f64 {
+        match name {
+            "active_half_width" => 1.0,
+            "eccentric_plateau" | "Flen" => 5.0,
+            "FmaxTendonStrain" | "tendon_strain_at_one_norm_force" => 0.5,
+            "FmaxMuscleStrain" | "passive_fiber_strain_at_one_norm_force" => 5.0,
+            "KshapePassive" | "passive_shape" => 50.0,
+            _ => 10.0,
+        }
+    };
     let check_positive = |name: &str, v: Option<f64>| match v {
-        Some(x) if !(x.is_finite() && x > 0.0) => Err(invalid(
+        Some(x) if !(x.is_finite() && x > 0.0 && x <= largest(name)) => Err(invalid(
             place,
-            format!("curve key {name} = {x} must be positive"),
+            format!(
+                "curve key {name} = {x} must be positive and at most {}",
+                largest(name)
+            ),
         )),
         _ => Ok(()),
     };

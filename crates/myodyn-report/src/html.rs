@@ -119,6 +119,12 @@ pub struct TrialSection {
     pub flags: Vec<(String, Vec<(String, u64)>)>,
     /// Signal quality of the raw EMG channels.
     pub quality: Vec<QualityRow>,
+    /// The muscles' joint stiffness K per dof over time (N·m/rad); empty for runs before it.
+    pub joint_stiffness: Vec<Series>,
+    /// Per dof: a line on its stiffness (negative frames, unstable antagonist pairs).
+    pub stiffness_notes: Vec<String>,
+    /// Where the moment-arm slopes of the stiffness came from.
+    pub moment_arm_slopes: Option<String>,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -642,6 +648,27 @@ pub fn render(report: &Report) -> String {
                 "reserve moments per frame",
                 "reserve (N·m)",
                 &t.reserves,
+            ));
+            out.push_str("</div>");
+        }
+        if !t.joint_stiffness.is_empty() {
+            out.push_str("<h3>Joint stiffness</h3><p class=\"note\">K = −∂M/∂q = Σ r²·k<sub>MT</sub> − F·∂r/∂q of the muscles at their activations (docs/models.md). K &lt; 0: the muscles push the joint further when it moves; an antagonist pair is unstable when its two terms add up to a negative stiffness while both carry force.</p>");
+            if let Some(source) = &t.moment_arm_slopes {
+                let _ = write!(
+                    out,
+                    "<p class=\"note\">Moment-arm slopes: {}.</p>",
+                    escape(source)
+                );
+            }
+            out.push_str("<ul>");
+            for note in &t.stiffness_notes {
+                let _ = write!(out, "<li>{}</li>", escape(note));
+            }
+            out.push_str("</ul><div class=\"plots\">");
+            out.push_str(&plot_group(
+                "joint stiffness of the muscles",
+                "K (N·m/rad)",
+                &t.joint_stiffness,
             ));
             out.push_str("</div>");
         }

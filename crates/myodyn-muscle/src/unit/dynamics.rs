@@ -639,6 +639,38 @@ impl MuscleTendonUnit {
         0.5 * (lo + hi)
     }
 
+    /// dF/dl_MT (N/m) of the tendon and the fibre in series at a state, the fibre at its current
+    /// velocity: k_T·k_M/(k_T + k_M), k_M the fibre's stiffness along the tendon per metre of
+    /// its projection (as in the quasi-static equilibrium, where it is exactly dF/dl_MT). 0
+    /// where the tendon is slack.
+    pub(super) fn series_stiffness(
+        &self,
+        activation: f64,
+        length: f64,
+        state: &MuscleState,
+    ) -> f64 {
+        let p = &self.parameters;
+        let t = self.terms(activation, length, state.fiber_length);
+        if t.tendon <= 0.0 {
+            return 0.0;
+        }
+        let k_tendon = t.tendon_slope / p.tendon_slack_length;
+        let velocity_factor = p
+            .curves
+            .force_velocity(state.normalized_fiber_velocity, activation);
+        let along = activation * t.active * velocity_factor
+            + t.passive
+            + p.fiber_damping * state.normalized_fiber_velocity;
+        let along_slope = (activation * t.active_slope / t.stretch * velocity_factor
+            + t.passive_slope)
+            / p.optimal_fiber_length;
+        let k_fiber = (along_slope * t.cos + along * t.cos_slope) / t.projection_slope;
+        if k_tendon + k_fiber == 0.0 {
+            return 0.0;
+        }
+        self.max_force() * k_tendon * k_fiber / (k_tendon + k_fiber)
+    }
+
     /// The state at a frame from its integrated fibre length and velocity.
     fn dynamic_state(&self, activation: f64, length: f64, point: FiberPoint) -> MuscleState {
         let p = &self.parameters;
@@ -661,6 +693,8 @@ impl MuscleTendonUnit {
         // The force the unit applies is the tendon's (equal to the fibre's along the tendon
         // but where the fibre is held at its minimum length).
         state.tendon_force = self.max_force() * tendon.max(0.0);
+        state.stiffness = self.series_stiffness(activation, length, &state);
+        state.flags.negative_stiffness = state.stiffness < 0.0;
         if point.clamped {
             state.flags.fiber_length_out_of_range = true;
         }
@@ -672,6 +706,31 @@ impl MuscleTendonUnit {
 mod tests {
     use super::*;
     use crate::{MuscleParameters, Pennation};
+
+    /// At an isometric equilibrium the series formula is the derivative of the quasi-static
+    /// tendon force in l_MT (a central difference of the whole equilibrium).
+    #[test]
+    fn the_series_stiffness_is_the_equilibriums_derivative() {
+        for family in ["thelen2003", "millard2012", "degroote2016"] {
+            let mut p = MuscleParameters::new("soleus", Curves::by_name(family).unwrap());
+            p.max_isometric_force = 3549.0;
+            p.optimal_fiber_length = 0.05;
+            p.tendon_slack_length = 0.25;
+            p.pennation_angle_at_optimal = 0.4363;
+            p.pennation = Pennation::ConstantThickness;
+            p.tendon = Tendon::QuasiStatic;
+            let unit = MuscleTendonUnit::new(p).unwrap();
+            for (activation, length) in [(0.6, 0.30), (0.05, 0.31), (1.0, 0.285), (0.3, 0.33)] {
+                let state = unit.evaluate(activation, length, 0.0);
+                let series = unit.series_stiffness(activation, length, &state);
+                assert!(
+                    (series - state.stiffness).abs() < 1e-5 * state.stiffness.abs().max(1.0),
+                    "{family} a={activation} l={length}: {series} vs {}",
+                    state.stiffness
+                );
+            }
+        }
+    }
 
     /// Activation 0 (no active force to balance an undamped fibre), a slack tendon, a fibre at
     /// its minimum length and speeds beyond v_max: every family's fibre dynamics stay finite.
