@@ -11,6 +11,7 @@ use myodyn_io::config::{Config, EmgInput, Normalisation, TendonChoice, TrialSect
 use myodyn_io::{read_table, ReadOptions, Table};
 use myodyn_model::{gradient, MomentArmSlopes, Subject, TrialData};
 use myodyn_muscle::{MuscleTendonUnit, Tendon};
+use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 
 /// A raw sample further than this many robust scales (1.4826 × the median absolute
@@ -800,34 +801,43 @@ fn table_moment_arm_slopes(
     let still: Vec<usize> = (0..dofs.len())
         .filter(|&j| range(&angles[j]) < MOVES_RAD)
         .collect();
-    for i in 0..muscles {
-        let crossed: Vec<usize> = (0..dofs.len())
-            .filter(|j| !still.contains(j))
-            .filter(|&j| moment_arms[j][i].iter().any(|r| r.abs() > CROSSES_JOINT_M))
-            .collect();
-        let crossed_angles: Vec<&[f64]> = crossed.iter().map(|&j| angles[j].as_slice()).collect();
-        for (k, &j) in crossed.iter().enumerate() {
-            match myodyn_model::geometry::fitted_moment_arm_slopes(
-                &crossed_angles,
-                &moment_arms[j][i],
-                k,
-            ) {
-                Some((values, r_squared)) => {
-                    slopes[j][i] = values;
-                    match worst_fit {
-                        Some((worst, _, _)) if worst <= r_squared => {}
-                        _ => worst_fit = Some((r_squared, i, j)),
-                    }
-                }
-                None => {
-                    return Ok(MomentArmSlopes::Unavailable(format!(
-                        "trial '{}': too few frames, or joint angles that do not move, to fit the moment arms about '{}' against {}",
-                        trial.name,
-                        dofs[j],
-                        path.display()
-                    )))
-                }
-            }
+    // Every (muscle, dof it crosses) is fitted on its own, in parallel.
+    let fits: Vec<(usize, usize, Option<(Vec<f64>, f64)>)> = (0..muscles)
+        .into_par_iter()
+        .flat_map_iter(|i| {
+            let crossed: Vec<usize> = (0..dofs.len())
+                .filter(|j| !still.contains(j))
+                .filter(|&j| moment_arms[j][i].iter().any(|r| r.abs() > CROSSES_JOINT_M))
+                .collect();
+            let crossed_angles: Vec<&[f64]> =
+                crossed.iter().map(|&j| angles[j].as_slice()).collect();
+            crossed
+                .iter()
+                .enumerate()
+                .map(|(k, &j)| {
+                    let fit = myodyn_model::geometry::fitted_moment_arm_slopes(
+                        &crossed_angles,
+                        &moment_arms[j][i],
+                        k,
+                    );
+                    (i, j, fit)
+                })
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    for (i, j, fit) in fits {
+        let Some((values, r_squared)) = fit else {
+            return Ok(MomentArmSlopes::Unavailable(format!(
+                "trial '{}': too few frames, or joint angles that do not move, to fit the moment arms about '{}' against {}",
+                trial.name,
+                dofs[j],
+                path.display()
+            )));
+        };
+        slopes[j][i] = values;
+        match worst_fit {
+            Some((worst, _, _)) if worst <= r_squared => {}
+            _ => worst_fit = Some((r_squared, i, j)),
         }
     }
     Ok(MomentArmSlopes::Fitted {

@@ -57,47 +57,42 @@ impl MomentArmSlopes {
     }
 }
 
-/// Least squares min ‖A·x − b‖ by Householder QR (`a` has `rows` rows of `columns`,
-/// row-major); `None` when A is rank-deficient to working precision.
+/// Least squares min ‖A·x − b‖ by Householder QR, A stored by columns (`columns` of
+/// `b.len()` rows each, so that every inner loop runs down a contiguous column); `None` when A
+/// is rank-deficient to working precision.
 fn least_squares(mut a: Vec<f64>, mut b: Vec<f64>, columns: usize) -> Option<Vec<f64>> {
     let rows = b.len();
     let mut diagonal = vec![0.0; columns];
     let largest = a.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     for k in 0..columns {
-        let norm = (k..rows)
-            .map(|i| a[i * columns + k].powi(2))
-            .sum::<f64>()
-            .sqrt();
+        let (done, rest) = a.split_at_mut((k + 1) * rows);
+        let v = &mut done[k * rows + k..(k + 1) * rows];
+        let norm = v.iter().map(|x| x * x).sum::<f64>().sqrt();
         if norm <= 1e-12 * largest * (rows as f64).sqrt() {
             return None;
         }
-        let alpha = if a[k * columns + k] > 0.0 {
-            -norm
-        } else {
-            norm
-        };
-        // v = column k below the diagonal − alpha·e_k, kept in place.
-        a[k * columns + k] -= alpha;
-        let v_norm2: f64 = (k..rows).map(|i| a[i * columns + k].powi(2)).sum();
-        for c in k + 1..columns {
-            let dot: f64 = (k..rows)
-                .map(|i| a[i * columns + k] * a[i * columns + c])
-                .sum();
+        let alpha = if v[0] > 0.0 { -norm } else { norm };
+        // v = the column below the diagonal − alpha·e_k, kept in place.
+        v[0] -= alpha;
+        let v_norm2: f64 = v.iter().map(|x| x * x).sum();
+        for c in 0..columns - k - 1 {
+            let column = &mut rest[c * rows + k..(c + 1) * rows];
+            let dot: f64 = v.iter().zip(column.iter()).map(|(x, y)| x * y).sum();
             let f = 2.0 * dot / v_norm2;
-            for i in k..rows {
-                a[i * columns + c] -= f * a[i * columns + k];
-            }
+            column
+                .iter_mut()
+                .zip(v.iter())
+                .for_each(|(y, x)| *y -= f * x);
         }
-        let dot: f64 = (k..rows).map(|i| a[i * columns + k] * b[i]).sum();
+        let tail = &mut b[k..];
+        let dot: f64 = v.iter().zip(tail.iter()).map(|(x, y)| x * y).sum();
         let f = 2.0 * dot / v_norm2;
-        for i in k..rows {
-            b[i] -= f * a[i * columns + k];
-        }
+        tail.iter_mut().zip(v.iter()).for_each(|(y, x)| *y -= f * x);
         diagonal[k] = alpha;
     }
     let mut x = vec![0.0; columns];
     for k in (0..columns).rev() {
-        let tail: f64 = (k + 1..columns).map(|c| a[k * columns + c] * x[c]).sum();
+        let tail: f64 = (k + 1..columns).map(|c| a[c * rows + k] * x[c]).sum();
         x[k] = (b[k] - tail) / diagonal[k];
     }
     Some(x)
@@ -156,11 +151,13 @@ pub fn fitted_moment_arm_slopes(
             }
         }
     };
-    let mut design = Vec::with_capacity(frames * columns);
+    let mut design = vec![0.0; frames * columns];
     let mut row = Vec::with_capacity(columns);
     for f in 0..frames {
         basis(f, &mut row);
-        design.extend_from_slice(&row);
+        for (c, value) in row.iter().enumerate() {
+            design[c * frames + f] = *value;
+        }
     }
     let coefficients = least_squares(design, arm.to_vec(), columns)?;
     let mean = arm.iter().sum::<f64>() / frames as f64;

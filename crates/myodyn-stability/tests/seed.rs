@@ -45,6 +45,32 @@ fn five_percent_of_the_agonist_antagonist_grid_is_unstable() {
     );
 }
 
+/// The same grid scanned with OpenSim 4.6's own curves and numpy
+/// (tests/fixtures/make_stability_fixture.py): the same unstable points at every total length.
+#[test]
+fn the_grid_counts_match_opensims_curves_scanned_by_numpy() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../tests/fixtures/stability_grid_opensim.json");
+    let fixture: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let expected: Vec<usize> = fixture["points_unstable_per_total_length"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_u64().unwrap() as usize)
+        .collect();
+    let settings = GridSettings::default();
+    let outcome = grid_study(&millard(), &settings);
+    let per_length = settings.activations * settings.activations;
+    for (i, expected) in expected.iter().enumerate() {
+        let ours = outcome.unstable[i * per_length..(i + 1) * per_length]
+            .iter()
+            .filter(|u| **u)
+            .count();
+        assert_eq!(ours, *expected, "total length {}", settings.total_length(i));
+    }
+}
+
 #[test]
 fn halving_the_scan_step_changes_no_count_that_matters() {
     let coarse = GridSettings {
