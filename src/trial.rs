@@ -755,6 +755,9 @@ pub fn trial_inputs(
 /// Moment arms below this (m) over a whole trial are taken as "does not cross the joint".
 const CROSSES_JOINT_M: f64 = 1e-4;
 
+/// A fitted moment arm's slopes per frame (m/rad) and the fit's R².
+type Fit = (Vec<f64>, f64);
+
 /// A joint angle that moves less than this (rad, ≈ 3°) over a trial leaves the moment arms'
 /// slopes about it unidentifiable from the trial.
 const MOVES_RAD: f64 = 0.05;
@@ -802,7 +805,7 @@ fn table_moment_arm_slopes(
         .filter(|&j| range(&angles[j]) < MOVES_RAD)
         .collect();
     // Every (muscle, dof it crosses) is fitted on its own, in parallel.
-    let fits: Vec<(usize, usize, Option<(Vec<f64>, f64)>)> = (0..muscles)
+    let fits: Vec<(usize, usize, Option<Fit>)> = (0..muscles)
         .into_par_iter()
         .flat_map_iter(|i| {
             let crossed: Vec<usize> = (0..dofs.len())
