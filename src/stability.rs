@@ -384,10 +384,40 @@ impl Canvas {
     }
     fn finish(self) -> String {
         format!(
-            r#"<svg xmlns="http://www.w3.org/2000/svg" width="{}" height="{}" font-family="sans-serif">{}</svg>"#,
+            r##"<svg xmlns="http://www.w3.org/2000/svg" width="{}" height="{}" font-family="sans-serif"><rect width="100%" height="100%" fill="#fff"/>{}</svg>"##,
             self.width, self.height, self.body
         )
     }
+    /// A legend entry at row `row` of the bottom-left corner.
+    fn legend(&mut self, row: usize, color: &str, text: &str) {
+        let y = self.py(self.y.0) - 24.0 + 14.0 * row as f64;
+        let x = self.px(self.x.0) + 10.0;
+        let _ = write!(
+            self.body,
+            r#"<line x1="{x:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="{color}" stroke-width="2"/><text x="{:.1}" y="{y:.1}" font-size="10">{text}</text>"#,
+            y - 3.0,
+            x + 16.0,
+            y - 3.0,
+            x + 20.0
+        );
+    }
+}
+
+/// Panels side by side in one SVG.
+fn side_by_side(panels: &[String], width: f64, height: f64) -> String {
+    let mut out = format!(
+        r##"<svg xmlns="http://www.w3.org/2000/svg" width="{}" height="{height}" font-family="sans-serif"><rect width="100%" height="100%" fill="#fff"/>"##,
+        width * panels.len() as f64
+    );
+    for (k, p) in panels.iter().enumerate() {
+        let _ = write!(
+            out,
+            r#"<g transform="translate({} 0)">{p}</g>"#,
+            width * k as f64
+        );
+    }
+    out.push_str("</svg>");
+    out
 }
 
 fn tick(v: f64) -> String {
@@ -582,25 +612,49 @@ fn figure5_svg(outcome: &StudyOutcome, curves: &Curves) -> [String; 2] {
         r##"<text x="60" y="40" font-size="10" fill="#d62728">muscle 1, a = {}</text><text x="60" y="54" font-size="10" fill="#1f77b4">muscle 2, a = {}</text><text x="60" y="68" font-size="10">○ unstable, ● stable equilibrium</text>"##,
         p.activation_1, p.activation_2
     );
-    let t = &outcome.pair[0];
-    let series: Vec<(&str, &[f64], &[f64])> = vec![
-        ("F₁ (F_max)", &t.times, &t.force_1),
-        ("F₂ (F_max)", &t.times, &t.force_2),
-        ("l₁ (L⁰)", &t.times, &t.length_1),
-    ];
-    let right = myodyn_report::html::line_plot(
-        &format!(
-            "perturbed by {} L⁰ from the unstable equilibrium",
-            p.perturbation.abs()
-        ),
-        "F_max or L⁰",
-        &series,
+    let duration = *outcome.pair[0].times.last().unwrap_or(&1.0);
+    let span = |values: &mut dyn Iterator<Item = f64>| {
+        let (low, high) = values.fold((f64::MAX, f64::MIN), |(a, b), v| (a.min(v), b.max(v)));
+        let pad = 0.08 * (high - low).max(1e-6);
+        (low - pad, high + pad)
+    };
+    let mut force = Canvas::new(
+        420.0,
+        300.0,
+        (0.0, duration),
+        span(&mut outcome.pair.iter().flat_map(|t| t.force_1.iter().copied())),
     );
-    [left.finish(), right]
+    force.axes(
+        &format!("force after a {} L⁰ perturbation", p.perturbation.abs()),
+        "time (s)",
+        "F₁ = F₂ at rest (F_max)",
+        4,
+    );
+    let mut length = Canvas::new(
+        420.0,
+        300.0,
+        (0.0, duration),
+        span(&mut outcome.pair.iter().flat_map(|t| t.length_1.iter().copied())),
+    );
+    length.axes("length of muscle 1", "time (s)", "l₁ (L⁰)", 4);
+    for (t, (color, label)) in outcome.pair.iter().zip([
+        ("#d62728", "towards a longer muscle 1"),
+        ("#1f77b4", "towards a shorter muscle 1"),
+    ]) {
+        force.line(&t.times, &t.force_1, color, 1.6);
+        length.line(&t.times, &t.length_1, color, 1.6);
+        let row = if color == "#d62728" { 0 } else { 1 };
+        force.legend(row, color, label);
+    }
+    [
+        left.finish(),
+        side_by_side(&[force.finish(), length.finish()], 420.0, 300.0),
+    ]
 }
 
 /// The seed's Figure 3: every element's length over time, for both chains.
 fn figure3_svg(outcome: &StudyOutcome) -> Vec<String> {
+    // Both chains share the simulation settings; each gets its own length axis.
     let mut panels = Vec::new();
     for (t, initial) in outcome
         .chains
