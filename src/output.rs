@@ -10,7 +10,8 @@ use myodyn_report::Agreement;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
-/// joint_stiffness: K per dof (N·m/rad) on the trial's frames.
+/// joint_stiffness: per dof, K (N·m/rad) and `<dof>_unstable_pairs` (how many co-contracted
+/// antagonist pairs have a negative stiffness) on the trial's frames.
 pub fn stiffness_table(
     inputs: &myodyn_model::TrialData,
     stiffness: &[myodyn_model::stiffness::DofStiffness],
@@ -20,7 +21,16 @@ pub fn stiffness_table(
         inputs.dofs.clone(),
         stiffness.iter().map(|d| d.values.clone()).collect(),
     )?;
-    t.name = "joint stiffness of the muscles, K = -dM/dq (N·m/rad)".into();
+    for (dof, d) in inputs.dofs.iter().zip(stiffness) {
+        t.push_column(
+            format!("{dof}_unstable_pairs"),
+            d.unstable_pairs_per_frame
+                .iter()
+                .map(|n| *n as f64)
+                .collect(),
+        )?;
+    }
+    t.name = "joint stiffness of the muscles, K = -dM/dq (N·m/rad), and unstable antagonist pairs per frame".into();
     Ok(t)
 }
 

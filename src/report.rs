@@ -237,7 +237,11 @@ pub fn write_report(dir: &Path) -> Result<String> {
             flags,
             quality,
             joint_stiffness: table("joint_stiffness")
-                .map(|t| series(&t))
+                .map(|t| {
+                    let mut s = series(&t);
+                    s.retain(|s| !s.label.ends_with("_unstable_pairs"));
+                    s
+                })
                 .unwrap_or_default(),
             stiffness_notes: t["dofs"]
                 .as_array()

@@ -115,6 +115,9 @@ fn runs_write_the_joint_stiffness_and_its_unstable_frames() {
                 "{run}"
             );
             let with_pair = k["frames_with_unstable_pair"].as_u64().unwrap();
+            let dofs = trial["dofs"].as_array().unwrap().len();
+            let frames_with_pair = rows.iter().filter(|r| r[1 + dofs + j] > 0.0).count();
+            assert_eq!(with_pair as usize, frames_with_pair, "{run}");
             let listed: u64 = k["unstable_pairs"]
                 .as_array()
                 .unwrap()

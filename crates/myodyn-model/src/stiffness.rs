@@ -34,6 +34,8 @@ pub struct DofStiffness {
     pub frames_negative: usize,
     /// Frames in which at least one co-contracted antagonist pair has a negative stiffness.
     pub frames_with_unstable_pair: usize,
+    /// Per frame, how many co-contracted antagonist pairs have a negative stiffness.
+    pub unstable_pairs_per_frame: Vec<usize>,
     /// The pairs that were, most frames first.
     pub unstable_pairs: Vec<UnstablePair>,
 }
@@ -62,6 +64,7 @@ pub fn joint_stiffness(
             let mut values = Vec::with_capacity(frames);
             let mut counts = vec![0usize; muscles * muscles];
             let mut frames_with_unstable_pair = 0;
+            let mut unstable_pairs_per_frame = Vec::with_capacity(frames);
             let mut agonists = Vec::new();
             let mut antagonists = Vec::new();
             for t in 0..frames {
@@ -78,16 +81,17 @@ pub fn joint_stiffness(
                         antagonists.push((i, term(i, t)));
                     }
                 }
-                let mut any = false;
+                let mut unstable = 0;
                 for &(i, ki) in &agonists {
                     for &(m, km) in &antagonists {
                         if ki + km < 0.0 {
                             counts[i * muscles + m] += 1;
-                            any = true;
+                            unstable += 1;
                         }
                     }
                 }
-                frames_with_unstable_pair += usize::from(any);
+                frames_with_unstable_pair += usize::from(unstable > 0);
+                unstable_pairs_per_frame.push(unstable);
             }
             let mut unstable_pairs: Vec<UnstablePair> = counts
                 .iter()
@@ -104,6 +108,7 @@ pub fn joint_stiffness(
                 frames_negative: values.iter().filter(|k| **k < 0.0).count(),
                 values,
                 frames_with_unstable_pair,
+                unstable_pairs_per_frame,
                 unstable_pairs,
             }
         })
@@ -131,6 +136,7 @@ mod tests {
             0.05f64.powi(2) * -60_000.0 + 0.04f64.powi(2) * 10_000.0 + 0.03f64.powi(2) * -5e5;
         assert!((d.values[0] - expected_0).abs() < 1e-9);
         assert_eq!(d.frames_with_unstable_pair, 1);
+        assert_eq!(d.unstable_pairs_per_frame, vec![1, 0]);
         assert_eq!(
             d.unstable_pairs,
             vec![UnstablePair {
