@@ -21,6 +21,20 @@ pub struct Table {
     pub source: Option<PathBuf>,
     /// Things a reader tolerated but a user should know (e.g. a wrong nColumns in a header).
     pub notes: Vec<String>,
+    /// The file line of every row, for a text file, so that a later error can name the line.
+    pub data_lines: FileLines,
+}
+
+/// The file line of each row of a table read from a text file (shared, not copied, by the
+/// tables selected from it). It takes no part in comparing tables: two tables with the same
+/// data are equal wherever they came from.
+#[derive(Debug, Clone, Default)]
+pub struct FileLines(pub Option<std::sync::Arc<Vec<usize>>>);
+
+impl PartialEq for FileLines {
+    fn eq(&self, _: &FileLines) -> bool {
+        true
+    }
 }
 
 impl Table {
@@ -56,7 +70,17 @@ impl Table {
             units,
             source: None,
             notes: Vec::new(),
+            data_lines: FileLines::default(),
         })
+    }
+
+    /// Where row `row` (0-based) is: "line N" of its file when the table was read from a text
+    /// file, else "data row N" (1-based).
+    pub fn row_location(&self, row: usize) -> String {
+        match self.data_lines.0.as_ref().and_then(|l| l.get(row)) {
+            Some(line) => format!("line {line}"),
+            None => format!("data row {}", row + 1),
+        }
     }
 
     /// The time column (s).
@@ -152,11 +176,14 @@ impl Table {
             if (step - typical_step).abs() > relative_tolerance * typical_step {
                 return Err(self.described(
                     Error::new(format!(
-                        "time step {step} s between data rows {i} and {} differs from the typical (median) step {typical_step} s by more than {:.3} %: the sampling is not uniform (rows missing, or a jittered clock)",
-                        i + 1,
+                        "time step {} s from t = {} s to t = {} s differs from the typical (median) step {} s by more than {:.3} %: the sampling is not uniform (rows missing, or a jittered clock)",
+                        short(step),
+                        short(self.time[i - 1]),
+                        short(self.time[i]),
+                        short(typical_step),
                         relative_tolerance * 100.0
                     ))
-                    .with_location(format!("data row {}", i + 1)),
+                    .with_location(self.row_location(i)),
                 ));
             }
         }
@@ -176,6 +203,13 @@ impl Table {
         }
         let mut sliced = self.clone();
         sliced.time = self.time[first..end].to_vec();
+        sliced.data_lines = FileLines(
+            self.data_lines
+                .0
+                .as_ref()
+                .and_then(|l| l.get(first..end))
+                .map(|l| std::sync::Arc::new(l.to_vec())),
+        );
         sliced.columns = self
             .columns
             .iter()
@@ -226,6 +260,8 @@ impl Table {
         let mut out = self.clone();
         out.time = times.to_vec();
         out.columns = columns;
+        // Interpolated rows are no line of the file.
+        out.data_lines = FileLines::default();
         Ok(out)
     }
 
@@ -255,6 +291,14 @@ impl Table {
         out.units = indices.iter().map(|&i| self.units[i].clone()).collect();
         Ok(out)
     }
+}
+
+/// A time for a message: nine decimals at most (a printed clock's own digits, not the binary
+/// rounding of its sum).
+fn short(seconds: f64) -> String {
+    let text = format!("{seconds:.9}");
+    let text = text.trim_end_matches('0');
+    text.strip_suffix('.').unwrap_or(text).to_string()
 }
 
 /// Index `i` and weight `w` such that the value at `t` is `y[i] + w (y[i+1] - y[i])`.

@@ -409,3 +409,25 @@ fn a_file_with_the_wrong_delimiter_says_which_it_has() {
         );
     }
 }
+
+/// A gap in the clock is named by the file's line (header lines and comments included), and
+/// still by the line in a selection or a slice of the table.
+#[test]
+fn an_irregular_clock_names_the_files_line() {
+    let mut text = format!("{HEADER}time\ta\n");
+    for i in 0..3000 {
+        if (2200..2300).contains(&i) {
+            continue; // 0.1 s of rows missing
+        }
+        text.push_str(&format!("{}\t{}\n", i as f64 * 0.001, i));
+    }
+    let table = read_text("gap.sto", &text).unwrap();
+    let err = table.uniform_rate(0.01).unwrap_err().to_string();
+    // Header 4 lines + labels = line 5; row i (0-based, before the gap) is line 6 + i; the row
+    // after the gap is the 2201st data row, line 2206.
+    assert!(err.contains("gap.sto") && err.contains("line 2206"), "{err}");
+    assert!(err.contains("t = 2.199 s") && err.contains("t = 2.3 s"), "{err}");
+    let sliced = table.slice_time(1.0, 2.9).unwrap();
+    let err = sliced.select(&["a".into()]).unwrap().uniform_rate(0.01).unwrap_err().to_string();
+    assert!(err.contains("line 2206"), "{err}");
+}
