@@ -233,6 +233,11 @@ struct EmgArgs {
     /// frequency, baseline noise).
     #[arg(long)]
     qa: bool,
+    /// Bridge raw artefact samples (beyond 10⁴ robust scales of the channel, or 10¹⁰⁰) linearly
+    /// from the good samples around them, in INPUT and the MVC files, and say how many; without
+    /// it an artefact is an error.
+    #[arg(long)]
+    repair_artefacts: bool,
 }
 
 /// A configuration file, read and checked.
@@ -320,13 +325,31 @@ fn emg_command(args: EmgArgs) -> Result<String, Error> {
         time_column: args.time_column.clone(),
         allow_gaps: args.allow_gaps,
     };
-    let table = read_table(&args.input, &options)?;
+    let mut table = read_table(&args.input, &options)?;
     let channels = emg_stage::channels_of(&table, &args.channels)?;
+    let mut notes = String::new();
+    let repair = |table: &mut myodyn_io::Table, path: &std::path::Path, notes: &mut String| {
+        if !args.repair_artefacts {
+            return Ok::<(), Error>(());
+        }
+        let present: Vec<String> = channels
+            .iter()
+            .filter(|c| table.index_of(c).is_ok())
+            .cloned()
+            .collect();
+        for (c, n) in myodyn::trial::repair_artefacts(table, &present)? {
+            notes.push_str(&format!(
+                "note: {}: {n} artefact sample(s) of channel '{c}' bridged linearly\n",
+                path.display()
+            ));
+        }
+        Ok(())
+    };
+    repair(&mut table, &args.input, &mut notes)?;
     myodyn::trial::plausible_emg(&table, &channels, EmgInput::Raw, &args.input)?;
     let rate = table
         .select(&channels)?
         .uniform_rate(emg_stage::RATE_TOLERANCE)?;
-    let mut notes = String::new();
     let band_hz = if args.no_band {
         None
     } else {
@@ -397,11 +420,14 @@ fn emg_command(args: EmgArgs) -> Result<String, Error> {
     };
     let (mut envelopes, _) = emg_stage::condition(&table, &channels, &settings, EmgInput::Raw)?;
     if !args.mvc.is_empty() {
-        let mvc = args
+        let mut mvc = args
             .mvc
             .iter()
             .map(|p| read_table(p, &options))
             .collect::<Result<Vec<_>, _>>()?;
+        for (path, table) in args.mvc.iter().zip(mvc.iter_mut()) {
+            repair(table, path, &mut notes)?;
+        }
         let peaks = emg_stage::mvc_peaks(
             &args.input,
             &mvc,

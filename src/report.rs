@@ -250,6 +250,12 @@ pub fn write_report(dir: &Path) -> Result<String> {
                 .filter_map(stiffness_note)
                 .collect(),
             moment_arm_slopes: t["moment_arm_slopes"].as_str().map(str::to_string),
+            warnings: t["warnings"]
+                .as_array()
+                .into_iter()
+                .flatten()
+                .filter_map(|w| w.as_str().map(str::to_string))
+                .collect(),
             name,
         });
     }

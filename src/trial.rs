@@ -47,10 +47,10 @@ fn bounded<'a>(
             return Err(Error::in_file(
                 &path,
                 format!(
-                    "{what} of {:e} {unit} in column '{c}' at t = {} s (data row {}): beyond ±{limit} {unit}, it cannot be a body's",
+                    "{what} of {:e} {unit} in column '{c}' at t = {} s ({}): beyond ±{limit} {unit}, it cannot be a body's",
                     column[row],
                     table.time()[row],
-                    row + 1
+                    table.row_location(row)
                 ),
             ));
         }
@@ -69,6 +69,55 @@ fn median(values: &mut [f64]) -> f64 {
     *finite.select_nth_unstable_by(mid, f64::total_cmp).1
 }
 
+/// Whether a raw sample is an artefact: beyond 10¹⁰⁰, or more than [`ARTEFACT_ROBUST_SCALES`]
+/// robust scales from the channel's median. Returns (centre, scale, per-sample flags).
+fn artefact_samples(column: &[f64]) -> (f64, f64, Vec<bool>) {
+    let mut values = column.to_vec();
+    let centre = median(&mut values);
+    let mut deviations: Vec<f64> = column.iter().map(|v| (v - centre).abs()).collect();
+    let scale = 1.4826 * median(&mut deviations);
+    let flags = column
+        .iter()
+        .map(|v| {
+            v.abs() > MAX_EMG_MAGNITUDE
+                || (scale > 0.0 && (v - centre).abs() > ARTEFACT_ROBUST_SCALES * scale)
+        })
+        .collect();
+    (centre, scale, flags)
+}
+
+/// `[emg] artefacts = "interpolate"`: each artefact sample of the raw `channels` replaced by the
+/// straight line between the nearest good samples around it (the nearest good sample at an
+/// end). Returns how many samples of each channel were replaced; a channel with no good sample
+/// is left for [`plausible_emg`] to refuse.
+pub fn repair_artefacts(table: &mut Table, channels: &[String]) -> Result<Vec<(String, usize)>> {
+    let time = table.time().to_vec();
+    let mut repaired = Vec::new();
+    for channel in channels {
+        let column = table.column_mut(channel)?;
+        let (_, _, flags) = artefact_samples(column);
+        let count = flags.iter().filter(|f| **f).count();
+        if count == 0 || count == column.len() {
+            continue;
+        }
+        let good: Vec<usize> = (0..column.len()).filter(|&i| !flags[i]).collect();
+        for i in (0..column.len()).filter(|&i| flags[i]) {
+            let after = good.partition_point(|&g| g < i);
+            column[i] = match (after.checked_sub(1).map(|k| good[k]), good.get(after)) {
+                (Some(a), Some(&b)) => {
+                    let w = (time[i] - time[a]) / (time[b] - time[a]);
+                    column[a] + w * (column[b] - column[a])
+                }
+                (Some(a), None) => column[a],
+                (None, Some(&b)) => column[b],
+                (None, None) => unreachable!("the channel has good samples"),
+            };
+        }
+        repaired.push((channel.clone(), count));
+    }
+    Ok(repaired)
+}
+
 /// EMG that cannot be what `[emg] input` says: raw channels with artefacts (a sample orders of
 /// magnitude beyond the channel's robust scale, or one whose square overflows), envelopes that
 /// go negative (raw EMG, or a negated signal, given as an envelope).
@@ -83,22 +132,24 @@ pub fn plausible_emg(
         let at = |i: usize| table.time()[i];
         match input {
             EmgInput::Raw => {
-                let mut values = column.to_vec();
-                let centre = median(&mut values);
-                let mut deviations: Vec<f64> = column.iter().map(|v| (v - centre).abs()).collect();
-                let scale = 1.4826 * median(&mut deviations);
-                let beyond = column.iter().position(|v| {
-                    v.abs() > MAX_EMG_MAGNITUDE
-                        || (scale > 0.0 && (v - centre).abs() > ARTEFACT_ROBUST_SCALES * scale)
-                });
-                if let Some(i) = beyond {
+                let (centre, scale, flags) = artefact_samples(column);
+                if let Some(i) = flags.iter().position(|f| *f) {
+                    let count = flags.iter().filter(|f| **f).count();
+                    let how_far = if column[i].abs() > MAX_EMG_MAGNITUDE {
+                        format!("beyond ±{MAX_EMG_MAGNITUDE:e}")
+                    } else {
+                        format!(
+                            "{:.1e} times the channel's robust scale ({scale:.3e}) from its median",
+                            (column[i] - centre).abs() / scale
+                        )
+                    };
                     return Err(Error::in_file(
                         file,
                         format!(
-                            "channel '{channel}': the sample at t = {} s is {:e}, {:.1e} times the channel's robust scale ({scale:.3e}): an artefact or a corrupt file (remove or repair it before processing)",
+                            "channel '{channel}': the sample at t = {} s ({}) is {:e}, {how_far}: an artefact or a corrupt file ({count} such samples in the channel; remove or repair them, or set [emg] artefacts = \"interpolate\" to bridge them)",
                             at(i),
+                            table.row_location(i),
                             column[i],
-                            (column[i] - centre).abs() / scale
                         ),
                     ));
                 }
@@ -149,6 +200,8 @@ pub struct TrialEmg {
     pub quality: Option<Vec<(String, ChannelQuality)>>,
     /// Per channel, the envelope baseline removed before normalisation (if any).
     pub baselines: Option<Vec<f64>>,
+    /// `[emg] artefacts = "interpolate"`: (file, channel, samples bridged) with any.
+    pub artefacts_repaired: Vec<(PathBuf, String, usize)>,
 }
 
 /// The resting level of each envelope channel, per `[emg] baseline`.
@@ -253,7 +306,10 @@ pub fn condition_session(config: &Config, channels: Option<&[String]>) -> Result
         envelopes: Table,
         rate: f64,
         mvc: Vec<Table>,
+        repaired: Vec<(PathBuf, String, usize)>,
     }
+    let interpolate =
+        config.emg.artefacts == myodyn_io::config::Artefacts::Interpolate && input == EmgInput::Raw;
     let mut processed = Vec::with_capacity(config.trials.len());
     for trial in &config.trials {
         let read = |path: &Path| -> Result<Table> {
@@ -263,7 +319,7 @@ pub fn condition_session(config: &Config, channels: Option<&[String]>) -> Result
                 None => Ok(table),
             }
         };
-        let raw = read(trial.emg()?)?;
+        let mut raw = read(trial.emg()?)?;
         let channels = emg_stage::channels_of(&raw, channels.unwrap_or(&config.emg.channels))
             .map_err(|e| {
                 if channels.is_some() && config.emg.channels.is_empty() {
@@ -272,6 +328,12 @@ pub fn condition_session(config: &Config, channels: Option<&[String]>) -> Result
                     e
                 }
             })?;
+        let mut repaired = Vec::new();
+        if interpolate {
+            for (c, n) in repair_artefacts(&mut raw, &channels)? {
+                repaired.push((trial.emg()?.clone(), c, n));
+            }
+        }
         plausible_emg(&raw, &channels, input, trial.emg()?)?;
         let (envelopes, rate) = emg_stage::condition(&raw, &channels, &settings, input)?;
         let duration = raw.time()[raw.n_rows() - 1] - raw.time()[0];
@@ -288,11 +350,23 @@ pub fn condition_session(config: &Config, channels: Option<&[String]>) -> Result
             )
             .with_location("key emg.rms_window_s"));
         }
-        let mvc = trial
+        let mut mvc = trial
             .mvc
             .iter()
             .map(|p| read(p))
             .collect::<Result<Vec<_>>>()?;
+        if interpolate {
+            for (path, table) in trial.mvc.iter().zip(mvc.iter_mut()) {
+                let present: Vec<String> = channels
+                    .iter()
+                    .filter(|c| table.index_of(c).is_ok())
+                    .cloned()
+                    .collect();
+                for (c, n) in repair_artefacts(table, &present)? {
+                    repaired.push((path.clone(), c, n));
+                }
+            }
+        }
         for (path, table) in trial.mvc.iter().zip(&mvc) {
             // The chain's filters and windows are designed per file, but an MVC recorded at
             // another rate is almost always the wrong file (or another system's export).
@@ -319,6 +393,7 @@ pub fn condition_session(config: &Config, channels: Option<&[String]>) -> Result
             envelopes,
             rate,
             mvc,
+            repaired,
         });
     }
     let session_peaks = if config.emg.normalisation == Normalisation::SessionPeak {
@@ -414,9 +489,37 @@ pub fn condition_session(config: &Config, channels: Option<&[String]>) -> Result
             exceedances,
             quality,
             baselines,
+            artefacts_repaired: p.repaired,
         });
     }
     Ok(out)
+}
+
+impl TrialEmg {
+    /// What a user should know before trusting this trial's excitations, one sentence each:
+    /// a normalised envelope above 1 in more than 1 % of the samples (the MVC is below the
+    /// trial's activity, the excitation is clamped), artefact samples that were bridged.
+    pub fn warnings(&self) -> Vec<String> {
+        let mut out = Vec::new();
+        let samples = self.envelopes.n_rows();
+        for (channel, e) in self.envelopes.labels().iter().zip(&self.exceedances) {
+            if e.samples_above_one * 100 > samples {
+                out.push(format!(
+                    "trial {}: channel {channel}'s normalised EMG exceeds 1 in {} of {samples} samples (peak {:.2}): its MVC reference is below the trial's activity, and the excitation is clamped to 1 there",
+                    self.trial, e.samples_above_one, e.peak
+                ));
+            }
+        }
+        for (file, channel, count) in &self.artefacts_repaired {
+            out.push(format!(
+                "trial {}: {} artefact sample(s) of channel {channel} in {} bridged linearly ([emg] artefacts = \"interpolate\")",
+                self.trial,
+                count,
+                file.display()
+            ));
+        }
+        out
+    }
 }
 
 /// The subject of `[subject]`, with the tendon override applied.

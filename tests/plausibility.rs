@@ -61,9 +61,49 @@ fn a_raw_emg_artefact_is_an_error_naming_the_file_channel_and_time() {
     let config = raw_config(&dir, &clean);
     let (ok, _, err) = myodyn(&["check", config.to_str().unwrap()]);
     assert!(ok, "{err}");
+    let (ok, _, err) = myodyn(&["run", config.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    let clean_summary = json(&dir.join("runs/gait_c3d_emg/emg_summary.json"));
     let spiked = raw_emg_copy(&dir, |t| t.column_mut("RTIB").unwrap()[1000] = 1e308);
     let config = raw_config(&dir, &spiked);
-    refused(&config, &["raw.sto", "channel 'RTIB'", "artefact"]);
+    // The file's line: 6 header lines and the labels, then data row 1001 (index 1000) on line 1008.
+    refused(
+        &config,
+        &[
+            "raw.sto",
+            "channel 'RTIB'",
+            "artefact",
+            "line 1008",
+            "artefacts = \"interpolate\"",
+        ],
+    );
+    // Bridged only when asked, and said: on the terminal and in the summary.
+    let text = std::fs::read_to_string(&config)
+        .unwrap()
+        .replace("[emg]\n", "[emg]\nartefacts = \"interpolate\"\n");
+    std::fs::write(&config, text).unwrap();
+    let (ok, out, err) = myodyn(&["run", config.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    assert!(
+        out.contains("warning: trial") && out.contains("1 artefact sample(s) of channel RTIB"),
+        "{out}"
+    );
+    let summary = json(&dir.join("runs/gait_c3d_emg/emg_summary.json"));
+    let warnings = summary["trials"][0]["warnings"].to_string();
+    assert!(warnings.contains("bridged linearly"), "{warnings}");
+    // One bridged sample of 2 kHz EMG barely moves the envelope's peak.
+    let peak = |s: &serde_json::Value| {
+        s["trials"][0]["channels"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|c| c["channel"] == "RTIB")
+            .unwrap()["peak_in_window"]
+            .as_f64()
+            .unwrap()
+    };
+    let (before, after) = (peak(&clean_summary), peak(&summary));
+    assert!((after / before - 1.0).abs() < 0.05, "{before} → {after}");
     // A whole column × 1e160: its squares overflow.
     let scaled = raw_emg_copy(&dir, |t| {
         t.column_mut("RGAS")
@@ -266,6 +306,13 @@ fn what_a_lab_should_see_is_said_on_the_terminal() {
         out.contains("warning: trial trial_1: channel") && out.contains("clamped"),
         "{out}"
     );
+    // The same warnings in metrics.json and at the top of the trial in report.html.
+    let run = dir.join("runs/vilimek_elbow");
+    let metrics = json(&run.join("metrics.json"));
+    let warnings = metrics["trials"][0]["warnings"].as_array().unwrap();
+    assert!(!warnings.is_empty() && warnings[0].as_str().unwrap().contains("clamped"));
+    let report = std::fs::read_to_string(run.join("report.html")).unwrap();
+    assert!(report.contains("<p class=\"warning\">warning: trial trial_1: channel"));
 
     // `myodyn emg` refuses an artefact as the pipeline does.
     let raw = dir.join("raw.sto");
@@ -285,6 +332,18 @@ fn what_a_lab_should_see_is_said_on_the_terminal() {
         "{err}"
     );
     assert!(!out_file.exists());
+    let (ok, _, err) = myodyn(&[
+        "emg",
+        raw.to_str().unwrap(),
+        "--repair-artefacts",
+        "-o",
+        out_file.to_str().unwrap(),
+    ]);
+    assert!(
+        ok && err.contains("1 artefact sample(s) of channel 'RGAS' bridged"),
+        "{err}"
+    );
+    assert!(out_file.exists());
 
     // An output folder that cannot be made says so, not "file does not exist".
     let proc_config = config_copy("arm26_elbow_so.toml", &dir, |t| {

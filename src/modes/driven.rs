@@ -287,6 +287,8 @@ pub fn outcome(
     let mut trials_json: Vec<serde_json::Value> =
         outcomes.iter().map(|o| o.summary.clone()).collect();
     for (t, emg) in trials_json.iter_mut().zip(&session) {
+        // What the user should see on the terminal, in metrics.json and in the report.
+        t["warnings"] = serde_json::json!(emg.warnings());
         if let Some(b) = &emg.baselines {
             t["emg_baselines"] = emg
                 .envelopes
@@ -379,18 +381,11 @@ pub fn outcome(
             }
         }
     }
-    // A normalised envelope above 1 means the MVC was not the channel's maximum: the
-    // excitation is clamped there, which the user should see, not only metrics.json.
-    for emg in &session {
-        for (channel, e) in emg.envelopes.labels().iter().zip(&emg.exceedances) {
-            let samples = emg.envelopes.n_rows();
-            if e.samples_above_one * 100 > samples {
-                summary.push_str(&format!(
-                    "\nwarning: trial {}: channel {channel}'s normalised EMG exceeds 1 in {} of {samples} samples (peak {:.2}): its MVC reference is below the trial's activity, and the excitation is clamped to 1 there",
-                    emg.trial, e.samples_above_one, e.peak
-                ));
-            }
-        }
+    for w in trials_json
+        .iter()
+        .flat_map(|t| t["warnings"].as_array().cloned().unwrap_or_default())
+    {
+        summary.push_str(&format!("\nwarning: {}", w.as_str().unwrap_or_default()));
     }
     summary.push_str(&format!(
         "\nwrote {} (per-trial tables and metrics.json)\n",

@@ -81,6 +81,10 @@ pub fn compute(plan: &Plan) -> Result<Outcome> {
                 summary.push_str(&format!("  {line}\n"));
             }
         }
+        let warnings = t.warnings();
+        for w in &warnings {
+            summary.push_str(&format!("  warning: {w}\n"));
+        }
         trials_json.push(serde_json::json!({
             "trial": t.trial,
             "emg_file": t.file,
@@ -88,6 +92,7 @@ pub fn compute(plan: &Plan) -> Result<Outcome> {
             "start_s": t.envelopes.time()[0],
             "stop_s": t.envelopes.time()[t.envelopes.n_rows() - 1],
             "channels": channels_json,
+            "warnings": warnings,
         }));
     }
     let dir = &config.output.dir;

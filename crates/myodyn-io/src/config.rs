@@ -226,6 +226,22 @@ pub struct EmgSection {
     /// 0 takes the peak sample.
     #[serde(default)]
     pub mvc_window_s: f64,
+    /// Raw EMG artefacts (samples orders of magnitude beyond the channel's robust scale): an
+    /// error (default), or bridged linearly from the neighbouring good samples and reported.
+    #[serde(default)]
+    pub artefacts: Artefacts,
+}
+
+/// What a raw EMG artefact does to a run.
+#[derive(Debug, Clone, Copy, Default, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Artefacts {
+    #[default]
+    /// Stop with an error naming the file, the channel and the time.
+    Error,
+    /// Replace each artefact sample by the straight line between the nearest good samples
+    /// around it, count them per channel, and warn.
+    Interpolate,
 }
 
 /// How the resting level of an envelope is found.
@@ -358,6 +374,7 @@ impl Default for EmgSection {
             baseline_percentile: default_baseline_percentile(),
             baseline_rest_s: None,
             mvc_window_s: 0.0,
+            artefacts: Artefacts::Error,
         }
     }
 }

@@ -138,8 +138,9 @@ pub(crate) fn build_table(
         e.with_path(path)
     })?;
     table.time_label = time_label;
-    table.data_lines =
-        crate::table::FileLines(Some(std::sync::Arc::new(rows.iter().map(|r| r.line).collect())));
+    table.data_lines = crate::table::FileLines(Some(std::sync::Arc::new(
+        rows.iter().map(|r| r.line).collect(),
+    )));
     table.source = Some(path.to_path_buf());
     table.name = path
         .file_stem()

@@ -425,9 +425,20 @@ fn an_irregular_clock_names_the_files_line() {
     let err = table.uniform_rate(0.01).unwrap_err().to_string();
     // Header 4 lines + labels = line 5; row i (0-based, before the gap) is line 6 + i; the row
     // after the gap is the 2201st data row, line 2206.
-    assert!(err.contains("gap.sto") && err.contains("line 2206"), "{err}");
-    assert!(err.contains("t = 2.199 s") && err.contains("t = 2.3 s"), "{err}");
+    assert!(
+        err.contains("gap.sto") && err.contains("line 2206"),
+        "{err}"
+    );
+    assert!(
+        err.contains("t = 2.199 s") && err.contains("t = 2.3 s"),
+        "{err}"
+    );
     let sliced = table.slice_time(1.0, 2.9).unwrap();
-    let err = sliced.select(&["a".into()]).unwrap().uniform_rate(0.01).unwrap_err().to_string();
+    let err = sliced
+        .select(&["a".into()])
+        .unwrap()
+        .uniform_rate(0.01)
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("line 2206"), "{err}");
 }

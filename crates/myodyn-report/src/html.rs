@@ -125,6 +125,8 @@ pub struct TrialSection {
     pub stiffness_notes: Vec<String>,
     /// Where the moment-arm slopes of the stiffness came from.
     pub moment_arm_slopes: Option<String>,
+    /// What the run warned about for this trial (also printed on the terminal).
+    pub warnings: Vec<String>,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -557,6 +559,11 @@ pub fn render(report: &Report) -> String {
             escape(&t.name),
             role_badge(&t.role)
         );
+        if !t.warnings.is_empty() {
+            for w in &t.warnings {
+                let _ = write!(out, "<p class=\"warning\">warning: {}</p>", escape(w));
+            }
+        }
         let flagged: Vec<&CycleRow> = t.cycles.iter().filter(|c| !c.flag.is_empty()).collect();
         if !t.cycles.is_empty() {
             let _ = write!(
