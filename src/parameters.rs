@@ -87,14 +87,31 @@ pub fn variables(
                 ),
                 _ => format!("{} (global)", p.name),
             };
-            out.push(Variable {
+            let variable = Variable {
                 label,
                 kind,
                 muscles: group,
                 lower,
                 upper,
                 initial: initial.clamp(lower, upper),
-            });
+            };
+            // Both ends must be values every muscle of the variable can take, or the calibration
+            // would run for minutes and then fail on the first candidate near a bound.
+            for end in [lower, upper] {
+                myodyn_calibrate::parameters::apply(
+                    subject,
+                    std::slice::from_ref(&variable),
+                    &[end],
+                    None,
+                )
+                .map_err(|e| {
+                    bad(format!(
+                        "bounds [{lower}, {upper}]: a muscle cannot take {} = {end}: {e}",
+                        p.name
+                    ))
+                })?;
+            }
+            out.push(variable);
         }
     }
     Ok(out)

@@ -375,3 +375,46 @@ fn missing_simulated_trials_name_the_command_that_makes_them() {
         ],
     );
 }
+
+/// Calibration bounds that some muscle cannot take are refused by `check`, before a
+/// calibration would run into them; so are activation parameters beyond physiology.
+#[test]
+fn bounds_and_activation_parameters_beyond_physiology_are_refused_at_the_plan() {
+    let dir = scratch("bounds_range");
+    for (from, to, needles) in [
+        (
+            "name = \"delay_s\"\nbounds = [0.0, 0.15]",
+            "name = \"delay_s\"\nbounds = [0.0, 2.0]",
+            vec!["delay_s = 2", "[0, 0.5] s"],
+        ),
+        (
+            "name = \"shape_factor\"\nbounds = [-3.0, -0.01]",
+            "name = \"shape_factor\"\nbounds = [-5.0, -0.01]",
+            vec!["shape_factor = -5", "[-3, 3]"],
+        ),
+    ] {
+        let config = config_copy("gait_lowerlimb.toml", &dir, |t| {
+            assert!(t.contains(from), "{from}");
+            t.replace(from, to)
+        });
+        let (ok, _, err) = myodyn(&["check", config.to_str().unwrap()]);
+        assert!(!ok, "{to}");
+        for n in needles {
+            assert!(err.contains(n), "'{err}' does not say '{n}'");
+        }
+        assert!(err.contains("gait_lowerlimb.toml"), "{err}");
+    }
+    let subject = std::fs::read_to_string(root().join("configs/subjects/arm26.toml"))
+        .unwrap()
+        .replacen(
+            "deactivation_time_constant_s = 0.04",
+            "deactivation_time_constant_s = 40.0",
+            1,
+        );
+    let config = config_with_subject("arm26_elbow.toml", &dir, "arm26.toml", &subject);
+    let (ok, _, err) = myodyn(&["check", config.to_str().unwrap()]);
+    assert!(
+        !ok && err.contains("deactivation_time_constant_s") && err.contains("(0, 1] s"),
+        "{err}"
+    );
+}

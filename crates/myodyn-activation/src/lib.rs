@@ -298,46 +298,60 @@ impl Default for Activation {
     }
 }
 
-fn positive(name: &'static str, value: f64) -> Result<(), ActivationError> {
-    if value.is_finite() && value > 0.0 {
+/// A time constant of activation or deactivation: positive and at most 1 s. Muscles activate
+/// in 5–20 ms and deactivate in 20–200 ms (Winters 1995; Thelen 2003 uses 15 and 50 ms); a
+/// second is an order of magnitude beyond, where a value is in the wrong unit.
+fn time_constant(name: &'static str, value: f64) -> Result<(), ActivationError> {
+    if value.is_finite() && value > 0.0 && value <= 1.0 {
         Ok(())
     } else {
         Err(ActivationError::Parameter {
             name,
             value,
-            expected: "must be a positive number",
+            expected: "a time constant must lie in (0, 1] s (muscles: 5–200 ms)",
         })
     }
 }
+
+/// The longest electromechanical delay accepted (s): measured delays are 10–100 ms (Cavanagh &
+/// Komi 1979; Lloyd & Besier 2003 calibrate within 10–100 ms).
+pub const MAX_DELAY_S: f64 = 0.5;
 
 impl Activation {
     /// Whether every part is within its range.
     pub fn validate(&self) -> Result<(), ActivationError> {
         self.shape.validate()?;
-        if !(self.delay_s.is_finite() && self.delay_s >= 0.0) {
+        if !(self.delay_s.is_finite() && self.delay_s >= 0.0 && self.delay_s <= MAX_DELAY_S) {
             return Err(ActivationError::Parameter {
                 name: "delay_s",
                 value: self.delay_s,
-                expected: "the electromechanical delay must be ≥ 0 s",
+                expected:
+                    "the electromechanical delay must lie in [0, 0.5] s (measured: 10–100 ms)",
             });
         }
-        positive("max_step_s", self.max_step_s)?;
+        if !(self.max_step_s.is_finite() && self.max_step_s > 0.0 && self.max_step_s <= 0.01) {
+            return Err(ActivationError::Parameter {
+                name: "max_step_s",
+                value: self.max_step_s,
+                expected: "the integration step must lie in (0, 0.01] s",
+            });
+        }
         match self.dynamics {
             Dynamics::None => Ok(()),
             Dynamics::Vilimek {
                 rise_time_constant_s,
                 fall_time_constant_s,
             } => {
-                positive("rise_time_constant_s", rise_time_constant_s)?;
-                positive("fall_time_constant_s", fall_time_constant_s)
+                time_constant("rise_time_constant_s", rise_time_constant_s)?;
+                time_constant("fall_time_constant_s", fall_time_constant_s)
             }
             Dynamics::FirstOrder {
                 activation_time_constant_s,
                 deactivation_time_constant_s,
                 minimum_activation,
             } => {
-                positive("activation_time_constant_s", activation_time_constant_s)?;
-                positive("deactivation_time_constant_s", deactivation_time_constant_s)?;
+                time_constant("activation_time_constant_s", activation_time_constant_s)?;
+                time_constant("deactivation_time_constant_s", deactivation_time_constant_s)?;
                 if (0.0..1.0).contains(&minimum_activation) {
                     Ok(())
                 } else {
@@ -353,9 +367,16 @@ impl Activation {
                 deactivation_time_constant_s,
                 smoothing,
             } => {
-                positive("activation_time_constant_s", activation_time_constant_s)?;
-                positive("deactivation_time_constant_s", deactivation_time_constant_s)?;
-                positive("smoothing", smoothing)
+                time_constant("activation_time_constant_s", activation_time_constant_s)?;
+                time_constant("deactivation_time_constant_s", deactivation_time_constant_s)?;
+                if !(smoothing.is_finite() && smoothing > 0.0 && smoothing <= 1000.0) {
+                    return Err(ActivationError::Parameter {
+                        name: "smoothing",
+                        value: smoothing,
+                        expected: "must lie in (0, 1000] (De Groote et al. use 10)",
+                    });
+                }
+                Ok(())
             }
             Dynamics::Recursive {
                 c1,
@@ -372,7 +393,17 @@ impl Activation {
                         });
                     }
                 }
-                positive("reference_rate_hz", reference_rate_hz)
+                if !(reference_rate_hz.is_finite()
+                    && reference_rate_hz > 0.0
+                    && reference_rate_hz <= 1e6)
+                {
+                    return Err(ActivationError::Parameter {
+                        name: "reference_rate_hz",
+                        value: reference_rate_hz,
+                        expected: "must lie in (0, 1e6] Hz",
+                    });
+                }
+                Ok(())
             }
         }
     }
