@@ -28,6 +28,31 @@ const MAX_MOMENT_ARM_M: f64 = 1.0;
 const MAX_LENGTH_M: f64 = 10.0;
 const MAX_SPEED_M_PER_S: f64 = 100.0;
 const MAX_MOMENT_NM: f64 = 1e6;
+/// No joint turns further than two full turns from its zero, and no translation (`_tx`, `_ty`,
+/// `_tz`) is beyond 100 m.
+const MAX_ANGLE_RAD: f64 = 4.0 * std::f64::consts::PI;
+const MAX_TRANSLATION_M: f64 = 100.0;
+
+fn is_translation(label: &str) -> bool {
+    label.ends_with("_tx") || label.ends_with("_ty") || label.ends_with("_tz")
+}
+
+/// The kinematics' `coordinates` within what a body can do, in the file's own unit: an error
+/// naming the file, the column, the time and the line otherwise.
+fn bounded_coordinates(kinematics: &Table, coordinates: &[&str]) -> Result<()> {
+    for &c in coordinates {
+        let name = c.to_string();
+        let (limit, what, unit) = if is_translation(c) {
+            (MAX_TRANSLATION_M, "a translation", "m")
+        } else if kinematics.in_degrees {
+            (MAX_ANGLE_RAD.to_degrees(), "a joint angle", "°")
+        } else {
+            (MAX_ANGLE_RAD, "a joint angle", "rad")
+        };
+        bounded(kinematics, std::iter::once(&name), limit, what, unit)?;
+    }
+    Ok(())
+}
 
 /// Every value of `columns` in `table` within ±`limit`: an error naming the file, the column and
 /// the row otherwise.
@@ -889,10 +914,9 @@ fn table_moment_arm_slopes(
         )));
     }
     let used: Vec<&str> = dofs.iter().map(String::as_str).collect();
+    bounded_coordinates(&kinematics, &used)?;
     plausible_angles(&kinematics, &used, path)?;
-    kinematics.degrees_to_radians(|label| {
-        !label.ends_with("_tx") && !label.ends_with("_ty") && !label.ends_with("_tz")
-    });
+    kinematics.degrees_to_radians(|label| !is_translation(label));
     if let Some(cutoff) = config.geometry.coordinate_lowpass_hz {
         kinematics = lowpass_columns(&kinematics, dofs, cutoff)?;
     }
@@ -1016,10 +1040,9 @@ fn polynomial_inputs(
         .filter_map(|m| m.path.as_ref())
         .flat_map(|p| p.coordinates.iter().map(String::as_str))
         .collect();
+    bounded_coordinates(&kinematics, &used)?;
     plausible_angles(&kinematics, &used, kinematics_path)?;
-    kinematics.degrees_to_radians(|label| {
-        !label.ends_with("_tx") && !label.ends_with("_ty") && !label.ends_with("_tz")
-    });
+    kinematics.degrees_to_radians(|label| !is_translation(label));
     for m in &subject.muscles {
         let path = m.path.as_ref().ok_or_else(|| {
             Error::in_file(

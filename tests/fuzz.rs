@@ -131,6 +131,35 @@ enum Target {
     Pipeline(&'static str, &'static str),
 }
 
+/// The simulated seven-muscle elbow (polynomial paths, raw EMG, MVC trials) as a pipeline target.
+const SIMULATED_ELBOW: &str = "simulated elbow";
+
+/// An example cut down so that a mutant runs in a fraction of a second: the gait examples keep
+/// their first trial, 2 s of it.
+fn fuzz_sized(example: &str, text: String) -> String {
+    if !example.starts_with("gait_lowerlimb") {
+        return text;
+    }
+    // Tables by their header lines; the calibration's go (its trials are cut), and every trial
+    // but the first.
+    let mut kept = String::new();
+    let (mut keep, mut trials) = (true, 0);
+    for line in text.lines() {
+        if line.starts_with('[') {
+            trials += usize::from(line.starts_with("[[trial]]"));
+            keep = !line.contains("calibration") && trials <= 1 || line.starts_with("[output]");
+            if line.starts_with("[[trial]]") && trials > 1 {
+                keep = false;
+            }
+        }
+        if keep {
+            kept.push_str(line);
+            kept.push('\n');
+        }
+    }
+    kept.replace("stop_s = 29.0", "stop_s = 21.0")
+}
+
 fn run_one(target: Target, original: &Path, mutant: &Path, dir: &Path, case: usize) -> Verdict {
     let name = mutant.file_name().unwrap().to_string_lossy().into_owned();
     let names_input = |message: &str, inputs: &[&str]| -> Verdict {
@@ -167,16 +196,26 @@ fn run_one(target: Target, original: &Path, mutant: &Path, dir: &Path, case: usi
             }
         }
         Target::Pipeline(example, replaced) => {
-            let config_path = config_copy(example, dir, |t| {
-                t.replace(
-                    &original.display().to_string(),
-                    &mutant.display().to_string(),
-                )
-                .replace(
-                    &format!("{}/runs/", dir.display()),
-                    &format!("{}/runs/{case}/", dir.display()),
-                )
-            });
+            let edit = |t: String| {
+                fuzz_sized(example, t)
+                    .replace(
+                        &original.display().to_string(),
+                        &mutant.display().to_string(),
+                    )
+                    .replace(
+                        &format!("{}/runs/", dir.display()),
+                        &format!("{}/runs/{case}/", dir.display()),
+                    )
+            };
+            let config_path = if example == SIMULATED_ELBOW {
+                // The seed's elbow simulated once into `dir/sim`, its configuration beside it.
+                let text = std::fs::read_to_string(dir.join("vilimek_elbow.toml")).unwrap();
+                let path = dir.join(format!("simulated_{case}.toml"));
+                std::fs::write(&path, edit(text)).unwrap();
+                path
+            } else {
+                config_copy(example, dir, edit)
+            };
             let _ = replaced;
             let config = match myodyn_io::config::Config::load(&config_path) {
                 Ok(c) => c,
@@ -210,6 +249,7 @@ fn mutants_of_the_shipped_files_end_in_a_result_or_an_error_naming_the_input() {
     // One folder per process: two harnesses at once must not share their mutants.
     let dir = scratch_in("fuzz", &format!("mutants-{}", std::process::id()));
     let data = root().join("data");
+    simulated_elbow(&dir, "vilimek_elbow.toml");
     let seeds: Vec<(PathBuf, Target)> = vec![
         (data.join("c3d/gait_emg.c3d"), Target::Table),
         (data.join("c3d/mega.c3d"), Target::Table),
@@ -245,6 +285,65 @@ fn mutants_of_the_shipped_files_end_in_a_result_or_an_error_naming_the_input() {
         (
             root().join("configs/subjects/arm26.toml"),
             Target::Pipeline("arm26_elbow.toml", "subject"),
+        ),
+        (
+            data.join("arm26/arm26_InverseKinematics.mot"),
+            Target::Pipeline("arm26_elbow.toml", "kinematics"),
+        ),
+        // Real gait data, EMG-driven with OpenSim tables, one trial of 2 s.
+        (
+            data.join("gait_lowerlimb/walk36/emgFilt.sto"),
+            Target::Pipeline("gait_lowerlimb.toml", "emg"),
+        ),
+        (
+            data.join("gait_lowerlimb/walk36/ik.sto"),
+            Target::Pipeline("gait_lowerlimb.toml", "kinematics"),
+        ),
+        (
+            data.join("gait_lowerlimb/walk36/id.sto"),
+            Target::Pipeline("gait_lowerlimb.toml", "inverse_dynamics"),
+        ),
+        (
+            data.join("gait_lowerlimb/walk36/muscle_tendon_lengths.sto"),
+            Target::Pipeline("gait_lowerlimb.toml", "muscle_tendon_lengths"),
+        ),
+        (
+            data.join("gait_lowerlimb/walk36/moment_arms_knee_angle_r.sto"),
+            Target::Pipeline("gait_lowerlimb.toml", "moment_arms"),
+        ),
+        (
+            root().join("configs/subjects/gait2392_right_leg.toml"),
+            Target::Pipeline("gait_lowerlimb.toml", "subject"),
+        ),
+        (
+            data.join("gait_lowerlimb/walk36/muscle_tendon_velocities.sto"),
+            Target::Pipeline("gait_lowerlimb_so.toml", "muscle_tendon_velocities"),
+        ),
+        (
+            data.join("gait_lowerlimb/walk36/emgFilt.sto"),
+            Target::Pipeline("gait_lowerlimb_assisted.toml", "emg"),
+        ),
+        // Raw C3D EMG through the seed protocol.
+        (
+            data.join("c3d/gait_emg.c3d"),
+            Target::Pipeline("gait_c3d_emg.toml", "emg"),
+        ),
+        // Simulated raw EMG, MVC files and kinematics through polynomial paths.
+        (
+            dir.join("sim/trial_1/emg.sto"),
+            Target::Pipeline(SIMULATED_ELBOW, "emg"),
+        ),
+        (
+            dir.join("sim/mvc.sto"),
+            Target::Pipeline(SIMULATED_ELBOW, "mvc"),
+        ),
+        (
+            dir.join("sim/trial_1/kinematics.mot"),
+            Target::Pipeline(SIMULATED_ELBOW, "kinematics"),
+        ),
+        (
+            root().join("configs/subjects/vilimek_elbow.toml"),
+            Target::Pipeline(SIMULATED_ELBOW, "subject"),
         ),
     ];
     let originals: Vec<Vec<u8>> = seeds

@@ -269,6 +269,27 @@ fn fuzz_findings_stay_fixed() {
     );
     refused(&config, &["subject.toml", "Flen = 1 must exceed 1"]);
 
+    // A joint angle of 1e308 (degrees) made NaN fibre velocities through polynomial paths.
+    let dir = scratch("fuzz_angle");
+    let config = simulated_elbow(&dir, "vilimek_elbow.toml");
+    let kinematics = dir.join("sim/trial_1/kinematics.mot");
+    let text = std::fs::read_to_string(&kinematics).unwrap();
+    let rows: Vec<&str> = text.lines().collect();
+    let at = rows.iter().position(|l| *l == "endheader").unwrap() + 50;
+    let mut cells: Vec<String> = rows[at].split('\t').map(str::to_string).collect();
+    cells[1] = "1e308".into();
+    let mut rows: Vec<String> = rows.iter().map(|l| l.to_string()).collect();
+    rows[at] = cells.join("\t");
+    std::fs::write(&kinematics, rows.join("\n") + "\n").unwrap();
+    refused(
+        &config,
+        &[
+            "kinematics.mot",
+            "a joint angle of 1e308",
+            &format!("line {}", at + 1),
+        ],
+    );
+
     // A float C3D sample of -inf was read into the table.
     let path = root().join("data/c3d/gait_emg.c3d");
     let mut bytes = std::fs::read(&path).unwrap();
