@@ -7,6 +7,8 @@
 
 // pyo3 0.22's create_exception! checks a cfg of its own.
 #![allow(unexpected_cfgs)]
+// pyo3 0.22's #[pyfunction] expands to a conversion clippy flags as useless.
+#![allow(clippy::useless_conversion)]
 
 use myodyn::plan::{Plan, Purpose};
 use myodyn_emg::chain::{
@@ -272,8 +274,8 @@ fn write(
     let columns: Vec<Vec<f64>> = (0..labels.len())
         .map(|c| view.column(c).iter().copied().collect())
         .collect();
-    let mut table = myodyn_io::Table::new(time, labels, columns)
-        .map_err(|e| error(e.with_path(&path)))?;
+    let mut table =
+        myodyn_io::Table::new(time, labels, columns).map_err(|e| error(e.with_path(&path)))?;
     table.in_degrees = in_degrees;
     table.name = name.unwrap_or_else(|| {
         path.file_stem()
@@ -298,8 +300,8 @@ impl PySubject {
     fn from_toml(path: PathBuf) -> PyResult<PySubject> {
         let text = std::fs::read_to_string(&path)
             .map_err(|e| error(format!("{}: {e}", path.display())))?;
-        let inner = myodyn_model::Subject::parse(&text, &path.display().to_string())
-            .map_err(error)?;
+        let inner =
+            myodyn_model::Subject::parse(&text, &path.display().to_string()).map_err(error)?;
         Ok(PySubject {
             inner,
             text,
@@ -396,7 +398,11 @@ impl PySubject {
 
 /// A configuration from a file path, or from the JSON text of a dict whose relative paths are
 /// relative to `base_dir`.
-fn config_of(path: Option<PathBuf>, json: Option<String>, base_dir: Option<PathBuf>) -> PyResult<Config> {
+fn config_of(
+    path: Option<PathBuf>,
+    json: Option<String>,
+    base_dir: Option<PathBuf>,
+) -> PyResult<Config> {
     match (path, json) {
         (Some(path), None) => Config::load(&path).map_err(error),
         (None, Some(json)) => {
@@ -416,10 +422,7 @@ fn config_of(path: Option<PathBuf>, json: Option<String>, base_dir: Option<PathB
 
 /// An outcome as {summary, tables: {folder: {stem: table}}, documents: {file: JSON text},
 /// files: {file: text}}.
-fn outcome_to_python(
-    py: Python<'_>,
-    outcome: &myodyn::output::Outcome,
-) -> PyResult<PyObject> {
+fn outcome_to_python(py: Python<'_>, outcome: &myodyn::output::Outcome) -> PyResult<PyObject> {
     let out = PyDict::new_bound(py);
     out.set_item("summary", &outcome.summary)?;
     let tables = PyDict::new_bound(py);
@@ -463,25 +466,27 @@ fn run(
 ) -> PyResult<PyObject> {
     let config = config_of(path, json, base_dir)?;
     let outcome = py
-        .allow_threads(move || -> myodyn::Result<(myodyn::output::Outcome, Option<String>)> {
-            let purpose = if calibrate {
-                Purpose::Calibrate
-            } else {
-                Purpose::Run
-            };
-            let plan = Plan::build(config, purpose)?;
-            let outcome = if calibrate {
-                myodyn::modes::calibrate::calibrate(&plan)?
-            } else {
-                myodyn::pipeline::compute(&plan)?
-            };
-            if write {
-                let command = if calibrate { "calibrate" } else { "run" };
-                let summary = myodyn::pipeline::write(&plan, outcome.clone(), command)?;
-                return Ok((outcome, Some(summary)));
-            }
-            Ok((outcome, None))
-        })
+        .allow_threads(
+            move || -> myodyn::Result<(myodyn::output::Outcome, Option<String>)> {
+                let purpose = if calibrate {
+                    Purpose::Calibrate
+                } else {
+                    Purpose::Run
+                };
+                let plan = Plan::build(config, purpose)?;
+                let outcome = if calibrate {
+                    myodyn::modes::calibrate::calibrate(&plan)?
+                } else {
+                    myodyn::pipeline::compute(&plan)?
+                };
+                if write {
+                    let command = if calibrate { "calibrate" } else { "run" };
+                    let summary = myodyn::pipeline::write(&plan, outcome.clone(), command)?;
+                    return Ok((outcome, Some(summary)));
+                }
+                Ok((outcome, None))
+            },
+        )
         .map_err(error)?;
     let result = outcome_to_python(py, &outcome.0)?;
     if let Some(summary) = outcome.1 {
