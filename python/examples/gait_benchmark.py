@@ -1,14 +1,15 @@
 """The gait benchmark's table from Python (docs/python.md, docs/VALIDATION.md).
 
-Calibrates configs/gait_lowerlimb.toml on walk36 19–29 s and run81 0–20 s with rigid and with
-quasi-static elastic tendons, runs the uncalibrated subject, and prints R² per trial and dof
-(with flagged strides, and without them in brackets) — the rows `bash scripts/gait_benchmark.sh`
-writes for the same runs. With matplotlib installed it also saves walk45's ankle moment.
+Calibrates configs/gait_lowerlimb.toml on walk36 19–29 s and run81 0–20 s with rigid,
+quasi-static and dynamic elastic tendons, runs the uncalibrated subject and CEINMS-RT's own
+calibrated subject, and prints R² per trial and dof — the rows `bash scripts/gait_benchmark.sh`
+writes. With matplotlib installed it also saves walk45's ankle moment.
 
     pip install ./python matplotlib && python python/examples/gait_benchmark.py
 """
 import copy
 import pathlib
+import tempfile
 import tomllib
 
 import pandas as pd
@@ -19,15 +20,24 @@ root = pathlib.Path(__file__).resolve().parents[2]
 configs = root / "configs"
 base = tomllib.loads((configs / "gait_lowerlimb.toml").read_text())
 
+# CEINMS-RT's calibrated subject, with CEINMS's model choices and its calibration's delay.
+ceinms = myodyn.Subject.from_ceinms(root / "data/gait_lowerlimb/subject_calibrated.xml", delay_s=0.1)
+ceinms_file = pathlib.Path(tempfile.mkdtemp()) / "ceinms_subject.toml"
+ceinms_file.write_text(ceinms.to_toml())
+
 rows = []
 results = {}
-for label, tendon, calibrated in [
-    ("myodyn calibrated", "rigid", True),
-    ("myodyn calibrated, quasi-static elastic tendons", "quasi_static", True),
-    ("myodyn uncalibrated", "rigid", False),
+for label, tendon, calibrated, subject in [
+    ("myodyn calibrated", "rigid", True, None),
+    ("myodyn calibrated, quasi-static elastic tendons", "quasi_static", True, None),
+    ("myodyn calibrated, dynamic elastic tendons", "elastic", True, None),
+    ("myodyn uncalibrated", "rigid", False, None),
+    ("CEINMS-RT calibrated", "rigid", False, ceinms_file),
 ]:
     config = copy.deepcopy(base)
     config["subject"]["tendon"] = tendon
+    if subject is not None:
+        config["subject"]["file"] = str(subject)
     result = (myodyn.calibrate if calibrated else myodyn.run)(config, base_dir=configs)
     results[label] = result
     agreement = result.agreement()

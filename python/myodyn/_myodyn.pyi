@@ -41,6 +41,11 @@ class Subject:
         path: str, muscles: Optional[List[str]] = ..., dofs: Optional[List[str]] = ...,
         channels: Optional[List[Tuple[str, str]]] = ...,
     ) -> "Subject": ...
+    @staticmethod
+    def from_ceinms(
+        path: str, excitations: Optional[str] = ..., muscles: Optional[List[str]] = ...,
+        emg_rate_hz: float = ..., delay_s: float = ...,
+    ) -> "Subject": ...
     @property
     def name(self) -> str: ...
     @property

@@ -341,6 +341,56 @@ impl PySubject {
         })
     }
 
+    /// Import a CEINMS subject (XML) with CEINMS's model choices, as `myodyn import-ceinms`:
+    /// `excitations` an excitation-generator file, `emg_rate_hz` the rate CEINMS ran its
+    /// activation filter at, `delay_s` its electromechanical delay.
+    #[staticmethod]
+    #[pyo3(signature = (path, excitations=None, muscles=None, emg_rate_hz=100.0, delay_s=0.0))]
+    fn from_ceinms(
+        path: PathBuf,
+        excitations: Option<PathBuf>,
+        muscles: Option<Vec<String>>,
+        emg_rate_hz: f64,
+        delay_s: f64,
+    ) -> PyResult<PySubject> {
+        let read = |p: &PathBuf| {
+            std::fs::read_to_string(p).map_err(|e| error(format!("{}: {e}", p.display())))
+        };
+        let text = read(&path)?;
+        let excitations = match &excitations {
+            Some(p) => Some((read(p)?, p.display().to_string())),
+            None => None,
+        };
+        if !(emg_rate_hz.is_finite() && emg_rate_hz > 0.0) {
+            return Err(error(format!(
+                "emg_rate_hz = {emg_rate_hz}: expected a positive rate in Hz"
+            )));
+        }
+        if !(delay_s.is_finite() && delay_s >= 0.0) {
+            return Err(error(format!(
+                "delay_s = {delay_s}: expected a delay ≥ 0 s"
+            )));
+        }
+        let source = path.display().to_string();
+        let text = myodyn_model::ceinms::import_ceinms(
+            &text,
+            &source,
+            &myodyn_model::ceinms::CeinmsImportOptions {
+                muscles: muscles.unwrap_or_default(),
+                excitations,
+                emg_rate_hz,
+                delay_s,
+            },
+        )
+        .map_err(error)?;
+        let inner = myodyn_model::Subject::parse(&text, &source).map_err(error)?;
+        Ok(PySubject {
+            inner,
+            text,
+            notes: Vec::new(),
+        })
+    }
+
     /// Its name.
     #[getter]
     fn name(&self) -> String {

@@ -143,6 +143,10 @@ def test_subjects_from_toml_and_osim():
     muscles = {m["name"]: m for m in imported.muscles()}
     assert muscles["BIClong"]["max_isometric_force"] == 624.3
     assert muscles["BIClong"]["family"] == "thelen2003"
+    ceinms = myodyn.Subject.from_ceinms(ROOT / "data/gait_lowerlimb/subject_calibrated.xml", delay_s=0.1)
+    assert len(ceinms.muscles()) > 10 and all(m["delay_s"] == 0.1 for m in ceinms.muscles())
+    with pytest.raises(myodyn.MyodynError, match="delay_s = -1"):
+        myodyn.Subject.from_ceinms(ROOT / "data/gait_lowerlimb/subject_calibrated.xml", delay_s=-1.0)
 
 
 def test_a_calibration_recovers_the_gains_of_a_simulation(tmp_path):
