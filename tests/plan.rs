@@ -367,3 +367,73 @@ fn an_id_clock_a_hair_off_the_geometry_keeps_every_frame() {
     assert_eq!(original, id.n_rows(), "arm26: no frame dropped");
     assert_eq!(shifted_rows, id.n_rows(), "shifted: no frame dropped");
 }
+
+/// `[[calibration.group]]`: a group's name stands for its muscles, `scope = "per_group"` gives
+/// one value per group, and a group that cannot be one is refused by `check`.
+#[test]
+fn named_muscle_groups_calibrate_one_value_each() {
+    let groups = "[[calibration.group]]\nname = \"triceps_surae\"\nmuscles = [\"soleus_r\", \"med_gas_r\", \"lat_gas_r\"]\n\n[[calibration.group]]\nname = \"vasti\"\nmuscles = [\"vas_med_r\", \"vas_int_r\", \"vas_lat_r\"]\n\n";
+    let global =
+        "[[calibration.parameter]]\nname = \"tendon_slack_length_scale\"\nbounds = [0.85, 1.15]\n";
+    let with = |parameter: &str, dir: &str| {
+        let dir = scratch(dir);
+        config_copy("gait_lowerlimb.toml", &dir, |t| {
+            assert!(t.contains(global));
+            t.replace(global, &format!("{groups}{parameter}"))
+        })
+    };
+    let per_group = with(
+        "[[calibration.parameter]]\nname = \"tendon_slack_length_scale\"\nscope = \"per_group\"\nbounds = [0.85, 1.15]\n",
+        "groups_per_group",
+    );
+    let (ok, out, err) = myodyn(&["check", per_group.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    assert!(
+        out.contains("tendon_slack_length_scale [triceps_surae] in [0.85, 1.15]")
+            && out.contains("tendon_slack_length_scale [vasti] in [0.85, 1.15]"),
+        "{out}"
+    );
+    // A group named among muscles: one value for all of them.
+    let named = with(
+        "[[calibration.parameter]]\nname = \"tendon_slack_length_scale\"\nscope = \"group\"\nmuscles = [\"triceps_surae\", \"tib_ant_r\"]\nbounds = [0.85, 1.15]\n",
+        "groups_named",
+    );
+    let (ok, out, err) = myodyn(&["check", named.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    assert!(
+        out.contains("tendon_slack_length_scale [tib_ant_r, soleus_r, med_gas_r, lat_gas_r]"),
+        "{out}"
+    );
+    for (parameter, group_edit, needles) in [
+        (
+            "[[calibration.parameter]]\nname = \"delay_s\"\nscope = \"per_group\"\ngroups = [\"hamstrings\"]\nbounds = [0.0, 0.1]\n",
+            None,
+            vec!["no [[calibration.group]] named 'hamstrings'", "triceps_surae, vasti"],
+        ),
+        (
+            "[[calibration.parameter]]\nname = \"delay_s\"\ngroups = [\"vasti\"]\nbounds = [0.0, 0.1]\n",
+            None,
+            vec!["belongs to scope = \"per_group\""],
+        ),
+        (
+            global,
+            Some(("name = \"vasti\"", "name = \"soleus_r\"")),
+            vec!["key calibration.group[2] (soleus_r)", "a muscle's name"],
+        ),
+        (
+            global,
+            Some(("\"vas_lat_r\"]", "\"vas_lateralis\"]")),
+            vec!["key calibration.group[2] (vasti)", "no muscle 'vas_lateralis'"],
+        ),
+    ] {
+        let dir = scratch("groups_refused");
+        let config = config_copy("gait_lowerlimb.toml", &dir, |t| {
+            let mut g = groups.to_string();
+            if let Some((from, to)) = group_edit {
+                g = g.replace(from, to);
+            }
+            t.replace(global, &format!("{g}{parameter}"))
+        });
+        rejected_by_check_and("calibrate", &config, &needles);
+    }
+}

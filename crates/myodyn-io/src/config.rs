@@ -455,6 +455,11 @@ pub struct CalibrationSection {
     /// Nonlinear parameters to tune besides the gains.
     #[serde(default, rename = "parameter")]
     pub parameters: Vec<CalibrationParameter>,
+    /// Named groups of muscles, `[[calibration.group]]`: a group's name can stand wherever a
+    /// muscle is named in a parameter's `muscles`, and `scope = "per_group"` gives one value
+    /// per group.
+    #[serde(default, rename = "group")]
+    pub groups: Vec<MuscleGroup>,
     /// Normalised fibre lengths outside this range are penalised.
     pub fiber_length_range: Option<[f64; 2]>,
     /// Weight of the fibre-length penalty (mean squared excess per muscle and trial).
@@ -476,6 +481,16 @@ pub struct CalibrationSection {
     pub polish: Option<bool>,
 }
 
+/// A named group of muscles: `[[calibration.group]]`.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct MuscleGroup {
+    /// Its name (not a muscle's).
+    pub name: String,
+    /// Its muscles (at least one).
+    pub muscles: Vec<String>,
+}
+
 /// One nonlinear calibration parameter: `[[calibration.parameter]]`.
 #[derive(Debug, Clone, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
@@ -485,12 +500,17 @@ pub struct CalibrationParameter {
     /// tendon_slack_length_scale | max_contraction_velocity
     pub name: String,
     /// One value for every muscle it names ("global", default), one per muscle
-    /// ("per_muscle"), or one for a named group ("group").
+    /// ("per_muscle"), one for the muscles listed ("group"), or one per named group
+    /// ("per_group").
     #[serde(default)]
     pub scope: Scope,
-    /// Muscles it applies to (default: every muscle).
+    /// Muscles it applies to (default: every muscle); a `[[calibration.group]]` name stands for
+    /// its muscles.
     #[serde(default)]
     pub muscles: Vec<String>,
+    /// With `scope = "per_group"`: the groups, each its own value (default: every group).
+    #[serde(default)]
+    pub groups: Vec<String>,
     /// Its bounds [lower, upper], lower < upper.
     pub bounds: [f64; 2],
     /// Bounds are multiples of the subject's value rather than absolute values.
@@ -509,6 +529,8 @@ pub enum Scope {
     PerMuscle,
     /// One value for the muscles listed.
     Group,
+    /// One value per `[[calibration.group]]`.
+    PerGroup,
 }
 
 /// `[static_optimization]` (docs/static_optimization.md).
