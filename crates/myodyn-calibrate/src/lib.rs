@@ -51,7 +51,7 @@ pub enum CalibrateError {
         source: ActivationError,
     },
     /// A candidate's muscle parameters are invalid.
-    #[error("muscle '{muscle}': {source}")]
+    #[error("{source}")]
     Muscle {
         /// The muscle.
         muscle: String,
