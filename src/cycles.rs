@@ -6,10 +6,10 @@ use crate::error::{Error, Result};
 use myodyn_io::config::{Config, CrossingChoice, CyclesSection, TrialSection};
 use myodyn_io::{read_table, ReadOptions};
 use myodyn_model::TrialData;
-use myodyn_report::cycles::{assess_cycles, keep_mask, Crossing, Cycle, CycleSettings};
+use myodyn_report::cycles::{assess_cycles, keep_mask, Crossing, Cycle, CycleSettings, SwingRule};
 use myodyn_report::{agreement, Agreement};
 
-fn settings(section: &CyclesSection) -> CycleSettings {
+fn settings(section: &CyclesSection, swing: Option<SwingRule>) -> CycleSettings {
     CycleSettings {
         crossing: match section.crossing {
             CrossingChoice::Rising => Crossing::Rising,
@@ -20,6 +20,7 @@ fn settings(section: &CyclesSection) -> CycleSettings {
         min_cycle_s: section.min_cycle_s,
         max_cycle_s: section.max_cycle_s,
         outlier_ratio: section.outlier_ratio,
+        swing,
     }
 }
 
@@ -62,11 +63,28 @@ pub fn trial_cycles(
         )
         .with_location("key cycles.signal")
     })?;
+    let swing = match (&section.swing_moment_dof, section.swing_moment_limit_nm) {
+        (Some(dof), Some(limit)) => {
+            let index = inputs.dofs.iter().position(|d| d == dof).ok_or_else(|| {
+                Error::in_file(
+                    &config.source,
+                    format!(
+                        "trial '{}': swing_moment_dof '{dof}' is not one of its dofs ({})",
+                        trial.name,
+                        inputs.dofs.join(", ")
+                    ),
+                )
+                .with_location("key cycles.swing_moment_dof")
+            })?;
+            Some(SwingRule { dof: index, limit })
+        }
+        _ => None,
+    };
     Ok(Some(assess_cycles(
         &inputs.times,
         &signal,
         &inputs.inverse_dynamics,
-        &settings(section),
+        &settings(section, swing),
     )))
 }
 

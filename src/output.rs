@@ -196,6 +196,7 @@ fn reason(c: &Cycle) -> &'static str {
         None => "",
         Some(FlagReason::Outlier) => "outlier",
         Some(FlagReason::Duration) => "duration",
+        Some(FlagReason::SwingMoment) => "swing_moment",
     }
 }
 
@@ -215,6 +216,7 @@ pub(crate) fn cycles_json(cycles: &[Cycle], dofs: &[String]) -> serde_json::Valu
             "start_s": c.start_s,
             "end_s": c.end_s,
             "flag": reason(c),
+            "swing_peak_nm": number(c.swing_peak),
             "distance": dofs.iter().zip(&c.distance).map(|(d, v)| (d.clone(), number(*v))).collect::<serde_json::Map<_, _>>(),
             "distance_ratio": dofs.iter().zip(&c.distance_ratio).map(|(d, v)| (d.clone(), number(*v))).collect::<serde_json::Map<_, _>>(),
         })).collect::<Vec<_>>(),
@@ -223,7 +225,7 @@ pub(crate) fn cycles_json(cycles: &[Cycle], dofs: &[String]) -> serde_json::Valu
 
 /// cycles.csv of a trial: one row per cycle; empty cells where a value is undefined.
 pub(crate) fn cycles_csv(cycles: &[Cycle], dofs: &[String]) -> String {
-    let mut out = String::from("cycle,start_s,end_s,duration_s,flag");
+    let mut out = String::from("cycle,start_s,end_s,duration_s,flag,swing_peak_nm");
     for d in dofs {
         out.push_str(&format!(",distance_{d},distance_ratio_{d}"));
     }
@@ -237,12 +239,13 @@ pub(crate) fn cycles_csv(cycles: &[Cycle], dofs: &[String]) -> String {
     };
     for (k, c) in cycles.iter().enumerate() {
         out.push_str(&format!(
-            "{},{},{},{},{}",
+            "{},{},{},{},{},{}",
             k + 1,
             c.start_s,
             c.end_s,
             c.end_s - c.start_s,
-            reason(c)
+            reason(c),
+            cell(c.swing_peak)
         ));
         for j in 0..dofs.len() {
             out.push_str(&format!(

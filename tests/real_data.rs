@@ -341,3 +341,63 @@ fn fibre_velocity_flags_per_frame_match_the_counts() {
         "the unfiltered speeds exceed v_max somewhere"
     );
 }
+
+/// The swing-phase rule on the shipped running trial: the other foot's force plate puts a
+/// plantarflexion moment into the right ankle's inverse dynamics while the right foot is in the
+/// air (data/README.md). With a 20 N·m limit the rule flags such strides of run81 and none of
+/// the walking trials; each flagged stride's swing peak is beyond the limit, each kept one within.
+#[test]
+fn the_swing_rule_flags_runnings_corrupted_strides_and_no_walking_stride() {
+    let dir = scratch_in("real_data", "swing_rule");
+    let config = config_copy("gait_lowerlimb.toml", &dir, |t| {
+        t.replacen(
+            "crossing = \"falling\"",
+            "crossing = \"falling\"\nswing_moment_dof = \"ankle_angle_r\"\nswing_moment_limit_nm = 20.0",
+            1,
+        )
+    });
+    let (ok, _, err) = myodyn(&["run", config.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    let count = |trial: &str| -> (usize, usize, usize) {
+        let text =
+            std::fs::read_to_string(dir.join(format!("runs/gait_lowerlimb/{trial}/cycles.csv")))
+                .unwrap();
+        let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+        let peak_at = header.iter().position(|h| *h == "swing_peak_nm").unwrap();
+        let (mut cycles, mut swing, mut wrong) = (0, 0, 0);
+        for line in text.lines().skip(1) {
+            let cells: Vec<&str> = line.split(',').collect();
+            cycles += 1;
+            let peak: f64 = cells[peak_at].parse().unwrap_or(f64::NAN);
+            if cells[4] == "swing_moment" {
+                swing += 1;
+                wrong += usize::from(!(peak > 20.0));
+            } else if cells[4].is_empty() {
+                wrong += usize::from(peak > 20.0);
+            }
+        }
+        (cycles, swing, wrong)
+    };
+    for trial in ["walk36", "walk45"] {
+        let (_, swing, wrong) = count(trial);
+        assert_eq!((swing, wrong), (0, 0), "{trial}");
+    }
+    let (cycles, swing, wrong) = count("run81_rest");
+    assert_eq!(wrong, 0);
+    // 31 of 48 strides: the count an independent analysis of these data made with the same rule.
+    assert_eq!((cycles, swing), (48, 31));
+    let metrics = json(&dir.join("runs/gait_lowerlimb/metrics.json"));
+    let run81 = metrics["trials"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|t| t["trial"] == "run81_rest")
+        .unwrap();
+    let flags: Vec<&str> = run81["cycles"]["cycles"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["flag"].as_str().unwrap())
+        .collect();
+    assert_eq!(flags.iter().filter(|f| **f == "swing_moment").count(), 31);
+}

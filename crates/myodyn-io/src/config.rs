@@ -314,6 +314,12 @@ pub struct CyclesSection {
     /// Leave flagged cycles out of the calibration objective.
     #[serde(default = "default_true")]
     pub exclude_from_calibration: bool,
+    /// The swing-phase rule's degree of freedom (the ankle of the segmenting leg, e.g.
+    /// "ankle_angle_r"): a cycle whose inverse-dynamics moment of it exceeds
+    /// `swing_moment_limit_nm` while the segmenting signal is on its swing side is flagged.
+    pub swing_moment_dof: Option<String>,
+    /// The swing-phase rule's limit (N·m); with `swing_moment_dof`.
+    pub swing_moment_limit_nm: Option<f64>,
 }
 
 fn default_true() -> bool {
@@ -957,6 +963,28 @@ impl Config {
                     "cycles.hysteresis",
                     format!("hysteresis = {} must lie in [0, 1)", c.hysteresis),
                 ));
+            }
+            match (&c.swing_moment_dof, c.swing_moment_limit_nm) {
+                (None, None) => {}
+                (Some(_), Some(limit)) if limit.is_finite() && limit > 0.0 => {}
+                (Some(_), Some(limit)) => {
+                    return Err(err(
+                        "cycles.swing_moment_limit_nm",
+                        format!("swing_moment_limit_nm = {limit} must be a positive number of N·m"),
+                    ))
+                }
+                (Some(_), None) => {
+                    return Err(err(
+                        "cycles.swing_moment_limit_nm",
+                        "swing_moment_dof needs swing_moment_limit_nm (N·m)".into(),
+                    ))
+                }
+                (None, Some(_)) => {
+                    return Err(err(
+                        "cycles.swing_moment_dof",
+                        "swing_moment_limit_nm needs swing_moment_dof (the ankle, e.g. \"ankle_angle_r\")".into(),
+                    ))
+                }
             }
         }
         for (key, value) in [

@@ -31,6 +31,22 @@ pub struct CycleSettings {
     /// A cycle whose distance to the median cycle is more than this many times the trial's
     /// median distance, for any degree of freedom, is flagged.
     pub outlier_ratio: f64,
+    /// The swing-phase rule, if any (see [`SwingRule`]).
+    pub swing: Option<SwingRule>,
+}
+
+/// A rule from physics: while a foot is off the ground, the moment about its ankle can only
+/// accelerate the foot — a few N·m. Swing is taken as the frames of a cycle on the far side of
+/// the segmenting threshold (below it for cycles that start on a falling crossing, above for a
+/// rising one): segmented on the knee angle, that is the part of the stride where the knee is
+/// flexed beyond the middle of its range, i.e. swing in walking and in running. A cycle whose
+/// inverse-dynamics moment of `dof` exceeds `limit` in magnitude there is flagged.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SwingRule {
+    /// Index of the degree of freedom (the ankle) in the references.
+    pub dof: usize,
+    /// Largest plausible |moment| in swing (N·m).
+    pub limit: f64,
 }
 
 /// The defaults of [`CycleSettings`] and of a configuration's `[cycles]` table: one place.
@@ -54,6 +70,7 @@ impl Default for CycleSettings {
             min_cycle_s: defaults::MIN_CYCLE_S,
             max_cycle_s: defaults::MAX_CYCLE_S,
             outlier_ratio: defaults::OUTLIER_RATIO,
+            swing: None,
         }
     }
 }
@@ -65,6 +82,8 @@ pub enum FlagReason {
     Duration,
     /// Its moments are far from the median cycle's.
     Outlier,
+    /// Its ankle moment in swing is beyond what the foot's inertia can need ([`SwingRule`]).
+    SwingMoment,
 }
 
 /// One cycle: frames `start..end` (end exclusive, the next cycle's first frame).
@@ -83,6 +102,9 @@ pub struct Cycle {
     pub distance: Vec<f64>,
     /// Per degree of freedom: the distance over the median distance of the trial's cycles.
     pub distance_ratio: Vec<f64>,
+    /// With a [`SwingRule`]: the largest |moment| of its dof in the cycle's swing (N·m; NaN
+    /// without the rule or without swing frames).
+    pub swing_peak: f64,
     /// Why it is flagged, if it is.
     pub flag: Option<FlagReason>,
 }
@@ -102,10 +124,16 @@ fn median(values: &[f64]) -> f64 {
     percentile(values, 50.0)
 }
 
+/// The segmenting threshold: the settings', or midway between the 10th and 90th percentiles.
+pub fn threshold_of(signal: &[f64], settings: &CycleSettings) -> f64 {
+    let (p10, p90) = (percentile(signal, 10.0), percentile(signal, 90.0));
+    settings.threshold.unwrap_or(0.5 * (p10 + p90))
+}
+
 /// Frame indices where cycles start (threshold crossings with hysteresis).
 pub fn cycle_starts(signal: &[f64], settings: &CycleSettings) -> Vec<usize> {
     let (p10, p90) = (percentile(signal, 10.0), percentile(signal, 90.0));
-    let threshold = settings.threshold.unwrap_or(0.5 * (p10 + p90));
+    let threshold = threshold_of(signal, settings);
     let band = settings.hysteresis * (p90 - p10).abs();
     let mut starts = Vec::new();
     let mut armed = false;
@@ -185,10 +213,28 @@ pub fn assess_cycles(
                 end_s: time[w[1]],
                 distance: vec![f64::NAN; dofs],
                 distance_ratio: vec![f64::NAN; dofs],
+                swing_peak: f64::NAN,
                 flag: (!regular).then_some(FlagReason::Duration),
             }
         })
         .collect();
+    if let Some(rule) = settings.swing.filter(|r| r.dof < dofs) {
+        let threshold = threshold_of(signal, settings);
+        let in_swing = |s: f64| match settings.crossing {
+            Crossing::Falling => s < threshold,
+            Crossing::Rising => s > threshold,
+        };
+        for c in cycles.iter_mut() {
+            let peak = (c.start..c.end)
+                .filter(|&f| in_swing(signal[f]))
+                .map(|f| references[rule.dof][f].abs())
+                .fold(f64::NAN, f64::max);
+            c.swing_peak = peak;
+            if c.flag.is_none() && peak > rule.limit {
+                c.flag = Some(FlagReason::SwingMoment);
+            }
+        }
+    }
     let regular: Vec<usize> = (0..cycles.len())
         .filter(|&c| cycles[c].flag.is_none())
         .collect();
@@ -293,5 +339,55 @@ mod tests {
         }
         let keep = keep_mask(time.len(), &cycles);
         assert!(!keep[a] && !keep[b - 1] && keep[b] && keep[a - 1]);
+    }
+
+    #[test]
+    fn a_moment_in_swing_flags_its_cycle_by_the_swing_rule() {
+        // The signal falls through 0 into "swing" (negative half); the moment acts in stance
+        // only, except in cycle 4, where 30 N·m act in swing.
+        let rate = 100.0;
+        let period = 1.0;
+        let time: Vec<f64> = (0..1500).map(|i| i as f64 / rate).collect();
+        let phase = |t: f64| 2.0 * std::f64::consts::PI * t / period;
+        let signal: Vec<f64> = time.iter().map(|t| phase(*t).cos()).collect();
+        // (A perfectly periodic signal sampled at 100 Hz gives cycles of 99 and 100 frames,
+        // whose tiny distances the outlier rule would magnify: this test is about swing.)
+        let settings = CycleSettings {
+            swing: Some(SwingRule {
+                dof: 0,
+                limit: 20.0,
+            }),
+            outlier_ratio: f64::INFINITY,
+            ..CycleSettings::default()
+        };
+        let starts = cycle_starts(&signal, &settings);
+        let (a, b) = (starts[4], starts[5]);
+        let moment: Vec<f64> = time
+            .iter()
+            .enumerate()
+            .map(|(i, t)| {
+                let stance = if phase(*t).cos() >= 0.0 {
+                    60.0 * phase(*t).cos()
+                } else {
+                    2.0
+                };
+                stance
+                    + if (a..b).contains(&i) && phase(*t).cos() < -0.5 {
+                        30.0
+                    } else {
+                        0.0
+                    }
+            })
+            .collect();
+        let cycles = assess_cycles(&time, &signal, &[moment], &settings);
+        for c in &cycles {
+            if c.start == a {
+                assert_eq!(c.flag, Some(FlagReason::SwingMoment));
+                assert!((c.swing_peak - 32.0).abs() < 1e-9, "{}", c.swing_peak);
+            } else {
+                assert_eq!(c.flag, None, "{c:?}");
+                assert!((c.swing_peak - 2.0).abs() < 1e-9, "{}", c.swing_peak);
+            }
+        }
     }
 }

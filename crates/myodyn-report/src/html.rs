@@ -32,7 +32,8 @@ pub struct DofComparison {
     pub without_flagged_cycles: Option<Agreement>,
 }
 
-/// One cycle of a trial segmented by `[cycles]`; `flag` is empty, "outlier" or "duration".
+/// One cycle of a trial segmented by `[cycles]`; `flag` is empty, "outlier", "duration" or
+/// "swing_moment".
 #[derive(Debug, Clone, PartialEq)]
 pub struct CycleRow {
     /// Start (s).
@@ -578,6 +579,9 @@ pub fn render(report: &Report) -> String {
                     let reason = match c.flag.as_str() {
                         "outlier" => "far from the trial's median cycle",
                         "duration" => "irregular duration",
+                        "swing_moment" => {
+                            "ankle moment in swing beyond what the foot's inertia needs"
+                        }
                         other => other,
                     };
                     let _ = write!(
