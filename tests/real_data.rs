@@ -371,7 +371,7 @@ fn the_swing_rule_flags_runnings_corrupted_strides_and_no_walking_stride() {
             let peak: f64 = cells[peak_at].parse().unwrap_or(f64::NAN);
             if cells[4] == "swing_moment" {
                 swing += 1;
-                wrong += usize::from(!(peak > 20.0));
+                wrong += usize::from(peak.is_nan() || peak <= 20.0);
             } else if cells[4].is_empty() {
                 wrong += usize::from(peak > 20.0);
             }
