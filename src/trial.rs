@@ -945,11 +945,20 @@ fn table_moment_arm_slopes(
                 .iter()
                 .enumerate()
                 .map(|(k, &j)| {
+                    // Angles that move together in this trial (hip and knee in lockstep) cannot
+                    // share the fit: the arm is then fitted against its own angle alone.
                     let fit = myodyn_model::geometry::fitted_moment_arm_slopes(
                         &crossed_angles,
                         &moment_arms[j][i],
                         k,
-                    );
+                    )
+                    .or_else(|| {
+                        myodyn_model::geometry::fitted_moment_arm_slopes(
+                            &[angles[j].as_slice()],
+                            &moment_arms[j][i],
+                            0,
+                        )
+                    });
                     (i, j, fit)
                 })
                 .collect::<Vec<_>>()

@@ -57,6 +57,10 @@ impl MomentArmSlopes {
     }
 }
 
+/// The most frames a moment-arm fit uses (spread evenly over a longer trial): 40 s at 100 Hz,
+/// more than enough for a smooth function of up to three angles.
+pub const MAX_FIT_FRAMES: usize = 4000;
+
 /// Least squares min ‖A·x − b‖ by Householder QR, A stored by columns (`columns` of
 /// `b.len()` rows each, so that every inner loop runs down a contiguous column); `None` when A
 /// is rank-deficient to working precision.
@@ -104,15 +108,21 @@ fn least_squares(mut a: Vec<f64>, mut b: Vec<f64>, columns: usize) -> Option<Vec
 /// The arm is fitted by least squares as a sum of one cubic regression spline per angle (knots
 /// evenly spaced over the angle's range, one per ten frames, 4 to 16 of them, so that a wrapping
 /// surface's kink is followed closely) plus a bilinear term for every pair of angles, angles
-/// centred and scaled to [−1, 1]; the slope is that fit's derivative. Returns the slopes and the
-/// fit's R² (1 for a constant arm); `None` with too few frames or an angle that does not move.
+/// centred and scaled to [−1, 1]; the slope is that fit's derivative. A long trial is fitted on
+/// [`MAX_FIT_FRAMES`] frames spread evenly over it and differentiated at every frame. Returns
+/// the slopes and the fit's R² over every frame (1 for a constant arm); `None` with too few
+/// frames, an angle that does not move, or angles that move together so that their shares
+/// cannot be told apart.
 pub fn fitted_moment_arm_slopes(
     angles: &[&[f64]],
     arm: &[f64],
     j: usize,
 ) -> Option<(Vec<f64>, f64)> {
-    let frames = arm.len();
-    if angles.is_empty() || j >= angles.len() || angles.iter().any(|a| a.len() != frames) {
+    let all_frames = arm.len();
+    let stride = all_frames.div_ceil(MAX_FIT_FRAMES).max(1);
+    let fitted: Vec<usize> = (0..all_frames).step_by(stride).collect();
+    let frames = fitted.len();
+    if angles.is_empty() || j >= angles.len() || angles.iter().any(|a| a.len() != all_frames) {
         return None;
     }
     let knots_per_angle = (frames / 10).clamp(4, 16);
@@ -153,14 +163,15 @@ pub fn fitted_moment_arm_slopes(
     };
     let mut design = vec![0.0; frames * columns];
     let mut row = Vec::with_capacity(columns);
-    for f in 0..frames {
+    for (k, &f) in fitted.iter().enumerate() {
         basis(f, &mut row);
         for (c, value) in row.iter().enumerate() {
-            design[c * frames + f] = *value;
+            design[c * frames + k] = *value;
         }
     }
-    let coefficients = least_squares(design, arm.to_vec(), columns)?;
-    let mean = arm.iter().sum::<f64>() / frames as f64;
+    let targets: Vec<f64> = fitted.iter().map(|&f| arm[f]).collect();
+    let coefficients = least_squares(design, targets, columns)?;
+    let mean = arm.iter().sum::<f64>() / all_frames as f64;
     let (mut residual, mut total) = (0.0, 0.0);
     for (f, value) in arm.iter().enumerate() {
         basis(f, &mut row);
@@ -174,7 +185,7 @@ pub fn fitted_moment_arm_slopes(
         1.0
     };
     let own = &coefficients[1 + j * per_angle..1 + (j + 1) * per_angle];
-    let slopes = (0..frames)
+    let slopes = (0..all_frames)
         .map(|f| {
             let v = x(j, f);
             let mut d = own[0] + 2.0 * own[1] * v + 3.0 * own[2] * v * v;
@@ -390,8 +401,23 @@ mod tests {
             let exact = 0.002 * q1[f] + 0.003 * q2[f] * q2[f];
             assert!((slopes[f] - exact).abs() < 1e-10);
         }
-        // A joint that does not move has no slope to fit.
+        // A joint that does not move has no slope to fit; two that move in lockstep cannot share
+        // one fit.
         let still = vec![0.3; frames];
         assert!(fitted_moment_arm_slopes(&[&still], &arm, 0).is_none());
+        let twice: Vec<f64> = q1.iter().map(|q| 2.0 * q).collect();
+        assert!(fitted_moment_arm_slopes(&[&q1, &twice], &arm, 0).is_none());
+        // A long trial is fitted on a subset of its frames and differentiated at all of them.
+        let long = 3 * MAX_FIT_FRAMES + 7;
+        let q: Vec<f64> = (0..long).map(|f| 1.1 * (0.0021 * f as f64).sin()).collect();
+        let r: Vec<f64> = q
+            .iter()
+            .map(|a| 0.03 + 0.004 * a - 0.002 * a.powi(3))
+            .collect();
+        let (slopes, _) = fitted_moment_arm_slopes(&[&q], &r, 0).unwrap();
+        assert_eq!(slopes.len(), long);
+        for (f, a) in q.iter().enumerate() {
+            assert!((slopes[f] - (0.004 - 0.006 * a * a)).abs() < 1e-10);
+        }
     }
 }
