@@ -37,17 +37,17 @@ fn is_translation(label: &str) -> bool {
     label.ends_with("_tx") || label.ends_with("_ty") || label.ends_with("_tz")
 }
 
-/// The kinematics' `coordinates` within what a body can do, in the file's own unit: an error
-/// naming the file, the column, the time and the line otherwise.
+/// The kinematics' `coordinates` within what a body can do: an error naming the file, the
+/// column, the time and the line otherwise. Angles are held to 720 whatever the header says, so
+/// that a file in degrees marked as radians gets the clearer unit message of
+/// [`plausible_angles`]; after the conversion no angle exceeds 4π rad.
 fn bounded_coordinates(kinematics: &Table, coordinates: &[&str]) -> Result<()> {
     for &c in coordinates {
         let name = c.to_string();
         let (limit, what, unit) = if is_translation(c) {
             (MAX_TRANSLATION_M, "a translation", "m")
-        } else if kinematics.in_degrees {
-            (MAX_ANGLE_RAD.to_degrees(), "a joint angle", "°")
         } else {
-            (MAX_ANGLE_RAD, "a joint angle", "rad")
+            (MAX_ANGLE_RAD.to_degrees(), "a joint angle", "° (or rad)")
         };
         bounded(kinematics, std::iter::once(&name), limit, what, unit)?;
     }

@@ -230,7 +230,8 @@ fn a_delay_or_a_window_longer_than_the_trial_is_an_error() {
         "gait2392_right_leg.toml",
         &edited,
     );
-    refused(&config, &["delay_s = 100 s", "not shorter than trial"]);
+    // Refused as beyond physiology (at most 0.5 s) before the trial length is looked at.
+    refused(&config, &["delay_s = 100", "[0, 0.5] s"]);
     let window = config_copy("gait_c3d_emg.toml", &dir, |t| {
         t.replace("rms_window_s = 0.075", "rms_window_s = 30.0")
     });
