@@ -174,6 +174,16 @@ enum OffsetArg {
     None,
 }
 
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+enum NormaliseArg {
+    /// Each channel ÷ its MVC reference (needs --mvc).
+    Mvc,
+    /// Each channel ÷ its own peak over INPUT and the --mvc files.
+    SessionPeak,
+    /// Nothing: the envelopes stay in the input's units.
+    None,
+}
+
 #[derive(Args)]
 #[command(group(clap::ArgGroup::new("envelope").args(["rms_ms", "lowpass"])))]
 struct EmgArgs {
@@ -215,14 +225,18 @@ struct EmgArgs {
     #[arg(long, default_value_t = myodyn_emg::defaults::ORDER)]
     lowpass_order: usize,
     /// MVC trial(s) processed the same way; each channel is divided by its largest peak.
-    /// Repeat the option for several MVC files. Without it nothing is normalised: the
-    /// envelopes are written in the input's units.
+    /// Repeat the option for several MVC files. Without it (and without --normalise
+    /// session-peak) nothing is normalised: the envelopes stay in the input's units.
     #[arg(long)]
     mvc: Vec<PathBuf>,
     /// MVC reference: the peak of the envelope's moving average over this window (s); 0 takes
     /// the peak sample.
     #[arg(long, default_value_t = 0.0)]
     mvc_window: f64,
+    /// Normalisation: mvc, session-peak or none [default: mvc with --mvc, none without]. The
+    /// unit goes into an .sto output's header line.
+    #[arg(long, value_enum)]
+    normalise: Option<NormaliseArg>,
     /// Time column of a CSV input if it is not the first column named `time`.
     #[arg(long)]
     time_column: Option<String>,
@@ -419,7 +433,70 @@ fn emg_command(args: EmgArgs) -> Result<String, Error> {
         return Ok(out);
     };
     let (mut envelopes, _) = emg_stage::condition(&table, &channels, &settings, EmgInput::Raw)?;
-    if !args.mvc.is_empty() {
+    let normalise = args.normalise.unwrap_or(if args.mvc.is_empty() {
+        NormaliseArg::None
+    } else {
+        NormaliseArg::Mvc
+    });
+    match (normalise, args.mvc.is_empty()) {
+        (NormaliseArg::Mvc, true) => {
+            return Err(Error::new(
+                "--normalise mvc needs the MVC trial(s): --mvc FILE (or --normalise session-peak)",
+            ))
+        }
+        (NormaliseArg::None, false) => {
+            return Err(Error::new(
+                "--mvc given with --normalise none: the MVC files would not be used",
+            ))
+        }
+        _ => {}
+    }
+    // The input's unit, where the file says it (C3D analogs), for the output's header.
+    let input_unit = {
+        let units: Vec<String> = channels
+            .iter()
+            .filter_map(|c| table.index_of(c).ok().and_then(|k| table.units[k].clone()))
+            .collect();
+        match units.first() {
+            Some(u) if units.len() == channels.len() && units.iter().all(|x| x == u) => u.clone(),
+            _ => "the input's units".to_string(),
+        }
+    };
+    let unit = match normalise {
+        NormaliseArg::Mvc => "× MVC".to_string(),
+        NormaliseArg::SessionPeak => "× session peak".to_string(),
+        NormaliseArg::None => input_unit,
+    };
+    if normalise == NormaliseArg::SessionPeak {
+        let mut peaks: Vec<f64> = channels
+            .iter()
+            .map(|c| envelopes.column(c).map(myodyn_emg::chain::peak))
+            .collect::<Result<_, _>>()?;
+        for path in &args.mvc {
+            let mut mvc = read_table(path, &options)?;
+            repair(&mut mvc, path, &mut notes)?;
+            let (conditioned, _) = emg_stage::condition(&mvc, &channels, &settings, EmgInput::Raw)
+                .map_err(|e| match e {
+                    Error::Input(inner) => Error::Input(inner.with_path(path)),
+                    other => other,
+                })?;
+            for (k, c) in channels.iter().enumerate() {
+                peaks[k] = peaks[k].max(myodyn_emg::chain::peak(conditioned.column(c)?));
+            }
+        }
+        if let Some((c, p)) = channels
+            .iter()
+            .zip(&peaks)
+            .find(|(_, p)| !(p.is_finite() && **p > 0.0))
+        {
+            return Err(Error::in_file(
+                &args.input,
+                format!("channel '{c}' peaks at {p} over the session: a flat channel cannot be normalised"),
+            ));
+        }
+        emg_stage::normalise_table(&mut envelopes, &peaks)?;
+    }
+    if normalise == NormaliseArg::Mvc {
         let mut mvc = args
             .mvc
             .iter()
@@ -446,7 +523,7 @@ fn emg_command(args: EmgArgs) -> Result<String, Error> {
             }
         }
     }
-    envelopes.name = "myodyn emg envelopes".into();
+    envelopes.name = format!("myodyn emg envelopes ({unit})");
     write_table(&output, &envelopes)?;
     eprint!("{notes}");
     out.push_str(&format!(

@@ -440,3 +440,65 @@ fn bounds_and_activation_parameters_beyond_physiology_are_refused_at_the_plan() 
         "{err}"
     );
 }
+
+/// `myodyn emg --normalise`: session peak without an MVC file, the unit in the .sto header,
+/// and the combinations that cannot be meant refused.
+#[test]
+fn myodyn_emg_normalises_as_asked_and_says_the_unit() {
+    let dir = scratch("emg_normalise");
+    let c3d = root().join("data/c3d/gait_emg.c3d");
+    let out = dir.join("peak.sto");
+    let (ok, _, err) = myodyn(&[
+        "emg",
+        c3d.to_str().unwrap(),
+        "--channels",
+        "RGAS,RTIB",
+        "--normalise",
+        "session-peak",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let table = myodyn_io::read_table(&out, &Default::default()).unwrap();
+    assert_eq!(table.name, "myodyn emg envelopes (× session peak)");
+    for column in table.columns() {
+        let peak = column.iter().copied().fold(f64::MIN, f64::max);
+        assert!((peak - 1.0).abs() < 1e-12, "{peak}");
+    }
+    let volts = dir.join("volts.sto");
+    let (ok, _, err) = myodyn(&[
+        "emg",
+        c3d.to_str().unwrap(),
+        "--channels",
+        "RGAS",
+        "-o",
+        volts.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    assert_eq!(
+        myodyn_io::read_table(&volts, &Default::default())
+            .unwrap()
+            .name,
+        "myodyn emg envelopes (V)"
+    );
+    let (ok, _, err) = myodyn(&[
+        "emg",
+        c3d.to_str().unwrap(),
+        "--normalise",
+        "mvc",
+        "-o",
+        volts.to_str().unwrap(),
+    ]);
+    assert!(!ok && err.contains("needs the MVC trial"), "{err}");
+    let (ok, _, err) = myodyn(&[
+        "emg",
+        c3d.to_str().unwrap(),
+        "--mvc",
+        c3d.to_str().unwrap(),
+        "--normalise",
+        "none",
+        "-o",
+        volts.to_str().unwrap(),
+    ]);
+    assert!(!ok && err.contains("would not be used"), "{err}");
+}
