@@ -146,6 +146,9 @@ pub fn emg_band(sampling_rate: f64) -> (f64, f64) {
     (20.0, 500.0_f64.min(sampling_rate / 2.0 - 1.0))
 }
 
+/// Quantisation steps from a channel's median beyond which a flat top is a converter rail.
+pub const RAIL_STEPS: f64 = 256.0;
+
 /// The quality figures of one raw channel.
 pub fn channel_quality(signal: &[f64], sampling_rate: f64) -> ChannelQuality {
     let n = signal.len();
@@ -162,11 +165,25 @@ pub fn channel_quality(signal: &[f64], sampling_rate: f64) -> ChannelQuality {
     let tolerance = 1e-6 * range;
     let at_max = finite.iter().filter(|&&v| v >= max - tolerance).count();
     let at_min = finite.iter().filter(|&&v| v <= min + tolerance).count();
-    // A converter rail shows as a flat top: consecutive samples at the extreme value. A single
-    // extreme sample, or a quantised peak hit twice apart, is normal signal.
+    // A converter rail shows as a flat top: consecutive samples at the extreme value, far from
+    // the signal's middle in quantisation steps. A single extreme sample, a quantised peak hit
+    // twice apart, or a small signal whose quantised peak repeats a few steps above its median
+    // (a force-plate channel of a few counts) is normal signal; the rails of a converter of 9 bits
+    // or more are at least 256 steps from mid-scale.
+    let mut sorted = finite.clone();
+    sorted.sort_by(f64::total_cmp);
+    let median = sorted.get(sorted.len() / 2).copied().unwrap_or(0.0);
+    let step = sorted
+        .windows(2)
+        .map(|w| w[1] - w[0])
+        .filter(|d| *d > 0.0)
+        .fold(f64::INFINITY, f64::min);
+    let far = |distance: f64| step.is_finite() && distance >= RAIL_STEPS * step;
+    let top = far(max - median);
+    let bottom = far(median - min);
     let flat_top = finite.windows(2).any(|w| {
-        (w[0] >= max - tolerance && w[1] >= max - tolerance)
-            || (w[0] <= min + tolerance && w[1] <= min + tolerance)
+        (top && w[0] >= max - tolerance && w[1] >= max - tolerance)
+            || (bottom && w[0] <= min + tolerance && w[1] <= min + tolerance)
     });
     let clipped = !flat && flat_top;
     let clipped_fraction = if flat || n == 0 {
@@ -224,5 +241,32 @@ pub fn channel_quality(signal: &[f64], sampling_rate: f64) -> ChannelQuality {
         } else {
             0.0
         },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_flat_top_at_the_rail_is_clipping_and_a_small_quantised_peak_is_not() {
+        let fs = 1000.0;
+        let burst: Vec<f64> = (0..4000)
+            .map(|i| 3.0 * (i as f64 * 0.37).sin() * (i as f64 * 0.003).sin())
+            .collect();
+        // A ±2 V converter: the burst saturates in runs of samples.
+        let rail: Vec<f64> = burst.iter().map(|v| v.clamp(-2.0, 2.0)).collect();
+        assert!(channel_quality(&rail, fs).clipped);
+        assert!(!channel_quality(&burst, fs).clipped);
+        // A small signal quantised to 12 bits of ±10 V: its peak of a few counts repeats.
+        let step = 20.0 / 4096.0;
+        let small: Vec<f64> = burst
+            .iter()
+            .map(|v| (0.01 * v / step).round() * step)
+            .collect();
+        assert!(!channel_quality(&small, fs).clipped);
+        // The same burst quantised at full scale, clamped at its rails: clipping again.
+        let quantised: Vec<f64> = rail.iter().map(|v| (v / step).round() * step).collect();
+        assert!(channel_quality(&quantised, fs).clipped);
     }
 }

@@ -222,6 +222,13 @@ fn quality_flags_the_clipped_and_flat_channels_of_gait_emg() {
     for clean in ["RLAT", "LVAS", "LLAT", "LGAS", "LTIB"] {
         assert!(!q(clean).clipped, "{clean}");
     }
+    // The force-plate channels are a few to a few tens of quantisation steps from their
+    // medians: their repeated quantised peaks are not a converter rail (they were false alarms).
+    for plate in [
+        "F1X", "F1Y", "F1Z", "M1X", "M1Y", "M1Z", "F2X", "F2Y", "F2Z", "M2X", "M2Y", "M2Z",
+    ] {
+        assert!(!q(plate).clipped, "{plate}");
+    }
     assert!(q("analog_21").flat);
     assert!(!q("RVAS").flat);
     let vas = q("RVAS");
