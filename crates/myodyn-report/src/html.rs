@@ -213,6 +213,17 @@ const COLORS: [&str; 10] = [
     "#bcbd22", "#17becf",
 ];
 
+/// The colour of series `k` of `n`: the ten-colour palette while it lasts, then hues spread
+/// evenly around the wheel at two lightnesses, so that no two series of a plot share one.
+fn series_color(k: usize, n: usize) -> String {
+    if n <= COLORS.len() {
+        return COLORS[k].to_string();
+    }
+    let hue = 360.0 * k as f64 / n as f64;
+    let lightness = if k % 2 == 0 { 38 } else { 55 };
+    format!("hsl({hue:.0},70%,{lightness}%)")
+}
+
 /// Round axis steps: 1, 2 or 5 × 10ⁿ.
 fn nice_ticks(low: f64, high: f64, count: usize) -> Vec<f64> {
     let span = (high - low).max(1e-12);
@@ -230,15 +241,50 @@ fn nice_ticks(low: f64, high: f64, count: usize) -> Vec<f64> {
         .collect()
 }
 
-fn format_tick(v: f64) -> String {
-    if v == 0.0 {
-        "0".into()
-    } else if v.abs() >= 1000.0 || v.abs() < 0.01 {
-        format!("{v:.1e}")
-    } else {
-        let s = format!("{v:.3}");
-        s.trim_end_matches('0').trim_end_matches('.').to_string()
+/// The labels of one axis's ticks, all in one format: fixed decimals enough for the step (so
+/// that 0.005, 0.01, 0.015 read alike), or, where the values are large or tiny, one exponent
+/// for the whole axis ("×10³" written as e3 on every tick).
+fn tick_labels(ticks: &[f64]) -> Vec<String> {
+    let step = ticks
+        .windows(2)
+        .map(|w| (w[1] - w[0]).abs())
+        .fold(f64::INFINITY, f64::min);
+    let largest = ticks.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    if !(step.is_finite() && step > 0.0) {
+        return ticks.iter().map(|v| format!("{v}")).collect();
     }
+    if largest >= 1e5 || largest < 1e-3 {
+        let exponent = largest.log10().floor() as i32;
+        let scale = 10f64.powi(exponent);
+        let decimals = ((-(step / scale).log10()).ceil().max(0.0) as usize).min(6);
+        return ticks
+            .iter()
+            .map(|v| {
+                if *v == 0.0 {
+                    "0".into()
+                } else {
+                    format!("{:.decimals$}e{exponent}", v / scale)
+                }
+            })
+            .collect();
+    }
+    let decimals = ((-step.log10()).ceil().max(0.0) as usize).min(6);
+    ticks
+        .iter()
+        .map(|v| {
+            let text = format!("{v:.decimals$}");
+            // "-0" and "-0.00" are 0.
+            if text
+                .trim_start_matches('-')
+                .chars()
+                .all(|c| c == '0' || c == '.')
+            {
+                "0".into()
+            } else {
+                text
+            }
+        })
+        .collect()
 }
 
 /// Keep at most `limit` points by taking every k-th (plots only; numbers come from the data).
@@ -289,19 +335,21 @@ impl Frame {
             self.left,
             escape(title)
         );
-        for t in nice_ticks(self.x.0, self.x.1, 6) {
-            let x = self.px(t);
+        let x_ticks = nice_ticks(self.x.0, self.x.1, 6);
+        for (t, label) in x_ticks.iter().zip(tick_labels(&x_ticks)) {
+            let x = self.px(*t);
             let _ = write!(
                 out,
                 r#"<line x1="{x:.1}" y1="{:.1}" x2="{x:.1}" y2="{:.1}" class="grid"/><text x="{x:.1}" y="{:.1}" class="tick" text-anchor="middle">{}</text>"#,
                 self.top,
                 self.height - self.bottom,
                 self.height - self.bottom + 14.0,
-                format_tick(t)
+                label
             );
         }
-        for t in nice_ticks(self.y.0, self.y.1, 5) {
-            let y = self.py(t);
+        let y_ticks = nice_ticks(self.y.0, self.y.1, 5);
+        for (t, label) in y_ticks.iter().zip(tick_labels(&y_ticks)) {
+            let y = self.py(*t);
             let _ = write!(
                 out,
                 r#"<line x1="{:.1}" y1="{y:.1}" x2="{:.1}" y2="{y:.1}" class="grid"/><text x="{:.1}" y="{:.1}" class="tick" text-anchor="end">{}</text>"#,
@@ -309,7 +357,7 @@ impl Frame {
                 self.width - self.right,
                 self.left - 4.0,
                 y + 4.0,
-                format_tick(t)
+                label
             );
         }
         let _ = write!(
@@ -367,11 +415,17 @@ pub fn line_plot_with_spans(
 ) -> String {
     let x = range(series.iter().flat_map(|s| s.1.iter().copied()));
     let y = range(series.iter().flat_map(|s| s.2.iter().copied()));
+    // Every series is named: the legend takes columns of up to 20 entries (150 px each, names
+    // cut at 22 characters with the whole name as the entry's tooltip), and the plot grows to
+    // hold them.
+    const ROWS: usize = 20;
+    let columns = series.len().div_ceil(ROWS).max(1);
+    let rows = series.len().min(ROWS);
     let frame = Frame {
-        width: 640.0,
-        height: 260.0,
+        width: 490.0 + 150.0 * columns as f64,
+        height: (26.0 + 12.0 + 16.0 * rows as f64 + 36.0).max(260.0),
         left: 60.0,
-        right: 150.0,
+        right: 150.0 * columns as f64,
         top: 26.0,
         bottom: 36.0,
         x: (x.0 + (x.1 - x.0) / 22.0, x.1 - (x.1 - x.0) / 22.0),
@@ -392,25 +446,32 @@ pub fn line_plot_with_spans(
         }
     }
     for (k, (label, t, v)) in series.iter().enumerate() {
-        let color = COLORS[k % COLORS.len()];
+        let color = series_color(k, series.len());
         let points: Vec<String> = thin(t, v, 1500)
             .iter()
             .map(|(a, b)| format!("{:.1},{:.1}", frame.px(*a), frame.py(*b)))
             .collect();
         let _ = write!(
             out,
-            r#"<polyline class="series" fill="none" stroke="{color}" stroke-width="1.4" points="{}"/>"#,
-            points.join(" ")
+            r#"<polyline class="series" fill="none" stroke="{color}" stroke-width="1.4" points="{}"><title>{}</title></polyline>"#,
+            points.join(" "),
+            escape(label)
         );
-        let ly = frame.top + 12.0 + 16.0 * k as f64;
-        let lx = frame.width - frame.right + 10.0;
+        let ly = frame.top + 12.0 + 16.0 * (k % ROWS) as f64;
+        let lx = frame.width - frame.right + 10.0 + 150.0 * (k / ROWS) as f64;
+        let shown: String = if label.chars().count() > 22 {
+            label.chars().take(21).chain(std::iter::once('…')).collect()
+        } else {
+            label.to_string()
+        };
         let _ = write!(
             out,
-            r#"<line x1="{lx:.1}" y1="{ly:.1}" x2="{:.1}" y2="{ly:.1}" stroke="{color}" stroke-width="2"/><text x="{:.1}" y="{:.1}" class="legend">{}</text>"#,
+            r#"<g><title>{}</title><line x1="{lx:.1}" y1="{ly:.1}" x2="{:.1}" y2="{ly:.1}" stroke="{color}" stroke-width="2"/><text x="{:.1}" y="{:.1}" class="legend">{}</text></g>"#,
+            escape(label),
             lx + 18.0,
             lx + 22.0,
             ly + 4.0,
-            escape(label)
+            escape(&shown)
         );
     }
     out.push_str("</svg>");
@@ -745,6 +806,43 @@ pub fn metrics_csv(report: &Report) -> String {
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tick_tests {
+    use super::*;
+
+    #[test]
+    fn one_axis_one_format_and_every_series_named_in_its_own_colour() {
+        assert_eq!(
+            tick_labels(&[-0.01, -0.005, 0.0, 0.005, 0.01]),
+            ["-0.010", "-0.005", "0", "0.005", "0.010"]
+        );
+        assert_eq!(
+            tick_labels(&[0.0, 1000.0, 2000.0, 3000.0]),
+            ["0", "1000", "2000", "3000"]
+        );
+        assert_eq!(tick_labels(&[0.0, 2e5, 4e5]), ["0", "2e5", "4e5"]);
+        assert_eq!(tick_labels(&[0.0, 0.5, 1.0]), ["0", "0.5", "1.0"]);
+        let times = [0.0, 1.0];
+        let values: Vec<Vec<f64>> = (0..43).map(|k| vec![k as f64, k as f64 + 1.0]).collect();
+        let names: Vec<String> = (0..43).map(|k| format!("muscle_{k}")).collect();
+        let series: Vec<(&str, &[f64], &[f64])> = names
+            .iter()
+            .zip(&values)
+            .map(|(n, v)| (n.as_str(), &times[..], v.as_slice()))
+            .collect();
+        let svg = line_plot("forces", "N", &series);
+        for n in &names {
+            assert!(
+                svg.contains(&format!(">{n}</text>")),
+                "{n} has no legend entry"
+            );
+        }
+        let colors: std::collections::HashSet<String> =
+            (0..43).map(|k| series_color(k, 43)).collect();
+        assert_eq!(colors.len(), 43);
+    }
 }
 
 #[cfg(test)]
