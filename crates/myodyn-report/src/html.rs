@@ -220,7 +220,7 @@ fn series_color(k: usize, n: usize) -> String {
         return COLORS[k].to_string();
     }
     let hue = 360.0 * k as f64 / n as f64;
-    let lightness = if k % 2 == 0 { 38 } else { 55 };
+    let lightness = [38, 55][k % 2];
     format!("hsl({hue:.0},70%,{lightness}%)")
 }
 
