@@ -253,7 +253,7 @@ fn tick_labels(ticks: &[f64]) -> Vec<String> {
     if !(step.is_finite() && step > 0.0) {
         return ticks.iter().map(|v| format!("{v}")).collect();
     }
-    if largest >= 1e5 || largest < 1e-3 {
+    if !(1e-3..1e5).contains(&largest) {
         let exponent = largest.log10().floor() as i32;
         let scale = 10f64.powi(exponent);
         let decimals = ((-(step / scale).log10()).ceil().max(0.0) as usize).min(6);
