@@ -59,6 +59,20 @@ pub fn write(plan: &Plan, mut outcome: Outcome, command: &'static str) -> Result
                 .map(|n| format!("muscle '{}': {n}", m.name()))
         })
         .collect();
+    let settings = run_settings(plan);
+    for (file, document) in outcome.documents.iter_mut() {
+        if file.file_name().is_some_and(|n| n == "metrics.json") {
+            if let Some(object) = document.as_object_mut() {
+                object.insert(
+                    "settings".into(),
+                    settings
+                        .iter()
+                        .map(|(k, v)| serde_json::json!({"setting": k, "value": v}))
+                        .collect(),
+                );
+            }
+        }
+    }
     if !notes.is_empty() {
         for (file, document) in outcome.documents.iter_mut() {
             if file.file_name().is_some_and(|n| n == "metrics.json") {
@@ -74,6 +88,150 @@ pub fn write(plan: &Plan, mut outcome: Outcome, command: &'static str) -> Result
         &outcome,
         &provenance,
     )
+}
+
+/// `CamelCase` of an enum's Debug name as the configuration's `snake_case`.
+fn snake(debug: impl std::fmt::Debug) -> String {
+    snake_text(&format!("{debug:?}"))
+}
+
+fn snake_text(text: &str) -> String {
+    let mut out = String::new();
+    for (i, c) in text.chars().enumerate() {
+        if c.is_uppercase() && i > 0 {
+            out.push('_');
+        }
+        out.extend(c.to_lowercase());
+    }
+    out
+}
+
+/// "a ×3, b ×1": how often each value occurs, in order of first occurrence.
+fn counted(values: impl Iterator<Item = String>) -> String {
+    let mut seen: Vec<(String, usize)> = Vec::new();
+    for v in values {
+        match seen.iter_mut().find(|(k, _)| *k == v) {
+            Some((_, n)) => *n += 1,
+            None => seen.push((v, 1)),
+        }
+    }
+    seen.iter()
+        .map(|(k, n)| format!("{k} ×{n}"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// The settings a run was made with, as (setting, value) lines for metrics.json and the
+/// report: the mode, the EMG chain, the subject's muscle models, geometry smoothing, the
+/// optimisation and the cycle rules.
+pub fn run_settings(plan: &Plan) -> Vec<(String, String)> {
+    let c = &plan.config;
+    let mut out: Vec<(String, String)> = vec![("mode".into(), snake(c.run.mode))];
+    let e = &c.emg;
+    if c.trials.iter().any(|t| t.emg_file.is_some()) {
+        out.push(("EMG input".into(), snake(e.input)));
+        if e.input == myodyn_io::config::EmgInput::Raw {
+            out.push((
+                "EMG chain".into(),
+                format!(
+                    "offset {}, band-pass {} (butter order {}), notch {}, envelope {}",
+                    snake(e.offset),
+                    if e.band_hz.is_empty() {
+                        "none".to_string()
+                    } else {
+                        format!("{:?} Hz", e.band_hz)
+                    },
+                    e.order,
+                    e.notch_hz.map_or("none".into(), |f| format!("{f} Hz")),
+                    match e.envelope {
+                        myodyn_io::config::Envelope::Rms => format!("RMS {} s", e.rms_window_s),
+                        _ => format!("low-pass {} Hz (order {})", e.lowpass_hz, e.lowpass_order),
+                    }
+                ),
+            ));
+            out.push(("EMG artefacts".into(), snake(e.artefacts)));
+        }
+        out.push(("EMG normalisation".into(), snake(e.normalisation)));
+        out.push(("EMG baseline".into(), snake(e.baseline)));
+    }
+    if let Some(subject) = &plan.subject {
+        out.push((
+            "subject".into(),
+            format!("{}, {} muscles", subject.name, subject.muscles.len()),
+        ));
+        out.push((
+            "curve families".into(),
+            counted(
+                subject
+                    .muscles
+                    .iter()
+                    .map(|m| m.unit.parameters.curves.family_name().to_string()),
+            ),
+        ));
+        let optimised = matches!(
+            c.run.mode,
+            myodyn_io::config::Mode::StaticOptimization | myodyn_io::config::Mode::EmgAssisted
+        );
+        out.push((
+            "tendons".into(),
+            if optimised {
+                "rigid (static and EMG-assisted optimisation take every tendon as rigid)".into()
+            } else {
+                counted(
+                    subject
+                        .muscles
+                        .iter()
+                        .map(|m| snake(m.unit.parameters.tendon)),
+                )
+            },
+        ));
+        out.push((
+            "activation".into(),
+            counted(subject.muscles.iter().map(|m| {
+                let d = format!("{:?}", m.activation.dynamics);
+                snake_text(d.split([' ', '{', '(']).next().unwrap_or(""))
+            })),
+        ));
+    }
+    if let Some(so) = &c.static_optimization {
+        out.push((
+            "static optimisation".into(),
+            format!(
+                "criteria {}, force models {}, exponent {}, reserve weight {}, minimum activation {}",
+                so.criterion.names().join(", "),
+                so.model.names().join(", "),
+                so.activation_exponent,
+                so.reserve_weight,
+                so.minimum_activation
+            ),
+        ));
+    }
+    if let Some(a) = &c.emg_assisted {
+        out.push(("EMG-assisted weights".into(), format!("{a:?}")));
+    }
+    let g = &c.geometry;
+    for (key, value) in [
+        ("velocity low-pass", g.velocity_lowpass_hz),
+        ("length low-pass", g.length_lowpass_hz),
+        ("coordinate low-pass", g.coordinate_lowpass_hz),
+    ] {
+        if let Some(f) = value {
+            out.push((key.into(), format!("{f} Hz")));
+        }
+    }
+    if let Some(cy) = &c.cycles {
+        let mut rule = format!(
+            "segmented on {} ({}), outlier ratio {}",
+            cy.signal,
+            snake(cy.crossing),
+            cy.outlier_ratio
+        );
+        if let (Some(dof), Some(limit)) = (&cy.swing_moment_dof, cy.swing_moment_limit_nm) {
+            rule.push_str(&format!(", swing rule on {dof} at {limit} N·m"));
+        }
+        out.push(("cycles".into(), rule));
+    }
+    out
 }
 
 /// Calibrate a configuration (`myodyn calibrate`); returns the text summary it prints.

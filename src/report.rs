@@ -304,6 +304,17 @@ pub fn write_report(dir: &Path) -> Result<String> {
         ),
         trials,
         calibration,
+        settings: metrics["settings"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .filter_map(|s| {
+                Some((
+                    s["setting"].as_str()?.to_string(),
+                    s["value"].as_str()?.to_string(),
+                ))
+            })
+            .collect(),
         model_notes: metrics["model_notes"]
             .as_array()
             .map(|notes| {

@@ -129,3 +129,40 @@ fn runs_write_the_joint_stiffness_and_its_unstable_frames() {
         }
     }
 }
+
+/// Every run's settings are in metrics.json and in the report's "Settings" table.
+#[test]
+fn the_settings_of_a_run_are_in_its_metrics_and_report() {
+    let dir = scratch_in("stability", "settings");
+    let config = config_copy("arm26_elbow_so.toml", &dir, |t| t);
+    let (ok, _, err) = myodyn(&["run", config.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    let folder = dir.join("runs/arm26_elbow_so");
+    let metrics = json(&folder.join("metrics.json"));
+    let settings: Vec<(String, String)> = metrics["settings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| {
+            (
+                s["setting"].as_str().unwrap().to_string(),
+                s["value"].as_str().unwrap().to_string(),
+            )
+        })
+        .collect();
+    let value = |key: &str| {
+        settings
+            .iter()
+            .find(|(k, _)| k == key)
+            .map(|(_, v)| v.clone())
+    };
+    assert_eq!(value("mode").as_deref(), Some("static_optimization"));
+    let so = value("static optimisation").unwrap();
+    assert!(
+        so.contains("activation_squared") && so.contains("reserve weight"),
+        "{so}"
+    );
+    assert_eq!(value("curve families").as_deref(), Some("thelen2003 ×6"));
+    let report = std::fs::read_to_string(folder.join("report.html")).unwrap();
+    assert!(report.contains("<h2>Settings</h2>") && report.contains("thelen2003 ×6"));
+}

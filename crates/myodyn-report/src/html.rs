@@ -199,6 +199,8 @@ pub struct Report {
     pub calibration: Option<CalibrationSection>,
     /// What the subject's model departs from (e.g. an OpenSim curve it approximates), per muscle.
     pub model_notes: Vec<String>,
+    /// The run's settings, (setting, value).
+    pub settings: Vec<(String, String)>,
 }
 
 fn escape(text: &str) -> String {
@@ -537,6 +539,18 @@ pub fn render(report: &Report) -> String {
         escape(&report.title),
         escape(&report.subtitle)
     );
+    if !report.settings.is_empty() {
+        out.push_str("<h2>Settings</h2><table class=\"settings\"><tbody>");
+        for (k, v) in &report.settings {
+            let _ = write!(
+                out,
+                "<tr><td class=\"text\">{}</td><td class=\"text\">{}</td></tr>",
+                escape(k),
+                escape(v)
+            );
+        }
+        out.push_str("</tbody></table>");
+    }
     if !report.model_notes.is_empty() {
         out.push_str("<h2>Model</h2>");
         for note in &report.model_notes {
