@@ -480,6 +480,112 @@ pub fn line_plot_with_spans(
     out
 }
 
+/// `values` at `time` sampled at 101 points over [start, end] (linear interpolation); None
+/// where the cycle is not covered by the samples.
+fn per_cent_of_cycle(time: &[f64], values: &[f64], start: f64, end: f64) -> Option<Vec<f64>> {
+    if time.len() < 2 || start < time[0] || end > time[time.len() - 1] || end <= start {
+        return None;
+    }
+    let mut k = 0;
+    Some(
+        (0..=100)
+            .map(|p| {
+                let t = start + (end - start) * p as f64 / 100.0;
+                while k + 2 < time.len() && time[k + 1] < t {
+                    k += 1;
+                }
+                let (ta, tb) = (time[k], time[k + 1]);
+                let w = if tb > ta {
+                    ((t - ta) / (tb - ta)).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
+                values[k] + w * (values[k + 1] - values[k])
+            })
+            .collect(),
+    )
+}
+
+/// Mean and standard deviation per % of the cycle over `curves` (each 101 points).
+fn mean_and_sd(curves: &[Vec<f64>]) -> (Vec<f64>, Vec<f64>) {
+    let n = curves.len() as f64;
+    (0..=100)
+        .map(|p| {
+            let mean = curves.iter().map(|c| c[p]).sum::<f64>() / n;
+            let var =
+                curves.iter().map(|c| (c[p] - mean).powi(2)).sum::<f64>() / (n - 1.0).max(1.0);
+            (mean, var.sqrt())
+        })
+        .unzip()
+}
+
+/// A gait-cycle panel: for each series, the mean over the kept cycles as a line and ± one
+/// standard deviation as a band, against % of the cycle.
+pub fn cycle_panel(
+    title: &str,
+    y_label: &str,
+    series: &[(&str, &Series)],
+    cycles: &[(f64, f64)],
+    width: f64,
+) -> String {
+    let stats: Vec<(&str, Vec<f64>, Vec<f64>)> = series
+        .iter()
+        .filter_map(|(label, s)| {
+            let curves: Vec<Vec<f64>> = cycles
+                .iter()
+                .filter_map(|(a, b)| per_cent_of_cycle(&s.time, &s.values, *a, *b))
+                .collect();
+            (!curves.is_empty()).then(|| {
+                let (m, sd) = mean_and_sd(&curves);
+                (*label, m, sd)
+            })
+        })
+        .collect();
+    let y = range(
+        stats
+            .iter()
+            .flat_map(|(_, m, sd)| m.iter().zip(sd).flat_map(|(a, b)| [a - b, a + b])),
+    );
+    let frame = Frame {
+        width,
+        height: 190.0,
+        left: 50.0,
+        right: 10.0,
+        top: 26.0,
+        bottom: 36.0,
+        x: (0.0, 100.0),
+        y,
+    };
+    let mut out = String::new();
+    frame.axes(&mut out, title, "% of the cycle", y_label);
+    for (k, (label, mean, sd)) in stats.iter().enumerate() {
+        let color = series_color(k, stats.len());
+        let upper: Vec<String> = (0..=100)
+            .map(|p| format!("{:.1},{:.1}", frame.px(p as f64), frame.py(mean[p] + sd[p])))
+            .collect();
+        let lower: Vec<String> = (0..=100)
+            .rev()
+            .map(|p| format!("{:.1},{:.1}", frame.px(p as f64), frame.py(mean[p] - sd[p])))
+            .collect();
+        let line: Vec<String> = (0..=100)
+            .map(|p| format!("{:.1},{:.1}", frame.px(p as f64), frame.py(mean[p])))
+            .collect();
+        let _ = write!(
+            out,
+            r#"<polygon class="sd-band" points="{} {}" fill="{color}" fill-opacity="0.18" stroke="none"/><polyline class="series" fill="none" stroke="{color}" stroke-width="1.6" points="{}"><title>{}</title></polyline><text x="{:.1}" y="{:.1}" class="legend" fill="{color}">{}</text>"#,
+            upper.join(" "),
+            lower.join(" "),
+            line.join(" "),
+            escape(label),
+            frame.left + 6.0,
+            frame.top + 12.0 + 13.0 * k as f64,
+            escape(label)
+        );
+    }
+    out.push_str("</svg>");
+    out
+}
+
 /// Model against reference with the identity line.
 pub fn scatter_plot(title: &str, unit: &str, model: &[f64], reference: &[f64]) -> String {
     let r = range(model.iter().chain(reference).copied());
@@ -706,6 +812,66 @@ pub fn render(report: &Report) -> String {
                 .collect();
             line_plot(title, unit, &refs)
         };
+        // Gait-cycle view: mean ± SD over the kept cycles, per dof and per muscle (one small
+        // panel per muscle, its _l and _r sides overlaid).
+        let kept: Vec<(f64, f64)> = t
+            .cycles
+            .iter()
+            .filter(|c| c.flag.is_empty())
+            .map(|c| (c.start_s, c.end_s))
+            .collect();
+        if kept.len() >= 2 {
+            let _ = write!(
+                out,
+                "<h3>Per cent of the cycle</h3><p class=\"note\">Mean (line) ± one standard deviation (band) over the {} kept cycles, each resampled to 101 points.</p><div class=\"plots\">",
+                kept.len()
+            );
+            for d in &t.dofs {
+                let model = Series {
+                    label: "model".into(),
+                    time: d.time.clone(),
+                    values: d.model.clone(),
+                };
+                let id = Series {
+                    label: "inverse dynamics".into(),
+                    time: d.time.clone(),
+                    values: d.inverse_dynamics.clone(),
+                };
+                out.push_str(&cycle_panel(
+                    &format!("{} moment", d.dof),
+                    "N·m",
+                    &[("model", &model), ("inverse dynamics", &id)],
+                    &kept,
+                    320.0,
+                ));
+            }
+            out.push_str("</div><div class=\"plots\">");
+            let mut groups: Vec<(String, Vec<&Series>)> = Vec::new();
+            for a in &t.activations {
+                let base = a
+                    .label
+                    .strip_suffix("_r")
+                    .or_else(|| a.label.strip_suffix("_l"))
+                    .unwrap_or(&a.label)
+                    .to_string();
+                match groups.iter_mut().find(|(b, _)| *b == base) {
+                    Some((_, list)) => list.push(a),
+                    None => groups.push((base, vec![a])),
+                }
+            }
+            for (base, sides) in &groups {
+                let labelled: Vec<(&str, &Series)> =
+                    sides.iter().map(|s| (s.label.as_str(), *s)).collect();
+                out.push_str(&cycle_panel(
+                    &format!("{base} activation"),
+                    "0–1",
+                    &labelled,
+                    &kept,
+                    240.0,
+                ));
+            }
+            out.push_str("</div>");
+        }
         out.push_str("<h3>Muscles</h3><div class=\"plots\">");
         out.push_str(&plot_group(
             "activations",
@@ -825,6 +991,29 @@ pub fn metrics_csv(report: &Report) -> String {
 #[cfg(test)]
 mod tick_tests {
     use super::*;
+
+    #[test]
+    fn cycles_resampled_to_per_cent_give_the_mean_and_spread_of_the_strides() {
+        // Three 1-s cycles of a sine at 100 Hz with amplitudes 1, 2 and 3.
+        let time: Vec<f64> = (0..=300).map(|i| i as f64 / 100.0).collect();
+        let values: Vec<f64> = time
+            .iter()
+            .map(|t| (1.0 + t.floor().min(2.0)) * (2.0 * std::f64::consts::PI * t).sin())
+            .collect();
+        let curves: Vec<Vec<f64>> = (0..3)
+            .map(|k| per_cent_of_cycle(&time, &values, k as f64, k as f64 + 1.0).unwrap())
+            .collect();
+        let (mean, sd) = mean_and_sd(&curves);
+        for p in 0..=100 {
+            let s = (2.0 * std::f64::consts::PI * p as f64 / 100.0).sin();
+            // The last point of a cycle is the next cycle's first sample.
+            if p < 100 {
+                assert!((mean[p] - 2.0 * s).abs() < 1e-9, "{p}: {}", mean[p]);
+                assert!((sd[p] - s.abs()).abs() < 1e-9, "{p}: {}", sd[p]);
+            }
+        }
+        assert!(per_cent_of_cycle(&time, &values, 2.5, 3.5).is_none());
+    }
 
     #[test]
     fn one_axis_one_format_and_every_series_named_in_its_own_colour() {
