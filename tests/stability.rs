@@ -166,3 +166,40 @@ fn the_settings_of_a_run_are_in_its_metrics_and_report() {
     let report = std::fs::read_to_string(folder.join("report.html")).unwrap();
     assert!(report.contains("<h2>Settings</h2>") && report.contains("thelen2003 ×6"));
 }
+
+/// The reports open offline: no script, no stylesheet link, no image or font from elsewhere
+/// (the only URL is SVG's namespace, which is a name, not a fetch).
+#[test]
+fn reports_load_nothing_from_elsewhere() {
+    let dir = scratch_in("stability", "offline");
+    let config = config_copy("arm26_elbow_so.toml", &dir, |t| t);
+    let (ok, _, err) = myodyn(&["run", config.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    let study = dir.join("study");
+    let (ok, _, err) = myodyn(&[
+        "stability",
+        "-o",
+        study.to_str().unwrap(),
+        "--activations",
+        "11",
+        "--total-lengths",
+        "5",
+    ]);
+    assert!(ok, "{err}");
+    for page in [
+        dir.join("runs/arm26_elbow_so/report.html"),
+        study.join("stability.html"),
+    ] {
+        let html = std::fs::read_to_string(&page).unwrap();
+        let without_namespace = html.replace("xmlns=\"http://www.w3.org/2000/svg\"", "");
+        for needle in [
+            "<script", "<link", "http://", "https://", "@import", "url(", "<img", "<iframe",
+        ] {
+            assert!(
+                !without_namespace.contains(needle),
+                "{}: {needle}",
+                page.display()
+            );
+        }
+    }
+}
