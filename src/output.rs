@@ -50,6 +50,11 @@ pub fn stiffness_json(
         "max_nm_per_rad": sorted.last(),
         "frames_negative": d.frames_negative,
         "frames_with_unstable_pair": d.frames_with_unstable_pair,
+        "co_contraction_index_mean": if d.co_contraction.is_empty() {
+            serde_json::Value::Null
+        } else {
+            serde_json::json!(d.co_contraction.iter().sum::<f64>() / d.co_contraction.len() as f64)
+        },
         "unstable_pairs": d.unstable_pairs.iter().take(10).map(|p| serde_json::json!({
             "agonist": names[p.agonist],
             "antagonist": names[p.antagonist],

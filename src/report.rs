@@ -56,8 +56,12 @@ fn stiffness_note(d: &Value) -> Option<String> {
             .unwrap_or_else(|| "–".into())
     };
     Some(format!(
-        "{}: median K {} N·m/rad (range {} to {}); K < 0 in {} frames; an unstable co-contracted pair in {} frames{}",
+        "{}: mean co-contraction index {}; median K {} N·m/rad (range {} to {}); K < 0 in {} frames; an unstable co-contracted pair in {} frames{}",
         d["dof"].as_str().unwrap_or("?"),
+        k["co_contraction_index_mean"]
+            .as_f64()
+            .map(|v| format!("{v:.3}"))
+            .unwrap_or_else(|| "–".into()),
         number("median_nm_per_rad"),
         number("min_nm_per_rad"),
         number("max_nm_per_rad"),
@@ -239,7 +243,10 @@ pub fn write_report(dir: &Path) -> Result<String> {
             joint_stiffness: table("joint_stiffness")
                 .map(|t| {
                     let mut s = series(&t);
-                    s.retain(|s| !s.label.ends_with("_unstable_pairs"));
+                    s.retain(|s| {
+                        !s.label.ends_with("_unstable_pairs")
+                            && !s.label.ends_with("_co_contraction")
+                    });
                     s
                 })
                 .unwrap_or_default(),

@@ -36,6 +36,10 @@ pub struct DofStiffness {
     pub frames_with_unstable_pair: usize,
     /// Per frame, how many co-contracted antagonist pairs have a negative stiffness.
     pub unstable_pairs_per_frame: Vec<usize>,
+    /// Per frame, the co-contraction index of the dof's two sides: with M₊ the sum of the
+    /// muscles' positive moments and M₋ of their negative ones, 2·min(M₊, |M₋|)/(M₊ + |M₋|)
+    /// (0: one side acts alone, 1: both sides equal; Falconer & Winter 1985); 0 without force.
+    pub co_contraction: Vec<f64>,
     /// The pairs that were, most frames first.
     pub unstable_pairs: Vec<UnstablePair>,
 }
@@ -67,8 +71,23 @@ pub fn joint_stiffness(
             let mut unstable_pairs_per_frame = Vec::with_capacity(frames);
             let mut agonists = Vec::new();
             let mut antagonists = Vec::new();
+            let mut co_contraction = Vec::with_capacity(frames);
             for t in 0..frames {
                 values.push((0..muscles).map(|i| term(i, t)).sum());
+                let (mut positive, mut negative) = (0.0, 0.0);
+                for i in 0..muscles {
+                    let m = arms[i][t] * forces[i][t];
+                    if m > 0.0 {
+                        positive += m;
+                    } else {
+                        negative -= m;
+                    }
+                }
+                co_contraction.push(if positive + negative > 0.0 {
+                    2.0 * f64::min(positive, negative) / (positive + negative)
+                } else {
+                    0.0
+                });
                 agonists.clear();
                 antagonists.clear();
                 for i in 0..muscles {
@@ -109,6 +128,7 @@ pub fn joint_stiffness(
                 values,
                 frames_with_unstable_pair,
                 unstable_pairs_per_frame,
+                co_contraction,
                 unstable_pairs,
             }
         })
@@ -137,6 +157,8 @@ mod tests {
         assert!((d.values[0] - expected_0).abs() < 1e-9);
         assert_eq!(d.frames_with_unstable_pair, 1);
         assert_eq!(d.unstable_pairs_per_frame, vec![1, 0]);
+        // 0.05·800 = 40 N·m one way, 0.04·1000 = 40 N·m the other: full co-contraction.
+        assert!((d.co_contraction[0] - 1.0).abs() < 1e-12);
         assert_eq!(
             d.unstable_pairs,
             vec![UnstablePair {
