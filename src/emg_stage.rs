@@ -123,6 +123,40 @@ pub fn condition(
     Ok((out, rate))
 }
 
+/// Each channel's session peak: the highest sample of its envelope over `envelopes` (already
+/// conditioned) and over the raw `mvc` tables conditioned by `settings`. A flat channel's peak
+/// is 0 (callers refuse it, naming their input).
+pub fn session_peaks(
+    envelopes: &[&Table],
+    mvc: &[&Table],
+    channels: &[String],
+    settings: &ChainSettings,
+    input: EmgInput,
+) -> Result<Vec<f64>> {
+    let mut peaks = vec![f64::NEG_INFINITY; channels.len()];
+    let mut fold = |table: &Table| -> Result<()> {
+        for (k, c) in channels.iter().enumerate() {
+            peaks[k] = peaks[k].max(myodyn_emg::chain::peak(table.column(c)?));
+        }
+        Ok(())
+    };
+    for e in envelopes {
+        fold(e)?;
+    }
+    for m in mvc {
+        let source = m.source.clone();
+        let conditioned =
+            condition(m, channels, settings, input).map_err(|e| match (e, &source) {
+                (crate::Error::Input(inner), Some(path)) => {
+                    crate::Error::Input(inner.with_path(path))
+                }
+                (other, _) => other,
+            })?;
+        fold(&conditioned.0)?;
+    }
+    Ok(peaks)
+}
+
 /// Per-channel peaks of the processed MVC trials (the largest over all of them). A channel
 /// missing from an MVC file is an error naming both files.
 /// With `window_s` > 0 the reference is the peak of the envelope's moving average over that

@@ -468,22 +468,15 @@ fn emg_command(args: EmgArgs) -> Result<String, Error> {
         NormaliseArg::None => input_unit,
     };
     if normalise == NormaliseArg::SessionPeak {
-        let mut peaks: Vec<f64> = channels
-            .iter()
-            .map(|c| envelopes.column(c).map(myodyn_emg::chain::peak))
-            .collect::<Result<_, _>>()?;
+        let mut mvc = Vec::new();
         for path in &args.mvc {
-            let mut mvc = read_table(path, &options)?;
-            repair(&mut mvc, path, &mut notes)?;
-            let (conditioned, _) = emg_stage::condition(&mvc, &channels, &settings, EmgInput::Raw)
-                .map_err(|e| match e {
-                    Error::Input(inner) => Error::Input(inner.with_path(path)),
-                    other => other,
-                })?;
-            for (k, c) in channels.iter().enumerate() {
-                peaks[k] = peaks[k].max(myodyn_emg::chain::peak(conditioned.column(c)?));
-            }
+            let mut table = read_table(path, &options)?;
+            repair(&mut table, path, &mut notes)?;
+            mvc.push(table);
         }
+        let mvc: Vec<&myodyn_io::Table> = mvc.iter().collect();
+        let peaks =
+            emg_stage::session_peaks(&[&envelopes], &mvc, &channels, &settings, EmgInput::Raw)?;
         if let Some((c, p)) = channels
             .iter()
             .zip(&peaks)

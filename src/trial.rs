@@ -423,19 +423,9 @@ pub fn condition_session(config: &Config, channels: Option<&[String]>) -> Result
     }
     let session_peaks = if config.emg.normalisation == Normalisation::SessionPeak {
         let channels = &processed[0].channels;
-        let mut peaks = vec![f64::NEG_INFINITY; channels.len()];
-        for p in &processed {
-            let mut tables = vec![p.envelopes.clone()];
-            for m in &p.mvc {
-                tables.push(emg_stage::condition(m, channels, &settings, input)?.0);
-            }
-            for t in tables {
-                for (k, c) in channels.iter().enumerate() {
-                    let column = t.column(c)?;
-                    peaks[k] = peaks[k].max(myodyn_emg::chain::peak(column));
-                }
-            }
-        }
+        let envelopes: Vec<&Table> = processed.iter().map(|p| &p.envelopes).collect();
+        let mvc: Vec<&Table> = processed.iter().flat_map(|p| p.mvc.iter()).collect();
+        let peaks = emg_stage::session_peaks(&envelopes, &mvc, channels, &settings, input)?;
         for (c, p) in processed[0].channels.iter().zip(&peaks) {
             if !(p.is_finite() && *p > 0.0) {
                 return Err(Error::in_file(
@@ -1107,22 +1097,25 @@ fn polynomial_inputs(
             vec!["length".into(), "speed".into()],
             vec![length, speed],
         )?;
-        for (j, dof) in dofs.iter().enumerate() {
-            let arm: Vec<f64> = match path.coordinates.iter().position(|c| c == dof) {
-                Some(k) => (0..clock.len())
-                    .map(|f| path.moment_arm(&q_at(f), k))
-                    .collect(),
-                None => vec![0.0; clock.len()],
-            };
+        // Per dof, the moment arm and its slope (0 about a dof the path does not depend on).
+        let per_dof = |value: &dyn Fn(&[f64], usize) -> f64| -> Vec<Vec<f64>> {
+            dofs.iter()
+                .map(|dof| match path.coordinates.iter().position(|c| c == dof) {
+                    Some(k) => (0..clock.len()).map(|f| value(&q_at(f), k)).collect(),
+                    None => vec![0.0; clock.len()],
+                })
+                .collect()
+        };
+        for (j, arm) in per_dof(&|q, k| path.moment_arm(q, k))
+            .into_iter()
+            .enumerate()
+        {
             per_muscle.push_column(format!("arm{j}"), arm)?;
         }
-        for (j, dof) in dofs.iter().enumerate() {
-            let slope: Vec<f64> = match path.coordinates.iter().position(|c| c == dof) {
-                Some(k) => (0..clock.len())
-                    .map(|f| path.moment_arm_slope(&q_at(f), k))
-                    .collect(),
-                None => vec![0.0; clock.len()],
-            };
+        for (j, slope) in per_dof(&|q, k| path.moment_arm_slope(q, k))
+            .into_iter()
+            .enumerate()
+        {
             per_muscle.push_column(format!("slope{j}"), slope)?;
         }
         per_muscle.source = kinematics.source.clone();

@@ -285,6 +285,11 @@ fn write(
     myodyn_io::write_table(&path, &table).map_err(error)
 }
 
+/// A file's text, or an error naming it.
+fn read_text(path: &std::path::Path) -> PyResult<String> {
+    std::fs::read_to_string(path).map_err(|e| error(format!("{}: {e}", path.display())))
+}
+
 /// A subject: degrees of freedom and muscles, from a subject file or an OpenSim model.
 #[pyclass(name = "Subject", module = "myodyn")]
 struct PySubject {
@@ -298,8 +303,7 @@ impl PySubject {
     /// Read a myodyn subject file (TOML, docs/subject.md).
     #[staticmethod]
     fn from_toml(path: PathBuf) -> PyResult<PySubject> {
-        let text = std::fs::read_to_string(&path)
-            .map_err(|e| error(format!("{}: {e}", path.display())))?;
+        let text = read_text(&path)?;
         let inner =
             myodyn_model::Subject::parse(&text, &path.display().to_string()).map_err(error)?;
         Ok(PySubject {
@@ -320,8 +324,7 @@ impl PySubject {
         dofs: Option<Vec<String>>,
         channels: Option<Vec<(String, String)>>,
     ) -> PyResult<PySubject> {
-        let text = std::fs::read_to_string(&path)
-            .map_err(|e| error(format!("{}: {e}", path.display())))?;
+        let text = read_text(&path)?;
         let source = path.display().to_string();
         let imported = myodyn_model::osim::import_subject(
             &text,
@@ -353,12 +356,9 @@ impl PySubject {
         emg_rate_hz: f64,
         delay_s: f64,
     ) -> PyResult<PySubject> {
-        let read = |p: &PathBuf| {
-            std::fs::read_to_string(p).map_err(|e| error(format!("{}: {e}", p.display())))
-        };
-        let text = read(&path)?;
+        let text = read_text(&path)?;
         let excitations = match &excitations {
-            Some(p) => Some((read(p)?, p.display().to_string())),
+            Some(p) => Some((read_text(p)?, p.display().to_string())),
             None => None,
         };
         if !(emg_rate_hz.is_finite() && emg_rate_hz > 0.0) {

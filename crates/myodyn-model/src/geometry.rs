@@ -281,12 +281,11 @@ impl PolynomialPath {
             .sum()
     }
 
-    /// ∂r_j/∂q_j = −∂²l_MT/∂q_j² (m/rad): how the moment arm about coordinate `j` changes with it.
-    pub fn moment_arm_slope(&self, q: &[f64], j: usize) -> f64 {
-        -self
-            .terms
+    /// ∂ⁿl_MT/∂q_jⁿ for n = `order` (1 or 2).
+    fn derivative(&self, q: &[f64], j: usize, order: u32) -> f64 {
+        self.terms
             .iter()
-            .filter(|(_, p)| p[j] > 1)
+            .filter(|(_, p)| p[j] >= order)
             .map(|(c, p)| {
                 c * p
                     .iter()
@@ -294,7 +293,9 @@ impl PolynomialPath {
                     .enumerate()
                     .map(|(k, (&e, &x))| {
                         if k == j {
-                            (e * (e - 1)) as f64 * x.powi(e as i32 - 2)
+                            // e·(e−1)·…·(e−order+1) · x^(e−order)
+                            let falling: u32 = (0..order).map(|d| e - d).product();
+                            falling as f64 * x.powi((e - order) as i32)
                         } else {
                             x.powi(e as i32)
                         }
@@ -304,27 +305,14 @@ impl PolynomialPath {
             .sum::<f64>()
     }
 
+    /// ∂r_j/∂q_j = −∂²l_MT/∂q_j² (m/rad): how the moment arm about coordinate `j` changes with it.
+    pub fn moment_arm_slope(&self, q: &[f64], j: usize) -> f64 {
+        -self.derivative(q, j, 2)
+    }
+
     /// Moment arm about coordinate `j`: −∂l_MT/∂q_j.
     pub fn moment_arm(&self, q: &[f64], j: usize) -> f64 {
-        -self
-            .terms
-            .iter()
-            .filter(|(_, p)| p[j] > 0)
-            .map(|(c, p)| {
-                c * p
-                    .iter()
-                    .zip(q)
-                    .enumerate()
-                    .map(|(k, (&e, &x))| {
-                        if k == j {
-                            e as f64 * x.powi(e as i32 - 1)
-                        } else {
-                            x.powi(e as i32)
-                        }
-                    })
-                    .product::<f64>()
-            })
-            .sum::<f64>()
+        -self.derivative(q, j, 1)
     }
 }
 

@@ -707,19 +707,24 @@ mod tests {
     use super::*;
     use crate::{MuscleParameters, Pennation};
 
+    /// gait2392's soleus (F_max, l_opt, l_TS, pennation) with `family`'s curves and `tendon`.
+    fn soleus(family: &str, tendon: Tendon) -> MuscleParameters {
+        let mut p = MuscleParameters::new("soleus", Curves::by_name(family).unwrap());
+        p.max_isometric_force = 3549.0;
+        p.optimal_fiber_length = 0.05;
+        p.tendon_slack_length = 0.25;
+        p.pennation_angle_at_optimal = 0.4363;
+        p.pennation = Pennation::ConstantThickness;
+        p.tendon = tendon;
+        p
+    }
+
     /// At an isometric equilibrium the series formula is the derivative of the quasi-static
     /// tendon force in l_MT (a central difference of the whole equilibrium).
     #[test]
     fn the_series_stiffness_is_the_equilibriums_derivative() {
         for family in ["thelen2003", "millard2012", "degroote2016"] {
-            let mut p = MuscleParameters::new("soleus", Curves::by_name(family).unwrap());
-            p.max_isometric_force = 3549.0;
-            p.optimal_fiber_length = 0.05;
-            p.tendon_slack_length = 0.25;
-            p.pennation_angle_at_optimal = 0.4363;
-            p.pennation = Pennation::ConstantThickness;
-            p.tendon = Tendon::QuasiStatic;
-            let unit = MuscleTendonUnit::new(p).unwrap();
+            let unit = MuscleTendonUnit::new(soleus(family, Tendon::QuasiStatic)).unwrap();
             for (activation, length) in [(0.6, 0.30), (0.05, 0.31), (1.0, 0.285), (0.3, 0.33)] {
                 let state = unit.evaluate(activation, length, 0.0);
                 let series = unit.series_stiffness(activation, length, &state);
@@ -738,13 +743,7 @@ mod tests {
     fn fibre_dynamics_stay_finite_where_the_force_balance_has_no_velocity() {
         for family in ["thelen2003", "millard2012", "degroote2016", "points"] {
             for damping in [0.0, 0.1] {
-                let mut p = MuscleParameters::new("soleus", Curves::by_name(family).unwrap());
-                p.max_isometric_force = 3549.0;
-                p.optimal_fiber_length = 0.05;
-                p.tendon_slack_length = 0.25;
-                p.pennation_angle_at_optimal = 0.4363;
-                p.pennation = Pennation::ConstantThickness;
-                p.tendon = Tendon::Elastic;
+                let mut p = soleus(family, Tendon::Elastic);
                 p.fiber_damping = damping;
                 if family == "points" {
                     let mut points = crate::PointCurves::ceinms_default();
