@@ -17,11 +17,45 @@ pub fn run_plan(plan: &Plan) -> Result<String> {
 
 /// Compute a plan built for [`Purpose::Run`] in its mode, writing nothing.
 pub fn compute(plan: &Plan) -> Result<Outcome> {
-    match plan.config.run.mode {
+    let mut outcome = match plan.config.run.mode {
         Mode::Emg => crate::modes::emg::compute(plan),
         Mode::EmgDriven => crate::modes::driven::compute(plan),
         Mode::StaticOptimization => crate::modes::static_opt::compute(plan),
         Mode::EmgAssisted => crate::modes::static_opt::compute_assisted(plan),
+    }?;
+    add_plan_warnings(plan, &mut outcome);
+    Ok(outcome)
+}
+
+/// What building the plan left out (frames no other file covers) goes, per trial, into the
+/// "warnings" of every metrics.json and onto the terminal.
+pub fn add_plan_warnings(plan: &Plan, outcome: &mut Outcome) {
+    let mut printed = false;
+    for (trial, planned) in plan.config.trials.iter().zip(&plan.trials) {
+        if planned.warnings.is_empty() {
+            continue;
+        }
+        for (file, document) in outcome.documents.iter_mut() {
+            if file.file_name().is_none_or(|n| n != "metrics.json") {
+                continue;
+            }
+            for t in document["trials"].as_array_mut().into_iter().flatten() {
+                if t["trial"] != trial.name.as_str() {
+                    continue;
+                }
+                let mut list: Vec<serde_json::Value> =
+                    t["warnings"].as_array().cloned().unwrap_or_default();
+                list.extend(planned.warnings.iter().map(|w| serde_json::json!(w)));
+                t["warnings"] = serde_json::Value::Array(list);
+            }
+        }
+        for w in &planned.warnings {
+            outcome.summary.push_str(&format!(
+                "{}warning: {w}\n",
+                if printed { "" } else { "\n" }
+            ));
+            printed = true;
+        }
     }
 }
 

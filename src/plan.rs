@@ -17,6 +17,7 @@ use myodyn_io::config::{Config, Mode};
 use myodyn_model::{Subject, TrialData};
 use myodyn_optim::static_opt::AssistedWeights;
 use myodyn_report::cycles::Cycle;
+use std::path::{Path, PathBuf};
 
 /// How a muscle's force depends on its activation in static and EMG-assisted optimisation
 /// (Vilimek 2007's models and OpenSim's); `model = "..."` in the configuration.
@@ -133,6 +134,9 @@ pub struct PlannedTrial {
     pub inputs: Option<TrialData>,
     /// Its cycles, with `[cycles]`.
     pub cycles: Option<Vec<Cycle>>,
+    /// What matching the files' clocks left out, one sentence each (inverse-dynamics frames
+    /// outside the range every file covers).
+    pub warnings: Vec<String>,
 }
 
 /// What the plan is for: a run in the configuration's mode, or a calibration (which runs the
@@ -418,35 +422,100 @@ fn plausible_fibres(
     Ok(())
 }
 
-/// A configuration with a `[simulation]` reads trials that `myodyn simulate` writes: a missing
-/// one is an error that says which command makes it, not only that it does not exist.
-fn simulated_inputs_exist(config: &Config) -> Result<()> {
-    if config.simulation.is_none() {
-        return Ok(());
-    }
-    for t in &config.trials {
-        let files = t
-            .emg_file
+/// Every input a run reads exists, or the error says which myodyn command writes it: the
+/// configuration's own `[simulation]`, another configuration beside it whose `[simulation]`
+/// trials or `[output] dir` hold the file, or the command that writes a file of that name.
+fn inputs_exist(config: &Config) -> Result<()> {
+    let subject = config
+        .subject
+        .iter()
+        .map(|s| (&s.file, "the [subject] file".to_string()));
+    let trials = config.trials.iter().flat_map(|t| {
+        t.emg_file
             .iter()
             .chain(&t.mvc)
+            .chain(&t.kinematics)
             .chain(&t.inverse_dynamics)
             .chain(&t.muscle_tendon_lengths)
             .chain(&t.muscle_tendon_velocities)
-            .chain(t.moment_arms.values());
-        for file in files {
-            if !file.exists() {
-                return Err(Error::in_file(
-                    file,
-                    format!(
-                        "file does not exist (trial '{}'): this configuration has a [simulation], and `myodyn simulate {} -o DIR` writes its trials — run it first, with DIR the folder the [[trial]] paths point into",
-                        t.name,
-                        config.source.display()
-                    ),
-                ));
-            }
+            .chain(t.moment_arms.values())
+            .map(|f| (f, format!("trial '{}'", t.name)))
+    });
+    for (file, what) in subject.chain(trials) {
+        if !file.exists() {
+            let hint = if config.simulation.is_some() && !what.starts_with("the [subject]") {
+                format!(
+                    ": this configuration has a [simulation], and `myodyn simulate {} -o DIR` writes its trials — run it first, with DIR the folder the [[trial]] paths point into",
+                    config.source.display()
+                )
+            } else {
+                writer_of(config, file)
+            };
+            return Err(Error::in_file(
+                file,
+                format!("file does not exist ({what}){hint}"),
+            ));
         }
     }
     Ok(())
+}
+
+/// Which myodyn command writes `missing` (a file an input names), or "" when none is known.
+fn writer_of(config: &Config, missing: &Path) -> String {
+    let name = missing.file_name().and_then(|n| n.to_str()).unwrap_or("");
+    let beside = config
+        .source
+        .parent()
+        .and_then(|dir| std::fs::read_dir(dir).ok())
+        .into_iter()
+        .flatten()
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "toml") && *p != config.source);
+    let mut siblings: Vec<PathBuf> = beside.collect();
+    siblings.sort();
+    for other in siblings {
+        let Ok(other_config) = Config::load(&other) else {
+            continue;
+        };
+        let reads_it = other_config.trials.iter().any(|t| {
+            t.emg_file.as_deref() == Some(missing)
+                || t.mvc.iter().any(|m| m == missing)
+                || t.kinematics.as_deref() == Some(missing)
+                || t.inverse_dynamics.as_deref() == Some(missing)
+        });
+        if other_config.simulation.is_some() && reads_it {
+            return format!(
+                ": `myodyn simulate {} -o {}` writes it (that configuration's [simulation] trials are read from there) — run it first",
+                other.display(),
+                missing
+                    .parent()
+                    .and_then(Path::parent)
+                    .unwrap_or(Path::new("DIR"))
+                    .display()
+            );
+        }
+        if missing.starts_with(&other_config.output.dir) {
+            let command = if name == "calibrated_subject.toml" || name == "calibration.json" {
+                "calibrate"
+            } else {
+                "run"
+            };
+            return format!(
+                ": `myodyn {command} {}` writes it (its [output] dir is {}) — run it first",
+                other.display(),
+                other_config.output.dir.display()
+            );
+        }
+    }
+    match name {
+        "emg.sto" | "mvc.sto" | "kinematics.mot" | "inverse_dynamics.sto" => {
+            ": a file of this name is what `myodyn simulate CONFIG -o DIR` writes into DIR/TRIAL/ — run it first".into()
+        }
+        "calibrated_subject.toml" => {
+            ": `myodyn calibrate CONFIG` writes calibrated_subject.toml into the configuration's [output] dir — run it first".into()
+        }
+        _ => String::new(),
+    }
 }
 
 /// The trials with their EMG conditioned and, given a subject, their geometry and cycles.
@@ -467,6 +536,7 @@ fn emg_trials(
                     emg: Some(emg),
                     inputs: None,
                     cycles: None,
+                    warnings: Vec::new(),
                 });
             };
             emg.envelopes
@@ -476,7 +546,7 @@ fn emg_trials(
                 // Every muscle must be driven by channels the file has.
                 excitation_columns(subject, &emg.envelopes).map_err(|e| e.with_path(&emg.file))?;
             }
-            let inputs = trial_inputs(trial, subject, &emg.envelopes, config)?;
+            let (inputs, warnings) = trial_inputs(trial, subject, &emg.envelopes, config)?;
             plausible_fibres(subject, &inputs, &trial.name, config)?;
             let duration = emg.envelopes.time()[emg.envelopes.n_rows() - 1] - emg.envelopes.time()[0];
             for m in &subject.muscles {
@@ -497,6 +567,7 @@ fn emg_trials(
                 emg: Some(emg),
                 inputs: Some(inputs),
                 cycles,
+                warnings,
             })
         })
         .collect()
@@ -519,7 +590,7 @@ impl Plan {
             }
             Purpose::Run => config.run.mode,
         };
-        simulated_inputs_exist(&config)?;
+        inputs_exist(&config)?;
         let needs_subject = mode != Mode::Emg || config.calibration.is_some();
         let subject = if needs_subject {
             Some(load_subject(&config)?)
@@ -542,12 +613,13 @@ impl Plan {
                     .trials
                     .iter()
                     .map(|trial| {
-                        let inputs = inputs_of(&config, subject, trial)?;
+                        let (inputs, warnings) = inputs_of(&config, subject, trial)?;
                         plausible_fibres(subject, &inputs, &trial.name, &config)?;
                         Ok(PlannedTrial {
                             emg: None,
                             inputs: Some(inputs),
                             cycles: None,
+                            warnings,
                         })
                     })
                     .collect::<Result<_>>()?

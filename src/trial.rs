@@ -671,16 +671,21 @@ fn smoothed_speeds(lengths: &Table, subject: &Subject, cutoff_hz: f64) -> Result
     Ok(table)
 }
 
-/// The frames of the inverse-dynamics file in [start, stop] and each dof's moment on them.
+/// Times (s), each dof's moments (N·m) and warnings of [`inverse_dynamics_in`].
+type InverseDynamicsWindow = (Vec<f64>, Vec<Vec<f64>>, Vec<String>);
+
+/// The frames of the inverse-dynamics file in [start, stop] and each dof's moment on them, and
+/// a warning when frames the trial's own window (`start_s`/`stop_s`, else the whole file) holds
+/// were left out because another file does not cover them.
 fn inverse_dynamics_in(
     trial: &TrialSection,
     id: &Table,
     start: f64,
     stop: f64,
-) -> Result<(Vec<f64>, Vec<Vec<f64>>)> {
-    // A frame a thousandth of a step outside the window (an ID clock starting at −5e-7 s against
-    // geometry from 0) is the window's first or last frame, not a frame to drop: it is kept, at
-    // the window's edge.
+) -> Result<InverseDynamicsWindow> {
+    // A frame within a thousandth of a step of the window (an ID clock starting at −5e-7 s
+    // against geometry from 0) is the window's first or last frame, not a frame to drop: it is
+    // kept, at the window's edge (docs/formats.md, "Matching the files' clocks").
     let time = id.time();
     let step = if time.len() > 1 {
         (time[time.len() - 1] - time[0]) / (time.len() - 1) as f64
@@ -695,7 +700,28 @@ fn inverse_dynamics_in(
         .map(|c| window.column(c).map(<[f64]>::to_vec))
         .collect::<myodyn_io::Result<Vec<_>>>()?;
     let times = window.time().iter().map(|t| t.clamp(start, stop)).collect();
-    Ok((times, moments))
+    let asked = |t: f64| {
+        trial.start_s.is_none_or(|s| t >= s - slack) && trial.stop_s.is_none_or(|s| t <= s + slack)
+    };
+    let outside = |t: f64| t < start - slack || t > stop + slack;
+    let before = time
+        .iter()
+        .filter(|t| asked(**t) && **t < start - slack)
+        .count();
+    let after = time
+        .iter()
+        .filter(|t| asked(**t) && outside(**t) && **t > stop)
+        .count();
+    let mut warnings = Vec::new();
+    if before + after > 0 {
+        warnings.push(format!(
+            "trial {}: {} frame(s) of the inverse dynamics {} ({before} before {start} s, {after} after {stop} s) were left out: not every other file of the trial covers them",
+            trial.name,
+            before + after,
+            id.source.as_deref().unwrap_or(Path::new("?")).display(),
+        ));
+    }
+    Ok((times, moments, warnings))
 }
 
 /// A missing column that the subject file asked for (a muscle, an EMG channel): the message
@@ -728,7 +754,7 @@ pub fn trial_inputs(
     subject: &Subject,
     emg: &Table,
     config: &Config,
-) -> Result<TrialData> {
+) -> Result<(TrialData, Vec<String>)> {
     let id_path = trial.inverse_dynamics.as_ref().ok_or_else(|| {
         Error::in_file(
             &config.source,
@@ -829,7 +855,7 @@ pub fn trial_inputs(
         ranges.push(("moment arms", a));
     }
     let (start, stop) = effective_window(trial, &ranges)?;
-    let (times, inverse_dynamics) = inverse_dynamics_in(trial, &id, start, stop)?;
+    let (times, inverse_dynamics, warnings) = inverse_dynamics_in(trial, &id, start, stop)?;
     let muscle_columns = |table: &Table, subject: &Subject, times: &[f64]| {
         muscle_columns(table, subject, times).map_err(|e| from_subject(e, config, "muscles"))
     };
@@ -859,15 +885,18 @@ pub fn trial_inputs(
         .map(|a| muscle_columns(a, subject, &times))
         .collect::<Result<Vec<_>>>()?;
     let moment_arm_slopes = table_moment_arm_slopes(trial, &dofs, &moment_arms, &times, config)?;
-    Ok(TrialData {
-        times,
-        lengths: length_columns,
-        velocities: velocity_columns,
-        moment_arms,
-        inverse_dynamics,
-        dofs,
-        moment_arm_slopes,
-    })
+    Ok((
+        TrialData {
+            times,
+            lengths: length_columns,
+            velocities: velocity_columns,
+            moment_arms,
+            inverse_dynamics,
+            dofs,
+            moment_arm_slopes,
+        },
+        warnings,
+    ))
 }
 
 /// Moment arms below this (m) over a whole trial are taken as "does not cross the joint".
@@ -1025,7 +1054,7 @@ fn polynomial_inputs(
     id: &Table,
     dofs: Vec<String>,
     config: &Config,
-) -> Result<TrialData> {
+) -> Result<(TrialData, Vec<String>)> {
     let kinematics_path = trial.kinematics.as_ref().ok_or_else(|| {
         Error::in_file(
             &config.source,
@@ -1076,7 +1105,7 @@ fn polynomial_inputs(
             ("kinematics", &kinematics),
         ],
     )?;
-    let (times, inverse_dynamics) = inverse_dynamics_in(trial, id, start, stop)?;
+    let (times, inverse_dynamics, warnings) = inverse_dynamics_in(trial, id, start, stop)?;
     let clock = kinematics.time().to_vec();
     let mut lengths = Vec::new();
     let mut velocities = Vec::new();
@@ -1129,15 +1158,18 @@ fn polynomial_inputs(
             s.push(on_times.columns()[2 + dofs.len() + j].clone());
         }
     }
-    Ok(TrialData {
-        times,
-        lengths,
-        velocities,
-        moment_arms,
-        inverse_dynamics,
-        dofs,
-        moment_arm_slopes: MomentArmSlopes::Paths(slopes),
-    })
+    Ok((
+        TrialData {
+            times,
+            lengths,
+            velocities,
+            moment_arms,
+            inverse_dynamics,
+            dofs,
+            moment_arm_slopes: MomentArmSlopes::Paths(slopes),
+        },
+        warnings,
+    ))
 }
 
 /// Excitation of each muscle: the weighted mean of its channels, clamped to [0, 1] (the number
@@ -1211,7 +1243,7 @@ pub fn inputs_of(
     config: &Config,
     subject: &myodyn_model::Subject,
     trial: &myodyn_io::config::TrialSection,
-) -> Result<TrialData> {
+) -> Result<(TrialData, Vec<String>)> {
     let id_path = trial.inverse_dynamics.as_ref().ok_or_else(|| {
         Error::in_file(
             &config.source,

@@ -398,6 +398,38 @@ fn missing_simulated_trials_name_the_command_that_makes_them() {
     );
 }
 
+/// A configuration without a [simulation] that reads trials another configuration beside it
+/// simulates (a fresh clone's `myodyn run configs/vilimek_elbow_so.toml`) names that
+/// configuration and the simulate command; a missing calibrated subject names `myodyn calibrate`.
+#[test]
+fn missing_inputs_name_the_command_and_configuration_that_write_them() {
+    let dir = scratch("unsimulated_so");
+    config_copy("vilimek_elbow.toml", &dir, |t| t);
+    let config = config_copy("vilimek_elbow_so.toml", &dir, |t| t);
+    refused(
+        &config,
+        &[
+            "trial_1/kinematics.mot",
+            "file does not exist",
+            "myodyn simulate",
+            "vilimek_elbow.toml -o",
+        ],
+    );
+    let calibrated = config_copy("vilimek_elbow_so.toml", &dir, |t| {
+        t.replace(
+            &format!(
+                "\"{}/configs/subjects/vilimek_elbow.toml\"",
+                root().display()
+            ),
+            "\"../elsewhere/calibrated_subject.toml\"",
+        )
+    });
+    refused(
+        &calibrated,
+        &["calibrated_subject.toml", "myodyn calibrate"],
+    );
+}
+
 /// Calibration bounds that some muscle cannot take are refused by `check`, before a
 /// calibration would run into them; so are activation parameters beyond physiology.
 #[test]

@@ -463,3 +463,51 @@ fn lower_limb_static_and_emg_assisted_runs() {
         assert!(d["r_squared"].as_f64().unwrap() > 0.99, "{d}");
     }
 }
+
+/// The files' clocks are matched within a thousandth of a step: arm26's inverse dynamics starts
+/// at −2e-7 s against geometry from 0 and keeps all 121 frames without a word; geometry that
+/// starts 6 frames later leaves those 6 inverse-dynamics frames out, and says so.
+#[test]
+fn frames_left_out_by_the_clocks_are_reported() {
+    let dir = scratch_in("static_optimization", "clocks");
+    let config = config_copy("arm26_elbow_so.toml", &dir, |t| t);
+    let (ok, out, err) = myodyn(&["run", config.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    assert!(!out.contains("warning"), "{out}");
+    let metrics = json(&dir.join("runs/arm26_elbow_so/metrics.json"));
+    assert_eq!(metrics["trials"][0]["frames"], 121);
+    // The lengths file without its first 6 rows (t = 0 … 0.0417 s).
+    let lengths =
+        std::fs::read_to_string(root().join("data/arm26/muscle_tendon_lengths.sto")).unwrap();
+    let mut lines: Vec<&str> = lengths.lines().collect();
+    let header_end = lines.iter().position(|l| l.starts_with("time")).unwrap();
+    lines.drain(header_end + 1..header_end + 7);
+    let shorter = dir.join("later_lengths.sto");
+    std::fs::write(
+        &shorter,
+        lines.join("\n").replace("nRows=121", "nRows=115") + "\n",
+    )
+    .unwrap();
+    let config = config_copy("arm26_elbow_so.toml", &dir, |t| {
+        t.replace(
+            &format!(
+                "\"{}/data/arm26/muscle_tendon_lengths.sto\"",
+                root().display()
+            ),
+            &format!("\"{}\"", shorter.display()),
+        )
+    });
+    let (ok, out, err) = myodyn(&["run", config.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    assert!(
+        out.contains("warning: trial elbow_flexion: 6 frame(s) of the inverse dynamics"),
+        "{out}"
+    );
+    let metrics = json(&dir.join("runs/arm26_elbow_so/metrics.json"));
+    assert_eq!(metrics["trials"][0]["frames"], 115);
+    let warnings = metrics["trials"][0]["warnings"].as_array().unwrap();
+    assert!(
+        warnings[0].as_str().unwrap().contains("6 before 0.05"),
+        "{warnings:?}"
+    );
+}

@@ -352,5 +352,6 @@ pub fn calibrate(plan: &Plan) -> Result<Outcome> {
     // Before the documents: the report reads calibration.json.
     run.files.push(("calibrated_subject.toml".into(), toml));
     run.files.push(("calibration.json".into(), text));
+    crate::pipeline::add_plan_warnings(plan, &mut run);
     Ok(run)
 }
