@@ -60,6 +60,11 @@ pub fn stiffness_json(
             "antagonist": names[p.antagonist],
             "frames": p.frames,
         })).collect::<Vec<_>>(),
+        "co_contraction_pairs": d.co_contraction_pairs.iter().map(|p| serde_json::json!({
+            "agonist": names[p.agonist],
+            "antagonist": names[p.antagonist],
+            "mean_index": p.mean_index,
+        })).collect::<Vec<_>>(),
     })
 }
 

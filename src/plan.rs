@@ -105,6 +105,8 @@ pub struct StaticOptimizationPlan {
     pub reserve_weight: f64,
     /// Lower bound of every activation, in [0, 1).
     pub minimum_activation: f64,
+    /// "On" above this fraction of the trial's peak, in (0, 1) (EMG and activation alike).
+    pub emg_on_threshold: f64,
 }
 
 /// `[emg_assisted]`, validated.
@@ -203,6 +205,15 @@ fn static_optimization_plan(config: &Config) -> Result<StaticOptimizationPlan> {
             ),
         ));
     }
+    if !(section.emg_on_threshold > 0.0 && section.emg_on_threshold < 1.0) {
+        return Err(bad(
+            "emg_on_threshold",
+            format!(
+                "emg_on_threshold = {} must be in (0, 1): a fraction of each envelope's peak",
+                section.emg_on_threshold
+            ),
+        ));
+    }
     let criteria = section
         .criterion
         .names()
@@ -245,6 +256,7 @@ fn static_optimization_plan(config: &Config) -> Result<StaticOptimizationPlan> {
         activation_exponent: section.activation_exponent,
         reserve_weight: section.reserve_weight,
         minimum_activation: section.minimum_activation,
+        emg_on_threshold: section.emg_on_threshold,
     })
 }
 
@@ -518,6 +530,46 @@ fn writer_of(config: &Config, missing: &Path) -> String {
     }
 }
 
+/// Static optimisation's EMG, to compare activations with (per trial, `None` without EMG):
+/// every trial has an `emg` file or none has; the subject's channels are conditioned by the
+/// `[emg]` chain as in an EMG-driven run.
+fn comparison_emg(config: &Config, subject: &Subject) -> Result<Vec<Option<TrialEmg>>> {
+    let with_emg = config
+        .trials
+        .iter()
+        .filter(|t| t.emg_file.is_some())
+        .count();
+    if with_emg == 0 {
+        return Ok(vec![None; config.trials.len()]);
+    }
+    if with_emg < config.trials.len() {
+        let without: Vec<&str> = config
+            .trials
+            .iter()
+            .filter(|t| t.emg_file.is_none())
+            .map(|t| t.name.as_str())
+            .collect();
+        return Err(Error::in_file(
+            &config.source,
+            format!(
+                "static optimisation compares activations with EMG when every trial has an emg file: trial(s) {} have none (give them one, or leave emg out of every trial)",
+                without.join(", ")
+            ),
+        ));
+    }
+    let channels = channels_for(config, subject);
+    if channels.is_empty() {
+        return Err(Error::in_file(
+            &config.source,
+            "the trials have emg files, but no muscle of the subject names an EMG channel to compare with",
+        ));
+    }
+    Ok(condition_session(config, Some(&channels))?
+        .into_iter()
+        .map(Some)
+        .collect())
+}
+
 /// The trials with their EMG conditioned and, given a subject, their geometry and cycles.
 fn emg_trials(
     config: &Config,
@@ -609,16 +661,19 @@ impl Plan {
             Mode::StaticOptimization => {
                 static_optimization = Some(static_optimization_plan(&config)?);
                 let subject = subject.as_ref().expect("loaded for this mode");
+                let session = comparison_emg(&config, subject)?;
                 config
                     .trials
                     .iter()
-                    .map(|trial| {
+                    .zip(session)
+                    .map(|(trial, emg)| {
                         let (inputs, warnings) = inputs_of(&config, subject, trial)?;
                         plausible_fibres(subject, &inputs, &trial.name, &config)?;
+                        let cycles = trial_cycles(&config, trial, &inputs)?;
                         Ok(PlannedTrial {
-                            emg: None,
+                            emg,
                             inputs: Some(inputs),
-                            cycles: None,
+                            cycles,
                             warnings,
                         })
                     })

@@ -79,8 +79,23 @@ fn stiffness_note(d: &Value) -> Option<String> {
 /// `myodyn calibrate`) and write `report.html` and `metrics.csv` into it.
 pub fn write_report(dir: &Path) -> Result<String> {
     let metrics_path = dir.join("metrics.json");
+    if !metrics_path.exists() && dir.join("combinations.json").exists() {
+        return write_combinations_report(dir);
+    }
     if !metrics_path.exists() {
-        return Err(Error::in_file(dir, "no metrics.json: not a folder written by `myodyn run` (mode emg_driven) or `myodyn calibrate`"));
+        let hint = if dir.join("stability.json").exists() {
+            ": a stability study's folder, whose page stability.html `myodyn stability -o DIR` writes"
+        } else if dir.join("emg_summary.json").exists() {
+            ": a `myodyn run` folder of mode emg, which has no moments to report (its emg_summary.json says what was done)"
+        } else {
+            ""
+        };
+        return Err(Error::in_file(
+            dir,
+            format!(
+                "no metrics.json: not a folder written by `myodyn run` or `myodyn calibrate`{hint}"
+            ),
+        ));
     }
     let metrics = read_json(&metrics_path)?;
     let mut trials = Vec::new();
@@ -263,6 +278,39 @@ pub fn write_report(dir: &Path) -> Result<String> {
                 .flatten()
                 .filter_map(|w| w.as_str().map(str::to_string))
                 .collect(),
+            emg_comparison: t["emg_comparison"]["muscles"]
+                .as_array()
+                .into_iter()
+                .flatten()
+                .map(|m| myodyn_report::html::EmgComparisonRow {
+                    muscle: m["muscle"].as_str().unwrap_or_default().to_string(),
+                    emg_on_fraction: m["emg_on_fraction"].as_f64().unwrap_or(f64::NAN),
+                    activation_on_fraction: m["activation_on_fraction"]
+                        .as_f64()
+                        .unwrap_or(f64::NAN),
+                    on_off_agreement: m["on_off_agreement"].as_f64().unwrap_or(f64::NAN),
+                    pearson_r: m["pearson_r"].as_f64(),
+                })
+                .collect(),
+            emg_on_threshold: t["emg_comparison"]["threshold_of_peak"].as_f64(),
+            co_contraction_pairs: t["dofs"]
+                .as_array()
+                .into_iter()
+                .flatten()
+                .flat_map(|d| {
+                    let dof = d["dof"].as_str().unwrap_or_default().to_string();
+                    d["joint_stiffness"]["co_contraction_pairs"]
+                        .as_array()
+                        .into_iter()
+                        .flatten()
+                        .map(move |p| myodyn_report::html::PairRow {
+                            dof: dof.clone(),
+                            agonist: p["agonist"].as_str().unwrap_or_default().to_string(),
+                            antagonist: p["antagonist"].as_str().unwrap_or_default().to_string(),
+                            mean_index: p["mean_index"].as_f64().unwrap_or(f64::NAN),
+                        })
+                })
+                .collect(),
             name,
         });
     }
@@ -299,6 +347,7 @@ pub fn write_report(dir: &Path) -> Result<String> {
         None
     };
     let report = Report {
+        mode: metrics["mode"].as_str().unwrap_or_default().to_string(),
         title: format!(
             "myodyn report: {}",
             metrics["run"].as_str().unwrap_or("run")
@@ -350,13 +399,30 @@ pub fn compare(runs: &[(String, std::path::PathBuf)]) -> Result<String> {
             "no runs to compare: give LABEL=RUN_FOLDER arguments".to_string(),
         ));
     }
-    let mut loaded = Vec::new();
+    // A multi-combination folder stands for its combinations, each labelled LABEL/folder.
+    let mut expanded = Vec::new();
     for (label, dir) in runs {
+        let list = dir.join("combinations.json");
+        if !dir.join("metrics.json").exists() && list.exists() {
+            for c in read_json(&list)?["combinations"]
+                .as_array()
+                .into_iter()
+                .flatten()
+            {
+                let folder = c["folder"].as_str().unwrap_or_default();
+                expanded.push((format!("{label}/{folder}"), dir.join(folder)));
+            }
+        } else {
+            expanded.push((label.clone(), dir.clone()));
+        }
+    }
+    let mut loaded = Vec::new();
+    for (label, dir) in &expanded {
         let path = dir.join("metrics.json");
         if !path.exists() {
             return Err(Error::in_file(
                 dir,
-                "no metrics.json: not a folder written by `myodyn run` or `myodyn calibrate`",
+                "no metrics.json: not a folder written by `myodyn run` or `myodyn calibrate` (nor a multi-combination folder with combinations.json)",
             ));
         }
         loaded.push((label.clone(), read_json(&path)?, path));
@@ -423,5 +489,211 @@ pub fn compare(runs: &[(String, std::path::PathBuf)]) -> Result<String> {
             }
         }
     }
+    out.push_str(&muscle_differences(&expanded, first)?);
     Ok(out)
+}
+
+/// Per trial and muscle, how far each run's activations and forces are from the first run's
+/// (on the first run's frames): RMS and largest |Δ activation|, RMS Δ force, and peak force.
+fn muscle_differences(runs: &[(String, std::path::PathBuf)], first: &Value) -> Result<String> {
+    let read = |dir: &Path, trial: &str, stem: &str| -> Result<Option<Table>> {
+        for ext in ["sto", "csv"] {
+            let path = dir.join(trial).join(format!("{stem}.{ext}"));
+            if path.exists() {
+                return Ok(Some(read_table(&path, &ReadOptions::default())?));
+            }
+        }
+        Ok(None)
+    };
+    let mut out = String::from("\nActivations and forces against the first run, on its frames:\n\n| trial | muscle | run | RMS Δ activation | max abs Δ activation | RMS Δ force (N) | peak force (N) |\n| --- | --- | --- | --- | --- | --- | --- |\n");
+    let mut rows = 0;
+    let (reference_label, reference_dir) = &runs[0];
+    for t in first["trials"].as_array().into_iter().flatten() {
+        let trial = t["trial"].as_str().unwrap_or_default();
+        let (Some(a0), Some(f0)) = (
+            read(reference_dir, trial, "activations")?,
+            read(reference_dir, trial, "muscle_forces")?,
+        ) else {
+            continue;
+        };
+        for muscle in a0.labels() {
+            for (label, dir) in runs {
+                let (Some(a), Some(f)) = (
+                    read(dir, trial, "activations")?,
+                    read(dir, trial, "muscle_forces")?,
+                ) else {
+                    continue;
+                };
+                if a.index_of(muscle).is_err() {
+                    continue;
+                }
+                let a = a
+                    .select(std::slice::from_ref(muscle))?
+                    .interpolate_onto(a0.time())?;
+                let f = f
+                    .select(std::slice::from_ref(muscle))?
+                    .interpolate_onto(f0.time())?;
+                let (da, df): (Vec<f64>, Vec<f64>) = a.columns()[0]
+                    .iter()
+                    .zip(a0.column(muscle)?)
+                    .map(|(x, y)| x - y)
+                    .zip(
+                        f.columns()[0]
+                            .iter()
+                            .zip(f0.column(muscle)?)
+                            .map(|(x, y)| x - y),
+                    )
+                    .unzip();
+                let rms = |d: &[f64]| {
+                    (d.iter().map(|v| v * v).sum::<f64>() / d.len().max(1) as f64).sqrt()
+                };
+                let largest = da.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                let peak = f.columns()[0].iter().copied().fold(0.0, f64::max);
+                out.push_str(&format!(
+                    "| {trial} | {muscle} | {label}{} | {:.4} | {largest:.4} | {:.2} | {peak:.1} |\n",
+                    if label == reference_label { " (reference)" } else { "" },
+                    rms(&da),
+                    rms(&df),
+                ));
+                rows += 1;
+            }
+        }
+    }
+    Ok(if rows == 0 { String::new() } else { out })
+}
+
+/// The page of a multi-combination static-optimisation folder (`combinations.json` lists the
+/// combinations' folders): every combination's own report, then `report.html` with the
+/// combinations side by side.
+pub fn write_combinations_report(dir: &Path) -> Result<String> {
+    use myodyn_report::html::{
+        render_combinations, CombinationColumn, CombinationDof, CombinationTrial, CombinationsPage,
+        OpposingForce,
+    };
+    let list_path = dir.join("combinations.json");
+    let list = read_json(&list_path)?;
+    let mut combinations = Vec::new();
+    let mut settings = Vec::new();
+    for c in list["combinations"]
+        .as_array()
+        .ok_or_else(|| Error::in_file(&list_path, "no 'combinations' list"))?
+    {
+        let folder = c["folder"]
+            .as_str()
+            .ok_or_else(|| Error::in_file(&list_path, "a combination without 'folder'"))?;
+        let sub = dir.join(folder);
+        write_report(&sub)?;
+        let metrics_path = sub.join("metrics.json");
+        let metrics = read_json(&metrics_path)?;
+        if settings.is_empty() {
+            settings = metrics["settings"]
+                .as_array()
+                .into_iter()
+                .flatten()
+                .filter_map(|s| {
+                    Some((
+                        s["setting"].as_str()?.to_string(),
+                        s["value"].as_str()?.to_string(),
+                    ))
+                })
+                .collect();
+        }
+        let mut trials = Vec::new();
+        for t in metrics["trials"].as_array().into_iter().flatten() {
+            let name = t["trial"].as_str().unwrap_or_default().to_string();
+            let table = |stem: &str| -> Result<Table> {
+                let sto = sub.join(&name).join(format!("{stem}.sto"));
+                let path = if sto.exists() {
+                    sto
+                } else {
+                    sub.join(&name).join(format!("{stem}.csv"))
+                };
+                Ok(read_table(&path, &ReadOptions::default())?)
+            };
+            let (forces, moments) = (table("muscle_forces")?, table("moments")?);
+            let mut dofs = Vec::new();
+            for d in t["dofs"].as_array().into_iter().flatten() {
+                let dof = d["dof"].as_str().unwrap_or_default().to_string();
+                let id = moments.column(&format!("{dof}_inverse_dynamics"))?;
+                let mut opposing = Vec::new();
+                for (sign, positive_moment) in [("+", true), ("−", false)] {
+                    let frames: Vec<usize> = (0..id.len())
+                        .filter(|&f| {
+                            if positive_moment {
+                                id[f] > 1.0
+                            } else {
+                                id[f] < -1.0
+                            }
+                        })
+                        .collect();
+                    for arm in d["mean_moment_arms_m"].as_array().into_iter().flatten() {
+                        let r = arm["mean_moment_arm_m"].as_f64().unwrap_or(0.0);
+                        let against = if positive_moment { r < -1e-4 } else { r > 1e-4 };
+                        if !against || frames.is_empty() {
+                            continue;
+                        }
+                        let muscle = arm["muscle"].as_str().unwrap_or_default();
+                        let f = forces.column(muscle)?;
+                        let peak = frames.iter().map(|&k| f[k]).fold(0.0, f64::max);
+                        let mean = frames.iter().map(|&k| f[k]).sum::<f64>() / frames.len() as f64;
+                        opposing.push(OpposingForce {
+                            muscle: muscle.to_string(),
+                            moment_sign: sign.to_string(),
+                            frames: frames.len(),
+                            peak_n: peak,
+                            mean_n: mean,
+                        });
+                    }
+                }
+                dofs.push(CombinationDof {
+                    rmse: d["rmse_nm"].as_f64().unwrap_or(f64::NAN),
+                    peak_reserve: d["peak_reserve_nm"].as_f64().unwrap_or(f64::NAN),
+                    opposing,
+                    dof,
+                });
+            }
+            trials.push(CombinationTrial {
+                muscles: t["muscles"]
+                    .as_array()
+                    .into_iter()
+                    .flatten()
+                    .map(|m| {
+                        (
+                            m["muscle"].as_str().unwrap_or_default().to_string(),
+                            m["peak_force_n"].as_f64().unwrap_or(f64::NAN),
+                            m["mean_force_n"].as_f64().unwrap_or(f64::NAN),
+                        )
+                    })
+                    .collect(),
+                forces: series(&forces),
+                dofs,
+                name,
+            });
+        }
+        combinations.push(CombinationColumn {
+            folder: folder.to_string(),
+            criterion: c["criterion"].as_str().unwrap_or_default().to_string(),
+            model: c["model"].as_str().unwrap_or_default().to_string(),
+            trials,
+        });
+    }
+    let page = CombinationsPage {
+        title: format!(
+            "myodyn static optimisation: {}",
+            list["run"].as_str().unwrap_or("run")
+        ),
+        subtitle: format!(
+            "{} combinations, subject '{}', configuration {}",
+            combinations.len(),
+            list["subject"].as_str().unwrap_or("?"),
+            list["config"].as_str().unwrap_or("?")
+        ),
+        settings,
+        combinations,
+    };
+    write_atomic(
+        &dir.join("report.html"),
+        render_combinations(&page).as_bytes(),
+    )?;
+    Ok(format!("wrote {}\n", dir.join("report.html").display()))
 }

@@ -900,7 +900,7 @@ pub fn trial_inputs(
 }
 
 /// Moment arms below this (m) over a whole trial are taken as "does not cross the joint".
-const CROSSES_JOINT_M: f64 = 1e-4;
+use myodyn_model::stiffness::CROSSES_JOINT_M;
 
 /// A fitted moment arm's slopes per frame (m/rad) and the fit's R².
 type Fit = (Vec<f64>, f64);

@@ -186,9 +186,28 @@ fn reports_load_nothing_from_elsewhere() {
         "5",
     ]);
     assert!(ok, "{err}");
+    // The multi-combination page links only to its combinations' own pages.
+    let simulation = config_copy("vilimek_elbow.toml", &dir, |t| t);
+    let sim = dir.join("sim");
+    let (ok, _, err) = myodyn(&[
+        "simulate",
+        simulation.to_str().unwrap(),
+        "-o",
+        sim.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let combinations = config_copy("vilimek_elbow_so.toml", &dir, |t| {
+        t.replace(
+            &format!("\"{}/runs/vilimek_sim/", dir.display()),
+            &format!("\"{}/", sim.display()),
+        )
+    });
+    let (ok, _, err) = myodyn(&["run", combinations.to_str().unwrap()]);
+    assert!(ok, "{err}");
     for page in [
         dir.join("runs/arm26_elbow_so/report.html"),
         study.join("stability.html"),
+        dir.join("runs/vilimek_elbow_so/report.html"),
     ] {
         let html = std::fs::read_to_string(&page).unwrap();
         let without_namespace = html.replace("xmlns=\"http://www.w3.org/2000/svg\"", "");

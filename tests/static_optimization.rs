@@ -360,7 +360,53 @@ fn vilimek_extensors_carry_force_only_with_the_hill_model() {
                 "an extensor is stretched beyond l_opt in the movement"
             );
         }
+    } // The folder's own page: the nine combinations side by side; the extensors oppose the
+      // flexing moment only under the Hill model (marked cells), as in the seed.
+    let html = std::fs::read_to_string(out_dir.join("report.html")).unwrap();
+    for criterion in ["activation_squared", "stress_cubed", "min_max_activation"] {
+        for model in ["fmax", "fmax_fl", "hill"] {
+            assert!(html.contains(&format!("href=\"{criterion}-{model}/report.html\"")));
+        }
     }
+    let opposing = &html[html.find("class=\"opposing\"").unwrap()..];
+    let opposing = &opposing[..opposing.find("</table>").unwrap()];
+    let triceps_row = opposing
+        .split("<tr>")
+        .find(|r| r.contains("+ · TRIlong"))
+        .unwrap();
+    let cells: Vec<&str> = triceps_row.split("<td").skip(2).collect();
+    assert_eq!(cells.len(), 9);
+    for (k, cell) in cells.iter().enumerate() {
+        // Columns: criteria outer, models inner (fmax, fmax_fl, hill).
+        assert_eq!(cell.contains("carries"), k % 3 == 2, "column {k}: {cell}");
+    }
+    // `myodyn report` rebuilds it; `myodyn compare` takes the folder as its nine combinations.
+    let (ok, out, err) = myodyn(&["report", out_dir.to_str().unwrap()]);
+    assert!(ok && out.contains("report.html"), "{err}");
+    let (ok, out, err) = myodyn(&["compare", &format!("so={}", out_dir.display())]);
+    assert!(ok, "{err}");
+    let rows: Vec<&str> = out
+        .lines()
+        .filter(|l| l.starts_with("| trial_1 | TRIlong | so/"))
+        .collect();
+    assert_eq!(rows.len(), 9, "{out}");
+    assert!(rows[0].contains("(reference) | 0.0000 | 0.0000 | 0.00 |"));
+    // Its RMS Δ activation of the Hill model under Σa² is that of the two tables.
+    let read = |c: &str| {
+        myodyn_io::read_table(
+            &out_dir.join(c).join("trial_1/activations.sto"),
+            &Default::default(),
+        )
+        .unwrap()
+    };
+    let (a0, a1) = (
+        read("activation_squared-fmax"),
+        read("activation_squared-hill"),
+    );
+    let (x, y) = (a0.column("TRIlong").unwrap(), a1.column("TRIlong").unwrap());
+    let rms = (x.iter().zip(y).map(|(p, q)| (p - q).powi(2)).sum::<f64>() / x.len() as f64).sqrt();
+    let listed: f64 = rows[2].split('|').nth(4).unwrap().trim().parse().unwrap();
+    assert!((listed - rms).abs() < 6e-5, "{listed} vs {rms}");
 }
 
 /// EMG-assisted: close to the EMG when the EMG term dominates, close to inverse dynamics when
@@ -455,6 +501,53 @@ fn lower_limb_static_and_emg_assisted_runs() {
             .iter()
             .all(|a| (0.0..=1.0).contains(a)));
     }
+    // Activations against EMG: the on/off agreement recomputed here from the written tables and
+    // the shipped envelope file (the subject maps one channel per muscle, weight 1).
+    let metrics = json(&dir.join("runs/gait_lowerlimb_so/metrics.json"));
+    let comparison = &metrics["trials"][0]["emg_comparison"];
+    assert_eq!(comparison["threshold_of_peak"], 0.2);
+    let excitations = read(run.join("excitations.sto"));
+    let on = |x: &[f64]| -> Vec<bool> {
+        let (lo, hi) = x
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| {
+                (l.min(*v), h.max(*v))
+            });
+        x.iter()
+            .map(|v| hi > lo && *v > lo + 0.2 * (hi - lo))
+            .collect()
+    };
+    let muscles = comparison["muscles"].as_array().unwrap();
+    assert_eq!(muscles.len(), 11);
+    for m in muscles {
+        let name = m["muscle"].as_str().unwrap();
+        let (e, a) = (
+            on(excitations.column(name).unwrap()),
+            on(activations.column(name).unwrap()),
+        );
+        let agree = e.iter().zip(&a).filter(|(x, y)| x == y).count() as f64 / e.len() as f64;
+        assert!(
+            (m["on_off_agreement"].as_f64().unwrap() - agree).abs() < 1e-12,
+            "{name}"
+        );
+    }
+    // The report leads with the reserves, then the EMG comparison and co-contraction.
+    let html = std::fs::read_to_string(dir.join("runs/gait_lowerlimb_so/report.html")).unwrap();
+    let at = |needle: &str| html.find(needle).unwrap_or_else(|| panic!("no {needle}"));
+    assert!(at("<h2>Reserves</h2>") < at("<h2>Muscles' moments against inverse dynamics</h2>"));
+    assert!(at("id=\"emg-comparison\"") < at("id=\"co-contraction\""));
+    assert!(
+        !html.contains(": model vs ID"),
+        "no agreement scatter in static optimisation"
+    );
+    assert!(
+        html.contains("Per cent of the cycle"),
+        "strides from [cycles]"
+    );
+    let pairs = metrics["trials"][0]["dofs"][0]["joint_stiffness"]["co_contraction_pairs"]
+        .as_array()
+        .unwrap();
+    assert!(!pairs.is_empty());
     let assisted = config_copy("gait_lowerlimb_assisted.toml", &dir, only_walk36);
     let (ok, _, err) = myodyn(&["run", assisted.to_str().unwrap()]);
     assert!(ok, "{err}");

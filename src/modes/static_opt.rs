@@ -442,6 +442,22 @@ pub fn compute(plan: &Plan) -> Result<Outcome> {
     outcome
         .files
         .push(("combinations_moments.csv".into(), moments));
+    // The folder's own report compares the combinations (built after theirs).
+    outcome.documents.push((
+        PathBuf::from("combinations.json"),
+        serde_json::json!({
+            "run": config.run_name(),
+            "mode": "static_optimization",
+            "config": config.source,
+            "subject": subject.name,
+            "combinations": combinations.iter().map(|c| serde_json::json!({
+                "folder": format!("{}-{}", c.criterion, c.model),
+                "criterion": c.criterion,
+                "model": c.model,
+            })).collect::<Vec<_>>(),
+        }),
+    ));
+    outcome.reports.push(PathBuf::new());
     summary.push_str(&format!(
         "\nwrote {} (one folder per combination, combinations_forces.csv, combinations_moments.csv)\n",
         dir.display()
@@ -594,6 +610,14 @@ fn run_combination(
             let peak_reserve = reserves[j].iter().map(|r| r.abs()).fold(0.0, f64::max);
             let mut m = metrics_json(dof, &a);
             m["peak_reserve_nm"] = serde_json::json!(peak_reserve);
+            // Which side of the dof each muscle is on (the report's antagonist tables).
+            m["mean_moment_arms_m"] = names
+                .iter()
+                .zip(&inputs.moment_arms[j])
+                .map(|(n, r)| {
+                    serde_json::json!({"muscle": n, "mean_moment_arm_m": r.iter().sum::<f64>() / r.len().max(1) as f64})
+                })
+                .collect();
             m["joint_stiffness"] = stiffness_json[j].clone();
             summary.push_str(&format!(
                 "{:<16} {:<18} muscles reproduce ID with RMSE {:.4} N·m (R² {}); largest reserve {:.4} N·m\n",
@@ -619,27 +643,43 @@ fn run_combination(
                 serde_json::json!({"muscle": n, "peak_force_n": f, "mean_force_n": mean})
             })
             .collect();
-        trials_json.push(serde_json::json!({
+        let mut trial_json = serde_json::json!({
             "trial": trial.name,
             "frames": frames,
             "frames_not_solved_exactly": not_solved,
             "dofs": dofs_json,
             "muscles": peaks,
             "moment_arm_slopes": crate::output::slopes_source(&inputs.moment_arm_slopes, subject, &inputs.dofs),
-        }));
+        });
+        let comparison = match &plan.trials[k].emg {
+            Some(emg) => Some(emg_comparison(
+                subject,
+                emg,
+                &inputs.times,
+                activation_table.columns(),
+                section.emg_on_threshold,
+            )?),
+            None => None,
+        };
         let mut fibre_table = Table::new(inputs.times.clone(), names.clone(), fibre_lengths)?;
         fibre_table.name = "normalised fibre lengths (rigid tendon)".into();
-        outputs.push((
-            trial.name.clone(),
-            vec![
-                ("normalized_fiber_lengths", fibre_table),
-                ("activations", activation_table),
-                ("muscle_forces", force_table),
-                ("moments", moment_table),
-                ("reserves", reserve_table),
-                ("joint_stiffness", stiffness_table),
-            ],
-        ));
+        let mut tables = vec![
+            ("normalized_fiber_lengths", fibre_table),
+            ("activations", activation_table),
+            ("muscle_forces", force_table),
+            ("moments", moment_table),
+            ("reserves", reserve_table),
+            ("joint_stiffness", stiffness_table),
+        ];
+        if let Some(c) = &plan.trials[k].cycles {
+            trial_json["cycles"] = crate::output::cycles_json(c, &inputs.dofs);
+        }
+        if let Some((excitations, json)) = comparison {
+            trial_json["emg_comparison"] = json;
+            tables.push(("excitations", excitations));
+        }
+        trials_json.push(trial_json);
+        outputs.push((trial.name.clone(), tables));
     }
     Ok(Combination {
         criterion: choice.name().to_string(),
@@ -648,6 +688,72 @@ fn run_combination(
         outputs,
         trials_json,
     })
+}
+
+/// Activations against the trial's EMG: each muscle's excitation (the weighted mean of its
+/// channels, on the static-optimisation clock) and, per muscle, how often the two are "on"
+/// (above `threshold` of their own peak in the trial) and off together, and their Pearson r.
+/// Muscles without channels are left out.
+fn emg_comparison(
+    subject: &myodyn_model::Subject,
+    emg: &crate::trial::TrialEmg,
+    times: &[f64],
+    activations: &[Vec<f64>],
+    threshold: f64,
+) -> Result<(Table, serde_json::Value)> {
+    let on_emg = emg
+        .envelopes
+        .interpolate_onto(times)
+        .map_err(|e| Error::from(e).with_path(&emg.file))?;
+    let mut table = Table::new(times.to_vec(), Vec::new(), Vec::new())?;
+    table.name = "EMG excitations (weighted mean of each muscle's channels) on the frames".into();
+    let mut muscles = Vec::new();
+    for (m, activation) in subject.muscles.iter().zip(activations) {
+        if m.channels.is_empty() {
+            continue;
+        }
+        let mut excitation = vec![0.0; times.len()];
+        for (channel, weight) in m.channels.iter().zip(&m.weights) {
+            let column = on_emg.column(channel)?;
+            excitation
+                .iter_mut()
+                .zip(column)
+                .for_each(|(e, v)| *e += weight * v);
+        }
+        let on = |x: &[f64]| -> Vec<bool> {
+            let peak = x.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            let floor = x.iter().copied().fold(f64::INFINITY, f64::min);
+            // A series that never rises above its floor is never "on".
+            x.iter()
+                .map(|v| peak > floor && *v > floor + threshold * (peak - floor))
+                .collect()
+        };
+        let (emg_on, activation_on) = (on(&excitation), on(activation));
+        let fraction = |b: &[bool]| b.iter().filter(|x| **x).count() as f64 / b.len() as f64;
+        let agree = emg_on
+            .iter()
+            .zip(&activation_on)
+            .filter(|(a, b)| a == b)
+            .count() as f64
+            / times.len() as f64;
+        muscles.push(serde_json::json!({
+            "muscle": m.name(),
+            "channels": m.channels,
+            "emg_on_fraction": fraction(&emg_on),
+            "activation_on_fraction": fraction(&activation_on),
+            "on_off_agreement": agree,
+            "pearson_r": agreement(activation, &excitation).pearson_r,
+        }));
+        table.push_column(m.name(), excitation)?;
+    }
+    Ok((
+        table,
+        serde_json::json!({
+            "threshold_of_peak": threshold,
+            "emg_file": emg.file,
+            "muscles": muscles,
+        }),
+    ))
 }
 
 /// One combination's tables and metrics.json, in `folder` of the run's output; returns its

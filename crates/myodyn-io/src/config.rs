@@ -558,6 +558,15 @@ pub struct StaticOptimizationSection {
     /// Lower bound of every activation (0; OpenSim 4 uses each muscle's minimum control).
     #[serde(default)]
     pub minimum_activation: f64,
+    /// With EMG in the trials: a muscle is "on" where its EMG excitation (and, for the
+    /// comparison, its static-optimisation activation) is above its minimum in the trial by
+    /// more than this fraction of its range (0.2).
+    #[serde(default = "default_emg_on_threshold")]
+    pub emg_on_threshold: f64,
+}
+
+fn default_emg_on_threshold() -> f64 {
+    0.2
 }
 
 impl Default for StaticOptimizationSection {
@@ -568,6 +577,7 @@ impl Default for StaticOptimizationSection {
             activation_exponent: default_activation_exponent(),
             reserve_weight: default_reserve_weight(),
             minimum_activation: 0.0,
+            emg_on_threshold: default_emg_on_threshold(),
         }
     }
 }

@@ -10,6 +10,9 @@
 //! pair (i with r_ij > 0, m with r_mj < 0), both carrying force, is unstable by itself when its two
 //! terms add up to a negative stiffness — the joint analogue of the seed's two muscles and mass.
 
+/// A muscle whose trial-mean moment arm about a dof is below this (m) does not cross it.
+pub const CROSSES_JOINT_M: f64 = 1e-4;
+
 /// A co-contracted pair counts only while both muscles carry at least this share of their
 /// maximum isometric force (a slack antagonist does not make a pair).
 pub const PAIR_FORCE_SHARE: f64 = 0.01;
@@ -23,6 +26,60 @@ pub struct UnstablePair {
     pub antagonist: usize,
     /// Frames in which the pair's stiffness was negative.
     pub frames: usize,
+}
+
+/// How much one antagonist pair about one degree of freedom co-contracts over a trial.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PairCoContraction {
+    /// Index of the muscle whose mean moment arm is positive.
+    pub agonist: usize,
+    /// Index of the muscle whose mean moment arm is negative.
+    pub antagonist: usize,
+    /// Mean over the frames of 2·min(M_a, |M_b|)/(M_a + |M_b|) with M the two muscles' moments
+    /// (each counted only on its own side; 0 in a frame where neither acts).
+    pub mean_index: f64,
+}
+
+/// The co-contraction index of every antagonist pair about one dof, highest first: pairs of a
+/// muscle with a positive and one with a negative trial-mean moment arm (|mean| above
+/// `crossing_m`), Falconer & Winter's 2·min/(sum) on the two muscles' moments per frame.
+pub fn pair_co_contraction(
+    moment_arms: &[Vec<f64>],
+    forces: &[Vec<f64>],
+    crossing_m: f64,
+) -> Vec<PairCoContraction> {
+    let mean = |x: &[f64]| x.iter().sum::<f64>() / x.len().max(1) as f64;
+    let side: Vec<f64> = moment_arms.iter().map(|a| mean(a)).collect();
+    let mut out = Vec::new();
+    for (a, &ra) in side.iter().enumerate() {
+        if ra <= crossing_m {
+            continue;
+        }
+        for (b, &rb) in side.iter().enumerate() {
+            if rb >= -crossing_m {
+                continue;
+            }
+            let frames = forces[a].len();
+            let total: f64 = (0..frames)
+                .map(|t| {
+                    let ma = (moment_arms[a][t] * forces[a][t]).max(0.0);
+                    let mb = (-moment_arms[b][t] * forces[b][t]).max(0.0);
+                    if ma + mb > 0.0 {
+                        2.0 * ma.min(mb) / (ma + mb)
+                    } else {
+                        0.0
+                    }
+                })
+                .sum();
+            out.push(PairCoContraction {
+                agonist: a,
+                antagonist: b,
+                mean_index: total / frames.max(1) as f64,
+            });
+        }
+    }
+    out.sort_by(|x, y| y.mean_index.total_cmp(&x.mean_index));
+    out
 }
 
 /// The joint stiffness of one degree of freedom over a trial.
@@ -42,6 +99,8 @@ pub struct DofStiffness {
     pub co_contraction: Vec<f64>,
     /// The pairs that were, most frames first.
     pub unstable_pairs: Vec<UnstablePair>,
+    /// Every antagonist pair's co-contraction index, highest first.
+    pub co_contraction_pairs: Vec<PairCoContraction>,
 }
 
 /// K_j per frame and the unstable pairs: `moment_arms[j][i][t]` (m), `slopes[j][i][t]` =
@@ -130,6 +189,7 @@ pub fn joint_stiffness(
                 unstable_pairs_per_frame,
                 co_contraction,
                 unstable_pairs,
+                co_contraction_pairs: pair_co_contraction(arms, forces, CROSSES_JOINT_M),
             }
         })
         .collect()
@@ -168,5 +228,18 @@ mod tests {
             }]
         );
         assert_eq!(d.frames_negative, 2); // the slack muscle's term still counts in K
+    }
+
+    #[test]
+    fn pair_index_by_hand() {
+        // Muscle 0 flexes (+), 1 and 2 extend (−). Frame 0: 40 vs 20 N·m → 2·20/60; frame 1:
+        // 40 vs 40 → 1. Muscle 2 never acts: its pair with 0 has index 0.
+        let arms = vec![vec![0.05, 0.05], vec![-0.04, -0.04], vec![-0.03, -0.03]];
+        let forces = vec![vec![800.0, 800.0], vec![500.0, 1000.0], vec![0.0, 0.0]];
+        let pairs = pair_co_contraction(&arms, &forces, 1e-4);
+        assert_eq!(pairs.len(), 2);
+        assert_eq!((pairs[0].agonist, pairs[0].antagonist), (0, 1));
+        assert!((pairs[0].mean_index - (40.0 / 60.0 + 1.0) / 2.0).abs() < 1e-12);
+        assert_eq!((pairs[1].antagonist, pairs[1].mean_index), (2, 0.0));
     }
 }

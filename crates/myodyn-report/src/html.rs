@@ -128,6 +128,40 @@ pub struct TrialSection {
     pub moment_arm_slopes: Option<String>,
     /// What the run warned about for this trial (also printed on the terminal).
     pub warnings: Vec<String>,
+    /// Static optimisation with EMG: each muscle's activation against its EMG's on/off timing.
+    pub emg_comparison: Vec<EmgComparisonRow>,
+    /// The fraction of its range above its minimum at which a muscle counts as "on".
+    pub emg_on_threshold: Option<f64>,
+    /// Per dof, every antagonist pair's mean co-contraction index, highest first.
+    pub co_contraction_pairs: Vec<PairRow>,
+}
+
+/// One muscle's static-optimisation activation against its EMG.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EmgComparisonRow {
+    /// The muscle.
+    pub muscle: String,
+    /// Share of the frames its EMG is on.
+    pub emg_on_fraction: f64,
+    /// Share of the frames its activation is on.
+    pub activation_on_fraction: f64,
+    /// Share of the frames both are on or both off.
+    pub on_off_agreement: f64,
+    /// Pearson r of activation and EMG excitation.
+    pub pearson_r: Option<f64>,
+}
+
+/// One antagonist pair's mean co-contraction index about one dof.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PairRow {
+    /// The degree of freedom.
+    pub dof: String,
+    /// The muscle with the positive moment arm.
+    pub agonist: String,
+    /// The muscle with the negative moment arm.
+    pub antagonist: String,
+    /// Mean of 2·min/(sum) of their moments over the frames.
+    pub mean_index: f64,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -201,6 +235,8 @@ pub struct Report {
     pub model_notes: Vec<String>,
     /// The run's settings, (setting, value).
     pub settings: Vec<(String, String)>,
+    /// The run's mode (emg_driven, static_optimization, emg_assisted); the layout follows it.
+    pub mode: String,
 }
 
 fn escape(text: &str) -> String {
@@ -415,8 +451,55 @@ pub fn line_plot_with_spans(
     series: &[(&str, &[f64], &[f64])],
     spans: &[(f64, f64)],
 ) -> String {
+    sized_line_plot(
+        title,
+        y_label,
+        series,
+        spans,
+        &Panel {
+            plot_width: 490.0,
+            min_height: 260.0,
+            y_range: None,
+            span_fill: FLAGGED_FILL,
+        },
+    )
+}
+
+/// The size and scale of a plot panel.
+#[derive(Debug, Clone, Copy)]
+pub struct Panel {
+    /// Width of the plot area (px); the legend goes beside it.
+    pub plot_width: f64,
+    /// Least height (px).
+    pub min_height: f64,
+    /// A fixed y range, for panels compared on one scale.
+    pub y_range: Option<(f64, f64)>,
+    /// The colour of the shaded spans.
+    pub span_fill: &'static str,
+}
+
+/// Flagged cycles: a light red behind the lines.
+const FLAGGED_FILL: &str = "#f4c7c3";
+/// EMG "on": a light green.
+const EMG_ON_FILL: &str = "#cdebd3";
+
+/// [`line_plot_with_spans`] with the plot area `plot_width` wide (legend beside it), at least
+/// `min_height` tall and, when given, a fixed y range: small multiples on one scale.
+pub fn sized_line_plot(
+    title: &str,
+    y_label: &str,
+    series: &[(&str, &[f64], &[f64])],
+    spans: &[(f64, f64)],
+    panel: &Panel,
+) -> String {
+    let Panel {
+        plot_width,
+        min_height,
+        y_range,
+        span_fill,
+    } = *panel;
     let x = range(series.iter().flat_map(|s| s.1.iter().copied()));
-    let y = range(series.iter().flat_map(|s| s.2.iter().copied()));
+    let y = y_range.unwrap_or_else(|| range(series.iter().flat_map(|s| s.2.iter().copied())));
     // Every series is named: the legend takes columns of up to 20 entries (150 px each, names
     // cut at 22 characters with the whole name as the entry's tooltip), and the plot grows to
     // hold them.
@@ -424,8 +507,8 @@ pub fn line_plot_with_spans(
     let columns = series.len().div_ceil(ROWS).max(1);
     let rows = series.len().min(ROWS);
     let frame = Frame {
-        width: 490.0 + 150.0 * columns as f64,
-        height: (26.0 + 12.0 + 16.0 * rows as f64 + 36.0).max(260.0),
+        width: plot_width + 150.0 * columns as f64,
+        height: (26.0 + 12.0 + 16.0 * rows as f64 + 36.0).max(min_height),
         left: 60.0,
         right: 150.0 * columns as f64,
         top: 26.0,
@@ -440,7 +523,12 @@ pub fn line_plot_with_spans(
         if x1 > x0 {
             let _ = write!(
                 out,
-                r##"<rect class="flagged-cycle" x="{x0:.1}" y="{:.1}" width="{:.1}" height="{:.1}" fill="#f4c7c3" fill-opacity="0.6"/>"##,
+                r##"<rect class="{}" x="{x0:.1}" y="{:.1}" width="{:.1}" height="{:.1}" fill="{span_fill}" fill-opacity="0.6"/>"##,
+                if span_fill == FLAGGED_FILL {
+                    "flagged-cycle"
+                } else {
+                    "span"
+                },
                 frame.top,
                 x1 - x0,
                 frame.height - frame.top - frame.bottom
@@ -635,6 +723,433 @@ fn role_badge(role: &Option<String>) -> String {
     }
 }
 
+/// Static optimisation: per trial and dof, how much the reserve had to carry.
+fn reserve_summary(report: &Report) -> String {
+    let mut out = String::from("<h2>Reserves</h2><p class=\"note\">The reserve is the moment the muscles could not make (penalised by the reserve weight); a peak of more than a few N·m says the muscles, their strength or their geometry fall short there. Frames not solved exactly: the solver stopped at reduced tolerances.</p><table id=\"reserves\"><thead><tr><th class=\"text\">trial</th><th class=\"text\">dof</th><th>peak |reserve| (N·m)</th><th>RMS reserve (N·m)</th><th>frames |reserve| &gt; 1 N·m</th><th>frames not solved exactly</th></tr></thead><tbody>");
+    for t in &report.trials {
+        for d in &t.dofs {
+            let Some(r) = t
+                .reserves
+                .iter()
+                .find(|s| s.label == format!("{}_reserve", d.dof))
+            else {
+                continue;
+            };
+            let n = r.values.len().max(1) as f64;
+            let peak = r.values.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            let rms = (r.values.iter().map(|v| v * v).sum::<f64>() / n).sqrt();
+            let above = r.values.iter().filter(|v| v.abs() > 1.0).count();
+            let _ = write!(
+                out,
+                "<tr{}><td class=\"text\">{}</td><td class=\"text\">{}</td><td>{peak:.3}</td><td>{rms:.3}</td><td>{above}</td><td>{}</td></tr>",
+                if peak > 5.0 { " class=\"attention\"" } else { "" },
+                escape(&t.name),
+                escape(&d.dof),
+                t.frames_not_solved.unwrap_or(0)
+            );
+        }
+    }
+    out.push_str("</tbody></table>");
+    out
+}
+
+/// Static optimisation with EMG: per muscle, the on/off agreement table and a small panel of
+/// its activation and EMG excitation with the EMG's "on" spans shaded.
+fn emg_comparison_html(t: &TrialSection) -> String {
+    if t.emg_comparison.is_empty() {
+        return String::new();
+    }
+    let threshold = t.emg_on_threshold.unwrap_or(f64::NAN);
+    let mut out = format!(
+        "<h3>Activations against EMG</h3><p class=\"note\">A muscle is on where its EMG excitation (or its activation) is above its minimum in the trial by more than {:.0} % of its range. Agreement = share of the frames where both are on or both off; r = Pearson correlation of activation and EMG. Shaded: EMG on.</p>",
+        100.0 * threshold
+    );
+    out.push_str("<table id=\"emg-comparison\"><thead><tr><th class=\"text\">muscle</th><th>EMG on (%)</th><th>activation on (%)</th><th>on/off agreement (%)</th><th>r</th></tr></thead><tbody>");
+    for r in &t.emg_comparison {
+        let _ = write!(
+            out,
+            "<tr{}><td class=\"text\">{}</td><td>{:.1}</td><td>{:.1}</td><td>{:.1}</td><td>{}</td></tr>",
+            if r.on_off_agreement < 0.6 { " class=\"attention\"" } else { "" },
+            escape(&r.muscle),
+            100.0 * r.emg_on_fraction,
+            100.0 * r.activation_on_fraction,
+            100.0 * r.on_off_agreement,
+            show(r.pearson_r, 2)
+        );
+    }
+    out.push_str("</tbody></table><div class=\"plots\">");
+    for r in &t.emg_comparison {
+        let (Some(a), Some(e)) = (
+            t.activations.iter().find(|s| s.label == r.muscle),
+            t.excitations.iter().find(|s| s.label == r.muscle),
+        ) else {
+            continue;
+        };
+        let (low, high) = e
+            .values
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| {
+                (l.min(*v), h.max(*v))
+            });
+        let level = low + threshold * (high - low);
+        let mut spans = Vec::new();
+        let mut began = None;
+        for (k, v) in e.values.iter().enumerate() {
+            match (began, *v > level && high > low) {
+                (None, true) => began = Some(e.time[k]),
+                (Some(b), false) => {
+                    spans.push((b, e.time[k]));
+                    began = None;
+                }
+                _ => {}
+            }
+        }
+        if let (Some(b), Some(last)) = (began, e.time.last()) {
+            spans.push((b, *last));
+        }
+        out.push_str(&sized_line_plot(
+            &r.muscle,
+            "0–1",
+            &[
+                ("activation", &a.time, &a.values),
+                ("EMG excitation", &e.time, &e.values),
+            ],
+            &spans,
+            &Panel {
+                plot_width: 300.0,
+                min_height: 200.0,
+                y_range: None,
+                span_fill: EMG_ON_FILL,
+            },
+        ));
+    }
+    out.push_str("</div>");
+    out
+}
+
+/// The antagonist pairs' co-contraction, per dof the ten highest.
+fn co_contraction_html(t: &TrialSection) -> String {
+    if t.co_contraction_pairs.is_empty() {
+        return String::new();
+    }
+    let mut out = String::from("<h3>Co-contraction of antagonist pairs</h3><p class=\"note\">Per pair of a muscle with a positive and one with a negative moment arm: the mean over the frames of 2·min(M<sub>a</sub>, |M<sub>b</sub>|)/(M<sub>a</sub> + |M<sub>b</sub>|) of their moments (0: one acts alone, 1: equal and opposite; Falconer &amp; Winter 1985). Per dof the ten highest; metrics.json has every pair.</p><table id=\"co-contraction\"><thead><tr><th class=\"text\">dof</th><th class=\"text\">positive side</th><th class=\"text\">negative side</th><th>mean index</th></tr></thead><tbody>");
+    let mut shown: Vec<(&str, usize)> = Vec::new();
+    for p in &t.co_contraction_pairs {
+        let count = match shown.iter_mut().find(|(d, _)| *d == p.dof) {
+            Some((_, n)) => {
+                *n += 1;
+                *n
+            }
+            None => {
+                shown.push((&p.dof, 1));
+                1
+            }
+        };
+        if count > 10 {
+            continue;
+        }
+        let _ = write!(
+            out,
+            "<tr><td class=\"text\">{}</td><td class=\"text\">{}</td><td class=\"text\">{}</td><td>{:.3}</td></tr>",
+            escape(&p.dof),
+            escape(&p.agonist),
+            escape(&p.antagonist),
+            p.mean_index
+        );
+    }
+    out.push_str("</tbody></table>");
+    out
+}
+
+/// One trial's section. Static optimisation leads with what its solution tells (reserves,
+/// activations against EMG, co-contraction) and shows the moments, which muscles and reserves
+/// reproduce by construction, after them; the other modes lead with the moments.
+fn trial_html(t: &TrialSection, static_optimization: bool) -> String {
+    let flagged: Vec<&CycleRow> = t.cycles.iter().filter(|c| !c.flag.is_empty()).collect();
+    let spans: Vec<(f64, f64)> = flagged.iter().map(|c| (c.start_s, c.end_s)).collect();
+    let model_label = if static_optimization {
+        "muscles"
+    } else {
+        "model"
+    };
+    let head = {
+        let mut out = String::new();
+        let _ = write!(
+            out,
+            "<h2 id=\"trial-{}\">Trial {}{}</h2>",
+            escape(&t.name),
+            escape(&t.name),
+            role_badge(&t.role)
+        );
+        if !t.warnings.is_empty() {
+            for w in &t.warnings {
+                let _ = write!(out, "<p class=\"warning\">warning: {}</p>", escape(w));
+            }
+        }
+        if !t.cycles.is_empty() {
+            let _ = write!(
+                out,
+                "<div class=\"cycles\"><p>{} cycles; {} flagged (shaded in the moment plots, left out of the rows “without flagged cycles” and of calibration).</p>",
+                t.cycles.len(),
+                flagged.len()
+            );
+            if !flagged.is_empty() {
+                out.push_str("<table class=\"flagged-cycles\"><thead><tr><th>start (s)</th><th>end (s)</th><th class=\"text\">reason</th></tr></thead><tbody>");
+                for c in &flagged {
+                    let reason = match c.flag.as_str() {
+                        "outlier" => "far from the trial's median cycle",
+                        "duration" => "irregular duration",
+                        "swing_moment" => {
+                            "ankle moment in swing beyond what the foot's inertia needs"
+                        }
+                        other => other,
+                    };
+                    let _ = write!(
+                        out,
+                        "<tr><td>{:.2}</td><td>{:.2}</td><td class=\"text\">{}</td></tr>",
+                        c.start_s,
+                        c.end_s,
+                        escape(reason)
+                    );
+                }
+                out.push_str("</tbody></table>");
+            }
+            out.push_str("</div>");
+        }
+        out
+    };
+    let moments = {
+        let mut out = String::new();
+        for d in &t.dofs {
+            let _ = write!(
+                out,
+                "<h3>{}</h3><div class=\"plots\" data-dof-plot=\"{}\">",
+                escape(&d.dof),
+                escape(&d.dof)
+            );
+            out.push_str(&line_plot_with_spans(
+                &format!("{} moment", d.dof),
+                "moment (N·m)",
+                &[
+                    (model_label, &d.time, &d.model),
+                    ("inverse dynamics", &d.time, &d.inverse_dynamics),
+                ],
+                &spans,
+            ));
+            if !static_optimization {
+                out.push_str(&scatter_plot(
+                    &format!("{}: model vs ID", d.dof),
+                    "N·m",
+                    &d.model,
+                    &d.inverse_dynamics,
+                ));
+            }
+            out.push_str("</div>");
+        }
+        out
+    };
+    let plot_group = |title: &str, unit: &str, series: &[Series]| -> String {
+        if series.is_empty() {
+            return String::new();
+        }
+        let refs: Vec<(&str, &[f64], &[f64])> = series
+            .iter()
+            .map(|s| (s.label.as_str(), s.time.as_slice(), s.values.as_slice()))
+            .collect();
+        line_plot(title, unit, &refs)
+    };
+    // Gait-cycle view: mean ± SD over the kept cycles, per dof and per muscle (one small
+    // panel per muscle, its _l and _r sides overlaid).
+    let kept: Vec<(f64, f64)> = t
+        .cycles
+        .iter()
+        .filter(|c| c.flag.is_empty())
+        .map(|c| (c.start_s, c.end_s))
+        .collect();
+    let cycle_view = {
+        let mut out = String::new();
+        if kept.len() >= 2 {
+            let _ = write!(
+                out,
+                "<h3>Per cent of the cycle</h3><p class=\"note\">Mean (line) ± one standard deviation (band) over the {} kept cycles, each resampled to 101 points.</p><div class=\"plots\">",
+                kept.len()
+            );
+            for d in &t.dofs {
+                let model = Series {
+                    label: "model".into(),
+                    time: d.time.clone(),
+                    values: d.model.clone(),
+                };
+                let id = Series {
+                    label: "inverse dynamics".into(),
+                    time: d.time.clone(),
+                    values: d.inverse_dynamics.clone(),
+                };
+                out.push_str(&cycle_panel(
+                    &format!("{} moment", d.dof),
+                    "N·m",
+                    &[("model", &model), ("inverse dynamics", &id)],
+                    &kept,
+                    320.0,
+                ));
+            }
+            out.push_str("</div><div class=\"plots\">");
+            let mut groups: Vec<(String, Vec<&Series>)> = Vec::new();
+            for a in &t.activations {
+                let base = a
+                    .label
+                    .strip_suffix("_r")
+                    .or_else(|| a.label.strip_suffix("_l"))
+                    .unwrap_or(&a.label)
+                    .to_string();
+                match groups.iter_mut().find(|(b, _)| *b == base) {
+                    Some((_, list)) => list.push(a),
+                    None => groups.push((base, vec![a])),
+                }
+            }
+            for (base, sides) in &groups {
+                let labelled: Vec<(&str, &Series)> =
+                    sides.iter().map(|s| (s.label.as_str(), *s)).collect();
+                out.push_str(&cycle_panel(
+                    &format!("{base} activation"),
+                    "0–1",
+                    &labelled,
+                    &kept,
+                    240.0,
+                ));
+            }
+            out.push_str("</div>");
+        }
+        out
+    };
+    let muscles = {
+        let mut out = String::new();
+        out.push_str("<h3>Muscles</h3><div class=\"plots\">");
+        out.push_str(&plot_group(
+            "activations",
+            "activation (0–1)",
+            &t.activations,
+        ));
+        out.push_str(&plot_group("muscle forces", "force (N)", &t.forces));
+        out.push_str(&plot_group(
+            "EMG excitations (after the excitation map)",
+            "excitation (0–1)",
+            &t.excitations,
+        ));
+        out.push_str("</div>");
+        out
+    };
+    let reserves = {
+        let mut out = String::new();
+        if !t.reserves.is_empty() {
+            let peak = t
+                .reserves
+                .iter()
+                .flat_map(|s| s.values.iter())
+                .fold(0.0f64, |m, v| m.max(v.abs()));
+            let _ = write!(
+                out,
+                "<h3>Reserves and solver status</h3><p>Largest reserve moment {peak:.4} N·m; frames not reported as exactly solved: {}.</p><div class=\"plots\">",
+                t.frames_not_solved.unwrap_or(0)
+            );
+            out.push_str(&plot_group(
+                "reserve moments per frame",
+                "reserve (N·m)",
+                &t.reserves,
+            ));
+            out.push_str("</div>");
+        }
+        out
+    };
+    let stiffness = {
+        let mut out = String::new();
+        if !t.joint_stiffness.is_empty() {
+            out.push_str("<h3>Joint stiffness</h3><p class=\"note\">K = −∂M/∂q = Σ r²·k<sub>MT</sub> − F·∂r/∂q of the muscles at their activations (docs/models.md). K &lt; 0: the muscles push the joint further when it moves; an antagonist pair is unstable when its two terms add up to a negative stiffness while both carry force.</p>");
+            if let Some(source) = &t.moment_arm_slopes {
+                let _ = write!(
+                    out,
+                    "<p class=\"note\">Moment-arm slopes: {}.</p>",
+                    escape(source)
+                );
+            }
+            out.push_str("<ul>");
+            for note in &t.stiffness_notes {
+                let _ = write!(out, "<li>{}</li>", escape(note));
+            }
+            out.push_str("</ul><div class=\"plots\">");
+            out.push_str(&plot_group(
+                "joint stiffness of the muscles",
+                "K (N·m/rad)",
+                &t.joint_stiffness,
+            ));
+            out.push_str("</div>");
+        }
+        out
+    };
+    let quality = {
+        let mut out = String::new();
+        if !t.quality.is_empty() {
+            out.push_str("<h3>EMG signal quality</h3><table class=\"quality\"><thead><tr><th class=\"text\">channel</th>");
+            for (label, _) in &t.quality[0].1 {
+                let _ = write!(out, "<th>{}</th>", escape(label));
+            }
+            out.push_str("</tr></thead><tbody>");
+            for (channel, cells, attention) in &t.quality {
+                let _ = write!(
+                    out,
+                    "<tr{}><td class=\"text\">{}</td>",
+                    if *attention {
+                        " class=\"attention\""
+                    } else {
+                        ""
+                    },
+                    escape(channel)
+                );
+                for (_, v) in cells {
+                    let _ = write!(out, "<td>{}</td>", escape(v));
+                }
+                out.push_str("</tr>");
+            }
+            out.push_str("</tbody></table>");
+        }
+        out
+    };
+    let flags = {
+        let mut out = String::new();
+        if !t.flags.is_empty() {
+            out.push_str("<h3>Stability and range flags (frames)</h3><p class=\"note\">negative stiffness: dF/dl<sub>MT</sub> &lt; 0 (the descending-limb dip); out of range: normalised fibre length outside the curves' range; velocity: shortening beyond what the force–velocity curve allows.</p><table class=\"flags\"><thead><tr><th class=\"text\">muscle</th><th class=\"text\">flags</th></tr></thead><tbody>");
+            for (muscle, flags) in &t.flags {
+                let text: Vec<String> = flags.iter().map(|(f, n)| format!("{f}: {n}")).collect();
+                let _ = write!(out, "<tr class=\"attention\"><td class=\"text\">{}</td><td class=\"text\">{}</td></tr>", escape(muscle), escape(&text.join("; ")));
+            }
+            out.push_str("</tbody></table>");
+        }
+
+        out
+    };
+    let blocks = if static_optimization {
+        let moments_note = "<h3>Moments: muscles against inverse dynamics</h3><p class=\"note\">The muscles' moment plus the reserve equals the inverse-dynamics moment by construction; where the two lines part, the reserve above carries the difference.</p>".to_string();
+        vec![
+            head,
+            reserves,
+            emg_comparison_html(t),
+            co_contraction_html(t),
+            muscles,
+            cycle_view,
+            moments_note,
+            moments,
+            stiffness,
+            quality,
+            flags,
+        ]
+    } else {
+        vec![
+            head, moments, cycle_view, muscles, reserves, stiffness, quality, flags,
+        ]
+    };
+    blocks.concat()
+}
+
 /// The whole report as one HTML document.
 pub fn render(report: &Report) -> String {
     let mut out = String::new();
@@ -667,7 +1182,11 @@ pub fn render(report: &Report) -> String {
             );
         }
     }
-    out.push_str("<h2>Agreement with inverse dynamics</h2><p class=\"note\">RMSE in N·m; nRMSE = RMSE / range of the inverse-dynamics moment; R² = 1 − SS<sub>res</sub>/SS<sub>tot</sub> (the coefficient of determination, negative when the model is worse than the mean); r = Pearson correlation; time shift = the lag (within ±0.5 s) at which the model correlates best with inverse dynamics, positive when the model is late.</p>");
+    if report.mode == "static_optimization" {
+        out.push_str(&reserve_summary(report));
+    }
+    out.push_str(if report.mode == "static_optimization" { "<h2>Muscles' moments against inverse dynamics</h2><p class=\"note\">Muscles plus reserves make the inverse-dynamics moment by construction: these rows measure the muscles alone (1.000 when no reserve was needed). " } else { "<h2>Agreement with inverse dynamics</h2><p class=\"note\">" });
+    out.push_str("RMSE in N·m; nRMSE = RMSE / range of the inverse-dynamics moment; R² = 1 − SS<sub>res</sub>/SS<sub>tot</sub> (the coefficient of determination, negative when the model is worse than the mean); r = Pearson correlation; time shift = the lag (within ±0.5 s) at which the model correlates best with inverse dynamics, positive when the model is late.</p>");
     out.push_str("<table id=\"summary\"><thead><tr><th class=\"text\">trial</th><th class=\"text\">role</th><th class=\"text\">dof</th><th>RMSE (N·m)</th><th>nRMSE (%)</th><th>R²</th><th>r</th><th>peak model (N·m)</th><th>peak ID (N·m)</th><th>time shift (s)</th></tr></thead><tbody>");
     for t in &report.trials {
         for d in &t.dofs {
@@ -733,229 +1252,9 @@ pub fn render(report: &Report) -> String {
             out.push_str("</div>");
         }
     }
+    let static_optimization = report.mode == "static_optimization";
     for t in &report.trials {
-        let _ = write!(
-            out,
-            "<h2 id=\"trial-{}\">Trial {}{}</h2>",
-            escape(&t.name),
-            escape(&t.name),
-            role_badge(&t.role)
-        );
-        if !t.warnings.is_empty() {
-            for w in &t.warnings {
-                let _ = write!(out, "<p class=\"warning\">warning: {}</p>", escape(w));
-            }
-        }
-        let flagged: Vec<&CycleRow> = t.cycles.iter().filter(|c| !c.flag.is_empty()).collect();
-        if !t.cycles.is_empty() {
-            let _ = write!(
-                out,
-                "<div class=\"cycles\"><p>{} cycles; {} flagged (shaded in the moment plots, left out of the rows “without flagged cycles” and of calibration).</p>",
-                t.cycles.len(),
-                flagged.len()
-            );
-            if !flagged.is_empty() {
-                out.push_str("<table class=\"flagged-cycles\"><thead><tr><th>start (s)</th><th>end (s)</th><th class=\"text\">reason</th></tr></thead><tbody>");
-                for c in &flagged {
-                    let reason = match c.flag.as_str() {
-                        "outlier" => "far from the trial's median cycle",
-                        "duration" => "irregular duration",
-                        "swing_moment" => {
-                            "ankle moment in swing beyond what the foot's inertia needs"
-                        }
-                        other => other,
-                    };
-                    let _ = write!(
-                        out,
-                        "<tr><td>{:.2}</td><td>{:.2}</td><td class=\"text\">{}</td></tr>",
-                        c.start_s,
-                        c.end_s,
-                        escape(reason)
-                    );
-                }
-                out.push_str("</tbody></table>");
-            }
-            out.push_str("</div>");
-        }
-        let spans: Vec<(f64, f64)> = flagged.iter().map(|c| (c.start_s, c.end_s)).collect();
-        for d in &t.dofs {
-            let _ = write!(
-                out,
-                "<h3>{}</h3><div class=\"plots\" data-dof-plot=\"{}\">",
-                escape(&d.dof),
-                escape(&d.dof)
-            );
-            out.push_str(&line_plot_with_spans(
-                &format!("{} moment", d.dof),
-                "moment (N·m)",
-                &[
-                    ("model", &d.time, &d.model),
-                    ("inverse dynamics", &d.time, &d.inverse_dynamics),
-                ],
-                &spans,
-            ));
-            out.push_str(&scatter_plot(
-                &format!("{}: model vs ID", d.dof),
-                "N·m",
-                &d.model,
-                &d.inverse_dynamics,
-            ));
-            out.push_str("</div>");
-        }
-        let plot_group = |title: &str, unit: &str, series: &[Series]| -> String {
-            if series.is_empty() {
-                return String::new();
-            }
-            let refs: Vec<(&str, &[f64], &[f64])> = series
-                .iter()
-                .map(|s| (s.label.as_str(), s.time.as_slice(), s.values.as_slice()))
-                .collect();
-            line_plot(title, unit, &refs)
-        };
-        // Gait-cycle view: mean ± SD over the kept cycles, per dof and per muscle (one small
-        // panel per muscle, its _l and _r sides overlaid).
-        let kept: Vec<(f64, f64)> = t
-            .cycles
-            .iter()
-            .filter(|c| c.flag.is_empty())
-            .map(|c| (c.start_s, c.end_s))
-            .collect();
-        if kept.len() >= 2 {
-            let _ = write!(
-                out,
-                "<h3>Per cent of the cycle</h3><p class=\"note\">Mean (line) ± one standard deviation (band) over the {} kept cycles, each resampled to 101 points.</p><div class=\"plots\">",
-                kept.len()
-            );
-            for d in &t.dofs {
-                let model = Series {
-                    label: "model".into(),
-                    time: d.time.clone(),
-                    values: d.model.clone(),
-                };
-                let id = Series {
-                    label: "inverse dynamics".into(),
-                    time: d.time.clone(),
-                    values: d.inverse_dynamics.clone(),
-                };
-                out.push_str(&cycle_panel(
-                    &format!("{} moment", d.dof),
-                    "N·m",
-                    &[("model", &model), ("inverse dynamics", &id)],
-                    &kept,
-                    320.0,
-                ));
-            }
-            out.push_str("</div><div class=\"plots\">");
-            let mut groups: Vec<(String, Vec<&Series>)> = Vec::new();
-            for a in &t.activations {
-                let base = a
-                    .label
-                    .strip_suffix("_r")
-                    .or_else(|| a.label.strip_suffix("_l"))
-                    .unwrap_or(&a.label)
-                    .to_string();
-                match groups.iter_mut().find(|(b, _)| *b == base) {
-                    Some((_, list)) => list.push(a),
-                    None => groups.push((base, vec![a])),
-                }
-            }
-            for (base, sides) in &groups {
-                let labelled: Vec<(&str, &Series)> =
-                    sides.iter().map(|s| (s.label.as_str(), *s)).collect();
-                out.push_str(&cycle_panel(
-                    &format!("{base} activation"),
-                    "0–1",
-                    &labelled,
-                    &kept,
-                    240.0,
-                ));
-            }
-            out.push_str("</div>");
-        }
-        out.push_str("<h3>Muscles</h3><div class=\"plots\">");
-        out.push_str(&plot_group(
-            "activations",
-            "activation (0–1)",
-            &t.activations,
-        ));
-        out.push_str(&plot_group("muscle forces", "force (N)", &t.forces));
-        out.push_str(&plot_group(
-            "EMG excitations (after the excitation map)",
-            "excitation (0–1)",
-            &t.excitations,
-        ));
-        out.push_str("</div>");
-        if !t.reserves.is_empty() {
-            let peak = t
-                .reserves
-                .iter()
-                .flat_map(|s| s.values.iter())
-                .fold(0.0f64, |m, v| m.max(v.abs()));
-            let _ = write!(
-                out,
-                "<h3>Reserves and solver status</h3><p>Largest reserve moment {peak:.4} N·m; frames not reported as exactly solved: {}.</p><div class=\"plots\">",
-                t.frames_not_solved.unwrap_or(0)
-            );
-            out.push_str(&plot_group(
-                "reserve moments per frame",
-                "reserve (N·m)",
-                &t.reserves,
-            ));
-            out.push_str("</div>");
-        }
-        if !t.joint_stiffness.is_empty() {
-            out.push_str("<h3>Joint stiffness</h3><p class=\"note\">K = −∂M/∂q = Σ r²·k<sub>MT</sub> − F·∂r/∂q of the muscles at their activations (docs/models.md). K &lt; 0: the muscles push the joint further when it moves; an antagonist pair is unstable when its two terms add up to a negative stiffness while both carry force.</p>");
-            if let Some(source) = &t.moment_arm_slopes {
-                let _ = write!(
-                    out,
-                    "<p class=\"note\">Moment-arm slopes: {}.</p>",
-                    escape(source)
-                );
-            }
-            out.push_str("<ul>");
-            for note in &t.stiffness_notes {
-                let _ = write!(out, "<li>{}</li>", escape(note));
-            }
-            out.push_str("</ul><div class=\"plots\">");
-            out.push_str(&plot_group(
-                "joint stiffness of the muscles",
-                "K (N·m/rad)",
-                &t.joint_stiffness,
-            ));
-            out.push_str("</div>");
-        }
-        if !t.quality.is_empty() {
-            out.push_str("<h3>EMG signal quality</h3><table class=\"quality\"><thead><tr><th class=\"text\">channel</th>");
-            for (label, _) in &t.quality[0].1 {
-                let _ = write!(out, "<th>{}</th>", escape(label));
-            }
-            out.push_str("</tr></thead><tbody>");
-            for (channel, cells, attention) in &t.quality {
-                let _ = write!(
-                    out,
-                    "<tr{}><td class=\"text\">{}</td>",
-                    if *attention {
-                        " class=\"attention\""
-                    } else {
-                        ""
-                    },
-                    escape(channel)
-                );
-                for (_, v) in cells {
-                    let _ = write!(out, "<td>{}</td>", escape(v));
-                }
-                out.push_str("</tr>");
-            }
-            out.push_str("</tbody></table>");
-        }
-        if !t.flags.is_empty() {
-            out.push_str("<h3>Stability and range flags (frames)</h3><p class=\"note\">negative stiffness: dF/dl<sub>MT</sub> &lt; 0 (the descending-limb dip); out of range: normalised fibre length outside the curves' range; velocity: shortening beyond what the force–velocity curve allows.</p><table class=\"flags\"><thead><tr><th class=\"text\">muscle</th><th class=\"text\">flags</th></tr></thead><tbody>");
-            for (muscle, flags) in &t.flags {
-                let text: Vec<String> = flags.iter().map(|(f, n)| format!("{f}: {n}")).collect();
-                let _ = write!(out, "<tr class=\"attention\"><td class=\"text\">{}</td><td class=\"text\">{}</td></tr>", escape(muscle), escape(&text.join("; ")));
-            }
-            out.push_str("</tbody></table>");
-        }
+        out.push_str(&trial_html(t, static_optimization));
     }
     out.push_str("<p class=\"note\">Written by myodyn. Numbers in the tables are those of metrics.json and metrics.csv in the same folder.</p></body></html>\n");
     out
@@ -1073,4 +1372,247 @@ mod tests {
         };
         assert!((d.time_shift() - 0.07).abs() < 1e-9);
     }
+}
+
+/// One static-optimisation combination (criterion × force model) of a multi-combination run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CombinationColumn {
+    /// Its folder, relative to the page (holds its own report.html).
+    pub folder: String,
+    /// The criterion.
+    pub criterion: String,
+    /// The muscle force model.
+    pub model: String,
+    /// Its trials, in the run's order.
+    pub trials: Vec<CombinationTrial>,
+}
+
+/// One trial of one combination.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CombinationTrial {
+    /// The trial.
+    pub name: String,
+    /// Per muscle: (muscle, peak force N, mean force N).
+    pub muscles: Vec<(String, f64, f64)>,
+    /// Per dof: the muscles' agreement and the reserve, and the muscles opposing the moment.
+    pub dofs: Vec<CombinationDof>,
+    /// The muscle forces over time (N).
+    pub forces: Vec<Series>,
+}
+
+/// One dof of one combination's trial.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CombinationDof {
+    /// The degree of freedom.
+    pub dof: String,
+    /// RMSE of the muscles' moment against inverse dynamics (N·m).
+    pub rmse: f64,
+    /// Largest |reserve| (N·m).
+    pub peak_reserve: f64,
+    /// The muscles that oppose the inverse-dynamics moment where it exceeds 1 N·m either way.
+    pub opposing: Vec<OpposingForce>,
+}
+
+/// Force of a muscle while the inverse-dynamics moment turns the other way than its moment arm.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OpposingForce {
+    /// The muscle.
+    pub muscle: String,
+    /// "+" when the moment is positive (the muscle's moment arm negative), "−" the other way.
+    pub moment_sign: String,
+    /// Frames with that moment.
+    pub frames: usize,
+    /// Largest force over them (N).
+    pub peak_n: f64,
+    /// Mean force over them (N).
+    pub mean_n: f64,
+}
+
+/// The page of a multi-combination static-optimisation folder.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CombinationsPage {
+    /// Its title.
+    pub title: String,
+    /// Its subtitle.
+    pub subtitle: String,
+    /// The run's settings (those of its first combination).
+    pub settings: Vec<(String, String)>,
+    /// Every combination, in the run's order (criteria outer, models inner).
+    pub combinations: Vec<CombinationColumn>,
+}
+
+/// The multi-combination page: the combinations side by side.
+pub fn render_combinations(page: &CombinationsPage) -> String {
+    let mut out = String::new();
+    let _ = write!(out, "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"/><title>{}</title><style>{STYLE}</style></head><body>", escape(&page.title));
+    let _ = write!(
+        out,
+        "<h1>{}</h1><p class=\"subtitle\">{}</p>",
+        escape(&page.title),
+        escape(&page.subtitle)
+    );
+    if !page.settings.is_empty() {
+        out.push_str("<h2>Settings</h2><table class=\"settings\"><tbody>");
+        for (k, v) in &page.settings {
+            let _ = write!(
+                out,
+                "<tr><td class=\"text\">{}</td><td class=\"text\">{}</td></tr>",
+                escape(k),
+                escape(v)
+            );
+        }
+        out.push_str("</tbody></table>");
+    }
+    let header = |out: &mut String, first: &str| {
+        let _ = write!(out, "<thead><tr><th class=\"text\">{first}</th>");
+        for c in &page.combinations {
+            let short = match c.criterion.as_str() {
+                "activation_squared" => "Σa²",
+                "stress_cubed" => "Σσ³",
+                "min_max_activation" => "max a",
+                other => other,
+            };
+            let _ = write!(
+                out,
+                "<th title=\"{} · {}\"><a href=\"{}/report.html\">{}<br/>{}</a></th>",
+                escape(&c.criterion),
+                escape(&c.model),
+                escape(&c.folder),
+                escape(short),
+                escape(&c.model)
+            );
+        }
+        out.push_str("</tr></thead><tbody>");
+    };
+    out.push_str("<h2>Combinations</h2><p class=\"note\">One column per criterion (Σa²: activation squared, Σσ³: stress cubed, max a: min–max activation) × muscle force model (fmax: F = F<sub>max</sub>·a; fmax_fl: F<sub>max</sub>·f<sub>L</sub>·a; hill: the full Hill model with passive force; opensim: F<sub>max</sub>·f<sub>L</sub>·f<sub>V</sub>·cos φ as OpenSim's); each heading links to that combination's own report. The muscles' RMSE measures them without the reserve.</p><table id=\"combinations\">");
+    header(&mut out, "trial · dof");
+    let Some(first) = page.combinations.first() else {
+        out.push_str("</tbody></table></body></html>\n");
+        return out;
+    };
+    for (k, trial) in first.trials.iter().enumerate() {
+        for (j, dof) in trial.dofs.iter().enumerate() {
+            for (what, pick) in [("muscles' RMSE (N·m)", 0usize), ("peak |reserve| (N·m)", 1)] {
+                let _ = write!(
+                    out,
+                    "<tr><td class=\"text\">{} · {} · {what}</td>",
+                    escape(&trial.name),
+                    escape(&dof.dof)
+                );
+                for c in &page.combinations {
+                    let cell = c.trials.get(k).and_then(|t| t.dofs.get(j)).map(|d| {
+                        if pick == 0 {
+                            d.rmse
+                        } else {
+                            d.peak_reserve
+                        }
+                    });
+                    let _ = write!(out, "<td>{}</td>", show(cell, 3));
+                }
+                out.push_str("</tr>");
+            }
+        }
+    }
+    out.push_str("</tbody></table>");
+    for (k, trial) in first.trials.iter().enumerate() {
+        let _ = write!(
+            out,
+            "<h2>Trial {}</h2><h3>Peak / mean muscle force (N)</h3><table class=\"forces\">",
+            escape(&trial.name)
+        );
+        header(&mut out, "muscle");
+        for (i, (muscle, _, _)) in trial.muscles.iter().enumerate() {
+            let _ = write!(out, "<tr><td class=\"text\">{}</td>", escape(muscle));
+            for c in &page.combinations {
+                match c.trials.get(k).and_then(|t| t.muscles.get(i)) {
+                    Some((_, peak, mean)) => {
+                        let _ = write!(out, "<td>{peak:.1} / {mean:.1}</td>");
+                    }
+                    None => out.push_str("<td>–</td>"),
+                }
+            }
+            out.push_str("</tr>");
+        }
+        out.push_str("</tbody></table>");
+        for (j, dof) in trial.dofs.iter().enumerate() {
+            if dof.opposing.is_empty() {
+                continue;
+            }
+            let _ = write!(
+                out,
+                "<h3>{}: muscles opposing the moment</h3><p class=\"note\">Force of each muscle while the inverse-dynamics moment about {} exceeds 1 N·m the other way than the muscle pulls (“+”: positive moment, a muscle of negative moment arm, e.g. the elbow's extensors while the moment flexes). Vilimek (2007) finds such antagonist force only with his model (5), the full Hill model, where the stretched extensors' passive force has to be overcome; peaks above 1 N are marked. Cells: peak / mean (N).</p><table class=\"opposing\" data-dof=\"{}\">",
+                escape(&dof.dof),
+                escape(&dof.dof),
+                escape(&dof.dof)
+            );
+            header(&mut out, "moment · muscle (frames)");
+            for (m, o) in dof.opposing.iter().enumerate() {
+                let _ = write!(
+                    out,
+                    "<tr><td class=\"text\">{} · {} ({})</td>",
+                    escape(&o.moment_sign),
+                    escape(&o.muscle),
+                    o.frames
+                );
+                for c in &page.combinations {
+                    match c
+                        .trials
+                        .get(k)
+                        .and_then(|t| t.dofs.get(j))
+                        .and_then(|d| d.opposing.get(m))
+                    {
+                        Some(x) => {
+                            let _ = write!(
+                                out,
+                                "<td{}>{:.1} / {:.1}</td>",
+                                if x.peak_n > 1.0 {
+                                    " class=\"carries\" style=\"background:#fff1e6\""
+                                } else {
+                                    ""
+                                },
+                                x.peak_n,
+                                x.mean_n
+                            );
+                        }
+                        None => out.push_str("<td>–</td>"),
+                    }
+                }
+                out.push_str("</tr>");
+            }
+            out.push_str("</tbody></table>");
+        }
+        // Force panels on one scale, criteria in rows and models in columns.
+        let high = page
+            .combinations
+            .iter()
+            .filter_map(|c| c.trials.get(k))
+            .flat_map(|t| t.forces.iter().flat_map(|s| s.values.iter().copied()))
+            .fold(0.0f64, f64::max);
+        out.push_str(
+            "<h3>Muscle forces, side by side (one scale)</h3><div class=\"plots combinations\">",
+        );
+        for c in &page.combinations {
+            let Some(t) = c.trials.get(k) else { continue };
+            let refs: Vec<(&str, &[f64], &[f64])> = t
+                .forces
+                .iter()
+                .map(|s| (s.label.as_str(), s.time.as_slice(), s.values.as_slice()))
+                .collect();
+            out.push_str(&sized_line_plot(
+                &format!("{} · {}", c.criterion, c.model),
+                "force (N)",
+                &refs,
+                &[],
+                &Panel {
+                    plot_width: 200.0,
+                    min_height: 220.0,
+                    y_range: Some((0.0, 1.05 * high.max(1e-9))),
+                    span_fill: FLAGGED_FILL,
+                },
+            ));
+        }
+        out.push_str("</div>");
+    }
+    out.push_str("<p class=\"note\">Written by myodyn from the combinations' metrics.json and tables; each combination's folder has its own report.</p></body></html>\n");
+    out
 }
