@@ -8,7 +8,8 @@
 //! The modules form layers that only look down (docs/architecture.md):
 //! `pipeline` (dispatch) → `plan` (a configuration validated against its data) → `modes`
 //! (emg, EMG-driven, static optimisation, EMG-assisted, calibration) → `trial`, `output`,
-//! `cycles`, `emg_stage`, `report` → the stage crates.
+//! `cycles`, `emg_stage`, `report` → the stage crates. Beside the pipeline: `simulate`, `stability`,
+//! `paths` (fitted muscle paths), `curves`.
 
 #![warn(missing_docs)]
 
@@ -19,6 +20,7 @@ pub mod error;
 pub mod modes;
 pub mod output;
 pub mod parameters;
+pub mod paths;
 pub mod pipeline;
 pub mod plan;
 pub mod report;

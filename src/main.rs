@@ -160,6 +160,23 @@ enum Command {
         #[arg(short, long)]
         output: Option<PathBuf>,
     },
+    /// Fit a subject's polynomial muscle paths to a coordinate sweep of its OpenSim model
+    /// (scripts/opensim_sweep.py writes one): each muscle's length as a polynomial in the
+    /// coordinates it crosses, moment arms = −∂l/∂q; the held-out fit errors are printed and
+    /// written beside the subject as <output>.fit.csv.
+    FitPaths {
+        /// The sweep folder (coordinates.sto, muscle_tendon_lengths.sto, moment_arms_<c>.sto).
+        sweep: PathBuf,
+        /// The subject file whose muscles get the paths.
+        #[arg(long)]
+        subject: PathBuf,
+        /// The subject file to write (.toml).
+        #[arg(short, long)]
+        output: PathBuf,
+        /// Highest total degree tried; the degree with the smallest held-out error is kept.
+        #[arg(long, default_value_t = 8)]
+        max_degree: u32,
+    },
     /// Rebuild report.html and metrics.csv of a run folder written by `myodyn run` (mode
     /// emg_driven) or `myodyn calibrate`.
     Report {
@@ -320,6 +337,13 @@ fn main() -> ExitCode {
             output,
         } => myodyn::curves::write_curves(&family, points, &output),
         Command::Report { run_dir } => myodyn::report::write_report(&run_dir),
+        Command::FitPaths {
+            sweep,
+            subject,
+            output,
+            max_degree,
+        } => myodyn::paths::fit_paths(&sweep, &subject, max_degree)
+            .and_then(|fitted| myodyn::paths::write_fitted_paths(&fitted, &output)),
         Command::Compare { runs, output } => compare(&runs, output.as_deref()),
     };
     match result {

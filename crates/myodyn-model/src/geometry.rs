@@ -64,7 +64,7 @@ pub const MAX_FIT_FRAMES: usize = 4000;
 /// Least squares min ‖A·x − b‖ by Householder QR, A stored by columns (`columns` of
 /// `b.len()` rows each, so that every inner loop runs down a contiguous column); `None` when A
 /// is rank-deficient to working precision.
-fn least_squares(mut a: Vec<f64>, mut b: Vec<f64>, columns: usize) -> Option<Vec<f64>> {
+pub(crate) fn least_squares(mut a: Vec<f64>, mut b: Vec<f64>, columns: usize) -> Option<Vec<f64>> {
     let rows = b.len();
     let mut diagonal = vec![0.0; columns];
     let largest = a.iter().fold(0.0f64, |m, v| m.max(v.abs()));

@@ -30,6 +30,7 @@
 pub mod ceinms;
 pub mod geometry;
 pub mod osim;
+pub mod path_fit;
 pub mod stiffness;
 pub mod subject;
 
