@@ -150,8 +150,9 @@ enum Command {
         #[arg(short, long)]
         output: PathBuf,
     },
-    /// One Markdown table of the agreement of several runs (their metrics.json), per trial,
-    /// degree of freedom and run, with and without flagged cycles.
+    /// Markdown tables comparing several runs: the moments' agreement per trial, degree of
+    /// freedom and run (with and without flagged cycles), and each muscle's activation and force
+    /// against the first run's. A multi-combination folder counts as its combinations.
     Compare {
         /// LABEL=RUN_FOLDER, e.g. "myodyn calibrated=runs/gait_lowerlimb".
         #[arg(required = true)]
@@ -177,8 +178,8 @@ enum Command {
         #[arg(long, default_value_t = 8)]
         max_degree: u32,
     },
-    /// Rebuild report.html and metrics.csv of a run folder written by `myodyn run` (mode
-    /// emg_driven) or `myodyn calibrate`.
+    /// Rebuild report.html (and metrics.csv) of a folder written by `myodyn run` (any mode,
+    /// one or several static-optimisation combinations) or `myodyn calibrate`.
     Report {
         /// A run folder written by `myodyn run`.
         run_dir: PathBuf,

@@ -95,7 +95,10 @@ pub fn write(plan: &Plan, mut outcome: Outcome, command: &'static str) -> Result
         .collect();
     let settings = run_settings(plan);
     for (file, document) in outcome.documents.iter_mut() {
-        if file.file_name().is_some_and(|n| n == "metrics.json") {
+        if file
+            .file_name()
+            .is_some_and(|n| n == "metrics.json" || n == "emg_summary.json")
+        {
             if let Some(object) = document.as_object_mut() {
                 object.insert(
                     "settings".into(),

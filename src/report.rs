@@ -82,11 +82,12 @@ pub fn write_report(dir: &Path) -> Result<String> {
     if !metrics_path.exists() && dir.join("combinations.json").exists() {
         return write_combinations_report(dir);
     }
+    if !metrics_path.exists() && dir.join("emg_summary.json").exists() {
+        return write_emg_report(dir);
+    }
     if !metrics_path.exists() {
         let hint = if dir.join("stability.json").exists() {
             ": a stability study's folder, whose page stability.html `myodyn stability -o DIR` writes"
-        } else if dir.join("emg_summary.json").exists() {
-            ": a `myodyn run` folder of mode emg, which has no moments to report (its emg_summary.json says what was done)"
         } else {
             ""
         };
@@ -695,5 +696,115 @@ pub fn write_combinations_report(dir: &Path) -> Result<String> {
         &dir.join("report.html"),
         render_combinations(&page).as_bytes(),
     )?;
+    Ok(format!("wrote {}\n", dir.join("report.html").display()))
+}
+
+/// The page of a run in mode `emg` (emg_summary.json and each trial's envelopes).
+pub fn write_emg_report(dir: &Path) -> Result<String> {
+    let summary_path = dir.join("emg_summary.json");
+    let summary = read_json(&summary_path)?;
+    let mut trials = Vec::new();
+    for t in summary["trials"]
+        .as_array()
+        .ok_or_else(|| Error::in_file(&summary_path, "no 'trials' list"))?
+    {
+        let name = t["trial"].as_str().unwrap_or_default().to_string();
+        let sto = dir.join(&name).join("emg_envelopes.sto");
+        let path = if sto.exists() {
+            sto
+        } else {
+            dir.join(&name).join("emg_envelopes.csv")
+        };
+        let envelopes = series(&read_table(&path, &ReadOptions::default())?);
+        let number = |v: &Value, d: usize| {
+            v.as_f64()
+                .map(|x| format!("{x:.d$}"))
+                .unwrap_or_else(|| "–".into())
+        };
+        let channels = t["channels"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .map(|c| {
+                let q = &c["quality"];
+                let attention = q["flat"].as_bool().unwrap_or(false)
+                    || q["clipped"].as_bool().unwrap_or(false)
+                    || q["mains_ratio"].as_f64().unwrap_or(0.0) > 0.1
+                    || q["signal_to_noise"].as_f64().is_some_and(|s| s < 2.0)
+                    || c["samples_above_one"].as_u64().unwrap_or(0) > 0;
+                let yes =
+                    |v: &Value| if v.as_bool() == Some(true) { "yes" } else { "" }.to_string();
+                (
+                    c["channel"].as_str().unwrap_or_default().to_string(),
+                    vec![
+                        ("divisor".to_string(), number(&c["divisor"], 5)),
+                        ("peak".to_string(), number(&c["peak_in_window"], 4)),
+                        (
+                            "samples > 1".to_string(),
+                            c["samples_above_one"]
+                                .as_u64()
+                                .map(|n| n.to_string())
+                                .unwrap_or_else(|| "–".into()),
+                        ),
+                        (
+                            "clipped %".to_string(),
+                            q["clipped_fraction"]
+                                .as_f64()
+                                .map(|v| format!("{:.3}", 100.0 * v))
+                                .unwrap_or_else(|| "–".into()),
+                        ),
+                        ("clipped".to_string(), yes(&q["clipped"])),
+                        ("flat".to_string(), yes(&q["flat"])),
+                        ("mains ratio".to_string(), number(&q["mains_ratio"], 4)),
+                        (
+                            "median Hz".to_string(),
+                            number(&q["median_frequency_hz"], 1),
+                        ),
+                        ("SNR".to_string(), number(&q["signal_to_noise"], 1)),
+                    ],
+                    attention,
+                )
+            })
+            .collect();
+        trials.push(myodyn_report::html::EmgTrial {
+            source: format!(
+                "{} at {} Hz, window {}–{} s",
+                t["emg_file"].as_str().unwrap_or("?"),
+                t["sampling_rate_hz"],
+                t["start_s"],
+                t["stop_s"]
+            ),
+            warnings: t["warnings"]
+                .as_array()
+                .into_iter()
+                .flatten()
+                .filter_map(|w| w.as_str().map(str::to_string))
+                .collect(),
+            channels,
+            envelopes,
+            name,
+        });
+    }
+    let settings: Vec<(String, String)> = summary["settings"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .filter_map(|s| {
+            Some((
+                s["setting"].as_str()?.to_string(),
+                s["value"].as_str()?.to_string(),
+            ))
+        })
+        .collect();
+    let html = myodyn_report::html::render_emg(
+        &format!("myodyn EMG: {}", summary["run"].as_str().unwrap_or("run")),
+        &format!(
+            "mode emg (conditioning only), configuration {}",
+            summary["config"].as_str().unwrap_or("?")
+        ),
+        &settings,
+        &trials,
+    );
+    write_atomic(&dir.join("report.html"), html.as_bytes())?;
     Ok(format!("wrote {}\n", dir.join("report.html").display()))
 }

@@ -37,6 +37,18 @@ fn gait_c3d_example_runs_and_uses_the_scipy_exact_chain() {
         &std::fs::read_to_string(dir.join("runs/gait_c3d_emg/emg_summary.json")).unwrap(),
     )
     .unwrap();
+    // The folder's page: the channel table (RGAS and RTIB marked clipped) and one envelope
+    // panel per channel; `myodyn report` rebuilds it.
+    let report_path = dir.join("runs/gait_c3d_emg/report.html");
+    let report = std::fs::read_to_string(&report_path).unwrap();
+    assert!(report.contains("<h2>Settings</h2>") && report.contains("session_peak"));
+    let rows_marked = report
+        .matches("<tr class=\"attention\"><td class=\"text\">R")
+        .count();
+    assert!(rows_marked >= 2, "RGAS and RTIB need attention");
+    std::fs::remove_file(&report_path).unwrap();
+    let (ok, _, err) = myodyn(&["report", dir.join("runs/gait_c3d_emg").to_str().unwrap()]);
+    assert!(ok && report_path.exists(), "{err}");
     let envelopes = myodyn_io::read_table(
         &dir.join("runs/gait_c3d_emg/gait_emg/emg_envelopes.sto"),
         &Default::default(),
@@ -66,6 +78,10 @@ fn gait_c3d_example_runs_and_uses_the_scipy_exact_chain() {
         assert!(
             (peak - 1.0).abs() < 1e-12,
             "session peak normalisation of {label}"
+        );
+        assert!(
+            report.contains(&format!("aria-label=\"{label} envelope\"")),
+            "{label}"
         );
         let expected = &reference["channels"][label];
         for (k, i) in expected["indices"].as_array().unwrap().iter().enumerate() {

@@ -544,6 +544,15 @@ fn lower_limb_static_and_emg_assisted_runs() {
         html.contains("Per cent of the cycle"),
         "strides from [cycles]"
     );
+    // 11 muscles: the time series as one small panel per muscle, per quantity.
+    assert_eq!(html.matches("data-quantity=\"activation\"").count(), 1);
+    for m in activations.labels() {
+        let base = m.strip_suffix("_r").unwrap();
+        assert!(
+            html.contains(&format!("aria-label=\"{base} activation\"")),
+            "{m}"
+        );
+    }
     let pairs = metrics["trials"][0]["dofs"][0]["joint_stiffness"]["co_contraction_pairs"]
         .as_array()
         .unwrap();

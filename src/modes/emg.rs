@@ -112,6 +112,7 @@ pub fn compute(plan: &Plan) -> Result<Outcome> {
                 "trials": trials_json,
             }),
         )],
+        reports: vec![PathBuf::new()],
         ..Outcome::default()
     })
 }

@@ -723,6 +723,57 @@ fn role_badge(role: &Option<String>) -> String {
     }
 }
 
+/// Above this many muscles a trial's time series are drawn as small multiples.
+const SMALL_MULTIPLES_FROM: usize = 8;
+
+/// The muscles' base name without its side suffix (`_l`, `_r`), for pairing the two sides.
+fn side_base(label: &str) -> &str {
+    label
+        .strip_suffix("_r")
+        .or_else(|| label.strip_suffix("_l"))
+        .unwrap_or(label)
+}
+
+/// One small panel per muscle (sides overlaid), all on one y scale.
+fn small_multiples(title: &str, unit: &str, series: &[Series]) -> String {
+    if series.is_empty() {
+        return String::new();
+    }
+    let mut groups: Vec<(&str, Vec<&Series>)> = Vec::new();
+    for s in series {
+        let base = side_base(&s.label);
+        match groups.iter_mut().find(|(b, _)| *b == base) {
+            Some((_, list)) => list.push(s),
+            None => groups.push((base, vec![s])),
+        }
+    }
+    let y = range(series.iter().flat_map(|s| s.values.iter().copied()));
+    let mut out = format!(
+        "<div class=\"plots small-multiples\" data-quantity=\"{}\">",
+        escape(title)
+    );
+    for (base, sides) in &groups {
+        let refs: Vec<(&str, &[f64], &[f64])> = sides
+            .iter()
+            .map(|s| (s.label.as_str(), s.time.as_slice(), s.values.as_slice()))
+            .collect();
+        out.push_str(&sized_line_plot(
+            &format!("{base} {title}"),
+            unit,
+            &refs,
+            &[],
+            &Panel {
+                plot_width: 220.0,
+                min_height: 170.0,
+                y_range: Some(y),
+                span_fill: FLAGGED_FILL,
+            },
+        ));
+    }
+    out.push_str("</div>");
+    out
+}
+
 /// Static optimisation: per trial and dof, how much the reserve had to carry.
 fn reserve_summary(report: &Report) -> String {
     let mut out = String::from("<h2>Reserves</h2><p class=\"note\">The reserve is the moment the muscles could not make (penalised by the reserve weight); a peak of more than a few N·m says the muscles, their strength or their geometry fall short there. Frames not solved exactly: the solver stopped at reduced tolerances.</p><table id=\"reserves\"><thead><tr><th class=\"text\">trial</th><th class=\"text\">dof</th><th>peak |reserve| (N·m)</th><th>RMS reserve (N·m)</th><th>frames |reserve| &gt; 1 N·m</th><th>frames not solved exactly</th></tr></thead><tbody>");
@@ -1024,19 +1075,36 @@ fn trial_html(t: &TrialSection, static_optimization: bool) -> String {
     };
     let muscles = {
         let mut out = String::new();
-        out.push_str("<h3>Muscles</h3><div class=\"plots\">");
-        out.push_str(&plot_group(
-            "activations",
-            "activation (0–1)",
-            &t.activations,
-        ));
-        out.push_str(&plot_group("muscle forces", "force (N)", &t.forces));
-        out.push_str(&plot_group(
-            "EMG excitations (after the excitation map)",
-            "excitation (0–1)",
-            &t.excitations,
-        ));
-        out.push_str("</div>");
+        if t.activations.len() > SMALL_MULTIPLES_FROM {
+            // Many muscles: one small panel per muscle (its _l and _r sides overlaid), on one
+            // scale per quantity, instead of one plot no one can read.
+            let _ = write!(
+                out,
+                "<h3>Muscles</h3><p class=\"note\">{} muscles: one panel per muscle, its left and right sides overlaid, each quantity on one scale.</p>",
+                t.activations.len()
+            );
+            for (title, unit, series) in [
+                ("activation", "0–1", &t.activations),
+                ("force", "N", &t.forces),
+                ("EMG excitation", "0–1", &t.excitations),
+            ] {
+                out.push_str(&small_multiples(title, unit, series));
+            }
+        } else {
+            out.push_str("<h3>Muscles</h3><div class=\"plots\">");
+            out.push_str(&plot_group(
+                "activations",
+                "activation (0–1)",
+                &t.activations,
+            ));
+            out.push_str(&plot_group("muscle forces", "force (N)", &t.forces));
+            out.push_str(&plot_group(
+                "EMG excitations (after the excitation map)",
+                "excitation (0–1)",
+                &t.excitations,
+            ));
+            out.push_str("</div>");
+        }
         out
     };
     let reserves = {
@@ -1614,5 +1682,88 @@ pub fn render_combinations(page: &CombinationsPage) -> String {
         out.push_str("</div>");
     }
     out.push_str("<p class=\"note\">Written by myodyn from the combinations' metrics.json and tables; each combination's folder has its own report.</p></body></html>\n");
+    out
+}
+
+/// One trial of a conditioning-only run (mode `emg`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct EmgTrial {
+    /// The trial.
+    pub name: String,
+    /// Where its EMG came from, its rate and window, in words.
+    pub source: String,
+    /// What the run warned about.
+    pub warnings: Vec<String>,
+    /// Per channel: (column, value) cells; the flag says it needs attention.
+    pub channels: Vec<QualityRow>,
+    /// The envelopes.
+    pub envelopes: Vec<Series>,
+}
+
+/// The page of a run in mode `emg`: per trial the channel table and the envelopes.
+pub fn render_emg(
+    title: &str,
+    subtitle: &str,
+    settings: &[(String, String)],
+    trials: &[EmgTrial],
+) -> String {
+    let mut out = String::new();
+    let _ = write!(out, "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"/><title>{}</title><style>{STYLE}</style></head><body>", escape(title));
+    let _ = write!(
+        out,
+        "<h1>{}</h1><p class=\"subtitle\">{}</p>",
+        escape(title),
+        escape(subtitle)
+    );
+    if !settings.is_empty() {
+        out.push_str("<h2>Settings</h2><table class=\"settings\"><tbody>");
+        for (k, v) in settings {
+            let _ = write!(
+                out,
+                "<tr><td class=\"text\">{}</td><td class=\"text\">{}</td></tr>",
+                escape(k),
+                escape(v)
+            );
+        }
+        out.push_str("</tbody></table>");
+    }
+    for t in trials {
+        let _ = write!(
+            out,
+            "<h2 id=\"trial-{}\">Trial {}</h2><p class=\"note\">{}</p>",
+            escape(&t.name),
+            escape(&t.name),
+            escape(&t.source)
+        );
+        for w in &t.warnings {
+            let _ = write!(out, "<p class=\"warning\">warning: {}</p>", escape(w));
+        }
+        if let Some((_, first, _)) = t.channels.first() {
+            out.push_str("<table class=\"channels\"><thead><tr><th class=\"text\">channel</th>");
+            for (label, _) in first {
+                let _ = write!(out, "<th>{}</th>", escape(label));
+            }
+            out.push_str("</tr></thead><tbody>");
+            for (channel, cells, attention) in &t.channels {
+                let _ = write!(
+                    out,
+                    "<tr{}><td class=\"text\">{}</td>",
+                    if *attention {
+                        " class=\"attention\""
+                    } else {
+                        ""
+                    },
+                    escape(channel)
+                );
+                for (_, v) in cells {
+                    let _ = write!(out, "<td>{}</td>", escape(v));
+                }
+                out.push_str("</tr>");
+            }
+            out.push_str("</tbody></table>");
+        }
+        out.push_str(&small_multiples("envelope", "envelope", &t.envelopes));
+    }
+    out.push_str("<p class=\"note\">Written by myodyn from emg_summary.json and the envelope tables in the same folder.</p></body></html>\n");
     out
 }
