@@ -9,7 +9,7 @@
 //! `pipeline` (dispatch) → `plan` (a configuration validated against its data) → `modes`
 //! (emg, EMG-driven, static optimisation, EMG-assisted, calibration) → `trial`, `output`,
 //! `cycles`, `emg_stage`, `report` → the stage crates. Beside the pipeline: `simulate`, `stability`,
-//! `paths` (fitted muscle paths), `curves`.
+//! `paths` (fitted muscle paths), `curves`, and above it all `study` (many subjects and variants).
 
 #![warn(missing_docs)]
 
@@ -26,6 +26,8 @@ pub mod plan;
 pub mod report;
 pub mod simulate;
 pub mod stability;
+pub mod study;
+pub mod study_report;
 pub mod trial;
 
 pub use error::{Error, Result};

@@ -161,6 +161,26 @@ enum Command {
         #[arg(short, long)]
         output: Option<PathBuf>,
     },
+    /// Run a study: every subject of a manifest under every variant, in parallel, resumable
+    /// (runs whose folder holds the same configuration and inputs are skipped), then gather
+    /// study.csv, study.json and study.html (docs/study.md).
+    Study {
+        /// The study manifest (.toml).
+        manifest: PathBuf,
+        /// Run only shard I of N (0-based, e.g. 3/100 for SLURM_ARRAY_TASK_ID=3 of an array of
+        /// 100); gather afterwards with --gather.
+        #[arg(long)]
+        shard: Option<String>,
+        /// Redo every run, up to date or not.
+        #[arg(long)]
+        force: bool,
+        /// Only gather the run folders into the study's outputs (after sharded runs).
+        #[arg(long)]
+        gather: bool,
+        /// Runs at a time (default: the machine's cores).
+        #[arg(long)]
+        jobs: Option<usize>,
+    },
     /// Fit a subject's polynomial muscle paths to a coordinate sweep of its OpenSim model
     /// (scripts/opensim_sweep.py writes one): each muscle's length as a polynomial in the
     /// coordinates it crosses, moment arms = −∂l/∂q; the held-out fit errors are printed and
@@ -338,6 +358,13 @@ fn main() -> ExitCode {
             output,
         } => myodyn::curves::write_curves(&family, points, &output),
         Command::Report { run_dir } => myodyn::report::write_report(&run_dir),
+        Command::Study {
+            manifest,
+            shard,
+            force,
+            gather,
+            jobs,
+        } => study(&manifest, shard.as_deref(), force, gather, jobs),
         Command::FitPaths {
             sweep,
             subject,
@@ -550,6 +577,73 @@ fn emg_command(args: EmgArgs) -> Result<String, Error> {
         channels.len(),
         envelopes.n_rows()
     ));
+    Ok(out)
+}
+
+fn study(
+    manifest: &std::path::Path,
+    shard: Option<&str>,
+    force: bool,
+    gather: bool,
+    jobs: Option<usize>,
+) -> Result<String, Error> {
+    let plan = myodyn::study::plan_study(manifest)?;
+    if gather {
+        return myodyn::study::write_gathered(&plan, &myodyn::study::gather(&plan));
+    }
+    let shard = match shard {
+        None => None,
+        Some(text) => {
+            let parsed = text.split_once('/').and_then(|(i, n)| {
+                Some((
+                    i.trim().parse::<usize>().ok()?,
+                    n.trim().parse::<usize>().ok()?,
+                ))
+            });
+            match parsed {
+                Some((i, n)) if n > 0 && i < n => Some((i, n)),
+                _ => {
+                    return Err(Error::new(format!(
+                        "--shard {text}: expected I/N with 0 ≤ I < N, e.g. 3/100"
+                    )))
+                }
+            }
+        }
+    };
+    let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let bar = indicatif::ProgressBar::new(0);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("study {bar:30} {pos}/{len} runs, ETA {eta}")
+            .expect("valid template"),
+    );
+    let progress = |done: usize, total: usize| {
+        bar.set_length(total as u64);
+        bar.set_position(done as u64);
+    };
+    let outcome = myodyn::study::run_study(&plan, shard, force, jobs, &progress)?;
+    bar.finish_and_clear();
+    let mut out = format!(
+        "study '{}': {} runs in {}, {} done, {} up to date (skipped), {} failed\n",
+        plan.name,
+        outcome.in_shard,
+        shard
+            .map(|(i, n)| format!("shard {i}/{n}"))
+            .unwrap_or_else(|| "the study".into()),
+        outcome.done,
+        outcome.skipped,
+        outcome.failed.len()
+    );
+    for (id, e) in &outcome.failed {
+        out.push_str(&format!("failed: {id}: {e}\n"));
+    }
+    if shard.is_none() {
+        out.push_str(&myodyn::study::write_gathered(
+            &plan,
+            &myodyn::study::gather(&plan),
+        )?);
+    } else {
+        out.push_str("gather the shards with --gather once every shard has run\n");
+    }
     Ok(out)
 }
 

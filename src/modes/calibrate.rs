@@ -210,6 +210,12 @@ fn subject_comments(
 /// calibrated model on every trial, and the files that say what was found — computed, not
 /// yet written.
 pub fn calibrate(plan: &Plan) -> Result<Outcome> {
+    calibrate_showing_progress(plan, true)
+}
+
+/// [`calibrate`], with the per-generation progress (a bar on a terminal, lines otherwise) on
+/// stderr or not: a study runs many calibrations at once and shows its own progress.
+pub fn calibrate_showing_progress(plan: &Plan, show_progress: bool) -> Result<Outcome> {
     let started = Instant::now();
     let config = &plan.config;
     let section = config
@@ -231,7 +237,11 @@ pub fn calibrate(plan: &Plan) -> Result<Outcome> {
         &variables,
         &trials,
         &settings,
-        progress_reporter(settings.generations, settings.polish),
+        if show_progress {
+            progress_reporter(settings.generations, settings.polish)
+        } else {
+            Box::new(|_, _| {})
+        },
     )
     .map_err(|e| calibration_error(&config.source, e))?;
     let names = subject.muscle_names();
