@@ -463,7 +463,12 @@ pub fn run_study(
         in_shard: mine.len(),
         ..Default::default()
     };
-    let keys: Vec<String> = mine.iter().map(|r| run_key(r)).collect();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(jobs.max(1))
+        .build()
+        .map_err(|e| Error::new(format!("cannot start {jobs} threads: {e}")))?;
+    // Hashing the inputs reads every file: in parallel too.
+    let keys: Vec<String> = pool.install(|| mine.par_iter().map(|r| run_key(r)).collect());
     let todo: Vec<(&StudyRun, &String)> = mine
         .iter()
         .zip(&keys)
@@ -476,10 +481,6 @@ pub fn run_study(
     let finished = std::sync::atomic::AtomicUsize::new(outcome.skipped);
     let total = mine.len();
     progress(outcome.skipped, total);
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(jobs.max(1))
-        .build()
-        .map_err(|e| Error::new(format!("cannot start {jobs} threads: {e}")))?;
     let results: Vec<(String, Option<String>)> = pool.install(|| {
         todo.par_iter()
             .map(|(run, key)| {
