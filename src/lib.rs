@@ -17,6 +17,7 @@ pub mod curves;
 pub mod cycles;
 pub mod emg_stage;
 pub mod error;
+pub mod import;
 pub mod modes;
 pub mod output;
 pub mod parameters;

@@ -720,62 +720,13 @@ fn import_osim(
     dofs: Vec<String>,
     output: &std::path::Path,
 ) -> Result<String, Error> {
-    let text = std::fs::read_to_string(model).map_err(|e| Error::io(model, &e))?;
-    let mut channel_map = Vec::new();
-    if let Some(map) = emg_map {
-        let table = std::fs::read_to_string(map).map_err(|e| Error::io(map, &e))?;
-        let mut lines = table.lines().filter(|l| !l.trim().is_empty());
-        let header: Vec<&str> = lines
-            .next()
-            .unwrap_or("")
-            .split(',')
-            .map(str::trim)
-            .collect();
-        let (Some(c), Some(m)) = (
-            header.iter().position(|h| *h == "emg_channel"),
-            header.iter().position(|h| *h == "muscle"),
-        ) else {
-            return Err(Error::in_file(
-                map,
-                "expected a header with columns emg_channel and muscle",
-            ));
-        };
-        for (i, line) in lines.enumerate() {
-            let cells: Vec<&str> = line.split(',').map(str::trim).collect();
-            match (cells.get(c), cells.get(m)) {
-                (Some(channel), Some(muscle)) if !channel.is_empty() && !muscle.is_empty() => {
-                    // "a;b": the muscle is driven by the mean of several channels.
-                    for part in channel.split(';').map(str::trim).filter(|p| !p.is_empty()) {
-                        channel_map.push((part.to_string(), muscle.to_string()));
-                    }
-                }
-                _ => {
-                    return Err(Error::at(
-                        map,
-                        format!("line {}", i + 2),
-                        "expected an emg_channel and a muscle",
-                    ))
-                }
-            }
-        }
-    }
-    let options = myodyn_model::osim::ImportOptions {
-        muscles,
-        channel_map,
-        dofs,
-    };
-    let imported =
-        myodyn_model::osim::import_subject(&text, &model.display().to_string(), &options)
-            .map_err(|source| Error::Model { path: None, source })?;
-    // The written file must read back as a valid subject.
-    let subject = myodyn_model::Subject::parse(&imported.text, &output.display().to_string())
-        .map_err(|source| Error::Model { path: None, source })?;
+    let imported = myodyn::import::import_osim(model, muscles, emg_map, dofs, output)?;
     myodyn_io::write_atomic(output, imported.text.as_bytes())?;
     let mut summary = format!(
         "wrote {}: {} muscles, dofs {}\n",
         output.display(),
-        subject.muscles.len(),
-        subject.dofs.join(", ")
+        imported.subject.muscles.len(),
+        imported.subject.dofs.join(", ")
     );
     for note in &imported.notes {
         summary.push_str(&format!("note: {note}\n"));

@@ -38,6 +38,16 @@ struct SubjectEntry {
     /// Replaces `[subject] file` (a subject .toml).
     #[serde(default)]
     file: Option<PathBuf>,
+    /// An OpenSim model to import as the subject (as `myodyn import-osim`), instead of `file`.
+    #[serde(default)]
+    osim: Option<PathBuf>,
+    /// With `osim`: the EMG map (CSV emg_channel,muscle), the muscles and the dofs to import.
+    #[serde(default)]
+    emg_map: Option<PathBuf>,
+    #[serde(default)]
+    muscles: Vec<String>,
+    #[serde(default)]
+    dofs: Vec<String>,
     /// Configuration keys (dotted) and their values for this subject.
     #[serde(default)]
     set: BTreeMap<String, toml::Value>,
@@ -204,8 +214,13 @@ fn pattern_subjects(base: &Path, pattern: &str, manifest: &Path) -> Result<Vec<S
             continue;
         }
         let name = n[folder_prefix.len()..n.len() - folder_suffix.len()].to_string();
+        let is = |ext: &str| path.is_file() && path.extension().is_some_and(|x| x == ext);
         out.push(SubjectEntry {
-            file: (path.is_file() && path.extension().is_some_and(|x| x == "toml")).then_some(path),
+            file: is("toml").then(|| path.clone()),
+            osim: is("osim").then(|| path.clone()),
+            emg_map: None,
+            muscles: Vec::new(),
+            dofs: Vec::new(),
             name,
             set: BTreeMap::new(),
         });
@@ -311,6 +326,40 @@ pub fn plan_study(manifest_path: &Path) -> Result<StudyPlan> {
     };
     let mut runs = Vec::new();
     for s in &subjects {
+        if s.file.is_some() && s.osim.is_some() {
+            return Err(Error::in_file(
+                manifest_path,
+                format!("subject '{}': give file or osim, not both", s.name),
+            ));
+        }
+        let file = match &s.osim {
+            Some(model) => {
+                // Imported once per subject into the study's folder (same bytes, same key).
+                let target = output.join("subjects").join(format!("{}.toml", s.name));
+                let resolve = |p: &Path| {
+                    if p.is_absolute() {
+                        p.to_path_buf()
+                    } else {
+                        base.join(p)
+                    }
+                };
+                let imported = crate::import::import_osim(
+                    &resolve(model),
+                    s.muscles.clone(),
+                    s.emg_map.as_deref().map(resolve).as_deref(),
+                    s.dofs.clone(),
+                    &target,
+                )?;
+                std::fs::create_dir_all(target.parent().expect("has a parent"))
+                    .map_err(|e| Error::io(&target, &e))?;
+                if std::fs::read_to_string(&target).ok().as_deref() != Some(imported.text.as_str())
+                {
+                    write_atomic(&target, imported.text.as_bytes())?;
+                }
+                Some(absolute(&target))
+            }
+            None => s.file.clone(),
+        };
         for v in &variants {
             let variant = variant_name(v);
             let id = format!("{}/{}", s.name, variant);
@@ -319,7 +368,7 @@ pub fn plan_study(manifest_path: &Path) -> Result<StudyPlan> {
                 Error::in_file(&template_path, format!("run '{id}': not valid TOML: {e}"))
             })?;
             let place = |e: String| Error::in_file(manifest_path, format!("run '{id}': {e}"));
-            if let Some(file) = &s.file {
+            if let Some(file) = &file {
                 let file = if file.is_absolute() {
                     file.clone()
                 } else {
@@ -570,6 +619,10 @@ pub struct StudyRow {
     pub r_squared_without_flagged: Option<f64>,
     /// RMSE without the flagged cycles (N·m).
     pub rmse_without_flagged_nm: Option<f64>,
+    /// nRMSE without the flagged cycles.
+    pub nrmse_without_flagged: Option<f64>,
+    /// Pearson r without the flagged cycles.
+    pub pearson_r_without_flagged: Option<f64>,
 }
 
 /// One calibrated parameter of one run.
@@ -638,6 +691,8 @@ pub fn gather(plan: &StudyPlan) -> Gathered {
                     pearson_r: d["pearson_r"].as_f64(),
                     r_squared_without_flagged: w["r_squared"].as_f64(),
                     rmse_without_flagged_nm: w["rmse_nm"].as_f64(),
+                    nrmse_without_flagged: w["nrmse"].as_f64(),
+                    pearson_r_without_flagged: w["pearson_r"].as_f64(),
                 });
             }
         }
@@ -662,10 +717,10 @@ fn cell(v: Option<f64>) -> String {
 
 /// Write study.csv, study_parameters.csv, study.json and study.html; returns the summary.
 pub fn write_gathered(plan: &StudyPlan, gathered: &Gathered) -> Result<String> {
-    let mut csv = String::from("subject,variant,trial,role,dof,rmse_nm,nrmse,r_squared,pearson_r,rmse_without_flagged_nm,r_squared_without_flagged\n");
+    let mut csv = String::from("subject,variant,trial,role,dof,rmse_nm,nrmse,r_squared,pearson_r,rmse_without_flagged_nm,nrmse_without_flagged,r_squared_without_flagged,pearson_r_without_flagged\n");
     for r in &gathered.rows {
         csv.push_str(&format!(
-            "{},{},{},{},{},{},{},{},{},{},{}\n",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
             r.subject,
             r.variant,
             r.trial,
@@ -676,7 +731,9 @@ pub fn write_gathered(plan: &StudyPlan, gathered: &Gathered) -> Result<String> {
             cell(r.r_squared),
             cell(r.pearson_r),
             cell(r.rmse_without_flagged_nm),
-            cell(r.r_squared_without_flagged)
+            cell(r.nrmse_without_flagged),
+            cell(r.r_squared_without_flagged),
+            cell(r.pearson_r_without_flagged)
         ));
     }
     let mut parameters = String::from("subject,variant,parameter,calibrated,ci95_half_width\n");

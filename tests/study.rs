@@ -185,15 +185,21 @@ fn a_failing_run_is_listed_and_the_others_finish() {
     )
     .unwrap();
     std::fs::write(dir.join("bad_id.sto"), "not a table\n").unwrap();
+    std::fs::copy(
+        root().join("data/arm26/arm26_InverseDynamics_filtered.sto"),
+        dir.join("imported_id.sto"),
+    )
+    .unwrap();
+    std::fs::copy(root().join("data/arm26/arm26.osim"), dir.join("arm26.osim")).unwrap();
     std::fs::write(
         dir.join("study.toml"),
-        "[study]\nname = \"two\"\nconfig = \"template.toml\"\noutput = \"out\"\n\n[[subject]]\nname = \"good\"\n\n[[subject]]\nname = \"bad\"\n\n[variants]\n\"static_optimization.criterion\" = [\"activation_squared\", \"min_max_activation\"]\n",
+        "[study]\nname = \"two\"\nconfig = \"template.toml\"\noutput = \"out\"\n\n[[subject]]\nname = \"good\"\n\n[[subject]]\nname = \"bad\"\n\n[[subject]]\nname = \"imported\"\nosim = \"arm26.osim\"\n\n[variants]\n\"static_optimization.criterion\" = [\"activation_squared\", \"min_max_activation\"]\n",
     )
     .unwrap();
     let (ok, out, err) = myodyn(&["study", dir.join("study.toml").to_str().unwrap()]);
     assert!(ok, "{err}");
     assert!(
-        out.contains("4 runs in the study, 2 done, 0 up to date (skipped), 2 failed"),
+        out.contains("6 runs in the study, 4 done, 0 up to date (skipped), 2 failed"),
         "{out}"
     );
     assert!(
@@ -202,6 +208,31 @@ fn a_failing_run_is_listed_and_the_others_finish() {
     );
     let json = json(&dir.join("out/study.json"));
     assert_eq!(json["failed_or_missing"].as_array().unwrap().len(), 2);
+    let imported_study = std::fs::read_to_string(dir.join("out/study.csv")).unwrap();
+    assert!(imported_study.contains("imported,"), "{imported_study}");
     let html = std::fs::read_to_string(dir.join("out/study.html")).unwrap();
     assert!(html.contains("Failed or missing runs") && html.contains("Paired differences"));
+    // The OpenSim model imported as a subject gives the shipped subject's static optimisation
+    // (the shipped subjects/arm26.toml was imported from the same model).
+    assert!(dir.join("out/subjects/imported.toml").exists());
+    let activations = |subject: &str| {
+        myodyn_io::read_table(
+            &dir.join(format!(
+                "out/runs/{subject}/criterion=activation_squared/elbow_flexion/activations.sto"
+            )),
+            &Default::default(),
+        )
+        .unwrap()
+    };
+    let (imported, shipped) = (activations("imported"), activations("good"));
+    for m in shipped.labels() {
+        let worst = imported
+            .column(m)
+            .unwrap()
+            .iter()
+            .zip(shipped.column(m).unwrap())
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(worst < 1e-6, "{m}: {worst}");
+    }
 }
