@@ -421,10 +421,14 @@ pub fn compare(runs: &[(String, std::path::PathBuf)]) -> Result<String> {
     for (label, dir) in &expanded {
         let path = dir.join("metrics.json");
         if !path.exists() {
-            return Err(Error::in_file(
-                dir,
-                "no metrics.json: not a folder written by `myodyn run` or `myodyn calibrate` (nor a multi-combination folder with combinations.json)",
-            ));
+            let what = if dir.join("emg_summary.json").exists() {
+                "a mode-emg folder: it has EMG envelopes but no moments or muscles to compare (its report.html shows them)"
+            } else if dir.join("stability.json").exists() {
+                "a stability study's folder: stability.json and unstable_fractions.csv hold its numbers"
+            } else {
+                "not a folder written by `myodyn run` or `myodyn calibrate` (nor a multi-combination folder with combinations.json)"
+            };
+            return Err(Error::in_file(dir, format!("no metrics.json: {what}")));
         }
         loaded.push((label.clone(), read_json(&path)?, path));
     }
