@@ -4,20 +4,28 @@
 use crate::atomic::write_atomic;
 use crate::error::{Error, Result};
 use crate::table::Table;
-use crate::text::{build_table, ReadOptions, Row};
+use crate::text::{
+    build_table, parse_columns, table_from_columns, text_of, time_index_of, Fields, ReadOptions,
+    Row,
+};
 use std::path::Path;
 
 /// Read a CSV table.
 pub fn read_csv(path: &Path, options: &ReadOptions) -> Result<Table> {
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, &e))?;
+    // A spreadsheet's UTF-8 byte-order mark is not part of the first label.
+    let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(&bytes);
     if bytes.iter().all(|b| b.is_ascii_whitespace()) {
         return Err(Error::in_file(path, "the file is empty"));
+    }
+    if !bytes.contains(&b'"') {
+        return read_plain_csv(path, &text_of(bytes), options);
     }
     let mut reader = csv::ReaderBuilder::new()
         .has_headers(false)
         .flexible(true)
         .trim(csv::Trim::All)
-        .from_reader(bytes.as_slice());
+        .from_reader(bytes);
     let mut records = reader.byte_records();
     let header = match records.next() {
         Some(Ok(r)) => r,
@@ -49,6 +57,36 @@ pub fn read_csv(path: &Path, options: &ReadOptions) -> Result<Table> {
         });
     }
     build_table(path, labels, rows, options)
+}
+
+/// CSV without quoted cells (what numeric exports are): the header is the first non-blank
+/// line, the rows are parsed straight into columns, in parallel for large files.
+fn read_plain_csv(path: &Path, text: &str, options: &ReadOptions) -> Result<Table> {
+    let mut offset = 0;
+    let mut line_number = 0;
+    let mut header = None;
+    for raw in text.split_inclusive('\n') {
+        line_number += 1;
+        offset += raw.len();
+        let line = raw.trim_end_matches(['\n', '\r']);
+        if !line.trim().is_empty() {
+            header = Some(line);
+            break;
+        }
+    }
+    let header = header.ok_or_else(|| Error::in_file(path, "the file is empty"))?;
+    let labels: Vec<String> = header.split(',').map(|c| c.trim().to_string()).collect();
+    let time_index = time_index_of(path, &labels, options)?;
+    let parsed = parse_columns(
+        path,
+        &text[offset..],
+        line_number + 1,
+        &labels,
+        time_index,
+        options,
+        Fields::Comma,
+    )?;
+    table_from_columns(path, labels, time_index, parsed)
 }
 
 /// A table as CSV text (time first; refuses NaN and infinite cells).

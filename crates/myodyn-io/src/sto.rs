@@ -4,8 +4,9 @@
 use crate::atomic::write_atomic;
 use crate::error::{Error, Result};
 use crate::table::Table;
-use crate::text::{build_table, split_fields, text_of, ReadOptions, Row};
-use std::borrow::Cow;
+use crate::text::{
+    parse_columns, split_fields, table_from_columns, text_of, time_index_of, Fields, ReadOptions,
+};
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -30,43 +31,60 @@ pub fn parse_sto(path: &Path, text: &str, options: &ReadOptions) -> Result<Table
     if text.trim().is_empty() {
         return Err(Error::in_file(path, "the file is empty"));
     }
-    let lines: Vec<&str> = text.lines().collect();
-    let end = lines
-        .iter()
-        .position(|l| l.trim().eq_ignore_ascii_case("endheader"))
-        .ok_or_else(|| {
-            Error::in_file(
-                path,
-                "no 'endheader' line: an OpenSim .sto/.mot file needs a header block ending in 'endheader'",
-            )
-        })?;
-    let header = parse_header(path, &lines[..end])?;
-    let mut next = end + 1;
-    while next < lines.len() && lines[next].trim().is_empty() {
-        next += 1;
+    // The header and the label row, line by line; the data rows after them, in columns.
+    let mut offset = 0;
+    let mut header_lines: Vec<&str> = Vec::new();
+    let mut line_number = 0;
+    let mut end = None;
+    for raw in text.split_inclusive('\n') {
+        line_number += 1;
+        offset += raw.len();
+        let line = raw.trim_end_matches(['\n', '\r']);
+        if line.trim().eq_ignore_ascii_case("endheader") {
+            end = Some(line_number);
+            break;
+        }
+        header_lines.push(line);
     }
-    if next >= lines.len() {
+    if end.is_none() {
+        return Err(Error::in_file(
+            path,
+            "no 'endheader' line: an OpenSim .sto/.mot file needs a header block ending in 'endheader'",
+        ));
+    }
+    let header = parse_header(path, &header_lines)?;
+    let mut label_line = None;
+    for raw in text[offset..].split_inclusive('\n') {
+        line_number += 1;
+        offset += raw.len();
+        let line = raw.trim_end_matches(['\n', '\r']);
+        if !line.trim().is_empty() {
+            label_line = Some(line);
+            break;
+        }
+    }
+    let Some(label_line) = label_line else {
         return Err(Error::in_file(
             path,
             "nothing after 'endheader': expected a column-label row starting with 'time'",
         ));
-    }
-    let labels: Vec<String> = split_fields(lines[next])
+    };
+    let labels: Vec<String> = split_fields(label_line)
         .into_iter()
         .map(str::to_string)
         .collect();
-    let rows: Vec<Row> = lines
-        .iter()
-        .enumerate()
-        .skip(next + 1)
-        .filter(|(_, l)| !l.trim().is_empty())
-        .map(|(i, l)| Row {
-            line: i + 1,
-            cells: split_fields(l).into_iter().map(Cow::Borrowed).collect(),
-        })
-        .collect();
+    let time_index = time_index_of(path, &labels, options)?;
+    let parsed = parse_columns(
+        path,
+        &text[offset..],
+        line_number + 1,
+        &labels,
+        time_index,
+        options,
+        Fields::Storage,
+    )?;
     let n_labels = labels.len();
-    let mut table = build_table(path, labels, rows, options)?;
+    let mut table = table_from_columns(path, labels, time_index, parsed)?;
     if let Some(n_rows) = header.n_rows {
         if n_rows != table.n_rows() {
             return Err(Error::in_file(
@@ -170,8 +188,17 @@ pub fn format_sto(table: &Table) -> Result<String> {
 /// Write every row as `time<sep>v1<sep>v2...`, refusing non-finite values so that no NaN
 /// ever reaches an output file.
 pub(crate) fn write_rows(table: &Table, separator: char, out: &mut String) -> Result<()> {
+    // Shortest round-trip digits (Ryū), as `{:?}` writes them, at several times its speed.
+    let mut buffer = ryu::Buffer::new();
+    out.reserve(table.n_rows() * (table.labels().len() + 1) * 20);
     for (i, &t) in table.time().iter().enumerate() {
-        let _ = write!(out, "{t:?}");
+        if !t.is_finite() {
+            return Err(Error::new(format!(
+                "refusing to write time {t} (row {})",
+                i + 1
+            )));
+        }
+        out.push_str(buffer.format_finite(t));
         for (label, column) in table.labels().iter().zip(table.columns()) {
             let v = column[i];
             if !v.is_finite() {
@@ -180,7 +207,8 @@ pub(crate) fn write_rows(table: &Table, separator: char, out: &mut String) -> Re
                     i + 1
                 )));
             }
-            let _ = write!(out, "{separator}{v:?}");
+            out.push(separator);
+            out.push_str(buffer.format_finite(v));
         }
         out.push('\n');
     }

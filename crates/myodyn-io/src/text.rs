@@ -21,12 +21,12 @@ pub(crate) struct Row<'a> {
     pub cells: Vec<std::borrow::Cow<'a, str>>,
 }
 
-pub(crate) fn build_table(
+/// The labels checked (none empty) and the index of the time column among them.
+pub(crate) fn time_index_of(
     path: &Path,
-    labels: Vec<String>,
-    rows: Vec<Row<'_>>,
+    labels: &[String],
     options: &ReadOptions,
-) -> Result<Table> {
+) -> Result<usize> {
     if labels.iter().all(|l| l.is_empty()) {
         return Err(Error::in_file(path, "no column labels found"));
     }
@@ -52,7 +52,7 @@ pub(crate) fn build_table(
             .ok_or_else(|| {
                 // One label holding separators: the file is delimited by something else than
                 // this format expects.
-                let hint = match labels.as_slice() {
+                let hint = match labels {
                     [only] => [',', ';', '\t', '|']
                         .iter()
                         .find(|d| only.contains(**d))
@@ -74,6 +74,16 @@ pub(crate) fn build_table(
                 )
             })?,
     };
+    Ok(time_index)
+}
+
+pub(crate) fn build_table(
+    path: &Path,
+    labels: Vec<String>,
+    rows: Vec<Row<'_>>,
+    options: &ReadOptions,
+) -> Result<Table> {
+    let time_index = time_index_of(path, &labels, options)?;
     if rows.is_empty() {
         return Err(Error::in_file(
             path,
@@ -149,6 +159,323 @@ pub(crate) fn build_table(
     Ok(table)
 }
 
+/// How a data line splits into cells.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Fields {
+    /// OpenSim storage: tabs when the line has any (one empty trailing cell dropped), otherwise
+    /// runs of white space.
+    Storage,
+    /// CSV without quoting: commas, each cell trimmed.
+    Comma,
+}
+
+/// Data rows parsed straight into columns: the file line of each row, and each label's
+/// values in label order (the time column included).
+#[derive(Debug)]
+pub(crate) struct Columns {
+    pub lines: Vec<usize>,
+    pub values: Vec<Vec<f64>>,
+}
+
+/// Files above this size are parsed in parallel chunks of whole lines.
+const PARALLEL_FROM_BYTES: usize = 1 << 18;
+
+/// Parse the data rows `text` (its first line is file line `first_line`) into columns. Blank
+/// lines are skipped; a row with another number of cells than `labels`, or a cell that is not
+/// a number, is an error naming the line and the column. Large texts are cut at line ends into
+/// one chunk per thread and parsed in parallel; the result is the same as in one piece.
+pub(crate) fn parse_columns(
+    path: &Path,
+    text: &str,
+    first_line: usize,
+    labels: &[String],
+    time_index: usize,
+    options: &ReadOptions,
+    fields: Fields,
+) -> Result<Columns> {
+    let threads = rayon::current_num_threads().min(16);
+    if text.len() < PARALLEL_FROM_BYTES || threads < 2 {
+        return parse_chunk(path, text, first_line, labels, time_index, options, fields);
+    }
+    // Chunk boundaries just after a newline, and each chunk's first line number.
+    let bytes = text.as_bytes();
+    let mut bounds = vec![0];
+    for k in 1..threads {
+        let mut at = k * bytes.len() / threads;
+        while at < bytes.len() && bytes[at - 1] != b'\n' {
+            at += 1;
+        }
+        if at > *bounds.last().expect("starts with 0") && at < bytes.len() {
+            bounds.push(at);
+        }
+    }
+    bounds.push(bytes.len());
+    let chunks: Vec<&str> = bounds.windows(2).map(|w| &text[w[0]..w[1]]).collect();
+    use rayon::prelude::*;
+    let newlines: Vec<usize> = chunks
+        .par_iter()
+        .map(|c| c.bytes().filter(|b| *b == b'\n').count())
+        .collect();
+    let mut starts = Vec::with_capacity(chunks.len());
+    let mut line = first_line;
+    for n in &newlines {
+        starts.push(line);
+        line += n;
+    }
+    let parts: Vec<Result<Columns>> = chunks
+        .par_iter()
+        .zip(starts)
+        .map(|(c, start)| parse_chunk(path, c, start, labels, time_index, options, fields))
+        .collect();
+    let mut out = Columns {
+        lines: Vec::new(),
+        values: vec![Vec::new(); labels.len()],
+    };
+    let total: usize = parts
+        .iter()
+        .map(|p| p.as_ref().map_or(0, |c| c.lines.len()))
+        .sum();
+    out.lines.reserve(total);
+    for v in out.values.iter_mut() {
+        v.reserve(total);
+    }
+    for part in parts {
+        let part = part?;
+        out.lines.extend(part.lines);
+        for (all, mine) in out.values.iter_mut().zip(part.values) {
+            all.extend(mine);
+        }
+    }
+    Ok(out)
+}
+
+fn parse_chunk(
+    path: &Path,
+    text: &str,
+    first_line: usize,
+    labels: &[String],
+    time_index: usize,
+    options: &ReadOptions,
+    fields: Fields,
+) -> Result<Columns> {
+    let n = labels.len();
+    let estimate = text.len() / (8 * n).max(1);
+    let mut out = Columns {
+        lines: Vec::with_capacity(estimate),
+        values: (0..n).map(|_| Vec::with_capacity(estimate)).collect(),
+    };
+    for (k, raw) in text.as_bytes().split(|b| *b == b'\n').enumerate() {
+        let line = raw.strip_suffix(b"\r").unwrap_or(raw);
+        let line_number = first_line + k;
+        let separator = match fields {
+            Fields::Comma => b',',
+            Fields::Storage if line.contains(&b'\t') => b'\t',
+            Fields::Storage => b' ',
+        };
+        if line
+            .iter()
+            .all(|b| b.is_ascii_whitespace() || (separator == b',' && *b == b','))
+        {
+            // Blank, or a CSV row of empty cells (",,,", as spreadsheets export): no sample.
+            continue;
+        }
+        // OpenSim and CEINMS end lines with a tab: one empty trailing cell is not a cell.
+        let line = match separator {
+            b'\t' => match line.iter().rposition(|b| *b == b'\t') {
+                Some(last) if line[last + 1..].iter().all(|b| b.is_ascii_whitespace()) => {
+                    &line[..last]
+                }
+                _ => line,
+            },
+            _ => line,
+        };
+        let mut count = 0;
+        let mut store = |cell: &[u8], out: &mut Columns| -> Result<()> {
+            if count < n {
+                let value = match fast_number(cell) {
+                    Some(v) => v,
+                    // Cells are cut at ASCII bytes of valid UTF-8 text: still valid UTF-8.
+                    None => parse_cell(
+                        std::str::from_utf8(cell).unwrap_or("\u{fffd}"),
+                        options.allow_gaps && count != time_index,
+                    )
+                    .map_err(|what| {
+                        Error::at(
+                            path,
+                            format!("line {line_number}, column '{}'", labels[count]),
+                            what,
+                        )
+                    })?,
+                };
+                out.values[count].push(value);
+            }
+            count += 1;
+            Ok(())
+        };
+        if separator == b' ' {
+            for cell in line
+                .split(|b| b.is_ascii_whitespace())
+                .filter(|c| !c.is_empty())
+            {
+                store(cell, &mut out)?;
+            }
+        } else {
+            for cell in line.split(|b| *b == separator) {
+                store(cell.trim_ascii(), &mut out)?;
+            }
+        }
+        if count != n {
+            return Err(Error::at(
+                path,
+                format!("line {line_number}"),
+                format!("row has {count} values but there are {n} column labels"),
+            ));
+        }
+        out.lines.push(line_number);
+    }
+    Ok(out)
+}
+
+/// Exact powers of ten up to 10^22 (each is an f64 exactly).
+const POWERS_OF_TEN: [f64; 23] = [
+    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16,
+    1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
+];
+
+/// A plain decimal number (`-1.234e-05`, `0.5`, `12`) when its value is exact by Clinger's
+/// fast path — at most 2^53 as a significand and a power of ten up to 10^22, so one correctly
+/// rounded multiplication or division gives the same f64 as `str::parse` — and `None` for
+/// anything else (more digits, larger exponents, NaN, text), which the full parser then reads.
+fn fast_number(cell: &[u8]) -> Option<f64> {
+    let (negative, rest) = match cell.first()? {
+        b'-' => (true, &cell[1..]),
+        b'+' => (false, &cell[1..]),
+        _ => (false, cell),
+    };
+    let mut significand: u64 = 0;
+    let mut digits = 0usize;
+    let mut any_digit = false;
+    let mut exponent: i64 = 0;
+    let mut i = 0;
+    while i < rest.len() && rest[i].is_ascii_digit() {
+        any_digit = true;
+        if significand != 0 || rest[i] != b'0' {
+            significand = significand * 10 + u64::from(rest[i] - b'0');
+            digits += 1;
+            if digits > 18 {
+                return None;
+            }
+        }
+        i += 1;
+    }
+    if i < rest.len() && rest[i] == b'.' {
+        i += 1;
+        while i < rest.len() && rest[i].is_ascii_digit() {
+            any_digit = true;
+            if significand != 0 || rest[i] != b'0' {
+                significand = significand * 10 + u64::from(rest[i] - b'0');
+                digits += 1;
+                if digits > 18 {
+                    return None;
+                }
+            }
+            exponent -= 1;
+            i += 1;
+        }
+    }
+    if !any_digit {
+        return None;
+    }
+    if i < rest.len() && (rest[i] == b'e' || rest[i] == b'E') {
+        i += 1;
+        let (sign, start) = match rest.get(i) {
+            Some(b'-') => (-1, i + 1),
+            Some(b'+') => (1, i + 1),
+            _ => (1, i),
+        };
+        i = start;
+        let mut e: i64 = 0;
+        let mut exponent_digits = 0;
+        while i < rest.len() && rest[i].is_ascii_digit() {
+            e = e * 10 + i64::from(rest[i] - b'0');
+            exponent_digits += 1;
+            if exponent_digits > 4 {
+                return None;
+            }
+            i += 1;
+        }
+        if exponent_digits == 0 {
+            return None;
+        }
+        exponent += sign * e;
+    }
+    if i != rest.len() || significand > (1u64 << 53) {
+        return None;
+    }
+    let magnitude = if significand == 0 {
+        0.0
+    } else if (0..=22).contains(&exponent) {
+        significand as f64 * POWERS_OF_TEN[exponent as usize]
+    } else if (-22..0).contains(&exponent) {
+        significand as f64 / POWERS_OF_TEN[(-exponent) as usize]
+    } else {
+        return None;
+    };
+    Some(if negative { -magnitude } else { magnitude })
+}
+
+/// A table from columns parsed by [`parse_columns`] (checks as [`build_table`]).
+pub(crate) fn table_from_columns(
+    path: &Path,
+    labels: Vec<String>,
+    time_index: usize,
+    mut parsed: Columns,
+) -> Result<Table> {
+    if parsed.lines.is_empty() {
+        return Err(Error::in_file(
+            path,
+            "the file has a header but no data rows",
+        ));
+    }
+    let time = std::mem::take(&mut parsed.values[time_index]);
+    let mut data_labels = Vec::with_capacity(labels.len() - 1);
+    let mut columns = Vec::with_capacity(labels.len() - 1);
+    let time_label = labels[time_index].clone();
+    for (j, (label, values)) in labels.into_iter().zip(parsed.values).enumerate() {
+        if j != time_index {
+            data_labels.push(label);
+            columns.push(values);
+        }
+    }
+    let lines = parsed.lines;
+    let mut table = Table::new(time, data_labels, columns).map_err(|e| {
+        // Table::new names data rows; translate them into file lines for the user.
+        let e = match e
+            .location
+            .as_deref()
+            .and_then(|l| l.strip_prefix("data row "))
+        {
+            Some(n) => {
+                let n: usize = n.parse().unwrap_or(1);
+                Error {
+                    location: Some(format!("line {}", lines[n - 1])),
+                    ..e
+                }
+            }
+            None => e,
+        };
+        e.with_path(path)
+    })?;
+    table.time_label = time_label;
+    table.data_lines = crate::table::FileLines(Some(std::sync::Arc::new(lines)));
+    table.source = Some(path.to_path_buf());
+    table.name = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    Ok(table)
+}
+
 /// Parse one cell. Empty and NaN cells are gaps; Inf is never accepted.
 fn parse_cell(cell: &str, allow_gaps: bool) -> std::result::Result<f64, String> {
     let text = cell.trim();
@@ -198,5 +525,110 @@ pub(crate) fn text_of(bytes: &[u8]) -> std::borrow::Cow<'_, str> {
     match std::str::from_utf8(bytes) {
         Ok(text) => std::borrow::Cow::Borrowed(text),
         Err(_) => String::from_utf8_lossy(bytes),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A table text of `rows` rows (time and three columns) after a label row at line 1.
+    fn text(rows: usize) -> String {
+        (0..rows)
+            .map(|k| {
+                format!(
+                    "{}\t{}\t{:.9e}\t-{}\n",
+                    k as f64 / 2000.0,
+                    k % 7,
+                    (k as f64).sin(),
+                    k
+                )
+            })
+            .collect()
+    }
+
+    fn labels() -> Vec<String> {
+        ["time", "a", "b", "c"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect()
+    }
+
+    fn parse_on(threads: usize, text: &str) -> Result<Columns> {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+            .install(|| {
+                parse_columns(
+                    Path::new("t.sto"),
+                    text,
+                    2,
+                    &labels(),
+                    0,
+                    &ReadOptions::default(),
+                    Fields::Storage,
+                )
+            })
+    }
+
+    #[test]
+    fn the_fast_path_reads_every_number_as_str_parse_does() {
+        let mut state = 88172645463325252u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        let mut checked = 0;
+        for _ in 0..200_000 {
+            let bits = next();
+            let v = f64::from_bits(bits);
+            let scale = 10f64.powi((next() % 40) as i32 - 20);
+            let x = (v.fract() * scale) as f32 as f64 * if bits % 2 == 0 { 1.0 } else { -1.0 };
+            for text in [
+                format!("{x}"),
+                format!("{x:e}"),
+                format!("{x:.9e}"),
+                format!("{x:.6}"),
+                format!("{:.9}", x),
+            ] {
+                let expected: f64 = text.parse().unwrap();
+                if let Some(fast) = fast_number(text.as_bytes()) {
+                    assert_eq!(fast.to_bits(), expected.to_bits(), "{text}");
+                    checked += 1;
+                }
+            }
+        }
+        assert!(checked > 500_000, "the fast path took {checked}");
+        for text in [
+            "", "-", ".", "e5", "1e", "nan", "inf", "1.2.3", "0x10", "1e99999", "١",
+        ] {
+            assert_eq!(fast_number(text.as_bytes()), None, "{text}");
+        }
+        assert_eq!(
+            fast_number(b"-0").map(f64::to_bits),
+            Some((-0.0f64).to_bits())
+        );
+    }
+
+    #[test]
+    fn chunks_in_parallel_give_the_one_piece_result_and_its_line_numbers() {
+        let body = text(20_000);
+        assert!(body.len() > PARALLEL_FROM_BYTES);
+        let (one, four) = (parse_on(1, &body).unwrap(), parse_on(4, &body).unwrap());
+        assert_eq!(one.lines, four.lines);
+        assert_eq!(one.values, four.values);
+        assert_eq!(four.lines[12_345], 12_347);
+        // A bad cell deep in the file names its own line, whichever chunk it is in.
+        let bad = body.replacen("-15000\n", "-15x00\n", 1);
+        for threads in [1, 3] {
+            let e = parse_on(threads, &bad).unwrap_err().to_string();
+            assert!(
+                e.contains("line 15002, column 'c'") && e.contains("'-15x00'"),
+                "{e}"
+            );
+        }
     }
 }

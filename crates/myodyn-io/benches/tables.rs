@@ -1,0 +1,31 @@
+//! Reading text tables and C3D analogs, for `scripts/bench_tables.sh` (the peers — pandas,
+//! numpy.loadtxt, ezc3d — are timed on the same files in the same run by
+//! scripts/bench_tables.py). Files: $MYODYN_BENCH_DIR/emg_60s.sto and .csv, and
+//! data/c3d/mega.c3d.
+use criterion::{criterion_group, criterion_main, Criterion};
+use myodyn_io::{read_c3d_analogs, read_table, ReadOptions};
+use std::path::PathBuf;
+
+fn tables(c: &mut Criterion) {
+    let dir = PathBuf::from(
+        std::env::var("MYODYN_BENCH_DIR").unwrap_or_else(|_| "/tmp/myodyn_bench_tables".into()),
+    );
+    let mut group = c.benchmark_group("read");
+    group.sample_size(10);
+    for name in ["emg_60s.sto", "emg_60s.csv"] {
+        let path = dir.join(name);
+        if !path.exists() {
+            eprintln!("{} missing: run scripts/bench_tables.sh", path.display());
+            continue;
+        }
+        group.bench_function(name, |b| {
+            b.iter(|| read_table(&path, &ReadOptions::default()).unwrap())
+        });
+    }
+    let c3d = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/c3d/mega.c3d");
+    group.bench_function("mega.c3d", |b| b.iter(|| read_c3d_analogs(&c3d).unwrap()));
+    group.finish();
+}
+
+criterion_group!(benches, tables);
+criterion_main!(benches);

@@ -1,0 +1,58 @@
+"""Peers of crates/myodyn-io/benches/tables.rs, on the same files in the same run
+(scripts/bench_tables.sh): pandas.read_csv and numpy.loadtxt on a 60 s x 16 channel x 2 kHz EMG
+table written as OpenSim .sto and as CSV (9 significant digits, as OpenSim writes), and ezc3d on
+data/c3d/mega.c3d.
+
+    python3 scripts/bench_tables.py make DIR    # write DIR/emg_60s.sto and .csv
+    python3 scripts/bench_tables.py time DIR    # time the peers (best of 5)
+"""
+import sys
+import time
+
+import numpy as np
+
+
+def make(d):
+    import os
+    os.makedirs(d, exist_ok=True)
+    rate, seconds, channels = 2000.0, 60.0, 16
+    n = int(rate * seconds)
+    rng = np.random.default_rng(1)
+    t = np.arange(n) / rate
+    data = 1e-4 * rng.standard_normal((n, channels))
+    labels = [f"EMG{k + 1:02d}" for k in range(channels)]
+    rows = "\n".join("\t".join(f"{v:.9g}" for v in (t[i], *data[i])) for i in range(n))
+    with open(f"{d}/emg_60s.sto", "w") as f:
+        f.write(f"emg\nversion=1\nnRows={n}\nnColumns={channels + 1}\ninDegrees=no\nendheader\n")
+        f.write("time\t" + "\t".join(labels) + "\n" + rows + "\n")
+    with open(f"{d}/emg_60s.csv", "w") as f:
+        f.write("time," + ",".join(labels) + "\n" + rows.replace("\t", ",") + "\n")
+
+
+def best(f, k=5):
+    times = []
+    for _ in range(k):
+        start = time.perf_counter()
+        f()
+        times.append(time.perf_counter() - start)
+    return min(times)
+
+
+def run(d):
+    import pandas as pd
+    sto, csv = f"{d}/emg_60s.sto", f"{d}/emg_60s.csv"
+    print(f"pandas.read_csv csv: {best(lambda: pd.read_csv(csv)) * 1e3:.1f} ms")
+    tab = "\t"
+    print(f"pandas.read_csv sto: {best(lambda: pd.read_csv(sto, sep=tab, skiprows=6)) * 1e3:.1f} ms")
+    print(f"numpy.loadtxt csv: {best(lambda: np.loadtxt(csv, delimiter=',', skiprows=1), 3) * 1e3:.1f} ms")
+    print(f"numpy.loadtxt sto: {best(lambda: np.loadtxt(sto, skiprows=7), 3) * 1e3:.1f} ms")
+    try:
+        import ezc3d
+        path = "data/c3d/mega.c3d"
+        print(f"ezc3d mega.c3d: {best(lambda: ezc3d.c3d(path)['data']['analogs']) * 1e3:.1f} ms")
+    except ImportError:
+        print("ezc3d not installed (pip install ezc3d)")
+
+
+if __name__ == "__main__":
+    {"make": make, "time": run}[sys.argv[1]](sys.argv[2])
