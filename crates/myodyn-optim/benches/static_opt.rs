@@ -1,5 +1,6 @@
 //! Static-optimisation frames per second (Σ a², reserves) for 7 and 50 muscles, 2 dofs, on one
-//! core and on two; and the clarabel criteria (Σ stress³, min–max) for 7 muscles on one core.
+//! core and on two; and the other criteria (Σ stress³, min–max, Σ a³) for 7 muscles on one core,
+//! by their exact methods and by clarabel.
 //! `scripts/bench_so_scipy.py` times scipy SLSQP on the same frames.
 
 use criterion::{criterion_group, criterion_main, Criterion as Bench, Throughput};
@@ -63,7 +64,9 @@ fn bench(c: &mut Bench) {
             })
         });
     }
-    // The conic criteria go through clarabel's interior-point method (problem updated per frame).
+    // The other criteria: Newton's method (Σ stress³, Σ a^p) and the search over the peak
+    // (min–max), each exact; `clarabel_` rows solve the same frames by clarabel's interior-point
+    // method (problem updated per frame), the reference they are tested against.
     let problems = frames(7, 200);
     group.throughput(Throughput::Elements(problems.len() as u64));
     let stress = vec![1.0; 7];
@@ -78,26 +81,40 @@ fn bench(c: &mut Bench) {
             "min_max_activation",
             Criterion::MinMaxActivation { tie_break: 1e-4 },
         ),
+        (
+            "activation_cubed",
+            Criterion::ActivationPower { exponent: 3.0 },
+        ),
     ] {
         let one = rayon::ThreadPoolBuilder::new()
             .num_threads(1)
             .build()
             .unwrap();
-        group.bench_function(format!("7_muscles_one_core_{name}"), |b| {
-            b.iter(|| {
-                one.install(|| {
-                    problems
-                        .par_iter()
-                        .map_init(
-                            || FrameSolver::new(criterion.clone(), 1e4),
-                            |solver, (c, m)| {
-                                solver.solve(c, m, Some(&stress)).unwrap().activations[0]
-                            },
-                        )
-                        .sum::<f64>()
+        for conic in [false, true] {
+            let label = if conic { "clarabel_" } else { "" };
+            group.bench_function(format!("7_muscles_one_core_{label}{name}"), |b| {
+                b.iter(|| {
+                    one.install(|| {
+                        problems
+                            .par_iter()
+                            .map_init(
+                                || {
+                                    let solver = FrameSolver::new(criterion.clone(), 1e4);
+                                    if conic {
+                                        solver.conic_only()
+                                    } else {
+                                        solver
+                                    }
+                                },
+                                |solver, (c, m)| {
+                                    solver.solve(c, m, Some(&stress)).unwrap().activations[0]
+                                },
+                            )
+                            .sum::<f64>()
+                    })
                 })
-            })
-        });
+            });
+        }
     }
     group.finish();
 }

@@ -29,6 +29,17 @@ pub fn solve_box_qp(
     upper: &[f64],
     start: Option<&[Bound]>,
 ) -> Option<(Vec<f64>, Vec<Bound>)> {
+    primal_dual(h, g, lower, upper, start).or_else(|| primal(h, g, lower, upper, start))
+}
+
+/// The primal–dual active-set iteration; None when the sets cycle or H is not definite.
+fn primal_dual(
+    h: &[f64],
+    g: &[f64],
+    lower: &[f64],
+    upper: &[f64],
+    start: Option<&[Bound]>,
+) -> Option<(Vec<f64>, Vec<Bound>)> {
     let n = g.len();
     if h.len() != n * n || lower.len() != n || upper.len() != n {
         return None;
@@ -114,9 +125,133 @@ pub fn solve_box_qp(
     None
 }
 
+/// The primal active-set method (Nocedal & Wright, Algorithm 16.3, for bounds): from a
+/// feasible point, each step minimises over the free variables, stops at the first bound in the
+/// way (which joins the working set) or, at a minimiser of the working set, frees the bound
+/// variable with the most wrongly signed multiplier. It cannot cycle on a strictly convex
+/// problem (the objective falls at every step that moves), so it certifies what the primal–dual
+/// iteration cycled on, in at most a few dozen steps for the sizes here.
+fn primal(
+    h: &[f64],
+    g: &[f64],
+    lower: &[f64],
+    upper: &[f64],
+    start: Option<&[Bound]>,
+) -> Option<(Vec<f64>, Vec<Bound>)> {
+    let n = g.len();
+    if h.len() != n * n || lower.len() != n || upper.len() != n {
+        return None;
+    }
+    let scale = h
+        .iter()
+        .chain(g)
+        .fold(0.0_f64, |m, v| m.max(v.abs()))
+        .max(f64::MIN_POSITIVE);
+    let grad_tol = 1e-12 * scale;
+    // Strict convexity, which the method's termination rests on.
+    let mut whole = h.to_vec();
+    if !cholesky_solve(&mut whole, &mut vec![0.0; n], n) {
+        return None;
+    }
+    let mut sets: Vec<Bound> = match start {
+        Some(s) if s.len() == n => s.to_vec(),
+        _ => vec![Bound::Lower; n],
+    };
+    let mut x: Vec<f64> = (0..n)
+        .map(|i| match sets[i] {
+            Bound::Upper => upper[i],
+            _ => lower[i],
+        })
+        .collect();
+    // Every starting variable sits at a bound: the working set is the start's bounds.
+    for i in 0..n {
+        if sets[i] == Bound::Free {
+            sets[i] = Bound::Lower;
+        }
+    }
+    let mut free = Vec::with_capacity(n);
+    let mut system = Vec::with_capacity(n * n);
+    let mut rhs = Vec::with_capacity(n);
+    for _ in 0..(10 * n + 20) {
+        free.clear();
+        free.extend((0..n).filter(|&i| sets[i] == Bound::Free));
+        let k = free.len();
+        system.clear();
+        rhs.clear();
+        for &i in &free {
+            let mut b = -g[i];
+            for j in 0..n {
+                if sets[j] != Bound::Free {
+                    b -= h[i * n + j] * x[j];
+                }
+            }
+            rhs.push(b);
+            system.extend(free.iter().map(|&j| h[i * n + j]));
+        }
+        if !cholesky_solve(&mut system, &mut rhs, k) {
+            return None;
+        }
+        // Step from x towards the working set's minimiser, as far as the bounds allow.
+        let mut step = 1.0;
+        let mut blocking = None;
+        for (slot, &i) in free.iter().enumerate() {
+            let target = rhs[slot];
+            let d = target - x[i];
+            if d < 0.0 && target < lower[i] {
+                let t = (lower[i] - x[i]) / d;
+                if t < step {
+                    step = t;
+                    blocking = Some((i, Bound::Lower));
+                }
+            } else if d > 0.0 && target > upper[i] {
+                let t = (upper[i] - x[i]) / d;
+                if t < step {
+                    step = t;
+                    blocking = Some((i, Bound::Upper));
+                }
+            }
+        }
+        for (slot, &i) in free.iter().enumerate() {
+            x[i] += step.max(0.0) * (rhs[slot] - x[i]);
+        }
+        if let Some((i, bound)) = blocking {
+            x[i] = if bound == Bound::Lower {
+                lower[i]
+            } else {
+                upper[i]
+            };
+            sets[i] = bound;
+            continue;
+        }
+        // At the working set's minimiser: free the most wrongly held bound, if any.
+        let mut worst = (grad_tol, None);
+        for i in 0..n {
+            let gradient = g[i] + (0..n).map(|j| h[i * n + j] * x[j]).sum::<f64>();
+            let wrong = match sets[i] {
+                Bound::Lower => -gradient,
+                Bound::Upper => gradient,
+                Bound::Free => continue,
+            };
+            if wrong > worst.0 {
+                worst = (wrong, Some(i));
+            }
+        }
+        match worst.1 {
+            Some(i) => sets[i] = Bound::Free,
+            None => {
+                for i in 0..n {
+                    x[i] = x[i].clamp(lower[i], upper[i]);
+                }
+                return Some((x, sets));
+            }
+        }
+    }
+    None
+}
+
 /// Solve S y = b in place (S k×k symmetric positive definite, row-major; b becomes y).
 /// False when S is not numerically positive definite.
-fn cholesky_solve(s: &mut [f64], b: &mut [f64], k: usize) -> bool {
+pub(crate) fn cholesky_solve(s: &mut [f64], b: &mut [f64], k: usize) -> bool {
     let largest = (0..k).map(|i| s[i * k + i]).fold(0.0_f64, f64::max);
     for j in 0..k {
         let mut d = s[j * k + j];
@@ -167,6 +302,49 @@ mod tests {
         assert_eq!((x[0], s[0]), (0.0, Bound::Lower));
         let (x, _) = solve_box_qp(&[2.0], &[-1.0], &[0.0], &[1.0], None).unwrap();
         assert!((x[0] - 0.5).abs() < 1e-15);
+    }
+
+    /// The primal method alone gives the primal–dual method's certified solutions.
+    #[test]
+    fn the_primal_method_agrees_with_the_primal_dual_method() {
+        let mut both = 0;
+        for f in 0..200 {
+            let n = 3 + f % 5;
+            let c: Vec<Vec<f64>> = (0..2)
+                .map(|j| {
+                    (0..n)
+                        .map(|i| 30.0 * (0.7 * i as f64 + 1.3 * j as f64 + 0.37 * f as f64).sin())
+                        .collect()
+                })
+                .collect();
+            let m = [
+                60.0 * (0.21 * f as f64).sin(),
+                25.0 * (0.13 * f as f64).cos(),
+            ];
+            let mut h = vec![0.0; n * n];
+            let mut g = vec![0.0; n];
+            for (row, target) in c.iter().zip(m) {
+                for i in 0..n {
+                    g[i] -= 200.0 * row[i] * target;
+                    for k in 0..n {
+                        h[i * n + k] += 200.0 * row[i] * row[k];
+                    }
+                }
+            }
+            for i in 0..n {
+                h[i * n + i] += 2.0;
+            }
+            let (lo, hi) = (vec![0.0; n], vec![1.0; n]);
+            let b = primal(&h, &g, &lo, &hi, None).unwrap().0;
+            // Where the primal–dual sets cycle, the primal method certified the frame alone.
+            if let Some((a, _)) = primal_dual(&h, &g, &lo, &hi, None) {
+                both += 1;
+                for (x, y) in a.iter().zip(&b) {
+                    assert!((x - y).abs() < 1e-9, "frame {f}: {a:?} vs {b:?}");
+                }
+            }
+        }
+        assert!(both > 150, "{both} frames certified by both");
     }
 
     #[test]

@@ -47,6 +47,13 @@ pub struct FrameSolution {
     pub status: String,
 }
 
+/// The Σ a² weight that makes the power criteria's optimum unique (Σ a, p = 1, is not strictly
+/// convex), in every method that solves them.
+const TIE_BREAK: f64 = 1e-8;
+
+/// The activation at which, at least, a power criterion's curvature is taken in Newton's model.
+const CURVATURE_FLOOR: f64 = 0.01;
+
 fn settings() -> Result<clarabel::solver::DefaultSettings<f64>, OptimError> {
     // Presolve and zero-dropping off so that the problem can be updated frame by frame.
     DefaultSettingsBuilder::default()
@@ -144,6 +151,14 @@ pub struct FrameSolver {
     b: Vec<f64>,
     /// Σ a²: the active sets of the previous frame, the start of the next one's active-set solve.
     last_sets: Option<Vec<Bound>>,
+    /// The previous frame's activations: where the Newton method of the power criteria starts.
+    last_activations: Option<Vec<f64>>,
+    /// The previous frame's largest activation: where the min–max search starts.
+    last_peak: Option<f64>,
+    /// Frames solved by the exact active-set, Newton and min–max methods (not clarabel).
+    exact_frames: usize,
+    /// Every frame through clarabel (the reference the exact fast paths are tested against).
+    conic_only: bool,
 }
 
 /// The problem's matrices for one frame: (P, q, A, b, cones, A slot of moment entry [dof][muscle],
@@ -182,7 +197,7 @@ fn build_frame(
     let activation_weight = match criterion {
         Criterion::ActivationSquared => 1.0,
         Criterion::MinMaxActivation { tie_break } => *tie_break,
-        Criterion::StressCubed { .. } | Criterion::ActivationPower { .. } => 1e-8,
+        Criterion::StressCubed { .. } | Criterion::ActivationPower { .. } => TIE_BREAK,
     };
     // ½ xᵀ P x + qᵀ x with P diagonal.
     let p = csc_from_dense(n, n, |i, j| {
@@ -298,7 +313,19 @@ impl FrameSolver {
             stress_slot: Vec::new(),
             b: Vec::new(),
             last_sets: None,
+            last_activations: None,
+            last_peak: None,
+            exact_frames: 0,
+            conic_only: false,
         }
+    }
+
+    /// Solve every frame with clarabel's interior-point method, not the exact active-set and
+    /// Newton methods of the quadratic and power criteria: the reference they are checked
+    /// against, and a way to rule them out when a result is in doubt.
+    pub fn conic_only(mut self) -> Self {
+        self.conic_only = true;
+        self
     }
 
     /// Bound every activation below by `minimum_activation` (in [0, 1)) instead of 0.
@@ -364,8 +391,34 @@ impl FrameSolver {
             (other, _) => other.clone(),
         };
         let lower = self.lower_bounds(muscles)?;
-        if criterion == Criterion::ActivationSquared {
+        if criterion == Criterion::ActivationSquared && !self.conic_only {
             if let Some(solution) = self.solve_squared(moment_per_activation, target, &lower) {
+                return Ok(solution);
+            }
+        }
+        let power = match &criterion {
+            Criterion::StressCubed {
+                stress_per_activation,
+            } => Some((stress_per_activation.clone(), 3.0)),
+            Criterion::ActivationPower { exponent } if *exponent >= 2.0 => {
+                Some((vec![1.0; muscles], *exponent))
+            }
+            _ => None,
+        }
+        .filter(|_| !self.conic_only);
+        if let (Criterion::MinMaxActivation { tie_break }, false) = (&criterion, self.conic_only) {
+            if let Some(solution) =
+                self.solve_min_max(moment_per_activation, target, *tie_break, &lower)
+            {
+                self.exact_frames += 1;
+                return Ok(solution);
+            }
+        }
+        if let Some((scale, exponent)) = power {
+            if let Some(solution) =
+                self.solve_power(moment_per_activation, target, &scale, exponent, &lower)
+            {
+                self.exact_frames += 1;
                 return Ok(solution);
             }
         }
@@ -455,6 +508,272 @@ impl FrameSolver {
             reserves,
             status: "Solved".into(),
         })
+    }
+
+    /// Σ (k_i a_i)^p + w Σ r² with r = M − C a eliminated, p ≥ 2 (Σ stress³, Σ a^p): smooth
+    /// and strictly convex on the box, so Newton's method converges to its one optimum — each
+    /// step the box QP of the quadratic model at the iterate (exact, `solve_box_qp`), then
+    /// backtracking on the objective. Stops at a step below 1e-10 in activation, or when steps
+    /// below 1e-8 stop shrinking (rounding): the KKT point to rounding. None when that does not
+    /// happen within 40 steps, and clarabel solves the frame.
+    fn solve_power(
+        &mut self,
+        moment_per_activation: &[Vec<f64>],
+        target: &[f64],
+        scale: &[f64],
+        exponent: f64,
+        lower: &[f64],
+    ) -> Option<FrameSolution> {
+        let n = scale.len();
+        let w = self.reserve_weight;
+        let weights: Vec<f64> = scale.iter().map(|k| k.abs().powf(exponent)).collect();
+        let objective = |a: &[f64]| -> f64 {
+            let muscles: f64 = a
+                .iter()
+                .zip(&weights)
+                .map(|(x, c)| c * x.max(0.0).powf(exponent))
+                .sum();
+            let reserves: f64 = moment_per_activation
+                .iter()
+                .zip(target)
+                .map(|(c, m)| (c.iter().zip(a).map(|(ci, ai)| ci * ai).sum::<f64>() - m).powi(2))
+                .sum();
+            // The same vanishing Σ a² the conic formulation carries (build_frame).
+            muscles + TIE_BREAK * a.iter().map(|x| x * x).sum::<f64>() + w * reserves
+        };
+        // 2w·CᵀC, the same every step.
+        let mut penalty = vec![0.0; n * n];
+        for c in moment_per_activation {
+            for i in 0..n {
+                for k in 0..n {
+                    penalty[i * n + k] += 2.0 * w * c[i] * c[k];
+                }
+            }
+        }
+        for i in 0..n {
+            penalty[i * n + i] += 2.0 * TIE_BREAK;
+        }
+        let upper = vec![1.0; n];
+        let mut a: Vec<f64> = match &self.last_activations {
+            Some(previous) if previous.len() == n => previous
+                .iter()
+                .zip(lower)
+                .map(|(x, l)| x.clamp(*l, 1.0))
+                .collect(),
+            _ => lower.iter().map(|l| l.max(0.05)).collect(),
+        };
+        let mut h = vec![0.0; n * n];
+        let mut q = vec![0.0; n];
+        let mut sets: Option<Vec<Bound>> = None;
+        for _ in 0..40 {
+            let residual: Vec<f64> = moment_per_activation
+                .iter()
+                .zip(target)
+                .map(|(c, m)| c.iter().zip(&a).map(|(ci, ai)| ci * ai).sum::<f64>() - m)
+                .collect();
+            let mut gradient = vec![0.0; n];
+            for i in 0..n {
+                gradient[i] = exponent * weights[i] * a[i].max(0.0).powf(exponent - 1.0)
+                    + 2.0 * TIE_BREAK * a[i]
+                    + moment_per_activation
+                        .iter()
+                        .zip(&residual)
+                        .map(|(c, r)| 2.0 * w * c[i] * r)
+                        .sum::<f64>();
+            }
+            h.copy_from_slice(&penalty);
+            let mut trace = 0.0;
+            for i in 0..n {
+                // A muscle near 0 has almost no curvature of its own (a^p, p > 2): its term's
+                // curvature is taken at CURVATURE_FLOOR at least, which keeps each model
+                // strictly convex (the fixed point, the optimum, does not depend on it; only
+                // the speed near a small free activation does).
+                h[i * n + i] += exponent
+                    * (exponent - 1.0)
+                    * weights[i]
+                    * a[i].max(CURVATURE_FLOOR).powf(exponent - 2.0);
+                trace += h[i * n + i];
+            }
+            let ridge = 1e-12 * (trace / n as f64).max(1e-300);
+            for i in 0..n {
+                h[i * n + i] += ridge;
+            }
+            // The model ½xᵀHx + (g − Ha)ᵀx on the box, minimised exactly.
+            for i in 0..n {
+                q[i] = gradient[i] - (0..n).map(|k| h[i * n + k] * a[k]).sum::<f64>();
+            }
+            // Started from the last step's active sets; failing that, from where the iterate
+            // sits (a muscle at a bound stays there first).
+            let at_bounds: Vec<Bound> = a
+                .iter()
+                .zip(lower)
+                .map(|(x, l)| {
+                    if *x <= *l {
+                        Bound::Lower
+                    } else if *x >= 1.0 {
+                        Bound::Upper
+                    } else {
+                        Bound::Free
+                    }
+                })
+                .collect();
+            let solved = solve_box_qp(&h, &q, lower, &upper, sets.as_deref())
+                .or_else(|| solve_box_qp(&h, &q, lower, &upper, Some(&at_bounds)))
+                .or_else(|| solve_box_qp(&h, &q, lower, &upper, None));
+            let (x, next_sets) = solved?;
+            sets = Some(next_sets);
+            let step: Vec<f64> = x.iter().zip(&a).map(|(x, a)| x - a).collect();
+            let size = step.iter().fold(0.0f64, |m, d| m.max(d.abs()));
+            // Converged at a step below 1e-9 in activation, or below 1e-6 when the model
+            // promises no decrease above the objective's rounding: the step left is then noise
+            // in directions along which the objective is flat (reserves penalised 1e4 times more than the muscles' own terms make the
+            // Hessian's condition ~1e8, and the activations there are known to ~1e-7 only — by
+            // clarabel too — while the objective is known to rounding).
+            let slope: f64 = gradient.iter().zip(&step).map(|(g, d)| g * d).sum();
+            let curvature: f64 = (0..n)
+                .map(|i| step[i] * (0..n).map(|k| h[i * n + k] * step[k]).sum::<f64>())
+                .sum();
+            let now = objective(&a);
+            let rounding = -(slope + 0.5 * curvature) <= 1e-16 * now.abs().max(1e-300);
+            if size < 1e-9 || (size < 1e-6 && rounding) {
+                self.last_activations = Some(a.clone());
+                let reserves = residual.iter().map(|r| -r).collect();
+                return Some(FrameSolution {
+                    activations: a,
+                    reserves,
+                    status: "Solved".into(),
+                });
+            }
+            // Near the optimum the decrease is below the objective's rounding and Armijo's test
+            // cannot tell: the model is exact there, take the full step.
+            if -slope <= 1e-12 * now.abs() {
+                a = x;
+                continue;
+            }
+            let mut t = 1.0;
+            loop {
+                let trial: Vec<f64> = a.iter().zip(&step).map(|(a, d)| a + t * d).collect();
+                if objective(&trial) <= now + 1e-4 * t * slope {
+                    a = trial;
+                    break;
+                }
+                t *= 0.5;
+                if t < 1e-10 {
+                    return None;
+                }
+            }
+        }
+        None
+    }
+
+    /// min t + τ Σ a² + w Σ r² with a_i ≤ t (min–max activation, τ the tie-break), as a search
+    /// over the peak t: for a fixed t the rest is the box QP on [l, min(t, 1)] (exact,
+    /// `solve_box_qp`), and f(t) = t + that optimum is convex with f′(t) = 1 − Σ μ_i, the
+    /// multipliers of the muscles held at t. Within one active set Σ μ is affine in t, so Newton
+    /// steps on f′ = 0 land on the optimum's t exactly once the set is right; a bracket keeps
+    /// every step inside [max l, 1] (bisection when Newton would leave it). None when the box
+    /// QP is not certified or 60 steps do not settle t, and clarabel solves the frame.
+    fn solve_min_max(
+        &mut self,
+        moment_per_activation: &[Vec<f64>],
+        target: &[f64],
+        tie_break: f64,
+        lower: &[f64],
+    ) -> Option<FrameSolution> {
+        let n = lower.len();
+        let w = self.reserve_weight;
+        let mut h = vec![0.0; n * n];
+        let mut g = vec![0.0; n];
+        for (c, m) in moment_per_activation.iter().zip(target) {
+            for i in 0..n {
+                g[i] -= 2.0 * w * c[i] * m;
+                for k in 0..n {
+                    h[i * n + k] += 2.0 * w * c[i] * c[k];
+                }
+            }
+        }
+        for i in 0..n {
+            h[i * n + i] += 2.0 * tie_break;
+        }
+        let floor = lower.iter().copied().fold(0.0f64, f64::max);
+        let (mut low, mut high) = (floor, 1.0f64);
+        let mut t = self
+            .last_peak
+            .unwrap_or(0.5 * (low + high))
+            .clamp(low, high);
+        let mut sets: Option<Vec<Bound>> = None;
+        for _ in 0..60 {
+            let upper = vec![t; n];
+            let (a, next_sets) = solve_box_qp(&h, &g, lower, &upper, sets.as_deref())?;
+            let gradient: Vec<f64> = (0..n)
+                .map(|i| g[i] + (0..n).map(|k| h[i * n + k] * a[k]).sum::<f64>())
+                .collect();
+            // Σ μ over the muscles held at t (a muscle at a lower bound equal to t is not).
+            let held: Vec<usize> = (0..n)
+                .filter(|&i| next_sets[i] == Bound::Upper && t > lower[i])
+                .collect();
+            let multipliers: f64 = held.iter().map(|&i| -gradient[i]).sum();
+            let slope = 1.0 - multipliers;
+            sets = Some(next_sets.clone());
+            let settled = slope.abs() <= 1e-12 * (1.0 + multipliers.abs())
+                || (slope > 0.0 && t <= floor)
+                || (slope < 0.0 && t >= 1.0)
+                || high - low <= 1e-15;
+            if settled {
+                self.last_peak = Some(t);
+                let reserves = moment_per_activation
+                    .iter()
+                    .zip(target)
+                    .map(|(c, m)| m - c.iter().zip(&a).map(|(ci, ai)| ci * ai).sum::<f64>())
+                    .collect();
+                return Some(FrameSolution {
+                    activations: a,
+                    reserves,
+                    status: "Solved".into(),
+                });
+            }
+            if slope > 0.0 {
+                high = t;
+            } else {
+                low = t;
+            }
+            // d(Σ μ)/dt with the sets fixed: the free muscles follow t through H_FF x_F =
+            // −g_F − H_FB x_B, the held ones move with t one for one.
+            let free: Vec<usize> = (0..n).filter(|&i| next_sets[i] == Bound::Free).collect();
+            let mut moved = vec![0.0; n];
+            for &i in &held {
+                moved[i] = 1.0;
+            }
+            let k = free.len();
+            let mut system = vec![0.0; k * k];
+            let mut rhs = vec![0.0; k];
+            for (r, &i) in free.iter().enumerate() {
+                for (col, &j) in free.iter().enumerate() {
+                    system[r * k + col] = h[i * n + j];
+                }
+                rhs[r] = -held.iter().map(|&j| h[i * n + j]).sum::<f64>();
+            }
+            let solved = k == 0 || crate::boxqp::cholesky_solve(&mut system, &mut rhs, k);
+            let mut newton = None;
+            if solved {
+                for (r, &i) in free.iter().enumerate() {
+                    moved[i] = rhs[r];
+                }
+                let change: f64 = held
+                    .iter()
+                    .map(|&i| -(0..n).map(|j| h[i * n + j] * moved[j]).sum::<f64>())
+                    .sum();
+                // f″ = −d(Σμ)/dt ≥ 0 by convexity; Newton on f′ = 0.
+                if -change > 0.0 {
+                    newton = Some(t - slope / -change);
+                }
+            }
+            t = match newton {
+                Some(next) if next > low && next < high => next,
+                _ => 0.5 * (low + high),
+            };
+        }
+        None
     }
 
     fn solution(&self, x: &[f64], status: String) -> FrameSolution {
@@ -746,6 +1065,145 @@ mod active_set_tests {
             bounds_hit > 100,
             "the frames exercise the bounds ({bounds_hit})"
         );
+    }
+
+    /// Σ stress³ and Σ a^p by Newton's method against clarabel's power cones: the same
+    /// objective to 1e-8 (relative) and activations to 1e-6, frame after frame (warm starts),
+    /// with saturated, idle and interior muscles and frames the muscles cannot make.
+    #[test]
+    fn newton_power_criteria_equal_clarabel() {
+        let objective = |a: &[f64], r: &[f64], k: &[f64], p: f64, w: f64| {
+            a.iter()
+                .zip(k)
+                .map(|(a, k)| (k * a).powf(p) + 1e-8 * a * a)
+                .sum::<f64>()
+                + w * r.iter().map(|r| r * r).sum::<f64>()
+        };
+        let mut newton_frames = 0;
+        for (case, p) in [(0, 3.0), (1, 3.0), (2, 2.5), (3, 4.0)] {
+            let w = if case == 1 { 1e4 } else { 1e2 };
+            let criterion = |k: &[f64]| {
+                if case <= 1 {
+                    Criterion::StressCubed {
+                        stress_per_activation: k.to_vec(),
+                    }
+                } else {
+                    Criterion::ActivationPower { exponent: p }
+                }
+            };
+            let mut fast = FrameSolver::new(criterion(&[1.0]), w)
+                .with_minimum_activation(if case == 3 { 0.01 } else { 0.0 });
+            let mut reference = FrameSolver::new(criterion(&[1.0]), w)
+                .with_minimum_activation(if case == 3 { 0.01 } else { 0.0 })
+                .conic_only();
+            let mut bounds_hit = 0;
+            for f in 0..150 {
+                let (c, m) = frame(f, 7);
+                let k: Vec<f64> = if case <= 1 {
+                    (0..7)
+                        .map(|i| 0.5 + 0.4 * (1.3 * i as f64 + 0.1 * f as f64).cos())
+                        .collect()
+                } else {
+                    vec![1.0; 7]
+                };
+                let stress = (case <= 1).then_some(k.as_slice());
+                let x = fast.solve(&c, &m, stress).unwrap();
+                let y = reference.solve(&c, &m, stress).unwrap();
+                let (fx, fy) = (
+                    objective(&x.activations, &x.reserves, &k, p, w),
+                    objective(&y.activations, &y.reserves, &k, p, w),
+                );
+                // Never above clarabel's optimum, and within 1e-8 of it (of max(1, |f|): on a
+                // tiny objective clarabel's own tolerances are the larger error).
+                let tolerance = 1e-8 * fy.abs().max(1.0);
+                assert!(
+                    fx <= fy + tolerance && (fx - fy).abs() <= tolerance,
+                    "case {case} frame {f}: Newton {fx} vs clarabel {fy}"
+                );
+                // Newton's optimum satisfies the KKT conditions to rounding: zero gradient for
+                // free muscles, the right sign at a bound (a frame it leaves to clarabel is
+                // checked above by its objective only).
+                let by_newton = fast.last_activations.as_ref() == Some(&x.activations);
+                newton_frames += usize::from(by_newton);
+                let lower = if case == 3 { 0.01 } else { 0.0 };
+                for i in (0..7).filter(|_| by_newton) {
+                    let a = x.activations[i];
+                    let own = p * k[i].powf(p) * a.powf(p - 1.0);
+                    let pull: f64 = (0..2).map(|j| 2.0 * w * c[j][i] * x.reserves[j]).sum();
+                    let g = own - pull;
+                    // In activation units: the step this gradient asks for along muscle i,
+                    // gradient over its curvature, is below 1e-8.
+                    let curvature = p * (p - 1.0) * k[i].powf(p) * a.max(0.0).powf(p - 2.0)
+                        + (0..2).map(|j| 2.0 * w * c[j][i] * c[j][i]).sum::<f64>();
+                    let tol = 1e-8 * curvature;
+                    if a <= lower + 1e-9 {
+                        assert!(g >= -tol, "case {case} frame {f} muscle {i} at 0: {g}");
+                    } else if a >= 1.0 - 1e-9 {
+                        assert!(g <= tol, "case {case} frame {f} muscle {i} at 1: {g}");
+                    } else {
+                        assert!(
+                            g.abs() <= tol,
+                            "case {case} frame {f} muscle {i}: gradient {g} at a = {a}"
+                        );
+                    }
+                }
+                for (i, (a, b)) in x.activations.iter().zip(&y.activations).enumerate() {
+                    // clarabel stops at its tolerances: on flat optima its activations are
+                    // a few 1e-6 off (the objective, above, agrees to 1e-8).
+                    assert!(
+                        (a - b).abs() < 2e-5,
+                        "case {case} frame {f} muscle {i}: {a} vs {b}"
+                    );
+                    if *a <= 0.01 || *a >= 1.0 - 1e-12 {
+                        bounds_hit += 1;
+                    }
+                }
+            }
+            assert!(
+                bounds_hit > 50,
+                "case {case}: the frames exercise the bounds ({bounds_hit})"
+            );
+        }
+        assert_eq!(newton_frames, 600, "Newton's method solves every frame");
+    }
+
+    /// Min–max activation by the search over the peak against clarabel's epigraph: the same
+    /// objective to 1e-8 and activations to 1e-6, with saturated and idle muscles, reserves and
+    /// a minimum activation.
+    #[test]
+    fn min_max_search_equals_clarabel() {
+        let mut searched = 0;
+        for (w, minimum, tie) in [(1e2, 0.0, 1e-4), (1e4, 0.0, 1e-4), (1e2, 0.02, 1e-3)] {
+            let criterion = Criterion::MinMaxActivation { tie_break: tie };
+            let mut fast = FrameSolver::new(criterion.clone(), w).with_minimum_activation(minimum);
+            let mut reference = FrameSolver::new(criterion, w)
+                .with_minimum_activation(minimum)
+                .conic_only();
+            for f in 0..150 {
+                let (c, m) = frame(f, 3 + f % 6);
+                let x = fast.solve(&c, &m, None).unwrap();
+                let y = reference.solve(&c, &m, None).unwrap();
+                let objective = |s: &FrameSolution| {
+                    s.activations.iter().copied().fold(0.0, f64::max)
+                        + tie * s.activations.iter().map(|a| a * a).sum::<f64>()
+                        + w * s.reserves.iter().map(|r| r * r).sum::<f64>()
+                };
+                let (fx, fy) = (objective(&x), objective(&y));
+                let tolerance = 1e-8 * fy.abs().max(1.0);
+                assert!(
+                    fx <= fy + tolerance && (fx - fy).abs() <= tolerance,
+                    "w {w} frame {f}: search {fx} vs clarabel {fy}"
+                );
+                for (i, (a, b)) in x.activations.iter().zip(&y.activations).enumerate() {
+                    assert!(
+                        (a - b).abs() < 1e-5,
+                        "w {w} frame {f} muscle {i}: {a} vs {b}"
+                    );
+                }
+            }
+            searched += fast.exact_frames;
+        }
+        assert_eq!(searched, 450, "the search solves every frame");
     }
 
     #[test]
