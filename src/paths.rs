@@ -46,6 +46,21 @@ fn read_sweep(dir: &Path) -> Result<(Table, Table, Vec<Table>)> {
         .iter()
         .map(|c| read(&format!("moment_arms_{c}.sto")))
         .collect::<Result<Vec<_>>>()?;
+    for (label, values) in coordinates.labels().iter().zip(coordinates.columns()) {
+        let (low, high) = values
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| {
+                (l.min(*v), h.max(*v))
+            });
+        if high - low <= 1e-6 || (high - low).is_nan() {
+            return Err(Error::in_file(
+                coordinates.source.as_deref().unwrap_or(dir),
+                format!(
+                    "coordinate '{label}' does not vary over the sweep ({low} rad in every sample): there is nothing to fit a path against — sweep it, or leave it out of --coordinates"
+                ),
+            ));
+        }
+    }
     for table in std::iter::once(&lengths).chain(&arms) {
         if table.n_rows() != coordinates.n_rows() {
             return Err(Error::in_file(
@@ -215,6 +230,22 @@ pub fn write_fitted_paths(fitted: &FittedPaths, output: &Path) -> Result<String>
         1e3 * l,
         1e3 * r
     ));
+    let above: Vec<&str> = fitted
+        .fits
+        .iter()
+        .filter(|(_, f)| {
+            f.length_rms_m > myodyn_model::path_fit::LENGTH_TOLERANCE_M
+                || f.moment_arm_rms_m > myodyn_model::path_fit::MOMENT_ARM_TOLERANCE_M
+        })
+        .map(|(n, _)| n.as_str())
+        .collect();
+    if !above.is_empty() {
+        out.push_str(&format!(
+            "warning: {} fit(s) above 0.1 mm length or 1 mm moment-arm RMS: {} — sweep more samples or every coordinate the muscles' lengths depend on (e.g. the subtalar angle), or raise --max-degree\n",
+            above.len(),
+            above.join(", ")
+        ));
+    }
     for (name, why) in &fitted.left_as_they_were {
         out.push_str(&format!("left as it was: {name}: {why}\n"));
     }

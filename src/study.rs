@@ -243,8 +243,10 @@ pub fn plan_study(manifest_path: &Path) -> Result<StudyPlan> {
         .map_err(|e| Error::in_file(manifest_path, format!("not a study manifest: {e}")))?;
     let base = manifest_path.parent().unwrap_or(Path::new(""));
     let template_path = base.join(&manifest.study.config);
-    let template =
-        std::fs::read_to_string(&template_path).map_err(|e| Error::io(&template_path, &e))?;
+    let template = std::fs::read_to_string(&template_path).map_err(|e| {
+        Error::io(&template_path, &e)
+            .with_location(format!("key study.config of {}", manifest_path.display()))
+    })?;
     let output = base.join(&manifest.study.output);
     let mut subjects = manifest.subject.clone();
     if let Some(p) = &manifest.subjects {
@@ -399,14 +401,18 @@ pub fn plan_study(manifest_path: &Path) -> Result<StudyPlan> {
             let text = toml::to_string(&table)
                 .map_err(|e| Error::in_file(manifest_path, format!("run '{id}': {e}")))?;
             // Relative paths resolve against the template's folder, as when it is run alone.
+            // The text is the template with the overrides applied: its line numbers are not
+            // the template's, so the error names the run, the template and the manifest.
             let config = Config::parse(&text, &template_path).map_err(|e| {
                 Error::Input(myodyn_io::Error {
                     message: format!(
-                        "run '{id}' (from {}): {}",
+                        "run '{id}' ({} with the overrides of {}): {}",
+                        template_path.display(),
                         manifest_path.display(),
                         e.message
                     ),
-                    ..e
+                    path: Some(manifest_path.to_path_buf()),
+                    location: e.location.filter(|l| l.starts_with("key ")),
                 })
             })?;
             let calibrate = step_calibrate.unwrap_or(config.calibration.is_some());

@@ -204,4 +204,26 @@ fn a_broken_sweep_says_what_is_missing() {
         "{err}"
     );
     assert!(!out.exists(), "nothing written");
+    // A swept coordinate that does not vary has nothing to fit against.
+    std::fs::copy(
+        fixture.join("moment_arms_knee_angle_r.sto"),
+        sweep.join("moment_arms_knee_angle_r.sto"),
+    )
+    .unwrap();
+    let text = std::fs::read_to_string(fixture.join("coordinates.sto")).unwrap();
+    let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+    let labels = lines.iter().position(|l| l.starts_with("time")).unwrap();
+    let knee = lines[labels]
+        .split('\t')
+        .position(|c| c == "knee_angle_r")
+        .unwrap();
+    for line in lines.iter_mut().skip(labels + 1) {
+        let mut cells: Vec<&str> = line.split('\t').collect();
+        cells[knee] = "-1";
+        *line = cells.join("\t");
+    }
+    std::fs::write(sweep.join("coordinates.sto"), lines.join("\n") + "\n").unwrap();
+    let (ok, _, err) = run();
+    assert!(!ok && err.contains("'knee_angle_r' does not vary"), "{err}");
+    assert!(!out.exists(), "nothing written");
 }
