@@ -1068,6 +1068,12 @@ fn polynomial_inputs(
         .filter_map(|m| m.path.as_ref())
         .flat_map(|p| p.coordinates.iter().map(String::as_str))
         .collect();
+    // A path coordinate the kinematics lacks: the subject file names it.
+    for c in &used {
+        kinematics
+            .index_of(c)
+            .map_err(|e| from_subject(e.into(), config, "polynomial paths' coordinates"))?;
+    }
     bounded_coordinates(&kinematics, &used)?;
     plausible_angles(&kinematics, &used, kinematics_path)?;
     kinematics.degrees_to_radians(|label| !is_translation(label));

@@ -129,6 +129,10 @@ enum Target {
     /// An input of an example run through the pipeline: (example config, the config's path
     /// to replace).
     Pipeline(&'static str, &'static str),
+    /// A file of the gait2392 coordinate sweep, fitted by `myodyn fit-paths`.
+    Sweep,
+    /// A study manifest, planned (every run's configuration built).
+    Study,
 }
 
 /// The simulated seven-muscle elbow (polynomial paths, raw EMG, MVC trials) as a pipeline target.
@@ -195,6 +199,42 @@ fn run_one(target: Target, original: &Path, mutant: &Path, dir: &Path, case: usi
                 Err(e) => names_input(&e.to_string(), &[&name]),
             }
         }
+        Target::Sweep => {
+            // The fixture's sweep with this one file replaced by the mutant.
+            let sweep = dir.join(format!("sweep_{case}"));
+            let fixture = root().join("tests/fixtures/gait2392_sweep");
+            std::fs::create_dir_all(&sweep).unwrap();
+            for entry in std::fs::read_dir(&fixture).unwrap() {
+                let p = entry.unwrap().path();
+                std::fs::copy(&p, sweep.join(p.file_name().unwrap())).unwrap();
+            }
+            std::fs::copy(mutant, sweep.join(original.file_name().unwrap())).unwrap();
+            let subject = root().join("configs/subjects/gait2392_right_leg.toml");
+            match myodyn::paths::fit_paths(&sweep, &subject, 4) {
+                Ok(fitted) => {
+                    for (muscle, fit) in &fitted.fits {
+                        let values = fit
+                            .path
+                            .terms
+                            .iter()
+                            .map(|t| t.0)
+                            .chain([fit.length_rms_m, fit.moment_arm_rms_m]);
+                        if values.into_iter().any(|v| !v.is_finite()) {
+                            return Err(format!("a non-finite fit of {muscle}"));
+                        }
+                    }
+                    Ok(())
+                }
+                Err(e) => names_input(
+                    &e.to_string(),
+                    &[original.file_name().unwrap().to_str().unwrap(), "sweep_"],
+                ),
+            }
+        }
+        Target::Study => match myodyn::study::plan_study(mutant) {
+            Ok(_) => Ok(()),
+            Err(e) => names_input(&e.to_string(), &[&name, "template.toml"]),
+        },
         Target::Pipeline(example, replaced) => {
             let edit = |t: String| {
                 fuzz_sized(example, t)
@@ -250,6 +290,14 @@ fn mutants_of_the_shipped_files_end_in_a_result_or_an_error_naming_the_input() {
     let dir = scratch_in("fuzz", &format!("mutants-{}", std::process::id()));
     let data = root().join("data");
     simulated_elbow(&dir, "vilimek_elbow.toml");
+    // A study of two subjects and two variants over the arm26 example.
+    config_copy("arm26_elbow_so.toml", &dir, |t| t);
+    std::fs::rename(dir.join("arm26_elbow_so.toml"), dir.join("template.toml")).unwrap();
+    std::fs::write(
+        dir.join("study.toml"),
+        "[study]\nname = \"fuzzed\"\nconfig = \"template.toml\"\noutput = \"study_out\"\nstep = \"run\"\n\n[[subject]]\nname = \"one\"\nset = { \"static_optimization.reserve_weight\" = 100.0 }\n\n[[subject]]\nname = \"two\"\n\n[variants]\n\"static_optimization.criterion\" = [\"activation_squared\", \"stress_cubed\"]\n",
+    )
+    .unwrap();
     let seeds: Vec<(PathBuf, Target)> = vec![
         (data.join("c3d/gait_emg.c3d"), Target::Table),
         (data.join("c3d/mega.c3d"), Target::Table),
@@ -345,6 +393,15 @@ fn mutants_of_the_shipped_files_end_in_a_result_or_an_error_naming_the_input() {
             root().join("configs/subjects/vilimek_elbow.toml"),
             Target::Pipeline(SIMULATED_ELBOW, "subject"),
         ),
+        (
+            root().join("tests/fixtures/gait2392_sweep/coordinates.sto"),
+            Target::Sweep,
+        ),
+        (
+            root().join("tests/fixtures/gait2392_sweep/moment_arms_knee_angle_r.sto"),
+            Target::Sweep,
+        ),
+        (dir.join("study.toml"), Target::Study),
     ];
     let originals: Vec<Vec<u8>> = seeds
         .iter()
