@@ -322,16 +322,24 @@ pub struct FileHash {
     pub fnv1a64: String,
 }
 
-fn file_hash(path: &Path) -> crate::error::Result<FileHash> {
-    let bytes = std::fs::read(path).map_err(|e| crate::error::Error::io(path, &e))?;
-    let mut hash: u64 = 0xcbf2_9ce4_8422_2325;
+/// FNV-1a 64's starting value.
+pub const FNV_OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
+
+/// FNV-1a 64 of `bytes`, continuing from `hash` ([`FNV_OFFSET`] to start): what run.json and a
+/// study's run keys tell changed inputs by.
+pub fn fnv1a64(bytes: &[u8], mut hash: u64) -> u64 {
     for b in bytes {
-        hash ^= u64::from(b);
+        hash ^= u64::from(*b);
         hash = hash.wrapping_mul(0x0100_0000_01b3);
     }
+    hash
+}
+
+fn file_hash(path: &Path) -> crate::error::Result<FileHash> {
+    let bytes = std::fs::read(path).map_err(|e| crate::error::Error::io(path, &e))?;
     Ok(FileHash {
         path: path.to_path_buf(),
-        fnv1a64: format!("{hash:016x}"),
+        fnv1a64: format!("{:016x}", fnv1a64(&bytes, FNV_OFFSET)),
     })
 }
 

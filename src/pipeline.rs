@@ -63,19 +63,7 @@ pub fn add_plan_warnings(plan: &Plan, outcome: &mut Outcome) {
 /// print. `command` ("run", "calibrate") goes into the folder's run.json.
 pub fn write(plan: &Plan, mut outcome: Outcome, command: &'static str) -> Result<String> {
     let config = &plan.config;
-    let mut inputs: Vec<std::path::PathBuf> =
-        config.subject.iter().map(|s| s.file.clone()).collect();
-    for t in &config.trials {
-        inputs.extend(t.emg_file.iter().cloned());
-        inputs.extend(t.mvc.iter().cloned());
-        inputs.extend(t.inverse_dynamics.iter().cloned());
-        inputs.extend(t.muscle_tendon_lengths.iter().cloned());
-        inputs.extend(t.muscle_tendon_velocities.iter().cloned());
-        inputs.extend(t.moment_arms.values().cloned());
-        inputs.extend(t.kinematics.iter().cloned());
-    }
-    inputs.sort();
-    inputs.dedup();
+    let inputs = config.input_files();
     let provenance = Provenance {
         command,
         config: config.source.clone(),

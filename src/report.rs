@@ -19,6 +19,58 @@ fn read_json(path: &Path) -> Result<Value> {
     serde_json::from_str(&text).map_err(|e| Error::in_file(path, format!("not valid JSON: {e}")))
 }
 
+/// A number of a JSON document to `decimals`, or "n/a".
+fn number(v: &Value, decimals: usize) -> String {
+    v.as_f64()
+        .map(|x| format!("{x:.decimals$}"))
+        .unwrap_or_else(|| "n/a".into())
+}
+
+/// The signal-quality cells of one channel's `quality` object (clipped share and flag, flat,
+/// mains ratio, mean and median frequency, SNR) and whether it needs attention (flat, clipped,
+/// mains above 10 % or SNR below 2).
+fn quality_cells(q: &Value) -> (Vec<(String, String)>, bool) {
+    let yes = |v: &Value| if v.as_bool() == Some(true) { "yes" } else { "" }.to_string();
+    let attention = q["flat"].as_bool().unwrap_or(false)
+        || q["clipped"].as_bool().unwrap_or(false)
+        || q["mains_ratio"].as_f64().unwrap_or(0.0) > 0.1
+        || q["signal_to_noise"].as_f64().is_some_and(|s| s < 2.0);
+    let cells = vec![
+        (
+            "clipped %".to_string(),
+            q["clipped_fraction"]
+                .as_f64()
+                .map(|v| format!("{:.3}", 100.0 * v))
+                .unwrap_or_default(),
+        ),
+        ("clipped".to_string(), yes(&q["clipped"])),
+        ("flat".to_string(), yes(&q["flat"])),
+        ("mains ratio".to_string(), number(&q["mains_ratio"], 4)),
+        ("mean Hz".to_string(), number(&q["mean_frequency_hz"], 1)),
+        (
+            "median Hz".to_string(),
+            number(&q["median_frequency_hz"], 1),
+        ),
+        ("SNR".to_string(), number(&q["signal_to_noise"], 1)),
+    ];
+    (cells, attention)
+}
+
+/// The (setting, value) lines a run wrote into its metrics.json or emg_summary.json.
+fn settings_of(document: &Value) -> Vec<(String, String)> {
+    document["settings"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .filter_map(|s| {
+            Some((
+                s["setting"].as_str()?.to_string(),
+                s["value"].as_str()?.to_string(),
+            ))
+        })
+        .collect()
+}
+
 fn series(table: &Table) -> Vec<Series> {
     table
         .labels()
@@ -179,54 +231,19 @@ pub fn write_report(dir: &Path) -> Result<String> {
                 flags.push((m["muscle"].as_str().unwrap_or_default().to_string(), counts));
             }
         }
-        let mut quality = Vec::new();
-        for q in t["emg_quality"].as_array().into_iter().flatten() {
-            let f = |k: &str, d: usize| {
-                q[k].as_f64()
-                    .map(|v| format!("{v:.d$}"))
-                    .unwrap_or_else(|| "n/a".into())
-            };
-            let attention = q["flat"].as_bool().unwrap_or(false)
-                || q["clipped"].as_bool().unwrap_or(false)
-                || q["mains_ratio"].as_f64().unwrap_or(0.0) > 0.1
-                || q["signal_to_noise"]
-                    .as_f64()
-                    .map(|s| s < 2.0)
-                    .unwrap_or(false);
-            quality.push((
-                q["channel"].as_str().unwrap_or_default().to_string(),
-                vec![
-                    (
-                        "clipped %".to_string(),
-                        q["clipped_fraction"]
-                            .as_f64()
-                            .map(|v| format!("{:.3}", 100.0 * v))
-                            .unwrap_or_default(),
-                    ),
-                    (
-                        "clipped".to_string(),
-                        if q["clipped"].as_bool() == Some(true) {
-                            "yes".into()
-                        } else {
-                            String::new()
-                        },
-                    ),
-                    (
-                        "flat".to_string(),
-                        if q["flat"].as_bool() == Some(true) {
-                            "yes".into()
-                        } else {
-                            String::new()
-                        },
-                    ),
-                    ("mains ratio".to_string(), f("mains_ratio", 4)),
-                    ("mean Hz".to_string(), f("mean_frequency_hz", 1)),
-                    ("median Hz".to_string(), f("median_frequency_hz", 1)),
-                    ("SNR".to_string(), f("signal_to_noise", 1)),
-                ],
-                attention,
-            ));
-        }
+        let quality: Vec<_> = t["emg_quality"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .map(|q| {
+                let (cells, attention) = quality_cells(q);
+                (
+                    q["channel"].as_str().unwrap_or_default().to_string(),
+                    cells,
+                    attention,
+                )
+            })
+            .collect();
         trials.push(TrialSection {
             role: t["role"].as_str().map(str::to_string),
             dofs,
@@ -361,17 +378,7 @@ pub fn write_report(dir: &Path) -> Result<String> {
         ),
         trials,
         calibration,
-        settings: metrics["settings"]
-            .as_array()
-            .into_iter()
-            .flatten()
-            .filter_map(|s| {
-                Some((
-                    s["setting"].as_str()?.to_string(),
-                    s["value"].as_str()?.to_string(),
-                ))
-            })
-            .collect(),
+        settings: settings_of(&metrics),
         model_notes: metrics["model_notes"]
             .as_array()
             .map(|notes| {
@@ -591,17 +598,7 @@ pub fn write_combinations_report(dir: &Path) -> Result<String> {
         let metrics_path = sub.join("metrics.json");
         let metrics = read_json(&metrics_path)?;
         if settings.is_empty() {
-            settings = metrics["settings"]
-                .as_array()
-                .into_iter()
-                .flatten()
-                .filter_map(|s| {
-                    Some((
-                        s["setting"].as_str()?.to_string(),
-                        s["value"].as_str()?.to_string(),
-                    ))
-                })
-                .collect();
+            settings = settings_of(&metrics);
         }
         let mut trials = Vec::new();
         for t in metrics["trials"].as_array().into_iter().flatten() {
@@ -720,53 +717,28 @@ pub fn write_emg_report(dir: &Path) -> Result<String> {
             dir.join(&name).join("emg_envelopes.csv")
         };
         let envelopes = series(&read_table(&path, &ReadOptions::default())?);
-        let number = |v: &Value, d: usize| {
-            v.as_f64()
-                .map(|x| format!("{x:.d$}"))
-                .unwrap_or_else(|| "–".into())
-        };
         let channels = t["channels"]
             .as_array()
             .into_iter()
             .flatten()
             .map(|c| {
-                let q = &c["quality"];
-                let attention = q["flat"].as_bool().unwrap_or(false)
-                    || q["clipped"].as_bool().unwrap_or(false)
-                    || q["mains_ratio"].as_f64().unwrap_or(0.0) > 0.1
-                    || q["signal_to_noise"].as_f64().is_some_and(|s| s < 2.0)
-                    || c["samples_above_one"].as_u64().unwrap_or(0) > 0;
-                let yes =
-                    |v: &Value| if v.as_bool() == Some(true) { "yes" } else { "" }.to_string();
+                let (quality, attention) = quality_cells(&c["quality"]);
+                let mut cells = vec![
+                    ("divisor".to_string(), number(&c["divisor"], 5)),
+                    ("peak".to_string(), number(&c["peak_in_window"], 4)),
+                    (
+                        "samples > 1".to_string(),
+                        c["samples_above_one"]
+                            .as_u64()
+                            .map(|n| n.to_string())
+                            .unwrap_or_else(|| "n/a".into()),
+                    ),
+                ];
+                cells.extend(quality);
                 (
                     c["channel"].as_str().unwrap_or_default().to_string(),
-                    vec![
-                        ("divisor".to_string(), number(&c["divisor"], 5)),
-                        ("peak".to_string(), number(&c["peak_in_window"], 4)),
-                        (
-                            "samples > 1".to_string(),
-                            c["samples_above_one"]
-                                .as_u64()
-                                .map(|n| n.to_string())
-                                .unwrap_or_else(|| "–".into()),
-                        ),
-                        (
-                            "clipped %".to_string(),
-                            q["clipped_fraction"]
-                                .as_f64()
-                                .map(|v| format!("{:.3}", 100.0 * v))
-                                .unwrap_or_else(|| "–".into()),
-                        ),
-                        ("clipped".to_string(), yes(&q["clipped"])),
-                        ("flat".to_string(), yes(&q["flat"])),
-                        ("mains ratio".to_string(), number(&q["mains_ratio"], 4)),
-                        (
-                            "median Hz".to_string(),
-                            number(&q["median_frequency_hz"], 1),
-                        ),
-                        ("SNR".to_string(), number(&q["signal_to_noise"], 1)),
-                    ],
-                    attention,
+                    cells,
+                    attention || c["samples_above_one"].as_u64().unwrap_or(0) > 0,
                 )
             })
             .collect();
@@ -789,17 +761,7 @@ pub fn write_emg_report(dir: &Path) -> Result<String> {
             name,
         });
     }
-    let settings: Vec<(String, String)> = summary["settings"]
-        .as_array()
-        .into_iter()
-        .flatten()
-        .filter_map(|s| {
-            Some((
-                s["setting"].as_str()?.to_string(),
-                s["value"].as_str()?.to_string(),
-            ))
-        })
-        .collect();
+    let settings = settings_of(&summary);
     let html = myodyn_report::html::render_emg(
         &format!("myodyn EMG: {}", summary["run"].as_str().unwrap_or("run")),
         &format!(

@@ -122,15 +122,7 @@ pub struct RunRecord {
     pub error: Option<String>,
 }
 
-fn fnv(bytes: &[u8], mut hash: u64) -> u64 {
-    for b in bytes {
-        hash ^= u64::from(*b);
-        hash = hash.wrapping_mul(0x0100_0000_01b3);
-    }
-    hash
-}
-
-const FNV_START: u64 = 0xcbf2_9ce4_8422_2325;
+use crate::output::{fnv1a64 as fnv, FNV_OFFSET as FNV_START};
 
 /// Which of `n` shards a run belongs to: from its id alone, so reordering the manifest moves
 /// no run to another shard.
@@ -439,20 +431,8 @@ pub fn plan_study(manifest_path: &Path) -> Result<StudyPlan> {
 /// The run's key with its inputs: the configuration's text and every input file's bytes.
 fn run_key(run: &StudyRun) -> String {
     let mut hash = u64::from_str_radix(&run.key, 16).unwrap_or(FNV_START);
-    let c = &run.config;
-    let mut inputs: Vec<&PathBuf> = c.subject.iter().map(|s| &s.file).collect();
-    for t in &c.trials {
-        inputs.extend(t.emg_file.iter());
-        inputs.extend(t.mvc.iter());
-        inputs.extend(t.kinematics.iter());
-        inputs.extend(t.inverse_dynamics.iter());
-        inputs.extend(t.muscle_tendon_lengths.iter());
-        inputs.extend(t.muscle_tendon_velocities.iter());
-        inputs.extend(t.moment_arms.values());
-    }
-    inputs.sort();
-    inputs.dedup();
-    for p in inputs {
+    let inputs = run.config.input_files();
+    for p in &inputs {
         hash = fnv(p.display().to_string().as_bytes(), hash);
         match std::fs::read(p) {
             Ok(bytes) => hash = fnv(&bytes, hash),

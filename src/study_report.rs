@@ -3,16 +3,8 @@
 //! runs linked to their own reports, and the runs that failed.
 
 use crate::study::{Gathered, StudyPlan, StudyRow};
+use myodyn_report::html::{escape, page_head};
 use std::fmt::Write as _;
-
-fn escape(text: &str) -> String {
-    text.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
-}
-
-const STYLE: &str = "body{font-family:system-ui,-apple-system,'Segoe UI',Helvetica,Arial,sans-serif;margin:24px auto;max-width:1100px;color:#222;padding:0 16px}h2{border-bottom:1px solid #ccc;padding-bottom:4px;margin-top:2em}table{border-collapse:collapse;margin:8px 0 16px}th,td{border:1px solid #ddd;padding:4px 8px;text-align:right;font-size:.9em}th{background:#f4f4f4}td.text,th.text{text-align:left}tr.attention td{background:#fff1e6}.plots{display:flex;flex-wrap:wrap;gap:8px}svg{background:#fff;border:1px solid #eee}svg text{font-size:10px;fill:#333}svg .title{font-size:12px;font-weight:600}p.note{color:#555;font-size:.9em}";
 
 /// A strip plot: one column per group, one dot per value (subjects), the median as a bar.
 fn strip_plot(title: &str, groups: &[(String, Vec<(String, f64)>)]) -> String {
@@ -40,7 +32,7 @@ fn strip_plot(title: &str, groups: &[(String, Vec<(String, f64)>)]) -> String {
     let width = left + column * groups.len() as f64 + 16.0;
     let py = |v: f64| top + (hi - v) / (hi - lo) * height;
     let mut out = format!(
-        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{h}" role="img" aria-label="{t}"><text x="{left}" y="15" class="title">{t}</text>"#,
+        r#"<svg class="plot" xmlns="http://www.w3.org/2000/svg" width="{width}" height="{h}" role="img" aria-label="{t}"><text x="{left}" y="15" class="title">{t}</text>"#,
         h = top + height + 40.0,
         t = escape(title)
     );
@@ -48,7 +40,7 @@ fn strip_plot(title: &str, groups: &[(String, Vec<(String, f64)>)]) -> String {
         let v = lo + (hi - lo) * k as f64 / 4.0;
         let _ = write!(
             out,
-            r##"<line x1="{left}" x2="{:.1}" y1="{y:.1}" y2="{y:.1}" stroke="#eee"/><text x="{:.1}" y="{:.1}" text-anchor="end">{v:.3}</text>"##,
+            r##"<line x1="{left}" x2="{:.1}" y1="{y:.1}" y2="{y:.1}" stroke="#eee"/><text x="{:.1}" y="{:.1}" class="tick" text-anchor="end">{v:.3}</text>"##,
             width - 16.0,
             left - 4.0,
             py(v) + 3.0,
@@ -88,7 +80,7 @@ fn strip_plot(title: &str, groups: &[(String, Vec<(String, f64)>)]) -> String {
         }
         let _ = write!(
             out,
-            r#"<text x="{x0:.1}" y="{:.1}" text-anchor="middle">{}</text>"#,
+            r#"<text x="{x0:.1}" y="{:.1}" class="tick" text-anchor="middle">{}</text>"#,
             top + height + 16.0,
             escape(name)
         );
@@ -97,20 +89,34 @@ fn strip_plot(title: &str, groups: &[(String, Vec<(String, f64)>)]) -> String {
     out
 }
 
+/// A strip plot's groups: one per variant, its (subject, value) points from `points`.
+fn per_variant(
+    plan: &StudyPlan,
+    points: impl Fn(&str) -> Vec<(String, f64)>,
+) -> Vec<(String, Vec<(String, f64)>)> {
+    plan.variants
+        .iter()
+        .map(|v| (v.clone(), points(v)))
+        .collect()
+}
+
 fn key(r: &StudyRow) -> (String, String, String) {
     (r.role.clone(), r.trial.clone(), r.dof.clone())
 }
 
 /// The page.
 pub fn render(plan: &StudyPlan, gathered: &Gathered) -> String {
-    let mut out = format!(
-        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"/><title>myodyn study: {n}</title><style>{STYLE}</style></head><body><h1>myodyn study: {n}</h1><p>{} runs ({} subjects × {} variants: {}); {} in the results.</p>",
-        plan.runs.len(),
-        plan.runs.len() / plan.variants.len().max(1),
-        plan.variants.len(),
-        escape(&plan.variants.join("; ")),
-        plan.runs.len() - gathered.missing.len(),
-        n = escape(&plan.name)
+    let mut out = page_head(
+        &format!("myodyn study: {}", plan.name),
+        &format!(
+            "{} runs ({} subjects × {} variants: {}); {} in the results.",
+            plan.runs.len(),
+            plan.runs.len() / plan.variants.len().max(1),
+            plan.variants.len(),
+            plan.variants.join("; "),
+            plan.runs.len() - gathered.missing.len(),
+        ),
+        &[],
     );
     if !gathered.missing.is_empty() {
         out.push_str("<h2>Failed or missing runs</h2><table id=\"failed\"><thead><tr><th class=\"text\">run</th><th class=\"text\">error</th></tr></thead><tbody>");
@@ -130,21 +136,14 @@ pub fn render(plan: &StudyPlan, gathered: &Gathered) -> String {
     keys.dedup();
     out.push_str("<h2>R² across subjects</h2><p class=\"note\">One dot per subject, the median as a red bar; per trial and degree of freedom (its role in the calibration first).</p><div class=\"plots\">");
     for k in &keys {
-        let groups: Vec<(String, Vec<(String, f64)>)> = plan
-            .variants
-            .iter()
-            .map(|v| {
-                (
-                    v.clone(),
-                    gathered
-                        .rows
-                        .iter()
-                        .filter(|r| &r.variant == v && key(r) == *k)
-                        .map(|r| (r.subject.clone(), r.r_squared.unwrap_or(f64::NAN)))
-                        .collect(),
-                )
-            })
-            .collect();
+        let groups = per_variant(plan, |v| {
+            gathered
+                .rows
+                .iter()
+                .filter(|r| r.variant == v && key(r) == *k)
+                .map(|r| (r.subject.clone(), r.r_squared.unwrap_or(f64::NAN)))
+                .collect()
+        });
         let role = if k.0.is_empty() {
             String::new()
         } else {
@@ -200,21 +199,14 @@ pub fn render(plan: &StudyPlan, gathered: &Gathered) -> String {
         names.dedup();
         out.push_str("<h2>Calibrated parameters across subjects</h2><div class=\"plots\">");
         for name in &names {
-            let groups: Vec<(String, Vec<(String, f64)>)> = plan
-                .variants
-                .iter()
-                .map(|v| {
-                    (
-                        v.clone(),
-                        gathered
-                            .parameters
-                            .iter()
-                            .filter(|p| &p.variant == v && &p.parameter == name)
-                            .map(|p| (p.subject.clone(), p.calibrated))
-                            .collect(),
-                    )
-                })
-                .collect();
+            let groups = per_variant(plan, |v| {
+                gathered
+                    .parameters
+                    .iter()
+                    .filter(|p| p.variant == v && &p.parameter == name)
+                    .map(|p| (p.subject.clone(), p.calibrated))
+                    .collect()
+            });
             out.push_str(&strip_plot(name, &groups));
         }
         out.push_str("</div>");

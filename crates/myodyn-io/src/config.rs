@@ -1055,6 +1055,24 @@ impl Config {
         Ok(())
     }
 
+    /// Every file the run reads (the subject file and each trial's EMG, MVC, kinematics,
+    /// inverse dynamics and geometry), sorted, each once.
+    pub fn input_files(&self) -> Vec<PathBuf> {
+        let mut inputs: Vec<PathBuf> = self.subject.iter().map(|s| s.file.clone()).collect();
+        for t in &self.trials {
+            inputs.extend(t.emg_file.iter().cloned());
+            inputs.extend(t.mvc.iter().cloned());
+            inputs.extend(t.inverse_dynamics.iter().cloned());
+            inputs.extend(t.muscle_tendon_lengths.iter().cloned());
+            inputs.extend(t.muscle_tendon_velocities.iter().cloned());
+            inputs.extend(t.moment_arms.values().cloned());
+            inputs.extend(t.kinematics.iter().cloned());
+        }
+        inputs.sort();
+        inputs.dedup();
+        inputs
+    }
+
     /// The run's name: `[run] name`, or the configuration file's stem.
     pub fn run_name(&self) -> String {
         self.run.name.clone().unwrap_or_else(|| {

@@ -5,8 +5,8 @@ use crate::atomic::write_atomic;
 use crate::error::{Error, Result};
 use crate::table::Table;
 use crate::text::{
-    build_table, parse_columns, table_from_columns, text_of, time_index_of, Fields, ReadOptions,
-    Row,
+    build_table, parse_columns, table_from_columns, text_of, time_index_of, Fields, LineCursor,
+    ReadOptions, Row,
 };
 use std::path::Path;
 
@@ -62,25 +62,15 @@ pub fn read_csv(path: &Path, options: &ReadOptions) -> Result<Table> {
 /// CSV without quoted cells (what numeric exports are): the header is the first non-blank
 /// line, the rows are parsed straight into columns, in parallel for large files.
 fn read_plain_csv(path: &Path, text: &str, options: &ReadOptions) -> Result<Table> {
-    let mut offset = 0;
-    let mut line_number = 0;
-    let mut header = None;
-    for raw in text.split_inclusive('\n') {
-        line_number += 1;
-        offset += raw.len();
-        let line = raw.trim_end_matches(['\n', '\r']);
-        if !line.trim().is_empty() {
-            header = Some(line);
-            break;
-        }
-    }
+    let mut at = LineCursor::default();
+    let (_, header) = at.until(text, |l| !l.trim().is_empty());
     let header = header.ok_or_else(|| Error::in_file(path, "the file is empty"))?;
     let labels: Vec<String> = header.split(',').map(|c| c.trim().to_string()).collect();
     let time_index = time_index_of(path, &labels, options)?;
     let parsed = parse_columns(
         path,
-        &text[offset..],
-        line_number + 1,
+        &text[at.offset..],
+        at.line + 1,
         &labels,
         time_index,
         options,

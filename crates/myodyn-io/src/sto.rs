@@ -5,7 +5,8 @@ use crate::atomic::write_atomic;
 use crate::error::{Error, Result};
 use crate::table::Table;
 use crate::text::{
-    parse_columns, split_fields, table_from_columns, text_of, time_index_of, Fields, ReadOptions,
+    parse_columns, split_fields, table_from_columns, text_of, time_index_of, Fields, LineCursor,
+    ReadOptions,
 };
 use std::fmt::Write as _;
 use std::path::Path;
@@ -32,20 +33,8 @@ pub fn parse_sto(path: &Path, text: &str, options: &ReadOptions) -> Result<Table
         return Err(Error::in_file(path, "the file is empty"));
     }
     // The header and the label row, line by line; the data rows after them, in columns.
-    let mut offset = 0;
-    let mut header_lines: Vec<&str> = Vec::new();
-    let mut line_number = 0;
-    let mut end = None;
-    for raw in text.split_inclusive('\n') {
-        line_number += 1;
-        offset += raw.len();
-        let line = raw.trim_end_matches(['\n', '\r']);
-        if line.trim().eq_ignore_ascii_case("endheader") {
-            end = Some(line_number);
-            break;
-        }
-        header_lines.push(line);
-    }
+    let mut at = LineCursor::default();
+    let (header_lines, end) = at.until(text, |l| l.trim().eq_ignore_ascii_case("endheader"));
     if end.is_none() {
         return Err(Error::in_file(
             path,
@@ -53,16 +42,7 @@ pub fn parse_sto(path: &Path, text: &str, options: &ReadOptions) -> Result<Table
         ));
     }
     let header = parse_header(path, &header_lines)?;
-    let mut label_line = None;
-    for raw in text[offset..].split_inclusive('\n') {
-        line_number += 1;
-        offset += raw.len();
-        let line = raw.trim_end_matches(['\n', '\r']);
-        if !line.trim().is_empty() {
-            label_line = Some(line);
-            break;
-        }
-    }
+    let (_, label_line) = at.until(text, |l| !l.trim().is_empty());
     let Some(label_line) = label_line else {
         return Err(Error::in_file(
             path,
@@ -76,8 +56,8 @@ pub fn parse_sto(path: &Path, text: &str, options: &ReadOptions) -> Result<Table
     let time_index = time_index_of(path, &labels, options)?;
     let parsed = parse_columns(
         path,
-        &text[offset..],
-        line_number + 1,
+        &text[at.offset..],
+        at.line + 1,
         &labels,
         time_index,
         options,

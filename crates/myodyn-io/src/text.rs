@@ -77,6 +77,8 @@ pub(crate) fn time_index_of(
     Ok(time_index)
 }
 
+/// A table from rows of cells (the quoted-CSV reader's): each cell parsed, then as
+/// [`table_from_columns`].
 pub(crate) fn build_table(
     path: &Path,
     labels: Vec<String>,
@@ -84,15 +86,11 @@ pub(crate) fn build_table(
     options: &ReadOptions,
 ) -> Result<Table> {
     let time_index = time_index_of(path, &labels, options)?;
-    if rows.is_empty() {
-        return Err(Error::in_file(
-            path,
-            "the file has a header but no data rows",
-        ));
-    }
     let n_columns = labels.len();
-    let mut time = Vec::with_capacity(rows.len());
-    let mut columns: Vec<Vec<f64>> = vec![Vec::with_capacity(rows.len()); n_columns - 1];
+    let mut parsed = Columns {
+        lines: Vec::with_capacity(rows.len()),
+        values: vec![Vec::with_capacity(rows.len()); n_columns],
+    };
     for row in &rows {
         if row.cells.len() != n_columns {
             return Err(Error::at(
@@ -104,59 +102,50 @@ pub(crate) fn build_table(
                 ),
             ));
         }
-        let mut k = 0;
         for (j, cell) in row.cells.iter().enumerate() {
-            let is_time = j == time_index;
-            let value = parse_cell(cell, options.allow_gaps && !is_time).map_err(|what| {
-                Error::at(
-                    path,
-                    format!("line {}, column '{}'", row.line, labels[j]),
-                    what,
-                )
-            })?;
-            if is_time {
-                time.push(value);
-            } else {
-                columns[k].push(value);
-                k += 1;
-            }
+            let value =
+                parse_cell(cell, options.allow_gaps && j != time_index).map_err(|what| {
+                    Error::at(
+                        path,
+                        format!("line {}, column '{}'", row.line, labels[j]),
+                        what,
+                    )
+                })?;
+            parsed.values[j].push(value);
         }
+        parsed.lines.push(row.line);
     }
-    let time_label = labels[time_index].clone();
-    let data_labels: Vec<String> = labels
-        .into_iter()
-        .enumerate()
-        .filter(|&(j, _)| j != time_index)
-        .map(|(_, l)| l)
-        .collect();
-    let mut table = Table::new(time, data_labels, columns).map_err(|e| {
-        // Table::new names data rows; translate them into file lines for the user.
-        let e = match e
-            .location
-            .as_deref()
-            .and_then(|l| l.strip_prefix("data row "))
-        {
-            Some(n) => {
-                let n: usize = n.parse().unwrap_or(1);
-                Error {
-                    location: Some(format!("line {}", rows[n - 1].line)),
-                    ..e
-                }
+    table_from_columns(path, labels, time_index, parsed)
+}
+
+/// Where a reader is in a file's text: the byte offset after the lines consumed and the number
+/// of the last one (1-based).
+#[derive(Debug, Default)]
+pub(crate) struct LineCursor {
+    pub offset: usize,
+    pub line: usize,
+}
+
+impl LineCursor {
+    /// Consume lines up to and including the first for which `stop` holds (line ends removed):
+    /// the lines before it and that line, or every remaining line and None.
+    pub fn until<'a>(
+        &mut self,
+        text: &'a str,
+        stop: impl Fn(&str) -> bool,
+    ) -> (Vec<&'a str>, Option<&'a str>) {
+        let mut before = Vec::new();
+        for raw in text[self.offset..].split_inclusive('\n') {
+            self.line += 1;
+            self.offset += raw.len();
+            let line = raw.trim_end_matches(['\n', '\r']);
+            if stop(line) {
+                return (before, Some(line));
             }
-            None => e,
-        };
-        e.with_path(path)
-    })?;
-    table.time_label = time_label;
-    table.data_lines = crate::table::FileLines(Some(std::sync::Arc::new(
-        rows.iter().map(|r| r.line).collect(),
-    )));
-    table.source = Some(path.to_path_buf());
-    table.name = path
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    Ok(table)
+            before.push(line);
+        }
+        (before, None)
+    }
 }
 
 /// How a data line splits into cells.

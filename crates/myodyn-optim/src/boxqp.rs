@@ -72,22 +72,7 @@ fn primal_dual(
                 Bound::Free => {}
             }
         }
-        free.clear();
-        free.extend((0..n).filter(|&i| sets[i] == Bound::Free));
-        let k = free.len();
-        system.clear();
-        rhs.clear();
-        for &i in &free {
-            let mut b = -g[i];
-            for j in 0..n {
-                if sets[j] != Bound::Free {
-                    b -= h[i * n + j] * x[j];
-                }
-            }
-            rhs.push(b);
-            system.extend(free.iter().map(|&j| h[i * n + j]));
-        }
-        if !cholesky_solve(&mut system, &mut rhs, k) {
+        if !minimise_free(h, g, &sets, &x, &mut free, &mut system, &mut rhs) {
             return None;
         }
         for (slot, &i) in free.iter().enumerate() {
@@ -173,22 +158,7 @@ fn primal(
     let mut system = Vec::with_capacity(n * n);
     let mut rhs = Vec::with_capacity(n);
     for _ in 0..(10 * n + 20) {
-        free.clear();
-        free.extend((0..n).filter(|&i| sets[i] == Bound::Free));
-        let k = free.len();
-        system.clear();
-        rhs.clear();
-        for &i in &free {
-            let mut b = -g[i];
-            for j in 0..n {
-                if sets[j] != Bound::Free {
-                    b -= h[i * n + j] * x[j];
-                }
-            }
-            rhs.push(b);
-            system.extend(free.iter().map(|&j| h[i * n + j]));
-        }
-        if !cholesky_solve(&mut system, &mut rhs, k) {
+        if !minimise_free(h, g, &sets, &x, &mut free, &mut system, &mut rhs) {
             return None;
         }
         // Step from x towards the working set's minimiser, as far as the bounds allow.
@@ -247,6 +217,36 @@ fn primal(
         }
     }
     None
+}
+
+/// The minimiser over the free variables with the others held where `x` has them: `free`
+/// receives their indices and `rhs` their values (H_FF x_F = −g_F − H_FB x_B, by Cholesky).
+/// False when H_FF is not numerically positive definite.
+fn minimise_free(
+    h: &[f64],
+    g: &[f64],
+    sets: &[Bound],
+    x: &[f64],
+    free: &mut Vec<usize>,
+    system: &mut Vec<f64>,
+    rhs: &mut Vec<f64>,
+) -> bool {
+    let n = g.len();
+    free.clear();
+    free.extend((0..n).filter(|&i| sets[i] == Bound::Free));
+    system.clear();
+    rhs.clear();
+    for &i in free.iter() {
+        let mut b = -g[i];
+        for j in 0..n {
+            if sets[j] != Bound::Free {
+                b -= h[i * n + j] * x[j];
+            }
+        }
+        rhs.push(b);
+        system.extend(free.iter().map(|&j| h[i * n + j]));
+    }
+    cholesky_solve(system, rhs, free.len())
 }
 
 /// Solve S y = b in place (S k×k symmetric positive definite, row-major; b becomes y).

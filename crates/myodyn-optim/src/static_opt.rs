@@ -47,6 +47,32 @@ pub struct FrameSolution {
     pub status: String,
 }
 
+/// The quadratic part of a frame's objective with the reserves r = M − C·a eliminated:
+/// w Σ r² + `activation_weight`·Σ a² = ½ aᵀHa + gᵀa + const, as (H row-major, g) with
+/// H = 2w·CᵀC + 2·activation_weight·I and g = −2w·CᵀM.
+fn reserve_penalty(
+    moment_per_activation: &[Vec<f64>],
+    target: &[f64],
+    w: f64,
+    activation_weight: f64,
+) -> (Vec<f64>, Vec<f64>) {
+    let n = moment_per_activation.first().map(Vec::len).unwrap_or(0);
+    let mut h = vec![0.0; n * n];
+    let mut g = vec![0.0; n];
+    for (c, m) in moment_per_activation.iter().zip(target) {
+        for i in 0..n {
+            g[i] -= 2.0 * w * c[i] * m;
+            for k in 0..n {
+                h[i * n + k] += 2.0 * w * c[i] * c[k];
+            }
+        }
+    }
+    for i in 0..n {
+        h[i * n + i] += 2.0 * activation_weight;
+    }
+    (h, g)
+}
+
 /// The Σ a² weight that makes the power criteria's optimum unique (Σ a, p = 1, is not strictly
 /// convex), in every method that solves them.
 const TIE_BREAK: f64 = 1e-8;
@@ -482,19 +508,7 @@ impl FrameSolver {
     ) -> Option<FrameSolution> {
         let muscles = moment_per_activation.first().map(Vec::len).unwrap_or(0);
         let w = self.reserve_weight;
-        let mut h = vec![0.0; muscles * muscles];
-        let mut g = vec![0.0; muscles];
-        for (c, m) in moment_per_activation.iter().zip(target) {
-            for i in 0..muscles {
-                g[i] -= 2.0 * w * c[i] * m;
-                for k in 0..muscles {
-                    h[i * muscles + k] += 2.0 * w * c[i] * c[k];
-                }
-            }
-        }
-        for i in 0..muscles {
-            h[i * muscles + i] += 2.0;
-        }
+        let (h, g) = reserve_penalty(moment_per_activation, target, w, 1.0);
         let start = self.last_sets.as_deref().filter(|s| s.len() == muscles);
         let (a, sets) = solve_box_qp(&h, &g, lower, &vec![1.0; muscles], start)?;
         self.last_sets = Some(sets);
@@ -541,18 +555,8 @@ impl FrameSolver {
             // The same vanishing Σ a² the conic formulation carries (build_frame).
             muscles + TIE_BREAK * a.iter().map(|x| x * x).sum::<f64>() + w * reserves
         };
-        // 2w·CᵀC, the same every step.
-        let mut penalty = vec![0.0; n * n];
-        for c in moment_per_activation {
-            for i in 0..n {
-                for k in 0..n {
-                    penalty[i * n + k] += 2.0 * w * c[i] * c[k];
-                }
-            }
-        }
-        for i in 0..n {
-            penalty[i * n + i] += 2.0 * TIE_BREAK;
-        }
+        // 2w·CᵀC + 2·TIE_BREAK·I, the same every step.
+        let (penalty, _) = reserve_penalty(moment_per_activation, target, w, TIE_BREAK);
         let upper = vec![1.0; n];
         let mut a: Vec<f64> = match &self.last_activations {
             Some(previous) if previous.len() == n => previous
@@ -682,19 +686,7 @@ impl FrameSolver {
     ) -> Option<FrameSolution> {
         let n = lower.len();
         let w = self.reserve_weight;
-        let mut h = vec![0.0; n * n];
-        let mut g = vec![0.0; n];
-        for (c, m) in moment_per_activation.iter().zip(target) {
-            for i in 0..n {
-                g[i] -= 2.0 * w * c[i] * m;
-                for k in 0..n {
-                    h[i * n + k] += 2.0 * w * c[i] * c[k];
-                }
-            }
-        }
-        for i in 0..n {
-            h[i * n + i] += 2.0 * tie_break;
-        }
+        let (h, g) = reserve_penalty(moment_per_activation, target, w, tie_break);
         let floor = lower.iter().copied().fold(0.0f64, f64::max);
         let (mut low, mut high) = (floor, 1.0f64);
         let mut t = self

@@ -239,7 +239,35 @@ pub struct Report {
     pub mode: String,
 }
 
-fn escape(text: &str) -> String {
+/// A page's start: the document head with the shared style, the title, the subtitle and the
+/// Settings table (left out when there are none). Every page of the report crate and the study
+/// page begin so.
+pub fn page_head(title: &str, subtitle: &str, settings: &[(String, String)]) -> String {
+    let mut out = String::new();
+    let _ = write!(out, "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"/><title>{}</title><style>{STYLE}</style></head><body>", escape(title));
+    let _ = write!(
+        out,
+        "<h1>{}</h1><p class=\"subtitle\">{}</p>",
+        escape(title),
+        escape(subtitle)
+    );
+    if !settings.is_empty() {
+        out.push_str("<h2>Settings</h2><table class=\"settings\"><tbody>");
+        for (k, v) in settings {
+            let _ = write!(
+                out,
+                "<tr><td class=\"text\">{}</td><td class=\"text\">{}</td></tr>",
+                escape(k),
+                escape(v)
+            );
+        }
+        out.push_str("</tbody></table>");
+    }
+    out
+}
+
+/// Text made safe inside HTML elements and attributes.
+pub fn escape(text: &str) -> String {
     text.replace('&', "&amp;")
         .replace('<', "&lt;")
         .replace('>', "&gt;")
@@ -1220,26 +1248,7 @@ fn trial_html(t: &TrialSection, static_optimization: bool) -> String {
 
 /// The whole report as one HTML document.
 pub fn render(report: &Report) -> String {
-    let mut out = String::new();
-    let _ = write!(out, "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"/><title>{}</title><style>{STYLE}</style></head><body>", escape(&report.title));
-    let _ = write!(
-        out,
-        "<h1>{}</h1><p class=\"subtitle\">{}</p>",
-        escape(&report.title),
-        escape(&report.subtitle)
-    );
-    if !report.settings.is_empty() {
-        out.push_str("<h2>Settings</h2><table class=\"settings\"><tbody>");
-        for (k, v) in &report.settings {
-            let _ = write!(
-                out,
-                "<tr><td class=\"text\">{}</td><td class=\"text\">{}</td></tr>",
-                escape(k),
-                escape(v)
-            );
-        }
-        out.push_str("</tbody></table>");
-    }
+    let mut out = page_head(&report.title, &report.subtitle, &report.settings);
     if !report.model_notes.is_empty() {
         out.push_str("<h2>Model</h2>");
         for note in &report.model_notes {
@@ -1511,26 +1520,7 @@ pub struct CombinationsPage {
 
 /// The multi-combination page: the combinations side by side.
 pub fn render_combinations(page: &CombinationsPage) -> String {
-    let mut out = String::new();
-    let _ = write!(out, "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"/><title>{}</title><style>{STYLE}</style></head><body>", escape(&page.title));
-    let _ = write!(
-        out,
-        "<h1>{}</h1><p class=\"subtitle\">{}</p>",
-        escape(&page.title),
-        escape(&page.subtitle)
-    );
-    if !page.settings.is_empty() {
-        out.push_str("<h2>Settings</h2><table class=\"settings\"><tbody>");
-        for (k, v) in &page.settings {
-            let _ = write!(
-                out,
-                "<tr><td class=\"text\">{}</td><td class=\"text\">{}</td></tr>",
-                escape(k),
-                escape(v)
-            );
-        }
-        out.push_str("</tbody></table>");
-    }
+    let mut out = page_head(&page.title, &page.subtitle, &page.settings);
     let header = |out: &mut String, first: &str| {
         let _ = write!(out, "<thead><tr><th class=\"text\">{first}</th>");
         for c in &page.combinations {
@@ -1707,26 +1697,7 @@ pub fn render_emg(
     settings: &[(String, String)],
     trials: &[EmgTrial],
 ) -> String {
-    let mut out = String::new();
-    let _ = write!(out, "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"/><title>{}</title><style>{STYLE}</style></head><body>", escape(title));
-    let _ = write!(
-        out,
-        "<h1>{}</h1><p class=\"subtitle\">{}</p>",
-        escape(title),
-        escape(subtitle)
-    );
-    if !settings.is_empty() {
-        out.push_str("<h2>Settings</h2><table class=\"settings\"><tbody>");
-        for (k, v) in settings {
-            let _ = write!(
-                out,
-                "<tr><td class=\"text\">{}</td><td class=\"text\">{}</td></tr>",
-                escape(k),
-                escape(v)
-            );
-        }
-        out.push_str("</tbody></table>");
-    }
+    let mut out = page_head(title, subtitle, settings);
     for t in trials {
         let _ = write!(
             out,
