@@ -209,7 +209,7 @@ fn static_optimization_plan(config: &Config) -> Result<StaticOptimizationPlan> {
         return Err(bad(
             "emg_on_threshold",
             format!(
-                "emg_on_threshold = {} must be in (0, 1): a fraction of each envelope's peak",
+                "emg_on_threshold = {} must be in (0, 1): a fraction of each signal's range above its minimum",
                 section.emg_on_threshold
             ),
         ));
