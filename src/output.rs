@@ -579,6 +579,71 @@ pub struct CalibrationFile {
     /// Schwarz's criterion of the fit.
     #[serde(deserialize_with = "nullable")]
     pub bic: f64,
+    /// The blocked cross-validation (`[calibration] cross_validation_folds`), if asked for.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cross_validation: Option<CrossValidationRow>,
+}
+
+/// calibration.json's cross-validation ([`myodyn_calibrate::CrossValidation`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CrossValidationRow {
+    /// How the folds were made.
+    pub method: String,
+    /// How many folds.
+    pub folds: usize,
+    /// Σ over calibration trials and dofs of the held-out squared errors over N·var(M_ID)
+    /// (the calibration's moment term on frames each fit did not see).
+    #[serde(deserialize_with = "nullable")]
+    pub moment_term: f64,
+    /// Per calibration trial and dof: the held-out predictions pooled over the folds.
+    pub fits: Vec<HeldOutFitRow>,
+    /// Per fold: the objective its calibration reached.
+    #[serde(deserialize_with = "nullable_list")]
+    pub fold_objectives: Vec<f64>,
+    /// Seconds for all folds.
+    #[serde(deserialize_with = "nullable")]
+    pub seconds: f64,
+}
+
+/// One trial and dof of the cross-validation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[allow(missing_docs)]
+pub struct HeldOutFitRow {
+    pub trial: String,
+    pub dof: String,
+    pub frames: usize,
+    #[serde(deserialize_with = "nullable")]
+    pub rmse_nm: f64,
+    #[serde(deserialize_with = "nullable")]
+    pub r_squared: f64,
+}
+
+impl CrossValidationRow {
+    /// The row of a cross-validation.
+    pub fn new(cv: &myodyn_calibrate::CrossValidation) -> CrossValidationRow {
+        CrossValidationRow {
+            method: format!(
+                "each calibration trial's kept frames in {} contiguous blocks, block b in fold b mod {}; each fold calibrated on the others and predicting its own",
+                2 * cv.folds,
+                cv.folds
+            ),
+            folds: cv.folds,
+            moment_term: cv.moment_term,
+            fits: cv
+                .fits
+                .iter()
+                .map(|f| HeldOutFitRow {
+                    trial: f.trial.clone(),
+                    dof: f.dof.clone(),
+                    frames: f.frames,
+                    rmse_nm: f.rmse,
+                    r_squared: f.r_squared,
+                })
+                .collect(),
+            fold_objectives: cv.fold_objectives.clone(),
+            seconds: cv.seconds,
+        }
+    }
 }
 
 /// A trial's cycles left out of the objective.
@@ -703,6 +768,7 @@ impl CalibrationFile {
             residuals: c.residuals,
             aic: c.aic,
             bic: c.bic,
+            cross_validation: None,
         }
     }
 }

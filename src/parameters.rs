@@ -43,7 +43,7 @@ pub fn variables(
     for (k, p) in section.parameters.iter().enumerate() {
         let place = format!("key calibration.parameter[{}] ({})", k + 1, p.name);
         let bad = |m: String| Error::in_file(&config.source, m).with_location(place.clone());
-        let kind = Kind::parse(&p.name).ok_or_else(|| bad(format!("unknown parameter '{}': expected shape_factor, delay_s, activation_time_constant_s, deactivation_time_constant_s, rise_time_constant_s, fall_time_constant_s, c1, c2, optimal_fiber_length_scale, tendon_slack_length_scale or max_contraction_velocity", p.name)))?;
+        let kind = Kind::parse(&p.name).ok_or_else(|| bad(format!("unknown parameter '{}': expected shape_factor, delay_s, activation_time_constant_s, deactivation_time_constant_s, rise_time_constant_s, fall_time_constant_s, c1, c2, optimal_fiber_length_scale, tendon_slack_length_scale, max_contraction_velocity or strength_gain", p.name)))?;
         let groups_defined = &section.groups;
         let muscle_index = |m: &str| -> Result<usize> {
             names
@@ -190,6 +190,22 @@ pub fn variables(
                         p.name
                     ))
                 })?;
+            }
+            if kind == Kind::StrengthGain {
+                if let Some((earlier, muscle)) = out
+                    .iter()
+                    .filter(|o: &&Variable| o.kind == Kind::StrengthGain)
+                    .find_map(|o| {
+                        o.muscles
+                            .iter()
+                            .find(|i| variable.muscles.contains(i))
+                            .map(|&i| (o.label.clone(), names[i].clone()))
+                    })
+                {
+                    return Err(bad(format!(
+                        "muscle '{muscle}' already takes the gain {earlier}; a muscle's strength gain can be tied once"
+                    )));
+                }
             }
             out.push(variable);
         }

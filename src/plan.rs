@@ -383,6 +383,15 @@ fn calibration_plan(config: &Config, subject: &Subject) -> Result<Option<Calibra
             ));
         }
     }
+    if let Some(folds) = section.cross_validation_folds {
+        if !(2..=20).contains(&folds) {
+            return Err(setting_error(
+                config,
+                "calibration.cross_validation_folds",
+                format!("cross_validation_folds = {folds}: expected 2 to 20 folds (each fold is one more calibration)"),
+            ));
+        }
+    }
     Ok(Some(CalibrationPlan {
         variables: variables(config, subject, section)?,
         settings,

@@ -460,3 +460,88 @@ fn windowed_mvc_reference_recovers_the_true_excitation_level() {
         }
     }
 }
+
+/// Strength gains tied by `[[calibration.parameter]] name = "strength_gain"`: the three elbow
+/// flexors on the biceps channel share the simulation's true gain (1.2), so one tied gain
+/// recovers it and the others are still their own truth; the blocked cross-validation of a
+/// noise-free fit predicts every held-out block.
+#[test]
+fn tied_strength_gains_recover_a_shared_truth_and_cross_validate() {
+    let dir = scratch("tied_gains");
+    let truth_subject =
+        std::fs::read_to_string(root().join("configs/subjects/vilimek_elbow.toml")).unwrap();
+    simulated(&dir, &truth_subject);
+    let subject = dir.join("subject.toml");
+    let config = noise_free_config(&dir, &subject, "generations = 4\ncross_validation_folds = 3\n[[calibration.group]]\nname = \"biceps_channel\"\nmuscles = [\"BIClong\", \"BICshort\", \"BRA\"]\n[[calibration.parameter]]\nname = \"strength_gain\"\nscope = \"per_group\"\nbounds = [0.3, 3.0]\n");
+    let (ok, out, err) = myodyn(&["calibrate", config.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    let truth = json(&dir.join("sim/truth/truth.json"));
+    let estimates = calibrated(&dir.join("noise_free"));
+    let labels: Vec<&str> = estimates.iter().map(|(l, _)| l.as_str()).collect();
+    assert_eq!(
+        labels,
+        [
+            "strength_gain [biceps_channel]",
+            "strength_gain TRIlong",
+            "strength_gain TRIlat",
+            "strength_gain TRImed",
+            "strength_gain BRD"
+        ]
+    );
+    for (label, value) in &estimates {
+        let muscle = match label.strip_prefix("strength_gain ").unwrap() {
+            "[biceps_channel]" => "BRA",
+            m => m,
+        };
+        let g = truth["true_strength_gain"][muscle].as_f64().unwrap();
+        assert!(
+            (value - g).abs() <= 0.005 * g,
+            "{label}: {value} vs true {g}"
+        );
+    }
+    // Each tied muscle carries the one value in the calibrated subject.
+    let text = std::fs::read_to_string(dir.join("noise_free/calibrated_subject.toml")).unwrap();
+    assert_eq!(
+        text.matches("tied: strength_gain [biceps_channel]").count(),
+        3,
+        "{text}"
+    );
+    let cv = &json(&dir.join("noise_free/calibration.json"))["cross_validation"];
+    assert_eq!(cv["folds"], 3);
+    let fits = cv["fits"].as_array().unwrap();
+    assert_eq!(fits.len(), 2, "{cv}");
+    for f in fits {
+        assert!(f["r_squared"].as_f64().unwrap() > 0.9999, "{f}");
+    }
+    assert!(cv["moment_term"].as_f64().unwrap() < 1e-4, "{cv}");
+    assert!(out.contains("3-fold cross-validation"), "{out}");
+}
+
+/// Tying only constrains: on noisy data the tied fit's moment term is never below the untied
+/// one's, and cross-validation, which holds out blocks, says whether the freedom was worth it.
+#[test]
+fn a_tie_never_fits_better_than_free_gains() {
+    let dir = scratch("tie_constrains");
+    let truth_subject =
+        std::fs::read_to_string(root().join("configs/subjects/vilimek_elbow.toml")).unwrap();
+    simulated(&dir, &truth_subject);
+    let subject = dir.join("subject.toml");
+    let moment_term = |extra: &str, name: &str| {
+        let config = noise_free_config(&dir, &subject, extra);
+        let text = std::fs::read_to_string(&config)
+            .unwrap()
+            .replace("noise_free\"\n", &format!("{name}\"\n"));
+        let path = dir.join(format!("{name}.toml"));
+        std::fs::write(&path, text).unwrap();
+        let (ok, _, err) = myodyn(&["calibrate", path.to_str().unwrap()]);
+        assert!(ok, "{err}");
+        json(&dir.join(format!("{name}/calibration.json")))["moment_term"]
+            .as_f64()
+            .unwrap()
+    };
+    let free = moment_term("", "free");
+    // BIClong (1.2) and BRD (0.9) do not share a gain: tied, the fit must be worse.
+    let tied = moment_term("[[calibration.parameter]]\nname = \"strength_gain\"\nscope = \"group\"\nmuscles = [\"BIClong\", \"BRD\"]\nbounds = [0.3, 3.0]\n", "tied");
+    assert!(free < 1e-6, "{free}");
+    assert!(tied > 100.0 * free, "tied {tied}, free {free}");
+}

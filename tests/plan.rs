@@ -437,3 +437,46 @@ fn named_muscle_groups_calibrate_one_value_each() {
         rejected_by_check_and("calibrate", &config, &needles);
     }
 }
+
+/// A muscle's gain tied twice, and a cross-validation of fewer than two folds, are refused by
+/// `check` as by `calibrate`, naming the key.
+#[test]
+fn a_gain_tied_twice_or_a_single_fold_is_refused_by_check() {
+    let global =
+        "[[calibration.parameter]]\nname = \"tendon_slack_length_scale\"\nbounds = [0.85, 1.15]\n";
+    for (edit, needles) in [
+        (
+            "[[calibration.parameter]]\nname = \"strength_gain\"\nscope = \"group\"\nmuscles = [\"soleus_r\", \"med_gas_r\"]\nbounds = [0.3, 3.0]\n[[calibration.parameter]]\nname = \"strength_gain\"\nscope = \"group\"\nmuscles = [\"med_gas_r\", \"lat_gas_r\"]\nbounds = [0.3, 3.0]\n",
+            vec![
+                "key calibration.parameter[4] (strength_gain)",
+                "muscle 'med_gas_r' already takes the gain strength_gain [soleus_r, med_gas_r]",
+            ],
+        ),
+        (
+            "[[calibration.parameter]]\nname = \"strength_gain\"\nscope = \"per_muscle\"\nmuscles = [\"soleus_r\"]\nbounds = [0.0, 3.0]\n",
+            vec!["key calibration.parameter[3] (strength_gain)", "cannot take strength_gain = 0"],
+        ),
+    ] {
+        let dir = scratch("tied_twice");
+        let config = config_copy("gait_lowerlimb.toml", &dir, |t| {
+            assert!(t.contains(global));
+            t.replace(global, edit)
+        });
+        rejected_by_check_and("calibrate", &config, &needles);
+    }
+    let dir = scratch("one_fold");
+    let config = config_copy("gait_lowerlimb.toml", &dir, |t| {
+        t.replace(
+            "generations = 6\n",
+            "generations = 6\ncross_validation_folds = 1\n",
+        )
+    });
+    rejected_by_check_and(
+        "calibrate",
+        &config,
+        &[
+            "calibration.cross_validation_folds",
+            "expected 2 to 20 folds",
+        ],
+    );
+}

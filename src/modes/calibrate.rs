@@ -148,7 +148,8 @@ fn subject_comments(
     let estimates = &calibration.parameters;
     let mut comments: BTreeMap<String, Vec<String>> = BTreeMap::new();
     for (i, n) in names.iter().enumerate() {
-        let e = &estimates[i];
+        let gain = calibration.gain_of_muscle[i];
+        let e = &estimates[gain];
         let mut line = format!(
             "calibrated strength_gain {:.6} (initial {}, bounds [{}, {}], 95 % CI ±{:.4})",
             e.calibrated, e.initial, e.lower, e.upper, e.ci95_half_width
@@ -156,7 +157,10 @@ fn subject_comments(
         if e.at_bound {
             line.push_str(", AT BOUND");
         }
-        let with = calibration.correlated_with(i);
+        if e.parameter != format!("strength_gain {n}") {
+            line.push_str(&format!(", tied: {}", e.parameter));
+        }
+        let with = calibration.correlated_with(gain);
         if !with.is_empty() {
             line.push_str(&format!(
                 ", NOT IDENTIFIABLE apart from {}",
@@ -187,8 +191,10 @@ fn subject_comments(
             calibration.objective_initial
         ),
     ];
-    for (k, v) in variables.iter().enumerate() {
-        let e = &estimates[names.len() + k];
+    for v in variables {
+        let Some(e) = estimates.iter().find(|e| e.parameter == v.label) else {
+            continue;
+        };
         header.push(format!(
             "{}: {:.6} (initial {}, bounds [{}, {}], 95 % CI ±{:.4}){}",
             v.label,
@@ -244,6 +250,13 @@ pub fn calibrate_showing_progress(plan: &Plan, show_progress: bool) -> Result<Ou
         },
     )
     .map_err(|e| calibration_error(&config.source, e))?;
+    let cross_validation = match section.cross_validation_folds {
+        Some(folds) => Some(
+            myodyn_calibrate::cross_validate(&subject, &variables, &trials, &settings, folds)
+                .map_err(|e| calibration_error(&config.source, e))?,
+        ),
+        None => None,
+    };
     let names = subject.muscle_names();
     let (header, comments) = subject_comments(
         &calibration,
@@ -276,7 +289,7 @@ pub fn calibrate_showing_progress(plan: &Plan, show_progress: bool) -> Result<Ou
             })
         })
         .collect();
-    let file = CalibrationFile::new(
+    let mut file = CalibrationFile::new(
         &calibration,
         &config.source,
         &section.trials,
@@ -284,6 +297,9 @@ pub fn calibrate_showing_progress(plan: &Plan, show_progress: bool) -> Result<Ou
         tendon,
         flagged,
     );
+    file.cross_validation = cross_validation
+        .as_ref()
+        .map(crate::output::CrossValidationRow::new);
     let warnings = file.warnings.clone();
     let text =
         serde_json::to_string_pretty(&file).map_err(|e| Error::json("calibration.json", e))?;
@@ -330,6 +346,18 @@ pub fn calibrate_showing_progress(plan: &Plan, show_progress: bool) -> Result<Ou
     ));
     for w in &warnings {
         out.push_str(&format!("warning: {w}\n"));
+    }
+    if let Some(cv) = &cross_validation {
+        out.push_str(&format!(
+            "\n{}-fold cross-validation over contiguous blocks of the calibration trials ({:.1} s): held-out moment term {:.6} (the fit's: {:.6})\n",
+            cv.folds, cv.seconds, cv.moment_term, calibration.moment_term
+        ));
+        for f in &cv.fits {
+            out.push_str(&format!(
+                "  {:<28} {:<16} held-out RMSE {:>8.3} N·m  R² {:>7.3}\n",
+                f.trial, f.dof, f.rmse, f.r_squared
+            ));
+        }
     }
     for t in trials.iter() {
         if let Some((count, flagged)) = t.cycles {

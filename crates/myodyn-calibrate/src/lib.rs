@@ -21,12 +21,14 @@
 #![warn(missing_docs)]
 #![allow(clippy::needless_range_loop)]
 
+pub mod crossval;
 pub mod parameters;
 pub mod problem;
 pub mod reuse;
 pub mod search;
 
-pub use parameters::{Kind, Variable};
+pub use crossval::{cross_validate, CrossValidation, HeldOutFit};
+pub use parameters::{GainLayout, Kind, Variable};
 pub use problem::{CalibrationTrial, Problem};
 
 use myodyn_activation::ActivationError;
@@ -66,6 +68,16 @@ pub enum CalibrateError {
         parameter: String,
         /// The muscle.
         muscle: String,
+    },
+    /// A muscle's strength gain is tied by two `strength_gain` variables.
+    #[error("muscle '{muscle}' is in two strength-gain ties: {first} and {second}")]
+    TiedTwice {
+        /// The muscle.
+        muscle: String,
+        /// The first tie's label.
+        first: String,
+        /// The second tie's label.
+        second: String,
     },
     /// The gains' least-squares solver failed.
     #[error("the strength-gain solver failed: {0}")]
@@ -395,6 +407,9 @@ pub struct Calibration {
     pub bic: f64,
     /// Pairwise correlations of the estimates, in the order of `parameters`.
     pub correlations: Vec<Vec<f64>>,
+    /// Per muscle (subject order): the index in `parameters` of its strength gain (muscles
+    /// tied by a `strength_gain` variable share one).
+    pub gain_of_muscle: Vec<usize>,
 }
 
 impl Calibration {
@@ -427,8 +442,15 @@ pub fn calibrate(
     settings: &CalibrationSettings,
     progress: impl FnMut(usize, f64),
 ) -> Result<Calibration, CalibrateError> {
-    let [low, high] = settings.strength_gain_bounds;
-    let problem = Problem::new(subject, variables, trials, settings);
+    // `strength_gain` variables are not searched: they tie gains (solved exactly with the rest).
+    let (ties, searched): (Vec<Variable>, Vec<Variable>) = variables
+        .iter()
+        .cloned()
+        .partition(|v| v.kind == Kind::StrengthGain);
+    let variables = &searched[..];
+    let layout = GainLayout::new(subject, &ties, settings.strength_gain_bounds)?;
+    let problem = Problem::with_gains(subject, variables, layout, trials, settings);
+    let layout = &problem.gains;
     let initial_theta: Vec<f64> = variables.iter().map(|v| v.initial).collect();
     let initial = problem.evaluate(&initial_theta)?;
     // The subject as given (its own gains): where calibration starts from.
@@ -446,17 +468,18 @@ pub fn calibrate(
     let best = problem.evaluate(&theta)?;
     let search_seconds = search_started.elapsed().as_secs_f64();
 
-    // Identifiability from the Jacobian of the weighted residuals in all parameters.
+    // Identifiability from the Jacobian of the weighted residuals in all parameters (a tied
+    // gain moves all its muscles).
     let residual = problem.residuals(&theta, &best.gains)?;
     let mut columns: Vec<DVector<f64>> = Vec::new();
-    for i in 0..best.gains.len() {
-        let h = 1e-6 * best.gains[i].max(1e-3);
-        let mut up = best.gains.clone();
-        up[i] += h;
-        let mut down = best.gains.clone();
-        down[i] -= h;
-        let r_up = problem.residuals(&theta, &up)?;
-        let r_down = problem.residuals(&theta, &down)?;
+    for g in 0..layout.len() {
+        let h = 1e-6 * best.solved_gains[g].max(1e-3);
+        let mut up = best.solved_gains.clone();
+        up[g] += h;
+        let mut down = best.solved_gains.clone();
+        down[g] -= h;
+        let r_up = problem.residuals(&theta, &layout.per_muscle(&up))?;
+        let r_down = problem.residuals(&theta, &layout.per_muscle(&down))?;
         columns.push((r_up - r_down) / (2.0 * h));
     }
     for (k, v) in variables.iter().enumerate() {
@@ -487,18 +510,23 @@ pub fn calibrate(
     let robust = autocorrelation_robust(&jacobian, &residual, &series, None);
     let standard_errors = &robust.standard_errors;
 
-    let names = subject.muscle_names();
-    let mut labels: Vec<String> = names.iter().map(|n| format!("strength_gain {n}")).collect();
+    let gains = layout.len();
+    let mut labels: Vec<String> = layout.labels.clone();
     labels.extend(variables.iter().map(|v| v.label.clone()));
-    let mut values = best.gains.clone();
+    let mut values = best.solved_gains.clone();
     values.extend(theta.iter().copied());
-    let mut initials = problem.initial_gains();
+    let mut initials = layout.initial.clone();
     initials.extend(variables.iter().map(|v| v.initial));
-    let mut bounds: Vec<(f64, f64)> = vec![(low, high); names.len()];
+    let mut bounds: Vec<(f64, f64)> = layout
+        .lower
+        .iter()
+        .zip(&layout.upper)
+        .map(|(&l, &u)| (l, u))
+        .collect();
     bounds.extend(variables.iter().map(|v| (v.lower, v.upper)));
     let at_bound: Vec<bool> = (0..values.len())
         .map(|k| {
-            if k < names.len() {
+            if k < gains {
                 best.gains_at_bound[k] != 0
             } else {
                 let (lo, hi) = bounds[k];
@@ -639,5 +667,6 @@ pub fn calibrate(
         aic: ident.aic,
         bic: ident.bic,
         correlations: ident.correlations.clone(),
+        gain_of_muscle: layout.of_muscle.clone(),
     })
 }

@@ -31,6 +31,9 @@ pub enum Kind {
     TendonSlackLengthScale,
     /// `max_contraction_velocity` in optimal fibre lengths per second.
     MaxContractionVelocity,
+    /// `strength_gain`: not searched but solved exactly with the other gains; a variable of
+    /// this kind ties its muscles to one gain (or sets one muscle's gain bounds).
+    StrengthGain,
 }
 
 impl Kind {
@@ -62,6 +65,7 @@ impl Kind {
             "optimal_fiber_length_scale" => Kind::OptimalFiberLengthScale,
             "tendon_slack_length_scale" => Kind::TendonSlackLengthScale,
             "max_contraction_velocity" => Kind::MaxContractionVelocity,
+            "strength_gain" => Kind::StrengthGain,
             _ => return None,
         })
     }
@@ -82,6 +86,89 @@ pub struct Variable {
     pub upper: f64,
     /// Where the search starts: the subject's value, clamped into the bounds.
     pub initial: f64,
+}
+
+/// How the strength gains are solved: which gain each muscle takes (muscles tied by a
+/// `strength_gain` variable share one), each gain's bounds, label and starting value.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GainLayout {
+    /// Per muscle (subject order): the index of its gain.
+    pub of_muscle: Vec<usize>,
+    /// Per gain: "strength_gain MUSCLE" for a muscle of its own, else the variable's label.
+    pub labels: Vec<String>,
+    /// Per gain: its lower bound.
+    pub lower: Vec<f64>,
+    /// Per gain: its upper bound.
+    pub upper: Vec<f64>,
+    /// Per gain: the mean of its muscles' gains in the subject as given.
+    pub initial: Vec<f64>,
+}
+
+impl GainLayout {
+    /// One gain per muscle within `bounds`, except where a `strength_gain` variable of `ties`
+    /// ties its muscles to one gain (its own bounds). A muscle in two ties is an error.
+    pub fn new(
+        subject: &Subject,
+        ties: &[Variable],
+        bounds: [f64; 2],
+    ) -> Result<GainLayout, CalibrateError> {
+        let n = subject.muscles.len();
+        let mut of_muscle = vec![usize::MAX; n];
+        let mut layout = GainLayout {
+            of_muscle: Vec::new(),
+            labels: Vec::new(),
+            lower: Vec::new(),
+            upper: Vec::new(),
+            initial: Vec::new(),
+        };
+        let gain = |i: usize| subject.muscles[i].unit.parameters.strength_gain;
+        for tie in ties.iter().filter(|v| v.kind == Kind::StrengthGain) {
+            let index = layout.labels.len();
+            for &i in &tie.muscles {
+                if of_muscle[i] != usize::MAX {
+                    return Err(CalibrateError::TiedTwice {
+                        muscle: subject.muscles[i].name().to_string(),
+                        first: layout.labels[of_muscle[i]].clone(),
+                        second: tie.label.clone(),
+                    });
+                }
+                of_muscle[i] = index;
+            }
+            layout.labels.push(tie.label.clone());
+            layout.lower.push(tie.lower);
+            layout.upper.push(tie.upper);
+            let mean = tie.muscles.iter().map(|&i| gain(i)).sum::<f64>() / tie.muscles.len() as f64;
+            layout.initial.push(mean.clamp(tie.lower, tie.upper));
+        }
+        for i in 0..n {
+            if of_muscle[i] == usize::MAX {
+                of_muscle[i] = layout.labels.len();
+                layout
+                    .labels
+                    .push(format!("strength_gain {}", subject.muscles[i].name()));
+                layout.lower.push(bounds[0]);
+                layout.upper.push(bounds[1]);
+                layout.initial.push(gain(i));
+            }
+        }
+        layout.of_muscle = of_muscle;
+        Ok(layout)
+    }
+
+    /// How many gains are solved.
+    pub fn len(&self) -> usize {
+        self.labels.len()
+    }
+
+    /// Whether there are none (a subject without muscles).
+    pub fn is_empty(&self) -> bool {
+        self.labels.is_empty()
+    }
+
+    /// Every muscle's gain from the solved gains.
+    pub fn per_muscle(&self, gains: &[f64]) -> Vec<f64> {
+        self.of_muscle.iter().map(|&k| gains[k]).collect()
+    }
 }
 
 /// The activation-dynamics number a kind names (the delay, a time constant, C1, C2), if the
@@ -143,6 +230,7 @@ pub fn current(subject: &Subject, kind: Kind, i: usize) -> Option<f64> {
         },
         Kind::OptimalFiberLengthScale | Kind::TendonSlackLengthScale => Some(1.0),
         Kind::MaxContractionVelocity => Some(m.unit.parameters.max_contraction_velocity),
+        Kind::StrengthGain => Some(m.unit.parameters.strength_gain),
         _ => dynamics_value(kind, &mut m.activation.clone()).map(|v| *v),
     }
 }
@@ -164,7 +252,8 @@ pub fn apply(
                 Kind::ShapeFactor => a.shape = Shape::Exponential { shape_factor: x },
                 Kind::OptimalFiberLengthScale
                 | Kind::TendonSlackLengthScale
-                | Kind::MaxContractionVelocity => {}
+                | Kind::MaxContractionVelocity
+                | Kind::StrengthGain => {}
                 kind => match dynamics_value(kind, a) {
                     Some(value) => *value = x,
                     None => {
@@ -189,6 +278,7 @@ pub fn apply(
                     Kind::OptimalFiberLengthScale => p.optimal_fiber_length *= x,
                     Kind::TendonSlackLengthScale => p.tendon_slack_length *= x,
                     Kind::MaxContractionVelocity => p.max_contraction_velocity = x,
+                    Kind::StrengthGain => p.strength_gain = x,
                     _ => {}
                 }
             }

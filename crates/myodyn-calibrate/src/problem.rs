@@ -2,7 +2,7 @@
 //! function of the nonlinear parameters, with the strength gains solved exactly for each
 //! candidate (bounded least squares on the normal equations).
 
-use crate::parameters::{apply, Variable};
+use crate::parameters::{apply, GainLayout, Variable};
 use crate::reuse::{MuscleRun, Reuse};
 use crate::{CalibrateError, CalibrationSettings};
 use myodyn_model::{Subject, TrialData};
@@ -259,9 +259,11 @@ pub struct Evaluation {
     pub fiber_penalty: f64,
     /// The prior on the nonlinear parameters.
     pub prior: f64,
-    /// The best strength gains (subject order).
+    /// The best strength gains, one per muscle (subject order).
     pub gains: Vec<f64>,
-    /// Per gain: −1 at its lower bound, 1 at its upper, 0 inside.
+    /// The solved gains (one per gain of the layout; tied muscles share one).
+    pub solved_gains: Vec<f64>,
+    /// Per solved gain: −1 at its lower bound, 1 at its upper, 0 inside.
     pub gains_at_bound: Vec<i8>,
 }
 
@@ -271,6 +273,8 @@ pub struct Problem<'a> {
     pub subject: &'a Subject,
     /// The nonlinear parameters, in the order of θ.
     pub variables: &'a [Variable],
+    /// Which gain each muscle takes, and each gain's bounds.
+    pub gains: GainLayout,
     /// The calibration trials.
     pub trials: &'a [CalibrationTrial],
     /// Bounds, penalties and the search's settings.
@@ -284,10 +288,24 @@ pub struct Problem<'a> {
 }
 
 impl<'a> Problem<'a> {
-    /// The problem of calibrating `subject` on `trials`.
+    /// The problem of calibrating `subject` on `trials`, one gain per muscle within the
+    /// settings' `strength_gain_bounds`.
     pub fn new(
         subject: &'a Subject,
         variables: &'a [Variable],
+        trials: &'a [CalibrationTrial],
+        settings: &'a CalibrationSettings,
+    ) -> Problem<'a> {
+        let gains = GainLayout::new(subject, &[], settings.strength_gain_bounds)
+            .expect("no ties, no muscle tied twice");
+        Problem::with_gains(subject, variables, gains, trials, settings)
+    }
+
+    /// The problem of calibrating `subject` on `trials`, its gains laid out by `gains`.
+    pub fn with_gains(
+        subject: &'a Subject,
+        variables: &'a [Variable],
+        gains: GainLayout,
         trials: &'a [CalibrationTrial],
         settings: &'a CalibrationSettings,
     ) -> Problem<'a> {
@@ -326,6 +344,7 @@ impl<'a> Problem<'a> {
         Problem {
             subject,
             variables,
+            gains,
             trials,
             settings,
             reuse,
@@ -345,46 +364,68 @@ impl<'a> Problem<'a> {
 
     /// Best gains for the nonlinear parameters `theta`, and the objective there.
     pub fn evaluate(&self, theta: &[f64]) -> Result<Evaluation, CalibrateError> {
-        let n = self.subject.muscles.len();
-        let initial_gains = self.initial_gains();
-        let [low, high] = self.settings.strength_gain_bounds;
+        let layout = &self.gains;
+        let k = layout.len();
         // Forces are proportional to the gains, rigid or elastic: the gain scales the tendon's
         // force as it scales the fibre's (F_max multiplies both sides of the equilibrium), so
         // the fibre length does not depend on it. One exact solve at unit gains.
         let outputs = self.unit_outputs(theta)?;
-        let (mut gram, mut atb) = gain_normal_equations(self.trials, &outputs, &self.target);
+        let (muscle_gram, muscle_atb) = gain_normal_equations(self.trials, &outputs, &self.target);
+        // Tied muscles act as one column, the sum of theirs: with T (muscles × gains, a 1 where
+        // a muscle takes a gain) the normal equations become TᵀAᵀAT and TᵀAᵀb.
+        let mut gram = DMatrix::zeros(k, k);
+        let mut atb = DVector::zeros(k);
+        for (i, &gi) in layout.of_muscle.iter().enumerate() {
+            atb[gi] += muscle_atb[i];
+            for (j, &gj) in layout.of_muscle.iter().enumerate() {
+                gram[(gi, gj)] += muscle_gram[(i, j)];
+            }
+        }
         let mut btb = self.target_squared;
         let prior = self.settings.prior_weight;
         if prior > 0.0 {
-            for i in 0..n {
-                gram[(i, i)] += prior;
-                atb[i] += prior * initial_gains[i];
-                btb += prior * initial_gains[i] * initial_gains[i];
+            for g in 0..k {
+                gram[(g, g)] += prior;
+                atb[g] += prior * layout.initial[g];
+                btb += prior * layout.initial[g] * layout.initial[g];
             }
         }
-        let (lower, upper) = (vec![low; n], vec![high; n]);
-        let s = match bounded_least_squares_normal(&gram, &atb, btb, &lower, &upper, None) {
+        let s = match bounded_least_squares_normal(
+            &gram,
+            &atb,
+            btb,
+            &layout.lower,
+            &layout.upper,
+            None,
+        ) {
             Some((s, _)) => s,
             // Not certified (e.g. a muscle with no force in any frame): clarabel on A itself.
             None => {
-                let mut a = gain_matrix(self.trials, &outputs);
-                let mut b = self.target.clone();
-                if prior > 0.0 {
-                    let rows = a.nrows();
-                    let w = prior.sqrt();
-                    a = a.resize_vertically(rows + n, 0.0);
-                    b = b.resize_vertically(rows + n, 0.0);
-                    for i in 0..n {
-                        a[(rows + i, i)] = w;
-                        b[rows + i] = w * initial_gains[i];
+                let muscle_columns = gain_matrix(self.trials, &outputs);
+                let rows = muscle_columns.nrows();
+                let extra = if prior > 0.0 { k } else { 0 };
+                let mut a = DMatrix::zeros(rows + extra, k);
+                for (i, &gi) in layout.of_muscle.iter().enumerate() {
+                    let mut column = a.column_mut(gi);
+                    for r in 0..rows {
+                        column[r] += muscle_columns[(r, i)];
                     }
                 }
-                bounded_least_squares(&a, &b, &lower, &upper).map_err(CalibrateError::Solver)?
+                let mut b = self.target.clone().resize_vertically(rows + extra, 0.0);
+                if prior > 0.0 {
+                    let w = prior.sqrt();
+                    for g in 0..k {
+                        a[(rows + g, g)] = w;
+                        b[rows + g] = w * layout.initial[g];
+                    }
+                }
+                bounded_least_squares(&a, &b, &layout.lower, &layout.upper)
+                    .map_err(CalibrateError::Solver)?
             }
         };
-        let gains = s.x.clone();
+        let solved_gains = s.x.clone();
         let penalty = fiber_penalty(&outputs, self.settings);
-        let prior: f64 = self
+        let prior_term: f64 = self
             .variables
             .iter()
             .zip(theta)
@@ -392,24 +433,25 @@ impl<'a> Problem<'a> {
                 self.settings.prior_weight * ((x - v.initial) / (v.upper - v.lower)).powi(2)
             })
             .sum();
-        let rss = if self.settings.prior_weight > 0.0 {
+        let rss = if prior > 0.0 {
             s.residual_sum_of_squares
-                - self.settings.prior_weight
-                    * gains
+                - prior
+                    * solved_gains
                         .iter()
-                        .zip(&initial_gains)
+                        .zip(&layout.initial)
                         .map(|(g, g0)| (g - g0).powi(2))
                         .sum::<f64>()
         } else {
             s.residual_sum_of_squares
         };
         Ok(Evaluation {
-            objective: s.residual_sum_of_squares + penalty + prior,
+            objective: s.residual_sum_of_squares + penalty + prior_term,
             residual_sum_of_squares: rss,
             fiber_penalty: penalty,
-            prior,
+            prior: prior_term,
             gains_at_bound: s.at_bound,
-            gains,
+            gains: layout.per_muscle(&solved_gains),
+            solved_gains,
         })
     }
 

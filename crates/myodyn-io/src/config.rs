@@ -485,6 +485,9 @@ pub struct CalibrationSection {
     pub relative_ci_threshold: Option<f64>,
     /// Polish differential evolution's best point with a bounded Nelder–Mead search.
     pub polish: Option<bool>,
+    /// Also cross-validate the calibration over this many folds of contiguous blocks of the
+    /// calibration trials' frames (≥ 2; absent: no cross-validation).
+    pub cross_validation_folds: Option<usize>,
 }
 
 /// A named group of muscles: `[[calibration.group]]`.
@@ -503,7 +506,8 @@ pub struct MuscleGroup {
 pub struct CalibrationParameter {
     /// shape_factor | delay_s | activation_time_constant_s | deactivation_time_constant_s |
     /// rise_time_constant_s | fall_time_constant_s | c1 | c2 | optimal_fiber_length_scale |
-    /// tendon_slack_length_scale | max_contraction_velocity
+    /// tendon_slack_length_scale | max_contraction_velocity | strength_gain (which ties the
+    /// gains of its muscles to one, solved exactly like every gain)
     pub name: String,
     /// One value for every muscle it names ("global", default), one per muscle
     /// ("per_muscle"), one for the muscles listed ("group"), or one per named group
