@@ -95,8 +95,8 @@ fn reversed_or_infinite_bounds_are_refused_by_check() {
     let dir = scratch("gain_bounds");
     let gains = config_copy("gait_lowerlimb.toml", &dir, |t| {
         t.replace(
-            "strength_gain_bounds = [0.5, 2.5]",
-            "strength_gain_bounds = [2.5, 0.5]",
+            "strength_gain_bounds = [0.2, 3.0]",
+            "strength_gain_bounds = [3.0, 0.2]",
         )
     });
     rejected_by_check_and(
@@ -373,8 +373,7 @@ fn an_id_clock_a_hair_off_the_geometry_keeps_every_frame() {
 #[test]
 fn named_muscle_groups_calibrate_one_value_each() {
     let groups = "[[calibration.group]]\nname = \"triceps_surae\"\nmuscles = [\"soleus_r\", \"med_gas_r\", \"lat_gas_r\"]\n\n[[calibration.group]]\nname = \"vasti\"\nmuscles = [\"vas_med_r\", \"vas_int_r\", \"vas_lat_r\"]\n\n";
-    let global =
-        "[[calibration.parameter]]\nname = \"tendon_slack_length_scale\"\nbounds = [0.85, 1.15]\n";
+    let global = "[[calibration.parameter]]\nname = \"tendon_slack_length_scale\"\nscope = \"per_muscle\"\nbounds = [0.9, 1.1]\n";
     let with = |parameter: &str, dir: &str| {
         let dir = scratch(dir);
         config_copy("gait_lowerlimb.toml", &dir, |t| {
@@ -442,8 +441,7 @@ fn named_muscle_groups_calibrate_one_value_each() {
 /// `check` as by `calibrate`, naming the key.
 #[test]
 fn a_gain_tied_twice_or_a_single_fold_is_refused_by_check() {
-    let global =
-        "[[calibration.parameter]]\nname = \"tendon_slack_length_scale\"\nbounds = [0.85, 1.15]\n";
+    let global = "[[calibration.parameter]]\nname = \"tendon_slack_length_scale\"\nscope = \"per_muscle\"\nbounds = [0.9, 1.1]\n";
     for (edit, needles) in [
         (
             "[[calibration.parameter]]\nname = \"strength_gain\"\nscope = \"group\"\nmuscles = [\"soleus_r\", \"med_gas_r\"]\nbounds = [0.3, 3.0]\n[[calibration.parameter]]\nname = \"strength_gain\"\nscope = \"group\"\nmuscles = [\"med_gas_r\", \"lat_gas_r\"]\nbounds = [0.3, 3.0]\n",

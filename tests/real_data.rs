@@ -106,7 +106,8 @@ fn smoothed_speeds_match_scipy() {
     }
 }
 
-/// A walk36-only configuration with `[cycles]`, the given window and inverse-dynamics file.
+/// A walk36-only configuration with `[cycles]` (the distance rule alone: the shipped swing rule
+/// is left out), the given window and inverse-dynamics file.
 fn walk36_cycles_config(
     dir: &std::path::Path,
     window: &str,
@@ -121,6 +122,10 @@ fn walk36_cycles_config(
                 "trials = [\"walk36\"]",
             )
             .replace("start_s = 19.0\nstop_s = 29.0\n", window)
+            .replace(
+                "swing_moment_dof = \"ankle_angle_r\"\nswing_moment_limit_nm = 20.0\n",
+                "",
+            )
             .replace(
                 &format!("{}/data/gait_lowerlimb/walk36/id.sto", root().display()),
                 &id.display().to_string(),
@@ -349,12 +354,13 @@ fn fibre_velocity_flags_per_frame_match_the_counts() {
 #[test]
 fn the_swing_rule_flags_runnings_corrupted_strides_and_no_walking_stride() {
     let dir = scratch_in("real_data", "swing_rule");
+    // The shipped configuration has the rule.
     let config = config_copy("gait_lowerlimb.toml", &dir, |t| {
-        t.replacen(
-            "crossing = \"falling\"",
-            "crossing = \"falling\"\nswing_moment_dof = \"ankle_angle_r\"\nswing_moment_limit_nm = 20.0",
-            1,
-        )
+        assert!(
+            t.contains("swing_moment_dof = \"ankle_angle_r\"\nswing_moment_limit_nm = 20.0\n"),
+            "{t}"
+        );
+        t
     });
     let (ok, _, err) = myodyn(&["run", config.to_str().unwrap()]);
     assert!(ok, "{err}");

@@ -1,0 +1,227 @@
+#!/usr/bin/env python3
+"""The model comparison of the gait benchmark (docs/VALIDATION.md, "Which model the calibration
+data choose"): every variant is configs/gait_lowerlimb.toml with a few keys changed, calibrated
+with `myodyn calibrate` and a 4-fold blocked cross-validation on the calibration trials (walk36
+19-29 s, run81 0-20 s). The variants are ranked by the cross-validation's held-out moment term
+(then AIC) -- numbers from the calibration trials only; the held-out trials' R2 is listed beside
+them for information and chooses nothing.
+
+Run from the repository root:  python3 scripts/gait_models.py [--quick]
+(--quick leaves out the two elastic-tendon variants, ~20 of the ~25 minutes on 2 cores).
+Writes runs/gait_benchmark/models.md and models.json. Standard library only.
+"""
+import json
+import pathlib
+import re
+import subprocess
+import sys
+import time
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+BIN = ROOT / "target" / "release" / "myodyn"
+OUT = ROOT / "runs" / "gait_benchmark" / "models"
+
+SLACK_GLOBAL = re.compile(
+    r'\[\[calibration\.parameter\]\]\nname = "tendon_slack_length_scale"\nbounds = \[0\.85, 1\.15\]\n'
+)
+SLACK_PER_MUSCLE = (
+    '[[calibration.parameter]]\nname = "tendon_slack_length_scale"\nscope = "per_muscle"\n'
+    "bounds = [0.9, 1.1]\n"
+)
+VMAX_FREE = '[[calibration.parameter]]\nname = "max_contraction_velocity"\nbounds = [5.0, 100.0]\n'
+GROUPS = (
+    '[[calibration.group]]\nname = "gastrocnemii"\nmuscles = ["med_gas_r", "lat_gas_r"]\n\n'
+    '[[calibration.group]]\nname = "vasti"\nmuscles = ["vas_med_r", "vas_int_r", "vas_lat_r"]\n\n'
+    '[[calibration.group]]\nname = "hamstrings"\nmuscles = ["bifemlh_r", "semimem_r"]\n'
+)
+TIED_GAINS = (
+    GROUPS
+    + '\n[[calibration.parameter]]\nname = "strength_gain"\nscope = "per_group"\nbounds = [0.2, 3.0]\n'
+)
+
+
+def shipped():
+    return (ROOT / "configs" / "gait_lowerlimb.toml").read_text()
+
+
+def with_parameters(text, block):
+    """`block` added to the calibration parameters (before [cycles])."""
+    marker = "\n[cycles]"
+    assert marker in text
+    i = text.index(marker)
+    # Before the comment block that precedes [cycles].
+    j = text.rfind("\n\n", 0, i)
+    return text[: j + 1] + "\n" + block + text[j + 1 :]
+
+
+def edit(text, old, new):
+    assert old in text, old
+    return text.replace(old, new, 1)
+
+
+def base_without_choices(text):
+    """The shipped configuration back at the benchmark's first model: one tendon-slack scale,
+    gain bounds [0.5, 2.5], v_max fixed (so the variants below are each one step)."""
+    text = re.sub(r"strength_gain_bounds = \[[^\]]*\]", "strength_gain_bounds = [0.5, 2.5]", text)
+    text = re.sub(
+        r'\[\[calibration\.parameter\]\]\nname = "max_contraction_velocity"\n[^\[]*', "", text
+    )
+    text = re.sub(
+        r'\[\[calibration\.parameter\]\]\nname = "tendon_slack_length_scale"\nscope = "per_muscle"\n[^\[]*',
+        '[[calibration.parameter]]\nname = "tendon_slack_length_scale"\nbounds = [0.85, 1.15]\n\n',
+        text,
+    )
+    return text
+
+
+def per_muscle_slack(text):
+    return SLACK_GLOBAL.sub(SLACK_PER_MUSCLE, text)
+
+
+def gains(low, high):
+    return lambda t: re.sub(
+        r"strength_gain_bounds = \[[^\]]*\]", f"strength_gain_bounds = [{low}, {high}]", t
+    )
+
+
+def tendon(kind):
+    return lambda t: re.sub(r'^tendon = "[a-z_]+"', f'tendon = "{kind}"', t, count=1, flags=re.M)
+
+
+def chain(*edits):
+    def apply(text):
+        for e in edits:
+            text = e(text)
+        return text
+
+    return apply
+
+
+def scope(name, value):
+    return lambda t: edit(t, f'name = "{name}"\nbounds', f'name = "{name}"\nscope = "{value}"\nbounds')
+
+
+VMAX = lambda t: with_parameters(t, VMAX_FREE)
+BEST = chain(per_muscle_slack, VMAX, gains(0.2, 3.0))
+VARIANTS = [
+    ("global slack scale, delay, shape (the benchmark's first model)", lambda t: t, False),
+    ("per-muscle slack", per_muscle_slack, False),
+    ("per-muscle slack, v_max free", chain(per_muscle_slack, VMAX), False),
+    ("per-muscle slack, v_max free, gains in [0.2, 3]", BEST, False),
+    ("... and gains in [0.1, 5]", chain(per_muscle_slack, VMAX, gains(0.1, 5.0)), False),
+    (
+        "... and gains tied: gastrocnemii, vasti, hamstrings",
+        chain(BEST, lambda t: with_parameters(t, TIED_GAINS)),
+        False,
+    ),
+    ("... and a delay per muscle", chain(BEST, scope("delay_s", "per_muscle")), False),
+    ("... and a shape factor per muscle", chain(BEST, scope("shape_factor", "per_muscle")), False),
+    (
+        "dynamic elastic tendon, per-muscle slack, v_max 10",
+        chain(per_muscle_slack, tendon("elastic")),
+        True,
+    ),
+    (
+        "dynamic elastic tendon, per-muscle slack, v_max free",
+        chain(per_muscle_slack, VMAX, tendon("elastic")),
+        True,
+    ),
+]
+
+
+def r2(metrics, trial, dof):
+    for t in metrics["trials"]:
+        if t["trial"] == trial:
+            for d in t["dofs"]:
+                if d["dof"] == dof:
+                    return d.get("without_flagged_cycles", d)["r_squared"]
+    return float("nan")
+
+
+def flagged(metrics, trial):
+    for t in metrics["trials"]:
+        if t["trial"] == trial:
+            c = t.get("cycles") or {}
+            return f'{c.get("flagged", 0)} of {c.get("count", 0)}'
+    return ""
+
+
+def main():
+    quick = "--quick" in sys.argv
+    subprocess.run(["cargo", "build", "--release", "--quiet"], cwd=ROOT, check=True)
+    OUT.mkdir(parents=True, exist_ok=True)
+    base = base_without_choices(shipped())
+    rows = []
+    for k, (label, make, elastic) in enumerate(VARIANTS, 1):
+        if quick and elastic:
+            continue
+        name = f"variant_{k:02d}"
+        text = make(base)
+        text = edit(text, 'dir = "../runs/gait_lowerlimb"', f'dir = "../runs/gait_benchmark/models/{name}"')
+        text = re.sub(r"^cross_validation_folds = \d+\n", "", text, flags=re.M)
+        text = edit(text, "generations = 6\n", "generations = 6\ncross_validation_folds = 4\n")
+        config = ROOT / "configs" / f".models_{name}.toml"
+        config.write_text(text)
+        started = time.time()
+        try:
+            done = subprocess.run(
+                [str(BIN), "calibrate", str(config)], cwd=ROOT, capture_output=True, text=True
+            )
+        finally:
+            config.unlink()
+        if done.returncode != 0:
+            sys.exit(f"{label}: myodyn calibrate failed:\n{done.stderr}")
+        (OUT / f"{name}.txt").write_text(done.stdout)
+        folder = OUT / name
+        cal = json.loads((folder / "calibration.json").read_text())
+        met = json.loads((folder / "metrics.json").read_text())
+        cv = cal["cross_validation"]
+        vmax = [p["calibrated"] for p in cal["parameters"] if p["parameter"].startswith("max_contraction_velocity")]
+        row = {
+            "variant": label,
+            "folder": str(folder.relative_to(ROOT)),
+            "parameters": len(cal["parameters"]),
+            "moment_term": cal["moment_term"],
+            "aic": cal["aic"],
+            "cv_moment_term": cv["moment_term"],
+            "calibrate_s": cal["seconds"] - cv["seconds"],
+            "cross_validation_s": cv["seconds"],
+            "v_max": vmax[0] if vmax else None,
+            "r2": {
+                f"{t} {d}": r2(met, t, d)
+                for t in ["walk36", "run81_first20", "walk45", "run81_rest"]
+                for d in ["ankle_angle_r", "knee_angle_r"]
+            },
+            "flagged": {t: flagged(met, t) for t in ["walk36", "run81_first20", "walk45", "run81_rest"]},
+            "wall_s": time.time() - started,
+        }
+        rows.append(row)
+        print(f"{label}: CV {row['cv_moment_term']:.4f}, AIC {row['aic']:.1f}, {row['wall_s']:.0f} s", flush=True)
+    best = min(rows, key=lambda r: (r["cv_moment_term"], r["aic"]))
+    lines = [
+        "| variant | parameters | fit moment term | AIC | held-out moment term (4-fold CV) | calibrate (s) | v_max (l_opt/s) | walk36 ankle / knee R² | run81_first20 ankle / knee R² | **held out**: walk45 ankle / knee R² | **held out**: run81_rest ankle / knee R² |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for r in rows:
+        g = r["r2"]
+        pair = lambda t: f'{g[t + " ankle_angle_r"]:.3f} / {g[t + " knee_angle_r"]:.3f}'
+        mark = " **(chosen)**" if r is best else ""
+        vmax = f'{r["v_max"]:.0f}' if r["v_max"] is not None else "10"
+        lines.append(
+            f'| {r["variant"]}{mark} | {r["parameters"]} | {r["moment_term"]:.4f} | {r["aic"]:.0f} | {r["cv_moment_term"]:.4f} | {r["calibrate_s"]:.1f} | {vmax} | {pair("walk36")} | {pair("run81_first20")} | {pair("walk45")} | {pair("run81_rest")} |'
+        )
+    f = rows[0]["flagged"]
+    lines.append("")
+    lines.append(
+        "R² without flagged strides. Strides flagged ([cycles]: distance rule and swing rule), the same in every row: "
+        + ", ".join(f"{t} {v}" for t, v in f.items())
+        + "."
+    )
+    (OUT.parent / "models.md").write_text("\n".join(lines) + "\n")
+    (OUT.parent / "models.json").write_text(json.dumps(rows, indent=2) + "\n")
+    print("\n".join(lines))
+    print(f"\nchosen by the calibration trials' cross-validation: {best['variant']}")
+
+
+if __name__ == "__main__":
+    main()
