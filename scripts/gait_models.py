@@ -64,11 +64,13 @@ def base_without_choices(text):
     gain bounds [0.5, 2.5], v_max fixed (so the variants below are each one step)."""
     text = re.sub(r"strength_gain_bounds = \[[^\]]*\]", "strength_gain_bounds = [0.5, 2.5]", text)
     text = re.sub(
-        r'\[\[calibration\.parameter\]\]\nname = "max_contraction_velocity"\n[^\[]*', "", text
+        r'\[\[calibration\.parameter\]\]\nname = "max_contraction_velocity"\nbounds = \[[^\]]*\]\n',
+        "",
+        text,
     )
     text = re.sub(
-        r'\[\[calibration\.parameter\]\]\nname = "tendon_slack_length_scale"\nscope = "per_muscle"\n[^\[]*',
-        '[[calibration.parameter]]\nname = "tendon_slack_length_scale"\nbounds = [0.85, 1.15]\n\n',
+        r'\[\[calibration\.parameter\]\]\nname = "tendon_slack_length_scale"\nscope = "per_muscle"\nbounds = \[[^\]]*\]\n',
+        '[[calibration.parameter]]\nname = "tendon_slack_length_scale"\nbounds = [0.85, 1.15]\n',
         text,
     )
     return text
@@ -104,7 +106,7 @@ def scope(name, value):
 VMAX = lambda t: with_parameters(t, VMAX_FREE)
 BEST = chain(per_muscle_slack, VMAX, gains(0.2, 3.0))
 VARIANTS = [
-    ("global slack scale, delay, shape (the benchmark's first model)", lambda t: t, False),
+    ("global slack scale, delay, shape, gains in [0.5, 2.5] (the previous model)", lambda t: t, False),
     ("per-muscle slack", per_muscle_slack, False),
     ("per-muscle slack, v_max free", chain(per_muscle_slack, VMAX), False),
     ("per-muscle slack, v_max free, gains in [0.2, 3]", BEST, False),
@@ -117,13 +119,13 @@ VARIANTS = [
     ("... and a delay per muscle", chain(BEST, scope("delay_s", "per_muscle")), False),
     ("... and a shape factor per muscle", chain(BEST, scope("shape_factor", "per_muscle")), False),
     (
-        "dynamic elastic tendon, per-muscle slack, v_max 10",
-        chain(per_muscle_slack, tendon("elastic")),
+        "dynamic elastic tendon, per-muscle slack, gains in [0.2, 3], v_max 10",
+        chain(per_muscle_slack, gains(0.2, 3.0), tendon("elastic")),
         True,
     ),
     (
-        "dynamic elastic tendon, per-muscle slack, v_max free",
-        chain(per_muscle_slack, VMAX, tendon("elastic")),
+        "dynamic elastic tendon, per-muscle slack, gains in [0.2, 3], v_max free",
+        chain(BEST, tendon("elastic")),
         True,
     ),
 ]

@@ -2,7 +2,9 @@
 //! the protocol's order on many channels in parallel.
 
 use crate::design::{butter, FilterKind, Section};
-use crate::filter::{interleave_into, lane, sosfiltfilt_interleaved, Interleaved, LANES};
+use crate::filter::{
+    interleave_into, lane, sosfiltfilt_interleaved, sosfiltfilt_squares, Interleaved, LANES,
+};
 use crate::EmgError;
 use rayon::prelude::*;
 use std::borrow::Cow;
@@ -223,6 +225,25 @@ impl EmgChain {
         // in page faults than the filtering itself.
         thread_local! {
             static BUFFERS: RefCell<(Interleaved, Interleaved, Vec<f64>)> = RefCell::default();
+            static SQUARES: RefCell<Vec<Vec<f64>>> = RefCell::new(vec![Vec::new(); LANES]);
+        }
+        // The seed's chain (band-pass, no notch, RMS envelope) in two passes over memory: the
+        // RMS needs only squares, and |x|² = x², so rectifying changes nothing it reads.
+        if let (Some(band), true, EnvelopeSettings::Rms { window_s }) =
+            (&self.band, self.notches.is_empty(), self.settings.envelope)
+        {
+            return BUFFERS.with(|buffers| {
+                SQUARES.with(|squares| {
+                    let scratch = &mut buffers.borrow_mut().1;
+                    let squares = &mut *squares.borrow_mut();
+                    sosfiltfilt_squares(band, &views, &offsets, scratch, squares)
+                        .map_err(|e| (0, e))?;
+                    Ok(squares[..signals.len()]
+                        .iter()
+                        .map(|sq| rms_of_squares(sq, self.sampling_rate, window_s))
+                        .collect())
+                })
+            });
         }
         BUFFERS.with(|buffers| {
             let (data, scratch, one_lane) = &mut *buffers.borrow_mut();
@@ -368,11 +389,18 @@ pub fn rms_window_samples(sampling_rate: f64, window_s: f64) -> usize {
 /// Centred moving RMS. At the ends the window is cut to the samples that exist and the mean is
 /// over those.
 pub fn rms_envelope(signal: &[f64], sampling_rate: f64, window_s: f64) -> Vec<f64> {
-    let n = signal.len();
+    let squares: Vec<f64> = signal.iter().map(|v| v * v).collect();
+    rms_of_squares(&squares, sampling_rate, window_s)
+}
+
+/// [`rms_envelope`] of the signal whose squares are `squares` (the fused chain squares as it
+/// filters).
+pub fn rms_of_squares(squares: &[f64], sampling_rate: f64, window_s: f64) -> Vec<f64> {
+    let n = squares.len();
     let half = (rms_window_samples(sampling_rate, window_s) - 1) / 2;
     let window_sum = |i: usize| -> f64 {
         let (lo, hi) = (i.saturating_sub(half), (i + half).min(n - 1));
-        signal[lo..=hi].iter().map(|v| v * v).sum()
+        squares[lo..=hi].iter().sum()
     };
     let count = |i: usize| ((i + half).min(n - 1) - i.saturating_sub(half) + 1) as f64;
     if n <= 2 * half + 2 {
@@ -388,10 +416,10 @@ pub fn rms_envelope(signal: &[f64], sampling_rate: f64, window_s: f64) -> Vec<f6
         let block_end = (i + BLOCK).min(interior.end);
         let mut sum = window_sum(i);
         out[i] = sum;
-        let entering = &signal[i + 1 + half..block_end + half];
-        let leaving = &signal[i - half..block_end - half - 1];
+        let entering = &squares[i + 1 + half..block_end + half];
+        let leaving = &squares[i - half..block_end - half - 1];
         for ((o, e), l) in out[i + 1..block_end].iter_mut().zip(entering).zip(leaving) {
-            sum += e * e - l * l;
+            sum += e - l;
             *o = sum;
         }
         i = block_end;
@@ -454,6 +482,51 @@ pub fn normalise(envelope: &mut [f64], mvc_peak: f64) -> Exceedance {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The fused seed chain gives the numbers of its steps run one after the other
+    /// (interleave, zero-phase band-pass, rectify, one lane, RMS), bit for bit, for a full and a
+    /// partial group of lanes.
+    #[test]
+    fn the_fused_chain_is_its_steps_bit_for_bit() {
+        let rate = 2000.0;
+        let n = 9000;
+        let signals: Vec<Vec<f64>> = (0..4)
+            .map(|c| {
+                (0..n)
+                    .map(|i| {
+                        let t = i as f64 / rate;
+                        (2.0 * std::f64::consts::PI * (83.0 + 7.0 * c as f64) * t).sin()
+                            * (1.0 + 0.5 * (3.1 * t).sin())
+                            + 0.2 * ((i * 7919 + c * 104729) % 1000) as f64 / 1000.0
+                            + 0.3 * c as f64
+                    })
+                    .collect()
+            })
+            .collect();
+        let settings = ChainSettings::default();
+        let chain = EmgChain::new(&settings, rate).unwrap();
+        let EnvelopeSettings::Rms { window_s } = settings.envelope else {
+            panic!("the default envelope is RMS");
+        };
+        for lanes in [4, 3, 1] {
+            let views: Vec<&[f64]> = signals[..lanes].iter().map(|s| s.as_slice()).collect();
+            let named: Vec<(&str, &[f64])> = views.iter().map(|s| ("ch", *s)).collect();
+            let fused = chain.process_channels(&named).unwrap();
+            let offsets: Vec<f64> = views.iter().map(|s| mean(s)).collect();
+            let mut data = Vec::new();
+            interleave_into(&views, &offsets, &mut data);
+            sosfiltfilt_interleaved(chain.band.as_ref().unwrap(), &mut data, &mut Vec::new())
+                .unwrap();
+            for (l, fused) in fused.iter().enumerate() {
+                let rectified: Vec<f64> = lane(&data, l).iter().map(|x| x.abs()).collect();
+                let stepwise = rms_envelope(&rectified, rate, window_s);
+                assert_eq!(fused.len(), stepwise.len());
+                for (a, b) in fused.iter().zip(&stepwise) {
+                    assert_eq!(a.to_bits(), b.to_bits(), "{lanes} lanes, lane {l}");
+                }
+            }
+        }
+    }
 
     #[test]
     fn rms_of_constant_is_the_constant_and_ends_are_cut() {

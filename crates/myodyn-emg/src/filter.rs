@@ -178,8 +178,40 @@ pub fn sosfiltfilt_interleaved(
     scratch.extend((1..=pad).rev().map(|i| odd(first, data[i])));
     scratch.extend_from_slice(data);
     scratch.extend((1..=pad).map(|i| odd(last, data[n - 1 - i])));
+    let (coefficients, initial) = cascade(sections);
+    let in_place = |v: &&mut [f64; LANES]| **v;
+    let store = |v: &mut [f64; LANES], y: [f64; LANES]| *v = y;
+    let forward_start = initial(&scratch[0]);
+    run_lanes(
+        &coefficients,
+        forward_start,
+        scratch.iter_mut(),
+        in_place,
+        store,
+    );
+    let backward_start = initial(&scratch[total - 1]);
+    run_lanes(
+        &coefficients,
+        backward_start,
+        scratch.iter_mut().rev(),
+        in_place,
+        store,
+    );
+    data.copy_from_slice(&scratch[pad..pad + n]);
+    Ok(())
+}
+
+/// The sections' coefficients over a0, and the cascade's initial state for a first sample
+/// (scipy's `sosfilt_zi` scaled by it), shared by the interleaved paths.
+#[allow(clippy::type_complexity)]
+fn cascade(
+    sections: &[Section],
+) -> (
+    Vec<[f64; 5]>,
+    impl Fn(&[f64; LANES]) -> Vec<[[f64; LANES]; 2]>,
+) {
     let zi = sosfilt_zi(sections);
-    let coefficients: Vec<[f64; 5]> = sections
+    let coefficients = sections
         .iter()
         .map(|s| {
             [
@@ -191,7 +223,7 @@ pub fn sosfiltfilt_interleaved(
             ]
         })
         .collect();
-    let initial = |x0: &[f64; LANES]| -> Vec<[[f64; LANES]; 2]> {
+    let initial = move |x0: &[f64; LANES]| -> Vec<[[f64; LANES]; 2]> {
         zi.iter()
             .map(|z| {
                 [
@@ -201,47 +233,122 @@ pub fn sosfiltfilt_interleaved(
             })
             .collect()
     };
-    let forward_start = initial(&scratch[0]);
-    run_lanes(&coefficients, forward_start, scratch.iter_mut());
+    (coefficients, initial)
+}
+
+/// [`sosfiltfilt_interleaved`] of up to [`LANES`] signals, each minus `offsets[lane]`, read
+/// straight from the signals, with the squares of the result written per lane into
+/// `squares[lane]` — the same arithmetic in the same order as interleaving, filtering and
+/// squaring one after the other, so the same numbers bit for bit, in two passes over memory
+/// instead of about ten: the padded forward pass is built as it runs, and the backward pass
+/// stops at the first kept sample (the left pad's backward values are thrown away anyway).
+pub fn sosfiltfilt_squares(
+    sections: &[Section],
+    signals: &[&[f64]],
+    offsets: &[f64],
+    scratch: &mut Interleaved,
+    squares: &mut [Vec<f64>],
+) -> Result<(), EmgError> {
+    assert!(signals.len() <= LANES && !signals.is_empty() && squares.len() >= signals.len());
+    let n = signals[0].len();
+    assert!(
+        signals.iter().all(|s| s.len() == n),
+        "lanes must have equal length"
+    );
+    let pad = default_pad_length(sections);
+    if n <= pad {
+        return Err(EmgError::TooShort {
+            samples: n,
+            needed: pad + 1,
+        });
+    }
+    let offset = |lane: usize| offsets.get(lane).copied().unwrap_or(0.0);
+    let at = |i: usize| -> [f64; LANES] {
+        std::array::from_fn(|lane| match signals.get(lane) {
+            Some(s) => s[i] - offset(lane),
+            None => 0.0,
+        })
+    };
+    let (first, last) = (at(0), at(n - 1));
+    let odd = |edge: [f64; LANES], v: [f64; LANES]| -> [f64; LANES] {
+        std::array::from_fn(|l| 2.0 * edge[l] - v[l])
+    };
+    let total = n + 2 * pad;
+    let (coefficients, initial) = cascade(sections);
+    let padded = (1..=pad)
+        .rev()
+        .map(|i| odd(first, at(i)))
+        .chain((0..n).map(at))
+        .chain((1..=pad).map(|i| odd(last, at(n - 1 - i))));
+    scratch.clear();
+    scratch.reserve(total);
+    let start = initial(&odd(first, at(pad)));
+    run_lanes(&coefficients, start, padded, |v| *v, |_, y| scratch.push(y));
     let backward_start = initial(&scratch[total - 1]);
-    run_lanes(&coefficients, backward_start, scratch.iter_mut().rev());
-    data.copy_from_slice(&scratch[pad..pad + n]);
+    let lanes = signals.len();
+    for out in squares.iter_mut().take(lanes) {
+        out.clear();
+        out.resize(n, 0.0);
+    }
+    // Last to first, down to the first kept sample; the right pad's values are not kept.
+    run_lanes(
+        &coefficients,
+        backward_start,
+        (pad..total).rev().map(|p| (p, scratch[p])),
+        |(_, v)| *v,
+        |(p, _), y| {
+            if p < pad + n {
+                for (l, out) in squares.iter_mut().enumerate().take(lanes) {
+                    out[p - pad] = y[l] * y[l];
+                }
+            }
+        },
+    );
     Ok(())
 }
 
-/// The cascade over interleaved samples. Common section counts get a fixed-size state array
-/// so that the whole state lives in registers.
-fn run_lanes<'a>(
+/// The cascade over interleaved samples: each item's samples (`read`) through every section,
+/// the result handed to `write` with the item. Common section counts get a fixed-size state
+/// array so that the whole state lives in registers.
+fn run_lanes<T>(
     coefficients: &[[f64; 5]],
     state: Vec<[[f64; LANES]; 2]>,
-    samples: impl Iterator<Item = &'a mut [f64; LANES]>,
+    items: impl Iterator<Item = T>,
+    read: impl Fn(&T) -> [f64; LANES],
+    mut write: impl FnMut(T, [f64; LANES]),
 ) {
-    fn fixed<'a, const S: usize>(
+    fn fixed<T, const S: usize>(
         coefficients: &[[f64; 5]],
         state: Vec<[[f64; LANES]; 2]>,
-        samples: impl Iterator<Item = &'a mut [f64; LANES]>,
+        items: impl Iterator<Item = T>,
+        read: impl Fn(&T) -> [f64; LANES],
+        mut write: impl FnMut(T, [f64; LANES]),
     ) {
         let c: [[f64; 5]; S] = coefficients.try_into().expect("S sections");
         let mut s: [[[f64; LANES]; 2]; S] = state.try_into().expect("S sections");
-        for v in samples {
+        for item in items {
+            let mut v = read(&item);
             for k in 0..S {
-                section_step(&c[k], &mut s[k], v);
+                section_step(&c[k], &mut s[k], &mut v);
             }
+            write(item, v);
         }
     }
     match coefficients.len() {
-        1 => fixed::<1>(coefficients, state, samples),
-        2 => fixed::<2>(coefficients, state, samples),
-        3 => fixed::<3>(coefficients, state, samples),
-        4 => fixed::<4>(coefficients, state, samples),
-        5 => fixed::<5>(coefficients, state, samples),
-        6 => fixed::<6>(coefficients, state, samples),
+        1 => fixed::<T, 1>(coefficients, state, items, read, write),
+        2 => fixed::<T, 2>(coefficients, state, items, read, write),
+        3 => fixed::<T, 3>(coefficients, state, items, read, write),
+        4 => fixed::<T, 4>(coefficients, state, items, read, write),
+        5 => fixed::<T, 5>(coefficients, state, items, read, write),
+        6 => fixed::<T, 6>(coefficients, state, items, read, write),
         _ => {
             let mut s = state;
-            for v in samples {
+            for item in items {
+                let mut v = read(&item);
                 for (k, c) in coefficients.iter().enumerate() {
-                    section_step(c, &mut s[k], v);
+                    section_step(c, &mut s[k], &mut v);
                 }
+                write(item, v);
             }
         }
     }
