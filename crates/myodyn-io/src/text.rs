@@ -253,6 +253,7 @@ fn parse_chunk(
         lines: Vec::with_capacity(estimate),
         values: (0..n).map(|_| Vec::with_capacity(estimate)).collect(),
     };
+    let mut row = vec![0.0; n];
     for (k, raw) in text.as_bytes().split(|b| *b == b'\n').enumerate() {
         let line = raw.strip_suffix(b"\r").unwrap_or(raw);
         let line_number = first_line + k;
@@ -278,6 +279,13 @@ fn parse_chunk(
             },
             _ => line,
         };
+        if fast_row(line, separator, &mut row).is_some() {
+            for (column, &value) in out.values.iter_mut().zip(&row) {
+                column.push(value);
+            }
+            out.lines.push(line_number);
+            continue;
+        }
         let mut count = 0;
         let mut store = |cell: &[u8], out: &mut Columns| -> Result<()> {
             if count < n {
@@ -336,10 +344,20 @@ const POWERS_OF_TEN: [f64; 23] = [
 /// rounded multiplication or division gives the same f64 as `str::parse` — and `None` for
 /// anything else (more digits, larger exponents, NaN, text), which the full parser then reads.
 fn fast_number(cell: &[u8]) -> Option<f64> {
-    let (negative, rest) = match cell.first()? {
-        b'-' => (true, &cell[1..]),
-        b'+' => (false, &cell[1..]),
-        _ => (false, cell),
+    match fast_prefix(cell) {
+        Some((value, used)) if used == cell.len() => Some(value),
+        _ => None,
+    }
+}
+
+/// [`fast_number`] of the number that starts `bytes`, and how many bytes it took: the row
+/// scanner reads a cell's digits in the same pass that finds where the cell ends.
+#[inline]
+fn fast_prefix(bytes: &[u8]) -> Option<(f64, usize)> {
+    let (negative, sign_length, rest) = match bytes.first()? {
+        b'-' => (true, 1, &bytes[1..]),
+        b'+' => (false, 1, &bytes[1..]),
+        _ => (false, 0, bytes),
     };
     let mut significand: u64 = 0;
     let mut digits = 0usize;
@@ -398,7 +416,7 @@ fn fast_number(cell: &[u8]) -> Option<f64> {
         }
         exponent += sign * e;
     }
-    if i != rest.len() || significand > (1u64 << 53) {
+    if significand > (1u64 << 53) {
         return None;
     }
     let magnitude = if significand == 0 {
@@ -410,7 +428,53 @@ fn fast_number(cell: &[u8]) -> Option<f64> {
     } else {
         return None;
     };
-    Some(if negative { -magnitude } else { magnitude })
+    Some((
+        if negative { -magnitude } else { magnitude },
+        sign_length + i,
+    ))
+}
+
+/// Every cell of a data row that holds only plain decimals the fast path reads exactly
+/// (separated by exactly `separator`, or by runs of white space when it is b' '), written to
+/// `row`; None for anything else — surrounding spaces, gaps, other numbers, a wrong count —
+/// which the general loop then reads, with its errors.
+#[inline]
+fn fast_row(line: &[u8], separator: u8, row: &mut [f64]) -> Option<()> {
+    let n = row.len();
+    let mut count = 0;
+    let mut i = 0;
+    if separator == b' ' {
+        loop {
+            while i < line.len() && line[i].is_ascii_whitespace() {
+                i += 1;
+            }
+            if i == line.len() {
+                break;
+            }
+            let (value, used) = fast_prefix(&line[i..])?;
+            *row.get_mut(count)? = value;
+            count += 1;
+            i += used;
+            if i < line.len() && !line[i].is_ascii_whitespace() {
+                return None;
+            }
+        }
+    } else {
+        loop {
+            let (value, used) = fast_prefix(&line[i..])?;
+            *row.get_mut(count)? = value;
+            count += 1;
+            i += used;
+            if i == line.len() {
+                break;
+            }
+            if line[i] != separator {
+                return None;
+            }
+            i += 1;
+        }
+    }
+    (count == n).then_some(())
 }
 
 /// A table from columns parsed by [`parse_columns`] (checks as [`build_table`]).
@@ -618,6 +682,69 @@ mod tests {
                 e.contains("line 15002, column 'c'") && e.contains("'-15x00'"),
                 "{e}"
             );
+        }
+    }
+
+    /// The row scanner reads a row exactly as the cell-by-cell loop does, or hands it over:
+    /// every line below, in each separator, gives the values (or the error) of splitting the
+    /// line into cells and parsing each with `str::parse`.
+    #[test]
+    fn the_row_scanner_agrees_with_the_cell_by_cell_loop() {
+        let rows = [
+            "0.5\t-1.25e-3\t7",
+            "0.5\t-1.25e-3\t7\t",
+            "0.5\t -1.25e-3\t7",
+            "0.5\t0.12345678901234567\t7",
+            "1e3\t+2\t-0",
+            "0.5\t\t7",
+            "0.5\t1.5.2\t7",
+            "0.5\t2\t7\t8",
+            "0.5\t2",
+            "  0.5   2 7  ",
+            "0.5 2\t7",
+        ];
+        let labels: Vec<String> = ["a", "b", "c"].iter().map(|s| s.to_string()).collect();
+        for row in rows {
+            for separator in ["\t", ",", " "] {
+                let line = if separator == "\t" {
+                    row.to_string()
+                } else {
+                    row.replace('\t', separator)
+                };
+                let parsed = parse_chunk(
+                    Path::new("t.sto"),
+                    &line,
+                    1,
+                    &labels,
+                    0,
+                    &ReadOptions::default(),
+                    if separator == "," {
+                        Fields::Comma
+                    } else {
+                        Fields::Storage
+                    },
+                );
+                // The reference: cells as the general loop cuts them, parsed by str::parse.
+                let cells: Vec<&str> = if separator == "," {
+                    line.split(',').map(str::trim).collect()
+                } else {
+                    split_fields(&line)
+                };
+                let reference: Option<Vec<f64>> = (cells.len() == 3)
+                    .then(|| cells.iter().map(|c| c.parse::<f64>().ok()).collect())
+                    .flatten();
+                match (parsed, reference) {
+                    (Ok(columns), Some(values)) => {
+                        let got: Vec<u64> = columns.values.iter().map(|c| c[0].to_bits()).collect();
+                        let want: Vec<u64> = values.iter().map(|v| v.to_bits()).collect();
+                        assert_eq!(got, want, "{line:?}");
+                    }
+                    (Err(_), None) => {}
+                    (parsed, reference) => {
+                        panic!("{line:?}: parsed {parsed:?}, reference {reference:?}")
+                    }
+                }
+            }
         }
     }
 }
