@@ -76,7 +76,11 @@ pub fn trial_cycles(
                 )
                 .with_location("key cycles.swing_moment_dof")
             })?;
-            Some(SwingRule { dof: index, limit })
+            Some(SwingRule {
+                dof: index,
+                limit,
+                off_ground: off_ground(config, section, trial, inputs)?,
+            })
         }
         _ => None,
     };
@@ -86,6 +90,60 @@ pub fn trial_cycles(
         &inputs.inverse_dynamics,
         &settings(section, swing),
     )))
+}
+
+/// Per frame, whether the segmenting leg's foot is off the ground by the trial's
+/// `ground_reactions` file (`[cycles] swing_force_column` below `swing_force_threshold_n`), or
+/// None when the section or the trial gives no such file (swing then comes from the segmenting
+/// signal). Frames the file does not cover are an error: a foot's state cannot be guessed.
+fn off_ground(
+    config: &Config,
+    section: &CyclesSection,
+    trial: &TrialSection,
+    inputs: &TrialData,
+) -> Result<Option<Vec<bool>>> {
+    let (Some(column), Some(path)) = (&section.swing_force_column, &trial.ground_reactions) else {
+        return Ok(None);
+    };
+    let table = read_table(path, &ReadOptions::default())?;
+    if table.index_of(column).is_err() {
+        return Err(Error::in_file(
+            path,
+            format!(
+                "trial '{}': no column '{column}' (the [cycles] swing_force_column of {}); its columns are: {}",
+                trial.name,
+                config.source.display(),
+                table.labels().join(", ")
+            ),
+        ));
+    }
+    let time = table.time();
+    let (first, last) = (time[0], time[time.len() - 1]);
+    let tolerance = 1e-6 * (last - first).abs().max(1e-3);
+    if let Some(t) = inputs
+        .times
+        .iter()
+        .find(|&&t| t < first - tolerance || t > last + tolerance)
+    {
+        return Err(Error::in_file(
+            path,
+            format!(
+                "trial '{}': the ground reaction forces cover {first} to {last} s, but the trial has a frame at {t} s",
+                trial.name
+            ),
+        ));
+    }
+    let force = table
+        .select(std::slice::from_ref(column))?
+        .interpolate_onto(&inputs.times)?
+        .columns()[0]
+        .clone();
+    Ok(Some(
+        force
+            .iter()
+            .map(|f| f.abs() < section.swing_force_threshold_n)
+            .collect(),
+    ))
 }
 
 /// Frames to keep: all, or those outside flagged cycles.

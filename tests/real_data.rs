@@ -407,3 +407,126 @@ fn the_swing_rule_flags_runnings_corrupted_strides_and_no_walking_stride() {
         .collect();
     assert_eq!(flags.iter().filter(|f| **f == "swing_moment").count(), 31);
 }
+
+/// The swing rule's swing from a ground-reaction-force file: where the foot's vertical force is
+/// below the threshold. walk36 with a force file that lifts the foot only from 0.30 to 0.50 s
+/// into one stride: that stride's swing peak is the largest |ankle moment| of the ID file over
+/// exactly those frames (computed here from the file), and only it can be flagged; a force that
+/// never leaves the ground flags nothing; a missing column or a file that does not cover the
+/// trial is an error naming the file.
+#[test]
+fn the_swing_rule_takes_swing_from_ground_reaction_forces_when_given() {
+    let dir = scratch_in("real_data", "swing_grf");
+    let id_path = root().join("data/gait_lowerlimb/walk36/id.sto");
+    let id = myodyn_io::read_table(&id_path, &Default::default()).unwrap();
+    let time = id.time().to_vec();
+    let ankle = id.columns()[id.index_of("ankle_angle_r_moment").unwrap()].clone();
+    let (lift, land) = (21.30, 21.50);
+    let grf = |name: &str, force: &dyn Fn(f64) -> f64, column: &str| {
+        let path = dir.join(name);
+        let table = myodyn_io::Table::new(
+            time.clone(),
+            vec![column.to_string()],
+            vec![time.iter().map(|&t| force(t)).collect()],
+        )
+        .unwrap();
+        myodyn_io::write_table(&path, &table).unwrap();
+        path
+    };
+    let config_with = |grf: &std::path::Path, limit: f64| {
+        let base = walk36_cycles_config(&dir, "start_s = 19.0\nstop_s = 29.0\n", &id_path);
+        let text = std::fs::read_to_string(&base)
+            .unwrap()
+            .replacen(
+                "crossing = \"falling\"\n",
+                &format!("crossing = \"falling\"\nswing_moment_dof = \"ankle_angle_r\"\nswing_moment_limit_nm = {limit:?}\nswing_force_column = \"ground_force_vy\"\n"),
+                1,
+            )
+            .replacen(
+                "name = \"walk36\"\n",
+                &format!("name = \"walk36\"\nground_reactions = {:?}\n", grf.display().to_string()),
+                1,
+            );
+        std::fs::write(&base, text).unwrap();
+        base
+    };
+    let swing_peaks = || -> Vec<(f64, f64, String, f64)> {
+        let text =
+            std::fs::read_to_string(dir.join("runs/gait_lowerlimb/walk36/cycles.csv")).unwrap();
+        text.lines()
+            .skip(1)
+            .map(|l| {
+                let c: Vec<&str> = l.split(',').collect();
+                (
+                    c[1].parse().unwrap(),
+                    c[2].parse().unwrap(),
+                    c[4].to_string(),
+                    c[5].parse().unwrap_or(f64::NAN),
+                )
+            })
+            .collect()
+    };
+    let lifted = grf(
+        "lifted.mot",
+        &|t| {
+            if (lift..=land).contains(&t) {
+                3.0
+            } else {
+                750.0
+            }
+        },
+        "ground_force_vy",
+    );
+    let (ok, _, err) = myodyn(&["run", config_with(&lifted, 5.0).to_str().unwrap()]);
+    assert!(ok, "{err}");
+    let expected = time
+        .iter()
+        .zip(&ankle)
+        .filter(|(t, _)| (lift..=land).contains(*t))
+        .map(|(_, m)| m.abs())
+        .fold(0.0, f64::max);
+    let cycles = swing_peaks();
+    let mut seen = 0;
+    for (start, end, flag, peak) in &cycles {
+        if *start <= lift && land < *end {
+            seen += 1;
+            assert!(
+                (peak - expected).abs() <= 1e-9 * expected.max(1.0),
+                "{peak} vs {expected}"
+            );
+            assert_eq!(flag, if expected > 5.0 { "swing_moment" } else { "" });
+        } else {
+            assert!(
+                peak.is_nan() && flag != "swing_moment",
+                "{start}: {flag} {peak}"
+            );
+        }
+    }
+    assert_eq!(seen, 1, "{cycles:?}");
+    let grounded = grf("grounded.mot", &|_| 750.0, "ground_force_vy");
+    let (ok, _, err) = myodyn(&["run", config_with(&grounded, 5.0).to_str().unwrap()]);
+    assert!(ok, "{err}");
+    assert!(swing_peaks().iter().all(|c| c.2.is_empty() && c.3.is_nan()));
+    let renamed = grf("renamed.mot", &|_| 750.0, "Fy");
+    let (ok, _, err) = myodyn(&["check", config_with(&renamed, 5.0).to_str().unwrap()]);
+    assert!(
+        !ok && err.contains("renamed.mot")
+            && err.contains("no column 'ground_force_vy'")
+            && err.contains("Fy"),
+        "{err}"
+    );
+    let short_time: Vec<f64> = time.iter().copied().filter(|&t| t < 25.0).collect();
+    let short = dir.join("short.mot");
+    let table = myodyn_io::Table::new(
+        short_time.clone(),
+        vec!["ground_force_vy".into()],
+        vec![vec![750.0; short_time.len()]],
+    )
+    .unwrap();
+    myodyn_io::write_table(&short, &table).unwrap();
+    let (ok, _, err) = myodyn(&["run", config_with(&short, 5.0).to_str().unwrap()]);
+    assert!(
+        !ok && err.contains("short.mot") && err.contains("cover"),
+        "{err}"
+    );
+}

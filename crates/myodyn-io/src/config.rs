@@ -320,6 +320,18 @@ pub struct CyclesSection {
     pub swing_moment_dof: Option<String>,
     /// The swing-phase rule's limit (N·m); with `swing_moment_dof`.
     pub swing_moment_limit_nm: Option<f64>,
+    /// The vertical ground-reaction-force column of the segmenting leg's foot in each trial's
+    /// `ground_reactions` file (e.g. "ground_force_vy"): where a trial has that file, its swing
+    /// is where the force is below `swing_force_threshold_n`; trials without one take swing
+    /// from the segmenting signal.
+    pub swing_force_column: Option<String>,
+    /// Below this vertical force (N) the foot is off the ground (default 20).
+    #[serde(default = "default_swing_force_threshold")]
+    pub swing_force_threshold_n: f64,
+}
+
+fn default_swing_force_threshold() -> f64 {
+    20.0
 }
 
 fn default_true() -> bool {
@@ -430,6 +442,10 @@ pub struct TrialSection {
     pub moment_arms: BTreeMap<String, PathBuf>,
     /// Joint angles (OpenSim IK `.mot`) for muscles with polynomial paths in the subject file.
     pub kinematics: Option<PathBuf>,
+    /// Ground reaction forces (an OpenSim external-loads `.mot`, or any table): with `[cycles]
+    /// swing_force_column`, the segmenting leg's foot is off the ground where that column's
+    /// magnitude is below `swing_force_threshold_n` (the swing rule's swing).
+    pub ground_reactions: Option<PathBuf>,
     /// Start and stop of the analysed window (s); default: the whole overlap of the files.
     pub start_s: Option<f64>,
     /// End of the analysed window (s).
@@ -807,6 +823,9 @@ impl Config {
             if let Some(p) = &mut trial.kinematics {
                 join(p);
             }
+            if let Some(p) = &mut trial.ground_reactions {
+                join(p);
+            }
         }
     }
 
@@ -1000,6 +1019,21 @@ impl Config {
                     ))
                 }
             }
+            if c.swing_force_column.is_some() && c.swing_moment_dof.is_none() {
+                return Err(err(
+                    "cycles.swing_force_column",
+                    "swing_force_column says where the swing rule's swing is: it needs swing_moment_dof and swing_moment_limit_nm".into(),
+                ));
+            }
+            if !(c.swing_force_threshold_n.is_finite() && c.swing_force_threshold_n > 0.0) {
+                return Err(err(
+                    "cycles.swing_force_threshold_n",
+                    format!(
+                        "swing_force_threshold_n = {} must be a positive number of N",
+                        c.swing_force_threshold_n
+                    ),
+                ));
+            }
         }
         for (key, value) in [
             ("velocity_lowpass_hz", self.geometry.velocity_lowpass_hz),
@@ -1071,6 +1105,7 @@ impl Config {
             inputs.extend(t.muscle_tendon_velocities.iter().cloned());
             inputs.extend(t.moment_arms.values().cloned());
             inputs.extend(t.kinematics.iter().cloned());
+            inputs.extend(t.ground_reactions.iter().cloned());
         }
         inputs.sort();
         inputs.dedup();

@@ -40,13 +40,17 @@ pub struct CycleSettings {
 /// the segmenting threshold (below it for cycles that start on a falling crossing, above for a
 /// rising one): segmented on the knee angle, that is the part of the stride where the knee is
 /// flexed beyond the middle of its range, i.e. swing in walking and in running. A cycle whose
-/// inverse-dynamics moment of `dof` exceeds `limit` in magnitude there is flagged.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// inverse-dynamics moment of `dof` exceeds `limit` in magnitude there is flagged. With
+/// `off_ground` (per frame, from a ground-reaction-force file) swing is where the foot is off the
+/// ground instead.
+#[derive(Debug, Clone, PartialEq)]
 pub struct SwingRule {
     /// Index of the degree of freedom (the ankle) in the references.
     pub dof: usize,
     /// Largest plausible |moment| in swing (N·m).
     pub limit: f64,
+    /// Per frame: whether the foot is off the ground (None: swing from the segmenting signal).
+    pub off_ground: Option<Vec<bool>>,
 }
 
 /// The defaults of [`CycleSettings`] and of a configuration's `[cycles]` table: one place.
@@ -218,15 +222,18 @@ pub fn assess_cycles(
             }
         })
         .collect();
-    if let Some(rule) = settings.swing.filter(|r| r.dof < dofs) {
+    if let Some(rule) = settings.swing.as_ref().filter(|r| r.dof < dofs) {
         let threshold = threshold_of(signal, settings);
-        let in_swing = |s: f64| match settings.crossing {
-            Crossing::Falling => s < threshold,
-            Crossing::Rising => s > threshold,
+        let in_swing = |f: usize| match &rule.off_ground {
+            Some(off) => off.get(f).copied().unwrap_or(false),
+            None => match settings.crossing {
+                Crossing::Falling => signal[f] < threshold,
+                Crossing::Rising => signal[f] > threshold,
+            },
         };
         for c in cycles.iter_mut() {
             let peak = (c.start..c.end)
-                .filter(|&f| in_swing(signal[f]))
+                .filter(|&f| in_swing(f))
                 .map(|f| references[rule.dof][f].abs())
                 .fold(f64::NAN, f64::max);
             c.swing_peak = peak;
@@ -354,6 +361,7 @@ mod tests {
         // whose tiny distances the outlier rule would magnify: this test is about swing.)
         let settings = CycleSettings {
             swing: Some(SwingRule {
+                off_ground: None,
                 dof: 0,
                 limit: 20.0,
             }),
