@@ -3,7 +3,10 @@
 # walk36 19–29 s and run81 0–20 s, predict walk45 and run81 after 20 s, and compare with the
 # uncalibrated subject and with CEINMS-RT's own calibrated subject (imported, CEINMS's model
 # choices) on the same trials and the same data handling. Writes runs/gait_benchmark/table.md.
-# Run from the repository root:  bash scripts/gait_benchmark.sh     (about 80 s on 2 cores)
+# Then the model comparison on the calibration trials (scripts/gait_models.py: every variant
+# calibrated with a 4-fold blocked cross-validation; runs/gait_benchmark/models.md).
+# Run from the repository root:  bash scripts/gait_benchmark.sh     (about 35 min on 2 cores;
+# QUICK=1 leaves out the model comparison's two elastic-tendon variants: about 10 min)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release --quiet
@@ -42,3 +45,5 @@ $bin compare "myodyn calibrated=$out/calibrated" \
   "myodyn uncalibrated=$out/uncalibrated" \
   "CEINMS-RT calibrated=$out/ceinms" -o "$out/table.md"
 cat "$out/table.md"
+# 4. Which model the calibration trials choose (docs/VALIDATION.md).
+python3 scripts/gait_models.py ${QUICK:+--quick}

@@ -6,8 +6,9 @@ with `myodyn calibrate` and a 4-fold blocked cross-validation on the calibration
 (then AIC) -- numbers from the calibration trials only; the held-out trials' R2 is listed beside
 them for information and chooses nothing.
 
-Run from the repository root:  python3 scripts/gait_models.py [--quick]
-(--quick leaves out the two elastic-tendon variants, ~20 of the ~25 minutes on 2 cores).
+Run from the repository root:  python3 scripts/gait_models.py [--quick] [--fresh]
+(--quick leaves out the two elastic-tendon variants, ~20 of the ~25 minutes on 2 cores; a
+variant whose configuration is unchanged since its last run is read back, --fresh redoes all).
 Writes runs/gait_benchmark/models.md and models.json. Standard library only.
 """
 import json
@@ -40,6 +41,11 @@ TIED_GAINS = (
 )
 
 
+def without_comments(text):
+    """The configuration's settings: its lines without comments and blank lines."""
+    return [l for l in text.splitlines() if l.strip() and not l.lstrip().startswith("#")]
+
+
 def shipped():
     return (ROOT / "configs" / "gait_lowerlimb.toml").read_text()
 
@@ -63,11 +69,16 @@ def base_without_choices(text):
     """The shipped configuration back at the benchmark's first model: one tendon-slack scale,
     gain bounds [0.5, 2.5], v_max fixed (so the variants below are each one step)."""
     text = re.sub(r"strength_gain_bounds = \[[^\]]*\]", "strength_gain_bounds = [0.5, 2.5]", text)
-    text = re.sub(
-        r'\[\[calibration\.parameter\]\]\nname = "max_contraction_velocity"\nbounds = \[[^\]]*\]\n',
-        "",
-        text,
-    )
+    for name in [
+        "max_contraction_velocity",
+        "activation_time_constant_s",
+        "deactivation_time_constant_s",
+    ]:
+        text = re.sub(
+            r'\[\[calibration\.parameter\]\]\nname = "' + name + r'"\nbounds = \[[^\]]*\]\n',
+            "",
+            text,
+        )
     text = re.sub(
         r'\[\[calibration\.parameter\]\]\nname = "tendon_slack_length_scale"\nscope = "per_muscle"\nbounds = \[[^\]]*\]\n',
         '[[calibration.parameter]]\nname = "tendon_slack_length_scale"\nbounds = [0.85, 1.15]\n',
@@ -110,14 +121,14 @@ VARIANTS = [
     ("per-muscle slack", per_muscle_slack, False),
     ("per-muscle slack, v_max free", chain(per_muscle_slack, VMAX), False),
     ("per-muscle slack, v_max free, gains in [0.2, 3]", BEST, False),
-    ("... and gains in [0.1, 5]", chain(per_muscle_slack, VMAX, gains(0.1, 5.0)), False),
+    ("4 with gains in [0.1, 5]", chain(per_muscle_slack, VMAX, gains(0.1, 5.0)), False),
     (
-        "... and gains tied: gastrocnemii, vasti, hamstrings",
+        "4 with gains tied: gastrocnemii, vasti, hamstrings",
         chain(BEST, lambda t: with_parameters(t, TIED_GAINS)),
         False,
     ),
-    ("... and a delay per muscle", chain(BEST, scope("delay_s", "per_muscle")), False),
-    ("... and a shape factor per muscle", chain(BEST, scope("shape_factor", "per_muscle")), False),
+    ("4 with a delay per muscle", chain(BEST, scope("delay_s", "per_muscle")), False),
+    ("4 with a shape factor per muscle", chain(BEST, scope("shape_factor", "per_muscle")), False),
     (
         "dynamic elastic tendon, per-muscle slack, gains in [0.2, 3], v_max 10",
         chain(per_muscle_slack, gains(0.2, 3.0), tendon("elastic")),
@@ -127,6 +138,29 @@ VARIANTS = [
         "dynamic elastic tendon, per-muscle slack, gains in [0.2, 3], v_max free",
         chain(BEST, tendon("elastic")),
         True,
+    ),
+    (
+        "4 with an optimal fibre length scale per muscle",
+        chain(
+            BEST,
+            lambda t: with_parameters(
+                t,
+                '[[calibration.parameter]]\nname = "optimal_fiber_length_scale"\nscope = "per_muscle"\nbounds = [0.9, 1.1]\n',
+            ),
+        ),
+        False,
+    ),
+    (
+        "4 with the activation and deactivation time constants free",
+        chain(
+            BEST,
+            lambda t: with_parameters(
+                t,
+                '[[calibration.parameter]]\nname = "activation_time_constant_s"\nbounds = [0.005, 0.05]\n\n'
+                '[[calibration.parameter]]\nname = "deactivation_time_constant_s"\nbounds = [0.02, 0.15]\n',
+            ),
+        ),
+        False,
     ),
 ]
 
@@ -163,23 +197,36 @@ def main():
         text = re.sub(r"^cross_validation_folds = \d+\n", "", text, flags=re.M)
         text = edit(text, "generations = 6\n", "generations = 6\ncross_validation_folds = 4\n")
         config = ROOT / "configs" / f".models_{name}.toml"
-        config.write_text(text)
-        started = time.time()
-        try:
-            done = subprocess.run(
-                [str(BIN), "calibrate", str(config)], cwd=ROOT, capture_output=True, text=True
-            )
-        finally:
-            config.unlink()
-        if done.returncode != 0:
-            sys.exit(f"{label}: myodyn calibrate failed:\n{done.stderr}")
-        (OUT / f"{name}.txt").write_text(done.stdout)
         folder = OUT / name
+        kept = OUT / f"{name}.toml"
+        started = time.time()
+        # A variant whose configuration is unchanged since its last calibration is not
+        # calibrated again (the elastic ones take minutes; --fresh, or deleting its folder,
+        # redoes it).
+        fresh = (
+            "--fresh" not in sys.argv
+            and kept.exists()
+            and without_comments(kept.read_text()) == without_comments(text)
+            and (folder / "calibration.json").exists()
+        )
+        if not fresh:
+            config.write_text(text)
+            try:
+                done = subprocess.run(
+                    [str(BIN), "calibrate", str(config)], cwd=ROOT, capture_output=True, text=True
+                )
+            finally:
+                config.unlink()
+            if done.returncode != 0:
+                sys.exit(f"{label}: myodyn calibrate failed:\n{done.stderr}")
+            (OUT / f"{name}.txt").write_text(done.stdout)
+            kept.write_text(text)
         cal = json.loads((folder / "calibration.json").read_text())
         met = json.loads((folder / "metrics.json").read_text())
         cv = cal["cross_validation"]
         vmax = [p["calibrated"] for p in cal["parameters"] if p["parameter"].startswith("max_contraction_velocity")]
         row = {
+            "number": k,
             "variant": label,
             "folder": str(folder.relative_to(ROOT)),
             "parameters": len(cal["parameters"]),
@@ -201,8 +248,8 @@ def main():
         print(f"{label}: CV {row['cv_moment_term']:.4f}, AIC {row['aic']:.1f}, {row['wall_s']:.0f} s", flush=True)
     best = min(rows, key=lambda r: (r["cv_moment_term"], r["aic"]))
     lines = [
-        "| variant | parameters | fit moment term | AIC | held-out moment term (4-fold CV) | calibrate (s) | v_max (l_opt/s) | walk36 ankle / knee R² | run81_first20 ankle / knee R² | **held out**: walk45 ankle / knee R² | **held out**: run81_rest ankle / knee R² |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| # | variant | parameters | fit moment term | AIC | held-out moment term (4-fold CV) | calibrate (s) | v_max (l_opt/s) | walk36 ankle / knee R² | run81_first20 ankle / knee R² | **held out**: walk45 ankle / knee R² | **held out**: run81_rest ankle / knee R² |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for r in rows:
         g = r["r2"]
@@ -210,7 +257,7 @@ def main():
         mark = " **(chosen)**" if r is best else ""
         vmax = f'{r["v_max"]:.0f}' if r["v_max"] is not None else "10"
         lines.append(
-            f'| {r["variant"]}{mark} | {r["parameters"]} | {r["moment_term"]:.4f} | {r["aic"]:.0f} | {r["cv_moment_term"]:.4f} | {r["calibrate_s"]:.1f} | {vmax} | {pair("walk36")} | {pair("run81_first20")} | {pair("walk45")} | {pair("run81_rest")} |'
+            f'| {r["number"]} | {r["variant"]}{mark} | {r["parameters"]} | {r["moment_term"]:.4f} | {r["aic"]:.0f} | {r["cv_moment_term"]:.4f} | {r["calibrate_s"]:.1f} | {vmax} | {pair("walk36")} | {pair("run81_first20")} | {pair("walk45")} | {pair("run81_rest")} |'
         )
     f = rows[0]["flagged"]
     lines.append("")
