@@ -37,6 +37,15 @@ $bin run configs/.benchmark_uncalibrated.toml > "$out/uncalibrated.txt"
 $bin import-ceinms data/gait_lowerlimb/subject_calibrated.xml --delay 0.1 \
   -o "configs/.benchmark_ceinms_subject.toml"
 config ceinms ".benchmark_ceinms_subject.toml" "$out/ceinms"
+# CEINMS's recursive activation has no first-order time constants: the calibration's entries for
+# them (unused by `run`, but checked against the subject) are left out.
+python3 - configs/.benchmark_ceinms.toml <<'PY'
+import re, sys
+path = sys.argv[1]
+text = open(path).read()
+text = re.sub(r'\[\[calibration\.parameter\]\]\nname = "(de)?activation_time_constant_s"\nbounds = \[[^\]]*\]\n', "", text)
+open(path, "w").write(text)
+PY
 $bin run configs/.benchmark_ceinms.toml > "$out/ceinms.txt"
 cp configs/.benchmark_ceinms_subject.toml "$out/ceinms_calibrated_subject.toml"
 $bin compare "myodyn calibrated=$out/calibrated" \
