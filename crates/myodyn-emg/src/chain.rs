@@ -3,7 +3,7 @@
 
 use crate::design::{butter, FilterKind, Section};
 use crate::filter::{
-    interleave_into, lane, sosfiltfilt_interleaved, sosfiltfilt_squares, Interleaved, LANES,
+    interleave_into, lane, sosfiltfilt_interleaved, sosfiltfilt_signals, Interleaved, LANES,
 };
 use crate::EmgError;
 use rayon::prelude::*;
@@ -203,13 +203,20 @@ impl EmgChain {
     /// The chain on up to [`LANES`] signals of equal length, filtered side by side. A failing
     /// lane is returned with the error.
     fn process_lanes(&self, signals: &[&[f64]]) -> Result<Vec<Vec<f64>>, (usize, EmgError)> {
+        // One pass gives each signal's sum and says whether all is finite: a sum of finite
+        // numbers is finite unless it overflows, and a NaN or infinity makes it non-finite (then,
+        // or on overflow, the samples are checked one by one).
+        let mut sums: Vec<Option<f64>> = Vec::with_capacity(signals.len());
         let filled: Vec<Cow<[f64]>> = signals
             .iter()
             .enumerate()
             .map(|(l, s)| {
-                if s.iter().all(|v| v.is_finite()) {
+                let sum: f64 = s.iter().sum();
+                if sum.is_finite() || s.iter().all(|v| v.is_finite()) {
+                    sums.push(Some(sum).filter(|v| v.is_finite()));
                     Ok(Cow::Borrowed(*s))
                 } else {
+                    sums.push(None);
                     fill_gaps(s, self.settings.gaps)
                         .map(Cow::Owned)
                         .map_err(|e| (l, e))
@@ -218,14 +225,21 @@ impl EmgChain {
             .collect::<Result<_, _>>()?;
         let views: Vec<&[f64]> = filled.iter().map(|c| c.as_ref()).collect();
         let offsets: Vec<f64> = match self.settings.offset {
-            Offset::Mean => views.iter().map(|s| mean(s)).collect(),
+            // The mean as `mean` computes it: the same sum over the same samples.
+            Offset::Mean => views
+                .iter()
+                .zip(&sums)
+                .map(|(s, sum)| match sum {
+                    Some(sum) => sum / s.len().max(1) as f64,
+                    None => mean(s),
+                })
+                .collect(),
             Offset::None => vec![0.0; views.len()],
         };
         // Large working buffers are kept per thread: allocating megabytes per call costs more
         // in page faults than the filtering itself.
         thread_local! {
             static BUFFERS: RefCell<(Interleaved, Interleaved, Vec<f64>)> = RefCell::default();
-            static SQUARES: RefCell<Vec<Vec<f64>>> = RefCell::new(vec![Vec::new(); LANES]);
         }
         // The seed's chain (band-pass, no notch, RMS envelope) in two passes over memory: the
         // RMS needs only squares, and |x|² = x², so rectifying changes nothing it reads.
@@ -233,16 +247,15 @@ impl EmgChain {
             (&self.band, self.notches.is_empty(), self.settings.envelope)
         {
             return BUFFERS.with(|buffers| {
-                SQUARES.with(|squares| {
-                    let scratch = &mut buffers.borrow_mut().1;
-                    let squares = &mut *squares.borrow_mut();
-                    sosfiltfilt_squares(band, &views, &offsets, scratch, squares)
-                        .map_err(|e| (0, e))?;
-                    Ok(squares[..signals.len()]
-                        .iter()
-                        .map(|sq| rms_of_squares(sq, self.sampling_rate, window_s))
-                        .collect())
-                })
+                let scratch = &mut buffers.borrow_mut().1;
+                let filtered =
+                    sosfiltfilt_signals(band, &views, &offsets, scratch).map_err(|e| (0, e))?;
+                Ok(rms_lanes(
+                    filtered,
+                    signals.len(),
+                    self.sampling_rate,
+                    window_s,
+                ))
             });
         }
         BUFFERS.with(|buffers| {
@@ -432,6 +445,74 @@ pub fn rms_of_squares(squares: &[f64], sampling_rate: f64, window_s: f64) -> Vec
         out[i] = (window_sum(i) / count(i)).sqrt();
     }
     out
+}
+
+/// [`rms_envelope`] of the first `lanes` lanes of interleaved signals at once: the window sums
+/// of all lanes move together (one vector operation for the four), each lane's arithmetic the
+/// same, in the same order, as [`rms_envelope`] of that lane alone.
+pub fn rms_lanes(
+    signals: &[[f64; LANES]],
+    lanes: usize,
+    sampling_rate: f64,
+    window_s: f64,
+) -> Vec<Vec<f64>> {
+    let n = signals.len();
+    let half = (rms_window_samples(sampling_rate, window_s) - 1) / 2;
+    let lane_of = |l: usize| -> Vec<f64> { signals.iter().map(|v| v[l]).collect() };
+    if n <= 2 * half + 2 {
+        return (0..lanes)
+            .map(|l| rms_envelope(&lane_of(l), sampling_rate, window_s))
+            .collect();
+    }
+    let window_sum = |i: usize, l: usize| -> f64 {
+        let (lo, hi) = (i.saturating_sub(half), (i + half).min(n - 1));
+        signals[lo..=hi].iter().map(|v| v[l] * v[l]).sum()
+    };
+    let count = |i: usize| ((i + half).min(n - 1) - i.saturating_sub(half) + 1) as f64;
+    const BLOCK: usize = 4096;
+    thread_local! {
+        // The running sums, kept per thread: a fresh buffer per call costs page faults.
+        static SUMS: RefCell<Vec<[f64; LANES]>> = const { RefCell::new(Vec::new()) };
+    }
+    let interior = half + 1..n - half;
+    let inverse_full = 1.0 / (2 * half + 1) as f64;
+    let mut outputs: Vec<Vec<f64>> = (0..lanes).map(|_| Vec::with_capacity(n)).collect();
+    for (l, out) in outputs.iter_mut().enumerate() {
+        out.extend((0..interior.start).map(|i| (window_sum(i, l) / count(i)).sqrt()));
+    }
+    SUMS.with(|sums| {
+        let sums = &mut *sums.borrow_mut();
+        sums.clear();
+        sums.resize(interior.len(), [0.0; LANES]);
+        let mut i = interior.start;
+        while i < interior.end {
+            let block_end = (i + BLOCK).min(interior.end);
+            let mut sum: [f64; LANES] =
+                std::array::from_fn(|l| if l < lanes { window_sum(i, l) } else { 0.0 });
+            let first = i - interior.start;
+            sums[first] = sum;
+            let entering = &signals[i + 1 + half..block_end + half];
+            let leaving = &signals[i - half..block_end - half - 1];
+            for ((o, e), x) in sums[first + 1..block_end - interior.start]
+                .iter_mut()
+                .zip(entering)
+                .zip(leaving)
+            {
+                for l in 0..LANES {
+                    sum[l] += e[l] * e[l] - x[l] * x[l];
+                }
+                *o = sum;
+            }
+            i = block_end;
+        }
+        for (l, out) in outputs.iter_mut().enumerate() {
+            out.extend(sums.iter().map(|s| (s[l].max(0.0) * inverse_full).sqrt()));
+        }
+    });
+    for (l, out) in outputs.iter_mut().enumerate() {
+        out.extend((interior.end..n).map(|i| (window_sum(i, l) / count(i)).sqrt()));
+    }
+    outputs
 }
 
 /// Peak of an envelope (the MVC reference of one trial).

@@ -237,19 +237,18 @@ fn cascade(
 }
 
 /// [`sosfiltfilt_interleaved`] of up to [`LANES`] signals, each minus `offsets[lane]`, read
-/// straight from the signals, with the squares of the result written per lane into
-/// `squares[lane]` — the same arithmetic in the same order as interleaving, filtering and
-/// squaring one after the other, so the same numbers bit for bit, in two passes over memory
-/// instead of about ten: the padded forward pass is built as it runs, and the backward pass
-/// stops at the first kept sample (the left pad's backward values are thrown away anyway).
-pub fn sosfiltfilt_squares(
+/// straight from the signals into the padded buffer `scratch`; returns the filtered samples
+/// (the kept part of `scratch`) — the same arithmetic in the same order as interleaving and
+/// filtering one after the other, so the same numbers bit for bit, with fewer passes over
+/// memory: no separate interleaved copy, and the backward pass stops at the first kept sample
+/// (the left pad's backward values are thrown away anyway).
+pub fn sosfiltfilt_signals<'s>(
     sections: &[Section],
     signals: &[&[f64]],
     offsets: &[f64],
-    scratch: &mut Interleaved,
-    squares: &mut [Vec<f64>],
-) -> Result<(), EmgError> {
-    assert!(signals.len() <= LANES && !signals.is_empty() && squares.len() >= signals.len());
+    scratch: &'s mut Interleaved,
+) -> Result<&'s [[f64; LANES]], EmgError> {
+    assert!(signals.len() <= LANES && !signals.is_empty());
     let n = signals[0].len();
     assert!(
         signals.iter().all(|s| s.len() == n),
@@ -275,36 +274,46 @@ pub fn sosfiltfilt_squares(
     };
     let total = n + 2 * pad;
     let (coefficients, initial) = cascade(sections);
-    let padded = (1..=pad)
-        .rev()
-        .map(|i| odd(first, at(i)))
-        .chain((0..n).map(at))
-        .chain((1..=pad).map(|i| odd(last, at(n - 1 - i))));
+    // The padded signal in simple loops (chained iterators would cost a branch per sample).
     scratch.clear();
     scratch.reserve(total);
-    let start = initial(&odd(first, at(pad)));
-    run_lanes(&coefficients, start, padded, |v| *v, |_, y| scratch.push(y));
-    let backward_start = initial(&scratch[total - 1]);
-    let lanes = signals.len();
-    for out in squares.iter_mut().take(lanes) {
-        out.clear();
-        out.resize(n, 0.0);
+    for i in (1..=pad).rev() {
+        scratch.push(odd(first, at(i)));
     }
-    // Last to first, down to the first kept sample; the right pad's values are not kept.
+    match signals.len() {
+        LANES => {
+            let offsets: [f64; LANES] = std::array::from_fn(offset);
+            // Sample i of every lane at once: the index is shared by the four signals.
+            #[allow(clippy::needless_range_loop)]
+            for i in 0..n {
+                scratch.push(std::array::from_fn(|l| signals[l][i] - offsets[l]));
+            }
+        }
+        _ => scratch.extend((0..n).map(at)),
+    }
+    for i in 1..=pad {
+        scratch.push(odd(last, at(n - 1 - i)));
+    }
+    let in_place = |v: &&mut [f64; LANES]| **v;
+    let store = |v: &mut [f64; LANES], y: [f64; LANES]| *v = y;
+    let forward_start = initial(&scratch[0]);
+    run_lanes(
+        &coefficients,
+        forward_start,
+        scratch.iter_mut(),
+        in_place,
+        store,
+    );
+    // Backward, down to the first kept sample: the left pad's values are thrown away.
+    let backward_start = initial(&scratch[total - 1]);
     run_lanes(
         &coefficients,
         backward_start,
-        (pad..total).rev().map(|p| (p, scratch[p])),
-        |(_, v)| *v,
-        |(p, _), y| {
-            if p < pad + n {
-                for (l, out) in squares.iter_mut().enumerate().take(lanes) {
-                    out[p - pad] = y[l] * y[l];
-                }
-            }
-        },
+        scratch[pad..].iter_mut().rev(),
+        in_place,
+        store,
     );
-    Ok(())
+    Ok(&scratch[pad..pad + n])
 }
 
 /// The cascade over interleaved samples: each item's samples (`read`) through every section,
