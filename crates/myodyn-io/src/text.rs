@@ -203,7 +203,7 @@ pub(crate) fn parse_columns(
     use rayon::prelude::*;
     let newlines: Vec<usize> = chunks
         .par_iter()
-        .map(|c| c.bytes().filter(|b| *b == b'\n').count())
+        .map(|c| memchr::memchr_iter(b'\n', c.as_bytes()).count())
         .collect();
     let mut starts = Vec::with_capacity(chunks.len());
     let mut line = first_line;
@@ -238,6 +238,29 @@ pub(crate) fn parse_columns(
     Ok(out)
 }
 
+/// The lines of `bytes` as `split(|b| *b == b'\n')` gives them (the last one after the final
+/// newline included, empty or not), found with memchr's vectorised search.
+fn split_lines(bytes: &[u8]) -> impl Iterator<Item = &[u8]> {
+    let mut start = 0;
+    let mut done = false;
+    std::iter::from_fn(move || {
+        if done {
+            return None;
+        }
+        match memchr::memchr(b'\n', &bytes[start..]) {
+            Some(k) => {
+                let line = &bytes[start..start + k];
+                start += k + 1;
+                Some(line)
+            }
+            None => {
+                done = true;
+                Some(&bytes[start..])
+            }
+        }
+    })
+}
+
 fn parse_chunk(
     path: &Path,
     text: &str,
@@ -254,7 +277,7 @@ fn parse_chunk(
         values: (0..n).map(|_| Vec::with_capacity(estimate)).collect(),
     };
     let mut row = vec![0.0; n];
-    for (k, raw) in text.as_bytes().split(|b| *b == b'\n').enumerate() {
+    for (k, raw) in split_lines(text.as_bytes()).enumerate() {
         let line = raw.strip_suffix(b"\r").unwrap_or(raw);
         let line_number = first_line + k;
         let separator = match fields {
@@ -350,6 +373,28 @@ fn fast_number(cell: &[u8]) -> Option<f64> {
     }
 }
 
+/// Whether the eight bytes of `word` (little-endian) are all ASCII digits: each byte's high
+/// nibble is 3 and adding 6 does not carry into it (bytes 0x3A–0x3F would).
+#[inline]
+fn eight_digits(word: u64) -> bool {
+    let high_nibbles = word & 0xF0F0_F0F0_F0F0_F0F0;
+    let carried = (word.wrapping_add(0x0606_0606_0606_0606) & 0xF0F0_F0F0_F0F0_F0F0) >> 4;
+    (high_nibbles | carried) == 0x3333_3333_3333_3333
+}
+
+/// The number the eight ASCII digits of `word` (little-endian, first digit in the low byte)
+/// spell: pairs, then quadruples, then the eight combined by multiplications (SWAR).
+#[inline]
+fn value_of_eight_digits(word: u64) -> u64 {
+    let digits = word.wrapping_sub(0x3030_3030_3030_3030);
+    // Each byte pair → 10·first + second, in the low byte of each pair.
+    let pairs = digits.wrapping_mul(10).wrapping_add(digits >> 8);
+    let low = pairs & 0x0000_00FF_0000_00FF;
+    let high = (pairs >> 16) & 0x0000_00FF_0000_00FF;
+    // 100 + 10^6·2^32 and 1 + 10^4·2^32: the four pairs weighed 10^6, 10^4, 10^2, 1.
+    (low.wrapping_mul(100 + (1_000_000 << 32)) + high.wrapping_mul(1 + (10_000 << 32))) >> 32
+}
+
 /// [`fast_number`] of the number that starts `bytes`, and how many bytes it took: the row
 /// scanner reads a cell's digits in the same pass that finds where the cell ends.
 #[inline]
@@ -359,37 +404,45 @@ fn fast_prefix(bytes: &[u8]) -> Option<(f64, usize)> {
         b'+' => (false, 1, &bytes[1..]),
         _ => (false, 0, bytes),
     };
+    // Up to 19 digits (leading zeros included) cannot overflow u64; more fall through to the
+    // full parser. Wrapping arithmetic: a longer number is refused below, whatever it summed to.
     let mut significand: u64 = 0;
-    let mut digits = 0usize;
-    let mut any_digit = false;
     let mut exponent: i64 = 0;
     let mut i = 0;
     while i < rest.len() && rest[i].is_ascii_digit() {
-        any_digit = true;
-        if significand != 0 || rest[i] != b'0' {
-            significand = significand * 10 + u64::from(rest[i] - b'0');
-            digits += 1;
-            if digits > 18 {
-                return None;
-            }
-        }
+        significand = significand
+            .wrapping_mul(10)
+            .wrapping_add(u64::from(rest[i] - b'0'));
         i += 1;
     }
+    let mut digits = i;
     if i < rest.len() && rest[i] == b'.' {
         i += 1;
-        while i < rest.len() && rest[i].is_ascii_digit() {
-            any_digit = true;
-            if significand != 0 || rest[i] != b'0' {
-                significand = significand * 10 + u64::from(rest[i] - b'0');
-                digits += 1;
-                if digits > 18 {
-                    return None;
-                }
+        let fraction = i;
+        // Eight digits at a time while they last (the usual 9–17 significant digits).
+        while let Some(chunk) = rest.get(i..i + 8) {
+            let word = u64::from_le_bytes(chunk.try_into().expect("eight bytes"));
+            if !eight_digits(word) {
+                break;
             }
-            exponent -= 1;
+            significand = significand
+                .wrapping_mul(100_000_000)
+                .wrapping_add(value_of_eight_digits(word));
+            i += 8;
+        }
+        while i < rest.len() && rest[i].is_ascii_digit() {
+            significand = significand
+                .wrapping_mul(10)
+                .wrapping_add(u64::from(rest[i] - b'0'));
             i += 1;
         }
+        exponent = -((i - fraction) as i64);
+        digits += i - fraction;
     }
+    if digits > 19 {
+        return None;
+    }
+    let any_digit = digits > 0;
     if !any_digit {
         return None;
     }
@@ -745,6 +798,41 @@ mod tests {
                     }
                 }
             }
+        }
+    }
+
+    #[test]
+    fn eight_digits_at_a_time_read_as_one_at_a_time() {
+        let mut state = 2463534242u64;
+        for _ in 0..100_000 {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            let text = format!("{:08}", state % 100_000_000);
+            let word = u64::from_le_bytes(text.as_bytes().try_into().unwrap());
+            assert!(eight_digits(word), "{text}");
+            assert_eq!(
+                value_of_eight_digits(word),
+                text.parse::<u64>().unwrap(),
+                "{text}"
+            );
+            // Any byte that is not a digit, anywhere, is seen.
+            let at = (state % 8) as usize;
+            for other in [b'/', b':', b'.', b' ', b'e', b'-', 0x3f, 0xb0, 0x00] {
+                let mut bytes = text.clone().into_bytes();
+                bytes[at] = other;
+                let word = u64::from_le_bytes(bytes[..].try_into().unwrap());
+                assert!(!eight_digits(word), "{bytes:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn lines_are_split_as_the_slice_split_does() {
+        for text in ["", "\n", "a", "a\n", "a\nb", "\n\nab\n\ncd", "x\r\ny\r\n"] {
+            let ours: Vec<&[u8]> = split_lines(text.as_bytes()).collect();
+            let std: Vec<&[u8]> = text.as_bytes().split(|b| *b == b'\n').collect();
+            assert_eq!(ours, std, "{text:?}");
         }
     }
 }
