@@ -38,6 +38,10 @@ for label, tendon, calibrated, subject in [
     config["subject"]["tendon"] = tendon
     if subject is not None:
         config["subject"]["file"] = str(subject)
+        # CEINMS's recursive activation has no first-order time constants to calibrate.
+        config["calibration"]["parameter"] = [
+            p for p in config["calibration"]["parameter"] if not p["name"].endswith("activation_time_constant_s")
+        ]
     result = (myodyn.calibrate if calibrated else myodyn.run)(config, base_dir=configs)
     results[label] = result
     agreement = result.agreement()
