@@ -115,6 +115,14 @@ def scope(name, value):
 
 
 VMAX = lambda t: with_parameters(t, VMAX_FREE)
+TIME_CONSTANTS = (
+    '[[calibration.parameter]]\nname = "activation_time_constant_s"\nbounds = [0.005, 0.05]\n\n'
+    '[[calibration.parameter]]\nname = "deactivation_time_constant_s"\nbounds = [0.02, 0.15]\n'
+)
+GASTROCNEMII_TIED = (
+    '[[calibration.parameter]]\nname = "strength_gain"\nscope = "group"\n'
+    'muscles = ["med_gas_r", "lat_gas_r"]\nbounds = [0.2, 3.0]\n'
+)
 BEST = chain(per_muscle_slack, VMAX, gains(0.2, 3.0))
 VARIANTS = [
     ("global slack scale, delay, shape, gains in [0.5, 2.5] (the previous model)", lambda t: t, False),
@@ -154,11 +162,16 @@ VARIANTS = [
         "4 with the activation and deactivation time constants free",
         chain(
             BEST,
-            lambda t: with_parameters(
-                t,
-                '[[calibration.parameter]]\nname = "activation_time_constant_s"\nbounds = [0.005, 0.05]\n\n'
-                '[[calibration.parameter]]\nname = "deactivation_time_constant_s"\nbounds = [0.02, 0.15]\n',
-            ),
+            lambda t: with_parameters(t, TIME_CONSTANTS),
+        ),
+        False,
+    ),
+    (
+        "12 with the two gastrocnemii's gains tied",
+        chain(
+            BEST,
+            lambda t: with_parameters(t, TIME_CONSTANTS),
+            lambda t: with_parameters(t, GASTROCNEMII_TIED),
         ),
         False,
     ),
