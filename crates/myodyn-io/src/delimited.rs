@@ -1,7 +1,6 @@
 //! CSV tables: a header row, then one row per sample. The time column is the first column
 //! named `time` (any case) unless the caller names another.
 
-use crate::atomic::write_atomic;
 use crate::error::{Error, Result};
 use crate::table::Table;
 use crate::text::{
@@ -81,20 +80,27 @@ fn read_plain_csv(path: &Path, text: &str, options: &ReadOptions) -> Result<Tabl
 
 /// A table as CSV text (time first; refuses NaN and infinite cells).
 pub fn format_csv(table: &Table) -> Result<String> {
+    let mut out = csv_header(table)?;
+    crate::sto::write_rows(table, ',', &mut out)?;
+    Ok(out)
+}
+
+/// The CSV header line of `table` (quoted where a label needs it).
+fn csv_header(table: &Table) -> Result<String> {
     let mut header = csv::WriterBuilder::new().from_writer(Vec::new());
     let mut labels = vec!["time".to_string()];
     labels.extend(table.labels().iter().cloned());
     header
         .write_record(&labels)
         .map_err(|e| Error::new(e.to_string()))?;
-    let mut out = String::from_utf8(header.into_inner().map_err(|e| Error::new(e.to_string()))?)
-        .map_err(|e| Error::new(e.to_string()))?;
-    crate::sto::write_rows(table, ',', &mut out)?;
-    Ok(out)
+    String::from_utf8(header.into_inner().map_err(|e| Error::new(e.to_string()))?)
+        .map_err(|e| Error::new(e.to_string()))
 }
 
 /// Write a table as CSV, atomically.
 pub fn write_csv(path: &Path, table: &Table) -> Result<()> {
-    let text = format_csv(table).map_err(|e| e.with_path(path))?;
-    write_atomic(path, text.as_bytes())
+    let header = csv_header(table).map_err(|e| e.with_path(path))?;
+    crate::atomic::write_atomic_with(path, |file| {
+        crate::sto::stream_rows(path, &header, table, ',', file)
+    })
 }

@@ -1,7 +1,6 @@
 //! OpenSim storage files (`.sto`, `.mot`): a header block ending in `endheader`, a label row,
 //! then one row per frame, tab- or space-separated.
 
-use crate::atomic::write_atomic;
 use crate::error::{Error, Result};
 use crate::table::Table;
 use crate::text::{
@@ -139,6 +138,13 @@ fn parse_header(path: &Path, lines: &[&str]) -> Result<StoHeader> {
 
 /// Render a table as an OpenSim 4 storage file.
 pub fn format_sto(table: &Table) -> Result<String> {
+    let mut out = sto_header(table);
+    write_rows(table, '\t', &mut out)?;
+    Ok(out)
+}
+
+/// The storage header and column labels of `table`.
+fn sto_header(table: &Table) -> String {
     let mut out = String::new();
     let name = if table.name.is_empty() {
         "myodyn"
@@ -161,17 +167,53 @@ pub fn format_sto(table: &Table) -> Result<String> {
         out.push_str(label);
     }
     out.push('\n');
-    write_rows(table, '\t', &mut out)?;
-    Ok(out)
+    out
 }
 
 /// Write every row as `time<sep>v1<sep>v2...`, refusing non-finite values so that no NaN
 /// ever reaches an output file.
 pub(crate) fn write_rows(table: &Table, separator: char, out: &mut String) -> Result<()> {
+    out.reserve(table.n_rows() * (table.labels().len() + 1) * 20);
+    write_row_range(table, separator, 0..table.n_rows(), out)
+}
+
+/// Rows in batches this long are formatted and written one batch at a time.
+const ROWS_PER_BATCH: usize = 4096;
+
+/// Write `header` and then every row of `table` into `file`, a batch of rows at a time: the
+/// text of a large table is never held whole.
+pub(crate) fn stream_rows(
+    path: &Path,
+    header: &str,
+    table: &Table,
+    separator: char,
+    file: &mut impl std::io::Write,
+) -> Result<()> {
+    let io = |e: std::io::Error| Error::io(path, &e);
+    file.write_all(header.as_bytes()).map_err(io)?;
+    let mut text = String::new();
+    let mut start = 0;
+    while start < table.n_rows() {
+        let end = (start + ROWS_PER_BATCH).min(table.n_rows());
+        text.clear();
+        write_row_range(table, separator, start..end, &mut text).map_err(|e| e.with_path(path))?;
+        file.write_all(text.as_bytes()).map_err(io)?;
+        start = end;
+    }
+    Ok(())
+}
+
+/// [`write_rows`] for the rows `rows`.
+fn write_row_range(
+    table: &Table,
+    separator: char,
+    rows: std::ops::Range<usize>,
+    out: &mut String,
+) -> Result<()> {
     // Shortest round-trip digits (Ryū), as `{:?}` writes them, at several times its speed.
     let mut buffer = ryu::Buffer::new();
-    out.reserve(table.n_rows() * (table.labels().len() + 1) * 20);
-    for (i, &t) in table.time().iter().enumerate() {
+    for i in rows {
+        let t = table.time()[i];
         if !t.is_finite() {
             return Err(Error::new(format!(
                 "refusing to write time {t} (row {})",
@@ -197,6 +239,6 @@ pub(crate) fn write_rows(table: &Table, separator: char, out: &mut String) -> Re
 
 /// Write a table as OpenSim storage, atomically.
 pub fn write_sto(path: &Path, table: &Table) -> Result<()> {
-    let text = format_sto(table).map_err(|e| e.with_path(path))?;
-    write_atomic(path, text.as_bytes())
+    let header = sto_header(table);
+    crate::atomic::write_atomic_with(path, |file| stream_rows(path, &header, table, '\t', file))
 }

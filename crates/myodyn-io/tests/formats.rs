@@ -442,3 +442,41 @@ fn an_irregular_clock_names_the_files_line() {
         .to_string();
     assert!(err.contains("line 2206"), "{err}");
 }
+
+/// Tables are written a batch of rows at a time, still whole or not at all: a NaN deep in the
+/// table (past the first batch) is refused naming its column and row, the file that was there
+/// stays as it was, and no temporary file is left; a good table reads back bit for bit.
+#[test]
+fn a_large_table_is_streamed_whole_or_not_at_all() {
+    let dir = std::env::temp_dir().join(format!("myodyn_stream_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let rows = 10_000;
+    let time: Vec<f64> = (0..rows).map(|i| i as f64 * 0.001).collect();
+    let column: Vec<f64> = (0..rows).map(|i| (i as f64 * 0.37).sin() / 3.0).collect();
+    for name in ["t.sto", "t.csv"] {
+        let path = dir.join(name);
+        let good =
+            myodyn_io::Table::new(time.clone(), vec!["a".into()], vec![column.clone()]).unwrap();
+        myodyn_io::write_table(&path, &good).unwrap();
+        let back = myodyn_io::read_table(&path, &Default::default()).unwrap();
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&back.columns()[0]), bits(&column), "{name}");
+        let before = std::fs::read(&path).unwrap();
+        let mut bad_column = column.clone();
+        bad_column[7_777] = f64::NAN;
+        let bad = myodyn_io::Table::new(time.clone(), vec!["a".into()], vec![bad_column]).unwrap();
+        let e = myodyn_io::write_table(&path, &bad).unwrap_err().to_string();
+        assert!(
+            e.contains(name) && e.contains("column 'a'") && e.contains("row 7778"),
+            "{e}"
+        );
+        assert_eq!(std::fs::read(&path).unwrap(), before, "{name} changed");
+        let leftovers: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .filter_map(|e| e.ok())
+            .filter(|e| e.file_name().to_string_lossy().contains(".tmp-"))
+            .collect();
+        assert!(leftovers.is_empty(), "{leftovers:?}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
