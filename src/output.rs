@@ -201,7 +201,8 @@ pub fn metrics_json(dof: &str, a: &Agreement) -> serde_json::Value {
     serde_json::to_value(DofMetrics::of(dof, a)).expect("plain numbers and strings serialise")
 }
 
-fn reason(c: &Cycle) -> &'static str {
+/// Why a cycle is flagged, as cycles.csv and metrics.json name it ("" when it is not).
+pub(crate) fn reason(c: &Cycle) -> &'static str {
     match c.flag {
         None => "",
         Some(FlagReason::Outlier) => "outlier",

@@ -781,10 +781,26 @@ impl Plan {
                 ));
             }
             if let Some(cycles) = &planned.cycles {
+                // How many each rule flagged, in the order the rules apply.
+                let by_rule: Vec<String> = ["duration", "swing_moment", "outlier"]
+                    .iter()
+                    .filter_map(|rule| {
+                        let n = cycles
+                            .iter()
+                            .filter(|c| crate::output::reason(c) == *rule)
+                            .count();
+                        (n > 0).then(|| format!("{n} {rule}"))
+                    })
+                    .collect();
                 out.push_str(&format!(
-                    "    {} cycles, {} flagged by [cycles]\n",
+                    "    {} cycles, {} flagged by [cycles]{}\n",
                     cycles.len(),
-                    cycles.iter().filter(|c| c.flag.is_some()).count()
+                    cycles.iter().filter(|c| c.flag.is_some()).count(),
+                    if by_rule.is_empty() {
+                        String::new()
+                    } else {
+                        format!(" ({})", by_rule.join(", "))
+                    }
                 ));
             }
         }

@@ -390,6 +390,19 @@ fn the_swing_rule_flags_runnings_corrupted_strides_and_no_walking_stride() {
     }
     let (cycles, swing, wrong) = count("run81_rest");
     assert_eq!(wrong, 0);
+    // `check` counts each rule's strides as cycles.csv flags them.
+    let outliers = std::fs::read_to_string(dir.join("runs/gait_lowerlimb/run81_rest/cycles.csv"))
+        .unwrap()
+        .lines()
+        .filter(|l| l.split(',').nth(4) == Some("outlier"))
+        .count();
+    let (ok, out, err) = myodyn(&["check", config.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    let line = format!(
+        "{cycles} cycles, {} flagged by [cycles] ({swing} swing_moment, {outliers} outlier)",
+        swing + outliers
+    );
+    assert!(out.contains(&line), "{line} not in {out}");
     // 31 of 48 strides: the count an independent analysis of these data made with the same rule.
     assert_eq!((cycles, swing), (48, 31));
     let metrics = json(&dir.join("runs/gait_lowerlimb/metrics.json"));
