@@ -497,6 +497,13 @@ pub struct DynamicsResponse {
     samples: usize,
 }
 
+impl DynamicsResponse {
+    /// How many internal steps it holds (its size in memory is 8 bytes each).
+    pub fn internal_steps(&self) -> usize {
+        self.values.len()
+    }
+}
+
 /// Integration state of one model.
 #[derive(Debug, Clone, Copy)]
 enum State {

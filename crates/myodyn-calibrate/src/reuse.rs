@@ -30,6 +30,22 @@ fn capacity(population: usize, frames: usize, muscles: usize) -> usize {
 /// (response group, bits of the dynamics' variables).
 type ResponseKey = (usize, Vec<u64>);
 
+/// Bytes of activation responses kept at most: a response holds every internal step (20 per
+/// sample at 100 Hz), so an unbounded cache of a calibration of time constants grew to 11 GB.
+const RESPONSE_BUDGET_BYTES: usize = 256 << 20;
+
+/// Responses kept, oldest first, and their size.
+#[derive(Default)]
+struct KeptResponses {
+    responses: HashMap<ResponseKey, Arc<Vec<DynamicsResponse>>>,
+    order: VecDeque<ResponseKey>,
+    bytes: usize,
+}
+
+fn bytes_of(responses: &[DynamicsResponse]) -> usize {
+    responses.iter().map(|r| 8 * r.internal_steps()).sum()
+}
+
 #[derive(Default)]
 struct Kept {
     runs: HashMap<Vec<u64>, Arc<MuscleRun>>,
@@ -45,7 +61,7 @@ pub struct Reuse {
     /// Per muscle: the first muscle with the same excitations, base dynamics and response
     /// variables (whose response it shares).
     response_group: Vec<usize>,
-    responses: Mutex<HashMap<ResponseKey, Arc<Vec<DynamicsResponse>>>>,
+    responses: Mutex<KeptResponses>,
     outputs: Vec<Mutex<Kept>>,
     capacity: usize,
     /// False: every request is computed (the CEINMS-style baseline of the benchmark).
@@ -87,7 +103,7 @@ impl Reuse {
             muscle_variables,
             response_variables,
             response_group,
-            responses: Mutex::new(HashMap::new()),
+            responses: Mutex::new(KeptResponses::default()),
             reused: AtomicUsize::new(0),
             computed: AtomicUsize::new(0),
         }
@@ -142,17 +158,80 @@ impl Reuse {
             self.response_group[i],
             key(theta, &self.response_variables[i]),
         );
-        if let Some(r) = self.responses.lock().expect("not poisoned").get(&key) {
+        if let Some(r) = self
+            .responses
+            .lock()
+            .expect("not poisoned")
+            .responses
+            .get(&key)
+        {
             return Ok(r.clone());
         }
         let r = Arc::new(compute()?);
         let mut kept = self.responses.lock().expect("not poisoned");
-        // Responses change only with the dynamics' parameters; a calibration of those keeps
-        // one generation's worth.
-        if kept.len() > 4 * self.capacity * self.outputs.len() {
-            kept.clear();
+        if kept.responses.insert(key.clone(), r.clone()).is_none() {
+            kept.order.push_back(key);
+            kept.bytes += bytes_of(&r);
+            // The oldest go first once over budget, but one candidate's responses (one per
+            // muscle) always stay.
+            while kept.bytes > RESPONSE_BUDGET_BYTES && kept.order.len() > self.outputs.len() {
+                let oldest = kept.order.pop_front().expect("non-empty");
+                if let Some(gone) = kept.responses.remove(&oldest) {
+                    kept.bytes -= bytes_of(&gone);
+                }
+            }
         }
-        kept.insert(key, r.clone());
         Ok(r)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use myodyn_activation::Activation;
+
+    /// A calibration of time constants asks for a new response every candidate: what is kept
+    /// stays within the budget (oldest dropped first), one candidate's responses always stay,
+    /// and a kept response is served again without computing.
+    #[test]
+    fn kept_responses_stay_within_their_budget() {
+        let excitation: Vec<f64> = (0..10_000)
+            .map(|i| 0.5 + 0.4 * (i as f64 * 0.01).sin())
+            .collect();
+        let response = Activation::default().respond(&excitation, 100.0).unwrap();
+        let size = 8 * response.internal_steps();
+        assert!(size > 1 << 20, "a response of {size} bytes");
+        let reuse = Reuse::new(
+            vec![vec![0], vec![0]],
+            vec![vec![0], vec![0]],
+            |_, _| false,
+            60,
+            10_000,
+        );
+        let candidates = 2 * RESPONSE_BUDGET_BYTES / size;
+        for c in 0..candidates {
+            for muscle in 0..2 {
+                let theta = [0.01 + c as f64 * 1e-6];
+                reuse
+                    .responses(muscle, &theta, || Ok::<_, ()>(vec![response.clone()]))
+                    .unwrap();
+            }
+            let kept = reuse.responses.lock().unwrap();
+            assert!(
+                kept.bytes <= RESPONSE_BUDGET_BYTES.max(2 * size),
+                "{} bytes",
+                kept.bytes
+            );
+            assert!(kept.order.len() >= 2.min(2 * (c + 1)));
+        }
+        // The last candidate's responses are still kept: asked again, nothing is computed.
+        let last = [0.01 + (candidates - 1) as f64 * 1e-6];
+        for muscle in 0..2 {
+            reuse
+                .responses(muscle, &last, || -> Result<Vec<DynamicsResponse>, ()> {
+                    panic!("muscle {muscle}: recomputed a kept response")
+                })
+                .unwrap();
+        }
     }
 }
