@@ -62,13 +62,7 @@ fn subset(trial: &CalibrationTrial, positions: &[usize], reweight: bool) -> Cali
                 .iter()
                 .map(|&q| trial.inputs.inverse_dynamics[j][trial.kept_frames[q]])
                 .collect();
-            let mean = m.iter().sum::<f64>() / m.len() as f64;
-            let variance = m.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / m.len() as f64;
-            if variance > 0.0 {
-                1.0 / (m.len() as f64 * variance).sqrt()
-            } else {
-                trial.weights[j]
-            }
+            crate::moment_weight(&m).unwrap_or(trial.weights[j])
         })
         .collect();
     let kept_frames: Vec<usize> = positions.iter().map(|&q| trial.kept_frames[q]).collect();

@@ -139,6 +139,14 @@ impl Default for CalibrationSettings {
     }
 }
 
+/// 1/√(N·var(M)) of a dof's inverse-dynamics moments `m` over the frames kept: the weight that
+/// makes its squared errors a mean over the variance; None for a constant moment.
+pub(crate) fn moment_weight(m: &[f64]) -> Option<f64> {
+    let mean = m.iter().sum::<f64>() / m.len() as f64;
+    let variance = m.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / m.len() as f64;
+    (variance > 0.0).then(|| 1.0 / (m.len() as f64 * variance).sqrt())
+}
+
 impl CalibrationTrial {
     /// A calibration trial from its data on the kinematics clock and every muscle's
     /// excitation on the EMG clock (`emg_time`, `rate` Hz; subject order). `keep` marks the
@@ -172,15 +180,11 @@ impl CalibrationTrial {
             .zip(&data.dofs)
             .map(|(m, dof)| {
                 let m: Vec<f64> = kept_frames.iter().map(|&f| m[f]).collect();
-                let mean = m.iter().sum::<f64>() / m.len() as f64;
-                let variance = m.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / m.len() as f64;
-                if variance > 0.0 {
-                    Ok(1.0 / (m.len() as f64 * variance).sqrt())
-                } else {
-                    Err(trial_error(format!(
+                moment_weight(&m).ok_or_else(|| {
+                    trial_error(format!(
                         "the inverse-dynamics moment of {dof} is constant; it cannot be fitted"
-                    )))
-                }
+                    ))
+                })
             })
             .collect::<Result<_, _>>()?;
         let weighted_arms = weights

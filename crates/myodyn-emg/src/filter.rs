@@ -178,27 +178,34 @@ pub fn sosfiltfilt_interleaved(
     scratch.extend((1..=pad).rev().map(|i| odd(first, data[i])));
     scratch.extend_from_slice(data);
     scratch.extend((1..=pad).map(|i| odd(last, data[n - 1 - i])));
+    filter_padded(sections, scratch, pad);
+    data.copy_from_slice(&scratch[pad..pad + n]);
+    Ok(())
+}
+
+/// Forward and then backward through the cascade, in place over the padded buffer, each pass
+/// started from scipy's steady state for its first sample; the backward pass stops at the
+/// first kept sample (index `pad`): the left pad's backward values are thrown away anyway.
+fn filter_padded(sections: &[Section], padded: &mut [[f64; LANES]], pad: usize) {
     let (coefficients, initial) = cascade(sections);
     let in_place = |v: &&mut [f64; LANES]| **v;
     let store = |v: &mut [f64; LANES], y: [f64; LANES]| *v = y;
-    let forward_start = initial(&scratch[0]);
+    let forward_start = initial(&padded[0]);
     run_lanes(
         &coefficients,
         forward_start,
-        scratch.iter_mut(),
+        padded.iter_mut(),
         in_place,
         store,
     );
-    let backward_start = initial(&scratch[total - 1]);
+    let backward_start = initial(&padded[padded.len() - 1]);
     run_lanes(
         &coefficients,
         backward_start,
-        scratch.iter_mut().rev(),
+        padded[pad..].iter_mut().rev(),
         in_place,
         store,
     );
-    data.copy_from_slice(&scratch[pad..pad + n]);
-    Ok(())
 }
 
 /// The sections' coefficients over a0, and the cascade's initial state for a first sample
@@ -273,7 +280,6 @@ pub fn sosfiltfilt_signals<'s>(
         std::array::from_fn(|l| 2.0 * edge[l] - v[l])
     };
     let total = n + 2 * pad;
-    let (coefficients, initial) = cascade(sections);
     // The padded signal in simple loops (chained iterators would cost a branch per sample).
     scratch.clear();
     scratch.reserve(total);
@@ -294,25 +300,7 @@ pub fn sosfiltfilt_signals<'s>(
     for i in 1..=pad {
         scratch.push(odd(last, at(n - 1 - i)));
     }
-    let in_place = |v: &&mut [f64; LANES]| **v;
-    let store = |v: &mut [f64; LANES], y: [f64; LANES]| *v = y;
-    let forward_start = initial(&scratch[0]);
-    run_lanes(
-        &coefficients,
-        forward_start,
-        scratch.iter_mut(),
-        in_place,
-        store,
-    );
-    // Backward, down to the first kept sample: the left pad's values are thrown away.
-    let backward_start = initial(&scratch[total - 1]);
-    run_lanes(
-        &coefficients,
-        backward_start,
-        scratch[pad..].iter_mut().rev(),
-        in_place,
-        store,
-    );
+    filter_padded(sections, scratch, pad);
     Ok(&scratch[pad..pad + n])
 }
 
