@@ -83,9 +83,9 @@ pub fn condition(
     if channels.is_empty() {
         return Err(emg_error(source, EmgError::NoChannels));
     }
-    let selected = table.select(channels)?;
-    let rate = selected.uniform_rate(RATE_TOLERANCE)?;
     if input == EmgInput::Envelope {
+        let selected = table.select(channels)?;
+        let rate = selected.uniform_rate(RATE_TOLERANCE)?;
         let mut out = selected.clone();
         for label in selected.labels() {
             let column = out.column_mut(label)?;
@@ -102,24 +102,62 @@ pub fn condition(
         }
         return Ok((out, rate));
     }
+    // The raw channels are borrowed, not copied: a long trial's samples are held once.
+    let inputs: Vec<(&str, &[f64])> = channels
+        .iter()
+        .map(|c| Ok((c.as_str(), table.column(c)?)))
+        .collect::<Result<_>>()?;
+    let rate = table.uniform_rate(RATE_TOLERANCE)?;
     let chain =
         chain_for_channel(settings, rate, &channels[0]).map_err(|e| emg_error(source, e))?;
-    let inputs: Vec<(&str, &[f64])> = selected
-        .labels()
-        .iter()
-        .zip(selected.columns())
-        .map(|(l, c)| (l.as_str(), c.as_slice()))
-        .collect();
     let envelopes = chain
         .process_channels(&inputs)
         .map_err(|e| emg_error(source, e))?;
-    let mut out = Table::new(
-        selected.time().to_vec(),
-        selected.labels().to_vec(),
-        envelopes,
-    )?;
-    out.name = format!("{} envelopes", selected.name);
+    let mut out = Table::new(table.time().to_vec(), channels.to_vec(), envelopes)?;
+    out.name = format!("{} envelopes", table.name);
     out.source = table.source.clone();
+    Ok((out, rate))
+}
+
+/// [`condition`] of a raw-EMG table that is not needed afterwards: each group of channels'
+/// raw samples is freed as soon as its envelopes are made, so that a long recording is not
+/// held twice at once (`myodyn emg` on a 60 s × 16 channel × 2 kHz trial: peak memory
+/// docs/PERFORMANCE.md). The result is the same as [`condition`]'s.
+pub fn condition_owned(
+    table: Table,
+    channels: &[String],
+    settings: &ChainSettings,
+    input: EmgInput,
+) -> Result<(Table, f64)> {
+    let repeated = channels
+        .iter()
+        .enumerate()
+        .any(|(i, c)| channels[..i].contains(c));
+    if input == EmgInput::Envelope || channels.is_empty() || repeated {
+        return condition(&table, channels, settings, input);
+    }
+    let source = table.source.clone();
+    let indices = channels
+        .iter()
+        .map(|c| table.index_of(c))
+        .collect::<std::result::Result<Vec<_>, _>>()?;
+    let rate = table.uniform_rate(RATE_TOLERANCE)?;
+    let chain = chain_for_channel(settings, rate, &channels[0])
+        .map_err(|e| emg_error(source.as_deref(), e))?;
+    let name = format!("{} envelopes", table.name);
+    let (time, _, mut columns) = table.into_parts();
+    let signals: Vec<(&str, Vec<f64>)> = channels
+        .iter()
+        .zip(&indices)
+        .map(|(c, &k)| (c.as_str(), std::mem::take(&mut columns[k])))
+        .collect();
+    drop(columns);
+    let envelopes = chain
+        .process_owned_channels(signals)
+        .map_err(|e| emg_error(source.as_deref(), e))?;
+    let mut out = Table::new(time, channels.to_vec(), envelopes)?;
+    out.name = name;
+    out.source = source;
     Ok((out, rate))
 }
 

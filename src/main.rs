@@ -413,9 +413,7 @@ fn emg_command(args: EmgArgs) -> Result<String, Error> {
     };
     repair(&mut table, &args.input, &mut notes)?;
     myodyn::trial::plausible_emg(&table, &channels, EmgInput::Raw, &args.input)?;
-    let rate = table
-        .select(&channels)?
-        .uniform_rate(emg_stage::RATE_TOLERANCE)?;
+    let rate = table.uniform_rate(emg_stage::RATE_TOLERANCE)?;
     let band_hz = if args.no_band {
         None
     } else {
@@ -484,7 +482,13 @@ fn emg_command(args: EmgArgs) -> Result<String, Error> {
         eprint!("{notes}");
         return Ok(out);
     };
-    let (mut envelopes, _) = emg_stage::condition(&table, &channels, &settings, EmgInput::Raw)?;
+    // The raw table's units are all that is needed of it after conditioning.
+    let raw_units: Vec<Option<String>> = channels
+        .iter()
+        .map(|c| table.index_of(c).ok().and_then(|k| table.units[k].clone()))
+        .collect();
+    let (mut envelopes, _) =
+        emg_stage::condition_owned(table, &channels, &settings, EmgInput::Raw)?;
     let normalise = args.normalise.unwrap_or(if args.mvc.is_empty() {
         NormaliseArg::None
     } else {
@@ -505,10 +509,7 @@ fn emg_command(args: EmgArgs) -> Result<String, Error> {
     }
     // The input's unit, where the file says it (C3D analogs), for the output's header.
     let input_unit = {
-        let units: Vec<String> = channels
-            .iter()
-            .filter_map(|c| table.index_of(c).ok().and_then(|k| table.units[k].clone()))
-            .collect();
+        let units: Vec<String> = raw_units.iter().flatten().cloned().collect();
         match units.first() {
             Some(u) if units.len() == channels.len() && units.iter().all(|x| x == u) => u.clone(),
             _ => "the input's units".to_string(),

@@ -197,36 +197,43 @@ impl EmgChain {
 
     /// Run the chain on one signal: offset → band-pass → notch → rectify → envelope.
     pub fn process(&self, signal: &[f64]) -> Result<Vec<f64>, EmgError> {
-        Ok(self.process_lanes(&[signal]).map_err(|(_, e)| e)?.remove(0))
+        Ok(self
+            .process_lanes(vec![Cow::Borrowed(signal)])
+            .map_err(|(_, e)| e)?
+            .remove(0))
     }
 
     /// The chain on up to [`LANES`] signals of equal length, filtered side by side. A failing
-    /// lane is returned with the error.
-    fn process_lanes(&self, signals: &[&[f64]]) -> Result<Vec<Vec<f64>>, (usize, EmgError)> {
+    /// lane is returned with the error. The signals are dropped once they are read into the
+    /// filter's buffer (before the envelopes are allocated), which frees them when owned.
+    fn process_lanes(
+        &self,
+        signals: Vec<Cow<'_, [f64]>>,
+    ) -> Result<Vec<Vec<f64>>, (usize, EmgError)> {
+        let n_signals = signals.len();
         // One pass gives each signal's sum and says whether all is finite: a sum of finite
         // numbers is finite unless it overflows, and a NaN or infinity makes it non-finite (then,
         // or on overflow, the samples are checked one by one).
         let mut sums: Vec<Option<f64>> = Vec::with_capacity(signals.len());
         let filled: Vec<Cow<[f64]>> = signals
-            .iter()
+            .into_iter()
             .enumerate()
             .map(|(l, s)| {
                 let sum: f64 = s.iter().sum();
                 if sum.is_finite() || s.iter().all(|v| v.is_finite()) {
                     sums.push(Some(sum).filter(|v| v.is_finite()));
-                    Ok(Cow::Borrowed(*s))
+                    Ok(s)
                 } else {
                     sums.push(None);
-                    fill_gaps(s, self.settings.gaps)
+                    fill_gaps(&s, self.settings.gaps)
                         .map(Cow::Owned)
                         .map_err(|e| (l, e))
                 }
             })
             .collect::<Result<_, _>>()?;
-        let views: Vec<&[f64]> = filled.iter().map(|c| c.as_ref()).collect();
         let offsets: Vec<f64> = match self.settings.offset {
             // The mean as `mean` computes it: the same sum over the same samples.
-            Offset::Mean => views
+            Offset::Mean => filled
                 .iter()
                 .zip(&sums)
                 .map(|(s, sum)| match sum {
@@ -234,7 +241,7 @@ impl EmgChain {
                     None => mean(s),
                 })
                 .collect(),
-            Offset::None => vec![0.0; views.len()],
+            Offset::None => vec![0.0; filled.len()],
         };
         // Large working buffers are kept per thread: allocating megabytes per call costs more
         // in page faults than the filtering itself.
@@ -248,19 +255,20 @@ impl EmgChain {
         {
             return BUFFERS.with(|buffers| {
                 let scratch = &mut buffers.borrow_mut().1;
+                let views: Vec<&[f64]> = filled.iter().map(|c| c.as_ref()).collect();
                 let filtered =
                     sosfiltfilt_signals(band, &views, &offsets, scratch).map_err(|e| (0, e))?;
-                Ok(rms_lanes(
-                    filtered,
-                    signals.len(),
-                    self.sampling_rate,
-                    window_s,
-                ))
+                drop(views);
+                drop(filled);
+                Ok(rms_lanes(filtered, n_signals, self.sampling_rate, window_s))
             });
         }
         BUFFERS.with(|buffers| {
             let (data, scratch, one_lane) = &mut *buffers.borrow_mut();
+            let views: Vec<&[f64]> = filled.iter().map(|c| c.as_ref()).collect();
             interleave_into(&views, &offsets, data);
+            drop(views);
+            drop(filled);
             for sections in self.band.iter().chain(&self.notches) {
                 sosfiltfilt_interleaved(sections, data, scratch).map_err(|e| (0, e))?;
             }
@@ -268,7 +276,7 @@ impl EmgChain {
                 data.iter_mut()
                     .for_each(|v| v.iter_mut().for_each(|x| *x = x.abs()));
             }
-            let lanes = 0..signals.len();
+            let lanes = 0..n_signals;
             match self.settings.envelope {
                 EnvelopeSettings::Rms { window_s } => Ok(lanes
                     .map(|l| {
@@ -290,6 +298,33 @@ impl EmgChain {
     /// Run the chain on named channels, [`LANES`] at a time and groups in parallel; an error
     /// names its channel.
     pub fn process_channels(&self, channels: &[(&str, &[f64])]) -> Result<Vec<Vec<f64>>, EmgError> {
+        self.process_signals(
+            channels
+                .iter()
+                .map(|(name, signal)| (*name, Cow::Borrowed(*signal)))
+                .collect(),
+        )
+    }
+
+    /// [`process_channels`](Self::process_channels) of signals handed over: each group's
+    /// samples are freed as soon as its envelopes are made, so that a long recording is not
+    /// held twice (raw and conditioned) at once.
+    pub fn process_owned_channels(
+        &self,
+        channels: Vec<(&str, Vec<f64>)>,
+    ) -> Result<Vec<Vec<f64>>, EmgError> {
+        self.process_signals(
+            channels
+                .into_iter()
+                .map(|(name, signal)| (name, Cow::Owned(signal)))
+                .collect(),
+        )
+    }
+
+    fn process_signals(
+        &self,
+        channels: Vec<(&str, Cow<'_, [f64]>)>,
+    ) -> Result<Vec<Vec<f64>>, EmgError> {
         if channels.is_empty() {
             return Err(EmgError::NoChannels);
         }
@@ -298,29 +333,37 @@ impl EmgChain {
             sampling_rate: self.sampling_rate,
             source: Box::new(e),
         };
-        let mut groups: Vec<Vec<usize>> = Vec::new();
-        for (i, (_, signal)) in channels.iter().enumerate() {
+        let n_channels = channels.len();
+        // Groups of up to LANES signals of one length: (channel index, name, samples).
+        type Group<'n, 's> = Vec<(usize, &'n str, Cow<'s, [f64]>)>;
+        let mut groups: Vec<Group<'_, '_>> = Vec::new();
+        for (i, (name, signal)) in channels.into_iter().enumerate() {
             match groups
                 .iter_mut()
-                .find(|g| g.len() < LANES && channels[g[0]].1.len() == signal.len())
+                .find(|g| g.len() < LANES && g[0].2.len() == signal.len())
             {
-                Some(g) => g.push(i),
-                None => groups.push(vec![i]),
+                Some(g) => g.push((i, name, signal)),
+                None => groups.push(vec![(i, name, signal)]),
             }
         }
-        let results: Vec<Vec<Vec<f64>>> = groups
-            .par_iter()
+        let results: Vec<Vec<(usize, Vec<f64>)>> = groups
+            .into_par_iter()
             .map(|g| {
-                let signals: Vec<&[f64]> = g.iter().map(|&i| channels[i].1).collect();
-                self.process_lanes(&signals)
-                    .map_err(|(lane, e)| named(channels[g[lane]].0, e))
+                let mut places = Vec::with_capacity(g.len());
+                let mut signals = Vec::with_capacity(g.len());
+                for (i, name, signal) in g {
+                    places.push((i, name));
+                    signals.push(signal);
+                }
+                let envelopes = self
+                    .process_lanes(signals)
+                    .map_err(|(lane, e)| named(places[lane].1, e))?;
+                Ok(places.iter().map(|(i, _)| *i).zip(envelopes).collect())
             })
             .collect::<Result<_, _>>()?;
-        let mut out = vec![Vec::new(); channels.len()];
-        for (g, r) in groups.iter().zip(results) {
-            for (&i, values) in g.iter().zip(r) {
-                out[i] = values;
-            }
+        let mut out = vec![Vec::new(); n_channels];
+        for (i, values) in results.into_iter().flatten() {
+            out[i] = values;
         }
         Ok(out)
     }

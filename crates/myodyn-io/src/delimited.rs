@@ -1,25 +1,63 @@
 //! CSV tables: a header row, then one row per sample. The time column is the first column
 //! named `time` (any case) unless the caller names another.
 
+use crate::blocks::Blocks;
 use crate::error::{Error, Result};
 use crate::table::Table;
 use crate::text::{
-    build_table, parse_columns, table_from_columns, text_of, time_index_of, Fields, LineCursor,
-    ReadOptions, Row,
+    build_table, table_from_columns, time_index_of, Fields, LineCursor, ReadOptions, Row, RowFormat,
 };
 use std::path::Path;
 
-/// Read a CSV table.
+/// Read a CSV table. A plain numeric CSV (no quoted cells: what numeric exports are) is read
+/// a block at a time, its text never held whole; a file with quoted cells is read whole by the
+/// `csv` crate.
 pub fn read_csv(path: &Path, options: &ReadOptions) -> Result<Table> {
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, &e))?;
+    let mut blocks = Blocks::open(path)?;
     // A spreadsheet's UTF-8 byte-order mark is not part of the first label.
-    let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(&bytes);
-    if bytes.iter().all(|b| b.is_ascii_whitespace()) {
+    blocks.skip(path, BOM)?;
+    if blocks.only_space_left(path)? {
         return Err(Error::in_file(path, "the file is empty"));
     }
-    if !bytes.contains(&b'"') {
-        return read_plain_csv(path, &text_of(bytes), options);
+    let head = blocks.head(path, |text, at_end| {
+        let mut at = LineCursor::default();
+        match at.until(text, |l| !l.trim().is_empty()) {
+            (_, Some(header)) => Ok(Some(((header.into_owned(), at.line + 1), at.offset))),
+            (_, None) if at_end => Err(Error::in_file(path, "the file is empty")),
+            (_, None) => Ok(None),
+        }
+    })?;
+    let (header, first_line) = head;
+    if header.contains('"') {
+        return read_quoted_csv(path, options);
     }
+    let labels: Vec<String> = header.split(',').map(|c| c.trim().to_string()).collect();
+    let time_index = time_index_of(path, &labels, options)?;
+    let format = RowFormat {
+        path,
+        labels: &labels,
+        time_index,
+        options,
+        fields: Fields::Comma,
+    };
+    match blocks.rows(&format, first_line) {
+        Ok(parsed) => table_from_columns(path, labels, time_index, parsed),
+        // A row the plain reader refuses may hold quoted cells (a quote is never part of a
+        // number, so every row with one is refused): the csv crate reads those.
+        Err(e) => match std::fs::read(path) {
+            Ok(bytes) if bytes.contains(&b'"') => read_quoted_csv(path, options),
+            _ => Err(e),
+        },
+    }
+}
+
+/// The UTF-8 byte-order mark some spreadsheets start a file with.
+const BOM: &[u8] = b"\xEF\xBB\xBF";
+
+/// A CSV file with quoted cells, read whole by the `csv` crate.
+fn read_quoted_csv(path: &Path, options: &ReadOptions) -> Result<Table> {
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, &e))?;
+    let bytes = bytes.strip_prefix(BOM).unwrap_or(&bytes);
     let mut reader = csv::ReaderBuilder::new()
         .has_headers(false)
         .flexible(true)
@@ -56,26 +94,6 @@ pub fn read_csv(path: &Path, options: &ReadOptions) -> Result<Table> {
         });
     }
     build_table(path, labels, rows, options)
-}
-
-/// CSV without quoted cells (what numeric exports are): the header is the first non-blank
-/// line, the rows are parsed straight into columns, in parallel for large files.
-fn read_plain_csv(path: &Path, text: &str, options: &ReadOptions) -> Result<Table> {
-    let mut at = LineCursor::default();
-    let (_, header) = at.until(text, |l| !l.trim().is_empty());
-    let header = header.ok_or_else(|| Error::in_file(path, "the file is empty"))?;
-    let labels: Vec<String> = header.split(',').map(|c| c.trim().to_string()).collect();
-    let time_index = time_index_of(path, &labels, options)?;
-    let parsed = parse_columns(
-        path,
-        &text[at.offset..],
-        at.line + 1,
-        &labels,
-        time_index,
-        options,
-        Fields::Comma,
-    )?;
-    table_from_columns(path, labels, time_index, parsed)
 }
 
 /// A table as CSV text (time first; refuses NaN and infinite cells).

@@ -22,6 +22,7 @@
 
 #![warn(missing_docs)]
 mod atomic;
+mod blocks;
 mod c3d;
 pub mod config;
 mod delimited;

@@ -1,11 +1,11 @@
 //! OpenSim storage files (`.sto`, `.mot`): a header block ending in `endheader`, a label row,
 //! then one row per frame, tab- or space-separated.
 
+use crate::blocks::Blocks;
 use crate::error::{Error, Result};
 use crate::table::Table;
 use crate::text::{
-    parse_columns, split_fields, table_from_columns, text_of, time_index_of, Fields, LineCursor,
-    ReadOptions,
+    split_fields, table_from_columns, time_index_of, Fields, LineCursor, ReadOptions, RowFormat,
 };
 use std::fmt::Write as _;
 use std::path::Path;
@@ -20,47 +20,101 @@ pub struct StoHeader {
     pub in_degrees: bool,
 }
 
-/// Read an OpenSim storage or motion file.
+/// Read an OpenSim storage or motion file (a block at a time: its text is never held whole).
 pub fn read_sto(path: &Path, options: &ReadOptions) -> Result<Table> {
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, &e))?;
-    parse_sto(path, &text_of(&bytes), options)
+    read_blocks(path, Blocks::open(path)?, options)
 }
 
 /// Parse an OpenSim storage or motion file's text; `path` names it in errors.
 pub fn parse_sto(path: &Path, text: &str, options: &ReadOptions) -> Result<Table> {
-    if text.trim().is_empty() {
+    read_blocks(
+        path,
+        Blocks::new(text.as_bytes(), Some(text.len() as u64)),
+        options,
+    )
+}
+
+/// What precedes the data rows: the header block, the labels and the time column among them,
+/// and the file line of the first data row.
+struct Head {
+    header: StoHeader,
+    labels: Vec<String>,
+    time_index: usize,
+    first_line: usize,
+}
+
+/// The head of a storage file from its first `text` (whole lines; `at_end` when that is the
+/// whole file) and the bytes it takes, or None when it goes on past `text`.
+fn head_of(
+    path: &Path,
+    text: &[u8],
+    at_end: bool,
+    options: &ReadOptions,
+) -> Result<Option<(Head, usize)>> {
+    if at_end && text.iter().all(u8::is_ascii_whitespace) {
         return Err(Error::in_file(path, "the file is empty"));
     }
-    // The header and the label row, line by line; the data rows after them, in columns.
     let mut at = LineCursor::default();
     let (header_lines, end) = at.until(text, |l| l.trim().eq_ignore_ascii_case("endheader"));
     if end.is_none() {
-        return Err(Error::in_file(
-            path,
-            "no 'endheader' line: an OpenSim .sto/.mot file needs a header block ending in 'endheader'",
-        ));
+        return if at_end {
+            Err(Error::in_file(
+                path,
+                "no 'endheader' line: an OpenSim .sto/.mot file needs a header block ending in 'endheader'",
+            ))
+        } else {
+            Ok(None)
+        };
     }
+    let header_lines: Vec<&str> = header_lines.iter().map(|l| l.as_ref()).collect();
     let header = parse_header(path, &header_lines)?;
     let (_, label_line) = at.until(text, |l| !l.trim().is_empty());
     let Some(label_line) = label_line else {
-        return Err(Error::in_file(
-            path,
-            "nothing after 'endheader': expected a column-label row starting with 'time'",
-        ));
+        return if at_end {
+            Err(Error::in_file(
+                path,
+                "nothing after 'endheader': expected a column-label row starting with 'time'",
+            ))
+        } else {
+            Ok(None)
+        };
     };
-    let labels: Vec<String> = split_fields(label_line)
+    let labels: Vec<String> = split_fields(&label_line)
         .into_iter()
         .map(str::to_string)
         .collect();
     let time_index = time_index_of(path, &labels, options)?;
-    let parsed = parse_columns(
-        path,
-        &text[at.offset..],
-        at.line + 1,
-        &labels,
+    Ok(Some((
+        Head {
+            header,
+            labels,
+            time_index,
+            first_line: at.line + 1,
+        },
+        at.offset,
+    )))
+}
+
+fn read_blocks(
+    path: &Path,
+    mut blocks: Blocks<impl std::io::Read + Send>,
+    options: &ReadOptions,
+) -> Result<Table> {
+    let Head {
+        header,
+        labels,
         time_index,
-        options,
-        Fields::Storage,
+        first_line,
+    } = blocks.head(path, |text, at_end| head_of(path, text, at_end, options))?;
+    let parsed = blocks.rows(
+        &RowFormat {
+            path,
+            labels: &labels,
+            time_index,
+            options,
+            fields: Fields::Storage,
+        },
+        first_line,
     )?;
     let n_labels = labels.len();
     let mut table = table_from_columns(path, labels, time_index, parsed)?;

@@ -279,17 +279,30 @@ impl Table {
         self.in_degrees = false;
     }
 
+    /// The table taken apart: its time, labels and columns (the rest dropped).
+    pub fn into_parts(self) -> (Vec<f64>, Vec<String>, Vec<Vec<f64>>) {
+        (self.time, self.labels, self.columns)
+    }
+
     /// Keep only the named columns, in the order given.
     pub fn select(&self, labels: &[String]) -> Result<Table> {
         let indices = labels
             .iter()
             .map(|l| self.index_of(l))
             .collect::<Result<Vec<_>>>()?;
-        let mut out = self.clone();
-        out.labels = labels.to_vec();
-        out.columns = indices.iter().map(|&i| self.columns[i].clone()).collect();
-        out.units = indices.iter().map(|&i| self.units[i].clone()).collect();
-        Ok(out)
+        // Field by field: cloning the whole table first would copy every column it drops.
+        Ok(Table {
+            name: self.name.clone(),
+            time_label: self.time_label.clone(),
+            time: self.time.clone(),
+            labels: labels.to_vec(),
+            columns: indices.iter().map(|&i| self.columns[i].clone()).collect(),
+            in_degrees: self.in_degrees,
+            units: indices.iter().map(|&i| self.units[i].clone()).collect(),
+            source: self.source.clone(),
+            notes: self.notes.clone(),
+            data_lines: self.data_lines.clone(),
+        })
     }
 }
 

@@ -127,25 +127,37 @@ pub(crate) struct LineCursor {
 }
 
 impl LineCursor {
-    /// Consume lines up to and including the first for which `stop` holds (line ends removed):
-    /// the lines before it and that line, or every remaining line and None.
+    /// Consume lines up to and including the first for which `stop` holds (line ends removed,
+    /// invalid UTF-8 replaced): the lines before it and that line, or every remaining line
+    /// and None.
     pub fn until<'a>(
         &mut self,
-        text: &'a str,
+        text: &'a [u8],
         stop: impl Fn(&str) -> bool,
-    ) -> (Vec<&'a str>, Option<&'a str>) {
+    ) -> (
+        Vec<std::borrow::Cow<'a, str>>,
+        Option<std::borrow::Cow<'a, str>>,
+    ) {
         let mut before = Vec::new();
-        for raw in text[self.offset..].split_inclusive('\n') {
+        for raw in text[self.offset..].split_inclusive(|b| *b == b'\n') {
             self.line += 1;
             self.offset += raw.len();
-            let line = raw.trim_end_matches(['\n', '\r']);
-            if stop(line) {
+            let line = String::from_utf8_lossy(without_line_end(raw));
+            if stop(&line) {
                 return (before, Some(line));
             }
             before.push(line);
         }
         (before, None)
     }
+}
+
+/// A line without the `\n` and `\r` that end it.
+fn without_line_end(mut line: &[u8]) -> &[u8] {
+    while let [rest @ .., b'\n' | b'\r'] = line {
+        line = rest;
+    }
+    line
 }
 
 /// How a data line splits into cells.
@@ -166,44 +178,86 @@ pub(crate) struct Columns {
     pub values: Vec<Vec<f64>>,
 }
 
-/// Files above this size are parsed in parallel chunks of whole lines.
+impl Columns {
+    pub fn new(n_columns: usize) -> Columns {
+        Columns {
+            lines: Vec::new(),
+            values: vec![Vec::new(); n_columns],
+        }
+    }
+
+    fn clear(&mut self) {
+        self.lines.clear();
+        self.values.iter_mut().for_each(Vec::clear);
+    }
+
+    pub fn reserve(&mut self, rows: usize) {
+        self.lines.reserve(rows);
+        self.values.iter_mut().for_each(|v| v.reserve(rows));
+    }
+
+    pub fn shrink_to_fit(&mut self) {
+        self.lines.shrink_to_fit();
+        self.values.iter_mut().for_each(Vec::shrink_to_fit);
+    }
+
+    fn append(&mut self, other: &Columns) {
+        self.lines.extend_from_slice(&other.lines);
+        for (all, more) in self.values.iter_mut().zip(&other.values) {
+            all.extend_from_slice(more);
+        }
+    }
+}
+
+/// What the data rows are read with: the file (for errors), the labels, the time column and
+/// how cells split.
+pub(crate) struct RowFormat<'a> {
+    pub path: &'a Path,
+    pub labels: &'a [String],
+    pub time_index: usize,
+    pub options: &'a ReadOptions,
+    pub fields: Fields,
+}
+
+/// Blocks above this size are parsed in parallel chunks of whole lines.
 const PARALLEL_FROM_BYTES: usize = 1 << 18;
 
-/// Parse the data rows `text` (its first line is file line `first_line`) into columns. Blank
-/// lines are skipped; a row with another number of cells than `labels`, or a cell that is not
-/// a number, is an error naming the line and the column. Large texts are cut at line ends into
-/// one chunk per thread and parsed in parallel; the result is the same as in one piece.
-pub(crate) fn parse_columns(
-    path: &Path,
-    text: &str,
+/// Parse the data rows of `block` (whole lines; its first line is file line `first_line`),
+/// appending them to `out`: the number of newlines in the block. Blank lines are skipped; a
+/// row with another number of cells than the labels, or a cell that is not a number, is an
+/// error naming the line and the column (the first in the file where there are several). A
+/// large block is cut at line ends into one chunk per thread, parsed in parallel (the first
+/// chunk straight into `out`, the others into `scratch`, kept between blocks); the result is
+/// the same as in one piece.
+pub(crate) fn parse_block(
+    format: &RowFormat<'_>,
+    block: &[u8],
     first_line: usize,
-    labels: &[String],
-    time_index: usize,
-    options: &ReadOptions,
-    fields: Fields,
-) -> Result<Columns> {
+    out: &mut Columns,
+    scratch: &mut Vec<Columns>,
+) -> Result<usize> {
     let threads = rayon::current_num_threads().min(16);
-    if text.len() < PARALLEL_FROM_BYTES || threads < 2 {
-        return parse_chunk(path, text, first_line, labels, time_index, options, fields);
+    if block.len() < PARALLEL_FROM_BYTES || threads < 2 {
+        parse_chunk(format, block, first_line, out)?;
+        return Ok(memchr::memchr_iter(b'\n', block).count());
     }
     // Chunk boundaries just after a newline, and each chunk's first line number.
-    let bytes = text.as_bytes();
     let mut bounds = vec![0];
     for k in 1..threads {
-        let mut at = k * bytes.len() / threads;
-        while at < bytes.len() && bytes[at - 1] != b'\n' {
+        let mut at = k * block.len() / threads;
+        while at < block.len() && block[at - 1] != b'\n' {
             at += 1;
         }
-        if at > *bounds.last().expect("starts with 0") && at < bytes.len() {
+        if at > *bounds.last().expect("starts with 0") && at < block.len() {
             bounds.push(at);
         }
     }
-    bounds.push(bytes.len());
-    let chunks: Vec<&str> = bounds.windows(2).map(|w| &text[w[0]..w[1]]).collect();
+    bounds.push(block.len());
+    let chunks: Vec<&[u8]> = bounds.windows(2).map(|w| &block[w[0]..w[1]]).collect();
     use rayon::prelude::*;
     let newlines: Vec<usize> = chunks
         .par_iter()
-        .map(|c| memchr::memchr_iter(b'\n', c.as_bytes()).count())
+        .map(|c| memchr::memchr_iter(b'\n', c).count())
         .collect();
     let mut starts = Vec::with_capacity(chunks.len());
     let mut line = first_line;
@@ -211,78 +265,61 @@ pub(crate) fn parse_columns(
         starts.push(line);
         line += n;
     }
-    let parts: Vec<Result<Columns>> = chunks
+    let n_columns = format.labels.len();
+    scratch.resize_with(chunks.len() - 1, || Columns::new(n_columns));
+    scratch.iter_mut().for_each(Columns::clear);
+    let mut targets: Vec<&mut Columns> = Vec::with_capacity(chunks.len());
+    targets.push(&mut *out);
+    targets.extend(scratch.iter_mut());
+    let results: Vec<Result<()>> = chunks
         .par_iter()
         .zip(starts)
-        .map(|(c, start)| parse_chunk(path, c, start, labels, time_index, options, fields))
+        .zip(targets)
+        .map(|((chunk, start), target)| parse_chunk(format, chunk, start, target))
         .collect();
-    let mut out = Columns {
-        lines: Vec::new(),
-        values: vec![Vec::new(); labels.len()],
-    };
-    let total: usize = parts
-        .iter()
-        .map(|p| p.as_ref().map_or(0, |c| c.lines.len()))
-        .sum();
-    out.lines.reserve(total);
-    for v in out.values.iter_mut() {
-        v.reserve(total);
+    results.into_iter().collect::<Result<Vec<()>>>()?;
+    // The first chunk went straight into `out`; the others follow it in file order.
+    for part in scratch.iter() {
+        out.append(part);
     }
-    for part in parts {
-        let part = part?;
-        out.lines.extend(part.lines);
-        for (all, mine) in out.values.iter_mut().zip(part.values) {
-            all.extend(mine);
-        }
-    }
-    Ok(out)
-}
-
-/// The lines of `bytes` as `split(|b| *b == b'\n')` gives them (the last one after the final
-/// newline included, empty or not), found with memchr's vectorised search.
-fn split_lines(bytes: &[u8]) -> impl Iterator<Item = &[u8]> {
-    let mut start = 0;
-    let mut done = false;
-    std::iter::from_fn(move || {
-        if done {
-            return None;
-        }
-        match memchr::memchr(b'\n', &bytes[start..]) {
-            Some(k) => {
-                let line = &bytes[start..start + k];
-                start += k + 1;
-                Some(line)
-            }
-            None => {
-                done = true;
-                Some(&bytes[start..])
-            }
-        }
-    })
+    Ok(newlines.iter().sum())
 }
 
 fn parse_chunk(
-    path: &Path,
-    text: &str,
+    format: &RowFormat<'_>,
+    text: &[u8],
     first_line: usize,
-    labels: &[String],
-    time_index: usize,
-    options: &ReadOptions,
-    fields: Fields,
-) -> Result<Columns> {
+    out: &mut Columns,
+) -> Result<()> {
+    let RowFormat {
+        path,
+        labels,
+        time_index,
+        options,
+        fields,
+    } = *format;
     let n = labels.len();
     let estimate = text.len() / (8 * n).max(1);
-    let mut out = Columns {
-        lines: Vec::with_capacity(estimate),
-        values: (0..n).map(|_| Vec::with_capacity(estimate)).collect(),
-    };
+    out.reserve(estimate.min(1 << 16));
     let mut row = vec![0.0; n];
-    for (k, raw) in split_lines(text.as_bytes()).enumerate() {
+    let mut start = 0;
+    let mut line_number = first_line;
+    while start <= text.len() {
+        // The line from `start` (its `\n` not included), and where the next one starts.
+        let (raw, next) = match memchr::memchr(b'\n', &text[start..]) {
+            Some(k) => (&text[start..start + k], start + k + 1),
+            None => (&text[start..], text.len() + 1),
+        };
+        // The rest of the text from this line on: the row scanner may read past a number
+        // into the bytes after it, which end it (a separator, `\r`, `\n`).
+        let tail = &text[start..];
+        let this_line = line_number;
+        start = next;
+        line_number += 1;
         let line = raw.strip_suffix(b"\r").unwrap_or(raw);
-        let line_number = first_line + k;
         let separator = match fields {
             Fields::Comma => b',',
-            Fields::Storage if line.contains(&b'\t') => b'\t',
+            Fields::Storage if memchr::memchr(b'\t', line).is_some() => b'\t',
             Fields::Storage => b' ',
         };
         if line
@@ -302,21 +339,21 @@ fn parse_chunk(
             },
             _ => line,
         };
-        if fast_row(line, separator, &mut row).is_some() {
+        if fast_row(tail, line.len(), separator, &mut row).is_some() {
             for (column, &value) in out.values.iter_mut().zip(&row) {
                 column.push(value);
             }
-            out.lines.push(line_number);
+            out.lines.push(this_line);
             continue;
         }
+        let line_number = this_line;
         let mut count = 0;
         let mut store = |cell: &[u8], out: &mut Columns| -> Result<()> {
             if count < n {
                 let value = match fast_number(cell) {
                     Some(v) => v,
-                    // Cells are cut at ASCII bytes of valid UTF-8 text: still valid UTF-8.
                     None => parse_cell(
-                        std::str::from_utf8(cell).unwrap_or("\u{fffd}"),
+                        &String::from_utf8_lossy(cell),
                         options.allow_gaps && count != time_index,
                     )
                     .map_err(|what| {
@@ -337,11 +374,11 @@ fn parse_chunk(
                 .split(|b| b.is_ascii_whitespace())
                 .filter(|c| !c.is_empty())
             {
-                store(cell, &mut out)?;
+                store(cell, out)?;
             }
         } else {
             for cell in line.split(|b| *b == separator) {
-                store(cell.trim_ascii(), &mut out)?;
+                store(cell.trim_ascii(), out)?;
             }
         }
         if count != n {
@@ -353,7 +390,7 @@ fn parse_chunk(
         }
         out.lines.push(line_number);
     }
-    Ok(out)
+    Ok(())
 }
 
 /// Exact powers of ten up to 10^22 (each is an f64 exactly).
@@ -375,7 +412,7 @@ fn fast_number(cell: &[u8]) -> Option<f64> {
 
 /// Whether the eight bytes of `word` (little-endian) are all ASCII digits: each byte's high
 /// nibble is 3 and adding 6 does not carry into it (bytes 0x3A–0x3F would).
-#[inline]
+#[cfg(test)]
 fn eight_digits(word: u64) -> bool {
     let high_nibbles = word & 0xF0F0_F0F0_F0F0_F0F0;
     let carried = (word.wrapping_add(0x0606_0606_0606_0606) & 0xF0F0_F0F0_F0F0_F0F0) >> 4;
@@ -383,10 +420,17 @@ fn eight_digits(word: u64) -> bool {
 }
 
 /// The number the eight ASCII digits of `word` (little-endian, first digit in the low byte)
-/// spell: pairs, then quadruples, then the eight combined by multiplications (SWAR).
-#[inline]
+/// spell.
+#[cfg(test)]
 fn value_of_eight_digits(word: u64) -> u64 {
-    let digits = word.wrapping_sub(0x3030_3030_3030_3030);
+    value_of_digit_bytes(word.wrapping_sub(0x3030_3030_3030_3030))
+}
+
+/// The number eight decimal digits spell, one digit value (0–9) per byte of `digits`
+/// (little-endian, the first digit in the low byte): pairs, then quadruples, then the eight
+/// combined by multiplications (SWAR).
+#[inline(always)]
+fn value_of_digit_bytes(digits: u64) -> u64 {
     // Each byte pair → 10·first + second, in the low byte of each pair.
     let pairs = digits.wrapping_mul(10).wrapping_add(digits >> 8);
     let low = pairs & 0x0000_00FF_0000_00FF;
@@ -395,19 +439,78 @@ fn value_of_eight_digits(word: u64) -> u64 {
     (low.wrapping_mul(100 + (1_000_000 << 32)) + high.wrapping_mul(1 + (10_000 << 32))) >> 32
 }
 
+/// 10^k for the eight-digit runs of [`leading_digits`].
+const POWERS_OF_TEN_U64: [u64; 9] = [
+    1,
+    10,
+    100,
+    1_000,
+    10_000,
+    100_000,
+    1_000_000,
+    10_000_000,
+    100_000_000,
+];
+
+/// The value and the count of the ASCII digits that start `bytes`, at most eight. Where eight
+/// bytes are there to read they are read as one word, without a branch per digit: the first
+/// byte that is not a digit ends the run, and the run is shifted to the word's top so that
+/// the bytes below it count as leading zeros.
+#[inline(always)]
+fn leading_digits(bytes: &[u8]) -> (u64, usize) {
+    let Some(chunk) = bytes.get(..8) else {
+        let mut value = 0;
+        let mut count = 0;
+        while count < bytes.len() && bytes[count].is_ascii_digit() {
+            value = value * 10 + u64::from(bytes[count] - b'0');
+            count += 1;
+        }
+        return (value, count);
+    };
+    let word = u64::from_le_bytes(chunk.try_into().expect("eight bytes"));
+    // Digits become their values 0–9; any other byte becomes 0x0A or more.
+    let values = word ^ 0x3030_3030_3030_3030;
+    // A byte's high bit, set where its value is 10 or more (the mask keeps the sum in its byte).
+    let not_digit = ((values & 0x7F7F_7F7F_7F7F_7F7F).wrapping_add(0x7676_7676_7676_7676) | values)
+        & 0x8080_8080_8080_8080;
+    let count = (not_digit.trailing_zeros() / 8) as usize;
+    if count == 0 {
+        return (0, 0);
+    }
+    (value_of_digit_bytes(values << (8 * (8 - count))), count)
+}
+
+/// A run of digits from `bytes[at..]` appended to `significand` (wrapping: a run too long to
+/// be exact is refused by its caller by its count): the new significand and the end of the run.
+#[inline(always)]
+fn digit_run(bytes: &[u8], mut at: usize, mut significand: u64) -> (u64, usize) {
+    loop {
+        let (value, count) = leading_digits(&bytes[at..]);
+        significand = significand
+            .wrapping_mul(POWERS_OF_TEN_U64[count])
+            .wrapping_add(value);
+        at += count;
+        if count < 8 {
+            return (significand, at);
+        }
+    }
+}
+
 /// [`fast_number`] of the number that starts `bytes`, and how many bytes it took: the row
-/// scanner reads a cell's digits in the same pass that finds where the cell ends.
+/// scanner reads a cell's digits in the same pass that finds where the cell ends. Bytes after
+/// the number may follow (the rest of the row, the next line): the number ends at the first
+/// byte that cannot continue it.
 #[inline]
 fn fast_prefix(bytes: &[u8]) -> Option<(f64, usize)> {
-    let (negative, sign_length, rest) = match bytes.first()? {
-        b'-' => (true, 1, &bytes[1..]),
-        b'+' => (false, 1, &bytes[1..]),
-        _ => (false, 0, bytes),
-    };
+    let first = *bytes.first()?;
+    let negative = first == b'-';
+    let sign_length = usize::from(negative || first == b'+');
+    let rest = &bytes[sign_length..];
     // Up to 19 digits (leading zeros included) cannot overflow u64; more fall through to the
-    // full parser. Wrapping arithmetic: a longer number is refused below, whatever it summed to.
+    // full parser.
+    // The integer part is short (one digit, as usual) one at a time; the fraction's digits a
+    // word at a time.
     let mut significand: u64 = 0;
-    let mut exponent: i64 = 0;
     let mut i = 0;
     while i < rest.len() && rest[i].is_ascii_digit() {
         significand = significand
@@ -416,58 +519,29 @@ fn fast_prefix(bytes: &[u8]) -> Option<(f64, usize)> {
         i += 1;
     }
     let mut digits = i;
-    if i < rest.len() && rest[i] == b'.' {
-        i += 1;
-        let fraction = i;
-        // Eight digits at a time while they last (the usual 9–17 significant digits).
-        while let Some(chunk) = rest.get(i..i + 8) {
-            let word = u64::from_le_bytes(chunk.try_into().expect("eight bytes"));
-            if !eight_digits(word) {
-                break;
-            }
-            significand = significand
-                .wrapping_mul(100_000_000)
-                .wrapping_add(value_of_eight_digits(word));
-            i += 8;
-        }
-        while i < rest.len() && rest[i].is_ascii_digit() {
-            significand = significand
-                .wrapping_mul(10)
-                .wrapping_add(u64::from(rest[i] - b'0'));
-            i += 1;
-        }
+    let mut exponent: i64 = 0;
+    if rest.get(i) == Some(&b'.') {
+        let fraction = i + 1;
+        (significand, i) = digit_run(rest, fraction, significand);
         exponent = -((i - fraction) as i64);
         digits += i - fraction;
     }
-    if digits > 19 {
+    if digits == 0 || digits > 19 {
         return None;
     }
-    let any_digit = digits > 0;
-    if !any_digit {
-        return None;
-    }
-    if i < rest.len() && (rest[i] == b'e' || rest[i] == b'E') {
+    if rest.get(i).is_some_and(|c| c | 0x20 == b'e') {
         i += 1;
-        let (sign, start) = match rest.get(i) {
-            Some(b'-') => (-1, i + 1),
-            Some(b'+') => (1, i + 1),
-            _ => (1, i),
+        let sign = match rest.get(i) {
+            Some(b'-') => -1,
+            _ => 1,
         };
-        i = start;
-        let mut e: i64 = 0;
-        let mut exponent_digits = 0;
-        while i < rest.len() && rest[i].is_ascii_digit() {
-            e = e * 10 + i64::from(rest[i] - b'0');
-            exponent_digits += 1;
-            if exponent_digits > 4 {
-                return None;
-            }
-            i += 1;
-        }
-        if exponent_digits == 0 {
+        i += usize::from(matches!(rest.get(i), Some(b'-' | b'+')));
+        let (e, exponent_digits) = leading_digits(&rest[i..]);
+        if exponent_digits == 0 || exponent_digits > 4 {
             return None;
         }
-        exponent += sign * e;
+        i += exponent_digits;
+        exponent += sign * e as i64;
     }
     if significand > (1u64 << 53) {
         return None;
@@ -490,13 +564,15 @@ fn fast_prefix(bytes: &[u8]) -> Option<(f64, usize)> {
 /// Every cell of a data row that holds only plain decimals the fast path reads exactly
 /// (separated by exactly `separator`, or by runs of white space when it is b' '), written to
 /// `row`; None for anything else — surrounding spaces, gaps, other numbers, a wrong count —
-/// which the general loop then reads, with its errors.
+/// which the general loop then reads, with its errors. The row is the first `length` bytes
+/// of `text`; the bytes after it (its line end, the next lines) may be read, not parsed.
 #[inline]
-fn fast_row(line: &[u8], separator: u8, row: &mut [f64]) -> Option<()> {
+fn fast_row(text: &[u8], length: usize, separator: u8, row: &mut [f64]) -> Option<()> {
     let n = row.len();
     let mut count = 0;
     let mut i = 0;
     if separator == b' ' {
+        let line = &text[..length];
         loop {
             while i < line.len() && line[i].is_ascii_whitespace() {
                 i += 1;
@@ -504,27 +580,30 @@ fn fast_row(line: &[u8], separator: u8, row: &mut [f64]) -> Option<()> {
             if i == line.len() {
                 break;
             }
-            let (value, used) = fast_prefix(&line[i..])?;
+            let (value, used) = fast_prefix(&text[i..])?;
             *row.get_mut(count)? = value;
             count += 1;
             i += used;
-            if i < line.len() && !line[i].is_ascii_whitespace() {
+            if i > line.len() || (i < line.len() && !line[i].is_ascii_whitespace()) {
                 return None;
             }
         }
     } else {
         loop {
-            let (value, used) = fast_prefix(&line[i..])?;
+            let (value, used) = fast_prefix(&text[i..])?;
             *row.get_mut(count)? = value;
             count += 1;
             i += used;
-            if i == line.len() {
+            if i >= length {
                 break;
             }
-            if line[i] != separator {
+            if text[i] != separator {
                 return None;
             }
             i += 1;
+        }
+        if i > length {
+            return None;
         }
     }
     (count == n).then_some(())
@@ -625,15 +704,6 @@ pub(crate) fn split_fields(line: &str) -> Vec<&str> {
     }
 }
 
-/// The file's text: borrowed when it is valid UTF-8 (the usual case), otherwise with invalid
-/// bytes replaced.
-pub(crate) fn text_of(bytes: &[u8]) -> std::borrow::Cow<'_, str> {
-    match std::str::from_utf8(bytes) {
-        Ok(text) => std::borrow::Cow::Borrowed(text),
-        Err(_) => String::from_utf8_lossy(bytes),
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -660,21 +730,24 @@ mod tests {
             .collect()
     }
 
-    fn parse_on(threads: usize, text: &str) -> Result<Columns> {
+    fn parse_on(threads: usize, block_bytes: usize, text: &str) -> Result<Columns> {
+        let labels = labels();
+        let options = ReadOptions::default();
+        let format = RowFormat {
+            path: Path::new("t.sto"),
+            labels: &labels,
+            time_index: 0,
+            options: &options,
+            fields: Fields::Storage,
+        };
         rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
             .unwrap()
             .install(|| {
-                parse_columns(
-                    Path::new("t.sto"),
-                    text,
-                    2,
-                    &labels(),
-                    0,
-                    &ReadOptions::default(),
-                    Fields::Storage,
-                )
+                crate::blocks::Blocks::new(text.as_bytes(), Some(text.len() as u64))
+                    .in_blocks_of(block_bytes)
+                    .rows(&format, 2)
             })
     }
 
@@ -705,6 +778,18 @@ mod tests {
                     assert_eq!(fast.to_bits(), expected.to_bits(), "{text}");
                     checked += 1;
                 }
+                // Followed by the rest of a row or the next line, the number ends where it
+                // ends and reads the same.
+                for after in ["\t12345678", "\n9.5e7", ",1", " 0"] {
+                    let row = format!("{text}{after}");
+                    if let Some((fast, used)) = fast_prefix(row.as_bytes()) {
+                        assert_eq!(
+                            (fast.to_bits(), used),
+                            (expected.to_bits(), text.len()),
+                            "{row:?}"
+                        );
+                    }
+                }
             }
         }
         assert!(checked > 500_000, "the fast path took {checked}");
@@ -720,21 +805,38 @@ mod tests {
     }
 
     #[test]
-    fn chunks_in_parallel_give_the_one_piece_result_and_its_line_numbers() {
+    fn blocks_and_chunks_in_parallel_give_the_one_piece_result_and_its_line_numbers() {
         let body = text(20_000);
-        assert!(body.len() > PARALLEL_FROM_BYTES);
-        let (one, four) = (parse_on(1, &body).unwrap(), parse_on(4, &body).unwrap());
-        assert_eq!(one.lines, four.lines);
-        assert_eq!(one.values, four.values);
-        assert_eq!(four.lines[12_345], 12_347);
-        // A bad cell deep in the file names its own line, whichever chunk it is in.
-        let bad = body.replacen("-15000\n", "-15x00\n", 1);
-        for threads in [1, 3] {
-            let e = parse_on(threads, &bad).unwrap_err().to_string();
-            assert!(
-                e.contains("line 15002, column 'c'") && e.contains("'-15x00'"),
-                "{e}"
+        assert!(body.len() > 2 * PARALLEL_FROM_BYTES);
+        let one = parse_on(1, 1 << 30, &body).unwrap();
+        assert_eq!(one.lines.len(), 20_000);
+        assert_eq!(one.lines[12_345], 12_347);
+        // Blocks that end mid-line, blocks below and above the parallel size, 1–4 threads.
+        for (threads, block_bytes) in [(4, 1 << 30), (1, 1000), (3, 4096), (2, 300_000), (4, 7)] {
+            let more = parse_on(threads, block_bytes, &body).unwrap();
+            assert_eq!(
+                one.lines, more.lines,
+                "{threads} threads, blocks of {block_bytes}"
             );
+            assert_eq!(
+                one.values, more.values,
+                "{threads} threads, blocks of {block_bytes}"
+            );
+        }
+        // A bad cell deep in the file names its own line, whichever block and chunk it is in;
+        // of two, the first in the file.
+        let bad = body.replacen("-15000\n", "-15x00\n", 1);
+        let worse = bad.replacen("-17000\n", "-17x00\n", 1);
+        for (threads, block_bytes) in [(1, 1 << 30), (3, 1 << 30), (2, 300_000), (1, 4096)] {
+            for text in [&bad, &worse] {
+                let e = parse_on(threads, block_bytes, text)
+                    .unwrap_err()
+                    .to_string();
+                assert!(
+                    e.contains("line 15002, column 'c'") && e.contains("'-15x00'"),
+                    "{e}"
+                );
+            }
         }
     }
 
@@ -764,19 +866,21 @@ mod tests {
                 } else {
                     row.replace('\t', separator)
                 };
-                let parsed = parse_chunk(
-                    Path::new("t.sto"),
-                    &line,
-                    1,
-                    &labels,
-                    0,
-                    &ReadOptions::default(),
-                    if separator == "," {
+                let options = ReadOptions::default();
+                let format = RowFormat {
+                    path: Path::new("t.sto"),
+                    labels: &labels,
+                    time_index: 0,
+                    options: &options,
+                    fields: if separator == "," {
                         Fields::Comma
                     } else {
                         Fields::Storage
                     },
-                );
+                };
+                let mut columns = Columns::new(3);
+                let parsed =
+                    parse_chunk(&format, line.as_bytes(), 1, &mut columns).map(|_| columns);
                 // The reference: cells as the general loop cuts them, parsed by str::parse.
                 let cells: Vec<&str> = if separator == "," {
                     line.split(',').map(str::trim).collect()
@@ -824,15 +928,6 @@ mod tests {
                 let word = u64::from_le_bytes(bytes[..].try_into().unwrap());
                 assert!(!eight_digits(word), "{bytes:?}");
             }
-        }
-    }
-
-    #[test]
-    fn lines_are_split_as_the_slice_split_does() {
-        for text in ["", "\n", "a", "a\n", "a\nb", "\n\nab\n\ncd", "x\r\ny\r\n"] {
-            let ours: Vec<&[u8]> = split_lines(text.as_bytes()).collect();
-            let std: Vec<&[u8]> = text.as_bytes().split(|b| *b == b'\n').collect();
-            assert_eq!(ours, std, "{text:?}");
         }
     }
 }
