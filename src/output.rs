@@ -412,7 +412,13 @@ pub fn write(
     }
     let pid = std::process::id();
     let staging = parent.join(format!(".{name}.staging-{pid}"));
-    let result = write_into(&staging, format, outcome, provenance);
+    // The staging folder becomes visible in one rename: its files are synced to disk together
+    // before it, not one by one.
+    let deferred = myodyn_io::DeferredSync::new(&staging);
+    let result = write_into(&staging, format, outcome, provenance).and_then(|summary| {
+        deferred.sync()?;
+        Ok(summary)
+    });
     let summary = match result {
         Ok(summary) => summary,
         Err(e) => {
@@ -480,7 +486,7 @@ fn write_into(
         config: file_hash(&provenance.config)?,
         inputs: provenance
             .inputs
-            .iter()
+            .par_iter()
             .map(|p| file_hash(p))
             .collect::<crate::error::Result<_>>()?,
         files,

@@ -151,187 +151,194 @@ pub fn write_report(dir: &Path) -> Result<String> {
         ));
     }
     let metrics = read_json(&metrics_path)?;
-    let mut trials = Vec::new();
-    for t in metrics["trials"]
+    // Each trial's tables are read back and its section built in parallel.
+    use rayon::prelude::*;
+    let trial_list = metrics["trials"]
         .as_array()
-        .ok_or_else(|| Error::in_file(&metrics_path, "no 'trials' list"))?
-    {
-        let name = t["trial"].as_str().unwrap_or_default().to_string();
-        let trial_dir = dir.join(&name);
-        let table = |stem: &str| -> Result<Table> {
-            let sto = trial_dir.join(format!("{stem}.sto"));
-            let path = if sto.exists() {
-                sto
-            } else {
-                trial_dir.join(format!("{stem}.csv"))
+        .ok_or_else(|| Error::in_file(&metrics_path, "no 'trials' list"))?;
+    let trials: Vec<TrialSection> = trial_list
+        .par_iter()
+        .map(|t| -> Result<TrialSection> {
+            let name = t["trial"].as_str().unwrap_or_default().to_string();
+            let trial_dir = dir.join(&name);
+            let table = |stem: &str| -> Result<Table> {
+                let sto = trial_dir.join(format!("{stem}.sto"));
+                let path = if sto.exists() {
+                    sto
+                } else {
+                    trial_dir.join(format!("{stem}.csv"))
+                };
+                Ok(read_table(&path, &ReadOptions::default())?)
             };
-            Ok(read_table(&path, &ReadOptions::default())?)
-        };
-        let moments = table("moments")?;
-        let mut dofs = Vec::new();
-        for d in t["dofs"].as_array().into_iter().flatten() {
-            let dof = d["dof"].as_str().unwrap_or_default().to_string();
-            // The writers' own type: a renamed or missing key is an error naming the file.
-            let read_agreement = |d: &serde_json::Value| -> Result<Agreement> {
-                let m = DofMetrics::deserialize(d).map_err(|e| {
-                    Error::in_file(&metrics_path, format!("a dof of trial '{name}': {e}"))
-                })?;
-                Ok(Agreement {
-                    samples: m.samples,
-                    rmse: m.rmse_nm,
-                    nrmse: m.nrmse,
-                    r_squared: m.r_squared,
-                    pearson_r: m.pearson_r,
-                    peak_model: m.peak_model_nm,
-                    peak_reference: m.peak_inverse_dynamics_nm,
-                })
-            };
-            let agreement = read_agreement(d)?;
-            let without_flagged_cycles = match d.get("without_flagged_cycles") {
-                Some(w) if w.is_object() => Some(read_agreement(w)?),
-                _ => None,
-            };
-            dofs.push(DofComparison {
-                time: moments.time().to_vec(),
-                model: moments.column(&format!("{dof}_model"))?.to_vec(),
-                inverse_dynamics: moments.column(&format!("{dof}_inverse_dynamics"))?.to_vec(),
-                dof,
-                agreement,
-                without_flagged_cycles,
-            });
-        }
-        let mut flags = Vec::new();
-        for m in t["muscles"].as_array().into_iter().flatten() {
-            let counts: Vec<(String, u64)> = [
-                ("negative stiffness", "frames_negative_stiffness"),
-                (
-                    "fibre length out of range",
-                    "frames_fiber_length_out_of_range",
-                ),
-                ("slack", "frames_slack"),
-                ("no equilibrium", "frames_not_converged"),
-                (
-                    "velocity beyond the curve",
-                    "frames_fiber_velocity_beyond_max",
-                ),
-                (
-                    "excitation samples clamped to [0, 1]",
-                    "excitation_samples_clamped",
-                ),
-            ]
-            .iter()
-            .filter_map(|(label, key)| {
-                m[*key]
-                    .as_u64()
-                    .filter(|n| *n > 0)
-                    .map(|n| (label.to_string(), n))
-            })
-            .collect();
-            if !counts.is_empty() {
-                flags.push((m["muscle"].as_str().unwrap_or_default().to_string(), counts));
+            let moments = table("moments")?;
+            let mut dofs = Vec::new();
+            for d in t["dofs"].as_array().into_iter().flatten() {
+                let dof = d["dof"].as_str().unwrap_or_default().to_string();
+                // The writers' own type: a renamed or missing key is an error naming the file.
+                let read_agreement = |d: &serde_json::Value| -> Result<Agreement> {
+                    let m = DofMetrics::deserialize(d).map_err(|e| {
+                        Error::in_file(&metrics_path, format!("a dof of trial '{name}': {e}"))
+                    })?;
+                    Ok(Agreement {
+                        samples: m.samples,
+                        rmse: m.rmse_nm,
+                        nrmse: m.nrmse,
+                        r_squared: m.r_squared,
+                        pearson_r: m.pearson_r,
+                        peak_model: m.peak_model_nm,
+                        peak_reference: m.peak_inverse_dynamics_nm,
+                    })
+                };
+                let agreement = read_agreement(d)?;
+                let without_flagged_cycles = match d.get("without_flagged_cycles") {
+                    Some(w) if w.is_object() => Some(read_agreement(w)?),
+                    _ => None,
+                };
+                dofs.push(DofComparison {
+                    time: moments.time().to_vec(),
+                    model: moments.column(&format!("{dof}_model"))?.to_vec(),
+                    inverse_dynamics: moments.column(&format!("{dof}_inverse_dynamics"))?.to_vec(),
+                    dof,
+                    agreement,
+                    without_flagged_cycles,
+                });
             }
-        }
-        let quality: Vec<_> = t["emg_quality"]
-            .as_array()
-            .into_iter()
-            .flatten()
-            .map(|q| {
-                let (cells, attention) = quality_cells(q);
-                (
-                    q["channel"].as_str().unwrap_or_default().to_string(),
-                    cells,
-                    attention,
-                )
+            let mut flags = Vec::new();
+            for m in t["muscles"].as_array().into_iter().flatten() {
+                let counts: Vec<(String, u64)> = [
+                    ("negative stiffness", "frames_negative_stiffness"),
+                    (
+                        "fibre length out of range",
+                        "frames_fiber_length_out_of_range",
+                    ),
+                    ("slack", "frames_slack"),
+                    ("no equilibrium", "frames_not_converged"),
+                    (
+                        "velocity beyond the curve",
+                        "frames_fiber_velocity_beyond_max",
+                    ),
+                    (
+                        "excitation samples clamped to [0, 1]",
+                        "excitation_samples_clamped",
+                    ),
+                ]
+                .iter()
+                .filter_map(|(label, key)| {
+                    m[*key]
+                        .as_u64()
+                        .filter(|n| *n > 0)
+                        .map(|n| (label.to_string(), n))
+                })
+                .collect();
+                if !counts.is_empty() {
+                    flags.push((m["muscle"].as_str().unwrap_or_default().to_string(), counts));
+                }
+            }
+            let quality: Vec<_> = t["emg_quality"]
+                .as_array()
+                .into_iter()
+                .flatten()
+                .map(|q| {
+                    let (cells, attention) = quality_cells(q);
+                    (
+                        q["channel"].as_str().unwrap_or_default().to_string(),
+                        cells,
+                        attention,
+                    )
+                })
+                .collect();
+            Ok(TrialSection {
+                role: t["role"].as_str().map(str::to_string),
+                dofs,
+                excitations: table("excitations").map(|t| series(&t)).unwrap_or_default(),
+                activations: series(&table("activations")?),
+                forces: series(&table("muscle_forces")?),
+                // The reserve moments, without the per-frame solver status column.
+                reserves: table("reserves")
+                    .map(|t| {
+                        let mut s = series(&t);
+                        s.retain(|s| s.label != "solved_exactly");
+                        s
+                    })
+                    .unwrap_or_default(),
+                frames_not_solved: t["frames_not_solved_exactly"].as_u64(),
+                cycles: t["cycles"]["cycles"]
+                    .as_array()
+                    .map(|list| {
+                        list.iter()
+                            .map(|c| myodyn_report::html::CycleRow {
+                                start_s: c["start_s"].as_f64().unwrap_or(f64::NAN),
+                                end_s: c["end_s"].as_f64().unwrap_or(f64::NAN),
+                                flag: c["flag"].as_str().unwrap_or_default().to_string(),
+                            })
+                            .collect()
+                    })
+                    .unwrap_or_default(),
+                flags,
+                quality,
+                joint_stiffness: table("joint_stiffness")
+                    .map(|t| {
+                        let mut s = series(&t);
+                        s.retain(|s| {
+                            !s.label.ends_with("_unstable_pairs")
+                                && !s.label.ends_with("_co_contraction")
+                        });
+                        s
+                    })
+                    .unwrap_or_default(),
+                stiffness_notes: t["dofs"]
+                    .as_array()
+                    .into_iter()
+                    .flatten()
+                    .filter_map(stiffness_note)
+                    .collect(),
+                moment_arm_slopes: t["moment_arm_slopes"].as_str().map(str::to_string),
+                warnings: t["warnings"]
+                    .as_array()
+                    .into_iter()
+                    .flatten()
+                    .filter_map(|w| w.as_str().map(str::to_string))
+                    .collect(),
+                emg_comparison: t["emg_comparison"]["muscles"]
+                    .as_array()
+                    .into_iter()
+                    .flatten()
+                    .map(|m| myodyn_report::html::EmgComparisonRow {
+                        muscle: m["muscle"].as_str().unwrap_or_default().to_string(),
+                        emg_on_fraction: m["emg_on_fraction"].as_f64().unwrap_or(f64::NAN),
+                        activation_on_fraction: m["activation_on_fraction"]
+                            .as_f64()
+                            .unwrap_or(f64::NAN),
+                        on_off_agreement: m["on_off_agreement"].as_f64().unwrap_or(f64::NAN),
+                        pearson_r: m["pearson_r"].as_f64(),
+                    })
+                    .collect(),
+                emg_on_threshold: t["emg_comparison"]["threshold_of_peak"].as_f64(),
+                co_contraction_pairs: t["dofs"]
+                    .as_array()
+                    .into_iter()
+                    .flatten()
+                    .flat_map(|d| {
+                        let dof = d["dof"].as_str().unwrap_or_default().to_string();
+                        d["joint_stiffness"]["co_contraction_pairs"]
+                            .as_array()
+                            .into_iter()
+                            .flatten()
+                            .map(move |p| myodyn_report::html::PairRow {
+                                dof: dof.clone(),
+                                agonist: p["agonist"].as_str().unwrap_or_default().to_string(),
+                                antagonist: p["antagonist"]
+                                    .as_str()
+                                    .unwrap_or_default()
+                                    .to_string(),
+                                mean_index: p["mean_index"].as_f64().unwrap_or(f64::NAN),
+                            })
+                    })
+                    .collect(),
+                name,
             })
-            .collect();
-        trials.push(TrialSection {
-            role: t["role"].as_str().map(str::to_string),
-            dofs,
-            excitations: table("excitations").map(|t| series(&t)).unwrap_or_default(),
-            activations: series(&table("activations")?),
-            forces: series(&table("muscle_forces")?),
-            // The reserve moments, without the per-frame solver status column.
-            reserves: table("reserves")
-                .map(|t| {
-                    let mut s = series(&t);
-                    s.retain(|s| s.label != "solved_exactly");
-                    s
-                })
-                .unwrap_or_default(),
-            frames_not_solved: t["frames_not_solved_exactly"].as_u64(),
-            cycles: t["cycles"]["cycles"]
-                .as_array()
-                .map(|list| {
-                    list.iter()
-                        .map(|c| myodyn_report::html::CycleRow {
-                            start_s: c["start_s"].as_f64().unwrap_or(f64::NAN),
-                            end_s: c["end_s"].as_f64().unwrap_or(f64::NAN),
-                            flag: c["flag"].as_str().unwrap_or_default().to_string(),
-                        })
-                        .collect()
-                })
-                .unwrap_or_default(),
-            flags,
-            quality,
-            joint_stiffness: table("joint_stiffness")
-                .map(|t| {
-                    let mut s = series(&t);
-                    s.retain(|s| {
-                        !s.label.ends_with("_unstable_pairs")
-                            && !s.label.ends_with("_co_contraction")
-                    });
-                    s
-                })
-                .unwrap_or_default(),
-            stiffness_notes: t["dofs"]
-                .as_array()
-                .into_iter()
-                .flatten()
-                .filter_map(stiffness_note)
-                .collect(),
-            moment_arm_slopes: t["moment_arm_slopes"].as_str().map(str::to_string),
-            warnings: t["warnings"]
-                .as_array()
-                .into_iter()
-                .flatten()
-                .filter_map(|w| w.as_str().map(str::to_string))
-                .collect(),
-            emg_comparison: t["emg_comparison"]["muscles"]
-                .as_array()
-                .into_iter()
-                .flatten()
-                .map(|m| myodyn_report::html::EmgComparisonRow {
-                    muscle: m["muscle"].as_str().unwrap_or_default().to_string(),
-                    emg_on_fraction: m["emg_on_fraction"].as_f64().unwrap_or(f64::NAN),
-                    activation_on_fraction: m["activation_on_fraction"]
-                        .as_f64()
-                        .unwrap_or(f64::NAN),
-                    on_off_agreement: m["on_off_agreement"].as_f64().unwrap_or(f64::NAN),
-                    pearson_r: m["pearson_r"].as_f64(),
-                })
-                .collect(),
-            emg_on_threshold: t["emg_comparison"]["threshold_of_peak"].as_f64(),
-            co_contraction_pairs: t["dofs"]
-                .as_array()
-                .into_iter()
-                .flatten()
-                .flat_map(|d| {
-                    let dof = d["dof"].as_str().unwrap_or_default().to_string();
-                    d["joint_stiffness"]["co_contraction_pairs"]
-                        .as_array()
-                        .into_iter()
-                        .flatten()
-                        .map(move |p| myodyn_report::html::PairRow {
-                            dof: dof.clone(),
-                            agonist: p["agonist"].as_str().unwrap_or_default().to_string(),
-                            antagonist: p["antagonist"].as_str().unwrap_or_default().to_string(),
-                            mean_index: p["mean_index"].as_f64().unwrap_or(f64::NAN),
-                        })
-                })
-                .collect(),
-            name,
-        });
-    }
+        })
+        .collect::<Result<_>>()?;
     let calibration_path = dir.join("calibration.json");
     let calibration = if calibration_path.exists() {
         let c: CalibrationFile = serde_json::from_value(read_json(&calibration_path)?)

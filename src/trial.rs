@@ -335,8 +335,13 @@ pub fn condition_session(config: &Config, channels: Option<&[String]>) -> Result
     }
     let interpolate =
         config.emg.artefacts == myodyn_io::config::Artefacts::Interpolate && input == EmgInput::Raw;
-    let mut processed = Vec::with_capacity(config.trials.len());
-    for trial in &config.trials {
+    // Trials are read and conditioned in parallel; an error is the first trial's in the
+    // configuration's order, as one at a time would give.
+    use rayon::prelude::*;
+    let processed: Vec<Result<Processed>> = config
+        .trials
+        .par_iter()
+        .map(|trial| -> Result<Processed> {
         let read = |path: &Path| -> Result<Table> {
             let table = read_table(path, &read_options(trial, config.emg.allow_gaps))?;
             match config.emg.resample_hz {
@@ -412,15 +417,17 @@ pub fn condition_session(config: &Config, channels: Option<&[String]>) -> Result
                 ));
             }
         }
-        processed.push(Processed {
+        Ok(Processed {
             raw,
             channels,
             envelopes,
             rate,
             mvc,
             repaired,
-        });
-    }
+        })
+    })
+    .collect();
+    let processed = processed.into_iter().collect::<Result<Vec<Processed>>>()?;
     let session_peaks = if config.emg.normalisation == Normalisation::SessionPeak {
         let channels = &processed[0].channels;
         let envelopes: Vec<&Table> = processed.iter().map(|p| &p.envelopes).collect();

@@ -4,7 +4,67 @@
 use crate::error::{Error, Result};
 use std::fs;
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+/// Folders whose files are synced to disk together by their writer ([`DeferredSync`]).
+static DEFERRED: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+
+fn sync_deferred(path: &Path) -> bool {
+    DEFERRED
+        .lock()
+        .expect("not poisoned")
+        .iter()
+        .any(|folder| path.starts_with(folder))
+}
+
+/// While a value of this type lives, files written atomically under its folder are not synced
+/// to disk one by one; [`DeferredSync::sync`] syncs them all at once — in parallel, which the
+/// file system commits together, instead of one journal commit per file. For a folder that is
+/// itself made visible in one step (a run's staging folder, renamed when complete).
+pub struct DeferredSync(PathBuf);
+
+impl DeferredSync {
+    /// Defer the syncing of files written under `folder`.
+    pub fn new(folder: &Path) -> DeferredSync {
+        DEFERRED
+            .lock()
+            .expect("not poisoned")
+            .push(folder.to_path_buf());
+        DeferredSync(folder.to_path_buf())
+    }
+
+    /// Sync every file under the folder, and the folders themselves, to disk.
+    pub fn sync(self) -> Result<()> {
+        use rayon::prelude::*;
+        let mut paths = vec![self.0.clone()];
+        let mut k = 0;
+        while k < paths.len() {
+            if paths[k].is_dir() {
+                let entries = fs::read_dir(&paths[k]).map_err(|e| Error::io(&paths[k], &e))?;
+                for entry in entries {
+                    let entry = entry.map_err(|e| Error::io(&paths[k], &e))?;
+                    paths.push(entry.path());
+                }
+            }
+            k += 1;
+        }
+        paths.par_iter().try_for_each(|path| {
+            fs::File::open(path)
+                .and_then(|f| f.sync_all())
+                .map_err(|e| Error::io(path, &e))
+        })
+    }
+}
+
+impl Drop for DeferredSync {
+    fn drop(&mut self) {
+        let mut folders = DEFERRED.lock().expect("not poisoned");
+        if let Some(k) = folders.iter().position(|f| *f == self.0) {
+            folders.remove(k);
+        }
+    }
+}
 
 /// Write `contents` to `path` atomically (temporary file in the same folder + rename).
 pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<()> {
@@ -39,11 +99,35 @@ pub fn write_atomic_with(
             std::io::BufWriter::with_capacity(1 << 20, fs::File::create(&temporary).map_err(io)?);
         fill(&mut file)?;
         let file = file.into_inner().map_err(|e| io(e.into_error()))?;
-        file.sync_all().map_err(io)?;
+        if !sync_deferred(path) {
+            file.sync_all().map_err(io)?;
+        }
         fs::rename(&temporary, path).map_err(io)
     })();
     if result.is_err() {
         let _ = fs::remove_file(&temporary);
     }
     result
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_deferred_folder_syncs_its_files_together_and_only_while_deferred() {
+        let root = std::env::temp_dir().join(format!("myodyn_deferred_{}", std::process::id()));
+        let _ = fs::remove_dir_all(&root);
+        let staging = root.join("staging");
+        let deferred = DeferredSync::new(&staging);
+        assert!(sync_deferred(&staging.join("a/b.sto")));
+        assert!(!sync_deferred(&root.join("other.sto")));
+        write_atomic(&staging.join("a/b.sto"), b"time\n0\n").unwrap();
+        write_atomic(&staging.join("c.json"), b"{}").unwrap();
+        deferred.sync().unwrap();
+        assert!(!sync_deferred(&staging.join("a/b.sto")));
+        assert_eq!(fs::read(staging.join("a/b.sto")).unwrap(), b"time\n0\n");
+        assert_eq!(fs::read(staging.join("c.json")).unwrap(), b"{}");
+        fs::remove_dir_all(&root).unwrap();
+    }
 }

@@ -33,7 +33,7 @@ mod sto;
 mod table;
 mod text;
 
-pub use atomic::write_atomic;
+pub use atomic::{write_atomic, DeferredSync};
 pub use c3d::{parse_c3d_analogs, read_c3d_analogs};
 pub use delimited::{format_csv, read_csv, write_csv};
 pub use error::{Error, Result};

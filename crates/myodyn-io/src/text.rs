@@ -399,10 +399,11 @@ const POWERS_OF_TEN: [f64; 23] = [
     1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
 ];
 
-/// A plain decimal number (`-1.234e-05`, `0.5`, `12`) when its value is exact by Clinger's
-/// fast path — at most 2^53 as a significand and a power of ten up to 10^22, so one correctly
-/// rounded multiplication or division gives the same f64 as `str::parse` — and `None` for
-/// anything else (more digits, larger exponents, NaN, text), which the full parser then reads.
+/// A plain decimal number (`-1.234e-05`, `0.5`, `12`): by Clinger's fast path where it is
+/// exact — at most 2^53 as a significand and a power of ten up to 10^22, so one correctly
+/// rounded multiplication or division gives the same f64 as `str::parse` — otherwise by
+/// `str::parse` on its bytes; `None` for anything else (NaN, infinite, text, a malformed
+/// exponent), which the full parser then reads and reports.
 fn fast_number(cell: &[u8]) -> Option<f64> {
     match fast_prefix(cell) {
         Some((value, used)) if used == cell.len() => Some(value),
@@ -509,9 +510,15 @@ fn fast_prefix(bytes: &[u8]) -> Option<(f64, usize)> {
     // Up to 19 digits (leading zeros included) cannot overflow u64; more fall through to the
     // full parser.
     // The integer part is short (one digit, as usual) one at a time; the fraction's digits a
-    // word at a time.
+    // word at a time. Leading zeros (`0.000123…`, as shortest round-trip writers print small
+    // numbers) are not significant digits: they move the exponent only.
     let mut significand: u64 = 0;
     let mut i = 0;
+    let mut leading_zeros = 0;
+    while i < rest.len() && rest[i] == b'0' {
+        i += 1;
+        leading_zeros += 1;
+    }
     while i < rest.len() && rest[i].is_ascii_digit() {
         significand = significand
             .wrapping_mul(10)
@@ -522,11 +529,18 @@ fn fast_prefix(bytes: &[u8]) -> Option<(f64, usize)> {
     let mut exponent: i64 = 0;
     if rest.get(i) == Some(&b'.') {
         let fraction = i + 1;
-        (significand, i) = digit_run(rest, fraction, significand);
+        let mut at = fraction;
+        if i == leading_zeros {
+            while at < rest.len() && rest[at] == b'0' {
+                at += 1;
+                leading_zeros += 1;
+            }
+        }
+        (significand, i) = digit_run(rest, at, significand);
         exponent = -((i - fraction) as i64);
         digits += i - fraction;
     }
-    if digits == 0 || digits > 19 {
+    if digits == 0 {
         return None;
     }
     if rest.get(i).is_some_and(|c| c | 0x20 == b'e') {
@@ -543,22 +557,96 @@ fn fast_prefix(bytes: &[u8]) -> Option<(f64, usize)> {
         i += exponent_digits;
         exponent += sign * e as i64;
     }
-    if significand > (1u64 << 53) {
-        return None;
-    }
-    let magnitude = if significand == 0 {
+    let used = sign_length + i;
+    let fits = digits - leading_zeros <= 19 && (-22..=22).contains(&exponent);
+    let magnitude = if fits && significand == 0 {
         0.0
-    } else if (0..=22).contains(&exponent) {
+    } else if fits && significand <= (1u64 << 53) && exponent >= 0 {
         significand as f64 * POWERS_OF_TEN[exponent as usize]
-    } else if (-22..0).contains(&exponent) {
+    } else if fits && significand <= (1u64 << 53) {
         significand as f64 / POWERS_OF_TEN[(-exponent) as usize]
+    } else if let Some(nearest) = fits
+        .then(|| nearest_f64(significand, exponent as i32))
+        .flatten()
+    {
+        nearest
     } else {
-        return None;
+        // A valid decimal beyond both: the standard library's correctly rounded parser, on the
+        // number's own bytes (ASCII, so valid UTF-8). Infinite is left to the full path's
+        // error.
+        let value: f64 = std::str::from_utf8(&bytes[..used]).ok()?.parse().ok()?;
+        return value.is_finite().then_some((value, used));
     };
-    Some((
-        if negative { -magnitude } else { magnitude },
-        sign_length + i,
-    ))
+    Some((if negative { -magnitude } else { magnitude }, used))
+}
+
+/// 5^k for k ≤ 22 (each below 2^52).
+const POWERS_OF_FIVE: [u64; 23] = {
+    let mut powers = [1u64; 23];
+    let mut k = 1;
+    while k < 23 {
+        powers[k] = powers[k - 1] * 5;
+        k += 1;
+    }
+    powers
+};
+
+/// The f64 nearest to w·10^q (ties to even) for a significand past Clinger's fast path
+/// (2^53 < w < 2^64: the 17 significant digits shortest round-trip writers print) and
+/// |q| ≤ 22; None where this does not decide (the caller then asks `str::parse`). A candidate
+/// from floating point (within an ulp or two), checked and moved an ulp at a time in exact
+/// integer arithmetic: x = m·2^e is the nearest iff w·10^q lies within half an ulp of it,
+/// between (2m − 1)·2^(e−1) and (2m + 1)·2^(e−1) — compared as w·5^max(q,0) against
+/// (2m ± 1)·5^max(−q,0)·2^(e−1−q), all in u128.
+fn nearest_f64(w: u64, q: i32) -> Option<f64> {
+    let five = u128::from(POWERS_OF_FIVE[q.unsigned_abs() as usize]);
+    let mut x = if q >= 0 {
+        w as f64 * POWERS_OF_TEN[q as usize]
+    } else {
+        w as f64 / POWERS_OF_TEN[(-q) as usize]
+    };
+    for _ in 0..4 {
+        let bits = x.to_bits();
+        let biased = ((bits >> 52) & 0x7FF) as i32;
+        let m = u128::from((bits & ((1 << 52) - 1)) | (1 << 52));
+        // Subnormal or infinite, or a power of two (its ulp below is half the one above):
+        // left to the full parser.
+        if biased == 0 || biased == 0x7FF || m == 1 << 52 {
+            return None;
+        }
+        let e = biased - 1075;
+        let mut value = u128::from(w) * if q > 0 { five } else { 1 };
+        let scale = if q < 0 { five } else { 1 };
+        let (mut below, mut above) = ((2 * m - 1) * scale, (2 * m + 1) * scale);
+        let shift = e - 1 - q;
+        if shift >= 0 {
+            if shift as u32 >= above.leading_zeros() {
+                return None;
+            }
+            below <<= shift;
+            above <<= shift;
+        } else {
+            if (-shift) as u32 >= value.leading_zeros() {
+                return None;
+            }
+            value <<= -shift;
+        }
+        if value < below {
+            x = f64::from_bits(bits - 1);
+        } else if value > above {
+            x = f64::from_bits(bits + 1);
+        } else if value == below || value == above {
+            // Half way between x and a neighbour: the one with the even significand.
+            return Some(match (m % 2 == 0, value == above) {
+                (true, _) => x,
+                (false, true) => f64::from_bits(bits + 1),
+                (false, false) => f64::from_bits(bits - 1),
+            });
+        } else {
+            return Some(x);
+        }
+    }
+    None
 }
 
 /// Every cell of a data row that holds only plain decimals the fast path reads exactly
@@ -766,12 +854,17 @@ mod tests {
             let v = f64::from_bits(bits);
             let scale = 10f64.powi((next() % 40) as i32 - 20);
             let x = (v.fract() * scale) as f32 as f64 * if bits % 2 == 0 { 1.0 } else { -1.0 };
+            // Full f64 precision too: 17 significant digits, past the exact fast path.
+            let y = v.fract() * scale;
             for text in [
                 format!("{x}"),
                 format!("{x:e}"),
                 format!("{x:.9e}"),
                 format!("{x:.6}"),
                 format!("{:.9}", x),
+                format!("{y}"),
+                format!("{y:e}"),
+                format!("{:.25}", y),
             ] {
                 let expected: f64 = text.parse().unwrap();
                 if let Some(fast) = fast_number(text.as_bytes()) {
@@ -792,7 +885,7 @@ mod tests {
                 }
             }
         }
-        assert!(checked > 500_000, "the fast path took {checked}");
+        assert!(checked > 1_500_000, "the fast path took {checked}");
         for text in [
             "", "-", ".", "e5", "1e", "nan", "inf", "1.2.3", "0x10", "1e99999", "١",
         ] {
@@ -903,6 +996,41 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// Significands past 2^53 (17–19 digits) with exponents in ±22, ties included: the
+    /// integer-checked nearest f64 is str::parse's, or it declines.
+    #[test]
+    fn long_significands_read_as_str_parse_does() {
+        let mut state = 0x9E37_79B9_7F4A_7C15u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        let mut decided = 0;
+        for k in 0..300_000 {
+            // A 55-bit integer 2 (mod 4) lies half way between two doubles (4 apart there).
+            let tie = ((next() % (1 << 54)) | (1 << 54)) & !3 | 2;
+            let (w, q) = match k % 4 {
+                // Any significand past 2^53, any exponent.
+                0 | 1 => (
+                    (1u64 << 53) + next() % (u64::MAX - (1u64 << 53)),
+                    (next() % 45) as i32 - 22,
+                ),
+                // Ties and their neighbours.
+                2 => (tie, 0),
+                _ => (tie + 1 - 2 * (next() % 2), 0),
+            };
+            let text = format!("{w}e{q}");
+            let expected: f64 = text.parse().unwrap();
+            if let Some(got) = nearest_f64(w, q) {
+                assert_eq!(got.to_bits(), expected.to_bits(), "{text}");
+                decided += 1;
+            }
+        }
+        assert!(decided > 290_000, "decided {decided}");
     }
 
     #[test]

@@ -363,6 +363,35 @@ fn thin(x: &[f64], y: &[f64], limit: usize) -> Vec<(f64, f64)> {
         .collect()
 }
 
+/// Plot points `x,y x,y …` with one decimal each: [`push_tenths`], without a string per point.
+fn points(out: &mut String, xy: impl Iterator<Item = (f64, f64)>) {
+    for (k, (x, y)) in xy.enumerate() {
+        if k > 0 {
+            out.push(' ');
+        }
+        push_tenths(out, x);
+        out.push(',');
+        push_tenths(out, y);
+    }
+}
+
+/// A pixel coordinate to one decimal (the integer of tenths, rounded half away from zero):
+/// what `{:.1}` writes but for ties, at integer-formatting speed — the reports' polylines hold
+/// tens of thousands of coordinates. Beyond ±10^14 (never a pixel) or NaN: `{:.1}` itself.
+fn push_tenths(out: &mut String, value: f64) {
+    let tenths = (value * 10.0).round();
+    if tenths.is_nan() || tenths.abs() >= 1e15 {
+        let _ = write!(out, "{value:.1}");
+        return;
+    }
+    let tenths = tenths as i64;
+    if tenths < 0 {
+        out.push('-');
+    }
+    let magnitude = tenths.unsigned_abs();
+    let _ = write!(out, "{}.{}", magnitude / 10, magnitude % 10);
+}
+
 struct Frame {
     width: f64,
     height: f64,
@@ -565,16 +594,17 @@ pub fn sized_line_plot(
     }
     for (k, (label, t, v)) in series.iter().enumerate() {
         let color = series_color(k, series.len());
-        let points: Vec<String> = thin(t, v, 1500)
-            .iter()
-            .map(|(a, b)| format!("{:.1},{:.1}", frame.px(*a), frame.py(*b)))
-            .collect();
         let _ = write!(
             out,
-            r#"<polyline class="series" fill="none" stroke="{color}" stroke-width="1.4" points="{}"><title>{}</title></polyline>"#,
-            points.join(" "),
-            escape(label)
+            r#"<polyline class="series" fill="none" stroke="{color}" stroke-width="1.4" points=""#
         );
+        points(
+            &mut out,
+            thin(t, v, 1500)
+                .into_iter()
+                .map(|(a, b)| (frame.px(a), frame.py(b))),
+        );
+        let _ = write!(out, r#""><title>{}</title></polyline>"#, escape(label));
         let ly = frame.top + 12.0 + 16.0 * (k % ROWS) as f64;
         let lx = frame.width - frame.right + 10.0 + 150.0 * (k / ROWS) as f64;
         let shown: String = if label.chars().count() > 22 {
@@ -676,22 +706,18 @@ pub fn cycle_panel(
     frame.axes(&mut out, title, "% of the cycle", y_label);
     for (k, (label, mean, sd)) in stats.iter().enumerate() {
         let color = series_color(k, stats.len());
-        let upper: Vec<String> = (0..=100)
-            .map(|p| format!("{:.1},{:.1}", frame.px(p as f64), frame.py(mean[p] + sd[p])))
-            .collect();
-        let lower: Vec<String> = (0..=100)
-            .rev()
-            .map(|p| format!("{:.1},{:.1}", frame.px(p as f64), frame.py(mean[p] - sd[p])))
-            .collect();
-        let line: Vec<String> = (0..=100)
-            .map(|p| format!("{:.1},{:.1}", frame.px(p as f64), frame.py(mean[p])))
-            .collect();
+        let at = |p: usize, v: f64| (frame.px(p as f64), frame.py(v));
+        let (mut band, mut line) = (String::new(), String::new());
+        points(
+            &mut band,
+            (0..=100)
+                .map(|p| at(p, mean[p] + sd[p]))
+                .chain((0..=100).rev().map(|p| at(p, mean[p] - sd[p]))),
+        );
+        points(&mut line, (0..=100).map(|p| at(p, mean[p])));
         let _ = write!(
             out,
-            r#"<polygon class="sd-band" points="{} {}" fill="{color}" fill-opacity="0.18" stroke="none"/><polyline class="series" fill="none" stroke="{color}" stroke-width="1.6" points="{}"><title>{}</title></polyline><text x="{:.1}" y="{:.1}" class="legend" fill="{color}">{}</text>"#,
-            upper.join(" "),
-            lower.join(" "),
-            line.join(" "),
+            r#"<polygon class="sd-band" points="{band}" fill="{color}" fill-opacity="0.18" stroke="none"/><polyline class="series" fill="none" stroke="{color}" stroke-width="1.6" points="{line}"><title>{}</title></polyline><text x="{:.1}" y="{:.1}" class="legend" fill="{color}">{}</text>"#,
             escape(label),
             frame.left + 6.0,
             frame.top + 12.0 + 13.0 * k as f64,
@@ -731,12 +757,11 @@ pub fn scatter_plot(title: &str, unit: &str, model: &[f64], reference: &[f64]) -
         frame.py(r.1)
     );
     for (x, y) in thin(reference, model, 800) {
-        let _ = write!(
-            out,
-            r#"<circle cx="{:.1}" cy="{:.1}" r="1.6" class="dot"/>"#,
-            frame.px(x),
-            frame.py(y)
-        );
+        out.push_str(r#"<circle cx=""#);
+        push_tenths(&mut out, frame.px(x));
+        out.push_str(r#"" cy=""#);
+        push_tenths(&mut out, frame.py(y));
+        out.push_str(r#"" r="1.6" class="dot"/>"#);
     }
     out.push_str("</svg>");
     out
@@ -1427,6 +1452,28 @@ mod tick_tests {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn plot_coordinates_are_written_as_one_decimal_formatting_writes_them() {
+        let mut state = 7u64;
+        for _ in 0..100_000 {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let x = ((state >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 4000.0;
+            let tenths = x * 10.0;
+            // Ties (and `-0.0`) may be written differently: a tenth of a pixel, never seen.
+            if (tenths - tenths.trunc()).abs() - 0.5 == 0.0 || tenths.abs() < 0.5 {
+                continue;
+            }
+            let mut ours = String::new();
+            push_tenths(&mut ours, x);
+            assert_eq!(ours, format!("{x:.1}"), "{x}");
+        }
+        let mut out = String::new();
+        points(&mut out, [(1.04, -2.06), (f64::NAN, 3.0)].into_iter());
+        assert_eq!(out, "1.0,-2.1 NaN,3.0");
+    }
 
     #[test]
     fn time_shift_finds_a_known_delay() {
