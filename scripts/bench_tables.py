@@ -1,7 +1,7 @@
 """Peers of crates/myodyn-io/benches/tables.rs, on the same files in the same run
 (scripts/bench_tables.sh): pandas.read_csv and numpy.loadtxt on a 60 s x 16 channel x 2 kHz EMG
-table written as OpenSim .sto and as CSV (9 significant digits, as OpenSim writes), and ezc3d on
-data/c3d/mega.c3d.
+table written as OpenSim .sto and as CSV (9 significant digits, as OpenSim writes), the real
+OpenSim inverse dynamics of data/gait_lowerlimb/walk36/id.sto, and ezc3d on data/c3d/mega.c3d.
 
     python3 scripts/bench_tables.py make DIR    # write DIR/emg_60s.sto and .csv
     python3 scripts/bench_tables.py time DIR    # time the peers (best of 5)
@@ -46,6 +46,10 @@ def run(d):
     print(f"pandas.read_csv sto: {best(lambda: pd.read_csv(sto, sep=tab, skiprows=6)) * 1e3:.1f} ms")
     print(f"numpy.loadtxt csv: {best(lambda: np.loadtxt(csv, delimiter=',', skiprows=1), 3) * 1e3:.1f} ms")
     print(f"numpy.loadtxt sto: {best(lambda: np.loadtxt(sto, skiprows=7), 3) * 1e3:.1f} ms")
+    # A real OpenSim output (inverse dynamics of walk36: tabs and padded cells).
+    real = "data/gait_lowerlimb/walk36/id.sto"
+    print(f"pandas.read_csv walk36_id.sto: {best(lambda: pd.read_csv(real, sep=tab, skiprows=6)) * 1e3:.1f} ms")
+    print(f"numpy.loadtxt walk36_id.sto: {best(lambda: np.loadtxt(real, skiprows=7), 3) * 1e3:.1f} ms")
     try:
         import ezc3d
         path = "data/c3d/mega.c3d"

@@ -22,6 +22,12 @@ fn tables(c: &mut Criterion) {
             b.iter(|| read_table(&path, &ReadOptions::default()).unwrap())
         });
     }
+    // A real OpenSim output: inverse dynamics of walk36 (6097 rows x 24 columns, padded cells).
+    let id =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/gait_lowerlimb/walk36/id.sto");
+    group.bench_function("walk36_id.sto", |b| {
+        b.iter(|| read_table(&id, &ReadOptions::default()).unwrap())
+    });
     let c3d = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/c3d/mega.c3d");
     group.bench_function("mega.c3d", |b| b.iter(|| read_c3d_analogs(&c3d).unwrap()));
     group.finish();

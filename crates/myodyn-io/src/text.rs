@@ -677,11 +677,30 @@ fn fast_row(text: &[u8], length: usize, separator: u8, row: &mut [f64]) -> Optio
             }
         }
     } else {
+        // Cells may be padded with spaces (OpenSim writes `\t     17.20262546`), which the
+        // cell-by-cell loop trims too.
+        let skip_spaces = |mut i: usize| {
+            // Eight bytes at a time: XOR with spaces zeroes the spaces, and the first non-zero
+            // byte is where the padding ends.
+            while let Some(chunk) = text.get(i..i + 8) {
+                let others = u64::from_le_bytes(chunk.try_into().expect("eight bytes"))
+                    ^ 0x2020_2020_2020_2020;
+                if others != 0 {
+                    return (i + (others.trailing_zeros() / 8) as usize).min(length);
+                }
+                i += 8;
+            }
+            while i < length && text[i] == b' ' {
+                i += 1;
+            }
+            i.min(length)
+        };
         loop {
+            i = skip_spaces(i);
             let (value, used) = fast_prefix(&text[i..])?;
             *row.get_mut(count)? = value;
             count += 1;
-            i += used;
+            i = skip_spaces(i + used);
             if i >= length {
                 break;
             }
@@ -950,6 +969,10 @@ mod tests {
             "0.5\t2",
             "  0.5   2 7  ",
             "0.5 2\t7",
+            "      0.00000000\t     17.20262546\t    -8.14780315",
+            "0.5 \t 2 \t7 ",
+            "0.5\t  \t7",
+            "0.5\t2 3\t7",
         ];
         let labels: Vec<String> = ["a", "b", "c"].iter().map(|s| s.to_string()).collect();
         for row in rows {
