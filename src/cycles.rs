@@ -80,6 +80,8 @@ pub fn trial_cycles(
                 dof: index,
                 limit,
                 off_ground: off_ground(config, section, trial, inputs)?,
+                swing_only: section.swing_moment_leaves_out
+                    == myodyn_io::config::SwingLeavesOut::Swing,
             })
         }
         _ => None,

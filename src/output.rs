@@ -211,6 +211,16 @@ pub(crate) fn reason(c: &Cycle) -> &'static str {
     }
 }
 
+/// What a cycle leaves out of the objective and the "without flagged" figures: "cycle",
+/// "swing" (its swing frames only) or "" when it is not flagged.
+fn left_out(c: &Cycle) -> &'static str {
+    match (&c.flag, &c.left_out) {
+        (None, _) => "",
+        (Some(_), None) => "cycle",
+        (Some(_), Some(_)) => "swing",
+    }
+}
+
 /// metrics.json's "cycles" entry of a trial.
 pub(crate) fn cycles_json(cycles: &[Cycle], dofs: &[String]) -> serde_json::Value {
     let number = |v: f64| {
@@ -227,6 +237,7 @@ pub(crate) fn cycles_json(cycles: &[Cycle], dofs: &[String]) -> serde_json::Valu
             "start_s": c.start_s,
             "end_s": c.end_s,
             "flag": reason(c),
+            "left_out": left_out(c),
             "swing_peak_nm": number(c.swing_peak),
             "distance": dofs.iter().zip(&c.distance).map(|(d, v)| (d.clone(), number(*v))).collect::<serde_json::Map<_, _>>(),
             "distance_ratio": dofs.iter().zip(&c.distance_ratio).map(|(d, v)| (d.clone(), number(*v))).collect::<serde_json::Map<_, _>>(),
@@ -236,7 +247,7 @@ pub(crate) fn cycles_json(cycles: &[Cycle], dofs: &[String]) -> serde_json::Valu
 
 /// cycles.csv of a trial: one row per cycle; empty cells where a value is undefined.
 pub(crate) fn cycles_csv(cycles: &[Cycle], dofs: &[String]) -> String {
-    let mut out = String::from("cycle,start_s,end_s,duration_s,flag,swing_peak_nm");
+    let mut out = String::from("cycle,start_s,end_s,duration_s,flag,left_out,swing_peak_nm");
     for d in dofs {
         out.push_str(&format!(",distance_{d},distance_ratio_{d}"));
     }
@@ -250,12 +261,13 @@ pub(crate) fn cycles_csv(cycles: &[Cycle], dofs: &[String]) -> String {
     };
     for (k, c) in cycles.iter().enumerate() {
         out.push_str(&format!(
-            "{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{}",
             k + 1,
             c.start_s,
             c.end_s,
             c.end_s - c.start_s,
             reason(c),
+            left_out(c),
             cell(c.swing_peak)
         ));
         for j in 0..dofs.len() {

@@ -253,6 +253,9 @@ pub fn run_settings(plan: &Plan) -> Vec<(String, String)> {
         );
         if let (Some(dof), Some(limit)) = (&cy.swing_moment_dof, cy.swing_moment_limit_nm) {
             rule.push_str(&format!(", swing rule on {dof} at {limit} N·m"));
+            if cy.swing_moment_leaves_out == myodyn_io::config::SwingLeavesOut::Swing {
+                rule.push_str(" (leaving out the swing frames only)");
+            }
         }
         out.push(("cycles".into(), rule));
     }

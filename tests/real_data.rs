@@ -123,7 +123,7 @@ fn walk36_cycles_config(
             )
             .replace("start_s = 19.0\nstop_s = 29.0\n", window)
             .replace(
-                "swing_moment_dof = \"ankle_angle_r\"\nswing_moment_limit_nm = 20.0\n",
+                "swing_moment_dof = \"ankle_angle_r\"\nswing_moment_limit_nm = 20.0\nswing_moment_leaves_out = \"swing\"\n",
                 "",
             )
             .replace(
@@ -357,7 +357,7 @@ fn the_swing_rule_flags_runnings_corrupted_strides_and_no_walking_stride() {
     // The shipped configuration has the rule.
     let config = config_copy("gait_lowerlimb.toml", &dir, |t| {
         assert!(
-            t.contains("swing_moment_dof = \"ankle_angle_r\"\nswing_moment_limit_nm = 20.0\n"),
+            t.contains("swing_moment_dof = \"ankle_angle_r\"\nswing_moment_limit_nm = 20.0\nswing_moment_leaves_out = \"swing\"\n"),
             "{t}"
         );
         t
@@ -419,6 +419,33 @@ fn the_swing_rule_flags_runnings_corrupted_strides_and_no_walking_stride() {
         .map(|c| c["flag"].as_str().unwrap())
         .collect();
     assert_eq!(flags.iter().filter(|f| **f == "swing_moment").count(), 31);
+    // The shipped rule leaves out the swing frames of the strides it flags, and the outliers
+    // whole: left out that way, about three quarters of run81_rest's frames stay in (each
+    // flagged stride keeps its stance, two thirds of it); whole strides would keep a third.
+    for c in run81["cycles"]["cycles"].as_array().unwrap() {
+        let expected = match c["flag"].as_str().unwrap() {
+            "" => "",
+            "swing_moment" => "swing",
+            _ => "cycle",
+        };
+        assert_eq!(c["left_out"], expected, "{c}");
+    }
+    let frames = run81["frames"].as_f64().unwrap();
+    let whole_strides_out: f64 = run81["cycles"]["cycles"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|c| c["flag"] != "")
+        .map(|c| (c["end_s"].as_f64().unwrap() - c["start_s"].as_f64().unwrap()) * 100.0)
+        .sum();
+    for dof in run81["dofs"].as_array().unwrap() {
+        let kept = dof["without_flagged_cycles"]["samples"].as_f64().unwrap();
+        assert!(
+            kept / frames > 0.6 && kept / frames < 0.9,
+            "{kept} of {frames}"
+        );
+        assert!(kept > frames - whole_strides_out + 1000.0, "{kept}");
+    }
 }
 
 /// The swing rule's swing from a ground-reaction-force file: where the foot's vertical force is
@@ -466,6 +493,8 @@ fn the_swing_rule_takes_swing_from_ground_reaction_forces_when_given() {
     let swing_peaks = || -> Vec<(f64, f64, String, f64)> {
         let text =
             std::fs::read_to_string(dir.join("runs/gait_lowerlimb/walk36/cycles.csv")).unwrap();
+        let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+        let peak_at = header.iter().position(|h| *h == "swing_peak_nm").unwrap();
         text.lines()
             .skip(1)
             .map(|l| {
@@ -474,7 +503,7 @@ fn the_swing_rule_takes_swing_from_ground_reaction_forces_when_given() {
                     c[1].parse().unwrap(),
                     c[2].parse().unwrap(),
                     c[4].to_string(),
-                    c[5].parse().unwrap_or(f64::NAN),
+                    c[peak_at].parse().unwrap_or(f64::NAN),
                 )
             })
             .collect()

@@ -320,6 +320,12 @@ pub struct CyclesSection {
     pub swing_moment_dof: Option<String>,
     /// The swing-phase rule's limit (N·m); with `swing_moment_dof`.
     pub swing_moment_limit_nm: Option<f64>,
+    /// What a cycle flagged by the swing rule leaves out of the calibration objective and of
+    /// the "without flagged" figures: the whole cycle (default), or only its swing frames —
+    /// where the corruption is the other foot's force applied to a foot in the air, the
+    /// cycle's stance is sound and stays in.
+    #[serde(default)]
+    pub swing_moment_leaves_out: SwingLeavesOut,
     /// The vertical ground-reaction-force column of the segmenting leg's foot in each trial's
     /// `ground_reactions` file (e.g. "ground_force_vy"): where a trial has that file, its swing
     /// is where the force is below `swing_force_threshold_n`; trials without one take swing
@@ -328,6 +334,17 @@ pub struct CyclesSection {
     /// Below this vertical force (N) the foot is off the ground (default 20).
     #[serde(default = "default_swing_force_threshold")]
     pub swing_force_threshold_n: f64,
+}
+
+/// What a cycle flagged by the swing rule leaves out (`[cycles] swing_moment_leaves_out`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SwingLeavesOut {
+    /// The whole cycle.
+    #[default]
+    Cycle,
+    /// Only the frames of its swing.
+    Swing,
 }
 
 fn default_swing_force_threshold() -> f64 {
@@ -1018,6 +1035,12 @@ impl Config {
                         "swing_moment_limit_nm needs swing_moment_dof (the ankle, e.g. \"ankle_angle_r\")".into(),
                     ))
                 }
+            }
+            if c.swing_moment_leaves_out == SwingLeavesOut::Swing && c.swing_moment_dof.is_none() {
+                return Err(err(
+                    "cycles.swing_moment_leaves_out",
+                    "swing_moment_leaves_out = \"swing\" says what the swing rule leaves out: it needs swing_moment_dof and swing_moment_limit_nm".into(),
+                ));
             }
             if c.swing_force_column.is_some() && c.swing_moment_dof.is_none() {
                 return Err(err(

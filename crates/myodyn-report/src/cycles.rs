@@ -51,6 +51,10 @@ pub struct SwingRule {
     pub limit: f64,
     /// Per frame: whether the foot is off the ground (None: swing from the segmenting signal).
     pub off_ground: Option<Vec<bool>>,
+    /// Leave out only the swing frames of a cycle this rule flags, not the whole cycle: for
+    /// data whose corruption is confined to swing (the other foot's force applied to a foot in
+    /// the air), its stance stays in.
+    pub swing_only: bool,
 }
 
 /// The defaults of [`CycleSettings`] and of a configuration's `[cycles]` table: one place.
@@ -111,6 +115,9 @@ pub struct Cycle {
     pub swing_peak: f64,
     /// Why it is flagged, if it is.
     pub flag: Option<FlagReason>,
+    /// The frames a flagged cycle leaves out when they are not all of its frames (its swing,
+    /// by [`SwingRule::swing_only`]); None: the whole cycle.
+    pub left_out: Option<Vec<usize>>,
 }
 
 fn percentile(values: &[f64], q: f64) -> f64 {
@@ -219,6 +226,7 @@ pub fn assess_cycles(
                 distance_ratio: vec![f64::NAN; dofs],
                 swing_peak: f64::NAN,
                 flag: (!regular).then_some(FlagReason::Duration),
+                left_out: None,
             }
         })
         .collect();
@@ -239,6 +247,9 @@ pub fn assess_cycles(
             c.swing_peak = peak;
             if c.flag.is_none() && peak > rule.limit {
                 c.flag = Some(FlagReason::SwingMoment);
+                if rule.swing_only {
+                    c.left_out = Some((c.start..c.end).filter(|&f| in_swing(f)).collect());
+                }
             }
         }
     }
@@ -302,12 +313,21 @@ pub fn assess_cycles(
     cycles
 }
 
-/// Per frame: false inside a flagged cycle (frames outside every cycle stay in).
+/// Per frame: false inside a flagged cycle, or on the frames it leaves out when those are
+/// not all of it ([`Cycle::left_out`]); frames outside every cycle stay in.
 pub fn keep_mask(frames: usize, cycles: &[Cycle]) -> Vec<bool> {
     let mut keep = vec![true; frames];
     for c in cycles.iter().filter(|c| c.flag.is_some()) {
-        for k in keep.iter_mut().take(c.end.min(frames)).skip(c.start) {
-            *k = false;
+        match &c.left_out {
+            Some(left_out) => left_out
+                .iter()
+                .filter(|&&f| f < frames)
+                .for_each(|&f| keep[f] = false),
+            None => keep
+                .iter_mut()
+                .take(c.end.min(frames))
+                .skip(c.start)
+                .for_each(|k| *k = false),
         }
     }
     keep
@@ -364,6 +384,7 @@ mod tests {
                 off_ground: None,
                 dof: 0,
                 limit: 20.0,
+                swing_only: false,
             }),
             outlier_ratio: f64::INFINITY,
             ..CycleSettings::default()
@@ -387,7 +408,7 @@ mod tests {
                     }
             })
             .collect();
-        let cycles = assess_cycles(&time, &signal, &[moment], &settings);
+        let cycles = assess_cycles(&time, &signal, std::slice::from_ref(&moment), &settings);
         for c in &cycles {
             if c.start == a {
                 assert_eq!(c.flag, Some(FlagReason::SwingMoment));
@@ -397,5 +418,28 @@ mod tests {
                 assert!((c.swing_peak - 2.0).abs() < 1e-9, "{}", c.swing_peak);
             }
         }
+        // The whole flagged cycle is left out.
+        let keep = keep_mask(time.len(), &cycles);
+        assert!((a..b).all(|f| !keep[f]));
+        assert!(keep[..a].iter().chain(&keep[b..]).all(|k| *k));
+        // Leaving out its swing only: its stance frames (signal on the stance side) stay in,
+        // every other cycle is whole.
+        let swing_only = CycleSettings {
+            swing: settings.swing.clone().map(|r| SwingRule {
+                swing_only: true,
+                ..r
+            }),
+            ..settings.clone()
+        };
+        let cycles = assess_cycles(&time, &signal, &[moment], &swing_only);
+        let flagged: Vec<&Cycle> = cycles.iter().filter(|c| c.flag.is_some()).collect();
+        assert_eq!(flagged.len(), 1);
+        assert_eq!(flagged[0].start, a);
+        let keep = keep_mask(time.len(), &cycles);
+        for f in 0..time.len() {
+            let in_swing = signal[f] < threshold_of(&signal, &swing_only);
+            assert_eq!(keep[f], !((a..b).contains(&f) && in_swing), "frame {f}");
+        }
+        assert!((a..b).filter(|&f| keep[f]).count() > (b - a) / 3);
     }
 }
