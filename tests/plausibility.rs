@@ -534,3 +534,31 @@ fn myodyn_emg_normalises_as_asked_and_says_the_unit() {
     ]);
     assert!(!ok && err.contains("would not be used"), "{err}");
 }
+
+/// `[cycles] swing_moment_leaves_out` says what the swing rule leaves out: without the rule it
+/// has nothing to say, and only "cycle" and "swing" are values.
+#[test]
+fn what_the_swing_rule_leaves_out_needs_the_rule_and_a_known_value() {
+    let dir = scratch("swing_leaves_out");
+    let without_rule = config_copy("gait_lowerlimb.toml", &dir, |t| {
+        let edited = t.replacen(
+            "swing_moment_dof = \"ankle_angle_r\"\nswing_moment_limit_nm = 20.0\n",
+            "",
+            1,
+        );
+        assert_ne!(edited, t, "the shipped configuration has the swing rule");
+        edited
+    });
+    refused(
+        &without_rule,
+        &["cycles.swing_moment_leaves_out", "needs swing_moment_dof"],
+    );
+    let unknown = config_copy("gait_lowerlimb.toml", &dir, |t| {
+        t.replacen(
+            "swing_moment_leaves_out = \"swing\"",
+            "swing_moment_leaves_out = \"stance\"",
+            1,
+        )
+    });
+    refused(&unknown, &["stance", "cycle", "swing"]);
+}
