@@ -107,16 +107,45 @@ pub fn condition(
         .iter()
         .map(|c| Ok((c.as_str(), table.column(c)?)))
         .collect::<Result<_>>()?;
-    let rate = table.uniform_rate(RATE_TOLERANCE)?;
-    let chain =
-        chain_for_channel(settings, rate, &channels[0]).map_err(|e| emg_error(source, e))?;
+    let (chain, rate) = raw_chain(table, channels, settings)?;
     let envelopes = chain
         .process_channels(&inputs)
         .map_err(|e| emg_error(source, e))?;
-    let mut out = Table::new(table.time().to_vec(), channels.to_vec(), envelopes)?;
-    out.name = format!("{} envelopes", table.name);
-    out.source = table.source.clone();
+    let out = envelope_table(
+        &table.name,
+        table.source.clone(),
+        table.time().to_vec(),
+        channels,
+        envelopes,
+    )?;
     Ok((out, rate))
+}
+
+/// The chain that conditions `table`'s raw channels, designed for its sampling rate.
+fn raw_chain(
+    table: &Table,
+    channels: &[String],
+    settings: &ChainSettings,
+) -> Result<(myodyn_emg::EmgChain, f64)> {
+    let rate = table.uniform_rate(RATE_TOLERANCE)?;
+    let chain = chain_for_channel(settings, rate, &channels[0])
+        .map_err(|e| emg_error(table.source.as_deref(), e))?;
+    Ok((chain, rate))
+}
+
+/// The envelopes of a raw table's channels as a table on its clock `time`, named after it
+/// (`raw_name`) and keeping its source file for later errors.
+fn envelope_table(
+    raw_name: &str,
+    source: Option<std::path::PathBuf>,
+    time: Vec<f64>,
+    channels: &[String],
+    envelopes: Vec<Vec<f64>>,
+) -> Result<Table> {
+    let mut out = Table::new(time, channels.to_vec(), envelopes)?;
+    out.name = format!("{raw_name} envelopes");
+    out.source = source;
+    Ok(out)
 }
 
 /// [`condition`] of a raw-EMG table that is not needed afterwards: each group of channels'
@@ -136,15 +165,12 @@ pub fn condition_owned(
     if input == EmgInput::Envelope || channels.is_empty() || repeated {
         return condition(&table, channels, settings, input);
     }
-    let source = table.source.clone();
     let indices = channels
         .iter()
         .map(|c| table.index_of(c))
         .collect::<std::result::Result<Vec<_>, _>>()?;
-    let rate = table.uniform_rate(RATE_TOLERANCE)?;
-    let chain = chain_for_channel(settings, rate, &channels[0])
-        .map_err(|e| emg_error(source.as_deref(), e))?;
-    let name = format!("{} envelopes", table.name);
+    let (chain, rate) = raw_chain(&table, channels, settings)?;
+    let (name, source) = (table.name.clone(), table.source.clone());
     let (time, _, mut columns) = table.into_parts();
     let signals: Vec<(&str, Vec<f64>)> = channels
         .iter()
@@ -155,9 +181,7 @@ pub fn condition_owned(
     let envelopes = chain
         .process_owned_channels(signals)
         .map_err(|e| emg_error(source.as_deref(), e))?;
-    let mut out = Table::new(time, channels.to_vec(), envelopes)?;
-    out.name = name;
-    out.source = source;
+    let out = envelope_table(&name, source, time, channels, envelopes)?;
     Ok((out, rate))
 }
 

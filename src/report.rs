@@ -127,6 +127,15 @@ fn stiffness_note(d: &Value) -> Option<String> {
     ))
 }
 
+/// The strings of a JSON list (none where it is not one).
+fn strings(list: &serde_json::Value) -> Vec<String> {
+    list.as_array()
+        .into_iter()
+        .flatten()
+        .filter_map(|w| w.as_str().map(str::to_string))
+        .collect()
+}
+
 /// Build the report of `dir` (a folder written by `myodyn run` in mode emg_driven or by
 /// `myodyn calibrate`) and write `report.html` and `metrics.csv` into it.
 pub fn write_report(dir: &Path) -> Result<String> {
@@ -293,12 +302,7 @@ pub fn write_report(dir: &Path) -> Result<String> {
                     .filter_map(stiffness_note)
                     .collect(),
                 moment_arm_slopes: t["moment_arm_slopes"].as_str().map(str::to_string),
-                warnings: t["warnings"]
-                    .as_array()
-                    .into_iter()
-                    .flatten()
-                    .filter_map(|w| w.as_str().map(str::to_string))
-                    .collect(),
+                warnings: strings(&t["warnings"]),
                 emg_comparison: t["emg_comparison"]["muscles"]
                     .as_array()
                     .into_iter()
@@ -757,12 +761,7 @@ pub fn write_emg_report(dir: &Path) -> Result<String> {
                 t["start_s"],
                 t["stop_s"]
             ),
-            warnings: t["warnings"]
-                .as_array()
-                .into_iter()
-                .flatten()
-                .filter_map(|w| w.as_str().map(str::to_string))
-                .collect(),
+            warnings: strings(&t["warnings"]),
             channels,
             envelopes,
             name,

@@ -411,22 +411,6 @@ fn fast_number(cell: &[u8]) -> Option<f64> {
     }
 }
 
-/// Whether the eight bytes of `word` (little-endian) are all ASCII digits: each byte's high
-/// nibble is 3 and adding 6 does not carry into it (bytes 0x3A–0x3F would).
-#[cfg(test)]
-fn eight_digits(word: u64) -> bool {
-    let high_nibbles = word & 0xF0F0_F0F0_F0F0_F0F0;
-    let carried = (word.wrapping_add(0x0606_0606_0606_0606) & 0xF0F0_F0F0_F0F0_F0F0) >> 4;
-    (high_nibbles | carried) == 0x3333_3333_3333_3333
-}
-
-/// The number the eight ASCII digits of `word` (little-endian, first digit in the low byte)
-/// spell.
-#[cfg(test)]
-fn value_of_eight_digits(word: u64) -> u64 {
-    value_of_digit_bytes(word.wrapping_sub(0x3030_3030_3030_3030))
-}
-
 /// The number eight decimal digits spell, one digit value (0–9) per byte of `digits`
 /// (little-endian, the first digit in the low byte): pairs, then quadruples, then the eight
 /// combined by multiplications (SWAR).
@@ -815,6 +799,16 @@ pub(crate) fn split_fields(line: &str) -> Vec<&str> {
 mod tests {
     use super::*;
 
+    /// Marsaglia's xorshift64: reproducible pseudo-random test inputs.
+    fn xorshift(mut state: u64) -> impl FnMut() -> u64 {
+        move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        }
+    }
+
     /// A table text of `rows` rows (time and three columns) after a label row at line 1.
     fn text(rows: usize) -> String {
         (0..rows)
@@ -860,19 +854,14 @@ mod tests {
 
     #[test]
     fn the_fast_path_reads_every_number_as_str_parse_does() {
-        let mut state = 88172645463325252u64;
-        let mut next = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            state
-        };
+        let mut next = xorshift(88172645463325252);
         let mut checked = 0;
         for _ in 0..200_000 {
             let bits = next();
             let v = f64::from_bits(bits);
             let scale = 10f64.powi((next() % 40) as i32 - 20);
-            let x = (v.fract() * scale) as f32 as f64 * if bits % 2 == 0 { 1.0 } else { -1.0 };
+            let x =
+                (v.fract() * scale) as f32 as f64 * if bits.is_multiple_of(2) { 1.0 } else { -1.0 };
             // Full f64 precision too: 17 significant digits, past the exact fast path.
             let y = v.fract() * scale;
             for text in [
@@ -1025,13 +1014,7 @@ mod tests {
     /// integer-checked nearest f64 is str::parse's, or it declines.
     #[test]
     fn long_significands_read_as_str_parse_does() {
-        let mut state = 0x9E37_79B9_7F4A_7C15u64;
-        let mut next = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            state
-        };
+        let mut next = xorshift(0x9E37_79B9_7F4A_7C15);
         let mut decided = 0;
         for k in 0..300_000 {
             // A 55-bit integer 2 (mod 4) lies half way between two doubles (4 apart there).
@@ -1058,26 +1041,22 @@ mod tests {
 
     #[test]
     fn eight_digits_at_a_time_read_as_one_at_a_time() {
-        let mut state = 2463534242u64;
+        let mut next = xorshift(2463534242);
         for _ in 0..100_000 {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
+            let state = next();
             let text = format!("{:08}", state % 100_000_000);
-            let word = u64::from_le_bytes(text.as_bytes().try_into().unwrap());
-            assert!(eight_digits(word), "{text}");
             assert_eq!(
-                value_of_eight_digits(word),
-                text.parse::<u64>().unwrap(),
+                leading_digits(text.as_bytes()),
+                (text.parse::<u64>().unwrap(), 8),
                 "{text}"
             );
-            // Any byte that is not a digit, anywhere, is seen.
+            // Any byte that is not a digit, anywhere, ends the run there.
             let at = (state % 8) as usize;
             for other in [b'/', b':', b'.', b' ', b'e', b'-', 0x3f, 0xb0, 0x00] {
                 let mut bytes = text.clone().into_bytes();
                 bytes[at] = other;
-                let word = u64::from_le_bytes(bytes[..].try_into().unwrap());
-                assert!(!eight_digits(word), "{bytes:?}");
+                let prefix = text[..at].parse::<u64>().unwrap_or(0);
+                assert_eq!(leading_digits(&bytes), (prefix, at), "{bytes:?}");
             }
         }
     }
