@@ -71,25 +71,23 @@ pub fn muscle_outputs(
     reuse: &Reuse,
     theta: &[f64],
 ) -> Result<MuscleOutputs, CalibrateError> {
+    let fresh = fresh_responses(variant, trials, reuse, theta)?;
     variant
         .muscles
         .par_iter()
         .enumerate()
         .map(|(i, m)| {
             reuse.outputs(i, theta, || {
-                let responses = reuse.responses(i, theta, || {
-                    trials
-                        .iter()
-                        .map(|t| {
-                            m.activation
-                                .respond(&t.excitation[i], t.rate)
-                                .map_err(|source| CalibrateError::Activation {
-                                    muscle: m.name().to_string(),
-                                    source,
-                                })
-                        })
-                        .collect()
-                })?;
+                let responses =
+                    reuse.responses(i, theta, || match &fresh[reuse.response_group(i)] {
+                        Some(r) => Ok(r.clone()),
+                        // Kept when this candidate began, dropped since by another's: again.
+                        None => trials
+                            .iter()
+                            .map(|t| respond(m, &t.excitation[i], t.rate))
+                            .collect::<Result<Vec<_>, _>>()
+                            .map(Arc::new),
+                    })?;
                 Ok(trials
                     .iter()
                     .zip(responses.iter())
@@ -107,6 +105,77 @@ pub fn muscle_outputs(
             })
         })
         .collect()
+}
+
+fn respond(
+    m: &myodyn_model::SubjectMuscle,
+    excitation: &[f64],
+    rate: f64,
+) -> Result<myodyn_activation::DynamicsResponse, CalibrateError> {
+    m.activation
+        .respond(excitation, rate)
+        .map_err(|source| CalibrateError::Activation {
+            muscle: m.name().to_string(),
+            source,
+        })
+}
+
+/// Per muscle that leads a response group: the responses (one per trial) that `theta` needs
+/// and `reuse` does not keep, integrated several muscles at a time
+/// ([`myodyn_activation::respond_together`]: each the same as alone, twice as fast); None
+/// for the others.
+fn fresh_responses(
+    variant: &Subject,
+    trials: &[CalibrationTrial],
+    reuse: &Reuse,
+    theta: &[f64],
+) -> Result<Vec<Option<Arc<Vec<myodyn_activation::DynamicsResponse>>>>, CalibrateError> {
+    let muscles = &variant.muscles;
+    let mut leaders: Vec<usize> = (0..muscles.len())
+        .filter(|&i| !reuse.has_outputs(i, theta))
+        .map(|i| reuse.response_group(i))
+        .collect();
+    leaders.sort_unstable();
+    leaders.dedup();
+    leaders.retain(|&i| !reuse.has_responses(i, theta));
+    // One task per trial and four muscles: the lanes of one task share the trial's length.
+    let tasks: Vec<(usize, &[usize])> = (0..trials.len())
+        .flat_map(|k| leaders.chunks(4).map(move |chunk| (k, chunk)))
+        .collect();
+    let integrated: Vec<Vec<Result<myodyn_activation::DynamicsResponse, CalibrateError>>> = tasks
+        .par_iter()
+        .map(|&(k, chunk)| {
+            let t = &trials[k];
+            let lanes: Vec<(&myodyn_activation::Activation, &[f64])> = chunk
+                .iter()
+                .map(|&i| (&muscles[i].activation, t.excitation[i].as_slice()))
+                .collect();
+            myodyn_activation::respond_together(&lanes, t.rate)
+                .into_iter()
+                .zip(chunk)
+                .map(|(r, &i)| {
+                    r.map_err(|source| CalibrateError::Activation {
+                        muscle: muscles[i].name().to_string(),
+                        source,
+                    })
+                })
+                .collect()
+        })
+        .collect();
+    let mut per_muscle: Vec<Vec<myodyn_activation::DynamicsResponse>> =
+        (0..muscles.len()).map(|_| Vec::new()).collect();
+    // Tasks are in trial order, so each muscle's responses arrive in trial order.
+    for (&(_, chunk), responses) in tasks.iter().zip(integrated) {
+        for (&i, response) in chunk.iter().zip(responses) {
+            per_muscle[i].push(response?);
+        }
+    }
+    let mut fresh: Vec<Option<Arc<Vec<myodyn_activation::DynamicsResponse>>>> =
+        (0..muscles.len()).map(|_| None).collect();
+    for &i in &leaders {
+        fresh[i] = Some(Arc::new(std::mem::take(&mut per_muscle[i])));
+    }
+    Ok(fresh)
 }
 
 /// Lengths of the runs of consecutive frame indices in `frames` (a flagged cycle left out

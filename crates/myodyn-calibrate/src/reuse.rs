@@ -144,20 +144,50 @@ impl Reuse {
         Ok(run)
     }
 
+    /// Whether muscle `i`'s outputs at `theta` are kept (then it needs no response).
+    pub fn has_outputs(&self, i: usize, theta: &[f64]) -> bool {
+        self.enabled
+            && self.outputs[i]
+                .lock()
+                .expect("not poisoned")
+                .runs
+                .contains_key(&key(theta, &self.muscle_variables[i]))
+    }
+
+    fn response_key(&self, i: usize, theta: &[f64]) -> ResponseKey {
+        (
+            self.response_group[i],
+            key(theta, &self.response_variables[i]),
+        )
+    }
+
+    /// Whether muscle `i`'s responses at `theta` are kept.
+    pub fn has_responses(&self, i: usize, theta: &[f64]) -> bool {
+        self.enabled
+            && self
+                .responses
+                .lock()
+                .expect("not poisoned")
+                .responses
+                .contains_key(&self.response_key(i, theta))
+    }
+
+    /// The first muscle whose response muscle `i` shares (itself if none).
+    pub fn response_group(&self, i: usize) -> usize {
+        self.response_group[i]
+    }
+
     /// Muscle `i`'s dynamics responses (one per calibration trial) at `theta`.
     pub fn responses<E>(
         &self,
         i: usize,
         theta: &[f64],
-        compute: impl FnOnce() -> Result<Vec<DynamicsResponse>, E>,
+        compute: impl FnOnce() -> Result<Arc<Vec<DynamicsResponse>>, E>,
     ) -> Result<Arc<Vec<DynamicsResponse>>, E> {
         if !self.enabled {
-            return compute().map(Arc::new);
+            return compute();
         }
-        let key = (
-            self.response_group[i],
-            key(theta, &self.response_variables[i]),
-        );
+        let key = self.response_key(i, theta);
         if let Some(r) = self
             .responses
             .lock()
@@ -167,7 +197,7 @@ impl Reuse {
         {
             return Ok(r.clone());
         }
-        let r = Arc::new(compute()?);
+        let r = compute()?;
         let mut kept = self.responses.lock().expect("not poisoned");
         if kept.responses.insert(key.clone(), r.clone()).is_none() {
             kept.order.push_back(key);
@@ -213,7 +243,9 @@ mod tests {
             for muscle in 0..2 {
                 let theta = [0.01 + c as f64 * 1e-6];
                 reuse
-                    .responses(muscle, &theta, || Ok::<_, ()>(vec![response.clone()]))
+                    .responses(muscle, &theta, || {
+                        Ok::<_, ()>(Arc::new(vec![response.clone()]))
+                    })
                     .unwrap();
             }
             let kept = reuse.responses.lock().unwrap();
@@ -228,9 +260,13 @@ mod tests {
         let last = [0.01 + (candidates - 1) as f64 * 1e-6];
         for muscle in 0..2 {
             reuse
-                .responses(muscle, &last, || -> Result<Vec<DynamicsResponse>, ()> {
-                    panic!("muscle {muscle}: recomputed a kept response")
-                })
+                .responses(
+                    muscle,
+                    &last,
+                    || -> Result<Arc<Vec<DynamicsResponse>>, ()> {
+                        panic!("muscle {muscle}: recomputed a kept response")
+                    },
+                )
                 .unwrap();
         }
     }
