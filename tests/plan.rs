@@ -94,10 +94,9 @@ fn reversed_or_infinite_bounds_are_refused_by_check() {
     );
     let dir = scratch("gain_bounds");
     let gains = config_copy("gait_lowerlimb.toml", &dir, |t| {
-        t.replace(
-            "strength_gain_bounds = [0.2, 3.0]",
-            "strength_gain_bounds = [3.0, 0.2]",
-        )
+        let bounds = "strength_gain_bounds = [0.1, 5.0]";
+        assert!(t.contains(bounds), "the shipped gain bounds changed");
+        t.replace(bounds, "strength_gain_bounds = [5.0, 0.1]")
     });
     rejected_by_check_and(
         "calibrate",

@@ -490,6 +490,10 @@ impl DynamicsResponse {
 /// Models integrated in lock-step by [`respond_together`].
 const LANES: usize = 4;
 
+/// First-order models integrated in lock-step: four vectors of four, so that the processor
+/// overlaps four chains of vector operations (one vector alone waits on its own chain).
+const FIRST_ORDER_LANES: usize = 16;
+
 /// Each model's [`Activation::respond`] to its excitation, all sampled at `rate_hz`: the same
 /// responses bit for bit, computed up to four at a time where their lengths and internal steps
 /// agree. One response's steps form a chain (each exponential waits for the state before it);
@@ -502,13 +506,15 @@ pub fn respond_together(
 ) -> Vec<Result<DynamicsResponse, ActivationError>> {
     let mut responses: Vec<Option<Result<DynamicsResponse, ActivationError>>> =
         (0..lanes.len()).map(|_| None).collect();
-    // The valid lanes, grouped by (samples, internal steps per sample) in order of appearance.
-    let mut groups: Vec<((usize, usize), Vec<usize>)> = Vec::new();
+    // The valid lanes, grouped by (samples, internal steps per sample, first-order dynamics)
+    // in order of appearance.
+    let mut groups: Vec<((usize, usize, bool), Vec<usize>)> = Vec::new();
     for (i, (model, excitation)) in lanes.iter().enumerate() {
         match model.substeps(excitation, rate_hz) {
             Err(e) => responses[i] = Some(Err(e)),
             Ok(substeps) => {
-                let shape = (excitation.len(), substeps);
+                let first_order = matches!(model.dynamics, Dynamics::FirstOrder { .. });
+                let shape = (excitation.len(), substeps, first_order);
                 match groups.iter_mut().find(|(s, _)| *s == shape) {
                     Some((_, members)) => members.push(i),
                     None => groups.push((shape, vec![i])),
@@ -516,8 +522,13 @@ pub fn respond_together(
             }
         }
     }
-    for ((samples, substeps), members) in groups {
-        for chunk in members.chunks(LANES) {
+    for ((samples, substeps, first_order), members) in groups {
+        let width = if first_order {
+            FIRST_ORDER_LANES
+        } else {
+            LANES
+        };
+        for chunk in members.chunks(width) {
             let steps = integrate_lanes(
                 chunk.iter().map(|&i| (&lanes[i].0.dynamics, lanes[i].1)),
                 samples,
@@ -540,7 +551,7 @@ pub fn respond_together(
         .collect()
 }
 
-/// The internal steps of up to [`LANES`] dynamics, each driven by its excitation of `samples`
+/// The internal steps of up to [`LANES`] dynamics ([`FIRST_ORDER_LANES`] first-order ones), each driven by its excitation of `samples`
 /// samples, in lock-step: `substeps` steps of `h` seconds per sample, the excitation linear
 /// in between. The state starts at rest with the first excitation (steady state).
 fn integrate_lanes<'a>(
@@ -550,6 +561,9 @@ fn integrate_lanes<'a>(
     h: f64,
 ) -> Vec<Vec<f64>> {
     let lanes: Vec<(&Dynamics, &[f64])> = lanes.collect();
+    if let Some(values) = first_order_lanes(&lanes, samples, substeps, h) {
+        return values;
+    }
     let count = lanes.len();
     debug_assert!(count <= LANES);
     let mut values: Vec<Vec<f64>> = (0..count)
@@ -576,6 +590,206 @@ fn integrate_lanes<'a>(
         }
     }
     values
+}
+
+/// One internal step of Thelen's first-order dynamics (OpenSim's
+/// FirstOrderMuscleActivationDynamics): ȧ = (target − a)/τ with τ = τ_a·(0.5 + 1.5a) while
+/// activating and τ_d/(0.5 + 1.5a) while deactivating, integrated exactly with τ held over the
+/// step, a ← target + (a − target)·e^(−h/τ). `h_over_ta` = h/τ_a and `h_over_td` = h/τ_d. Both
+/// exponents are formed and one chosen, and the exponential is [`exp_of_negative`]: no branch
+/// and no library call, so that [`first_order_lanes`] runs four muscles in one vector.
+#[inline(always)]
+fn first_order_step(a: f64, u: f64, h_over_ta: f64, h_over_td: f64, minimum: f64) -> f64 {
+    let target = if u > minimum { u } else { minimum };
+    let z = 0.5 + 1.5 * a;
+    let rising = h_over_ta / z;
+    let falling = h_over_td * z;
+    let exponent = if target > a { rising } else { falling };
+    let next = target + (a - target) * exp_of_negative(-exponent);
+    if next > minimum {
+        next
+    } else {
+        minimum
+    }
+}
+
+/// 1/n! for n = 0..=13, the Taylor coefficients of e^r.
+const INVERSE_FACTORIALS: [f64; 14] = {
+    let mut c = [1.0; 14];
+    let mut n = 1;
+    while n < 14 {
+        c[n] = c[n - 1] / n as f64;
+        n += 1;
+    }
+    c
+};
+
+/// e^x for x ≤ 0, within 2 ulp of the correctly rounded value (test:
+/// `the_exponential_is_within_two_ulp`), without branches: x = k·ln 2 + r with k the nearest
+/// integer to x/ln 2 and |r| ≤ ln 2 / 2 (ln 2 in two parts, Cody and Waite, so k·ln 2 is exact),
+/// e^r by its Taylor series to r^13/13! (the remainder below 10^-17; Estrin's scheme), times 2^k built from k's
+/// bits. Below −700 it returns e^−700 (≈ 10^−304): the caller multiplies it by a difference of
+/// activations, where anything below 10^-300 is zero.
+#[inline(always)]
+fn exp_of_negative(x: f64) -> f64 {
+    // fdlibm's split of ln 2: the high part's low 21 bits are zero, so k·LN2_HIGH is exact.
+    const LN2_HIGH: f64 = f64::from_bits(0x3FE6_2E42_FEE0_0000);
+    const LN2_LOW: f64 = f64::from_bits(0x3DEA_39EF_3579_3C76);
+    // 1.5·2^52: adding it rounds to an integer, which then sits in the sum's low bits.
+    const ROUND: f64 = 6_755_399_441_055_744.0;
+    let x = if x > -700.0 { x } else { -700.0 };
+    let shifted = x * std::f64::consts::LOG2_E + ROUND;
+    let k = shifted - ROUND;
+    let r = (x - k * LN2_HIGH) - k * LN2_LOW;
+    // Estrin's scheme: pairs, then pairs of pairs — four multiplications deep instead of
+    // Horner's thirteen, which would be the step's critical path.
+    let c = &INVERSE_FACTORIALS;
+    let r2 = r * r;
+    let r4 = r2 * r2;
+    let r8 = r4 * r4;
+    let low = (c[0] + c[1] * r + (c[2] + c[3] * r) * r2)
+        + (c[4] + c[5] * r + (c[6] + c[7] * r) * r2) * r4;
+    let high = (c[8] + c[9] * r + (c[10] + c[11] * r) * r2) + (c[12] + c[13] * r) * r4;
+    let series = low + high * r8;
+    let k_bits = (shifted.to_bits() as i64).wrapping_sub(ROUND.to_bits() as i64);
+    series * f64::from_bits(((k_bits + 1023) as u64) << 52)
+}
+
+/// [`integrate_lanes`] for lanes that are all first-order dynamics (None otherwise): the
+/// same steps as [`State::advance`]'s ([`first_order_step`]), laid out lane by lane in arrays
+/// so that the compiler computes four lanes in each vector — with AVX2 where the processor
+/// has it, the same IEEE operations either way, so the results do not depend on the machine.
+fn first_order_lanes(
+    lanes: &[(&Dynamics, &[f64])],
+    samples: usize,
+    substeps: usize,
+    h: f64,
+) -> Option<Vec<Vec<f64>>> {
+    if lanes
+        .iter()
+        .any(|(dynamics, _)| !matches!(dynamics, Dynamics::FirstOrder { .. }))
+    {
+        return None;
+    }
+    if samples == 0 {
+        return Some(vec![Vec::new(); lanes.len()]);
+    }
+    // As many vectors of four as the lanes need.
+    Some(match lanes.len() {
+        0..=4 => first_order_width::<4>(lanes, samples, substeps, h),
+        5..=8 => first_order_width::<8>(lanes, samples, substeps, h),
+        9..=12 => first_order_width::<12>(lanes, samples, substeps, h),
+        _ => first_order_width::<FIRST_ORDER_LANES>(lanes, samples, substeps, h),
+    })
+}
+
+/// [`first_order_lanes`] in `W` lanes (at least as many as `lanes`).
+fn first_order_width<const W: usize>(
+    lanes: &[(&Dynamics, &[f64])],
+    samples: usize,
+    substeps: usize,
+    h: f64,
+) -> Vec<Vec<f64>> {
+    let mut h_over_ta = [1.0; W];
+    let mut h_over_td = [1.0; W];
+    let mut minimum = [0.0; W];
+    for (l, (dynamics, _)) in lanes.iter().enumerate() {
+        if let Dynamics::FirstOrder {
+            activation_time_constant_s,
+            deactivation_time_constant_s,
+            minimum_activation,
+        } = **dynamics
+        {
+            h_over_ta[l] = h / activation_time_constant_s;
+            h_over_td[l] = h / deactivation_time_constant_s;
+            minimum[l] = minimum_activation;
+        }
+    }
+    // Lanes past the last repeat its excitation: computed, not kept.
+    let excitations: [&[f64]; W] = std::array::from_fn(|l| lanes[l.min(lanes.len() - 1)].1);
+    // Every step is written by the kernel: the series are not zeroed first (that took a tenth
+    // of a time-constant calibration).
+    let length = (samples - 1) * substeps + 1;
+    let mut steps: Vec<Vec<f64>> = (0..lanes.len())
+        .map(|_| Vec::with_capacity(length))
+        .collect();
+    let inputs = FirstOrderLanes {
+        excitations,
+        h_over_ta,
+        h_over_td,
+        minimum,
+        substeps,
+    };
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the processor has AVX2 (checked just above).
+            unsafe { first_order_kernel_avx2(&inputs, &mut steps) };
+        } else {
+            first_order_kernel(&inputs, &mut steps);
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    first_order_kernel(&inputs, &mut steps);
+    for series in &mut steps {
+        // SAFETY: the kernel wrote all `length` steps of every series (the first, then
+        // `substeps` per later sample) into its spare capacity.
+        unsafe { series.set_len(length) };
+    }
+    steps
+}
+
+/// What [`first_order_kernel`] integrates: W lanes' excitations and constants.
+struct FirstOrderLanes<'a, const W: usize> {
+    excitations: [&'a [f64]; W],
+    h_over_ta: [f64; W],
+    h_over_td: [f64; W],
+    minimum: [f64; W],
+    substeps: usize,
+}
+
+/// [`first_order_kernel`] compiled for AVX2 (four lanes per instruction).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn first_order_kernel_avx2<const W: usize>(
+    inputs: &FirstOrderLanes<'_, W>,
+    steps: &mut [Vec<f64>],
+) {
+    first_order_kernel(inputs, steps)
+}
+
+/// The steps of the first-order lanes, written into the spare capacity of one series per lane
+/// kept (`steps`), starting at rest with the first excitation.
+#[inline(always)]
+fn first_order_kernel<const W: usize>(inputs: &FirstOrderLanes<'_, W>, steps: &mut [Vec<f64>]) {
+    let FirstOrderLanes {
+        excitations,
+        h_over_ta,
+        h_over_td,
+        minimum,
+        substeps,
+    } = inputs;
+    let samples = excitations[0].len();
+    let mut a: [f64; W] = std::array::from_fn(|l| excitations[l][0].max(minimum[l]));
+    for (series, &first) in steps.iter_mut().zip(&a) {
+        series.spare_capacity_mut()[0].write(first);
+    }
+    let mut at = 1;
+    for k in 1..samples {
+        let before: [f64; W] = std::array::from_fn(|l| excitations[l][k - 1]);
+        let change: [f64; W] = std::array::from_fn(|l| excitations[l][k] - before[l]);
+        for s in 1..=*substeps {
+            let w = s as f64 / *substeps as f64;
+            for l in 0..W {
+                let u = before[l] + w * change[l];
+                a[l] = first_order_step(a[l], u, h_over_ta[l], h_over_td[l], minimum[l]);
+            }
+            for (series, &value) in steps.iter_mut().zip(&a) {
+                series.spare_capacity_mut()[at].write(value);
+            }
+            at += 1;
+        }
+    }
 }
 
 /// Integration state of one model.
@@ -634,12 +848,7 @@ impl State {
                     deactivation_time_constant_s: td,
                     minimum_activation,
                 },
-            ) => {
-                let target = u.max(minimum_activation);
-                let z = 0.5 + 1.5 * a;
-                let tau = if target > a { ta * z } else { td / z };
-                State::Activation(relax(a, target, tau).max(minimum_activation))
-            }
+            ) => State::Activation(first_order_step(a, u, h / ta, h / td, minimum_activation)),
             (
                 State::Activation(a),
                 Dynamics::DeGroote2016 {
@@ -974,6 +1183,74 @@ mod tests {
             // One response serves every delay and shape.
             let response = delayed.respond(&e, 100.0).unwrap();
             assert_eq!(delayed.read(&response), a);
+        }
+    }
+
+    #[test]
+    fn the_exponential_is_within_two_ulp() {
+        // Against the standard library's exp over the whole range the first-order step uses
+        // (uniform near 0, where the step's exponents are, and geometric out to −700).
+        let mut worst = 0.0f64;
+        let uniform = (0..200_000).map(|i| -(i as f64) * 1e-5);
+        let geometric = (0..200_000).map(|i| -1e-12 * (700e12f64).powf(i as f64 / 199_999.0));
+        for x in uniform.chain(geometric) {
+            let expected = x.exp();
+            let ulp = f64::from_bits(expected.to_bits() + 1) - expected;
+            worst = worst.max((exp_of_negative(x) - expected).abs() / ulp);
+        }
+        assert!(worst <= 2.0, "worst error {worst} ulp");
+        assert_eq!(exp_of_negative(0.0), 1.0);
+        assert_eq!(exp_of_negative(-1e4), exp_of_negative(-700.0));
+    }
+
+    #[test]
+    fn vector_and_scalar_first_order_steps_agree_bit_for_bit() {
+        // The kernel's lanes against State::advance one step at a time (the generic path), for
+        // 1 to 16 lanes of different time constants: the same IEEE operations in both.
+        let excitation = smooth_excitation(100.0);
+        for count in [1, 3, 4, 5, 11, 16] {
+            let models: Vec<Activation> = (0..count)
+                .map(|l| Activation {
+                    dynamics: Dynamics::FirstOrder {
+                        activation_time_constant_s: 0.005 + 0.003 * l as f64,
+                        deactivation_time_constant_s: 0.02 + 0.01 * l as f64,
+                        minimum_activation: 0.01,
+                    },
+                    ..Activation::default()
+                })
+                .collect();
+            let shifted: Vec<Vec<f64>> = (0..count)
+                .map(|l| {
+                    excitation
+                        .iter()
+                        .map(|e| (e * (1.0 - 0.03 * l as f64)).max(0.0))
+                        .collect()
+                })
+                .collect();
+            let lanes: Vec<(&Activation, &[f64])> = models
+                .iter()
+                .zip(&shifted)
+                .map(|(m, e)| (m, e.as_slice()))
+                .collect();
+            let together = respond_together(&lanes, 100.0);
+            for (l, ((model, e), response)) in lanes.iter().zip(&together).enumerate() {
+                let substeps = 20;
+                let h = 1.0 / 100.0 / substeps as f64;
+                let mut state = State::rest(&model.dynamics, e[0]);
+                let mut expected = vec![state.activation()];
+                for k in 1..e.len() {
+                    for s in 1..=substeps {
+                        let w = s as f64 / substeps as f64;
+                        state.advance(&model.dynamics, e[k - 1] + w * (e[k] - e[k - 1]), h);
+                        expected.push(state.activation());
+                    }
+                }
+                assert_eq!(
+                    response.as_ref().unwrap().values,
+                    expected,
+                    "{count} lanes, lane {l}"
+                );
+            }
         }
     }
 

@@ -122,7 +122,7 @@ fn respond(
 
 /// Per muscle that leads a response group: the responses (one per trial) that `theta` needs
 /// and `reuse` does not keep, integrated several muscles at a time
-/// ([`myodyn_activation::respond_together`]: each the same as alone, twice as fast); None
+/// ([`myodyn_activation::respond_together`]: each the same as alone, faster); None
 /// for the others.
 fn fresh_responses(
     variant: &Subject,
@@ -138,10 +138,9 @@ fn fresh_responses(
     leaders.sort_unstable();
     leaders.dedup();
     leaders.retain(|&i| !reuse.has_responses(i, theta));
-    // One task per trial and four muscles: the lanes of one task share the trial's length.
-    let tasks: Vec<(usize, &[usize])> = (0..trials.len())
-        .flat_map(|k| leaders.chunks(4).map(move |chunk| (k, chunk)))
-        .collect();
+    // One task per trial: its muscles share the trial's length and are integrated side by side.
+    let tasks: Vec<(usize, &[usize])> =
+        (0..trials.len()).map(|k| (k, leaders.as_slice())).collect();
     let integrated: Vec<Vec<Result<myodyn_activation::DynamicsResponse, CalibrateError>>> = tasks
         .par_iter()
         .map(|&(k, chunk)| {
