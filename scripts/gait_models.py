@@ -3,7 +3,8 @@
 data choose"): every variant is configs/gait_lowerlimb.toml with a few keys changed, calibrated
 with `myodyn calibrate` and a 4-fold blocked cross-validation on the calibration trials (walk36
 19-29 s, run81 0-20 s). The variants are ranked by the cross-validation's held-out moment term
-(then AIC) -- numbers from the calibration trials only; the held-out trials' R2 is listed beside
+(variants within 0.03 of the lowest are calibrated again with seeds 2 and 3 and ranked by the
+mean over the three seeds; then AIC) -- numbers from the calibration trials only; the held-out trials' R2 is listed beside
 them for information and chooses nothing.
 
 Run from the repository root:  python3 scripts/gait_models.py [--quick] [--fresh]
@@ -123,6 +124,11 @@ GASTROCNEMII_TIED = (
     '[[calibration.parameter]]\nname = "strength_gain"\nscope = "group"\n'
     'muscles = ["med_gas_r", "lat_gas_r"]\nbounds = [0.2, 3.0]\n'
 )
+TRICEPS_SURAE_AND_REST = (
+    '[[calibration.group]]\nname = "triceps_surae"\nmuscles = ["soleus_r", "med_gas_r", "lat_gas_r"]\n\n'
+    '[[calibration.group]]\nname = "other_muscles"\nmuscles = ["tib_ant_r", "rect_fem_r", "vas_med_r", '
+    '"vas_int_r", "vas_lat_r", "bifemlh_r", "semimem_r", "bifemsh_r"]\n'
+)
 BEST = chain(per_muscle_slack, VMAX, gains(0.2, 3.0))
 VARIANTS = [
     ("global slack scale, delay, shape, gains in [0.5, 2.5] (the previous model)", lambda t: t, False),
@@ -175,6 +181,41 @@ VARIANTS = [
         ),
         False,
     ),
+    (
+        "12 with v_max per group: triceps surae, the other muscles",
+        chain(
+            BEST,
+            lambda t: with_parameters(t, TIME_CONSTANTS),
+            lambda t: with_parameters(t, TRICEPS_SURAE_AND_REST),
+            scope("max_contraction_velocity", "per_group"),
+        ),
+        False,
+    ),
+    (
+        "12 with a prior on the gains (prior_weight 0.01)",
+        chain(
+            BEST,
+            lambda t: with_parameters(t, TIME_CONSTANTS),
+            lambda t: edit(t, "generations = 6\n", "generations = 6\nprior_weight = 0.01\n"),
+        ),
+        False,
+    ),
+    (
+        "12 with the time constants per group: triceps surae, the other muscles",
+        chain(
+            BEST,
+            lambda t: with_parameters(t, TIME_CONSTANTS),
+            lambda t: with_parameters(t, TRICEPS_SURAE_AND_REST),
+            scope("activation_time_constant_s", "per_group"),
+            scope("deactivation_time_constant_s", "per_group"),
+        ),
+        False,
+    ),
+    (
+        "12 with gains in [0.1, 5]",
+        chain(per_muscle_slack, VMAX, gains(0.1, 5.0), lambda t: with_parameters(t, TIME_CONSTANTS)),
+        False,
+    ),
 ]
 
 
@@ -195,57 +236,73 @@ def flagged(metrics, trial):
     return ""
 
 
+# Variants whose held-out term is within this of the best are calibrated again with the
+# differential evolution's seeds 2 and 3, and the choice is the lowest mean over the three
+# seeds: the search's seed moves the held-out term by up to ~0.03 (the chosen model: 0.551–0.581
+# over seeds 1–3), more than the closest variants differ.
+SEED_MARGIN = 0.03
+SEEDS = [2, 3]
+
+
+def calibrate(name, text):
+    """`myodyn calibrate` of the variant `text` into models/`name`, unless its configuration is
+    unchanged since its last calibration (the elastic ones take minutes; --fresh, or deleting
+    its folder, redoes it): (calibration.json, metrics.json, wall seconds)."""
+    text = edit(text, 'dir = "../runs/gait_lowerlimb"', f'dir = "../runs/gait_benchmark/models/{name}"')
+    config = ROOT / "configs" / f".models_{name}.toml"
+    folder = OUT / name
+    kept = OUT / f"{name}.toml"
+    started = time.time()
+    fresh = (
+        "--fresh" not in sys.argv
+        and kept.exists()
+        and without_comments(kept.read_text()) == without_comments(text)
+        and (folder / "calibration.json").exists()
+    )
+    if not fresh:
+        config.write_text(text)
+        try:
+            done = subprocess.run(
+                [str(BIN), "calibrate", str(config)], cwd=ROOT, capture_output=True, text=True
+            )
+        finally:
+            config.unlink()
+        if done.returncode != 0:
+            sys.exit(f"{name}: myodyn calibrate failed:\n{done.stderr}")
+        (OUT / f"{name}.txt").write_text(done.stdout)
+        kept.write_text(text)
+    cal = json.loads((folder / "calibration.json").read_text())
+    met = json.loads((folder / "metrics.json").read_text())
+    return cal, met, time.time() - started
+
+
 def main():
     quick = "--quick" in sys.argv
     subprocess.run(["cargo", "build", "--release", "--quiet"], cwd=ROOT, check=True)
     OUT.mkdir(parents=True, exist_ok=True)
     base = base_without_choices(shipped())
     rows = []
+    texts = {}
     for k, (label, make, elastic) in enumerate(VARIANTS, 1):
         if quick and elastic:
             continue
         name = f"variant_{k:02d}"
         text = make(base)
-        text = edit(text, 'dir = "../runs/gait_lowerlimb"', f'dir = "../runs/gait_benchmark/models/{name}"')
         text = re.sub(r"^cross_validation_folds = \d+\n", "", text, flags=re.M)
         text = edit(text, "generations = 6\n", "generations = 6\ncross_validation_folds = 4\n")
-        config = ROOT / "configs" / f".models_{name}.toml"
-        folder = OUT / name
-        kept = OUT / f"{name}.toml"
-        started = time.time()
-        # A variant whose configuration is unchanged since its last calibration is not
-        # calibrated again (the elastic ones take minutes; --fresh, or deleting its folder,
-        # redoes it).
-        fresh = (
-            "--fresh" not in sys.argv
-            and kept.exists()
-            and without_comments(kept.read_text()) == without_comments(text)
-            and (folder / "calibration.json").exists()
-        )
-        if not fresh:
-            config.write_text(text)
-            try:
-                done = subprocess.run(
-                    [str(BIN), "calibrate", str(config)], cwd=ROOT, capture_output=True, text=True
-                )
-            finally:
-                config.unlink()
-            if done.returncode != 0:
-                sys.exit(f"{label}: myodyn calibrate failed:\n{done.stderr}")
-            (OUT / f"{name}.txt").write_text(done.stdout)
-            kept.write_text(text)
-        cal = json.loads((folder / "calibration.json").read_text())
-        met = json.loads((folder / "metrics.json").read_text())
+        texts[k] = text
+        cal, met, wall = calibrate(name, text)
         cv = cal["cross_validation"]
         vmax = [p["calibrated"] for p in cal["parameters"] if p["parameter"].startswith("max_contraction_velocity")]
         row = {
             "number": k,
             "variant": label,
-            "folder": str(folder.relative_to(ROOT)),
+            "folder": str((OUT / name).relative_to(ROOT)),
             "parameters": len(cal["parameters"]),
             "moment_term": cal["moment_term"],
             "aic": cal["aic"],
             "cv_moment_term": cv["moment_term"],
+            "cv_seeds": [cv["moment_term"]],
             "calibrate_s": cal["seconds"] - cv["seconds"],
             "cross_validation_s": cv["seconds"],
             "v_max": vmax[0] if vmax else None,
@@ -255,27 +312,42 @@ def main():
                 for d in ["ankle_angle_r", "knee_angle_r"]
             },
             "flagged": {t: flagged(met, t) for t in ["walk36", "run81_first20", "walk45", "run81_rest"]},
-            "wall_s": time.time() - started,
+            "wall_s": wall,
         }
         rows.append(row)
         print(f"{label}: CV {row['cv_moment_term']:.4f}, AIC {row['aic']:.1f}, {row['wall_s']:.0f} s", flush=True)
-    best = min(rows, key=lambda r: (r["cv_moment_term"], r["aic"]))
+    lowest = min(r["cv_moment_term"] for r in rows)
+    for row in rows:
+        if row["cv_moment_term"] > lowest + SEED_MARGIN:
+            continue
+        for seed in SEEDS:
+            text = edit(texts[row["number"]], "generations = 6\n", f"generations = 6\nseed = {seed}\n")
+            cal, _, wall = calibrate(f"variant_{row['number']:02d}_seed{seed}", text)
+            row["cv_seeds"].append(cal["cross_validation"]["moment_term"])
+            print(f"{row['variant']}, seed {seed}: CV {row['cv_seeds'][-1]:.4f}, {wall:.0f} s", flush=True)
+        row["cv_mean"] = sum(row["cv_seeds"]) / len(row["cv_seeds"])
+    best = min(rows, key=lambda r: (r.get("cv_mean", float("inf")), r["cv_moment_term"], r["aic"]))
     lines = [
-        "| # | variant | parameters | fit moment term | AIC | held-out moment term (4-fold CV) | calibrate (s) | v_max (l_opt/s) | walk36 ankle / knee R² | run81_first20 ankle / knee R² | **held out**: walk45 ankle / knee R² | **held out**: run81_rest ankle / knee R² |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| # | variant | parameters | fit moment term | AIC | held-out moment term (4-fold CV) | the same, seeds 1, 2, 3 (mean) | calibrate (s) | v_max (l_opt/s) | walk36 ankle / knee R² | run81_first20 ankle / knee R² | **held out**: walk45 ankle / knee R² | **held out**: run81_rest ankle / knee R² |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for r in rows:
         g = r["r2"]
         pair = lambda t: f'{g[t + " ankle_angle_r"]:.3f} / {g[t + " knee_angle_r"]:.3f}'
         mark = " **(chosen)**" if r is best else ""
         vmax = f'{r["v_max"]:.0f}' if r["v_max"] is not None else "10"
+        seeds = (
+            ", ".join(f"{v:.4f}" for v in r["cv_seeds"]) + f' (**{r["cv_mean"]:.4f}**)'
+            if "cv_mean" in r
+            else ""
+        )
         lines.append(
-            f'| {r["number"]} | {r["variant"]}{mark} | {r["parameters"]} | {r["moment_term"]:.4f} | {r["aic"]:.0f} | {r["cv_moment_term"]:.4f} | {r["calibrate_s"]:.1f} | {vmax} | {pair("walk36")} | {pair("run81_first20")} | {pair("walk45")} | {pair("run81_rest")} |'
+            f'| {r["number"]} | {r["variant"]}{mark} | {r["parameters"]} | {r["moment_term"]:.4f} | {r["aic"]:.0f} | {r["cv_moment_term"]:.4f} | {seeds} | {r["calibrate_s"]:.1f} | {vmax} | {pair("walk36")} | {pair("run81_first20")} | {pair("walk45")} | {pair("run81_rest")} |'
         )
     f = rows[0]["flagged"]
     lines.append("")
     lines.append(
-        "R² without flagged strides. Strides flagged ([cycles]: distance rule and swing rule), the same in every row: "
+        "R² without flagged strides, from the seed-1 calibration. Strides flagged ([cycles]: distance rule and swing rule), the same in every row: "
         + ", ".join(f"{t} {v}" for t, v in f.items())
         + "."
     )
