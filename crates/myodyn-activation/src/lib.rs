@@ -495,11 +495,12 @@ const LANES: usize = 4;
 const FIRST_ORDER_LANES: usize = 16;
 
 /// Each model's [`Activation::respond`] to its excitation, all sampled at `rate_hz`: the same
-/// responses bit for bit, computed up to four at a time where their lengths and internal steps
-/// agree. One response's steps form a chain (each exponential waits for the state before it);
-/// four independent chains side by side let the processor overlap them — twice the speed of
-/// one after the other for the first-order dynamics, which calibration of time constants
-/// integrates every candidate.
+/// responses bit for bit, computed side by side where their lengths, internal steps and kind
+/// of dynamics agree — up to 16 first-order models at once (in vectors),
+/// up to four of the others. One response's steps form a chain (each exponential waits for the
+/// state before it); independent chains side by side let the processor overlap them. The
+/// calibration of time constants integrates every muscle's response for every candidate:
+/// 3× faster this way on the lower-limb example (docs/PERFORMANCE.md).
 pub fn respond_together(
     lanes: &[(&Activation, &[f64])],
     rate_hz: f64,
