@@ -107,6 +107,16 @@ pub fn muscle_outputs(
         .collect()
 }
 
+/// The calibration's error for an activation error of muscle `m`.
+fn activation_error(
+    m: &myodyn_model::SubjectMuscle,
+) -> impl FnOnce(myodyn_activation::ActivationError) -> CalibrateError + '_ {
+    move |source| CalibrateError::Activation {
+        muscle: m.name().to_string(),
+        source,
+    }
+}
+
 fn respond(
     m: &myodyn_model::SubjectMuscle,
     excitation: &[f64],
@@ -114,14 +124,11 @@ fn respond(
 ) -> Result<myodyn_activation::DynamicsResponse, CalibrateError> {
     m.activation
         .respond(excitation, rate)
-        .map_err(|source| CalibrateError::Activation {
-            muscle: m.name().to_string(),
-            source,
-        })
+        .map_err(activation_error(m))
 }
 
 /// Per muscle that leads a response group: the responses (one per trial) that `theta` needs
-/// and `reuse` does not keep, integrated several muscles at a time
+/// and `reuse` does not keep, a trial's muscles integrated side by side
 /// ([`myodyn_activation::respond_together`]: each the same as alone, faster); None
 /// for the others.
 fn fresh_responses(
@@ -138,39 +145,27 @@ fn fresh_responses(
     leaders.sort_unstable();
     leaders.dedup();
     leaders.retain(|&i| !reuse.has_responses(i, theta));
-    // One task per trial: its muscles share the trial's length and are integrated side by side.
-    let tasks: Vec<(usize, &[usize])> =
-        (0..trials.len()).map(|k| (k, leaders.as_slice())).collect();
-    let integrated: Vec<Vec<Result<myodyn_activation::DynamicsResponse, CalibrateError>>> = tasks
+    // One task per trial: its muscles share the trial's length.
+    let per_trial: Vec<Vec<_>> = trials
         .par_iter()
-        .map(|&(k, chunk)| {
-            let t = &trials[k];
-            let lanes: Vec<(&myodyn_activation::Activation, &[f64])> = chunk
+        .map(|t| {
+            let lanes: Vec<(&myodyn_activation::Activation, &[f64])> = leaders
                 .iter()
                 .map(|&i| (&muscles[i].activation, t.excitation[i].as_slice()))
                 .collect();
             myodyn_activation::respond_together(&lanes, t.rate)
-                .into_iter()
-                .zip(chunk)
-                .map(|(r, &i)| {
-                    r.map_err(|source| CalibrateError::Activation {
-                        muscle: muscles[i].name().to_string(),
-                        source,
-                    })
-                })
-                .collect()
         })
         .collect();
     let mut per_muscle: Vec<Vec<myodyn_activation::DynamicsResponse>> =
         (0..muscles.len()).map(|_| Vec::new()).collect();
-    // Tasks are in trial order, so each muscle's responses arrive in trial order.
-    for (&(_, chunk), responses) in tasks.iter().zip(integrated) {
-        for (&i, response) in chunk.iter().zip(responses) {
-            per_muscle[i].push(response?);
+    // Trial by trial, so each muscle's responses are in trial order (and the first error is
+    // the first trial's).
+    for responses in per_trial {
+        for (&i, response) in leaders.iter().zip(responses) {
+            per_muscle[i].push(response.map_err(activation_error(&muscles[i]))?);
         }
     }
-    let mut fresh: Vec<Option<Arc<Vec<myodyn_activation::DynamicsResponse>>>> =
-        (0..muscles.len()).map(|_| None).collect();
+    let mut fresh = vec![None; muscles.len()];
     for &i in &leaders {
         fresh[i] = Some(Arc::new(std::mem::take(&mut per_muscle[i])));
     }

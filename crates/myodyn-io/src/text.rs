@@ -831,16 +831,21 @@ mod tests {
             .collect()
     }
 
+    /// The row format of the tests' `t.sto`: time first, `fields` splitting.
+    fn format<'a>(labels: &'a [String], options: &'a ReadOptions, fields: Fields) -> RowFormat<'a> {
+        RowFormat {
+            path: Path::new("t.sto"),
+            labels,
+            time_index: 0,
+            options,
+            fields,
+        }
+    }
+
     fn parse_on(threads: usize, block_bytes: usize, text: &str) -> Result<Columns> {
         let labels = labels();
         let options = ReadOptions::default();
-        let format = RowFormat {
-            path: Path::new("t.sto"),
-            labels: &labels,
-            time_index: 0,
-            options: &options,
-            fields: Fields::Storage,
-        };
+        let format = format(&labels, &options, Fields::Storage);
         rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
@@ -972,17 +977,12 @@ mod tests {
                     row.replace('\t', separator)
                 };
                 let options = ReadOptions::default();
-                let format = RowFormat {
-                    path: Path::new("t.sto"),
-                    labels: &labels,
-                    time_index: 0,
-                    options: &options,
-                    fields: if separator == "," {
-                        Fields::Comma
-                    } else {
-                        Fields::Storage
-                    },
+                let fields = if separator == "," {
+                    Fields::Comma
+                } else {
+                    Fields::Storage
                 };
+                let format = format(&labels, &options, fields);
                 let mut columns = Columns::new(3);
                 let parsed =
                     parse_chunk(&format, line.as_bytes(), 1, &mut columns).map(|_| columns);
