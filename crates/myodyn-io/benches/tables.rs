@@ -28,6 +28,37 @@ fn tables(c: &mut Criterion) {
     group.bench_function("walk36_id.sto", |b| {
         b.iter(|| read_table(&id, &ReadOptions::default()).unwrap())
     });
+    // The cells of the EMG table split beforehand (no row scanning, no file reading, no
+    // columns), each parsed alone: by the standard library and by fast-float2 (Lemire's
+    // fast_float, the fastest published correctly rounded parser), for what parsing the numbers
+    // alone costs per cell on this machine.
+    if let Ok(text) = std::fs::read(dir.join("emg_60s.sto")) {
+        let body = text
+            .split(|b| *b == b'\n')
+            .skip_while(|line| !line.starts_with(b"endheader"))
+            .skip(2);
+        let cells: Vec<&[u8]> = body
+            .flat_map(|line| line.split(|b| *b == b'\t'))
+            .filter(|cell| !cell.is_empty())
+            .collect();
+        eprintln!("{} cells", cells.len());
+        group.bench_function("cells_std_parse", |b| {
+            b.iter(|| {
+                cells
+                    .iter()
+                    .map(|c| std::str::from_utf8(c).unwrap().parse::<f64>().unwrap())
+                    .sum::<f64>()
+            })
+        });
+        group.bench_function("cells_fast_float2", |b| {
+            b.iter(|| {
+                cells
+                    .iter()
+                    .map(|c| fast_float2::parse::<f64, _>(c).unwrap())
+                    .sum::<f64>()
+            })
+        });
+    }
     let c3d = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../data/c3d/mega.c3d");
     group.bench_function("mega.c3d", |b| b.iter(|| read_c3d_analogs(&c3d).unwrap()));
     group.finish();
