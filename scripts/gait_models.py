@@ -120,6 +120,18 @@ TIME_CONSTANTS = (
     '[[calibration.parameter]]\nname = "activation_time_constant_s"\nbounds = [0.005, 0.05]\n\n'
     '[[calibration.parameter]]\nname = "deactivation_time_constant_s"\nbounds = [0.02, 0.15]\n'
 )
+# The activation time constant up to 0.2 s: in row 17 it ends on its 0.05 s bound. As an
+# effective first-order filter it also stands for the envelopes' upstream low-pass; its lag,
+# τ/(1 + (ωτ)²), is longer for slow signals than for fast ones, which is what walk36 and run81
+# calibrated alone ask of a delay (0.13 s against 0.09 s).
+SLOW_ACTIVATION = (
+    '[[calibration.parameter]]\nname = "activation_time_constant_s"\nbounds = [0.005, 0.2]\n\n'
+    '[[calibration.parameter]]\nname = "deactivation_time_constant_s"\nbounds = [0.02, 0.15]\n'
+)
+FAST_DEACTIVATION = (
+    '[[calibration.parameter]]\nname = "activation_time_constant_s"\nbounds = [0.005, 0.2]\n\n'
+    '[[calibration.parameter]]\nname = "deactivation_time_constant_s"\nbounds = [0.005, 0.15]\n'
+)
 GASTROCNEMII_TIED = (
     '[[calibration.parameter]]\nname = "strength_gain"\nscope = "group"\n'
     'muscles = ["med_gas_r", "lat_gas_r"]\nbounds = [0.2, 3.0]\n'
@@ -216,6 +228,16 @@ VARIANTS = [
         chain(per_muscle_slack, VMAX, gains(0.1, 5.0), lambda t: with_parameters(t, TIME_CONSTANTS)),
         False,
     ),
+    (
+        "17 with the activation time constant up to 0.2 s",
+        chain(per_muscle_slack, VMAX, gains(0.1, 5.0), lambda t: with_parameters(t, SLOW_ACTIVATION)),
+        False,
+    ),
+    (
+        "18 with the deactivation time constant down to 5 ms",
+        chain(per_muscle_slack, VMAX, gains(0.1, 5.0), lambda t: with_parameters(t, FAST_DEACTIVATION)),
+        False,
+    ),
 ]
 
 
@@ -238,8 +260,9 @@ def flagged(metrics, trial):
 
 # Variants whose held-out term is within this of the best are calibrated again with the
 # differential evolution's seeds 2 and 3, and the choice is the lowest mean over the three
-# seeds: the search's seed moves the held-out term by up to ~0.03 (the chosen model: 0.551–0.581
-# over seeds 1–3), more than the closest variants differ.
+# seeds: with the simplex polish alone the search's seed moved the held-out term by up to ~0.03,
+# more than the closest variants differed; with the BFGS polish first (docs/calibration.md) it
+# moves it by at most 0.006 (rows 14, 17, 18, 19), and the margin is kept.
 SEED_MARGIN = 0.03
 SEEDS = [2, 3]
 

@@ -1,9 +1,9 @@
-//! The search over the nonlinear parameters: differential evolution, then a bounded
-//! Nelder–Mead polish.
+//! The search over the nonlinear parameters: differential evolution, then a polish by projected
+//! BFGS and a bounded Nelder–Mead simplex.
 
 use crate::problem::Problem;
 use crate::CalibrationSettings;
-use myodyn_optim::{de, nelder_mead};
+use myodyn_optim::{de, nelder_mead, quasi_newton};
 
 /// The nonlinear parameters by differential evolution (the subject's values first), each
 /// candidate with its exact best gains: (best, best objective per generation, evaluations).
@@ -47,21 +47,50 @@ pub fn search(
     if !settings.polish {
         return (outcome.best, history, outcome.evaluations);
     }
-    // Differential evolution's best, polished by a bounded simplex search (as scipy polishes
-    // its differential evolution): kept only if better. Three rounds of fresh simplices
-    // (steps 5 %, 1 %, 0.2 % of the box): on the lower-limb example the shape factor's optimum
-    // is on its bound, where one simplex crawled (objective 2.212679 after 113 evaluations;
-    // three rounds: after 89).
-    let polished = nelder_mead::minimize(
+    // Differential evolution's best, polished (as scipy polishes its differential evolution):
+    // first by projected BFGS with forward-difference gradients, which follows the long curved
+    // valleys of these objectives (on the lower-limb example the activation time constant
+    // traded against the delay: a simplex of 480 evaluations stopped at objectives 0.523–0.564
+    // depending on the seed, BFGS reaches 0.5071–0.5072 from every seed in 1000–1300), then by
+    // a bounded simplex search from its point, which does not need the objective to be smooth
+    // (elastic tendons, a kink where an activation crosses its minimum): three rounds of fresh
+    // simplices (steps 5 %, 1 %, 0.2 % of the box), since a simplex projected onto a bound
+    // crawls. Each is kept only if better.
+    let quasi_newton = quasi_newton::minimize(
         objective,
         &bounds,
         &outcome.best,
+        &quasi_newton::Settings {
+            max_evaluations: 150 * bounds.len(),
+            ..quasi_newton::Settings::default()
+        },
+    );
+    let start = if quasi_newton.value < outcome.value {
+        &quasi_newton.best
+    } else {
+        &outcome.best
+    };
+    let simplex = nelder_mead::minimize(
+        objective,
+        &bounds,
+        start,
         &nelder_mead::Settings {
             max_evaluations: 30 * bounds.len(),
             rounds: 3,
             ..nelder_mead::Settings::default()
         },
     );
+    let polished = if simplex.value < quasi_newton.value {
+        myodyn_optim::Minimum {
+            evaluations: simplex.evaluations + quasi_newton.evaluations,
+            ..simplex
+        }
+    } else {
+        myodyn_optim::Minimum {
+            evaluations: simplex.evaluations + quasi_newton.evaluations,
+            ..quasi_newton
+        }
+    };
     let evaluations = outcome.evaluations + polished.evaluations;
     progress(settings.generations + 1, polished.value.min(outcome.value));
     if polished.value < outcome.value {

@@ -14,6 +14,8 @@
 //!   of threads.
 //! - [`nelder_mead::minimize`]: a bounded Nelder–Mead simplex, in rounds of fresh simplices,
 //!   that polishes differential evolution's best point.
+//! - [`quasi_newton::minimize`]: projected BFGS in a box with forward-difference gradients,
+//!   the calibration's polish where the simplex converges slowly.
 //! - [`anneal::minimize`]: simulated annealing over all parameters at once, the CEINMS-style
 //!   baseline of the benchmark.
 //! - [`static_opt::solve_frame`]: static optimisation of one frame (Σ a² or min–max
@@ -43,6 +45,7 @@ pub mod de;
 pub mod identify;
 pub mod lsq;
 pub mod nelder_mead;
+pub mod quasi_newton;
 pub mod static_opt;
 
 /// What a minimiser of [`nelder_mead`] or [`anneal`] returns: the best point, its value and
