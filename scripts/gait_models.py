@@ -208,7 +208,7 @@ VARIANTS = [
         chain(
             BEST,
             lambda t: with_parameters(t, TIME_CONSTANTS),
-            lambda t: edit(t, "generations = 6\n", "generations = 6\nprior_weight = 0.01\n"),
+            lambda t: edit(t, "generations = 3\n", "generations = 3\nprior_weight = 0.01\n"),
         ),
         False,
     ),
@@ -312,7 +312,7 @@ def main():
         name = f"variant_{k:02d}"
         text = make(base)
         text = re.sub(r"^cross_validation_folds = \d+\n", "", text, flags=re.M)
-        text = edit(text, "generations = 6\n", "generations = 6\ncross_validation_folds = 4\n")
+        text = edit(text, "generations = 3\n", "generations = 3\ncross_validation_folds = 4\n")
         texts[k] = text
         cal, met, wall = calibrate(name, text)
         cv = cal["cross_validation"]
@@ -344,7 +344,7 @@ def main():
         if row["cv_moment_term"] > lowest + SEED_MARGIN:
             continue
         for seed in SEEDS:
-            text = edit(texts[row["number"]], "generations = 6\n", f"generations = 6\nseed = {seed}\n")
+            text = edit(texts[row["number"]], "generations = 3\n", f"generations = 3\nseed = {seed}\n")
             cal, _, wall = calibrate(f"variant_{row['number']:02d}_seed{seed}", text)
             row["cv_seeds"].append(cal["cross_validation"]["moment_term"])
             print(f"{row['variant']}, seed {seed}: CV {row['cv_seeds'][-1]:.4f}, {wall:.0f} s", flush=True)

@@ -54,8 +54,9 @@ pub fn search(
     // depending on the seed, BFGS reaches 0.5071–0.5072 from every seed in 1000–1300), then by
     // a bounded simplex search from its point, which does not need the objective to be smooth
     // (elastic tendons, a kink where an activation crosses its minimum): three rounds of fresh
-    // simplices (steps 5 %, 1 %, 0.2 % of the box), since a simplex projected onto a bound
-    // crawls. Each is kept only if better.
+    // simplices (steps 5 %, 1 %, 0.2 % of the box; a simplex projected onto a bound crawls),
+    // 10 evaluations per parameter in all — after BFGS it only has to step over a kink. Each
+    // is kept only if better.
     let quasi_newton = quasi_newton::minimize(
         objective,
         &bounds,
@@ -75,7 +76,7 @@ pub fn search(
         &bounds,
         start,
         &nelder_mead::Settings {
-            max_evaluations: 30 * bounds.len(),
+            max_evaluations: 10 * bounds.len(),
             rounds: 3,
             ..nelder_mead::Settings::default()
         },
