@@ -367,8 +367,7 @@ fn calibrate_runs_on_the_real_data_examples() {
                 "\"subjects/",
                 &format!("\"{}/configs/subjects/", root().display()),
             )
-            .replace("\"../runs/", &format!("\"{}/runs/", dir.display()))
-            .replace("generations = 12", "generations = 2");
+            .replace("\"../runs/", &format!("\"{}/runs/", dir.display()));
         let config = dir.join(example);
         std::fs::write(&config, &text).unwrap();
         let (ok, out, err) = myodyn(&["calibrate", config.to_str().unwrap()]);
@@ -544,4 +543,47 @@ fn a_tie_never_fits_better_than_free_gains() {
     let tied = moment_term("[[calibration.parameter]]\nname = \"strength_gain\"\nscope = \"group\"\nmuscles = [\"BIClong\", \"BRD\"]\nbounds = [0.3, 3.0]\n", "tied");
     assert!(free < 1e-6, "{free}");
     assert!(tied > 100.0 * free, "tied {tied}, free {free}");
+}
+
+/// The search converges: the lower-limb example, calibrated from two seeds of differential
+/// evolution, ends at the same objective (within 5e-4; with the simplex polish alone the seeds
+/// gave 0.523 and 0.529, with BFGS first 0.507122 and 0.507192) and predicts the held-out
+/// walk45 knee alike.
+#[test]
+fn the_gait_calibration_reaches_one_optimum_from_two_seeds() {
+    let mut outcomes = Vec::new();
+    for seed in [1, 2] {
+        let dir = scratch(&format!("gait_seed_{seed}"));
+        let config = config_copy("gait_lowerlimb.toml", &dir, |t| {
+            assert!(t.contains("\ngenerations = 3\n"));
+            t.replace(
+                "\ngenerations = 3\n",
+                &format!("\ngenerations = 3\nseed = {seed}\n"),
+            )
+        });
+        let (ok, _, err) = myodyn(&["calibrate", config.to_str().unwrap()]);
+        assert!(ok, "seed {seed}: {err}");
+        let run = dir.join("runs/gait_lowerlimb");
+        let objective = json(&run.join("calibration.json"))["objective"]
+            .as_f64()
+            .unwrap();
+        let metrics = json(&run.join("metrics.json"));
+        let walk45_knee = metrics["trials"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|t| t["trial"] == "walk45")
+            .unwrap()["dofs"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|d| d["dof"] == "knee_angle_r")
+            .unwrap()["r_squared"]
+            .as_f64()
+            .unwrap();
+        outcomes.push((objective, walk45_knee));
+    }
+    let (a, b) = (outcomes[0], outcomes[1]);
+    assert!((a.0 - b.0).abs() < 5e-4, "objectives {outcomes:?}");
+    assert!((a.1 - b.1).abs() < 0.01, "walk45 knee R² {outcomes:?}");
 }

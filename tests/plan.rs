@@ -463,9 +463,13 @@ fn a_gain_tied_twice_or_a_single_fold_is_refused_by_check() {
     }
     let dir = scratch("one_fold");
     let config = config_copy("gait_lowerlimb.toml", &dir, |t| {
+        assert!(
+            t.contains("generations = 3\n"),
+            "the edit below would change nothing"
+        );
         t.replace(
-            "generations = 6\n",
-            "generations = 6\ncross_validation_folds = 1\n",
+            "generations = 3\n",
+            "generations = 3\ncross_validation_folds = 1\n",
         )
     });
     rejected_by_check_and(
