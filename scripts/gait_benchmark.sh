@@ -5,8 +5,8 @@
 # choices) on the same trials and the same data handling. Writes runs/gait_benchmark/table.md.
 # Then the model comparison on the calibration trials (scripts/gait_models.py: every variant
 # calibrated with a 4-fold blocked cross-validation; runs/gait_benchmark/models.md).
-# Run from the repository root:  bash scripts/gait_benchmark.sh     (about 35 min on 2 cores;
-# QUICK=1 leaves out the model comparison's two elastic-tendon variants: about 10 min)
+# Run from the repository root:  bash scripts/gait_benchmark.sh     (about 22 min on 2 cores;
+# QUICK=1 leaves out the model comparison's two elastic-tendon variants: about 11 min)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release --quiet

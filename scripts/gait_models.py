@@ -8,7 +8,7 @@ mean over the three seeds; then AIC) -- numbers from the calibration trials only
 them for information and chooses nothing.
 
 Run from the repository root:  python3 scripts/gait_models.py [--quick] [--fresh]
-(--quick leaves out the two elastic-tendon variants, ~20 of the ~25 minutes on 2 cores; a
+(--quick leaves out the two elastic-tendon variants, ~11 of the ~19 minutes on 2 cores; a
 variant whose configuration is unchanged since its last run is read back, --fresh redoes all).
 Writes runs/gait_benchmark/models.md and models.json. Standard library only.
 """
