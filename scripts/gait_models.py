@@ -116,22 +116,23 @@ def scope(name, value):
 
 
 VMAX = lambda t: with_parameters(t, VMAX_FREE)
-TIME_CONSTANTS = (
-    '[[calibration.parameter]]\nname = "activation_time_constant_s"\nbounds = [0.005, 0.05]\n\n'
-    '[[calibration.parameter]]\nname = "deactivation_time_constant_s"\nbounds = [0.02, 0.15]\n'
-)
+def time_constants(activation_max, deactivation_min):
+    """The first-order activation's two time constants free: activation in [0.005,
+    activation_max] s, deactivation in [deactivation_min, 0.15] s."""
+    return (
+        f'[[calibration.parameter]]\nname = "activation_time_constant_s"\nbounds = [0.005, {activation_max}]\n\n'
+        f'[[calibration.parameter]]\nname = "deactivation_time_constant_s"\nbounds = [{deactivation_min}, 0.15]\n'
+    )
+
+
+TIME_CONSTANTS = time_constants(0.05, 0.02)
 # The activation time constant up to 0.2 s: in row 17 it ends on its 0.05 s bound. As an
 # effective first-order filter it also stands for the envelopes' upstream low-pass; its lag,
 # τ/(1 + (ωτ)²), is longer for slow signals than for fast ones, which is what walk36 and run81
-# calibrated alone ask of a delay (0.13 s against 0.09 s).
-SLOW_ACTIVATION = (
-    '[[calibration.parameter]]\nname = "activation_time_constant_s"\nbounds = [0.005, 0.2]\n\n'
-    '[[calibration.parameter]]\nname = "deactivation_time_constant_s"\nbounds = [0.02, 0.15]\n'
-)
-FAST_DEACTIVATION = (
-    '[[calibration.parameter]]\nname = "activation_time_constant_s"\nbounds = [0.005, 0.2]\n\n'
-    '[[calibration.parameter]]\nname = "deactivation_time_constant_s"\nbounds = [0.005, 0.15]\n'
-)
+# calibrated alone ask of a delay (0.14 s against 0.07 s).
+SLOW_ACTIVATION = time_constants(0.2, 0.02)
+# And the deactivation time constant down to 5 ms: in row 18 it ends on its 20 ms bound.
+FAST_DEACTIVATION = time_constants(0.2, 0.005)
 GASTROCNEMII_TIED = (
     '[[calibration.parameter]]\nname = "strength_gain"\nscope = "group"\n'
     'muscles = ["med_gas_r", "lat_gas_r"]\nbounds = [0.2, 3.0]\n'

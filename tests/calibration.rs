@@ -568,17 +568,7 @@ fn the_gait_calibration_reaches_one_optimum_from_two_seeds() {
             .as_f64()
             .unwrap();
         let metrics = json(&run.join("metrics.json"));
-        let walk45_knee = metrics["trials"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .find(|t| t["trial"] == "walk45")
-            .unwrap()["dofs"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .find(|d| d["dof"] == "knee_angle_r")
-            .unwrap()["r_squared"]
+        let walk45_knee = metrics_dof(&metrics, "walk45", "knee_angle_r")["r_squared"]
             .as_f64()
             .unwrap();
         outcomes.push((objective, walk45_knee));

@@ -47,12 +47,7 @@ fn envelope_baselines_match_numpy_percentiles() {
         let (ok, _, err) = myodyn(&["run", config.to_str().unwrap()]);
         assert!(ok, "{err}");
         let metrics = json(&dir.join("runs/gait_lowerlimb/metrics.json"));
-        let walk45 = metrics["trials"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .find(|t| t["trial"] == "walk45")
-            .unwrap();
+        let walk45 = metrics_trial(&metrics, "walk45");
         for b in walk45["emg_baselines"].as_array().unwrap() {
             let channel = b["channel"].as_str().unwrap();
             let expected = fixture["walk45_baselines"][channel][key].as_f64().unwrap();
@@ -406,12 +401,7 @@ fn the_swing_rule_flags_runnings_corrupted_strides_and_no_walking_stride() {
     // 31 of 48 strides: the count an independent analysis of these data made with the same rule.
     assert_eq!((cycles, swing), (48, 31));
     let metrics = json(&dir.join("runs/gait_lowerlimb/metrics.json"));
-    let run81 = metrics["trials"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|t| t["trial"] == "run81_rest")
-        .unwrap();
+    let run81 = metrics_trial(&metrics, "run81_rest");
     let flags: Vec<&str> = run81["cycles"]["cycles"]
         .as_array()
         .unwrap()

@@ -70,16 +70,7 @@ fn check_report(run: &Path) {
                 .to_string()
         };
         let (trial, dof) = (attr(trial_key), attr(dof_key));
-        let found = trials
-            .iter()
-            .find(|t| t["trial"] == trial.as_str())
-            .unwrap()["dofs"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .find(|d| d["dof"] == dof.as_str())
-            .unwrap()
-            .clone();
+        let found = metrics_dof(&metrics, &trial, &dof).clone();
         (trial, dof, found)
     };
     for row in excluded {

@@ -92,3 +92,23 @@ pub fn config_with_subject(example: &str, dir: &Path, shipped: &str, subject: &s
         )
     })
 }
+
+/// A trial's entry in a run's metrics.json.
+pub fn metrics_trial<'a>(metrics: &'a Value, trial: &str) -> &'a Value {
+    metrics["trials"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|t| t["trial"] == trial)
+        .unwrap_or_else(|| panic!("no trial {trial} in metrics.json"))
+}
+
+/// A trial's dof entry in a run's metrics.json (RMSE, R², r, ...).
+pub fn metrics_dof<'a>(metrics: &'a Value, trial: &str, dof: &str) -> &'a Value {
+    metrics_trial(metrics, trial)["dofs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|d| d["dof"] == dof)
+        .unwrap_or_else(|| panic!("no dof {dof} of {trial} in metrics.json"))
+}

@@ -81,18 +81,12 @@ pub fn search(
             ..nelder_mead::Settings::default()
         },
     );
+    let evaluations = outcome.evaluations + quasi_newton.evaluations + simplex.evaluations;
     let polished = if simplex.value < quasi_newton.value {
-        myodyn_optim::Minimum {
-            evaluations: simplex.evaluations + quasi_newton.evaluations,
-            ..simplex
-        }
+        simplex
     } else {
-        myodyn_optim::Minimum {
-            evaluations: simplex.evaluations + quasi_newton.evaluations,
-            ..quasi_newton
-        }
+        quasi_newton
     };
-    let evaluations = outcome.evaluations + polished.evaluations;
     progress(settings.generations + 1, polished.value.min(outcome.value));
     if polished.value < outcome.value {
         history.push(polished.value);

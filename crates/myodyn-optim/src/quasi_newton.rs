@@ -113,9 +113,11 @@ pub fn minimize(
     let mut small_steps = 0;
     while evaluations + n + 1 < settings.max_evaluations {
         // Coordinates on a bound whose gradient pushes outwards stay there this iteration.
-        let held = |i: usize, g: &[f64]| (z[i] <= 0.0 && g[i] > 0.0) || (z[i] >= 1.0 && g[i] < 0.0);
+        let free: Vec<bool> = (0..n)
+            .map(|i| !((z[i] <= 0.0 && g[i] > 0.0) || (z[i] >= 1.0 && g[i] < 0.0)))
+            .collect();
         let projected_gradient = (0..n)
-            .filter(|&i| !held(i, &g))
+            .filter(|&i| free[i])
             .map(|i| g[i].abs())
             .fold(0.0, f64::max);
         if projected_gradient <= settings.gradient_tolerance {
@@ -123,13 +125,13 @@ pub fn minimize(
         }
         let mut direction: Vec<f64> = (0..n)
             .map(|i| {
-                if held(i, &g) {
-                    0.0
-                } else {
+                if free[i] {
                     -(0..n)
-                        .filter(|&j| !held(j, &g))
+                        .filter(|&j| free[j])
                         .map(|j| inverse_hessian[i * n + j] * g[j])
                         .sum::<f64>()
+                } else {
+                    0.0
                 }
             })
             .collect();
@@ -138,9 +140,7 @@ pub fn minimize(
             // Not a descent direction: start the curvature estimate again.
             inverse_hessian = identity(n);
             fresh = true;
-            direction = (0..n)
-                .map(|i| if held(i, &g) { 0.0 } else { -g[i] })
-                .collect();
+            direction = (0..n).map(|i| if free[i] { -g[i] } else { 0.0 }).collect();
             slope = direction.iter().zip(&g).map(|(d, g)| d * g).sum();
         }
         // Along the gradient alone (no curvature known yet), a first step no longer than a
