@@ -24,6 +24,7 @@
 mod atomic;
 mod blocks;
 mod c3d;
+mod cells;
 pub mod config;
 mod delimited;
 mod error;

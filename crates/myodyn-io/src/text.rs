@@ -304,7 +304,17 @@ fn parse_chunk(
     let mut row = vec![0.0; n];
     let mut start = 0;
     let mut line_number = first_line;
+    // Rows of plain numbers many cells at a time where the processor allows; the loop below
+    // reads each row that reader stops at, and it goes on from the next.
+    let separator = match fields {
+        Fields::Comma => b',',
+        Fields::Storage => b'\t',
+    };
+    let mut fast = crate::cells::FastRows::new(text, separator, n);
     while start <= text.len() {
+        if let Some(fast) = fast.as_mut() {
+            (start, line_number) = fast.read(start, line_number, out);
+        }
         // The line from `start` (its `\n` not included), and where the next one starts.
         let (raw, next) = match memchr::memchr(b'\n', &text[start..]) {
             Some(k) => (&text[start..start + k], start + k + 1),

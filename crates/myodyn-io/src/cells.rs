@@ -1,0 +1,606 @@
+//! The data rows of a text table read many cells at a time, where the processor allows it
+//! (x86-64 with AVX2, checked at run time): the hot loop of reading every .sto, .mot and CSV.
+//!
+//! Two passes over a chunk of whole lines. The first finds every separator and line end,
+//! 32 bytes at a time, into a list of positions; with each cell's start and length known
+//! beforehand the cells no longer wait on one another. The second reads the cells two at a
+//! time in one 256-bit register. A cell's *shape* — which of its bytes are not digits and
+//! what they are (`-`, `.`, `e`, spaces), and its length — decides everything but the
+//! digits: where the significand's digits are, how many follow the point, where the
+//! exponent's digits are, the signs. Shapes repeat (a file holds a few dozen), so each is
+//! worked out once, by a plain byte-by-byte reading, and kept in a small table; a cell then
+//! costs a table lookup, two byte shuffles that line its digits up, and three multiply-add
+//! steps that turn sixteen digits into an integer. The value is Clinger's exact fast path
+//! (a significand up to 2^53 times or divided by an exact power of ten up to 10^22): one
+//! correctly rounded operation, the same f64 as `str::parse`.
+//!
+//! Anything else — a row with another number of cells, a cell longer than 16 bytes, a gap,
+//! `NaN`, a number past the fast path, the last bytes of a chunk — is left to the row-by-row
+//! reader of `text.rs` (this returns where it stopped), so its results and its errors are
+//! those of that reader.
+
+use crate::text::Columns;
+
+/// The cells of a chunk's rows, read where they are plain numbers.
+pub(crate) struct FastRows<'a> {
+    text: &'a [u8],
+    separator: u8,
+    n_columns: usize,
+    /// Where every separator and line end of `text` is.
+    ends: Vec<u32>,
+    shapes: Vec<Shape>,
+    /// Reads that stopped at once: past a few the rows are not for this reader.
+    fruitless: usize,
+}
+
+impl<'a> FastRows<'a> {
+    /// A reader of `text` (whole lines) whose rows hold `n_columns` cells separated by
+    /// `separator`; None where this processor has no AVX2 and BMI2, or the text is too long
+    /// for 32-bit positions.
+    pub fn new(text: &'a [u8], separator: u8, n_columns: usize) -> Option<FastRows<'a>> {
+        if n_columns == 0 || text.len() >= u32::MAX as usize {
+            return None;
+        }
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx2")
+                && std::arch::is_x86_feature_detected!("bmi1")
+                && std::arch::is_x86_feature_detected!("bmi2")
+            {
+                // SAFETY: the processor has the features the function is compiled for.
+                let ends = unsafe { avx2::cell_ends(text, separator) };
+                return Some(FastRows {
+                    text,
+                    separator,
+                    n_columns,
+                    ends,
+                    shapes: vec![NO_SHAPE; SHAPE_SLOTS],
+                    fruitless: 0,
+                });
+            }
+        }
+        None
+    }
+
+    /// Read rows from byte `from` (a line's start; its line number `line`) into `out` while
+    /// every cell of a row is a plain number: where it stopped (the start of a row it could
+    /// not read, or the end of the text) and that row's line number.
+    pub fn read(&mut self, from: usize, line: usize, out: &mut Columns) -> (usize, usize) {
+        if self.fruitless > 64 {
+            return (from, line);
+        }
+        let next = self.ends.partition_point(|&end| (end as usize) < from);
+        // SAFETY: `new` made this reader only where the processor has the features.
+        #[cfg(target_arch = "x86_64")]
+        let (stop, stop_line) = unsafe { avx2::read_rows(self, from, next, line, out) };
+        #[cfg(not(target_arch = "x86_64"))]
+        let (stop, stop_line) = (from, line);
+        if stop_line == line {
+            self.fruitless += 1;
+        }
+        (stop, stop_line)
+    }
+}
+
+/// A cell's shape: its bytes that are not digits and its length, and what follows from them.
+#[derive(Clone, Copy)]
+#[repr(C, align(64))]
+struct Shape {
+    /// The cell's 16 bytes less b'0' with digits as 0 (no other byte is) and bytes past its
+    /// end as 0.
+    low: u64,
+    high: u64,
+    length: u32,
+    /// Whether the shape is a plain number the fast path reads.
+    valid: bool,
+    /// Digits after the decimal point (the significand's power of ten).
+    fraction_digits: i32,
+    /// The sign bit of the value (bit 63), or 0.
+    sign_bit: u64,
+    /// -1 where the exponent is negative, else 0.
+    exponent_negative: i32,
+    /// Byte shuffles that put the significand's digits (the point left out), and the
+    /// exponent's, at the end of 16 bytes; -128 gives a zero byte.
+    significand_shuffle: [i8; 16],
+    exponent_shuffle: [i8; 16],
+}
+
+const NO_SHAPE: Shape = Shape {
+    low: u64::MAX,
+    high: u64::MAX,
+    length: u32::MAX,
+    valid: false,
+    fraction_digits: 0,
+    sign_bit: 0,
+    exponent_negative: 0,
+    significand_shuffle: [-128; 16],
+    exponent_shuffle: [-128; 16],
+};
+
+/// Slots in the table of shapes (a power of two).
+const SHAPE_SLOTS: usize = 1024;
+
+#[inline(always)]
+fn slot_of(low: u64, high: u64, length: u32) -> usize {
+    let mixed = low ^ high.rotate_left(23) ^ u64::from(length);
+    (mixed.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 54) as usize & (SHAPE_SLOTS - 1)
+}
+
+/// Work out a shape: `[spaces][sign]digits[.digits][(e|E)[sign]digits(1–3)][spaces]` with
+/// at least one significand digit; anything else is not valid.
+fn shape_of(low: u64, high: u64, length: u32) -> Shape {
+    // The cell with every digit written as '0'.
+    let mut bytes = [0u8; 16];
+    bytes[..8].copy_from_slice(&low.to_le_bytes());
+    bytes[8..].copy_from_slice(&high.to_le_bytes());
+    for byte in &mut bytes {
+        *byte = byte.wrapping_add(b'0');
+    }
+    let end = length as usize;
+    let mut shape = Shape {
+        low,
+        high,
+        length,
+        ..NO_SHAPE
+    };
+    let is_digit = |i: usize| bytes[i] == b'0';
+    let mut i = 0;
+    while i < end && bytes[i] == b' ' {
+        i += 1;
+    }
+    let negative = i < end && bytes[i] == b'-';
+    if i < end && (bytes[i] == b'-' || bytes[i] == b'+') {
+        i += 1;
+    }
+    let mut point = None;
+    let mut significand_digits = 0;
+    while i < end && (is_digit(i) || (bytes[i] == b'.' && point.is_none())) {
+        if is_digit(i) {
+            significand_digits += 1;
+        } else {
+            point = Some(i);
+        }
+        i += 1;
+    }
+    let significand_end = i;
+    if significand_digits == 0 {
+        return shape;
+    }
+    let mut exponent_negative = false;
+    let mut exponent = significand_end..significand_end;
+    if i < end && bytes[i] | 0x20 == b'e' {
+        i += 1;
+        if i < end && (bytes[i] == b'-' || bytes[i] == b'+') {
+            exponent_negative = bytes[i] == b'-';
+            i += 1;
+        }
+        let start = i;
+        while i < end && is_digit(i) {
+            i += 1;
+        }
+        if !(1..=3).contains(&(i - start)) {
+            return shape;
+        }
+        exponent = start..i;
+    }
+    while i < end && bytes[i] == b' ' {
+        i += 1;
+    }
+    if i != end {
+        return shape;
+    }
+    // Right-aligned: the last digit in byte 15. The bytes before the significand (spaces, a
+    // sign) are zero digits once non-digits are zeroed, so they may come along.
+    let mut to = 16;
+    for from in (0..significand_end).rev() {
+        if Some(from) != point {
+            to -= 1;
+            shape.significand_shuffle[to] = from as i8;
+        }
+    }
+    let mut to = 16;
+    for from in exponent.rev() {
+        to -= 1;
+        shape.exponent_shuffle[to] = from as i8;
+    }
+    shape.fraction_digits = point.map_or(0, |p| (significand_end - p - 1) as i32);
+    shape.sign_bit = u64::from(negative) << 63;
+    shape.exponent_negative = -i32::from(exponent_negative);
+    shape.valid = true;
+    shape
+}
+
+/// Exact powers of ten up to 10^22.
+const POWERS_OF_TEN: [f64; 23] = [
+    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16,
+    1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
+];
+
+/// The value of a cell of `shape` whose digits spell `significand` and `exponent`, and
+/// whether the fast path gives it exactly.
+#[inline(always)]
+fn value_of(shape: &Shape, significand: u64, exponent: i32) -> (f64, bool) {
+    let power =
+        ((exponent ^ shape.exponent_negative) - shape.exponent_negative) - shape.fraction_digits;
+    let exact = shape.valid & (significand <= 1 << 53) & ((power + 22) as u32 <= 44);
+    let digits = significand as f64;
+    let divided = digits / POWERS_OF_TEN[(-power).clamp(0, 22) as usize];
+    let multiplied = digits * POWERS_OF_TEN[power.clamp(0, 22) as usize];
+    let magnitude = std::hint::select_unpredictable(power < 0, divided, multiplied);
+    (f64::from_bits(magnitude.to_bits() | shape.sign_bit), exact)
+}
+
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    use super::*;
+    use std::arch::x86_64::*;
+
+    /// The rows of [`FastRows::read`], two cells at a time; `next` is the index in `ends`
+    /// of the first end at or after `from`.
+    ///
+    /// # Safety
+    /// The processor must have AVX2, BMI1 and BMI2.
+    #[target_feature(enable = "avx2,bmi1,bmi2,popcnt")]
+    pub(super) unsafe fn read_rows(
+        rows: &mut FastRows<'_>,
+        from: usize,
+        mut next: usize,
+        first_line: usize,
+        out: &mut Columns,
+    ) -> (usize, usize) {
+        let FastRows {
+            text,
+            separator,
+            n_columns,
+            ref ends,
+            ref mut shapes,
+            ..
+        } = *rows;
+        let mut row = vec![0.0; n_columns + 1];
+        let mut cells = vec![(0usize, 0u32); n_columns + 1];
+        let mut start = from;
+        let mut line = first_line;
+        while start < text.len() {
+            // The row's cells: n_columns ends, separators then a line end; OpenSim's
+            // trailing tab before the line end is allowed.
+            let Some(row_ends) = ends.get(next..next + n_columns) else {
+                break;
+            };
+            let last = row_ends[n_columns - 1] as usize;
+            let mut consumed = n_columns;
+            let line_end = if text[last] == b'\n' {
+                last
+            } else if text[last] == separator
+                && separator == b'\t'
+                && ends.get(next + n_columns).is_some_and(|&e| {
+                    text[e as usize] == b'\n'
+                        && text[last + 1..e as usize]
+                            .iter()
+                            .all(|b| *b == b' ' || *b == b'\r')
+                })
+            {
+                consumed += 1;
+                ends[next + n_columns] as usize
+            } else {
+                break;
+            };
+            if row_ends[..n_columns - 1]
+                .iter()
+                .any(|&e| text[e as usize] != separator)
+            {
+                break;
+            }
+            let mut cell_start = start;
+            for (cell, &end) in cells.iter_mut().zip(row_ends) {
+                let mut length = end as usize - cell_start;
+                if end as usize == last && length > 0 && text[end as usize - 1] == b'\r' {
+                    length -= 1;
+                }
+                *cell = (cell_start, length as u32);
+                cell_start = end as usize + 1;
+            }
+            // Every cell is read as 16 bytes from its start.
+            if cells[..n_columns]
+                .iter()
+                .any(|&(s, l)| l > 16 || s + 16 > text.len())
+            {
+                break;
+            }
+            // An odd count: the last cell is read twice.
+            cells[n_columns] = cells[n_columns - 1];
+            let mut exact = true;
+            for k in (0..n_columns).step_by(2) {
+                let (a, length_a) = cells[k];
+                let (b, length_b) = cells[k + 1];
+                exact &= read_pair(
+                    shapes,
+                    text,
+                    (a, length_a),
+                    (b, length_b),
+                    &mut row[k..k + 2],
+                );
+            }
+            if !exact {
+                break;
+            }
+            for (column, &value) in out.values.iter_mut().zip(&row) {
+                column.push(value);
+            }
+            out.lines.push(line);
+            line += 1;
+            next += consumed;
+            start = line_end + 1;
+        }
+        (start.min(text.len()), line)
+    }
+
+    /// The position of every `separator` and `\n` in `text`, in order.
+    ///
+    /// # Safety
+    /// The processor must have AVX2.
+    #[target_feature(enable = "avx2,bmi1,bmi2,popcnt")]
+    pub(super) unsafe fn cell_ends(text: &[u8], separator: u8) -> Vec<u32> {
+        let mut ends: Vec<u32> = Vec::with_capacity(text.len() / 6 + 64);
+        let separators = _mm256_set1_epi8(separator as i8);
+        let newlines = _mm256_set1_epi8(b'\n' as i8);
+        let mut at = 0;
+        let push = |mut mask: u64, base: usize, ends: &mut Vec<u32>| {
+            while mask != 0 {
+                ends.push((base + mask.trailing_zeros() as usize) as u32);
+                mask &= mask - 1;
+            }
+        };
+        while at + 32 <= text.len() {
+            // SAFETY: 32 bytes from `at` are inside `text`.
+            let bytes = _mm256_loadu_si256(text.as_ptr().add(at) as *const __m256i);
+            let hits = _mm256_or_si256(
+                _mm256_cmpeq_epi8(bytes, separators),
+                _mm256_cmpeq_epi8(bytes, newlines),
+            );
+            push(_mm256_movemask_epi8(hits) as u32 as u64, at, &mut ends);
+            at += 32;
+        }
+        for (k, &byte) in text[at..].iter().enumerate() {
+            if byte == separator || byte == b'\n' {
+                ends.push((at + k) as u32);
+            }
+        }
+        ends
+    }
+
+    /// Two cells (start, length), each ≤ 16 bytes with 16 bytes readable from its start,
+    /// into `values`; whether both were read exactly.
+    #[target_feature(enable = "avx2,bmi1,bmi2,popcnt")]
+    #[inline]
+    unsafe fn read_pair(
+        shapes: &mut [Shape],
+        text: &[u8],
+        (a, length_a): (usize, u32),
+        (b, length_b): (usize, u32),
+        values: &mut [f64],
+    ) -> bool {
+        let bytes = _mm256_loadu2_m128i(
+            text.as_ptr().add(b) as *const __m128i,
+            text.as_ptr().add(a) as *const __m128i,
+        );
+        let digit_values = _mm256_sub_epi8(bytes, _mm256_set1_epi8(b'0' as i8));
+        let is_digit = _mm256_cmpeq_epi8(
+            _mm256_min_epu8(digit_values, _mm256_set1_epi8(9)),
+            digit_values,
+        );
+        // Digits become 0, every other byte its value less b'0' (never 0).
+        let others = _mm256_andnot_si256(is_digit, digit_values);
+        let key = |low: u64, high: u64, length: u32| {
+            (
+                _bzhi_u64(low, (8 * length).min(64)),
+                _bzhi_u64(high, (8 * length).saturating_sub(64)),
+                length,
+            )
+        };
+        let key_a = key(
+            _mm256_extract_epi64::<0>(others) as u64,
+            _mm256_extract_epi64::<1>(others) as u64,
+            length_a,
+        );
+        let key_b = key(
+            _mm256_extract_epi64::<2>(others) as u64,
+            _mm256_extract_epi64::<3>(others) as u64,
+            length_b,
+        );
+        // A copy: the two cells' shapes may share a slot.
+        let shape_a = &shapes[lookup(shapes, key_a)].clone();
+        let shape_b = &shapes[lookup(shapes, key_b)];
+        let digits = _mm256_and_si256(digit_values, is_digit);
+        let significand_shuffle = _mm256_loadu2_m128i(
+            shape_b.significand_shuffle.as_ptr() as *const __m128i,
+            shape_a.significand_shuffle.as_ptr() as *const __m128i,
+        );
+        let exponent_shuffle = _mm256_loadu2_m128i(
+            shape_b.exponent_shuffle.as_ptr() as *const __m128i,
+            shape_a.exponent_shuffle.as_ptr() as *const __m128i,
+        );
+        // Sixteen digits per 128-bit lane → pairs → quadruples (u32) → two eight-digit
+        // halves; the significands' and the exponents' lanes packed together for the last
+        // step.
+        let tens = _mm256_setr_epi8(
+            10, 1, 10, 1, 10, 1, 10, 1, 10, 1, 10, 1, 10, 1, 10, 1, 10, 1, 10, 1, 10, 1, 10, 1, 10,
+            1, 10, 1, 10, 1, 10, 1,
+        );
+        let hundreds = _mm256_setr_epi16(
+            100, 1, 100, 1, 100, 1, 100, 1, 100, 1, 100, 1, 100, 1, 100, 1,
+        );
+        let ten_thousands = _mm256_setr_epi16(
+            10000, 1, 10000, 1, 10000, 1, 10000, 1, 10000, 1, 10000, 1, 10000, 1, 10000, 1,
+        );
+        let quadruples =
+            |digits: __m256i| _mm256_madd_epi16(_mm256_maddubs_epi16(digits, tens), hundreds);
+        let significands = quadruples(_mm256_shuffle_epi8(digits, significand_shuffle));
+        let exponents = quadruples(_mm256_shuffle_epi8(digits, exponent_shuffle));
+        // Per lane: [significand's high 8, low 8, exponent's high 8, low 8] digits.
+        let halves = _mm256_madd_epi16(_mm256_packus_epi32(significands, exponents), ten_thousands);
+        let combined = _mm256_add_epi64(
+            _mm256_mul_epu32(halves, _mm256_set1_epi64x(100_000_000)),
+            _mm256_srli_epi64::<32>(halves),
+        );
+        let significand_a = _mm256_extract_epi64::<0>(combined) as u64;
+        let significand_b = _mm256_extract_epi64::<2>(combined) as u64;
+        let exponent_a = (_mm256_extract_epi64::<1>(halves) as u64 >> 32) as i32;
+        let exponent_b = (_mm256_extract_epi64::<3>(halves) as u64 >> 32) as i32;
+        let (value_a, exact_a) = value_of(shape_a, significand_a, exponent_a);
+        let (value_b, exact_b) = value_of(shape_b, significand_b, exponent_b);
+        values[0] = value_a;
+        values[1] = value_b;
+        exact_a & exact_b
+    }
+
+    /// The slot of the shape with this key, worked out there if it is not yet.
+    #[inline(always)]
+    fn lookup(shapes: &mut [Shape], (low, high, length): (u64, u64, u32)) -> usize {
+        let slot = slot_of(low, high, length);
+        let held = &shapes[slot];
+        if held.low != low || held.high != high || held.length != length {
+            shapes[slot] = shape_of(low, high, length);
+        }
+        slot
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn xorshift(mut state: u64) -> impl FnMut() -> u64 {
+        move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        }
+    }
+
+    /// Random cells: mostly numbers of the shapes the fast path takes (with or without
+    /// padding, sign, point, exponent; leading zeros; any length), one in eight anything
+    /// near them (doubled signs and points, stray letters, empty parts, a carriage return).
+    fn random_cell(next: &mut impl FnMut() -> u64) -> String {
+        let odd = next().is_multiple_of(8);
+        let pick = |next: &mut dyn FnMut() -> u64, plain: &[&str], odd_too: &[&str]| {
+            let all: Vec<&str> = plain
+                .iter()
+                .chain(if odd { odd_too } else { &[] })
+                .copied()
+                .collect();
+            all[(next() % all.len() as u64) as usize].to_string()
+        };
+        let digits = |next: &mut dyn FnMut() -> u64, count: u64| -> String {
+            (0..count)
+                .map(|_| char::from(b'0' + (next() % 10) as u8))
+                .collect()
+        };
+        let mut cell = String::new();
+        if next().is_multiple_of(4) {
+            cell += &" ".repeat((next() % 4) as usize);
+        }
+        cell += &pick(next, &["", "", "-", "+"], &["--", "-+", "."]);
+        let count = next() % 5 + u64::from(!odd);
+        cell += &digits(next, count);
+        if !next().is_multiple_of(3) {
+            cell += &pick(next, &["."], &["..", ""]);
+            if next().is_multiple_of(4) {
+                cell += &"0".repeat((next() % 4) as usize);
+            }
+            let count = next() % 9;
+            cell += &digits(next, count);
+        }
+        if next().is_multiple_of(2) {
+            cell += &pick(next, &["e", "E"], &["x", "ee", ""]);
+            cell += &pick(next, &["", "-", "+"], &["-+", "+-"]);
+            // Mostly as writers print them (`e-05`: two digits, small); now and then any
+            // digits.
+            if odd || next().is_multiple_of(8) {
+                let count = next() % 6;
+                cell += &digits(next, count);
+            } else {
+                let width = (next() % 3 + 1) as usize;
+                cell += &format!("{:0width$}", next() % 20);
+            }
+        }
+        if next().is_multiple_of(8) {
+            cell += &pick(next, &[" ", "  "], &["a", "\r", "\0", "\u{e9}"]);
+        }
+        cell
+    }
+
+    #[test]
+    fn rows_read_as_str_parse_reads_every_cell() {
+        // Tabs and an odd count; commas, an even count and Windows line ends; one column
+        // and OpenSim's trailing tab.
+        rows_read_as_str_parse_reads(b'\t', 5, "\n", 1);
+        rows_read_as_str_parse_reads(b',', 4, "\r\n", 2);
+        rows_read_as_str_parse_reads(b'\t', 1, "\t\n", 3);
+    }
+
+    fn rows_read_as_str_parse_reads(separator: u8, n_columns: usize, line_end: &str, seed: u64) {
+        let mut next = xorshift(0x5EED_1234_9876_ABCD ^ seed);
+        let mut text = String::new();
+        let mut expected: Vec<Option<Vec<f64>>> = Vec::new();
+        for _ in 0..100_000 {
+            let cells: Vec<String> = (0..n_columns).map(|_| random_cell(&mut next)).collect();
+            text += &cells.join(&char::from(separator).to_string());
+            text += line_end;
+            let parsed: Option<Vec<f64>> = cells
+                .iter()
+                .map(|c| {
+                    c.trim_matches(|ch| ch == ' ' || ch == '\r')
+                        .parse::<f64>()
+                        .ok()
+                        .filter(|v| v.is_finite())
+                })
+                .collect();
+            expected.push(parsed);
+        }
+        // Reads as far as it can; each time it stops, the row where it stopped is skipped
+        // (as the row-by-row reader would read it) and reading goes on from the next.
+        let bytes = text.as_bytes();
+        let Some(mut rows) = FastRows::new(bytes, separator, n_columns) else {
+            eprintln!("no AVX2 here: nothing to check");
+            return;
+        };
+        let mut start = 0;
+        let mut line = 0;
+        let mut read = 0;
+        let mut stops = 0;
+        while start < bytes.len() {
+            let mut out = Columns::new(n_columns);
+            rows.fruitless = 0;
+            let (stop, stop_line) = rows.read(start, line, &mut out);
+            for (k, &row_line) in out.lines.iter().enumerate() {
+                assert_eq!(row_line, line + k);
+                let want = expected[row_line].as_ref().unwrap_or_else(|| {
+                    panic!(
+                        "line {row_line} read although a cell is not a number: {:?}",
+                        text.lines().nth(row_line)
+                    )
+                });
+                for (c, value) in want.iter().enumerate() {
+                    assert_eq!(
+                        out.values[c][k].to_bits(),
+                        value.to_bits(),
+                        "line {row_line} column {c}: {:?}",
+                        text.lines().nth(row_line)
+                    );
+                }
+                read += 1;
+            }
+            assert_eq!(stop_line, line + out.lines.len());
+            let Some(line_end) = memchr::memchr(b'\n', &bytes[stop..]) else {
+                break;
+            };
+            start = stop + line_end + 1;
+            line = stop_line + 1;
+            stops += 1;
+        }
+        // Most rows have some cell the fast path refuses; enough are read to count.
+        eprintln!("{read} rows read, {stops} stops");
+        assert!(read > 20_000, "{read} rows read, {stops} stops");
+    }
+}
