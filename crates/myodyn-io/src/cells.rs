@@ -47,14 +47,19 @@ impl<'a> FastRows<'a> {
                 && std::arch::is_x86_feature_detected!("bmi1")
                 && std::arch::is_x86_feature_detected!("bmi2")
             {
+                // This thread's buffers from its last chunk, if any: fresh pages for every
+                // block cost more than the reading.
+                let (mut ends, mut shapes) = SPARE.take();
                 // SAFETY: the processor has the features the function is compiled for.
-                let ends = unsafe { avx2::cell_ends(text, separator) };
+                unsafe { avx2::cell_ends(text, separator, &mut ends) };
+                // A shape's key decides it wholly: those worked out before stay right.
+                shapes.resize(SHAPE_SLOTS, NO_SHAPE);
                 return Some(FastRows {
                     text,
                     separator,
                     n_columns,
                     ends,
-                    shapes: vec![NO_SHAPE; SHAPE_SLOTS],
+                    shapes,
                     fruitless: 0,
                 });
             }
@@ -79,6 +84,21 @@ impl<'a> FastRows<'a> {
             self.fruitless += 1;
         }
         (stop, stop_line)
+    }
+}
+
+thread_local! {
+    /// The positions and shapes of this thread's last chunk, kept for its next.
+    static SPARE: std::cell::Cell<(Vec<u32>, Vec<Shape>)> =
+        const { std::cell::Cell::new((Vec::new(), Vec::new())) };
+}
+
+impl Drop for FastRows<'_> {
+    fn drop(&mut self) {
+        SPARE.set((
+            std::mem::take(&mut self.ends),
+            std::mem::take(&mut self.shapes),
+        ));
     }
 }
 
@@ -339,17 +359,12 @@ mod avx2 {
     /// # Safety
     /// The processor must have AVX2.
     #[target_feature(enable = "avx2,bmi1,bmi2,popcnt")]
-    pub(super) unsafe fn cell_ends(text: &[u8], separator: u8) -> Vec<u32> {
-        let mut ends: Vec<u32> = Vec::with_capacity(text.len() / 6 + 64);
+    pub(super) unsafe fn cell_ends(text: &[u8], separator: u8, ends: &mut Vec<u32>) {
+        ends.clear();
+        ends.reserve(text.len() / 6 + 64);
         let separators = _mm256_set1_epi8(separator as i8);
         let newlines = _mm256_set1_epi8(b'\n' as i8);
         let mut at = 0;
-        let push = |mut mask: u64, base: usize, ends: &mut Vec<u32>| {
-            while mask != 0 {
-                ends.push((base + mask.trailing_zeros() as usize) as u32);
-                mask &= mask - 1;
-            }
-        };
         while at + 32 <= text.len() {
             // SAFETY: 32 bytes from `at` are inside `text`.
             let bytes = _mm256_loadu_si256(text.as_ptr().add(at) as *const __m256i);
@@ -357,7 +372,27 @@ mod avx2 {
                 _mm256_cmpeq_epi8(bytes, separators),
                 _mm256_cmpeq_epi8(bytes, newlines),
             );
-            push(_mm256_movemask_epi8(hits) as u32 as u64, at, &mut ends);
+            let mut mask = _mm256_movemask_epi8(hits) as u32;
+            let count = mask.count_ones() as usize;
+            if ends.capacity() - ends.len() < 32 {
+                ends.reserve(ends.len() / 2 + 32);
+            }
+            // Four positions written whatever the count (the usual count is two or three):
+            // no branch that depends on the text, but where a block holds more.
+            let length = ends.len();
+            let spare = ends.spare_capacity_mut();
+            for slot in &mut spare[..4] {
+                slot.write(at as u32 + mask.trailing_zeros());
+                mask &= mask.wrapping_sub(1);
+            }
+            if count > 4 {
+                for slot in &mut spare[4..count] {
+                    slot.write(at as u32 + mask.trailing_zeros());
+                    mask &= mask - 1;
+                }
+            }
+            // SAFETY: the first `count` spare slots were written just above.
+            ends.set_len(length + count);
             at += 32;
         }
         for (k, &byte) in text[at..].iter().enumerate() {
@@ -365,7 +400,6 @@ mod avx2 {
                 ends.push((at + k) as u32);
             }
         }
-        ends
     }
 
     /// Two cells (start, length), each ≤ 16 bytes with 16 bytes readable from its start,
