@@ -19,7 +19,7 @@
 //! reader of `text.rs` (this returns where it stopped), so its results and its errors are
 //! those of that reader.
 
-use crate::text::Columns;
+use crate::text::{Columns, POWERS_OF_TEN};
 
 /// The cells of a chunk's rows, read where they are plain numbers.
 pub(crate) struct FastRows<'a> {
@@ -229,12 +229,6 @@ fn shape_of(low: u64, high: u64, length: u32) -> Shape {
     shape.valid = true;
     shape
 }
-
-/// Exact powers of ten up to 10^22.
-const POWERS_OF_TEN: [f64; 23] = [
-    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16,
-    1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
-];
 
 /// The value of a cell of `shape` whose digits spell `significand` and `exponent`, and
 /// whether the fast path gives it exactly.
