@@ -26,8 +26,9 @@ pub(crate) struct FastRows<'a> {
     text: &'a [u8],
     separator: u8,
     n_columns: usize,
-    /// Where every separator and line end of `text` is.
+    /// Where every separator and line end of `text` is, and every line end.
     ends: Vec<u32>,
+    line_ends: Vec<u32>,
     shapes: Vec<Shape>,
     /// Reads that stopped at once: past a few the rows are not for this reader.
     fruitless: usize,
@@ -49,9 +50,9 @@ impl<'a> FastRows<'a> {
             {
                 // This thread's buffers from its last chunk, if any: fresh pages for every
                 // block cost more than the reading.
-                let (mut ends, mut shapes) = SPARE.take();
+                let (mut ends, mut line_ends, mut shapes) = SPARE.take();
                 // SAFETY: the processor has the features the function is compiled for.
-                unsafe { avx2::cell_ends(text, separator, &mut ends) };
+                unsafe { avx2::cell_ends(text, separator, &mut ends, &mut line_ends) };
                 // A shape's key decides it wholly: those worked out before stay right.
                 shapes.resize(SHAPE_SLOTS, NO_SHAPE);
                 return Some(FastRows {
@@ -59,6 +60,7 @@ impl<'a> FastRows<'a> {
                     separator,
                     n_columns,
                     ends,
+                    line_ends,
                     shapes,
                     fruitless: 0,
                 });
@@ -75,9 +77,11 @@ impl<'a> FastRows<'a> {
             return (from, line);
         }
         let next = self.ends.partition_point(|&end| (end as usize) < from);
+        let next_line = self.line_ends.partition_point(|&end| (end as usize) < from);
         // SAFETY: `new` made this reader only where the processor has the features.
         #[cfg(target_arch = "x86_64")]
-        let (stop, stop_line) = unsafe { avx2::read_rows(self, from, next, line, out) };
+        let (stop, stop_line) =
+            unsafe { avx2::read_rows(self, from, (next, next_line), line, out) };
         #[cfg(not(target_arch = "x86_64"))]
         let (stop, stop_line) = (from, line);
         if stop_line == line {
@@ -89,14 +93,15 @@ impl<'a> FastRows<'a> {
 
 thread_local! {
     /// The positions and shapes of this thread's last chunk, kept for its next.
-    static SPARE: std::cell::Cell<(Vec<u32>, Vec<Shape>)> =
-        const { std::cell::Cell::new((Vec::new(), Vec::new())) };
+    static SPARE: std::cell::Cell<(Vec<u32>, Vec<u32>, Vec<Shape>)> =
+        const { std::cell::Cell::new((Vec::new(), Vec::new(), Vec::new())) };
 }
 
 impl Drop for FastRows<'_> {
     fn drop(&mut self) {
         SPARE.set((
             std::mem::take(&mut self.ends),
+            std::mem::take(&mut self.line_ends),
             std::mem::take(&mut self.shapes),
         ));
     }
@@ -163,6 +168,9 @@ fn shape_of(low: u64, high: u64, length: u32) -> Shape {
         length,
         ..NO_SHAPE
     };
+    if end > 16 {
+        return shape;
+    }
     let is_digit = |i: usize| bytes[i] == b'0';
     let mut i = 0;
     while i < end && bytes[i] == b' ' {
@@ -249,8 +257,11 @@ mod avx2 {
     use super::*;
     use std::arch::x86_64::*;
 
-    /// The rows of [`FastRows::read`], two cells at a time; `next` is the index in `ends`
-    /// of the first end at or after `from`.
+    /// Rows are committed to the columns this many at a time.
+    const BATCH_ROWS: usize = 256;
+
+    /// The rows of [`FastRows::read`], two cells at a time; `next` and `next_line` are the
+    /// indexes in `ends` and `line_ends` of the first at or after `from`.
     ///
     /// # Safety
     /// The processor must have AVX2, BMI1 and BMI2.
@@ -258,7 +269,7 @@ mod avx2 {
     pub(super) unsafe fn read_rows(
         rows: &mut FastRows<'_>,
         from: usize,
-        mut next: usize,
+        (mut next, mut next_line): (usize, usize),
         first_line: usize,
         out: &mut Columns,
     ) -> (usize, usize) {
@@ -267,83 +278,98 @@ mod avx2 {
             separator,
             n_columns,
             ref ends,
+            ref line_ends,
             ref mut shapes,
             ..
         } = *rows;
-        let mut row = vec![0.0; n_columns + 1];
-        let mut cells = vec![(0usize, 0u32); n_columns + 1];
+        let n = n_columns;
+        // Where an odd row's last value is written a second time.
+        let mut spill = vec![0.0f64; BATCH_ROWS];
+        let mut targets: Vec<*mut f64> = Vec::with_capacity(n + 1);
         let mut start = from;
         let mut line = first_line;
-        while start < text.len() {
-            // The row's cells: n_columns ends, separators then a line end; OpenSim's
-            // trailing tab before the line end is allowed.
-            let Some(row_ends) = ends.get(next..next + n_columns) else {
-                break;
-            };
-            let last = row_ends[n_columns - 1] as usize;
-            let mut consumed = n_columns;
-            let line_end = if text[last] == b'\n' {
-                last
-            } else if text[last] == separator
-                && separator == b'\t'
-                && ends.get(next + n_columns).is_some_and(|&e| {
-                    text[e as usize] == b'\n'
-                        && text[last + 1..e as usize]
-                            .iter()
-                            .all(|b| *b == b' ' || *b == b'\r')
-                })
-            {
-                consumed += 1;
-                ends[next + n_columns] as usize
-            } else {
-                break;
-            };
-            if row_ends[..n_columns - 1]
-                .iter()
-                .any(|&e| text[e as usize] != separator)
-            {
-                break;
-            }
-            let mut cell_start = start;
-            for (cell, &end) in cells.iter_mut().zip(row_ends) {
-                let mut length = end as usize - cell_start;
-                if end as usize == last && length > 0 && text[end as usize - 1] == b'\r' {
-                    length -= 1;
+        loop {
+            out.lines.reserve(BATCH_ROWS);
+            out.values.iter_mut().for_each(|c| c.reserve(BATCH_ROWS));
+            let held = out.lines.len();
+            targets.clear();
+            targets.extend(out.values.iter_mut().map(|c| c.as_mut_ptr().add(held)));
+            targets.push(spill.as_mut_ptr());
+            let mut done = 0;
+            let mut stopped = false;
+            while done < BATCH_ROWS {
+                // The row: its n-th end is the next line end (so the ends before it are
+                // separators), or OpenSim's trailing tab is, with the line end next.
+                let (Some(&line_end), Some(&nth)) =
+                    (line_ends.get(next_line), ends.get(next + n - 1))
+                else {
+                    stopped = true;
+                    break;
+                };
+                let line_end = line_end as usize;
+                let normal = nth as usize == line_end;
+                let trailing_tab = !normal
+                    && separator == b'\t'
+                    && ends.get(next + n).is_some_and(|&e| e as usize == line_end)
+                    && text[nth as usize + 1..line_end]
+                        .iter()
+                        .all(|b| *b == b' ' || *b == b'\r');
+                // Every cell is read as 16 bytes from its start.
+                if !(normal || trailing_tab) || line_end + 16 > text.len() {
+                    stopped = true;
+                    break;
                 }
-                *cell = (cell_start, length as u32);
-                cell_start = end as usize + 1;
+                let carriage_return =
+                    usize::from(normal && line_end > start && text[line_end - 1] == b'\r');
+                let row_ends = &ends[next..next + n];
+                let cell = |k: usize| {
+                    let begin = if k == 0 {
+                        start
+                    } else {
+                        row_ends[k - 1] as usize + 1
+                    };
+                    let mut length = row_ends[k] as usize - begin;
+                    if k == n - 1 {
+                        length = length.saturating_sub(carriage_return);
+                    }
+                    (begin, length.min(17) as u32)
+                };
+                let mut exact = true;
+                let mut k = 0;
+                while k < n {
+                    let second = if k + 1 < n { k + 1 } else { k };
+                    exact &= read_pair(
+                        shapes,
+                        text,
+                        cell(k),
+                        cell(second),
+                        targets[k].add(done),
+                        targets[k + 1].add(done),
+                    );
+                    k += 2;
+                }
+                if !exact {
+                    stopped = true;
+                    break;
+                }
+                out.lines.as_mut_ptr().add(held + done).write(line);
+                done += 1;
+                line += 1;
+                next += n + usize::from(trailing_tab);
+                next_line += 1;
+                start = line_end + 1;
+                if start >= text.len() {
+                    stopped = true;
+                    break;
+                }
             }
-            // Every cell is read as 16 bytes from its start.
-            if cells[..n_columns]
-                .iter()
-                .any(|&(s, l)| l > 16 || s + 16 > text.len())
-            {
+            // SAFETY: rows held..held + done of every column were written above, inside the
+            // capacity reserved for the batch.
+            out.lines.set_len(held + done);
+            out.values.iter_mut().for_each(|c| c.set_len(held + done));
+            if stopped {
                 break;
             }
-            // An odd count: the last cell is read twice.
-            cells[n_columns] = cells[n_columns - 1];
-            let mut exact = true;
-            for k in (0..n_columns).step_by(2) {
-                let (a, length_a) = cells[k];
-                let (b, length_b) = cells[k + 1];
-                exact &= read_pair(
-                    shapes,
-                    text,
-                    (a, length_a),
-                    (b, length_b),
-                    &mut row[k..k + 2],
-                );
-            }
-            if !exact {
-                break;
-            }
-            for (column, &value) in out.values.iter_mut().zip(&row) {
-                column.push(value);
-            }
-            out.lines.push(line);
-            line += 1;
-            next += consumed;
-            start = line_end + 1;
         }
         (start.min(text.len()), line)
     }
@@ -353,51 +379,70 @@ mod avx2 {
     /// # Safety
     /// The processor must have AVX2.
     #[target_feature(enable = "avx2,bmi1,bmi2,popcnt")]
-    pub(super) unsafe fn cell_ends(text: &[u8], separator: u8, ends: &mut Vec<u32>) {
+    pub(super) unsafe fn cell_ends(
+        text: &[u8],
+        separator: u8,
+        ends: &mut Vec<u32>,
+        line_ends: &mut Vec<u32>,
+    ) {
         ends.clear();
         ends.reserve(text.len() / 6 + 64);
+        line_ends.clear();
+        line_ends.reserve(text.len() / 64 + 64);
         let separators = _mm256_set1_epi8(separator as i8);
         let newlines = _mm256_set1_epi8(b'\n' as i8);
         let mut at = 0;
         while at + 32 <= text.len() {
             // SAFETY: 32 bytes from `at` are inside `text`.
             let bytes = _mm256_loadu_si256(text.as_ptr().add(at) as *const __m256i);
-            let hits = _mm256_or_si256(
-                _mm256_cmpeq_epi8(bytes, separators),
-                _mm256_cmpeq_epi8(bytes, newlines),
+            let is_newline = _mm256_cmpeq_epi8(bytes, newlines);
+            let hits = _mm256_or_si256(_mm256_cmpeq_epi8(bytes, separators), is_newline);
+            write_positions(ends, at as u32, _mm256_movemask_epi8(hits) as u32, 4);
+            write_positions(
+                line_ends,
+                at as u32,
+                _mm256_movemask_epi8(is_newline) as u32,
+                1,
             );
-            let mut mask = _mm256_movemask_epi8(hits) as u32;
-            let count = mask.count_ones() as usize;
-            if ends.capacity() - ends.len() < 32 {
-                ends.reserve(ends.len() / 2 + 32);
-            }
-            // Four positions written whatever the count (the usual count is two or three):
-            // no branch that depends on the text, but where a block holds more.
-            let length = ends.len();
-            let spare = ends.spare_capacity_mut();
-            for slot in &mut spare[..4] {
-                slot.write(at as u32 + mask.trailing_zeros());
-                mask &= mask.wrapping_sub(1);
-            }
-            if count > 4 {
-                for slot in &mut spare[4..count] {
-                    slot.write(at as u32 + mask.trailing_zeros());
-                    mask &= mask - 1;
-                }
-            }
-            // SAFETY: the first `count` spare slots were written just above.
-            ends.set_len(length + count);
             at += 32;
         }
         for (k, &byte) in text[at..].iter().enumerate() {
             if byte == separator || byte == b'\n' {
                 ends.push((at + k) as u32);
             }
+            if byte == b'\n' {
+                line_ends.push((at + k) as u32);
+            }
         }
     }
 
-    /// Two cells (start, length), each ≤ 16 bytes with 16 bytes readable from its start,
-    /// into `values`; whether both were read exactly.
+    /// Append `base` plus the position of each bit set in `mask`: the first `unrolled`
+    /// written whatever the count (the usual count), so that no branch depends on the text
+    /// but where a block holds more.
+    #[inline(always)]
+    fn write_positions(list: &mut Vec<u32>, base: u32, mut mask: u32, unrolled: usize) {
+        let count = mask.count_ones() as usize;
+        if list.capacity() - list.len() < 32 {
+            list.reserve(list.len() / 2 + 32);
+        }
+        let length = list.len();
+        let spare = list.spare_capacity_mut();
+        for slot in &mut spare[..unrolled] {
+            slot.write(base + mask.trailing_zeros());
+            mask &= mask.wrapping_sub(1);
+        }
+        if count > unrolled {
+            for slot in &mut spare[unrolled..count] {
+                slot.write(base + mask.trailing_zeros());
+                mask &= mask - 1;
+            }
+        }
+        // SAFETY: the first `count` spare slots were written just above.
+        unsafe { list.set_len(length + count) };
+    }
+
+    /// Two cells (start, length; a length over 16 is not read) with 16 bytes readable from
+    /// each start, written to the two slots; whether both were read exactly.
     #[target_feature(enable = "avx2,bmi1,bmi2,popcnt")]
     #[inline]
     unsafe fn read_pair(
@@ -405,7 +450,8 @@ mod avx2 {
         text: &[u8],
         (a, length_a): (usize, u32),
         (b, length_b): (usize, u32),
-        values: &mut [f64],
+        value_a_slot: *mut f64,
+        value_b_slot: *mut f64,
     ) -> bool {
         let bytes = _mm256_loadu2_m128i(
             text.as_ptr().add(b) as *const __m128i,
@@ -476,8 +522,9 @@ mod avx2 {
         let exponent_b = (_mm256_extract_epi64::<3>(halves) as u64 >> 32) as i32;
         let (value_a, exact_a) = value_of(shape_a, significand_a, exponent_a);
         let (value_b, exact_b) = value_of(shape_b, significand_b, exponent_b);
-        values[0] = value_a;
-        values[1] = value_b;
+        // SAFETY: the caller's slots.
+        value_a_slot.write(value_a);
+        value_b_slot.write(value_b);
         exact_a & exact_b
     }
 
@@ -565,6 +612,32 @@ mod tests {
         rows_read_as_str_parse_reads(b'\t', 5, "\n", 1);
         rows_read_as_str_parse_reads(b',', 4, "\r\n", 2);
         rows_read_as_str_parse_reads(b'\t', 1, "\t\n", 3);
+    }
+
+    #[test]
+    fn blank_and_short_lines_stop_the_reader_where_they_are() {
+        let tail = "1.5\r\n".repeat(8);
+        for (text, n_columns, from, rows_read) in [
+            (format!("\n{tail}"), 1, 0, 0),
+            (format!("\n{tail}"), 1, 1, 5),
+            (format!("\r\n{tail}"), 1, 0, 0),
+            (format!("2\t3\n4\n{tail}"), 2, 0, 1),
+            (format!("2\t3\t\n{tail}"), 2, 0, 1),
+            ("7\n".to_string(), 1, 0, 0),
+        ] {
+            let Some(mut rows) = FastRows::new(text.as_bytes(), b'\t', n_columns) else {
+                return;
+            };
+            let mut out = Columns::new(n_columns);
+            let (stop, line) = rows.read(from, 10, &mut out);
+            assert_eq!(out.lines.len(), rows_read, "{text:?}");
+            assert_eq!(line, 10 + rows_read, "{text:?}");
+            assert!(stop >= from && stop <= text.len(), "{text:?}");
+            // The rows read end 16 bytes or more before the text does.
+            if n_columns == 1 && rows_read > 0 {
+                assert!(out.values[0].iter().all(|v| *v == 1.5));
+            }
+        }
     }
 
     fn rows_read_as_str_parse_reads(separator: u8, n_columns: usize, line_end: &str, seed: u64) {
