@@ -289,8 +289,17 @@ mod avx2 {
         let mut start = from;
         let mut line = first_line;
         loop {
-            out.lines.reserve(BATCH_ROWS);
-            out.values.iter_mut().for_each(|c| c.reserve(BATCH_ROWS));
+            // Room for a batch; past the columns' sizing, an eighth more at a time rather than
+            // double (a copy of every column, and twice its memory).
+            let room = BATCH_ROWS.max(out.lines.len() / 8);
+            if out.lines.capacity() - out.lines.len() < BATCH_ROWS {
+                out.lines.reserve_exact(room);
+            }
+            for column in &mut out.values {
+                if column.capacity() - column.len() < BATCH_ROWS {
+                    column.reserve_exact(room);
+                }
+            }
             let held = out.lines.len();
             targets.clear();
             targets.extend(out.values.iter_mut().map(|c| c.as_mut_ptr().add(held)));

@@ -299,8 +299,13 @@ fn parse_chunk(
         fields,
     } = *format;
     let n = labels.len();
-    let estimate = text.len() / (8 * n).max(1);
-    out.reserve(estimate.min(1 << 16));
+    // A first guess for columns not yet sized (the caller sizes them for the whole file
+    // after the first block): reserving again for every chunk would double columns that are
+    // nearly full, copying them.
+    if out.lines.is_empty() {
+        let estimate = text.len() / (8 * n).max(1);
+        out.reserve(estimate.min(1 << 16));
+    }
     let mut row = vec![0.0; n];
     let mut start = 0;
     let mut line_number = first_line;
