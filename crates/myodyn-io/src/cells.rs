@@ -34,12 +34,19 @@ pub(crate) struct FastRows<'a> {
     fruitless: usize,
 }
 
+/// Whether the vector reader is used where the processor allows (tests compare it with the
+/// row-by-row reader by turning it off).
+pub(crate) static ENABLED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(true);
+
 impl<'a> FastRows<'a> {
     /// A reader of `text` (whole lines) whose rows hold `n_columns` cells separated by
     /// `separator`; None where this processor has no AVX2 and BMI2, or the text is too long
     /// for 32-bit positions.
     pub fn new(text: &'a [u8], separator: u8, n_columns: usize) -> Option<FastRows<'a>> {
-        if n_columns == 0 || text.len() >= u32::MAX as usize {
+        if n_columns == 0
+            || text.len() >= u32::MAX as usize
+            || !ENABLED.load(std::sync::atomic::Ordering::Relaxed)
+        {
             return None;
         }
         #[cfg(target_arch = "x86_64")]
@@ -621,6 +628,51 @@ mod tests {
         rows_read_as_str_parse_reads(b'\t', 5, "\n", 1);
         rows_read_as_str_parse_reads(b',', 4, "\r\n", 2);
         rows_read_as_str_parse_reads(b'\t', 1, "\t\n", 3);
+    }
+
+    /// Every table of the project's real data and fixtures (OpenSim's padded cells, CSV,
+    /// .mot, 17-digit numbers) read with the vector reader and without it: the same tables bit
+    /// for bit, and the same errors.
+    #[test]
+    fn real_files_read_the_same_with_and_without_the_vector_reader() {
+        use std::sync::atomic::Ordering;
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+        let mut files = Vec::new();
+        let mut folders = vec![root.join("data"), root.join("tests/fixtures")];
+        while let Some(folder) = folders.pop() {
+            for entry in std::fs::read_dir(&folder).unwrap() {
+                let path = entry.unwrap().path();
+                if path.is_dir() {
+                    folders.push(path);
+                } else if path
+                    .extension()
+                    .is_some_and(|e| e == "sto" || e == "mot" || e == "csv")
+                {
+                    files.push(path);
+                }
+            }
+        }
+        assert!(files.len() > 40, "{} files", files.len());
+        let options = crate::ReadOptions::default();
+        let read = |path: &std::path::Path| match crate::read_table(path, &options) {
+            Ok(table) => Ok((
+                table.labels().to_vec(),
+                table.time().iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+                table
+                    .columns()
+                    .iter()
+                    .map(|c| c.iter().map(|v| v.to_bits()).collect())
+                    .collect::<Vec<Vec<u64>>>(),
+            )),
+            Err(e) => Err(e.to_string()),
+        };
+        let vector: Vec<_> = files.iter().map(|f| read(f)).collect();
+        ENABLED.store(false, Ordering::Relaxed);
+        let scalar: Vec<_> = files.iter().map(|f| read(f)).collect();
+        ENABLED.store(true, Ordering::Relaxed);
+        for ((file, vector), scalar) in files.iter().zip(&vector).zip(&scalar) {
+            assert!(vector == scalar, "{} reads differently", file.display());
+        }
     }
 
     #[test]
