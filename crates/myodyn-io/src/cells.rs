@@ -637,21 +637,7 @@ mod tests {
     fn real_files_read_the_same_with_and_without_the_vector_reader() {
         use std::sync::atomic::Ordering;
         let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
-        let mut files = Vec::new();
-        let mut folders = vec![root.join("data"), root.join("tests/fixtures")];
-        while let Some(folder) = folders.pop() {
-            for entry in std::fs::read_dir(&folder).unwrap() {
-                let path = entry.unwrap().path();
-                if path.is_dir() {
-                    folders.push(path);
-                } else if path
-                    .extension()
-                    .is_some_and(|e| e == "sto" || e == "mot" || e == "csv")
-                {
-                    files.push(path);
-                }
-            }
-        }
+        let files = table_files(&root);
         assert!(files.len() > 40, "{} files", files.len());
         let options = crate::ReadOptions::default();
         let read = |path: &std::path::Path| match crate::read_table(path, &options) {
@@ -704,28 +690,58 @@ mod tests {
     fn rows_read_as_str_parse_reads(separator: u8, n_columns: usize, line_end: &str, seed: u64) {
         let mut next = xorshift(0x5EED_1234_9876_ABCD ^ seed);
         let mut text = String::new();
-        let mut expected: Vec<Option<Vec<f64>>> = Vec::new();
         for _ in 0..100_000 {
             let cells: Vec<String> = (0..n_columns).map(|_| random_cell(&mut next)).collect();
             text += &cells.join(&char::from(separator).to_string());
             text += line_end;
-            let parsed: Option<Vec<f64>> = cells
-                .iter()
-                .map(|c| {
-                    c.trim_matches(|ch| ch == ' ' || ch == '\r')
-                        .parse::<f64>()
-                        .ok()
-                        .filter(|v| v.is_finite())
-                })
-                .collect();
-            expected.push(parsed);
         }
-        // Reads as far as it can; each time it stops, the row where it stopped is skipped
-        // (as the row-by-row reader would read it) and reading goes on from the next.
-        let bytes = text.as_bytes();
+        let (read, stops) = check_reader(text.as_bytes(), separator, n_columns);
+        // Most rows have some cell the fast path refuses; enough are read to count.
+        eprintln!("{read} rows read, {stops} stops");
+        assert!(read > 20_000, "{read} rows read, {stops} stops");
+    }
+
+    /// What each line of `text` must read as, if the reader reads it: its cells by
+    /// `str::parse` (spaces trimmed; one `\r` ends a line; a tab and nothing but spaces
+    /// after it end a tab-separated line), or None where a cell is not a finite number or the
+    /// count is not `n_columns` (the reader must then stop there).
+    fn expected_rows(text: &[u8], separator: u8, n_columns: usize) -> Vec<Option<Vec<f64>>> {
+        let mut lines: Vec<&[u8]> = text.split(|b| *b == b'\n').collect();
+        lines.pop(); // after the last line end
+        lines
+            .into_iter()
+            .map(|line| {
+                let line = line.strip_suffix(b"\r").unwrap_or(line);
+                let mut cells: Vec<&[u8]> = line.split(|b| *b == separator).collect();
+                if separator == b'\t'
+                    && cells.len() == n_columns + 1
+                    && cells[n_columns].iter().all(|b| *b == b' ' || *b == b'\r')
+                {
+                    cells.pop();
+                }
+                if cells.len() != n_columns {
+                    return None;
+                }
+                cells
+                    .iter()
+                    .map(|cell| {
+                        let cell = std::str::from_utf8(cell).ok()?.trim_matches(' ');
+                        cell.parse::<f64>().ok().filter(|v| v.is_finite())
+                    })
+                    .collect()
+            })
+            .collect()
+    }
+
+    /// Read `text` with the vector reader as the row-by-row reader uses it (each row where it
+    /// stops is skipped, and reading goes on after it), checking every row read against
+    /// [`expected_rows`]: the rows read and the stops.
+    fn check_reader(bytes: &[u8], separator: u8, n_columns: usize) -> (usize, usize) {
+        let expected = expected_rows(bytes, separator, n_columns);
+        let text = String::from_utf8_lossy(bytes);
         let Some(mut rows) = FastRows::new(bytes, separator, n_columns) else {
             eprintln!("no AVX2 here: nothing to check");
-            return;
+            return (usize::MAX, 0);
         };
         let mut start = 0;
         let mut line = 0;
@@ -761,8 +777,92 @@ mod tests {
             line = stop_line + 1;
             stops += 1;
         }
-        // Most rows have some cell the fast path refuses; enough are read to count.
-        eprintln!("{read} rows read, {stops} stops");
-        assert!(read > 20_000, "{read} rows read, {stops} stops");
+        (read, stops)
+    }
+
+    /// The data rows of every .sto, .mot and .csv of the project (real OpenSim outputs, the
+    /// fixtures), mutated where numbers go wrong — a byte replaced by a digit, a sign, a point,
+    /// an exponent letter, a space, a separator, a line end, a letter or a NUL; a byte deleted
+    /// or inserted — and read: every row read equals `str::parse` of its cells.
+    #[test]
+    fn mutants_of_real_rows_read_as_str_parse_reads_them() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+        let mut next = xorshift(0xD1FF_E4E7_1A11_5EED);
+        let mut checked = 0;
+        let mut read = 0;
+        for file in table_files(&root) {
+            let bytes = std::fs::read(&file).unwrap();
+            let (separator, labels_line) = if file.extension().is_some_and(|e| e == "csv") {
+                (b',', 0)
+            } else {
+                let Some(end) = bytes.windows(10).position(|w| w == b"endheader\n") else {
+                    continue;
+                };
+                (
+                    b'\t',
+                    bytes[..end].iter().filter(|b| **b == b'\n').count() + 1,
+                )
+            };
+            let lines: Vec<&[u8]> = bytes.split(|b| *b == b'\n').collect();
+            let Some(labels) = lines.get(labels_line) else {
+                continue;
+            };
+            let n_columns = labels
+                .split(|b| *b == separator)
+                .filter(|l| !l.trim_ascii().is_empty())
+                .count();
+            let body: Vec<u8> =
+                lines[labels_line + 1..lines.len().min(labels_line + 301)].join(&b'\n');
+            if body.len() < 64 || n_columns == 0 {
+                continue;
+            }
+            let alphabet = b"0123456789.-+eE \t\r\n,x\0";
+            for _ in 0..40 {
+                let mut mutant = body.clone();
+                for _ in 0..1 + next() % 4 {
+                    let at = (next() % mutant.len() as u64) as usize;
+                    let byte = alphabet[(next() % alphabet.len() as u64) as usize];
+                    match next() % 4 {
+                        0 => {
+                            mutant.remove(at);
+                        }
+                        1 => mutant.insert(at, byte),
+                        _ => mutant[at] = byte,
+                    }
+                }
+                mutant.push(b'\n');
+                let (rows, _) = check_reader(&mutant, separator, n_columns);
+                if rows == usize::MAX {
+                    return;
+                }
+                read += rows;
+                checked += 1;
+            }
+        }
+        eprintln!("{checked} mutants, {read} rows read");
+        assert!(
+            checked > 1000 && read > 100_000,
+            "{checked} mutants, {read} rows read"
+        );
+    }
+
+    fn table_files(root: &std::path::Path) -> Vec<std::path::PathBuf> {
+        let mut files = Vec::new();
+        let mut folders = vec![root.join("data"), root.join("tests/fixtures")];
+        while let Some(folder) = folders.pop() {
+            for entry in std::fs::read_dir(&folder).unwrap() {
+                let path = entry.unwrap().path();
+                if path.is_dir() {
+                    folders.push(path);
+                } else if path
+                    .extension()
+                    .is_some_and(|e| e == "sto" || e == "mot" || e == "csv")
+                {
+                    files.push(path);
+                }
+            }
+        }
+        files.sort();
+        files
     }
 }
