@@ -30,7 +30,9 @@ pub(crate) struct FastRows<'a> {
     ends: Vec<u32>,
     line_ends: Vec<u32>,
     shapes: Vec<Shape>,
-    /// Reads that stopped at once: past a few the rows are not for this reader.
+    /// Reads in a row that stopped at once. Past a few (a column of NaN, cells too long)
+    /// the rows are left to the row-by-row reader, and only one read in 64 tries again (the
+    /// rows may change: NaN only at the start of a recording).
     fruitless: usize,
 }
 
@@ -80,7 +82,8 @@ impl<'a> FastRows<'a> {
     /// every cell of a row is a plain number: where it stopped (the start of a row it could
     /// not read, or the end of the text) and that row's line number.
     pub fn read(&mut self, from: usize, line: usize, out: &mut Columns) -> (usize, usize) {
-        if self.fruitless > 64 {
+        if self.fruitless > 64 && !self.fruitless.is_multiple_of(64) {
+            self.fruitless += 1;
             return (from, line);
         }
         let next = self.ends.partition_point(|&end| (end as usize) < from);
@@ -93,6 +96,8 @@ impl<'a> FastRows<'a> {
         let (stop, stop_line) = (from, line);
         if stop_line == line {
             self.fruitless += 1;
+        } else {
+            self.fruitless = 0;
         }
         (stop, stop_line)
     }
@@ -659,6 +664,39 @@ mod tests {
         for ((file, vector), scalar) in files.iter().zip(&vector).zip(&scalar) {
             assert!(vector == scalar, "{} reads differently", file.display());
         }
+    }
+
+    /// A recording whose first 200 rows hold a NaN (a channel not yet connected) and the rest
+    /// plain numbers: the row-by-row reader takes the NaN rows, and the vector reader takes
+    /// the rows after them again.
+    #[test]
+    fn the_vector_reader_takes_over_again_after_rows_it_cannot_read() {
+        let mut text = String::new();
+        for k in 0..1000 {
+            let second = if k < 200 {
+                "NaN".to_string()
+            } else {
+                format!("{}.25", k)
+            };
+            text += &format!("{}.5\t{second}\n", k);
+        }
+        let Some(mut rows) = FastRows::new(text.as_bytes(), b'\t', 2) else {
+            return;
+        };
+        let (mut start, mut line, mut read) = (0, 0, 0);
+        while start < text.len() {
+            let mut out = Columns::new(2);
+            let (stop, stop_line) = rows.read(start, line, &mut out);
+            read += out.lines.len();
+            // The row it stopped at, as the row-by-row reader would.
+            match memchr::memchr(b'\n', &text.as_bytes()[stop..]) {
+                Some(end) => (start, line) = (stop + end + 1, stop_line + 1),
+                None => break,
+            }
+        }
+        // All but the NaN rows, the last (within 16 bytes of the end) and those skipped
+        // while the reader waited (at most 64 between tries).
+        assert!(read > 1000 - 200 - 64 - 1, "{read} rows read");
     }
 
     #[test]
