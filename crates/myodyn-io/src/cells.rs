@@ -78,6 +78,11 @@ impl<'a> FastRows<'a> {
         None
     }
 
+    /// The line ends of the text (its count of `\n`).
+    pub fn line_count(&self) -> usize {
+        self.line_ends.len()
+    }
+
     /// Read rows from byte `from` (a line's start; its line number `line`) into `out` while
     /// every cell of a row is a plain number: where it stopped (the start of a row it could
     /// not read, or the end of the text) and that row's line number.
@@ -564,15 +569,7 @@ mod avx2 {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn xorshift(mut state: u64) -> impl FnMut() -> u64 {
-        move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            state
-        }
-    }
+    use crate::text::tests::xorshift;
 
     /// Random cells: mostly numbers of the shapes the fast path takes (with or without
     /// padding, sign, point, exponent; leading zeros; any length), one in eight anything

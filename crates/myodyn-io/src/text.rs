@@ -1,6 +1,7 @@
 //! What the text formats (OpenSim storage and CSV) share: turning labelled rows of cells into
 //! a [`Table`], with errors that name the file, the line and the column.
 
+use crate::cells::FastRows;
 use crate::error::{Error, Result};
 use crate::table::Table;
 use std::path::Path;
@@ -238,8 +239,9 @@ pub(crate) fn parse_block(
 ) -> Result<usize> {
     let threads = rayon::current_num_threads().min(16);
     if block.len() < PARALLEL_FROM_BYTES || threads < 2 {
-        parse_chunk(format, block, first_line, out)?;
-        return Ok(memchr::memchr_iter(b'\n', block).count());
+        let (fast, newlines) = prepare_chunk(format, block);
+        parse_chunk(format, block, first_line, out, fast)?;
+        return Ok(newlines);
     }
     // Chunk boundaries just after a newline, and each chunk's first line number.
     let mut bounds = vec![0];
@@ -255,10 +257,8 @@ pub(crate) fn parse_block(
     bounds.push(block.len());
     let chunks: Vec<&[u8]> = bounds.windows(2).map(|w| &block[w[0]..w[1]]).collect();
     use rayon::prelude::*;
-    let newlines: Vec<usize> = chunks
-        .par_iter()
-        .map(|c| memchr::memchr_iter(b'\n', c).count())
-        .collect();
+    let (fast, newlines): (Vec<_>, Vec<usize>) =
+        chunks.par_iter().map(|c| prepare_chunk(format, c)).unzip();
     let mut starts = Vec::with_capacity(chunks.len());
     let mut line = first_line;
     for n in &newlines {
@@ -272,10 +272,11 @@ pub(crate) fn parse_block(
     targets.push(&mut *out);
     targets.extend(scratch.iter_mut());
     let results: Vec<Result<()>> = chunks
-        .par_iter()
+        .into_par_iter()
+        .zip(fast)
         .zip(starts)
         .zip(targets)
-        .map(|((chunk, start), target)| parse_chunk(format, chunk, start, target))
+        .map(|(((chunk, fast), start), target)| parse_chunk(format, chunk, start, target, fast))
         .collect();
     results.into_iter().collect::<Result<Vec<()>>>()?;
     // The first chunk went straight into `out`; the others follow it in file order.
@@ -285,11 +286,30 @@ pub(crate) fn parse_block(
     Ok(newlines.iter().sum())
 }
 
+/// The vector reader of a chunk of whole lines, where the processor has one, and the chunk's
+/// count of line ends (which that reader's first pass has found already).
+fn prepare_chunk<'a>(format: &RowFormat<'_>, text: &'a [u8]) -> (Option<FastRows<'a>>, usize) {
+    let separator = match format.fields {
+        Fields::Comma => b',',
+        Fields::Storage => b'\t',
+    };
+    let fast = FastRows::new(text, separator, format.labels.len());
+    let newlines = match &fast {
+        Some(fast) => fast.line_count(),
+        None => memchr::memchr_iter(b'\n', text).count(),
+    };
+    (fast, newlines)
+}
+
+/// Parse the rows of `text` (whole lines, the first numbered `first_line`) into `out`: those
+/// of plain numbers by `fast` (from [`prepare_chunk`]) where there is one, the others row by
+/// row here.
 fn parse_chunk(
     format: &RowFormat<'_>,
     text: &[u8],
     first_line: usize,
     out: &mut Columns,
+    mut fast: Option<FastRows<'_>>,
 ) -> Result<()> {
     let RowFormat {
         path,
@@ -311,11 +331,6 @@ fn parse_chunk(
     let mut line_number = first_line;
     // Rows of plain numbers many cells at a time where the processor allows; the loop below
     // reads each row that reader stops at, and it goes on from the next.
-    let separator = match fields {
-        Fields::Comma => b',',
-        Fields::Storage => b'\t',
-    };
-    let mut fast = crate::cells::FastRows::new(text, separator, n);
     while start <= text.len() {
         if let Some(fast) = fast.as_mut() {
             (start, line_number) = fast.read(start, line_number, out);
@@ -811,11 +826,11 @@ pub(crate) fn split_fields(line: &str) -> Vec<&str> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     /// Marsaglia's xorshift64: reproducible pseudo-random test inputs.
-    fn xorshift(mut state: u64) -> impl FnMut() -> u64 {
+    pub(crate) fn xorshift(mut state: u64) -> impl FnMut() -> u64 {
         move || {
             state ^= state << 13;
             state ^= state >> 7;
@@ -1000,7 +1015,7 @@ mod tests {
                 let format = format(&labels, &options, fields);
                 let mut columns = Columns::new(3);
                 let parsed =
-                    parse_chunk(&format, line.as_bytes(), 1, &mut columns).map(|_| columns);
+                    parse_chunk(&format, line.as_bytes(), 1, &mut columns, None).map(|_| columns);
                 // The reference: cells as the general loop cuts them, parsed by str::parse.
                 let cells: Vec<&str> = if separator == "," {
                     line.split(',').map(str::trim).collect()
