@@ -1,9 +1,10 @@
 """Peers of crates/myodyn-io/benches/tables.rs, on the same files in the same run
 (scripts/bench_tables.sh): pandas.read_csv and numpy.loadtxt on a 60 s x 16 channel x 2 kHz EMG
-table written as OpenSim .sto and as CSV (9 significant digits, as OpenSim writes), the real
-OpenSim inverse dynamics of data/gait_lowerlimb/walk36/id.sto, and ezc3d on data/c3d/mega.c3d.
+table written as OpenSim .sto and as CSV (9 significant digits, as OpenSim writes) and as the
+two writers labs' Python scripts use, numpy.savetxt (%.18e, 19 digits) and pandas.to_csv
+(shortest round trip, up to 17 digits), the real OpenSim inverse dynamics of data/gait_lowerlimb/walk36/id.sto, and ezc3d on data/c3d/mega.c3d.
 
-    python3 scripts/bench_tables.py make DIR    # write DIR/emg_60s.sto and .csv
+    python3 scripts/bench_tables.py make DIR    # write DIR/emg_60s.sto, .csv, _numpy.csv, _pandas.csv
     python3 scripts/bench_tables.py time DIR    # time the peers (best of 5)
 """
 import sys
@@ -27,6 +28,11 @@ def make(d):
         f.write("time\t" + "\t".join(labels) + "\n" + rows + "\n")
     with open(f"{d}/emg_60s.csv", "w") as f:
         f.write("time," + ",".join(labels) + "\n" + rows.replace("\t", ",") + "\n")
+    table = np.column_stack([t, data])
+    np.savetxt(f"{d}/emg_60s_numpy.csv", table, delimiter=",", header=",".join(["time", *labels]),
+               comments="")
+    import pandas as pd
+    pd.DataFrame(table, columns=["time", *labels]).to_csv(f"{d}/emg_60s_pandas.csv", index=False)
 
 
 def best(f, k=5):
@@ -46,6 +52,10 @@ def run(d):
     print(f"pandas.read_csv sto: {best(lambda: pd.read_csv(sto, sep=tab, skiprows=6)) * 1e3:.1f} ms")
     print(f"numpy.loadtxt csv: {best(lambda: np.loadtxt(csv, delimiter=',', skiprows=1), 3) * 1e3:.1f} ms")
     print(f"numpy.loadtxt sto: {best(lambda: np.loadtxt(sto, skiprows=7), 3) * 1e3:.1f} ms")
+    for name in ["emg_60s_numpy.csv", "emg_60s_pandas.csv"]:
+        path = f"{d}/{name}"
+        print(f"pandas.read_csv {name}: {best(lambda: pd.read_csv(path)) * 1e3:.1f} ms")
+        print(f"numpy.loadtxt {name}: {best(lambda: np.loadtxt(path, delimiter=',', skiprows=1), 3) * 1e3:.1f} ms")
     # A real OpenSim output (inverse dynamics of walk36: tabs and padded cells).
     real = "data/gait_lowerlimb/walk36/id.sto"
     print(f"pandas.read_csv walk36_id.sto: {best(lambda: pd.read_csv(real, sep=tab, skiprows=6)) * 1e3:.1f} ms")

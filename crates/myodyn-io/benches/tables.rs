@@ -1,6 +1,7 @@
 //! Reading text tables and C3D analogs, for `scripts/bench_tables.sh` (the peers — pandas,
 //! numpy.loadtxt, ezc3d — are timed on the same files in the same run by
-//! scripts/bench_tables.py). Files: $MYODYN_BENCH_DIR/emg_60s.sto and .csv, and
+//! scripts/bench_tables.py). Files: $MYODYN_BENCH_DIR/emg_60s.sto, .csv, _numpy.csv and
+//! _pandas.csv, and
 //! data/c3d/mega.c3d.
 use criterion::{criterion_group, criterion_main, Criterion};
 use myodyn_io::{read_c3d_analogs, read_table, ReadOptions};
@@ -12,7 +13,12 @@ fn tables(c: &mut Criterion) {
     );
     let mut group = c.benchmark_group("read");
     group.sample_size(10);
-    for name in ["emg_60s.sto", "emg_60s.csv"] {
+    for name in [
+        "emg_60s.sto",
+        "emg_60s.csv",
+        "emg_60s_numpy.csv",
+        "emg_60s_pandas.csv",
+    ] {
         let path = dir.join(name);
         if !path.exists() {
             eprintln!("{} missing: run scripts/bench_tables.sh", path.display());

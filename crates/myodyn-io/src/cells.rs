@@ -3,21 +3,24 @@
 //!
 //! Two passes over a chunk of whole lines. The first finds every separator and line end,
 //! 32 bytes at a time, into a list of positions; with each cell's start and length known
-//! beforehand the cells no longer wait on one another. The second reads the cells two at a
-//! time in one 256-bit register. A cell's *shape* — which of its bytes are not digits and
-//! what they are (`-`, `.`, `e`, spaces), and its length — decides everything but the
-//! digits: where the significand's digits are, how many follow the point, where the
-//! exponent's digits are, the signs. Shapes repeat (a file holds a few dozen), so each is
-//! worked out once, by a plain byte-by-byte reading, and kept in a small table; a cell then
-//! costs a table lookup, two byte shuffles that line its digits up, and three multiply-add
-//! steps that turn sixteen digits into an integer. The value is Clinger's exact fast path
-//! (a significand up to 2^53 times or divided by an exact power of ten up to 10^22): one
-//! correctly rounded operation, the same f64 as `str::parse`.
+//! beforehand the cells no longer wait on one another. The second reads the cells, two at a
+//! time in one 256-bit register where both have up to 16 bytes, else one at a time (up to 32
+//! bytes: 17 to 19 digits, as numpy's `savetxt`, pandas and MATLAB print them). A cell's
+//! *shape* — which of its bytes are not digits and what they are (`-`, `.`, `e`, spaces), and
+//! its length — decides everything but the digits: where the significand's digits are, how
+//! many follow the point, where the exponent's digits are, the signs. Shapes repeat (a file
+//! holds a few dozen), so each is worked out once, by a plain byte-by-byte reading, and kept
+//! in a small table; a cell then costs a table lookup, byte shuffles that line its digits
+//! up, and three multiply-add steps that turn sixteen digits into an integer. The value is
+//! Clinger's exact fast path (a significand up to 2^53 times or divided by an exact power of
+//! ten up to 10^22: one correctly rounded operation) or, past it, the Eisel–Lemire algorithm
+//! (a 64 × 128-bit product with a table of powers of five): the same f64 as `str::parse`.
 //!
-//! Anything else — a row with another number of cells, a cell longer than 16 bytes, a gap,
-//! `NaN`, a number past the fast path, the last bytes of a chunk — is left to the row-by-row
-//! reader of `text.rs` (this returns where it stopped), so its results and its errors are
-//! those of that reader.
+//! Anything else — a row with another number of cells, a cell longer than 32 bytes or with
+//! more than 19 significant digits, a gap, `NaN`, a number near a tie that 128 bits do not
+//! decide, a subnormal, the last bytes of a chunk — is left to the row-by-row reader of
+//! `text.rs` (this returns where it stopped), so its results and its errors are those of
+//! that reader.
 
 use crate::text::{Columns, POWERS_OF_TEN};
 
@@ -30,6 +33,7 @@ pub(crate) struct FastRows<'a> {
     ends: Vec<u32>,
     line_ends: Vec<u32>,
     shapes: Vec<Shape>,
+    wide_shapes: Vec<WideShape>,
     /// Reads in a row that stopped at once. Past a few (a column of NaN, cells too long)
     /// the rows are left to the row-by-row reader, and only one read in 64 tries again (the
     /// rows may change: NaN only at the start of a recording).
@@ -59,11 +63,12 @@ impl<'a> FastRows<'a> {
             {
                 // This thread's buffers from its last chunk, if any: fresh pages for every
                 // block cost more than the reading.
-                let (mut ends, mut line_ends, mut shapes) = SPARE.take();
+                let (mut ends, mut line_ends, mut shapes, mut wide_shapes) = SPARE.take();
                 // SAFETY: the processor has the features the function is compiled for.
                 unsafe { avx2::cell_ends(text, separator, &mut ends, &mut line_ends) };
                 // A shape's key decides it wholly: those worked out before stay right.
                 shapes.resize(SHAPE_SLOTS, NO_SHAPE);
+                wide_shapes.resize(WIDE_SHAPE_SLOTS, NO_WIDE_SHAPE);
                 return Some(FastRows {
                     text,
                     separator,
@@ -71,6 +76,7 @@ impl<'a> FastRows<'a> {
                     ends,
                     line_ends,
                     shapes,
+                    wide_shapes,
                     fruitless: 0,
                 });
             }
@@ -110,8 +116,9 @@ impl<'a> FastRows<'a> {
 
 thread_local! {
     /// The positions and shapes of this thread's last chunk, kept for its next.
-    static SPARE: std::cell::Cell<(Vec<u32>, Vec<u32>, Vec<Shape>)> =
-        const { std::cell::Cell::new((Vec::new(), Vec::new(), Vec::new())) };
+    #[allow(clippy::type_complexity)]
+    static SPARE: std::cell::Cell<(Vec<u32>, Vec<u32>, Vec<Shape>, Vec<WideShape>)> =
+        const { std::cell::Cell::new((Vec::new(), Vec::new(), Vec::new(), Vec::new())) };
 }
 
 impl Drop for FastRows<'_> {
@@ -120,11 +127,33 @@ impl Drop for FastRows<'_> {
             std::mem::take(&mut self.ends),
             std::mem::take(&mut self.line_ends),
             std::mem::take(&mut self.shapes),
+            std::mem::take(&mut self.wide_shapes),
         ));
     }
 }
 
-/// A cell's shape: its bytes that are not digits and its length, and what follows from them.
+/// What a cell's shape says of its number, for the two kinds of shape.
+#[derive(Clone, Copy)]
+struct Form {
+    /// Whether the shape is a plain number the vector reader reads.
+    valid: bool,
+    /// Digits after the decimal point (the significand's power of ten).
+    fraction_digits: i32,
+    /// The sign bit of the value (bit 63), or 0.
+    sign_bit: u64,
+    /// -1 where the exponent is negative, else 0.
+    exponent_negative: i32,
+}
+
+const NO_FORM: Form = Form {
+    valid: false,
+    fraction_digits: 0,
+    sign_bit: 0,
+    exponent_negative: 0,
+};
+
+/// A cell's shape: its bytes that are not digits and its length, and what follows from them;
+/// for cells of up to 16 bytes, read two to a register.
 #[derive(Clone, Copy)]
 #[repr(C, align(64))]
 struct Shape {
@@ -133,14 +162,7 @@ struct Shape {
     low: u64,
     high: u64,
     length: u32,
-    /// Whether the shape is a plain number the fast path reads.
-    valid: bool,
-    /// Digits after the decimal point (the significand's power of ten).
-    fraction_digits: i32,
-    /// The sign bit of the value (bit 63), or 0.
-    sign_bit: u64,
-    /// -1 where the exponent is negative, else 0.
-    exponent_negative: i32,
+    form: Form,
     /// Byte shuffles that put the significand's digits (the point left out), and the
     /// exponent's, at the end of 16 bytes; -128 gives a zero byte.
     significand_shuffle: [i8; 16],
@@ -151,16 +173,46 @@ const NO_SHAPE: Shape = Shape {
     low: u64::MAX,
     high: u64::MAX,
     length: u32::MAX,
-    valid: false,
-    fraction_digits: 0,
-    sign_bit: 0,
-    exponent_negative: 0,
+    form: NO_FORM,
     significand_shuffle: [-128; 16],
     exponent_shuffle: [-128; 16],
 };
 
-/// Slots in the table of shapes (a power of two).
+/// The shape of a cell of up to 32 bytes (numbers printed with 17 to 19 digits: numpy's
+/// `savetxt`, pandas, MATLAB), read one to a register.
+#[derive(Clone, Copy)]
+#[repr(C, align(64))]
+struct WideShape {
+    /// The cell's 32 bytes as in [`Shape`].
+    key: [u64; 4],
+    length: u32,
+    form: Form,
+    /// Byte shuffles of the cell's first 16 bytes and of its last 16 (each seen by both
+    /// halves of the register) whose union holds, in the low half, the significand's last
+    /// 16 digits at its end; in the high half its digits before those at byte 7 and the
+    /// exponent's at byte 15.
+    from_first: [i8; 32],
+    from_second: [i8; 32],
+    /// The significand's leading digits past the 19 a u64 holds (`0.000123…` printed with
+    /// 17 digits): they must be zeros.
+    zeros: [u8; 32],
+}
+
+const NO_WIDE_SHAPE: WideShape = WideShape {
+    key: [u64::MAX; 4],
+    length: u32::MAX,
+    form: NO_FORM,
+    from_first: [-128; 32],
+    from_second: [-128; 32],
+    zeros: [0; 32],
+};
+
+/// Slots in the tables of shapes (powers of two).
 const SHAPE_SLOTS: usize = 1024;
+const WIDE_SHAPE_SLOTS: usize = 512;
+
+/// Significand digits a wide cell may have: 10^19 - 1 is the largest such u64.
+const MOST_SIGNIFICAND_DIGITS: usize = 19;
 
 #[inline(always)]
 fn slot_of(low: u64, high: u64, length: u32) -> usize {
@@ -168,26 +220,21 @@ fn slot_of(low: u64, high: u64, length: u32) -> usize {
     (mixed.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 54) as usize & (SHAPE_SLOTS - 1)
 }
 
-/// Work out a shape: `[spaces][sign]digits[.digits][(e|E)[sign]digits(1–3)][spaces]` with
-/// at least one significand digit; anything else is not valid.
-fn shape_of(low: u64, high: u64, length: u32) -> Shape {
-    // The cell with every digit written as '0'.
-    let mut bytes = [0u8; 16];
-    bytes[..8].copy_from_slice(&low.to_le_bytes());
-    bytes[8..].copy_from_slice(&high.to_le_bytes());
-    for byte in &mut bytes {
-        *byte = byte.wrapping_add(b'0');
-    }
-    let end = length as usize;
-    let mut shape = Shape {
-        low,
-        high,
-        length,
-        ..NO_SHAPE
-    };
-    if end > 16 {
-        return shape;
-    }
+/// Where a plain number's parts are in a cell.
+struct Layout {
+    negative: bool,
+    /// The positions of the significand's digits (the point left out), first to last.
+    significand: Vec<usize>,
+    fraction_digits: usize,
+    exponent: std::ops::Range<usize>,
+    exponent_negative: bool,
+}
+
+/// Read a cell written with every digit as '0':
+/// `[spaces][sign]digits[.digits][(e|E)[sign]digits(1–3)][spaces]` with at least one
+/// significand digit; None for anything else.
+fn layout_of(bytes: &[u8]) -> Option<Layout> {
+    let end = bytes.len();
     let is_digit = |i: usize| bytes[i] == b'0';
     let mut i = 0;
     while i < end && bytes[i] == b' ' {
@@ -198,18 +245,18 @@ fn shape_of(low: u64, high: u64, length: u32) -> Shape {
         i += 1;
     }
     let mut point = None;
-    let mut significand_digits = 0;
+    let mut significand = Vec::new();
     while i < end && (is_digit(i) || (bytes[i] == b'.' && point.is_none())) {
         if is_digit(i) {
-            significand_digits += 1;
+            significand.push(i);
         } else {
             point = Some(i);
         }
         i += 1;
     }
     let significand_end = i;
-    if significand_digits == 0 {
-        return shape;
+    if significand.is_empty() {
+        return None;
     }
     let mut exponent_negative = false;
     let mut exponent = significand_end..significand_end;
@@ -224,49 +271,200 @@ fn shape_of(low: u64, high: u64, length: u32) -> Shape {
             i += 1;
         }
         if !(1..=3).contains(&(i - start)) {
-            return shape;
+            return None;
         }
         exponent = start..i;
     }
     while i < end && bytes[i] == b' ' {
         i += 1;
     }
-    if i != end {
-        return shape;
-    }
-    // Right-aligned: the last digit in byte 15. The bytes before the significand (spaces, a
-    // sign) are zero digits once non-digits are zeroed, so they may come along.
-    let mut to = 16;
-    for from in (0..significand_end).rev() {
-        if Some(from) != point {
-            to -= 1;
-            shape.significand_shuffle[to] = from as i8;
+    (i == end).then(|| Layout {
+        negative,
+        fraction_digits: point.map_or(0, |p| significand_end - p - 1),
+        significand,
+        exponent,
+        exponent_negative,
+    })
+}
+
+impl Layout {
+    fn form(&self) -> Form {
+        Form {
+            valid: true,
+            fraction_digits: self.fraction_digits as i32,
+            sign_bit: u64::from(self.negative) << 63,
+            exponent_negative: -i32::from(self.exponent_negative),
         }
     }
-    let mut to = 16;
-    for from in exponent.rev() {
-        to -= 1;
-        shape.exponent_shuffle[to] = from as i8;
+}
+
+/// The cell's bytes from its key: digits as '0', bytes past its end as 0.
+fn bytes_of_key(words: &[u64], length: u32) -> Vec<u8> {
+    let mut bytes: Vec<u8> = words.iter().flat_map(|w| w.to_le_bytes()).collect();
+    bytes.truncate(length as usize);
+    for byte in &mut bytes {
+        *byte = byte.wrapping_add(b'0');
     }
-    shape.fraction_digits = point.map_or(0, |p| (significand_end - p - 1) as i32);
-    shape.sign_bit = u64::from(negative) << 63;
-    shape.exponent_negative = -i32::from(exponent_negative);
-    shape.valid = true;
+    bytes
+}
+
+/// Work out the shape of a cell of up to 16 bytes.
+fn shape_of(low: u64, high: u64, length: u32) -> Shape {
+    let mut shape = Shape {
+        low,
+        high,
+        length,
+        ..NO_SHAPE
+    };
+    if length > 16 {
+        return shape;
+    }
+    let Some(layout) = layout_of(&bytes_of_key(&[low, high], length)) else {
+        return shape;
+    };
+    // Right-aligned: the last digit in byte 15.
+    for (k, &from) in layout.significand.iter().rev().enumerate() {
+        shape.significand_shuffle[15 - k] = from as i8;
+    }
+    for (k, from) in layout.exponent.clone().rev().enumerate() {
+        shape.exponent_shuffle[15 - k] = from as i8;
+    }
+    shape.form = layout.form();
     shape
 }
 
-/// The value of a cell of `shape` whose digits spell `significand` and `exponent`, and
-/// whether the fast path gives it exactly.
+/// Work out the shape of a cell of up to 32 bytes.
+fn wide_shape_of(key: [u64; 4], length: u32) -> WideShape {
+    let mut shape = WideShape {
+        key,
+        length,
+        ..NO_WIDE_SHAPE
+    };
+    if length > 32 {
+        return shape;
+    }
+    let Some(layout) = layout_of(&bytes_of_key(&key, length)) else {
+        return shape;
+    };
+    let excess = layout
+        .significand
+        .len()
+        .saturating_sub(MOST_SIGNIFICAND_DIGITS);
+    for &at in &layout.significand[..excess] {
+        shape.zeros[at] = 0xFF;
+    }
+    let mut put = |to: usize, from: usize| {
+        if from < 16 {
+            shape.from_first[to] = from as i8;
+        } else {
+            shape.from_second[to] = (from - 16) as i8;
+        }
+    };
+    for (k, &from) in layout.significand[excess..].iter().rev().enumerate() {
+        put(if k < 16 { 15 - k } else { 23 - (k - 16) }, from);
+    }
+    for (k, from) in layout.exponent.clone().rev().enumerate() {
+        put(31 - k, from);
+    }
+    shape.form = layout.form();
+    shape
+}
+
+/// The decimal power of a cell of `form` whose exponent's digits spell `exponent`.
 #[inline(always)]
-fn value_of(shape: &Shape, significand: u64, exponent: i32) -> (f64, bool) {
-    let power =
-        ((exponent ^ shape.exponent_negative) - shape.exponent_negative) - shape.fraction_digits;
-    let exact = shape.valid & (significand <= 1 << 53) & ((power + 22) as u32 <= 44);
+fn power_of(form: &Form, exponent: i32) -> i32 {
+    ((exponent ^ form.exponent_negative) - form.exponent_negative) - form.fraction_digits
+}
+
+/// The value of a cell of `form` whose digits spell `significand` and `exponent`, and
+/// whether it is read exactly: Clinger's fast path, or Eisel–Lemire past it.
+#[inline(always)]
+fn value_of(form: &Form, significand: u64, exponent: i32) -> (f64, bool) {
+    let power = power_of(form, exponent);
+    let exact = form.valid & (significand <= 1 << 53) & ((power + 22) as u32 <= 44);
     let digits = significand as f64;
     let divided = digits / POWERS_OF_TEN[(-power).clamp(0, 22) as usize];
     let multiplied = digits * POWERS_OF_TEN[power.clamp(0, 22) as usize];
     let magnitude = std::hint::select_unpredictable(power < 0, divided, multiplied);
-    (f64::from_bits(magnitude.to_bits() | shape.sign_bit), exact)
+    if !exact && form.valid {
+        return wide_value_of(form, significand, exponent);
+    }
+    (f64::from_bits(magnitude.to_bits() | form.sign_bit), exact)
+}
+
+/// As [`value_of`] by Eisel–Lemire alone (cells of 17 or more digits are past Clinger's path).
+#[inline(always)]
+fn wide_value_of(form: &Form, significand: u64, exponent: i32) -> (f64, bool) {
+    match eisel_lemire(significand, power_of(form, exponent)) {
+        Some(magnitude) if form.valid => {
+            (f64::from_bits(magnitude.to_bits() | form.sign_bit), true)
+        }
+        _ => (0.0, false),
+    }
+}
+
+/// `significand` × 10^`power` correctly rounded (round half to even), or None where 128 bits
+/// of the power of five do not decide it (near a tie between two doubles), and for
+/// subnormal and infinite results: the Eisel–Lemire algorithm (Lemire, "Number parsing at a
+/// gigabyte per second", Software: Practice and Experience 51(8), 2021, sections 5–6).
+/// The product of the significand, shifted to fill 64 bits, and the 128-bit 5^power keeps
+/// the double's 53 bits, a rounding bit and a bit for the product's leading zero exactly
+/// wherever the bits below them are not all ones.
+fn eisel_lemire(significand: u64, power: i32) -> Option<f64> {
+    use crate::powers_of_five::{LARGEST_POWER, POWERS_OF_FIVE, SMALLEST_POWER};
+    if significand == 0 {
+        return Some(0.0);
+    }
+    if !(SMALLEST_POWER..=LARGEST_POWER).contains(&power) {
+        return None;
+    }
+    let leading_zeros = significand.leading_zeros();
+    let normalized = significand << leading_zeros;
+    let (five_high, five_low) = POWERS_OF_FIVE[(power - SMALLEST_POWER) as usize];
+    let product = u128::from(normalized) * u128::from(five_high);
+    let (mut high, mut low) = ((product >> 64) as u64, product as u64);
+    // The 9 bits below the double's 53, its rounding bit and the leading-zero bit.
+    const BELOW: u64 = u64::MAX >> 55;
+    if high & BELOW == BELOW {
+        // Undecided on the high word: add the product with the power's low word.
+        let next = ((u128::from(normalized) * u128::from(five_low)) >> 64) as u64;
+        let (sum, carry) = low.overflowing_add(next);
+        low = sum;
+        high += u64::from(carry);
+    }
+    // All ones below: the product may be under by one, and that one could cross a tie.
+    // Exact (so safe) only where 5^power fits the 128 bits.
+    if low == u64::MAX && !(-27..=55).contains(&power) {
+        return None;
+    }
+    let upper_bit = (high >> 63) as i32;
+    let mut mantissa = high >> (upper_bit + 9);
+    // floor(log2(10^power)) + 63, by 217706 / 2^16 ≈ log2(10) (exact over the range).
+    let binary_power = ((power * 217_706) >> 16) + 63;
+    let mut biased_exponent = binary_power + upper_bit - leading_zeros as i32 + 1023;
+    if biased_exponent <= 0 {
+        return None;
+    }
+    // A tie is only possible where 5^power fits 64 bits; there it rounds to even.
+    if low <= 1
+        && (-4..=23).contains(&power)
+        && mantissa & 3 == 1
+        && mantissa << (upper_bit + 9) == high
+    {
+        mantissa &= !1;
+    }
+    mantissa += mantissa & 1;
+    mantissa >>= 1;
+    if mantissa >= 2 << 52 {
+        mantissa = 1 << 52;
+        biased_exponent += 1;
+    }
+    if biased_exponent >= 0x7FF {
+        return None;
+    }
+    Some(f64::from_bits(
+        (mantissa & !(1 << 52)) | (biased_exponent as u64) << 52,
+    ))
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -297,6 +495,7 @@ mod avx2 {
             ref ends,
             ref line_ends,
             ref mut shapes,
+            ref mut wide_shapes,
             ..
         } = *rows;
         let n = n_columns;
@@ -340,8 +539,8 @@ mod avx2 {
                     && text[nth as usize + 1..line_end]
                         .iter()
                         .all(|b| *b == b' ' || *b == b'\r');
-                // Every cell is read as 16 bytes from its start.
-                if !(normal || trailing_tab) || line_end + 16 > text.len() {
+                // Every cell is read as 16 or 32 bytes from its start.
+                if !(normal || trailing_tab) || line_end + 32 > text.len() {
                     stopped = true;
                     break;
                 }
@@ -358,20 +557,26 @@ mod avx2 {
                     if k == n - 1 {
                         length = length.saturating_sub(carriage_return);
                     }
-                    (begin, length.min(17) as u32)
+                    (begin, length.min(33) as u32)
                 };
                 let mut exact = true;
                 let mut k = 0;
                 while k < n {
                     let second = if k + 1 < n { k + 1 } else { k };
-                    exact &= read_pair(
-                        shapes,
-                        text,
-                        cell(k),
-                        cell(second),
-                        targets[k].add(done),
-                        targets[k + 1].add(done),
-                    );
+                    let (a, b) = (cell(k), cell(second));
+                    if a.1.max(b.1) <= 16 {
+                        exact &= read_pair(
+                            shapes,
+                            text,
+                            a,
+                            b,
+                            targets[k].add(done),
+                            targets[k + 1].add(done),
+                        );
+                    } else {
+                        exact &= read_wide(wide_shapes, text, a, targets[k].add(done))
+                            & read_wide(wide_shapes, text, b, targets[k + 1].add(done));
+                    }
                     k += 2;
                 }
                 if !exact {
@@ -546,12 +751,91 @@ mod avx2 {
         let significand_b = _mm256_extract_epi64::<2>(combined) as u64;
         let exponent_a = (_mm256_extract_epi64::<1>(halves) as u64 >> 32) as i32;
         let exponent_b = (_mm256_extract_epi64::<3>(halves) as u64 >> 32) as i32;
-        let (value_a, exact_a) = value_of(shape_a, significand_a, exponent_a);
-        let (value_b, exact_b) = value_of(shape_b, significand_b, exponent_b);
+        let (value_a, exact_a) = value_of(&shape_a.form, significand_a, exponent_a);
+        let (value_b, exact_b) = value_of(&shape_b.form, significand_b, exponent_b);
         // SAFETY: the caller's slots.
         value_a_slot.write(value_a);
         value_b_slot.write(value_b);
         exact_a & exact_b
+    }
+
+    /// One cell (start, length; a length over 32 is not read) with 32 bytes readable from
+    /// its start, written to the slot; whether it was read exactly.
+    #[target_feature(enable = "avx2,bmi1,bmi2,popcnt")]
+    #[inline]
+    unsafe fn read_wide(
+        shapes: &mut [WideShape],
+        text: &[u8],
+        (start, length): (usize, u32),
+        value_slot: *mut f64,
+    ) -> bool {
+        let bytes = _mm256_loadu_si256(text.as_ptr().add(start) as *const __m256i);
+        let digit_values = _mm256_sub_epi8(bytes, _mm256_set1_epi8(b'0' as i8));
+        let is_digit = _mm256_cmpeq_epi8(
+            _mm256_min_epu8(digit_values, _mm256_set1_epi8(9)),
+            digit_values,
+        );
+        // The key in the register (as four words stored and read back whole it would wait
+        // on the stores): bytes past the cell's end zeroed.
+        let inside = _mm256_cmpgt_epi8(
+            _mm256_set1_epi8(length.min(32) as i8),
+            _mm256_setr_epi8(
+                0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21, 22,
+                23, 24, 25, 26, 27, 28, 29, 30, 31,
+            ),
+        );
+        let key = _mm256_and_si256(_mm256_andnot_si256(is_digit, digit_values), inside);
+        let folded = _mm_xor_si128(
+            _mm256_castsi256_si128(key),
+            _mm256_extracti128_si256::<1>(key),
+        );
+        let mixed = _mm_cvtsi128_si64(folded) as u64
+            ^ (_mm_extract_epi64::<1>(folded) as u64).rotate_left(29)
+            ^ u64::from(length);
+        let slot =
+            (mixed.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 55) as usize & (WIDE_SHAPE_SLOTS - 1);
+        let held = _mm256_loadu_si256(shapes[slot].key.as_ptr() as *const __m256i);
+        let same = _mm256_testz_si256(_mm256_xor_si256(held, key), _mm256_set1_epi8(-1)) == 1;
+        if !same || shapes[slot].length != length {
+            let mut words = [0u64; 4];
+            _mm256_storeu_si256(words.as_mut_ptr() as *mut __m256i, key);
+            shapes[slot] = wide_shape_of(words, length);
+        }
+        let shape = &shapes[slot];
+        let digits = _mm256_and_si256(digit_values, is_digit);
+        // Both halves see the first 16 bytes, then the last 16.
+        let first = _mm256_permute2x128_si256::<0x00>(digits, digits);
+        let second = _mm256_permute2x128_si256::<0x11>(digits, digits);
+        let arranged = _mm256_or_si256(
+            _mm256_shuffle_epi8(
+                first,
+                _mm256_loadu_si256(shape.from_first.as_ptr() as *const __m256i),
+            ),
+            _mm256_shuffle_epi8(
+                second,
+                _mm256_loadu_si256(shape.from_second.as_ptr() as *const __m256i),
+            ),
+        );
+        let tens = _mm256_set1_epi16(0x010A);
+        let hundreds = _mm256_set1_epi32(0x0001_0064);
+        let ten_thousands = _mm256_set1_epi32(0x0001_2710);
+        // Four-digit groups, then eight: low half [digits -16..-8, -8..], high half [the
+        // digits before those, the exponent].
+        let quadruples = _mm256_madd_epi16(_mm256_maddubs_epi16(arranged, tens), hundreds);
+        let halves = _mm256_madd_epi16(_mm256_packus_epi32(quadruples, quadruples), ten_thousands);
+        let low = _mm256_extract_epi64::<0>(halves) as u64;
+        let high = _mm256_extract_epi64::<2>(halves) as u64;
+        let significand = (high & 0xFFFF_FFFF) * 10_000_000_000_000_000
+            + (low & 0xFFFF_FFFF) * 100_000_000
+            + (low >> 32);
+        let (value, exact) = wide_value_of(&shape.form, significand, (high >> 32) as i32);
+        let zeros = _mm256_testz_si256(
+            digits,
+            _mm256_loadu_si256(shape.zeros.as_ptr() as *const __m256i),
+        );
+        // SAFETY: the caller's slot.
+        value_slot.write(value);
+        exact & (zeros == 1)
     }
 
     /// The slot of the shape with this key, worked out there if it is not yet.
@@ -691,17 +975,17 @@ mod tests {
                 None => break,
             }
         }
-        // All but the NaN rows, the last (within 16 bytes of the end) and those skipped
+        // All but the NaN rows, the last (within 32 bytes of the end) and those skipped
         // while the reader waited (at most 64 between tries).
         assert!(read > 1000 - 200 - 64 - 1, "{read} rows read");
     }
 
     #[test]
     fn blank_and_short_lines_stop_the_reader_where_they_are() {
-        let tail = "1.5\r\n".repeat(8);
+        let tail = "1.5\r\n".repeat(16);
         for (text, n_columns, from, rows_read) in [
             (format!("\n{tail}"), 1, 0, 0),
-            (format!("\n{tail}"), 1, 1, 5),
+            (format!("\n{tail}"), 1, 1, 9),
             (format!("\r\n{tail}"), 1, 0, 0),
             (format!("2\t3\n4\n{tail}"), 2, 0, 1),
             (format!("2\t3\t\n{tail}"), 2, 0, 1),
@@ -715,9 +999,133 @@ mod tests {
             assert_eq!(out.lines.len(), rows_read, "{text:?}");
             assert_eq!(line, 10 + rows_read, "{text:?}");
             assert!(stop >= from && stop <= text.len(), "{text:?}");
-            // The rows read end 16 bytes or more before the text does.
+            // The rows read end 32 bytes or more before the text does.
             if n_columns == 1 && rows_read > 0 {
                 assert!(out.values[0].iter().all(|v| *v == 1.5));
+            }
+        }
+    }
+
+    /// Eisel–Lemire against `str::parse` of the same digits and power: random significands
+    /// of 1 to 19 digits at every power of ten it takes, and exact ties between two doubles
+    /// (which round to even).
+    #[test]
+    fn eisel_lemire_rounds_as_str_parse() {
+        let mut next = xorshift(0xE15E_1E31_2021_0001);
+        let mut undecided = 0;
+        let mut decided = 0;
+        let check = |significand: u64, power: i32, undecided: &mut usize, decided: &mut usize| {
+            let want: f64 = format!("{significand}e{power}").parse().unwrap();
+            match eisel_lemire(significand, power) {
+                Some(value) => {
+                    assert_eq!(value.to_bits(), want.to_bits(), "{significand}e{power}");
+                    *decided += 1;
+                }
+                // Left to `str::parse`: only near ties, subnormals and infinities.
+                None => *undecided += 1,
+            }
+        };
+        for _ in 0..1_000_000 {
+            let digits = next() % 19 + 1;
+            let significand = next() % 10u64.pow(digits as u32);
+            let power = (next() % 651) as i32 - 342;
+            check(significand, power, &mut undecided, &mut decided);
+        }
+        // Past the doubles' range (subnormal, infinite) some 5 %; then the powers numbers are
+        // printed with, where nearly all are decided.
+        assert!(undecided < 70_000, "{undecided} undecided of {decided}");
+        undecided = 0;
+        for _ in 0..1_000_000 {
+            let significand = next() % 10_000_000_000_000_000_000;
+            let power = (next() % 60) as i32 - 40;
+            check(significand, power, &mut undecided, &mut decided);
+        }
+        assert!(undecided < 100, "{undecided} undecided of {decided}");
+        // Ties: an odd multiple u of 5^power with 54 bits is halfway between two doubles.
+        let mut ties = 0;
+        for power in 0..=23i32 {
+            let five = 5u64.pow(power as u32);
+            for _ in 0..2000 {
+                let low = (1u64 << 53).div_ceil(five);
+                let high = ((1u64 << 54) - 1) / five;
+                if high < low {
+                    continue;
+                }
+                let u = (low + next() % (high - low + 1)) | 1;
+                if u > high || (u * five).trailing_zeros() != 0 {
+                    continue;
+                }
+                check(u, power, &mut undecided, &mut decided);
+                ties += 1;
+            }
+        }
+        assert!(ties > 10_000, "{ties} ties");
+        for (significand, power) in [
+            (9_007_199_254_740_993, 0),
+            (9_007_199_254_740_995, 0),
+            (1, 308),
+            (17_976_931_348_623_157, 292),
+            (22_250_738_585_072_014, -324),
+            (1, -342),
+            (9_999_999_999_999_999_999, -342),
+            (1, 0),
+            (0, 400),
+        ] {
+            check(significand, power, &mut undecided, &mut decided);
+        }
+    }
+
+    /// Tables as numpy's `savetxt` (`%.18e`), pandas and Python (shortest, `e-05`), MATLAB
+    /// (`%.15g`) and `%.17g` print them: every row is read by the vector reader (cells of 17
+    /// to 32 bytes, significands past 2^53) and equals `str::parse`.
+    #[test]
+    fn long_numbers_are_read_as_str_parse_reads_them() {
+        let mut next = xorshift(0x1234_5678_9ABC_DEF0);
+        let random_value = |next: &mut dyn FnMut() -> u64| {
+            let magnitude = 10f64.powi((next() % 16) as i32 - 8);
+            let fraction = (next() >> 11) as f64 / (1u64 << 53) as f64;
+            let sign = if next().is_multiple_of(2) { 1.0 } else { -1.0 };
+            sign * fraction * magnitude
+        };
+        // Python's exponent: a sign and at least two digits.
+        let python_exponent = |text: String| -> String {
+            let (mantissa, exponent) = text.split_once('e').unwrap();
+            let exponent: i32 = exponent.parse().unwrap();
+            let sign = if exponent < 0 { '-' } else { '+' };
+            format!("{mantissa}e{sign}{:02}", exponent.abs())
+        };
+        let styles: [&dyn Fn(f64) -> String; 5] = [
+            &|v| python_exponent(format!("{v:.18e}")),
+            &|v| python_exponent(format!("{v:e}")),
+            &|v| {
+                if (1e-4..1e16).contains(&v.abs()) {
+                    format!("{v}")
+                } else {
+                    python_exponent(format!("{v:e}"))
+                }
+            },
+            &|v| python_exponent(format!("{v:.14e}")),
+            &|v| format!("{v:.16e}"),
+        ];
+        for (k, style) in styles.iter().enumerate() {
+            for separator in [b',', b'\t'] {
+                let mut text = String::new();
+                let rows = 20_000;
+                for _ in 0..rows {
+                    let cells: Vec<String> =
+                        (0..5).map(|_| style(random_value(&mut next))).collect();
+                    text += &cells.join(&char::from(separator).to_string());
+                    text += "\n";
+                }
+                let (read, stops) = check_reader(text.as_bytes(), separator, 5);
+                if read == usize::MAX {
+                    return;
+                }
+                // All rows but those within 32 bytes of the end, and a rare undecided one.
+                assert!(
+                    read >= rows - 20,
+                    "style {k}: {read} of {rows} read, {stops} stops"
+                );
             }
         }
     }

@@ -29,6 +29,7 @@ pub mod config;
 mod delimited;
 mod error;
 mod memo;
+mod powers_of_five;
 pub use memo::{read_scope, ReadScope};
 mod sto;
 mod table;
