@@ -65,7 +65,7 @@ impl<'a> FastRows<'a> {
                 // block cost more than the reading.
                 let (mut ends, mut line_ends, mut shapes, mut wide_shapes) = SPARE.take();
                 // SAFETY: the processor has the features the function is compiled for.
-                unsafe { avx2::cell_ends(text, separator, &mut ends, &mut line_ends) };
+                unsafe { cell_ends(text, separator, &mut ends, &mut line_ends) };
                 // A shape's key decides it wholly: those worked out before stay right.
                 shapes.resize(SHAPE_SLOTS, NO_SHAPE);
                 wide_shapes.resize(WIDE_SHAPE_SLOTS, NO_WIDE_SHAPE);
@@ -465,6 +465,105 @@ fn eisel_lemire(significand: u64, power: i32) -> Option<f64> {
     Some(f64::from_bits(
         (mantissa & !(1 << 52)) | (biased_exponent as u64) << 52,
     ))
+}
+
+/// The position of every `separator` and `\n` in `text` into `ends`, and of every `\n` into
+/// `line_ends`, in order: 64 bytes at a time where the processor can pack the positions in
+/// a register (AVX-512 VBMI2), else 32.
+///
+/// # Safety
+/// The processor must have AVX2, BMI1 and BMI2.
+#[cfg(target_arch = "x86_64")]
+unsafe fn cell_ends(text: &[u8], separator: u8, ends: &mut Vec<u32>, line_ends: &mut Vec<u32>) {
+    if std::arch::is_x86_feature_detected!("avx512bw")
+        && std::arch::is_x86_feature_detected!("avx512vbmi2")
+    {
+        // SAFETY: checked just above.
+        unsafe { avx512::cell_ends(text, separator, ends, line_ends) }
+    } else {
+        // SAFETY: the caller's promise.
+        unsafe { avx2::cell_ends(text, separator, ends, line_ends) }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+mod avx512 {
+    use std::arch::x86_64::*;
+
+    /// [`super::cell_ends`], 64 bytes at a time: the bytes' offsets where the mask is set are
+    /// packed into one register at once, widened and stored sixteen at a time.
+    ///
+    /// # Safety
+    /// The processor must have AVX-512 F, BW and VBMI2.
+    #[target_feature(enable = "avx512f,avx512bw,avx512vbmi2,popcnt")]
+    pub(super) unsafe fn cell_ends(
+        text: &[u8],
+        separator: u8,
+        ends: &mut Vec<u32>,
+        line_ends: &mut Vec<u32>,
+    ) {
+        ends.clear();
+        ends.reserve(text.len() / 6 + 128);
+        line_ends.clear();
+        line_ends.reserve(text.len() / 64 + 128);
+        let separators = _mm512_set1_epi8(separator as i8);
+        let newlines = _mm512_set1_epi8(b'\n' as i8);
+        let offsets: [u8; 64] = std::array::from_fn(|k| k as u8);
+        let offsets = _mm512_loadu_si512(offsets.as_ptr() as *const __m512i);
+        let mut at = 0;
+        while at + 64 <= text.len() {
+            // SAFETY: 64 bytes from `at` are inside `text`.
+            let bytes = _mm512_loadu_si512(text.as_ptr().add(at) as *const __m512i);
+            let is_newline = _mm512_cmpeq_epi8_mask(bytes, newlines);
+            let hits = _mm512_cmpeq_epi8_mask(bytes, separators) | is_newline;
+            append(ends, at as u32, hits, offsets);
+            append(line_ends, at as u32, is_newline, offsets);
+            at += 64;
+        }
+        for (k, &byte) in text[at..].iter().enumerate() {
+            if byte == separator || byte == b'\n' {
+                ends.push((at + k) as u32);
+            }
+            if byte == b'\n' {
+                line_ends.push((at + k) as u32);
+            }
+        }
+    }
+
+    /// Append `base` plus the position of each bit set in `mask`, the first sixteen stored
+    /// whatever the count (so that no branch depends on the text but where a block holds
+    /// more).
+    #[target_feature(enable = "avx512f,avx512bw,avx512vbmi2,popcnt")]
+    #[inline]
+    unsafe fn append(list: &mut Vec<u32>, base: u32, mask: u64, offsets: __m512i) {
+        if list.capacity() - list.len() < 64 {
+            list.reserve(list.len() / 2 + 64);
+        }
+        let count = mask.count_ones() as usize;
+        let packed = _mm512_maskz_compress_epi8(mask, offsets);
+        let base = _mm512_set1_epi32(base as i32);
+        let spare = list.spare_capacity_mut().as_mut_ptr() as *mut __m512i;
+        // SAFETY: 64 spare slots were made sure of above; sixteen u32 per store.
+        _mm512_storeu_si512(
+            spare,
+            _mm512_add_epi32(_mm512_cvtepu8_epi32(_mm512_castsi512_si128(packed)), base),
+        );
+        if count > 16 {
+            let quarters = [
+                _mm512_extracti32x4_epi32::<1>(packed),
+                _mm512_extracti32x4_epi32::<2>(packed),
+                _mm512_extracti32x4_epi32::<3>(packed),
+            ];
+            for (k, quarter) in quarters.iter().enumerate().take(count.div_ceil(16) - 1) {
+                _mm512_storeu_si512(
+                    spare.add(k + 1),
+                    _mm512_add_epi32(_mm512_cvtepu8_epi32(*quarter), base),
+                );
+            }
+        }
+        // SAFETY: the first `count` spare slots were written just above.
+        list.set_len(list.len() + count);
+    }
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -1002,6 +1101,48 @@ mod tests {
             // The rows read end 32 bytes or more before the text does.
             if n_columns == 1 && rows_read > 0 {
                 assert!(out.values[0].iter().all(|v| *v == 1.5));
+            }
+        }
+    }
+
+    /// The separator and line-end passes (32 and 64 bytes at a time) against a plain scan,
+    /// on texts of every length up to 300 and a long one, dense and sparse in separators.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn both_passes_find_every_separator_and_line_end() {
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            return;
+        }
+        let with_64 = std::arch::is_x86_feature_detected!("avx512bw")
+            && std::arch::is_x86_feature_detected!("avx512vbmi2");
+        let mut next = xorshift(0x0E4D_5EA2_C4E5_0064);
+        let mut lengths: Vec<usize> = (0..300).collect();
+        lengths.extend([4096, 100_003]);
+        for length in lengths {
+            for density in [2u64, 7, 60] {
+                let text: Vec<u8> = (0..length)
+                    .map(|_| match next() % density {
+                        0 => b'\t',
+                        1 => b'\n',
+                        _ => b"0123456789.-e,\r "[(next() % 16) as usize],
+                    })
+                    .collect();
+                let want_ends: Vec<u32> = (0..length as u32)
+                    .filter(|&k| matches!(text[k as usize], b'\t' | b'\n'))
+                    .collect();
+                let want_lines: Vec<u32> = (0..length as u32)
+                    .filter(|&k| text[k as usize] == b'\n')
+                    .collect();
+                let (mut ends, mut line_ends) = (vec![7], vec![7]);
+                // SAFETY: AVX2 checked above (BMI with it on every such processor).
+                unsafe { avx2::cell_ends(&text, b'\t', &mut ends, &mut line_ends) };
+                assert_eq!((&ends, &line_ends), (&want_ends, &want_lines), "{length}");
+                if with_64 {
+                    let (mut ends, mut line_ends) = (vec![7], vec![7]);
+                    // SAFETY: checked above.
+                    unsafe { avx512::cell_ends(&text, b'\t', &mut ends, &mut line_ends) };
+                    assert_eq!((&ends, &line_ends), (&want_ends, &want_lines), "{length}");
+                }
             }
         }
     }
