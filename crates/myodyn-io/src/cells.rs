@@ -46,8 +46,9 @@ pub(crate) static ENABLED: std::sync::atomic::AtomicBool = std::sync::atomic::At
 
 impl<'a> FastRows<'a> {
     /// A reader of `text` (whole lines) whose rows hold `n_columns` cells separated by
-    /// `separator`; None where this processor has no AVX2 and BMI2, or the text is too long
-    /// for 32-bit positions.
+    /// `separator` — `b' '` for runs of spaces (the first space of a run after a cell ends
+    /// it; the others lead the next cell) —; None where this processor has no AVX2 and BMI2,
+    /// or the text is too long for 32-bit positions.
     pub fn new(text: &'a [u8], separator: u8, n_columns: usize) -> Option<FastRows<'a>> {
         if n_columns == 0
             || text.len() >= u32::MAX as usize
@@ -486,6 +487,28 @@ unsafe fn cell_ends(text: &[u8], separator: u8, ends: &mut Vec<u32>, line_ends: 
     }
 }
 
+/// The ends from byte `at` of `text` on, one byte at a time (the passes' last bytes);
+/// `after_blank`: whether the byte before `at` is a space or a line end.
+fn tail_ends(
+    text: &[u8],
+    at: usize,
+    separator: u8,
+    mut after_blank: bool,
+    ends: &mut Vec<u32>,
+    line_ends: &mut Vec<u32>,
+) {
+    for (k, &byte) in text[at..].iter().enumerate() {
+        let is_separator = byte == separator && !(separator == b' ' && after_blank);
+        if is_separator || byte == b'\n' {
+            ends.push((at + k) as u32);
+        }
+        if byte == b'\n' {
+            line_ends.push((at + k) as u32);
+        }
+        after_blank = byte == b' ' || byte == b'\n';
+    }
+}
+
 #[cfg(target_arch = "x86_64")]
 mod avx512 {
     use std::arch::x86_64::*;
@@ -510,24 +533,28 @@ mod avx512 {
         let newlines = _mm512_set1_epi8(b'\n' as i8);
         let offsets: [u8; 64] = std::array::from_fn(|k| k as u8);
         let offsets = _mm512_loadu_si512(offsets.as_ptr() as *const __m512i);
+        let runs = separator == b' ';
+        // Whether the byte before the block is a space or a line end (the text starts a line).
+        let mut after_blank = 1u64;
         let mut at = 0;
         while at + 64 <= text.len() {
             // SAFETY: 64 bytes from `at` are inside `text`.
             let bytes = _mm512_loadu_si512(text.as_ptr().add(at) as *const __m512i);
             let is_newline = _mm512_cmpeq_epi8_mask(bytes, newlines);
-            let hits = _mm512_cmpeq_epi8_mask(bytes, separators) | is_newline;
+            let is_separator = _mm512_cmpeq_epi8_mask(bytes, separators);
+            let hits = if runs {
+                let blank = is_separator | is_newline;
+                let previous_blank = blank << 1 | after_blank;
+                after_blank = blank >> 63;
+                (is_separator & !previous_blank) | is_newline
+            } else {
+                is_separator | is_newline
+            };
             append(ends, at as u32, hits, offsets);
             append(line_ends, at as u32, is_newline, offsets);
             at += 64;
         }
-        for (k, &byte) in text[at..].iter().enumerate() {
-            if byte == separator || byte == b'\n' {
-                ends.push((at + k) as u32);
-            }
-            if byte == b'\n' {
-                line_ends.push((at + k) as u32);
-            }
-        }
+        super::tail_ends(text, at, separator, after_blank == 1, ends, line_ends);
     }
 
     /// Append `base` plus the position of each bit set in `mask`, the first sixteen stored
@@ -633,7 +660,7 @@ mod avx2 {
                 let line_end = line_end as usize;
                 let normal = nth as usize == line_end;
                 let trailing_tab = !normal
-                    && separator == b'\t'
+                    && (separator == b'\t' || separator == b' ')
                     && ends.get(next + n).is_some_and(|&e| e as usize == line_end)
                     && text[nth as usize + 1..line_end]
                         .iter()
@@ -721,29 +748,28 @@ mod avx2 {
         line_ends.reserve(text.len() / 64 + 64);
         let separators = _mm256_set1_epi8(separator as i8);
         let newlines = _mm256_set1_epi8(b'\n' as i8);
+        let runs = separator == b' ';
+        // As in the 64-byte pass.
+        let mut after_blank = 1u32;
         let mut at = 0;
         while at + 32 <= text.len() {
             // SAFETY: 32 bytes from `at` are inside `text`.
             let bytes = _mm256_loadu_si256(text.as_ptr().add(at) as *const __m256i);
-            let is_newline = _mm256_cmpeq_epi8(bytes, newlines);
-            let hits = _mm256_or_si256(_mm256_cmpeq_epi8(bytes, separators), is_newline);
-            write_positions(ends, at as u32, _mm256_movemask_epi8(hits) as u32, 4);
-            write_positions(
-                line_ends,
-                at as u32,
-                _mm256_movemask_epi8(is_newline) as u32,
-                1,
-            );
+            let is_newline = _mm256_movemask_epi8(_mm256_cmpeq_epi8(bytes, newlines)) as u32;
+            let is_separator = _mm256_movemask_epi8(_mm256_cmpeq_epi8(bytes, separators)) as u32;
+            let hits = if runs {
+                let blank = is_separator | is_newline;
+                let previous_blank = blank << 1 | after_blank;
+                after_blank = blank >> 31;
+                (is_separator & !previous_blank) | is_newline
+            } else {
+                is_separator | is_newline
+            };
+            write_positions(ends, at as u32, hits, 4);
+            write_positions(line_ends, at as u32, is_newline, 1);
             at += 32;
         }
-        for (k, &byte) in text[at..].iter().enumerate() {
-            if byte == separator || byte == b'\n' {
-                ends.push((at + k) as u32);
-            }
-            if byte == b'\n' {
-                line_ends.push((at + k) as u32);
-            }
-        }
+        super::tail_ends(text, at, separator, after_blank == 1, ends, line_ends);
     }
 
     /// Append `base` plus the position of each bit set in `mask`: the first `unrolled`
@@ -1013,6 +1039,9 @@ mod tests {
         rows_read_as_str_parse_reads(b'\t', 5, "\n", 1);
         rows_read_as_str_parse_reads(b',', 4, "\r\n", 2);
         rows_read_as_str_parse_reads(b'\t', 1, "\t\n", 3);
+        // Runs of spaces (cells padded with spaces on either side), a trailing space.
+        rows_read_as_str_parse_reads(b' ', 4, "\n", 4);
+        rows_read_as_str_parse_reads(b' ', 3, " \r\n", 5);
     }
 
     /// Every table of the project's real data and fixtures (OpenSim's padded cells, CSV,
@@ -1022,8 +1051,22 @@ mod tests {
     fn real_files_read_the_same_with_and_without_the_vector_reader() {
         use std::sync::atomic::Ordering;
         let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
-        let files = table_files(&root);
+        let mut files = table_files(&root);
         assert!(files.len() > 40, "{} files", files.len());
+        // Every .sto/.mot also as written with runs of spaces (and one space) for tabs.
+        let spaced = std::env::temp_dir().join(format!("myodyn-cells-{}", std::process::id()));
+        std::fs::create_dir_all(&spaced).unwrap();
+        for (k, file) in files.clone().iter().enumerate() {
+            if file.extension().is_some_and(|e| e == "csv") {
+                continue;
+            }
+            let text = std::fs::read_to_string(file).unwrap();
+            for (run, spaces) in ["   ", " "].iter().enumerate() {
+                let copy = spaced.join(format!("{k}_{run}.sto"));
+                std::fs::write(&copy, text.replace('\t', spaces)).unwrap();
+                files.push(copy);
+            }
+        }
         let options = crate::ReadOptions::default();
         let read = |path: &std::path::Path| match crate::read_table(path, &options) {
             Ok(table) => Ok((
@@ -1044,6 +1087,7 @@ mod tests {
         for ((file, vector), scalar) in files.iter().zip(&vector).zip(&scalar) {
             assert!(vector == scalar, "{} reads differently", file.display());
         }
+        std::fs::remove_dir_all(&spaced).unwrap();
     }
 
     /// A recording whose first 200 rows hold a NaN (a channel not yet connected) and the rest
@@ -1119,28 +1163,37 @@ mod tests {
         let mut lengths: Vec<usize> = (0..300).collect();
         lengths.extend([4096, 100_003]);
         for length in lengths {
-            for density in [2u64, 7, 60] {
+            for (density, separator) in
+                [(2u64, b'\t'), (7, b'\t'), (60, b'\t'), (3, b' '), (9, b' ')]
+            {
                 let text: Vec<u8> = (0..length)
                     .map(|_| match next() % density {
-                        0 => b'\t',
+                        0 => separator,
                         1 => b'\n',
-                        _ => b"0123456789.-e,\r "[(next() % 16) as usize],
+                        _ => b"0123456789.-e,\r \t"[(next() % 17) as usize],
                     })
                     .collect();
-                let want_ends: Vec<u32> = (0..length as u32)
-                    .filter(|&k| matches!(text[k as usize], b'\t' | b'\n'))
+                // A space ends a cell where it follows neither a space nor a line start.
+                let is_end = |k: usize| match text[k] {
+                    b'\n' => true,
+                    b' ' if separator == b' ' => k > 0 && !matches!(text[k - 1], b' ' | b'\n'),
+                    byte => byte == separator,
+                };
+                let want_ends: Vec<u32> = (0..length)
+                    .filter(|&k| is_end(k))
+                    .map(|k| k as u32)
                     .collect();
                 let want_lines: Vec<u32> = (0..length as u32)
                     .filter(|&k| text[k as usize] == b'\n')
                     .collect();
                 let (mut ends, mut line_ends) = (vec![7], vec![7]);
                 // SAFETY: AVX2 checked above (BMI with it on every such processor).
-                unsafe { avx2::cell_ends(&text, b'\t', &mut ends, &mut line_ends) };
+                unsafe { avx2::cell_ends(&text, separator, &mut ends, &mut line_ends) };
                 assert_eq!((&ends, &line_ends), (&want_ends, &want_lines), "{length}");
                 if with_64 {
                     let (mut ends, mut line_ends) = (vec![7], vec![7]);
                     // SAFETY: checked above.
-                    unsafe { avx512::cell_ends(&text, b'\t', &mut ends, &mut line_ends) };
+                    unsafe { avx512::cell_ends(&text, separator, &mut ends, &mut line_ends) };
                     assert_eq!((&ends, &line_ends), (&want_ends, &want_lines), "{length}");
                 }
             }
@@ -1296,6 +1349,26 @@ mod tests {
             .into_iter()
             .map(|line| {
                 let line = line.strip_suffix(b"\r").unwrap_or(line);
+                if separator == b' ' {
+                    // As the row-by-row reader splits a line without tabs.
+                    if line.contains(&b'\t') {
+                        return None;
+                    }
+                    let cells: Vec<&[u8]> = line
+                        .split(|b| b.is_ascii_whitespace())
+                        .filter(|c| !c.is_empty())
+                        .collect();
+                    if cells.len() != n_columns {
+                        return None;
+                    }
+                    return cells
+                        .iter()
+                        .map(|cell| {
+                            let cell = std::str::from_utf8(cell).ok()?;
+                            cell.parse::<f64>().ok().filter(|v| v.is_finite())
+                        })
+                        .collect();
+                }
                 let mut cells: Vec<&[u8]> = line.split(|b| *b == separator).collect();
                 if separator == b'\t'
                     && cells.len() == n_columns + 1
@@ -1401,7 +1474,16 @@ mod tests {
                 continue;
             }
             let alphabet = b"0123456789.-+eE \t\r\n,x\0";
-            for _ in 0..40 {
+            // A .sto/.mot also as written with runs of spaces for tabs.
+            let spaced: Vec<u8> = String::from_utf8_lossy(&body)
+                .replace('\t', "   ")
+                .into_bytes();
+            let variants = if separator == b'\t' {
+                vec![(body.clone(), b'\t'), (spaced, b' ')]
+            } else {
+                vec![(body.clone(), separator)]
+            };
+            for (body, separator) in variants.into_iter().cycle().take(40) {
                 let mut mutant = body.clone();
                 for _ in 0..1 + next() % 4 {
                     let at = (next() % mutant.len() as u64) as usize;

@@ -289,9 +289,14 @@ pub(crate) fn parse_block(
 /// The vector reader of a chunk of whole lines, where the processor has one, and the chunk's
 /// count of line ends (which that reader's first pass has found already).
 fn prepare_chunk<'a>(format: &RowFormat<'_>, text: &'a [u8]) -> (Option<FastRows<'a>>, usize) {
+    // A .sto/.mot's rows are split on tabs where they have any, else on runs of white space
+    // (as in `parse_chunk`): the chunk's first line decides which the vector reader takes;
+    // rows of the other kind are left to the row-by-row reader.
+    let first_line = &text[..memchr::memchr(b'\n', text).unwrap_or(text.len())];
     let separator = match format.fields {
         Fields::Comma => b',',
-        Fields::Storage => b'\t',
+        Fields::Storage if memchr::memchr(b'\t', first_line).is_some() => b'\t',
+        Fields::Storage => b' ',
     };
     let fast = FastRows::new(text, separator, format.labels.len());
     let newlines = match &fast {
