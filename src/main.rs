@@ -297,7 +297,22 @@ fn load(path: &std::path::Path) -> Result<Config, Error> {
     Ok(Config::load(path)?)
 }
 
+/// glibc's malloc raises its threshold for giving large blocks their own pages to the size of
+/// each such block freed; after that, columns, envelopes and filter buffers of a trial are
+/// carved from per-thread arenas, where memory freed by one thread's arena is not reused by
+/// another's: one run in five of `myodyn emg` on a 60 s × 16 channel trial peaked 20 % higher
+/// (50 MB instead of 41). A fixed threshold (glibc's default, 128 KiB) keeps large blocks on
+/// their own pages, returned to the system when freed.
+fn settle_allocator() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: mallopt only changes malloc's settings; called before any thread is started.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 128 * 1024);
+    }
+}
+
 fn main() -> ExitCode {
+    settle_allocator();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Run { config } => load(&config).and_then(|c| pipeline::run(&c)),

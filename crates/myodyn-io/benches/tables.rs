@@ -1,8 +1,7 @@
 //! Reading text tables and C3D analogs, for `scripts/bench_tables.sh` (the peers — pandas,
 //! numpy.loadtxt, ezc3d — are timed on the same files in the same run by
-//! scripts/bench_tables.py). Files: $MYODYN_BENCH_DIR/emg_60s.sto, .csv, _numpy.csv and
-//! _pandas.csv, and
-//! data/c3d/mega.c3d.
+//! scripts/bench_tables.py). Files: $MYODYN_BENCH_DIR/emg_60s.sto, .csv, _numpy.csv,
+//! _pandas.csv and _spaces.sto, and data/c3d/mega.c3d.
 use criterion::{criterion_group, criterion_main, Criterion};
 use myodyn_io::{read_c3d_analogs, read_table, ReadOptions};
 use std::path::PathBuf;
@@ -18,6 +17,7 @@ fn tables(c: &mut Criterion) {
         "emg_60s.csv",
         "emg_60s_numpy.csv",
         "emg_60s_pandas.csv",
+        "emg_60s_spaces.sto",
     ] {
         let path = dir.join(name);
         if !path.exists() {
