@@ -483,8 +483,18 @@ fn write_into(
         myodyn_io::write_atomic(&dir.join(file), text.as_bytes())?;
     }
     let mut summary = outcome.summary.clone();
+    // The reports read the tables just written from memory rather than parse them back.
+    let mut written = crate::report::Written::default();
+    for (folder, stem, table) in &outcome.tables {
+        if matches!(format, TableFormat::Sto | TableFormat::Both) {
+            written.insert(dir.join(folder).join(format!("{stem}.sto")), table);
+        }
+        if matches!(format, TableFormat::Csv | TableFormat::Both) {
+            written.insert(dir.join(folder).join(format!("{stem}.csv")), table);
+        }
+    }
     for folder in &outcome.reports {
-        let line = crate::report::write_report(&dir.join(folder))?;
+        let line = crate::report::write_report_of(&dir.join(folder), &written)?;
         if folder.as_os_str().is_empty() {
             summary.push_str(&line);
         }

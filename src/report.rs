@@ -136,15 +136,42 @@ fn strings(list: &serde_json::Value) -> Vec<String> {
         .collect()
 }
 
+/// The tables a report reads: those a run has just written, as it holds them (the files' text
+/// is Ryū's shortest round-trip digits, so reading them back gives the same numbers), else the
+/// files themselves.
+#[derive(Default)]
+pub struct Written<'a> {
+    tables: std::collections::HashMap<std::path::PathBuf, &'a Table>,
+}
+
+impl<'a> Written<'a> {
+    /// `table` is what the file at `path` holds.
+    pub fn insert(&mut self, path: std::path::PathBuf, table: &'a Table) {
+        self.tables.insert(path, table);
+    }
+
+    fn read(&self, path: &Path) -> Result<Table> {
+        match self.tables.get(path) {
+            Some(table) => Ok((*table).clone()),
+            None => Ok(read_table(path, &ReadOptions::default())?),
+        }
+    }
+}
+
 /// Build the report of `dir` (a folder written by `myodyn run` in mode emg_driven or by
 /// `myodyn calibrate`) and write `report.html` and `metrics.csv` into it.
 pub fn write_report(dir: &Path) -> Result<String> {
+    write_report_of(dir, &Written::default())
+}
+
+/// [`write_report`], taking the tables in `written` from memory instead of their files.
+pub fn write_report_of(dir: &Path, written: &Written<'_>) -> Result<String> {
     let metrics_path = dir.join("metrics.json");
     if !metrics_path.exists() && dir.join("combinations.json").exists() {
-        return write_combinations_report(dir);
+        return write_combinations_report_of(dir, written);
     }
     if !metrics_path.exists() && dir.join("emg_summary.json").exists() {
-        return write_emg_report(dir);
+        return write_emg_report_of(dir, written);
     }
     if !metrics_path.exists() {
         let hint = if dir.join("stability.json").exists() {
@@ -177,7 +204,7 @@ pub fn write_report(dir: &Path) -> Result<String> {
                 } else {
                     trial_dir.join(format!("{stem}.csv"))
                 };
-                Ok(read_table(&path, &ReadOptions::default())?)
+                written.read(&path)
             };
             let moments = table("moments")?;
             let mut dofs = Vec::new();
@@ -589,6 +616,10 @@ fn muscle_differences(runs: &[(String, std::path::PathBuf)], first: &Value) -> R
 /// combinations' folders): every combination's own report, then `report.html` with the
 /// combinations side by side.
 pub fn write_combinations_report(dir: &Path) -> Result<String> {
+    write_combinations_report_of(dir, &Written::default())
+}
+
+fn write_combinations_report_of(dir: &Path, written: &Written<'_>) -> Result<String> {
     use myodyn_report::html::{
         render_combinations, CombinationColumn, CombinationDof, CombinationTrial, CombinationsPage,
         OpposingForce,
@@ -605,7 +636,7 @@ pub fn write_combinations_report(dir: &Path) -> Result<String> {
             .as_str()
             .ok_or_else(|| Error::in_file(&list_path, "a combination without 'folder'"))?;
         let sub = dir.join(folder);
-        write_report(&sub)?;
+        write_report_of(&sub, written)?;
         let metrics_path = sub.join("metrics.json");
         let metrics = read_json(&metrics_path)?;
         if settings.is_empty() {
@@ -621,7 +652,7 @@ pub fn write_combinations_report(dir: &Path) -> Result<String> {
                 } else {
                     sub.join(&name).join(format!("{stem}.csv"))
                 };
-                Ok(read_table(&path, &ReadOptions::default())?)
+                written.read(&path)
             };
             let (forces, moments) = (table("muscle_forces")?, table("moments")?);
             let mut dofs = Vec::new();
@@ -713,6 +744,10 @@ pub fn write_combinations_report(dir: &Path) -> Result<String> {
 
 /// The page of a run in mode `emg` (emg_summary.json and each trial's envelopes).
 pub fn write_emg_report(dir: &Path) -> Result<String> {
+    write_emg_report_of(dir, &Written::default())
+}
+
+fn write_emg_report_of(dir: &Path, written: &Written<'_>) -> Result<String> {
     let summary_path = dir.join("emg_summary.json");
     let summary = read_json(&summary_path)?;
     let mut trials = Vec::new();
@@ -727,7 +762,7 @@ pub fn write_emg_report(dir: &Path) -> Result<String> {
         } else {
             dir.join(&name).join("emg_envelopes.csv")
         };
-        let envelopes = series(&read_table(&path, &ReadOptions::default())?);
+        let envelopes = series(&written.read(&path)?);
         let channels = t["channels"]
             .as_array()
             .into_iter()

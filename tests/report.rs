@@ -123,6 +123,26 @@ fn check_report(run: &Path) {
     assert_eq!(csv.lines().count(), dof_count + 1);
 }
 
+/// The report a run builds from the tables it holds equals, byte for byte, the one `myodyn
+/// report` builds from the folder's files.
+fn assert_rebuilt_from_files_alike(run: &Path) {
+    let pages = ["report.html", "metrics.csv"];
+    let before: Vec<Option<Vec<u8>>> = pages
+        .iter()
+        .map(|p| std::fs::read(run.join(p)).ok())
+        .collect();
+    assert!(before[0].is_some(), "{} has no report.html", run.display());
+    let (ok, _, err) = myodyn(&["report", run.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    for (page, before) in pages.iter().zip(before) {
+        assert!(
+            std::fs::read(run.join(page)).ok() == before,
+            "{page} of {} differs when rebuilt from the files",
+            run.display()
+        );
+    }
+}
+
 #[test]
 fn example_runs_write_a_report_that_matches_metrics_json() {
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("report");
@@ -134,6 +154,15 @@ fn example_runs_write_a_report_that_matches_metrics_json() {
     ] {
         run_example(example, &dir);
         check_report(&dir.join("runs").join(run));
+        assert_rebuilt_from_files_alike(&dir.join("runs").join(run));
+    }
+    // Static optimisation's and the EMG mode's pages too.
+    for (example, run) in [
+        ("arm26_elbow_so.toml", "arm26_elbow_so"),
+        ("gait_c3d_emg.toml", "gait_c3d_emg"),
+    ] {
+        run_example(example, &dir);
+        assert_rebuilt_from_files_alike(&dir.join("runs").join(run));
     }
     // Rebuilt from the folder alone.
     let run = dir.join("runs/arm26_elbow");
