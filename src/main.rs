@@ -297,17 +297,16 @@ fn load(path: &std::path::Path) -> Result<Config, Error> {
     Ok(Config::load(path)?)
 }
 
-/// glibc's malloc raises its threshold for giving large blocks their own pages to the size of
-/// each such block freed; after that, columns, envelopes and filter buffers of a trial are
-/// carved from per-thread arenas, where memory freed by one thread's arena is not reused by
-/// another's: one run in five of `myodyn emg` on a 60 s × 16 channel trial peaked 20 % higher
-/// (50 MB instead of 41). A fixed threshold (glibc's default, 128 KiB) keeps large blocks on
-/// their own pages, returned to the system when freed.
+/// glibc's malloc gives each thread an arena of its own, and memory freed in one arena is not
+/// reused for another thread's blocks: a trial's columns, envelopes and filter buffers are made
+/// and freed on different threads, and one run in five of `myodyn emg` on a 60 s × 16 channel
+/// trial peaked 20 % higher (50 MB instead of 41). One arena for all threads (the blocks are
+/// few and large, so they seldom wait on its lock) keeps the peak at what is alive.
 fn settle_allocator() {
     #[cfg(all(target_os = "linux", target_env = "gnu"))]
     // SAFETY: mallopt only changes malloc's settings; called before any thread is started.
     unsafe {
-        libc::mallopt(libc::M_MMAP_THRESHOLD, 128 * 1024);
+        libc::mallopt(libc::M_ARENA_MAX, 1);
     }
 }
 

@@ -171,7 +171,8 @@ pub fn channel_quality(signal: &[f64], sampling_rate: f64) -> ChannelQuality {
     // (a force-plate channel of a few counts) is normal signal; the rails of a converter of 9 bits
     // or more are at least 256 steps from mid-scale.
     let mut sorted = finite.clone();
-    sorted.sort_by(f64::total_cmp);
+    // Equal under total_cmp is the same bits: the unstable sort's order is the stable one's.
+    sorted.sort_unstable_by(f64::total_cmp);
     let median = sorted.get(sorted.len() / 2).copied().unwrap_or(0.0);
     let step = sorted
         .windows(2)
