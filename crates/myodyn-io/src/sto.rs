@@ -227,15 +227,20 @@ fn sto_header(table: &Table) -> String {
 /// Write every row as `time<sep>v1<sep>v2...`, refusing non-finite values so that no NaN
 /// ever reaches an output file.
 pub(crate) fn write_rows(table: &Table, separator: char, out: &mut String) -> Result<()> {
-    out.reserve(table.n_rows() * (table.labels().len() + 1) * 20);
-    write_row_range(table, separator, 0..table.n_rows(), out)
+    assert!(separator.is_ascii(), "a separator of one byte");
+    // SAFETY: only ASCII (digits, '.', '-', 'e', the separator, '\n') is appended.
+    write_row_range(table, separator as u8, 0..table.n_rows(), unsafe {
+        out.as_mut_vec()
+    })
 }
 
-/// Rows in batches this long are formatted and written one batch at a time.
-const ROWS_PER_BATCH: usize = 4096;
+/// Rows in batches this long are formatted and written two batches at a time (the text of
+/// 4096 rows in memory, as when one batch of 4096 was written at a time).
+const ROWS_PER_BATCH: usize = 2048;
 
 /// Write `header` and then every row of `table` into `file`, a batch of rows at a time: the
-/// text of a large table is never held whole.
+/// text of a large table is never held whole. Two batches are formatted at once, on two
+/// threads where there are, then written in order.
 pub(crate) fn stream_rows(
     path: &Path,
     header: &str,
@@ -243,29 +248,45 @@ pub(crate) fn stream_rows(
     separator: char,
     file: &mut impl std::io::Write,
 ) -> Result<()> {
+    assert!(separator.is_ascii(), "a separator of one byte");
     let io = |e: std::io::Error| Error::io(path, &e);
     file.write_all(header.as_bytes()).map_err(io)?;
-    let mut text = String::new();
+    let (mut first, mut second) = (Vec::new(), Vec::new());
+    let rows = table.n_rows();
     let mut start = 0;
-    while start < table.n_rows() {
-        let end = (start + ROWS_PER_BATCH).min(table.n_rows());
-        text.clear();
-        write_row_range(table, separator, start..end, &mut text).map_err(|e| e.with_path(path))?;
-        file.write_all(text.as_bytes()).map_err(io)?;
+    while start < rows {
+        let middle = (start + ROWS_PER_BATCH).min(rows);
+        let end = (middle + ROWS_PER_BATCH).min(rows);
+        first.clear();
+        second.clear();
+        let (written_first, written_second) = rayon::join(
+            || write_row_range(table, separator as u8, start..middle, &mut first),
+            || write_row_range(table, separator as u8, middle..end, &mut second),
+        );
+        // The earlier row's refusal is the one reported, as when written one after the other.
+        written_first
+            .and(written_second)
+            .map_err(|e| e.with_path(path))?;
+        file.write_all(&first).map_err(io)?;
+        file.write_all(&second).map_err(io)?;
         start = end;
     }
     Ok(())
 }
 
-/// [`write_rows`] for the rows `rows`.
+/// [`write_rows`] for the rows `rows`, appended to `out` a whole row at a time.
 fn write_row_range(
     table: &Table,
-    separator: char,
+    separator: u8,
     rows: std::ops::Range<usize>,
-    out: &mut String,
+    out: &mut Vec<u8>,
 ) -> Result<()> {
-    // Shortest round-trip digits (Ryū), as `{:?}` writes them, at several times its speed.
-    let mut buffer = ryu::Buffer::new();
+    // Shortest round-trip digits (Ryū), as `{:?}` writes them, at several times its speed,
+    // written straight into the text: at most 24 bytes a number, and a separator or line end.
+    const MOST_BYTES: usize = 25;
+    let row_bytes = MOST_BYTES * (table.labels().len() + 1);
+    // Once for the whole range rather than doubling as it fills.
+    out.reserve(row_bytes * rows.len());
     for i in rows {
         let t = table.time()[i];
         if !t.is_finite() {
@@ -274,19 +295,29 @@ fn write_row_range(
                 i + 1
             )));
         }
-        out.push_str(buffer.format_finite(t));
-        for (label, column) in table.labels().iter().zip(table.columns()) {
-            let v = column[i];
-            if !v.is_finite() {
-                return Err(Error::new(format!(
-                    "refusing to write {v} in column '{label}' at t = {t} s (row {})",
-                    i + 1
-                )));
+        out.reserve(row_bytes);
+        // SAFETY: `row_bytes` spare bytes were reserved just above and the row takes at most
+        // that many (MOST_BYTES per number with its separator or line end); they are
+        // initialised before the length covers them (a refused row is never covered).
+        unsafe {
+            let start = out.as_mut_ptr().add(out.len());
+            let mut end = start.add(ryu::raw::format64(t, start));
+            for (label, column) in table.labels().iter().zip(table.columns()) {
+                let v = column[i];
+                if !v.is_finite() {
+                    return Err(Error::new(format!(
+                        "refusing to write {v} in column '{label}' at t = {t} s (row {})",
+                        i + 1
+                    )));
+                }
+                *end = separator;
+                end = end.add(1);
+                end = end.add(ryu::raw::format64(v, end));
             }
-            out.push(separator);
-            out.push_str(buffer.format_finite(v));
+            *end = b'\n';
+            end = end.add(1);
+            out.set_len(out.len() + end.offset_from(start) as usize);
         }
-        out.push('\n');
     }
     Ok(())
 }

@@ -167,6 +167,43 @@ fn writers_refuse_nan_and_leave_the_old_file() {
     assert_eq!(std::fs::read_to_string(&out).unwrap(), before);
 }
 
+/// A table written in batches (two formatted at once) is the text of the whole table, and a
+/// refused value is the earliest one whichever batch holds it.
+#[test]
+fn streamed_tables_are_the_whole_text_and_refuse_the_earliest_value() {
+    let rows = 9000;
+    let time: Vec<f64> = (0..rows).map(|k| k as f64 / 2000.0).collect();
+    let column = |phase: f64| -> Vec<f64> {
+        (0..rows)
+            .map(|k| (k as f64 * 0.37 + phase).sin() * 1e-4)
+            .collect()
+    };
+    let table = Table::new(
+        time.clone(),
+        vec!["a".into(), "b".into()],
+        vec![column(0.0), column(1.0)],
+    )
+    .unwrap();
+    let out = scratch("streamed.sto");
+    write_sto(&out, &table).unwrap();
+    assert_eq!(
+        std::fs::read_to_string(&out).unwrap(),
+        myodyn_io::format_sto(&table).unwrap()
+    );
+    // Rows 1001 and 3001 (the two batches formatted together) and 7001 (a later batch): the
+    // first is named.
+    let mut b = column(1.0);
+    b[1000] = f64::NAN;
+    b[3000] = f64::NAN;
+    b[7000] = f64::INFINITY;
+    let bad = Table::new(time, vec!["a".into(), "b".into()], vec![column(0.0), b]).unwrap();
+    let err = write_sto(&out, &bad).unwrap_err().to_string();
+    assert!(
+        err.contains("row 1001") && err.contains("column 'b'"),
+        "{err}"
+    );
+}
+
 fn assert_error(result: Result<Table, myodyn_io::Error>, file: &str, needles: &[&str]) {
     let text = result.expect_err("expected an error").to_string();
     assert!(text.contains(file), "'{text}' does not name {file}");
