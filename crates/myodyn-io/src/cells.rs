@@ -64,7 +64,12 @@ impl<'a> FastRows<'a> {
             {
                 // This thread's buffers from its last chunk, if any: fresh pages for every
                 // block cost more than the reading.
-                let (mut ends, mut line_ends, mut shapes, mut wide_shapes) = SPARE.take();
+                let Spare {
+                    mut ends,
+                    mut line_ends,
+                    mut shapes,
+                    mut wide_shapes,
+                } = SPARE.take();
                 // SAFETY: the processor has the features the function is compiled for.
                 unsafe { cell_ends(text, separator, &mut ends, &mut line_ends) };
                 // A shape's key decides it wholly: those worked out before stay right.
@@ -115,21 +120,34 @@ impl<'a> FastRows<'a> {
     }
 }
 
+/// The positions and shapes of a thread's last chunk, kept for its next.
+#[derive(Default)]
+struct Spare {
+    ends: Vec<u32>,
+    line_ends: Vec<u32>,
+    shapes: Vec<Shape>,
+    wide_shapes: Vec<WideShape>,
+}
+
 thread_local! {
-    /// The positions and shapes of this thread's last chunk, kept for its next.
-    #[allow(clippy::type_complexity)]
-    static SPARE: std::cell::Cell<(Vec<u32>, Vec<u32>, Vec<Shape>, Vec<WideShape>)> =
-        const { std::cell::Cell::new((Vec::new(), Vec::new(), Vec::new(), Vec::new())) };
+    static SPARE: std::cell::Cell<Spare> = const {
+        std::cell::Cell::new(Spare {
+            ends: Vec::new(),
+            line_ends: Vec::new(),
+            shapes: Vec::new(),
+            wide_shapes: Vec::new(),
+        })
+    };
 }
 
 impl Drop for FastRows<'_> {
     fn drop(&mut self) {
-        SPARE.set((
-            std::mem::take(&mut self.ends),
-            std::mem::take(&mut self.line_ends),
-            std::mem::take(&mut self.shapes),
-            std::mem::take(&mut self.wide_shapes),
-        ));
+        SPARE.set(Spare {
+            ends: std::mem::take(&mut self.ends),
+            line_ends: std::mem::take(&mut self.line_ends),
+            shapes: std::mem::take(&mut self.shapes),
+            wide_shapes: std::mem::take(&mut self.wide_shapes),
+        });
     }
 }
 
