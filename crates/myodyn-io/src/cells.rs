@@ -22,6 +22,10 @@
 //! `text.rs` (this returns where it stopped), so its results and its errors are those of
 //! that reader.
 
+// The shapes, the number conversions and the passes' tail serve the x86-64 reader only;
+// elsewhere `FastRows::new` gives None and they go unused.
+#![cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
+
 use crate::text::{Columns, POWERS_OF_TEN};
 
 /// The cells of a chunk's rows, read where they are plain numbers.
