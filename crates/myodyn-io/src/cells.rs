@@ -38,6 +38,8 @@ pub(crate) struct FastRows<'a> {
     line_ends: Vec<u32>,
     shapes: Vec<Shape>,
     wide_shapes: Vec<WideShape>,
+    /// Where empty and NaN cells are gaps (`allow_gaps`): the time column, which takes none.
+    gaps: Option<usize>,
     /// Reads in a row that stopped at once. Past a few (a column of NaN, cells too long)
     /// the rows are left to the row-by-row reader, and only one read in 64 tries again (the
     /// rows may change: NaN only at the start of a recording).
@@ -51,9 +53,16 @@ pub(crate) static ENABLED: std::sync::atomic::AtomicBool = std::sync::atomic::At
 impl<'a> FastRows<'a> {
     /// A reader of `text` (whole lines) whose rows hold `n_columns` cells separated by
     /// `separator` — `b' '` for runs of spaces (the first space of a run after a cell ends
-    /// it; the others lead the next cell) —; None where this processor has no AVX2 and BMI2,
-    /// or the text is too long for 32-bit positions.
-    pub fn new(text: &'a [u8], separator: u8, n_columns: usize) -> Option<FastRows<'a>> {
+    /// it; the others lead the next cell) —, where `gaps` is the time column's index if
+    /// empty and NaN cells are gaps (read as NaN in every other column) and None if they
+    /// stop the reader; None where this processor has no AVX2 and BMI2, or the text is too
+    /// long for 32-bit positions.
+    pub fn new(
+        text: &'a [u8],
+        separator: u8,
+        n_columns: usize,
+        gaps: Option<usize>,
+    ) -> Option<FastRows<'a>> {
         if n_columns == 0
             || text.len() >= u32::MAX as usize
             || !ENABLED.load(std::sync::atomic::Ordering::Relaxed)
@@ -87,6 +96,7 @@ impl<'a> FastRows<'a> {
                     line_ends,
                     shapes,
                     wide_shapes,
+                    gaps,
                     fruitless: 0,
                 });
             }
@@ -166,6 +176,8 @@ struct Form {
     sign_bit: u64,
     /// -1 where the exponent is negative, else 0.
     exponent_negative: i32,
+    /// Whether the cell is empty (but for spaces) or NaN: a gap where gaps are allowed.
+    gap: bool,
 }
 
 const NO_FORM: Form = Form {
@@ -173,6 +185,7 @@ const NO_FORM: Form = Form {
     fraction_digits: 0,
     sign_bit: 0,
     exponent_negative: 0,
+    gap: false,
 };
 
 /// A cell's shape: its bytes that are not digits and its length, and what follows from them;
@@ -317,8 +330,22 @@ impl Layout {
             fraction_digits: self.fraction_digits as i32,
             sign_bit: u64::from(self.negative) << 63,
             exponent_negative: -i32::from(self.exponent_negative),
+            gap: false,
         }
     }
+}
+
+/// Whether a cell (no digits in it, so its key is its bytes) is a gap as the row-by-row reader
+/// reads one: nothing but spaces, or what `str::parse` reads as NaN, between spaces.
+fn is_gap(bytes: &[u8]) -> bool {
+    let start = bytes.iter().position(|b| *b != b' ').unwrap_or(bytes.len());
+    let end = bytes
+        .iter()
+        .rposition(|b| *b != b' ')
+        .map_or(start, |k| k + 1);
+    let text = &bytes[start..end];
+    text.is_empty()
+        || std::str::from_utf8(text).is_ok_and(|t| t.parse::<f64>().is_ok_and(f64::is_nan))
 }
 
 /// The cell's bytes from its key: digits as '0', bytes past its end as 0.
@@ -342,7 +369,9 @@ fn shape_of(low: u64, high: u64, length: u32) -> Shape {
     if length > 16 {
         return shape;
     }
-    let Some(layout) = layout_of(&bytes_of_key(&[low, high], length)) else {
+    let bytes = bytes_of_key(&[low, high], length);
+    let Some(layout) = layout_of(&bytes) else {
+        shape.form.gap = is_gap(&bytes);
         return shape;
     };
     // Right-aligned: the last digit in byte 15.
@@ -366,7 +395,9 @@ fn wide_shape_of(key: [u64; 4], length: u32) -> WideShape {
     if length > 32 {
         return shape;
     }
-    let Some(layout) = layout_of(&bytes_of_key(&key, length)) else {
+    let bytes = bytes_of_key(&key, length);
+    let Some(layout) = layout_of(&bytes) else {
+        shape.form.gap = is_gap(&bytes);
         return shape;
     };
     let excess = layout
@@ -400,29 +431,31 @@ fn power_of(form: &Form, exponent: i32) -> i32 {
 }
 
 /// The value of a cell of `form` whose digits spell `significand` and `exponent`, and
-/// whether it is read exactly: Clinger's fast path, or Eisel–Lemire past it.
+/// whether it is read exactly: Clinger's fast path, or Eisel–Lemire past it; a gap is NaN,
+/// read where `gaps` allows.
 #[inline(always)]
-fn value_of(form: &Form, significand: u64, exponent: i32) -> (f64, bool) {
+fn value_of(form: &Form, significand: u64, exponent: i32, gaps: bool) -> (f64, bool) {
     let power = power_of(form, exponent);
     let exact = form.valid & (significand <= 1 << 53) & ((power + 22) as u32 <= 44);
     let digits = significand as f64;
     let divided = digits / POWERS_OF_TEN[(-power).clamp(0, 22) as usize];
     let multiplied = digits * POWERS_OF_TEN[power.clamp(0, 22) as usize];
     let magnitude = std::hint::select_unpredictable(power < 0, divided, multiplied);
-    if !exact && form.valid {
-        return wide_value_of(form, significand, exponent);
+    if !exact {
+        return wide_value_of(form, significand, exponent, gaps);
     }
     (f64::from_bits(magnitude.to_bits() | form.sign_bit), exact)
 }
 
 /// As [`value_of`] by Eisel–Lemire alone (cells of 17 or more digits are past Clinger's path).
 #[inline(always)]
-fn wide_value_of(form: &Form, significand: u64, exponent: i32) -> (f64, bool) {
+fn wide_value_of(form: &Form, significand: u64, exponent: i32, gaps: bool) -> (f64, bool) {
+    if !form.valid {
+        return (f64::NAN, form.gap & gaps);
+    }
     match eisel_lemire(significand, power_of(form, exponent)) {
-        Some(magnitude) if form.valid => {
-            (f64::from_bits(magnitude.to_bits() | form.sign_bit), true)
-        }
-        _ => (0.0, false),
+        Some(magnitude) => (f64::from_bits(magnitude.to_bits() | form.sign_bit), true),
+        None => (0.0, false),
     }
 }
 
@@ -644,6 +677,7 @@ mod avx2 {
             ref line_ends,
             ref mut shapes,
             ref mut wide_shapes,
+            gaps,
             ..
         } = *rows;
         let n = n_columns;
@@ -716,16 +750,29 @@ mod avx2 {
                         exact &= read_pair(
                             shapes,
                             text,
-                            a,
-                            b,
+                            (a, b),
                             targets[k].add(done),
                             targets[k + 1].add(done),
+                            gaps.is_some(),
                         );
                     } else {
-                        exact &= read_wide(wide_shapes, text, a, targets[k].add(done))
-                            & read_wide(wide_shapes, text, b, targets[k + 1].add(done));
+                        exact &= read_wide(wide_shapes, text, a, targets[k].add(done), gaps)
+                            & read_wide(wide_shapes, text, b, targets[k + 1].add(done), gaps);
                     }
                     k += 2;
+                }
+                if let Some(time) = gaps {
+                    // The time takes no gap: the row-by-row reader says so.
+                    exact &= !targets[time].add(done).read().is_nan();
+                    // A blank last cell is not a gap to that reader but the end of the line
+                    // (after a tab: OpenSim's trailing tab; after spaces: trailing spaces):
+                    // the row has a cell fewer. Only a comma makes an empty cell.
+                    if separator != b',' {
+                        let (begin, length) = cell(n - 1);
+                        exact &= !text[begin..begin + length as usize]
+                            .iter()
+                            .all(|b| *b == b' ');
+                    }
                 }
                 if !exact {
                     stopped = true;
@@ -826,10 +873,10 @@ mod avx2 {
     unsafe fn read_pair(
         shapes: &mut [Shape],
         text: &[u8],
-        (a, length_a): (usize, u32),
-        (b, length_b): (usize, u32),
+        ((a, length_a), (b, length_b)): ((usize, u32), (usize, u32)),
         value_a_slot: *mut f64,
         value_b_slot: *mut f64,
+        gaps: bool,
     ) -> bool {
         let bytes = _mm256_loadu2_m128i(
             text.as_ptr().add(b) as *const __m128i,
@@ -898,8 +945,8 @@ mod avx2 {
         let significand_b = _mm256_extract_epi64::<2>(combined) as u64;
         let exponent_a = (_mm256_extract_epi64::<1>(halves) as u64 >> 32) as i32;
         let exponent_b = (_mm256_extract_epi64::<3>(halves) as u64 >> 32) as i32;
-        let (value_a, exact_a) = value_of(&shape_a.form, significand_a, exponent_a);
-        let (value_b, exact_b) = value_of(&shape_b.form, significand_b, exponent_b);
+        let (value_a, exact_a) = value_of(&shape_a.form, significand_a, exponent_a, gaps);
+        let (value_b, exact_b) = value_of(&shape_b.form, significand_b, exponent_b, gaps);
         // SAFETY: the caller's slots.
         value_a_slot.write(value_a);
         value_b_slot.write(value_b);
@@ -915,6 +962,7 @@ mod avx2 {
         text: &[u8],
         (start, length): (usize, u32),
         value_slot: *mut f64,
+        gaps: Option<usize>,
     ) -> bool {
         let bytes = _mm256_loadu_si256(text.as_ptr().add(start) as *const __m256i);
         let digit_values = _mm256_sub_epi8(bytes, _mm256_set1_epi8(b'0' as i8));
@@ -975,7 +1023,12 @@ mod avx2 {
         let significand = (high & 0xFFFF_FFFF) * 10_000_000_000_000_000
             + (low & 0xFFFF_FFFF) * 100_000_000
             + (low >> 32);
-        let (value, exact) = wide_value_of(&shape.form, significand, (high >> 32) as i32);
+        let (value, exact) = wide_value_of(
+            &shape.form,
+            significand,
+            (high >> 32) as i32,
+            gaps.is_some(),
+        );
         let zeros = _mm256_testz_si256(
             digits,
             _mm256_loadu_si256(shape.zeros.as_ptr() as *const __m256i),
@@ -1006,6 +1059,13 @@ mod tests {
     /// padding, sign, point, exponent; leading zeros; any length), one in eight anything
     /// near them (doubled signs and points, stray letters, empty parts, a carriage return).
     fn random_cell(next: &mut impl FnMut() -> u64) -> String {
+        // Now and then a gap (or what looks like one).
+        if next().is_multiple_of(16) {
+            let gaps = [
+                "NaN", "nan", "", " ", "  NaN ", "-nan", "NAN", "inf", "NaNa", "\r",
+            ];
+            return gaps[(next() % gaps.len() as u64) as usize].to_string();
+        }
         let odd = next().is_multiple_of(8);
         let pick = |next: &mut dyn FnMut() -> u64, plain: &[&str], odd_too: &[&str]| {
             let all: Vec<&str> = plain
@@ -1058,12 +1118,17 @@ mod tests {
     fn rows_read_as_str_parse_reads_every_cell() {
         // Tabs and an odd count; commas, an even count and Windows line ends; one column
         // and OpenSim's trailing tab.
-        rows_read_as_str_parse_reads(b'\t', 5, "\n", 1);
-        rows_read_as_str_parse_reads(b',', 4, "\r\n", 2);
-        rows_read_as_str_parse_reads(b'\t', 1, "\t\n", 3);
+        rows_read_as_str_parse_reads(b'\t', 5, "\n", 1, None);
+        rows_read_as_str_parse_reads(b',', 4, "\r\n", 2, None);
+        rows_read_as_str_parse_reads(b'\t', 1, "\t\n", 3, None);
         // Runs of spaces (cells padded with spaces on either side), a trailing space.
-        rows_read_as_str_parse_reads(b' ', 4, "\n", 4);
-        rows_read_as_str_parse_reads(b' ', 3, " \r\n", 5);
+        rows_read_as_str_parse_reads(b' ', 4, "\n", 4, None);
+        rows_read_as_str_parse_reads(b' ', 3, " \r\n", 5, None);
+        // Gaps allowed (empty and NaN cells read as NaN but in the time column).
+        rows_read_as_str_parse_reads(b'\t', 5, "\n", 6, Some(0));
+        rows_read_as_str_parse_reads(b',', 4, "\r\n", 7, Some(2));
+        rows_read_as_str_parse_reads(b'\t', 3, "\t\n", 8, Some(0));
+        rows_read_as_str_parse_reads(b' ', 4, "\n", 9, Some(1));
     }
 
     /// Every table of the project's real data and fixtures (OpenSim's padded cells, CSV,
@@ -1112,6 +1177,99 @@ mod tests {
         std::fs::remove_dir_all(&spaced).unwrap();
     }
 
+    /// Tables with gaps — a channel of NaN throughout, and empty, blank and NaN cells here
+    /// and there — as .sto by tabs (with and without OpenSim's trailing tab), by runs of
+    /// spaces, and as CSV, read with gaps allowed and refused, with the vector reader and
+    /// without it: the same tables bit for bit, the same errors.
+    #[test]
+    fn gaps_read_the_same_with_and_without_the_vector_reader() {
+        use std::sync::atomic::Ordering;
+        let folder = std::env::temp_dir().join(format!("myodyn-gaps-{}", std::process::id()));
+        std::fs::create_dir_all(&folder).unwrap();
+        let mut next = xorshift(0x6A95_0000_1234_5678);
+        let rows = 3000;
+        for (k, (extension, separator, line_end)) in [
+            ("sto", "\t", "\n"),
+            ("sto", "\t", "\t\n"),
+            ("sto", " ", "\n"),
+            ("sto", "   ", " \r\n"),
+            ("csv", ",", "\r\n"),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let labels = ["time", "a", "b", "c", "d"].join(separator);
+            let mut text = if extension == "sto" {
+                format!("gaps\nversion=1\nnRows={rows}\nnColumns=5\nendheader\n{labels}\n")
+            } else {
+                format!("{labels}\n")
+            };
+            let gaps: &[&str] = if separator.starts_with(' ') {
+                &["NaN", "nan", "-nan", "NAN"]
+            } else {
+                &["NaN", "nan", "", " ", "  NaN "]
+            };
+            for row in 0..rows {
+                // The CSV's time has a gap in one row: an error either way.
+                let mut cells = vec![if extension == "csv" && row == 1500 {
+                    "NaN".to_string()
+                } else {
+                    format!("{}", row as f64 / 2000.0)
+                }];
+                for column in 1..5 {
+                    cells.push(if column == 2 {
+                        "NaN".to_string()
+                    } else if next().is_multiple_of(10) {
+                        // A blank last cell after a tab ends the line (a cell fewer).
+                        let gaps = if column == 4 { &gaps[..2] } else { gaps };
+                        gaps[(next() % gaps.len() as u64) as usize].to_string()
+                    } else {
+                        let value = (next() >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
+                        match next() % 3 {
+                            0 => format!("{value:.9}"),
+                            1 => format!("{value:e}"),
+                            _ => format!("{:.17e}", value * 1e-3),
+                        }
+                    });
+                }
+                text += &cells.join(separator);
+                text += line_end;
+            }
+            let path = folder.join(format!("gaps_{k}.{extension}"));
+            std::fs::write(&path, &text).unwrap();
+            for allow_gaps in [true, false] {
+                let options = crate::ReadOptions {
+                    allow_gaps,
+                    ..Default::default()
+                };
+                let read = || match crate::read_table(&path, &options) {
+                    Ok(table) => Ok(table
+                        .columns()
+                        .iter()
+                        .map(|c| c.iter().map(|v| v.to_bits()).collect())
+                        .collect::<Vec<Vec<u64>>>()),
+                    Err(e) => Err(e.to_string()),
+                };
+                let vector = read();
+                ENABLED.store(false, Ordering::Relaxed);
+                let scalar = read();
+                ENABLED.store(true, Ordering::Relaxed);
+                assert!(
+                    vector == scalar,
+                    "{} (allow_gaps {allow_gaps})",
+                    path.display()
+                );
+                assert_eq!(
+                    vector.is_ok(),
+                    allow_gaps && extension != "csv",
+                    "{}: {vector:?}",
+                    path.display()
+                );
+            }
+        }
+        std::fs::remove_dir_all(&folder).unwrap();
+    }
+
     /// A recording whose first 200 rows hold a NaN (a channel not yet connected) and the rest
     /// plain numbers: the row-by-row reader takes the NaN rows, and the vector reader takes
     /// the rows after them again.
@@ -1126,7 +1284,7 @@ mod tests {
             };
             text += &format!("{}.5\t{second}\n", k);
         }
-        let Some(mut rows) = FastRows::new(text.as_bytes(), b'\t', 2) else {
+        let Some(mut rows) = FastRows::new(text.as_bytes(), b'\t', 2, None) else {
             return;
         };
         let (mut start, mut line, mut read) = (0, 0, 0);
@@ -1156,7 +1314,7 @@ mod tests {
             (format!("2\t3\t\n{tail}"), 2, 0, 1),
             ("7\n".to_string(), 1, 0, 0),
         ] {
-            let Some(mut rows) = FastRows::new(text.as_bytes(), b'\t', n_columns) else {
+            let Some(mut rows) = FastRows::new(text.as_bytes(), b'\t', n_columns, None) else {
                 return;
             };
             let mut out = Columns::new(n_columns);
@@ -1333,7 +1491,7 @@ mod tests {
                     text += &cells.join(&char::from(separator).to_string());
                     text += "\n";
                 }
-                let (read, stops) = check_reader(text.as_bytes(), separator, 5);
+                let (read, stops) = check_reader(text.as_bytes(), separator, 5, None);
                 if read == usize::MAX {
                     return;
                 }
@@ -1346,7 +1504,13 @@ mod tests {
         }
     }
 
-    fn rows_read_as_str_parse_reads(separator: u8, n_columns: usize, line_end: &str, seed: u64) {
+    fn rows_read_as_str_parse_reads(
+        separator: u8,
+        n_columns: usize,
+        line_end: &str,
+        seed: u64,
+        gaps: Option<usize>,
+    ) {
         let mut next = xorshift(0x5EED_1234_9876_ABCD ^ seed);
         let mut text = String::new();
         for _ in 0..100_000 {
@@ -1354,17 +1518,32 @@ mod tests {
             text += &cells.join(&char::from(separator).to_string());
             text += line_end;
         }
-        let (read, stops) = check_reader(text.as_bytes(), separator, n_columns);
+        let (read, stops) = check_reader(text.as_bytes(), separator, n_columns, gaps);
         // Most rows have some cell the fast path refuses; enough are read to count.
         eprintln!("{read} rows read, {stops} stops");
         assert!(read > 20_000, "{read} rows read, {stops} stops");
     }
 
     /// What each line of `text` must read as, if the reader reads it: its cells by
-    /// `str::parse` (spaces trimmed; one `\r` ends a line; a tab and nothing but spaces
+    /// `str::parse` (spaces trimmed; one `\r` ends a line; a tab and nothing but white space
     /// after it end a tab-separated line), or None where a cell is not a finite number or the
-    /// count is not `n_columns` (the reader must then stop there).
-    fn expected_rows(text: &[u8], separator: u8, n_columns: usize) -> Vec<Option<Vec<f64>>> {
+    /// count is not `n_columns` (the reader must then stop there). With `gaps` (the time
+    /// column's index) a cell of spaces or NaN is NaN, but in the time column.
+    fn expected_rows(
+        text: &[u8],
+        separator: u8,
+        n_columns: usize,
+        gaps: Option<usize>,
+    ) -> Vec<Option<Vec<f64>>> {
+        let value = |k: usize, cell: &str| -> Option<f64> {
+            let parsed = cell.parse::<f64>();
+            if let Some(time) = gaps {
+                if cell.is_empty() || parsed.as_ref().is_ok_and(|v| v.is_nan()) {
+                    return (k != time).then_some(f64::NAN);
+                }
+            }
+            parsed.ok().filter(|v| v.is_finite())
+        };
         let mut lines: Vec<&[u8]> = text.split(|b| *b == b'\n').collect();
         lines.pop(); // after the last line end
         lines
@@ -1385,16 +1564,17 @@ mod tests {
                     }
                     return cells
                         .iter()
-                        .map(|cell| {
-                            let cell = std::str::from_utf8(cell).ok()?;
-                            cell.parse::<f64>().ok().filter(|v| v.is_finite())
-                        })
+                        .enumerate()
+                        .map(|(k, cell)| value(k, std::str::from_utf8(cell).ok()?))
                         .collect();
                 }
                 let mut cells: Vec<&[u8]> = line.split(|b| *b == separator).collect();
+                // The row-by-row reader drops a last cell of white space after a tab.
                 if separator == b'\t'
-                    && cells.len() == n_columns + 1
-                    && cells[n_columns].iter().all(|b| *b == b' ' || *b == b'\r')
+                    && cells.len() > 1
+                    && cells
+                        .last()
+                        .is_some_and(|c| c.iter().all(u8::is_ascii_whitespace))
                 {
                     cells.pop();
                 }
@@ -1403,10 +1583,8 @@ mod tests {
                 }
                 cells
                     .iter()
-                    .map(|cell| {
-                        let cell = std::str::from_utf8(cell).ok()?.trim_matches(' ');
-                        cell.parse::<f64>().ok().filter(|v| v.is_finite())
-                    })
+                    .enumerate()
+                    .map(|(k, cell)| value(k, std::str::from_utf8(cell).ok()?.trim_matches(' ')))
                     .collect()
             })
             .collect()
@@ -1415,10 +1593,15 @@ mod tests {
     /// Read `text` with the vector reader as the row-by-row reader uses it (each row where it
     /// stops is skipped, and reading goes on after it), checking every row read against
     /// [`expected_rows`]: the rows read and the stops.
-    fn check_reader(bytes: &[u8], separator: u8, n_columns: usize) -> (usize, usize) {
-        let expected = expected_rows(bytes, separator, n_columns);
+    fn check_reader(
+        bytes: &[u8],
+        separator: u8,
+        n_columns: usize,
+        gaps: Option<usize>,
+    ) -> (usize, usize) {
+        let expected = expected_rows(bytes, separator, n_columns, gaps);
         let text = String::from_utf8_lossy(bytes);
-        let Some(mut rows) = FastRows::new(bytes, separator, n_columns) else {
+        let Some(mut rows) = FastRows::new(bytes, separator, n_columns, gaps) else {
             eprintln!("no AVX2 here: nothing to check");
             return (usize::MAX, 0);
         };
@@ -1519,7 +1702,7 @@ mod tests {
                     }
                 }
                 mutant.push(b'\n');
-                let (rows, _) = check_reader(&mutant, separator, n_columns);
+                let (rows, _) = check_reader(&mutant, separator, n_columns, None);
                 if rows == usize::MAX {
                     return;
                 }

@@ -298,7 +298,8 @@ fn prepare_chunk<'a>(format: &RowFormat<'_>, text: &'a [u8]) -> (Option<FastRows
         Fields::Storage if memchr::memchr(b'\t', first_line).is_some() => b'\t',
         Fields::Storage => b' ',
     };
-    let fast = FastRows::new(text, separator, format.labels.len());
+    let gaps = format.options.allow_gaps.then_some(format.time_index);
+    let fast = FastRows::new(text, separator, format.labels.len(), gaps);
     let newlines = match &fast {
         Some(fast) => fast.line_count(),
         None => memchr::memchr_iter(b'\n', text).count(),
