@@ -3,9 +3,10 @@
 table written as OpenSim .sto and as CSV (9 significant digits, as OpenSim writes) and as the
 two writers labs' Python scripts use, numpy.savetxt (%.18e, 19 digits) and pandas.to_csv
 (shortest round trip, up to 17 digits), the .sto again with spaces for tabs (as SIMM-era .mot
-files and MATLAB's save -ascii separate cells), the real OpenSim inverse dynamics of data/gait_lowerlimb/walk36/id.sto, and ezc3d on data/c3d/mega.c3d.
+files and MATLAB's save -ascii separate cells), the .sto with channel 4 NaN throughout (a sensor
+not connected; myodyn reads it with allow_gaps), the real OpenSim inverse dynamics of data/gait_lowerlimb/walk36/id.sto, and ezc3d on data/c3d/mega.c3d.
 
-    python3 scripts/bench_tables.py make DIR    # DIR/emg_60s.sto, .csv, _numpy.csv, _pandas.csv, _spaces.sto
+    python3 scripts/bench_tables.py make DIR    # DIR/emg_60s.sto, .csv, _numpy.csv, _pandas.csv, _spaces.sto, _gaps.sto
     python3 scripts/bench_tables.py time DIR    # time the peers (best of 5)
 """
 import sys
@@ -30,6 +31,11 @@ def make(d):
     with open(f"{d}/emg_60s_spaces.sto", "w") as f:
         f.write(f"emg\nversion=1\nnRows={n}\nnColumns={channels + 1}\ninDegrees=no\nendheader\n")
         f.write("time " + " ".join(labels) + "\n" + rows.replace("\t", " ") + "\n")
+    gaps = "\n".join("\t".join("NaN" if k == 4 else f"{v:.9g}" for k, v in enumerate((t[i], *data[i])))
+                     for i in range(n))
+    with open(f"{d}/emg_60s_gaps.sto", "w") as f:
+        f.write(f"emg\nversion=1\nnRows={n}\nnColumns={channels + 1}\ninDegrees=no\nendheader\n")
+        f.write("time\t" + "\t".join(labels) + "\n" + gaps + "\n")
     with open(f"{d}/emg_60s.csv", "w") as f:
         f.write("time," + ",".join(labels) + "\n" + rows.replace("\t", ",") + "\n")
     table = np.column_stack([t, data])
@@ -63,6 +69,9 @@ def run(d):
     spaces, runs = f"{d}/emg_60s_spaces.sto", r"\s+"
     print(f"pandas.read_csv emg_60s_spaces.sto: {best(lambda: pd.read_csv(spaces, sep=runs, skiprows=6)) * 1e3:.1f} ms")
     print(f"numpy.loadtxt emg_60s_spaces.sto: {best(lambda: np.loadtxt(spaces, skiprows=7), 3) * 1e3:.1f} ms")
+    gapped = f"{d}/emg_60s_gaps.sto"
+    print(f"pandas.read_csv emg_60s_gaps.sto: {best(lambda: pd.read_csv(gapped, sep=tab, skiprows=6)) * 1e3:.1f} ms")
+    print(f"numpy.loadtxt emg_60s_gaps.sto: {best(lambda: np.loadtxt(gapped, skiprows=7), 3) * 1e3:.1f} ms")
     # A real OpenSim output (inverse dynamics of walk36: tabs and padded cells).
     real = "data/gait_lowerlimb/walk36/id.sto"
     print(f"pandas.read_csv walk36_id.sto: {best(lambda: pd.read_csv(real, sep=tab, skiprows=6)) * 1e3:.1f} ms")

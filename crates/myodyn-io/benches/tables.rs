@@ -1,7 +1,7 @@
 //! Reading text tables and C3D analogs, for `scripts/bench_tables.sh` (the peers — pandas,
 //! numpy.loadtxt, ezc3d — are timed on the same files in the same run by
 //! scripts/bench_tables.py). Files: $MYODYN_BENCH_DIR/emg_60s.sto, .csv, _numpy.csv,
-//! _pandas.csv and _spaces.sto, and data/c3d/mega.c3d.
+//! _pandas.csv, _spaces.sto and _gaps.sto, and data/c3d/mega.c3d.
 use criterion::{criterion_group, criterion_main, Criterion};
 use myodyn_io::{read_c3d_analogs, read_table, ReadOptions};
 use std::path::PathBuf;
@@ -18,15 +18,19 @@ fn tables(c: &mut Criterion) {
         "emg_60s_numpy.csv",
         "emg_60s_pandas.csv",
         "emg_60s_spaces.sto",
+        "emg_60s_gaps.sto",
     ] {
         let path = dir.join(name);
         if !path.exists() {
             eprintln!("{} missing: run scripts/bench_tables.sh", path.display());
             continue;
         }
-        group.bench_function(name, |b| {
-            b.iter(|| read_table(&path, &ReadOptions::default()).unwrap())
-        });
+        // The table with a channel of NaN is read as a run with allow_gaps reads it.
+        let options = ReadOptions {
+            allow_gaps: name.contains("gaps"),
+            ..Default::default()
+        };
+        group.bench_function(name, |b| b.iter(|| read_table(&path, &options).unwrap()));
     }
     // A real OpenSim output: inverse dynamics of walk36 (6097 rows x 24 columns, padded cells).
     let id =
