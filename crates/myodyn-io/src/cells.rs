@@ -542,6 +542,35 @@ unsafe fn cell_ends(text: &[u8], separator: u8, ends: &mut Vec<u32>, line_ends: 
     }
 }
 
+/// Empty the passes' position lists and size them for `text`.
+fn clear_ends(text: &[u8], ends: &mut Vec<u32>, line_ends: &mut Vec<u32>) {
+    ends.clear();
+    ends.reserve(text.len() / 6 + 128);
+    line_ends.clear();
+    line_ends.reserve(text.len() / 64 + 128);
+}
+
+/// The cell ends of a block of `width` bytes (bit k for byte k) from where its separators and
+/// line ends are. With `runs` (spaces separate) a space ends a cell only where it follows
+/// neither a space nor a line end; `after_blank` says whether the byte before the block was
+/// one, and is set for the next block.
+#[inline(always)]
+fn block_ends(
+    is_separator: u64,
+    is_newline: u64,
+    runs: bool,
+    after_blank: &mut u64,
+    width: u32,
+) -> u64 {
+    if !runs {
+        return is_separator | is_newline;
+    }
+    let blank = is_separator | is_newline;
+    let previous_blank = blank << 1 | *after_blank;
+    *after_blank = (blank >> (width - 1)) & 1;
+    (is_separator & !previous_blank) | is_newline
+}
+
 /// The ends from byte `at` of `text` on, one byte at a time (the passes' last bytes);
 /// `after_blank`: whether the byte before `at` is a space or a line end.
 fn tail_ends(
@@ -580,10 +609,7 @@ mod avx512 {
         ends: &mut Vec<u32>,
         line_ends: &mut Vec<u32>,
     ) {
-        ends.clear();
-        ends.reserve(text.len() / 6 + 128);
-        line_ends.clear();
-        line_ends.reserve(text.len() / 64 + 128);
+        super::clear_ends(text, ends, line_ends);
         let separators = _mm512_set1_epi8(separator as i8);
         let newlines = _mm512_set1_epi8(b'\n' as i8);
         let offsets: [u8; 64] = std::array::from_fn(|k| k as u8);
@@ -597,14 +623,7 @@ mod avx512 {
             let bytes = _mm512_loadu_si512(text.as_ptr().add(at) as *const __m512i);
             let is_newline = _mm512_cmpeq_epi8_mask(bytes, newlines);
             let is_separator = _mm512_cmpeq_epi8_mask(bytes, separators);
-            let hits = if runs {
-                let blank = is_separator | is_newline;
-                let previous_blank = blank << 1 | after_blank;
-                after_blank = blank >> 63;
-                (is_separator & !previous_blank) | is_newline
-            } else {
-                is_separator | is_newline
-            };
+            let hits = super::block_ends(is_separator, is_newline, runs, &mut after_blank, 64);
             append(ends, at as u32, hits, offsets);
             append(line_ends, at as u32, is_newline, offsets);
             at += 64;
@@ -811,29 +830,25 @@ mod avx2 {
         ends: &mut Vec<u32>,
         line_ends: &mut Vec<u32>,
     ) {
-        ends.clear();
-        ends.reserve(text.len() / 6 + 64);
-        line_ends.clear();
-        line_ends.reserve(text.len() / 64 + 64);
+        super::clear_ends(text, ends, line_ends);
         let separators = _mm256_set1_epi8(separator as i8);
         let newlines = _mm256_set1_epi8(b'\n' as i8);
         let runs = separator == b' ';
         // As in the 64-byte pass.
-        let mut after_blank = 1u32;
+        let mut after_blank = 1u64;
         let mut at = 0;
         while at + 32 <= text.len() {
             // SAFETY: 32 bytes from `at` are inside `text`.
             let bytes = _mm256_loadu_si256(text.as_ptr().add(at) as *const __m256i);
             let is_newline = _mm256_movemask_epi8(_mm256_cmpeq_epi8(bytes, newlines)) as u32;
             let is_separator = _mm256_movemask_epi8(_mm256_cmpeq_epi8(bytes, separators)) as u32;
-            let hits = if runs {
-                let blank = is_separator | is_newline;
-                let previous_blank = blank << 1 | after_blank;
-                after_blank = blank >> 31;
-                (is_separator & !previous_blank) | is_newline
-            } else {
-                is_separator | is_newline
-            };
+            let hits = super::block_ends(
+                u64::from(is_separator),
+                u64::from(is_newline),
+                runs,
+                &mut after_blank,
+                32,
+            ) as u32;
             write_positions(ends, at as u32, hits, 4);
             write_positions(line_ends, at as u32, is_newline, 1);
             at += 32;
