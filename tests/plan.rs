@@ -216,6 +216,22 @@ fn reserved_tables_are_errors_naming_the_key() {
 }
 
 #[test]
+fn a_configuration_without_output_names_the_table_not_line_one() {
+    let dir = scratch("no_output");
+    let config = config_copy("gait_c3d_emg.toml", &dir, |t| {
+        let at = t.find("[output]").expect("the example has [output]");
+        t[..at].to_string()
+    });
+    rejected_by_check_and("run", &config, &["no [output] table", "dir = "]);
+    // [output] without its dir still names the missing key.
+    let config = config_copy("gait_c3d_emg.toml", &dir, |t| {
+        let at = t.find("[output]").expect("the example has [output]");
+        format!("{}[output]\nformat = \"csv\"\n", &t[..at])
+    });
+    rejected_by_check_and("run", &config, &["missing field `dir`"]);
+}
+
+#[test]
 fn the_plan_is_a_library_value_that_runs_without_reading_again() {
     use myodyn::plan::{Plan, Purpose};
     let config =

@@ -790,11 +790,24 @@ impl Config {
     /// against its folder).
     pub fn parse(text: &str, path: &Path) -> Result<Config> {
         let mut config: Config = toml::from_str(text).map_err(|e| {
+            let message = e.message().trim().to_string();
+            // A required table missing from the file is reported at line 1: name the table.
+            if message == "missing field `output`"
+                && text
+                    .parse::<toml::Table>()
+                    .is_ok_and(|top| !top.contains_key("output"))
+            {
+                return Error::in_file(
+                    path,
+                    "there is no [output] table, which every configuration needs: \
+                     [output] dir = \"…\" names the folder the run writes \
+                     (docs/configuration.md)",
+                );
+            }
             let location = e.span().map(|span| {
                 let line = text[..span.start.min(text.len())].matches('\n').count() + 1;
                 format!("line {line}")
             });
-            let message = e.message().trim().to_string();
             let err = Error::in_file(path, message);
             match location {
                 Some(l) => err.with_location(l),
