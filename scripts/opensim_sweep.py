@@ -35,20 +35,36 @@ def write_sto(path, name, labels, rows):
             f.write(f"{k}\t" + "\t".join(f"{v:.15g}" for v in row) + "\n")
 
 
+def column_label(labels, coordinate):
+    """The column of `coordinate`: its own name, or the path OpenSim 4's states and Moco tables
+    label it with (/jointset/<joint>/<coordinate>/value); None where there is neither."""
+    if coordinate in labels:
+        return coordinate
+    paths = [
+        label
+        for label in labels
+        if label.startswith("/jointset/") and label.endswith(f"/{coordinate}/value") and label.count("/") == 4
+    ]
+    return paths[0] if len(paths) == 1 else None
+
+
 def motion_ranges(paths, coordinates, model):
     low = {c: float("inf") for c in coordinates}
     high = {c: float("-inf") for c in coordinates}
+    coordinate_set = model.getCoordinateSet()
     for path in paths:
         storage = osim.Storage(path)
-        if storage.isInDegrees():
-            model.getSimbodyEngine().convertDegreesToRadians(storage)
         labels = [storage.getColumnLabels().get(i) for i in range(storage.getColumnLabels().getSize())]
         for c in coordinates:
-            if c not in labels:
-                sys.exit(f"{path}: no column '{c}'")
+            label = column_label(labels, c)
+            if label is None:
+                sys.exit(f"{path}: no column '{c}' (nor /jointset/<joint>/{c}/value)")
             column = osim.ArrayDouble()
-            storage.getDataColumn(c, column)
+            storage.getDataColumn(label, column)
             values = [column.get(i) for i in range(column.getSize())]
+            # Converted here, not by the model's engine: it knows coordinates by name only.
+            if storage.isInDegrees() and coordinate_set.get(c).getMotionType() == osim.Coordinate.Rotational:
+                values = [v * 3.141592653589793 / 180.0 for v in values]
             low[c] = min(low[c], min(values))
             high[c] = max(high[c], max(values))
     return low, high

@@ -94,6 +94,28 @@ pub fn trial_cycles(
     )))
 }
 
+/// What a user should know when `[cycles]` found no whole cycle in a trial (it is then judged
+/// whole: nothing is flagged): one sentence naming the signal and the crossings found.
+pub fn no_cycle_warning(
+    config: &Config,
+    trial: &TrialSection,
+    cycles: Option<&[Cycle]>,
+) -> Option<String> {
+    let section = config.cycles.as_ref()?;
+    if !cycles?.is_empty() {
+        return None;
+    }
+    Some(format!(
+        "trial {}: [cycles] found no whole cycle (two {} crossings of {}), so none of it is flagged: the trial is shorter than one cycle, or the signal's threshold or crossing does not fit it",
+        trial.name,
+        match section.crossing {
+            CrossingChoice::Rising => "rising",
+            CrossingChoice::Falling => "falling",
+        },
+        section.signal
+    ))
+}
+
 /// Per frame, whether the segmenting leg's foot is off the ground by the trial's
 /// `ground_reactions` file (`[cycles] swing_force_column` below `swing_force_threshold_n`), or
 /// None when the section or the trial gives no such file (swing then comes from the segmenting

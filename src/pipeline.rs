@@ -28,9 +28,17 @@ pub fn compute(plan: &Plan) -> Result<Outcome> {
 }
 
 /// What building the plan left out (frames no other file covers) goes, per trial, into the
-/// "warnings" of every metrics.json and onto the terminal.
+/// "warnings" of every metrics.json and onto the terminal; what the readers tolerated in the
+/// input files (the plan's notes) onto the terminal.
 pub fn add_plan_warnings(plan: &Plan, outcome: &mut Outcome) {
     let mut printed = false;
+    for note in &plan.notes {
+        outcome.summary.push_str(&format!(
+            "{}note: {note}\n",
+            if printed { "" } else { "\n" }
+        ));
+        printed = true;
+    }
     for (trial, planned) in plan.config.trials.iter().zip(&plan.trials) {
         if planned.warnings.is_empty() {
             continue;

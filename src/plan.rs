@@ -4,7 +4,7 @@
 //! `run` and `calibrate` build the same plan and then compute from it without reading an input
 //! file again. So whatever `run` would reject, `check` rejects.
 
-use crate::cycles::trial_cycles;
+use crate::cycles::{no_cycle_warning, trial_cycles};
 use crate::error::{Error, Result};
 use crate::parameters::variables;
 use crate::trial::{
@@ -168,6 +168,9 @@ pub struct Plan {
     pub emg_assisted: Option<EmgAssistedPlan>,
     /// With a `[calibration]` table.
     pub calibration: Option<CalibrationPlan>,
+    /// What the readers tolerated in the input files (a header's wrong nColumns, a C3D's
+    /// unnamed channels), one sentence each naming the file.
+    pub notes: Vec<String>,
 }
 
 fn setting_error(config: &Config, key: &str, message: String) -> Error {
@@ -607,7 +610,7 @@ fn emg_trials(
                 // Every muscle must be driven by channels the file has.
                 excitation_columns(subject, &emg.envelopes).map_err(|e| e.with_path(&emg.file))?;
             }
-            let (inputs, warnings) = trial_inputs(trial, subject, &emg.envelopes, config)?;
+            let (inputs, mut warnings) = trial_inputs(trial, subject, &emg.envelopes, config)?;
             plausible_fibres(subject, &inputs, &trial.name, config)?;
             let duration = emg.envelopes.time()[emg.envelopes.n_rows() - 1] - emg.envelopes.time()[0];
             for m in &subject.muscles {
@@ -624,6 +627,7 @@ fn emg_trials(
                 }
             }
             let cycles = trial_cycles(config, trial, &inputs)?;
+            warnings.extend(no_cycle_warning(config, trial, cycles.as_deref()));
             Ok(PlannedTrial {
                 emg: Some(emg),
                 inputs: Some(inputs),
@@ -676,9 +680,10 @@ impl Plan {
                     .iter()
                     .zip(session)
                     .map(|(trial, emg)| {
-                        let (inputs, warnings) = inputs_of(&config, subject, trial)?;
+                        let (inputs, mut warnings) = inputs_of(&config, subject, trial)?;
                         plausible_fibres(subject, &inputs, &trial.name, &config)?;
                         let cycles = trial_cycles(&config, trial, &inputs)?;
+                        warnings.extend(no_cycle_warning(&config, trial, cycles.as_deref()));
                         Ok(PlannedTrial {
                             emg,
                             inputs: Some(inputs),
@@ -693,6 +698,7 @@ impl Plan {
             Some(subject) => calibration_plan(&config, subject)?,
             None => None,
         };
+        let notes = myodyn_io::notes_of(&config.input_files());
         Ok(Plan {
             config,
             purpose,
@@ -701,6 +707,7 @@ impl Plan {
             static_optimization,
             emg_assisted,
             calibration,
+            notes,
         })
     }
 
@@ -752,6 +759,9 @@ impl Plan {
                 s.dofs.join(", ")
             ));
         }
+        for note in &self.notes {
+            out.push_str(&format!("  note: {note}\n"));
+        }
         for (trial, planned) in config.trials.iter().zip(&self.trials) {
             out.push_str(&format!("  trial {}:\n", trial.name));
             if let Some(emg) = &planned.emg {
@@ -802,6 +812,9 @@ impl Plan {
                         format!(" ({})", by_rule.join(", "))
                     }
                 ));
+            }
+            for w in &planned.warnings {
+                out.push_str(&format!("    warning: {w}\n"));
             }
         }
         if let Some(so) = &self.static_optimization {

@@ -34,7 +34,8 @@ const MAX_ANGLE_RAD: f64 = 4.0 * std::f64::consts::PI;
 const MAX_TRANSLATION_M: f64 = 100.0;
 
 fn is_translation(label: &str) -> bool {
-    label.ends_with("_tx") || label.ends_with("_ty") || label.ends_with("_tz")
+    let name = myodyn_io::coordinate_of_path(label).unwrap_or(label);
+    name.ends_with("_tx") || name.ends_with("_ty") || name.ends_with("_tz")
 }
 
 /// The kinematics' `coordinates` within what a body can do: an error naming the file, the
@@ -1268,4 +1269,17 @@ pub fn inputs_of(
     })?;
     let id = read_table(id_path, &ReadOptions::default())?;
     trial_inputs(trial, subject, &id, config)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::is_translation;
+
+    #[test]
+    fn translations_are_known_by_name_and_by_opensim_path() {
+        assert!(is_translation("pelvis_tx"));
+        assert!(is_translation("/jointset/ground_pelvis/pelvis_ty/value"));
+        assert!(!is_translation("/jointset/hip_r/hip_flexion_r/value"));
+        assert!(!is_translation("knee_angle_r"));
+    }
 }

@@ -34,6 +34,7 @@ fn every_shipped_example_that_has_its_data_passes_check() {
         "gait_lowerlimb_so.toml",
         "gait_lowerlimb_assisted.toml",
         "mega_knee_emg.toml",
+        "moco_walk.toml",
     ] {
         let config = root().join("configs").join(example);
         let (ok, out, err) = myodyn(&["check", config.to_str().unwrap()]);

@@ -562,3 +562,39 @@ fn the_swing_rule_takes_swing_from_ground_reaction_forces_when_given() {
         "{err}"
     );
 }
+
+/// OpenSim 4's states and Moco's tables label a coordinate by its path: `[cycles] signal =
+/// "knee_angle_r"` finds `/jointset/walker_knee_r/knee_angle_r/value` of the Moco walking
+/// kinematics (data/walking_moco). That trial holds one stride, so no whole cycle: `check`,
+/// the terminal and metrics.json say so instead of a silent "0 of 0 cycles"; `check` also
+/// notes the file's wrong nColumns.
+#[test]
+fn coordinates_labelled_by_opensim_paths_are_found_and_one_stride_is_said() {
+    let dir = scratch_in("real_data", "moco_paths");
+    let config = config_copy("moco_walk.toml", &dir, |t| {
+        format!("{t}\n[cycles]\nsignal = \"knee_angle_r\"\ncrossing = \"falling\"\n")
+    });
+    let warning = "[cycles] found no whole cycle (two falling crossings of knee_angle_r)";
+    let (ok, out, err) = myodyn(&["check", config.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    assert!(
+        out.contains("0 cycles, 0 flagged") && out.contains(warning),
+        "{out}"
+    );
+    // Its header's nColumns=40 against 32 labels is tolerated, and said.
+    assert!(
+        out.contains("note: ") && out.contains("coordinates.sto: header says nColumns=40"),
+        "{out}"
+    );
+    let (ok, out, err) = myodyn(&["run", config.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    assert!(out.contains(warning), "{out}");
+    let metrics = json(&dir.join("runs/moco_walk/metrics.json"));
+    let warnings = metrics["trials"][0]["warnings"].as_array().unwrap();
+    assert!(
+        warnings
+            .iter()
+            .any(|w| w.as_str().unwrap().contains(warning)),
+        "{warnings:?}"
+    );
+}

@@ -30,7 +30,7 @@ mod delimited;
 mod error;
 mod memo;
 mod powers_of_five;
-pub use memo::{read_scope, ReadScope};
+pub use memo::{notes_of, read_scope, ReadScope};
 mod sto;
 mod table;
 mod text;
@@ -40,7 +40,7 @@ pub use c3d::{parse_c3d_analogs, read_c3d_analogs};
 pub use delimited::{format_csv, read_csv, write_csv};
 pub use error::{Error, Result};
 pub use sto::{format_sto, parse_sto, read_sto, write_sto};
-pub use table::Table;
+pub use table::{coordinate_of_path, Table};
 pub use text::ReadOptions;
 
 use std::path::Path;

@@ -3,6 +3,7 @@
 //! and copied thereafter. Outside a scope every read goes to the disk. An entry is keyed by the
 //! file's canonical path, length and modification time and the read options, so a file changed
 //! on disk since is read again; errors are not kept. The last scope to end empties the store.
+//! What the readers tolerated in a file (its table's notes) is kept too, for [`notes_of`].
 
 use crate::{Result, Table};
 use std::collections::HashMap;
@@ -27,6 +28,8 @@ struct Key {
 struct Kept {
     tables: HashMap<Key, Table>,
     values: usize,
+    /// The notes of each file read in the scope, by canonical path (kept whatever the budget).
+    notes: HashMap<PathBuf, Vec<String>>,
 }
 
 fn kept() -> &'static Mutex<Kept> {
@@ -53,6 +56,7 @@ impl Drop for ReadScope {
         if SCOPES.fetch_sub(1, Ordering::SeqCst) == 1 {
             kept.tables.clear();
             kept.values = 0;
+            kept.notes.clear();
         }
     }
 }
@@ -86,9 +90,28 @@ pub(crate) fn read_kept(
     let table = read()?;
     let values = table.time().len() * (table.labels().len() + 1);
     let mut kept = kept().lock().expect("not poisoned");
+    if !table.notes.is_empty() {
+        kept.notes.insert(key.path.clone(), table.notes.clone());
+    }
     if kept.values + values <= BUDGET_VALUES {
         kept.values += values;
         kept.tables.insert(key, table.clone());
     }
     Ok(table)
+}
+
+/// What the readers tolerated in those of `paths` read in the open scope (a header's wrong
+/// nColumns, a C3D's unnamed or repeated channels), one sentence each naming the file.
+pub fn notes_of(paths: &[PathBuf]) -> Vec<String> {
+    let kept = kept().lock().expect("not poisoned");
+    let mut out = Vec::new();
+    for path in paths {
+        let Ok(canonical) = std::fs::canonicalize(path) else {
+            continue;
+        };
+        for note in kept.notes.get(&canonical).into_iter().flatten() {
+            out.push(format!("{}: {note}", path.display()));
+        }
+    }
+    out
 }

@@ -115,14 +115,25 @@ impl Table {
         }
     }
 
-    /// Index of a column by its label; the error lists the labels that do exist.
+    /// Index of a column by its label — or, for a coordinate, by the path OpenSim 4's states
+    /// and Moco tables label it with (`knee_angle_r` finds `/jointset/knee_r/knee_angle_r/value`
+    /// where no column is called `knee_angle_r`); the error lists the labels that do exist.
     pub fn index_of(&self, label: &str) -> Result<usize> {
-        self.labels.iter().position(|l| l == label).ok_or_else(|| {
-            self.described(Error::new(format!(
+        if let Some(index) = self.labels.iter().position(|l| l == label) {
+            return Ok(index);
+        }
+        let mut paths = self
+            .labels
+            .iter()
+            .enumerate()
+            .filter(|(_, l)| coordinate_of_path(l) == Some(label));
+        match (paths.next(), paths.next()) {
+            (Some((index, _)), None) => Ok(index),
+            _ => Err(self.described(Error::new(format!(
                 "no column '{label}'; the columns are: {}",
                 self.labels.join(", ")
-            )))
-        })
+            )))),
+        }
     }
 
     /// The values of a column by its label.
@@ -306,6 +317,15 @@ impl Table {
     }
 }
 
+/// The coordinate that a column label of OpenSim 4's states and Moco tables names by its path
+/// (`knee_angle_r` of `/jointset/walker_knee_r/knee_angle_r/value`); None for other labels
+/// (a coordinate's `/speed`, a muscle's state).
+pub fn coordinate_of_path(label: &str) -> Option<&str> {
+    let inner = label.strip_prefix("/jointset/")?.strip_suffix("/value")?;
+    let (joint, coordinate) = inner.split_once('/')?;
+    (!joint.is_empty() && !coordinate.is_empty() && !coordinate.contains('/')).then_some(coordinate)
+}
+
 /// A time for a message: nine decimals at most (a printed clock's own digits, not the binary
 /// rounding of its sum).
 fn short(seconds: f64) -> String {
@@ -384,6 +404,55 @@ mod tests {
         let err = table().column("c").unwrap_err();
         assert!(err.message.contains("no column 'c'"));
         assert!(err.message.contains("a, b"));
+    }
+
+    #[test]
+    fn coordinates_are_found_by_their_opensim_paths() {
+        let t = Table::new(
+            vec![0.0, 0.01],
+            vec![
+                "/jointset/walker_knee_r/knee_angle_r/value".into(),
+                "/jointset/walker_knee_r/knee_angle_r/speed".into(),
+                "/jointset/ankle_r/ankle_angle_r/value".into(),
+                "ankle_angle_r".into(),
+                "/forceset/soleus_r/activation".into(),
+            ],
+            vec![
+                vec![0.1, 0.2],
+                vec![1.0, 2.0],
+                vec![3.0, 4.0],
+                vec![5.0, 6.0],
+                vec![0.0; 2],
+            ],
+        )
+        .unwrap();
+        assert_eq!(t.column("knee_angle_r").unwrap(), &[0.1, 0.2]);
+        // A column of the very name comes first.
+        assert_eq!(t.column("ankle_angle_r").unwrap(), &[5.0, 6.0]);
+        // Speeds and muscle states are not coordinates' values.
+        assert!(t.column("soleus_r").is_err());
+        let selected = t.select(&["knee_angle_r".into()]).unwrap();
+        assert_eq!(selected.labels(), &["knee_angle_r".to_string()]);
+        assert_eq!(
+            coordinate_of_path("/jointset/hip_r/hip_flexion_r/value"),
+            Some("hip_flexion_r")
+        );
+        for other in [
+            "/jointset//x/value",
+            "/jointset/j/a/b/value",
+            "/jointset/j/x/speed",
+            "x",
+        ] {
+            assert_eq!(coordinate_of_path(other), None, "{other}");
+        }
+        // Two paths to one name (no model has them) are not guessed between.
+        let twice = Table::new(
+            vec![0.0],
+            vec!["/jointset/a/x/value".into(), "/jointset/b/x/value".into()],
+            vec![vec![1.0], vec![2.0]],
+        )
+        .unwrap();
+        assert!(twice.column("x").is_err());
     }
 
     #[test]
