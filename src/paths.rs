@@ -5,6 +5,7 @@
 //! writes the subject with its paths.
 
 use crate::error::{Error, Result};
+use crate::trial::{bounded, MAX_ANGLE_RAD, MAX_LENGTH_M, MAX_MOMENT_ARM_M};
 use myodyn_io::{read_table, write_atomic, ReadOptions, Table};
 use myodyn_model::path_fit::{fit_path, PathFit};
 use myodyn_model::stiffness::CROSSES_JOINT_M;
@@ -60,6 +61,31 @@ fn read_sweep(dir: &Path) -> Result<(Table, Table, Vec<Table>)> {
                 ),
             ));
         }
+    }
+    // A sweep's numbers within what a body has, like a trial's (a corrupted file's 4e214 m
+    // moment arm would make the fit overflow).
+    bounded(
+        &coordinates,
+        coordinates.labels().iter(),
+        MAX_ANGLE_RAD,
+        "a joint angle",
+        "rad",
+    )?;
+    bounded(
+        &lengths,
+        lengths.labels().iter(),
+        MAX_LENGTH_M,
+        "a muscle-tendon length",
+        "m",
+    )?;
+    for table in &arms {
+        bounded(
+            table,
+            table.labels().iter(),
+            MAX_MOMENT_ARM_M,
+            "a moment arm",
+            "m",
+        )?;
     }
     for table in std::iter::once(&lengths).chain(&arms) {
         if table.n_rows() != coordinates.n_rows() {

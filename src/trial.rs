@@ -24,13 +24,13 @@ const MAX_EMG_MAGNITUDE: f64 = 1e100;
 /// Bounds beyond which a geometry or inverse-dynamics value cannot be a body's (they are
 /// generous: a horse's moment arms and an athlete's moments sit far inside them) and products
 /// of them would overflow.
-const MAX_MOMENT_ARM_M: f64 = 1.0;
-const MAX_LENGTH_M: f64 = 10.0;
+pub(crate) const MAX_MOMENT_ARM_M: f64 = 1.0;
+pub(crate) const MAX_LENGTH_M: f64 = 10.0;
 const MAX_SPEED_M_PER_S: f64 = 100.0;
 const MAX_MOMENT_NM: f64 = 1e6;
 /// No joint turns further than two full turns from its zero, and no translation (`_tx`, `_ty`,
 /// `_tz`) is beyond 100 m.
-const MAX_ANGLE_RAD: f64 = 4.0 * std::f64::consts::PI;
+pub(crate) const MAX_ANGLE_RAD: f64 = 4.0 * std::f64::consts::PI;
 const MAX_TRANSLATION_M: f64 = 100.0;
 
 fn is_translation(label: &str) -> bool {
@@ -57,7 +57,7 @@ fn bounded_coordinates(kinematics: &Table, coordinates: &[&str]) -> Result<()> {
 
 /// Every value of `columns` in `table` within ±`limit`: an error naming the file, the column and
 /// the row otherwise.
-fn bounded<'a>(
+pub(crate) fn bounded<'a>(
     table: &Table,
     columns: impl Iterator<Item = &'a String>,
     limit: f64,

@@ -226,4 +226,26 @@ fn a_broken_sweep_says_what_is_missing() {
     let (ok, _, err) = run();
     assert!(!ok && err.contains("'knee_angle_r' does not vary"), "{err}");
     assert!(!out.exists(), "nothing written");
+    // One digit of a moment arm turned into an exponent (the fuzz harness's seed 20261217:
+    // 0.0422948044545216 → 0.042294804454e216) is refused with its line, not fitted to inf.
+    std::fs::copy(
+        fixture.join("coordinates.sto"),
+        sweep.join("coordinates.sto"),
+    )
+    .unwrap();
+    let text = std::fs::read_to_string(fixture.join("moment_arms_knee_angle_r.sto")).unwrap();
+    assert!(text.contains("0.0422948044545216"));
+    std::fs::write(
+        sweep.join("moment_arms_knee_angle_r.sto"),
+        text.replacen("0.0422948044545216", "0.042294804454e216", 1),
+    )
+    .unwrap();
+    let (ok, _, err) = run();
+    assert!(
+        !ok && err.contains("moment_arms_knee_angle_r.sto")
+            && err.contains("a moment arm of 4.2294804454e214 m")
+            && err.contains("line "),
+        "{err}"
+    );
+    assert!(!out.exists(), "nothing written");
 }
