@@ -18,6 +18,8 @@ pub struct StoHeader {
     pub n_rows: Option<usize>,
     pub n_columns: Option<usize>,
     pub in_degrees: bool,
+    /// Whether an `inDegrees=` line was there (`in_degrees` is otherwise the default).
+    pub in_degrees_given: bool,
 }
 
 /// Read an OpenSim storage or motion file (a block at a time: its text is never held whole).
@@ -142,6 +144,18 @@ fn read_blocks(
         table.name = name;
     }
     table.in_degrees = header.in_degrees;
+    let motion = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("mot"));
+    if motion && header.version.is_none() && !header.in_degrees_given {
+        // OpenSim's Storage reads a motion file of the old format (no version= line) without
+        // inDegrees as degrees ("Old version storage/motion file encountered .. assuming
+        // rotations in Degrees"; a .sto so is radians): SIMM-era IK output.
+        table.in_degrees = true;
+        table.notes.push(
+            "no version= and no inDegrees= line (an old-format motion file): its angles are read in degrees, as OpenSim reads them".to_string(),
+        );
+    }
     Ok(table)
 }
 
@@ -178,6 +192,7 @@ fn parse_header(path: &Path, lines: &[&str]) -> Result<StoHeader> {
                 header.n_columns = Some(value.parse().map_err(|_| bad("expected a column count"))?)
             }
             "indegrees" => {
+                header.in_degrees_given = true;
                 header.in_degrees = match value.to_ascii_lowercase().as_str() {
                     "yes" | "true" => true,
                     "no" | "false" => false,

@@ -517,3 +517,59 @@ fn a_large_table_is_streamed_whole_or_not_at_all() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Which files' angles are degrees, as OpenSim 4.6's Storage decides
+/// (tests/fixtures/storage_in_degrees.json, by make_storage_degrees_fixture.py): the inDegrees
+/// line where there is one; without it radians, but a motion file of the old format (no
+/// version= line) is degrees — the opensim-core Static Optimization test's SIMM-era IK file
+/// among them. One difference, on purpose: an old-format .mot that says inDegrees=no is read
+/// in radians as it says (OpenSim reads it in degrees regardless).
+#[test]
+fn angles_are_degrees_where_opensim_reads_degrees() {
+    let path =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/fixtures/storage_in_degrees.json");
+    let fixture: Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    for case in fixture["cases"].as_array().unwrap() {
+        let name = format!(
+            "{}.{}",
+            case["name"].as_str().unwrap(),
+            case["extension"].as_str().unwrap()
+        );
+        let table = read_text(&name, case["text"].as_str().unwrap()).unwrap();
+        let mut expected = case["in_degrees"].as_bool().unwrap();
+        if name == "no_version_indegrees_no.mot" {
+            assert!(
+                expected,
+                "OpenSim's reading of {name} changed: revisit this exception"
+            );
+            expected = false;
+        }
+        assert_eq!(table.in_degrees, expected, "{name}");
+        let noted = table
+            .notes
+            .iter()
+            .any(|n| n.contains("old-format motion file"));
+        assert_eq!(
+            noted,
+            name == "no_version_no_indegrees.mot",
+            "{name}: {:?}",
+            table.notes
+        );
+    }
+    for file in fixture["files"].as_array().unwrap() {
+        let rel = file["path"]
+            .as_str()
+            .unwrap()
+            .strip_prefix("data/")
+            .unwrap();
+        let table = read(rel);
+        assert_eq!(
+            table.in_degrees,
+            file["in_degrees"].as_bool().unwrap(),
+            "{rel}"
+        );
+        // Its elbow goes from 0 to about 90: degrees indeed.
+        let elbow = table.column("r_elbow_flex").unwrap();
+        assert!(elbow.iter().cloned().fold(0.0, f64::max) > 80.0);
+    }
+}
