@@ -106,7 +106,7 @@ pub fn no_cycle_warning(
         return None;
     }
     Some(format!(
-        "trial {}: [cycles] found no whole cycle (two {} crossings of {}), so none of it is flagged: the trial is shorter than one cycle, or the signal's threshold or crossing does not fit it",
+        "trial {}: [cycles] found no whole cycle (from one {} crossing of {} to the next), so none of it is flagged: the trial is shorter than one cycle, or the signal's threshold or crossing does not fit it",
         trial.name,
         match section.crossing {
             CrossingChoice::Rising => "rising",

@@ -574,7 +574,8 @@ fn coordinates_labelled_by_opensim_paths_are_found_and_one_stride_is_said() {
     let config = config_copy("moco_walk.toml", &dir, |t| {
         format!("{t}\n[cycles]\nsignal = \"knee_angle_r\"\ncrossing = \"falling\"\n")
     });
-    let warning = "[cycles] found no whole cycle (two falling crossings of knee_angle_r)";
+    let warning =
+        "[cycles] found no whole cycle (from one falling crossing of knee_angle_r to the next)";
     let (ok, out, err) = myodyn(&["check", config.to_str().unwrap()]);
     assert!(ok, "{err}");
     assert!(
