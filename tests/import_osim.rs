@@ -184,3 +184,66 @@ fn an_emg_map_cell_with_two_channels_drives_the_muscle_by_their_mean() {
     assert_eq!(millard.channels, ["VL", "VM"]);
     assert_eq!(millard.weights, [0.5, 0.5]);
 }
+
+/// The Moco walking model's 18 right-leg muscles (Millard2012EquilibriumMuscle, compliant
+/// tendons, fibre damping 0.01), imported by `import-osim` with no edit, reproduce OpenSim 4.6's
+/// own forward simulation of each muscle on its muscle-tendon length over the trial with its
+/// EMG envelope as activation (tests/fixtures/make_moco_forces_fixture.py; accuracy 1e-9, the
+/// activation piecewise linear between the fixture's 2 ms frames): fibre length within 1e-4
+/// relative and tendon force within 1e-4 of F_max (measured: 2e-5 and 5e-5 at worst, gaslat_r;
+/// the others 1e-6). Coarser frames than the activation's knots are checked by
+/// crates/myodyn-muscle/tests/opensim.rs on gait data.
+#[test]
+fn moco_walking_muscles_reproduce_opensims_fibre_dynamics() {
+    let dir = scratch_in("import_osim", "moco");
+    let fixture = json(&root().join("tests/fixtures/moco_forces.json"));
+    let muscles = fixture["muscles"].as_object().unwrap();
+    let names: Vec<&str> = muscles.keys().map(String::as_str).collect();
+    let out = dir.join("subject.toml");
+    let model = root().join("data/walking_moco/subject_walk_scaled.osim");
+    let (ok, _, err) = myodyn(&[
+        "import-osim",
+        model.to_str().unwrap(),
+        "--muscles",
+        &names.join(","),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(ok, "{err}");
+    let subject =
+        myodyn_model::Subject::parse(&std::fs::read_to_string(&out).unwrap(), "moco").unwrap();
+    let floats = |v: &serde_json::Value| -> Vec<f64> {
+        v.as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect()
+    };
+    let mut failures = Vec::new();
+    for (name, samples) in muscles {
+        let muscle = subject.muscles.iter().find(|m| m.name() == name).unwrap();
+        let f_max = muscle.unit.parameters.max_isometric_force;
+        let states = muscle.unit.evaluate_series(
+            &floats(&samples["time"]),
+            &floats(&samples["activation"]),
+            &floats(&samples["length"]),
+            &floats(&samples["speed"]),
+        );
+        let (fibre, force) = (
+            floats(&samples["fiber_length"]),
+            floats(&samples["tendon_force"]),
+        );
+        let (mut worst_length, mut worst_force) = (0.0f64, 0.0f64);
+        for (i, s) in states.iter().enumerate() {
+            worst_length = worst_length.max((s.fiber_length - fibre[i]).abs() / fibre[i]);
+            worst_force = worst_force.max((s.tendon_force - force[i]).abs() / f_max);
+        }
+        eprintln!(
+            "{name}: fibre length {worst_length:.1e} relative, tendon force {worst_force:.1e} of F_max"
+        );
+        if !(worst_length <= 1e-4 && worst_force <= 1e-4) {
+            failures.push(format!("{name}: {worst_length:.2e}, {worst_force:.2e}"));
+        }
+    }
+    assert!(failures.is_empty(), "{failures:?}");
+}
