@@ -408,6 +408,9 @@ fn emg_command(args: EmgArgs) -> Result<String, Error> {
     let mut table = read_table(&args.input, &options)?;
     let channels = emg_stage::channels_of(&table, &args.channels)?;
     let mut notes = String::new();
+    for note in &table.notes {
+        notes.push_str(&format!("note: {}: {note}\n", args.input.display()));
+    }
     let repair = |table: &mut myodyn_io::Table, path: &std::path::Path, notes: &mut String| {
         if !args.repair_artefacts {
             return Ok::<(), Error>(());

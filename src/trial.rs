@@ -55,6 +55,14 @@ fn bounded_coordinates(kinematics: &Table, coordinates: &[&str]) -> Result<()> {
     Ok(())
 }
 
+/// A table the frames are interpolated from has no step over ten times its median step (rows
+/// missing, a corrupted time cell: a 1e308 s step); a variable step, as CMC and forward
+/// simulations write, is fine. An error naming the line otherwise.
+fn no_gap(table: &Table) -> Result<()> {
+    table.uniform_rate(9.0)?;
+    Ok(())
+}
+
 /// Every value of `columns` in `table` within ±`limit`: an error naming the file, the column and
 /// the row otherwise.
 pub(crate) fn bounded<'a>(
@@ -818,6 +826,7 @@ pub fn trial_inputs(
         "a muscle-tendon length",
         "m",
     )?;
+    no_gap(&lengths)?;
     let raw_lengths = lengths.clone();
     if let Some(cutoff) = config.geometry.length_lowpass_hz {
         lengths = lowpass_columns(&lengths, &subject.muscle_names(), cutoff)?;
@@ -828,6 +837,7 @@ pub fn trial_inputs(
         .map(|p| read(p))
         .transpose()?;
     if let Some(v) = &velocities {
+        no_gap(v)?;
         bounded(
             v,
             names.iter(),
@@ -848,6 +858,7 @@ pub fn trial_inputs(
             )
         })?;
         let table = read(path)?;
+        no_gap(&table)?;
         bounded(&table, names.iter(), MAX_MOMENT_ARM_M, "a moment arm", "m")?;
         arms.push(table);
     }
@@ -1084,6 +1095,7 @@ fn polynomial_inputs(
     }
     bounded_coordinates(&kinematics, &used)?;
     plausible_angles(&kinematics, &used, kinematics_path)?;
+    no_gap(&kinematics)?;
     kinematics.degrees_to_radians(|label| !is_translation(label));
     for m in &subject.muscles {
         let path = m.path.as_ref().ok_or_else(|| {

@@ -291,6 +291,27 @@ fn fuzz_findings_stay_fixed() {
         ],
     );
 
+    // The last time of that kinematics file turned into 1e308 (seed 99): the step of 1e308 s
+    // made NaN fibre velocities through the derivative of the path lengths.
+    let dir = scratch("fuzz_time");
+    let config = simulated_elbow(&dir, "vilimek_elbow.toml");
+    let kinematics = dir.join("sim/trial_1/kinematics.mot");
+    let text = std::fs::read_to_string(&kinematics).unwrap();
+    let mut rows: Vec<String> = text.lines().map(str::to_string).collect();
+    let last = rows.len() - 1;
+    let (time, rest) = rows[last].split_once('\t').unwrap();
+    assert_eq!(time, "8.0");
+    rows[last] = format!("1e308\t{rest}");
+    std::fs::write(&kinematics, rows.join("\n") + "\n").unwrap();
+    refused(
+        &config,
+        &[
+            "kinematics.mot",
+            &format!("line {}", last + 1),
+            "time step 1e308 s from t = 7.99 s",
+        ],
+    );
+
     // A float C3D sample of -inf was read into the table.
     let path = root().join("data/c3d/gait_emg.c3d");
     let mut bytes = std::fs::read(&path).unwrap();

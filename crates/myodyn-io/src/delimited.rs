@@ -1,5 +1,6 @@
 //! CSV tables: a header row, then one row per sample. The time column is the first column
-//! named `time` (any case) unless the caller names another.
+//! named `time` (any case) unless the caller names another. Delsys EMGworks exports, which
+//! start with `Label:` lines, go to their own reader (`emgworks.rs`).
 
 use crate::blocks::Blocks;
 use crate::error::{Error, Result};
@@ -28,6 +29,9 @@ pub fn read_csv(path: &Path, options: &ReadOptions) -> Result<Table> {
         }
     })?;
     let (header, first_line) = head;
+    if crate::emgworks::is_emgworks(&header) {
+        return crate::emgworks::read_emgworks(path, options);
+    }
     if header.contains('"') {
         return read_quoted_csv(path, options);
     }

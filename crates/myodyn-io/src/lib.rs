@@ -27,6 +27,7 @@ mod c3d;
 mod cells;
 pub mod config;
 mod delimited;
+mod emgworks;
 mod error;
 mod memo;
 mod powers_of_five;

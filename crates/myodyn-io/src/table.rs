@@ -329,6 +329,10 @@ pub fn coordinate_of_path(label: &str) -> Option<&str> {
 /// A time for a message: nine decimals at most (a printed clock's own digits, not the binary
 /// rounding of its sum).
 fn short(seconds: f64) -> String {
+    // A corrupted clock's 1e308 in scientific notation, not three hundred digits.
+    if seconds.abs() >= 1e9 {
+        return format!("{seconds:e}");
+    }
     let text = format!("{seconds:.9}");
     let text = text.trim_end_matches('0');
     text.strip_suffix('.').unwrap_or(text).to_string()

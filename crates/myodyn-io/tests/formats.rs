@@ -573,3 +573,65 @@ fn angles_are_degrees_where_opensim_reads_degrees() {
         assert!(elbow.iter().cloned().fold(0.0, f64::max) > 80.0);
     }
 }
+
+/// A Delsys EMGworks CSV export (tests/fixtures/make_emgworks_fixture.py, in the layout
+/// EMGworks writes: `Label:` lines, a header pairing X[s] with each channel, the slower
+/// channels' cells empty past their end, Latin-1, CRLF): the two EMG channels at 1259.259 Hz
+/// are read on one clock with their unit, every value as Python reads the printed cell; the
+/// five accelerometer and gyroscope channels at 148 Hz are left out and named in a note. A
+/// clock cell that is not the sample it should be, and a file cut short, name the line.
+#[test]
+fn a_delsys_emgworks_export_reads_its_emg_channels() {
+    let fixtures = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/fixtures");
+    let path = fixtures.join("emgworks_export.csv");
+    let expected: Value = serde_json::from_str(
+        &std::fs::read_to_string(fixtures.join("emgworks_export.json")).unwrap(),
+    )
+    .unwrap();
+    let table = read_table(&path, &ReadOptions::default()).unwrap();
+    let channels = expected["channels"].as_object().unwrap();
+    assert_eq!(
+        table.labels(),
+        channels.keys().cloned().collect::<Vec<_>>().as_slice()
+    );
+    for (name, values) in channels {
+        let values: Vec<f64> = values
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
+        assert_eq!(table.column(name).unwrap(), values.as_slice(), "{name}");
+    }
+    assert_eq!(table.units, vec![Some("V".to_string()); 2]);
+    let rate = expected["rate_hz"].as_f64().unwrap();
+    assert_eq!(
+        table.n_rows(),
+        expected["points"].as_u64().unwrap() as usize
+    );
+    assert!((table.uniform_rate(1e-9).unwrap() - rate).abs() < 1e-6 * rate);
+    let note = table.notes.join(" ");
+    for name in expected["left_out"].as_array().unwrap() {
+        assert!(note.contains(name.as_str().unwrap()), "{note}");
+    }
+    assert!(note.contains("GYRO.X 11 (148.1481 Hz)"), "{note}");
+    // A row missing from the middle: the next clock cell is not the sample it should be.
+    let text = std::fs::read_to_string(&path)
+        .unwrap_or_else(|_| String::from_utf8_lossy(&std::fs::read(&path).unwrap()).into_owned());
+    let mut lines: Vec<&str> = text.split("\r\n").collect();
+    let removed = lines.remove(500);
+    assert!(!removed.is_empty());
+    let broken = scratch("emgworks_missing_row.csv");
+    std::fs::write(&broken, lines.join("\r\n")).unwrap();
+    let err = read_table(&broken, &ReadOptions::default()).unwrap_err();
+    assert!(
+        err.to_string().contains("line 501") && err.to_string().contains("rows missing"),
+        "{err}"
+    );
+    // Cut short: fewer rows than the Label lines' number of points.
+    let cut = scratch("emgworks_cut.csv");
+    let lines: Vec<&str> = text.split("\r\n").collect();
+    std::fs::write(&cut, lines[..800].join("\r\n")).unwrap();
+    let err = read_table(&cut, &ReadOptions::default()).unwrap_err();
+    assert!(err.to_string().contains("say 1000 points"), "{err}");
+}

@@ -223,9 +223,12 @@ pub fn gradient(time: &[f64], values: &[f64]) -> Vec<f64> {
     for i in 1..n - 1 {
         let h0 = time[i] - time[i - 1];
         let h1 = time[i + 1] - time[i];
-        out[i] = (h0 * h0 * values[i + 1] + (h1 * h1 - h0 * h0) * values[i]
-            - h1 * h1 * values[i - 1])
-            / (h0 * h1 * (h0 + h1));
+        // numpy.gradient's weights, in its order of operations: no step is squared, so a
+        // clock with a huge step (1e308 s in a corrupted file) gives no inf/inf = NaN.
+        let before = -h1 / (h0 * (h0 + h1));
+        let here = (h1 - h0) / (h0 * h1);
+        let after = h0 / (h1 * (h0 + h1));
+        out[i] = before * values[i - 1] + here * values[i] + after * values[i + 1];
     }
     out
 }
@@ -328,6 +331,14 @@ mod tests {
         for i in 1..4 {
             assert!((d[i] - (6.0 * t[i] - 1.0)).abs() < 1e-12);
         }
+    }
+
+    #[test]
+    fn gradient_takes_a_huge_step_without_nan() {
+        // No step is squared (numpy's weights): 1e308 s gives finite slopes, not inf/inf.
+        let d = gradient(&[0.0, 0.01, 0.02, 1e308], &[1.0, 2.0, 4.0, 5.0]);
+        assert!(d.iter().all(|v| v.is_finite()), "{d:?}");
+        assert!((d[2] - 200.0).abs() < 1e-9, "{d:?}");
     }
 
     #[test]

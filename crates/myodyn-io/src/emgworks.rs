@@ -1,0 +1,297 @@
+//! Delsys EMGworks CSV exports (Trigno sensors): one `Label:` line per channel (its name,
+//! sampling frequency, number of points, start and unit), trigger lines, then a header row
+//! of `X[s]` and channel name for every channel — each channel carries its own clock, since
+//! a sensor's EMG and its accelerometer and gyroscope run at different rates — and one row
+//! per sample of the fastest channel, the slower channels' cells left empty past their end.
+//!
+//! The table holds the channels at the highest sampling rate (the EMG: ~1926 or ~1259 Hz
+//! against the IMU's ~148 Hz) on one clock, start + k / rate, checked against every kept
+//! channel's own `X[s]` column to the digits it is printed with; the slower channels are left
+//! out and named in a note. Units come from the `Label:` lines.
+
+use crate::error::{Error, Result};
+use crate::table::Table;
+use crate::text::ReadOptions;
+use std::path::Path;
+
+/// A channel as its `Label:` line describes it.
+#[derive(Debug, Clone, PartialEq)]
+struct Channel {
+    name: String,
+    rate_hz: f64,
+    points: Option<usize>,
+    start_s: f64,
+    unit: Option<String>,
+}
+
+/// Whether a file's first line is an EMGworks export's (`Label: … Sampling frequency: …`).
+pub(crate) fn is_emgworks(first_line: &str) -> bool {
+    let line = first_line.trim_start_matches('\u{feff}').trim_start();
+    line.starts_with("Label:") && line.contains("Sampling frequency:")
+}
+
+/// The text after `key` in `line` up to the next key (or the end), trimmed.
+fn field<'a>(line: &'a str, key: &str, next_keys: &[&str]) -> Option<&'a str> {
+    let from = line.find(key)? + key.len();
+    let rest = &line[from..];
+    let to = next_keys
+        .iter()
+        .filter_map(|k| rest.find(k))
+        .min()
+        .unwrap_or(rest.len());
+    Some(rest[..to].trim())
+}
+
+fn parse_label(path: &Path, number: usize, line: &str) -> Result<Channel> {
+    const KEYS: [&str; 5] = [
+        " Sampling frequency:",
+        " Number of points:",
+        " start:",
+        " Unit:",
+        " Domain",
+    ];
+    let bad = |what: &str| {
+        Error::at(
+            path,
+            format!("line {number}"),
+            format!("an EMGworks 'Label:' line without {what}: '{line}'"),
+        )
+    };
+    let name = field(line, "Label:", &KEYS)
+        .filter(|n| !n.is_empty())
+        .ok_or_else(|| bad("a channel name"))?;
+    let number_after = |key: &str| -> Option<f64> {
+        field(line, key, &KEYS)?
+            .split_whitespace()
+            .next()?
+            .parse::<f64>()
+            .ok()
+    };
+    let rate_hz = number_after("Sampling frequency:")
+        .filter(|r| r.is_finite() && *r > 0.0)
+        .ok_or_else(|| bad("a positive sampling frequency"))?;
+    let points = match field(line, "Number of points:", &KEYS) {
+        None => None,
+        Some(text) => Some(
+            text.parse::<usize>()
+                .map_err(|_| bad("a whole number of points"))?,
+        ),
+    };
+    let start_s = match field(line, "start:", &KEYS) {
+        None => 0.0,
+        Some(_) => number_after("start:")
+            .filter(|s| s.is_finite())
+            .ok_or_else(|| bad("a start time"))?,
+    };
+    let unit = field(line, "Unit:", &KEYS)
+        .filter(|u| !u.is_empty())
+        .map(str::to_string);
+    Ok(Channel {
+        name: name.to_string(),
+        rate_hz,
+        points,
+        start_s,
+        unit,
+    })
+}
+
+fn cells(line: &str) -> Vec<&str> {
+    line.split(',')
+        .map(|c| c.trim().trim_matches('"'))
+        .collect()
+}
+
+/// Read an EMGworks CSV export (see the module's text).
+pub(crate) fn read_emgworks(path: &Path, options: &ReadOptions) -> Result<Table> {
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, &e))?;
+    // EMGworks, a Windows program, may write its units (°/s) in Latin-1 rather than UTF-8.
+    let text: String = match std::str::from_utf8(&bytes) {
+        Ok(text) => text.to_string(),
+        Err(_) => bytes.iter().map(|&b| char::from(b)).collect(),
+    };
+    let mut lines = text.lines().enumerate().map(|(i, l)| (i + 1, l));
+    let mut channels: Vec<Channel> = Vec::new();
+    let header = loop {
+        let Some((number, line)) = lines.next() else {
+            return Err(Error::in_file(
+                path,
+                "an EMGworks export without its header row (X[s], then each channel's name)",
+            ));
+        };
+        let line = line.trim_start_matches('\u{feff}');
+        let content = line.trim_end_matches(|c: char| c == ',' || c.is_whitespace());
+        if content.trim_start().starts_with("Label:") {
+            channels.push(parse_label(path, number, content.trim_start())?);
+        } else if cells(line).first() == Some(&"X[s]") {
+            break (number, line);
+        }
+        // Trigger lines ("Start Trigger Method: None") and blank lines carry no data.
+    };
+    let (header_line, header) = header;
+    let names = cells(header);
+    let expected: Vec<&str> = channels
+        .iter()
+        .flat_map(|c| ["X[s]", c.name.as_str()])
+        .collect();
+    if names != expected {
+        return Err(Error::at(
+            path,
+            format!("line {header_line}"),
+            format!(
+                "the header row does not pair X[s] with each of the {} channels of the Label: lines in their order (expected '{}')",
+                channels.len(),
+                expected.join(",")
+            ),
+        ));
+    }
+    let fastest = channels.iter().map(|c| c.rate_hz).fold(0.0, f64::max);
+    let same_rate = |c: &Channel| (c.rate_hz - fastest).abs() <= 1e-9 * fastest;
+    let kept: Vec<usize> = (0..channels.len())
+        .filter(|&k| same_rate(&channels[k]))
+        .collect();
+    let first = &channels[kept[0]];
+    for &k in &kept[1..] {
+        let c = &channels[k];
+        if c.start_s != first.start_s || c.points != first.points {
+            return Err(Error::in_file(
+                path,
+                format!(
+                    "channels '{}' and '{}' run at the same rate but start or end at different times ({} s, {:?} points against {} s, {:?}): export them on one clock",
+                    first.name, c.name, first.start_s, first.points, c.start_s, c.points
+                ),
+            ));
+        }
+    }
+    let step = 1.0 / fastest;
+    let mut time = Vec::new();
+    let mut columns: Vec<Vec<f64>> = vec![Vec::new(); kept.len()];
+    let mut ended_at: Option<usize> = None;
+    for (number, line) in lines {
+        let row = cells(line);
+        if row.iter().all(|c| c.is_empty()) {
+            continue;
+        }
+        let cell = |k: usize, offset: usize| row.get(2 * k + offset).copied().unwrap_or("");
+        // Past the fastest channels' last point their cells are empty too.
+        if kept
+            .iter()
+            .all(|&k| cell(k, 0).is_empty() && cell(k, 1).is_empty())
+        {
+            ended_at.get_or_insert(number);
+            continue;
+        }
+        if let Some(end) = ended_at {
+            return Err(Error::at(
+                path,
+                format!("line {number}"),
+                format!("the channels at {fastest} Hz have values again after their cells ended at line {end}"),
+            ));
+        }
+        let index = time.len();
+        let t = first.start_s + index as f64 * step;
+        for (j, &k) in kept.iter().enumerate() {
+            let name = &channels[k].name;
+            let at = || format!("line {number}, channel '{name}'");
+            let clock = cell(k, 0);
+            let printed: f64 = clock.parse().map_err(|_| {
+                Error::at(
+                    path,
+                    at(),
+                    format!(
+                        "time cell '{clock}' is not a number (sample {} at {fastest} Hz)",
+                        index + 1
+                    ),
+                )
+            })?;
+            // The clock is printed with about 7 significant digits.
+            if (printed - t).abs() > 1e-6 * t.abs().max(step) + 1e-9 {
+                return Err(Error::at(
+                    path,
+                    at(),
+                    format!(
+                        "time {printed} s is not sample {} of a {fastest} Hz clock starting at {} s ({t} s): rows missing or repeated?",
+                        index + 1,
+                        first.start_s
+                    ),
+                ));
+            }
+            let value = cell(k, 1);
+            let parsed = match value.parse::<f64>() {
+                Ok(v) if v.is_finite() || (options.allow_gaps && v.is_nan()) => v,
+                _ if value.is_empty() && options.allow_gaps => f64::NAN,
+                _ => {
+                    return Err(Error::at(
+                        path,
+                        at(),
+                        format!("'{value}' is not a number (allow_gaps = true reads empty and NaN cells as gaps)"),
+                    ))
+                }
+            };
+            columns[j].push(parsed);
+        }
+        time.push(t);
+    }
+    if time.is_empty() {
+        return Err(Error::in_file(path, "an EMGworks export without data rows"));
+    }
+    if let Some(points) = first.points {
+        if points != time.len() {
+            return Err(Error::in_file(
+                path,
+                format!(
+                    "the Label: lines say {points} points at {fastest} Hz, but {} rows hold them (truncated file?)",
+                    time.len()
+                ),
+            ));
+        }
+    }
+    let labels = kept.iter().map(|&k| channels[k].name.clone()).collect();
+    let mut table = Table::new(time, labels, columns).map_err(|e| e.with_path(path))?;
+    table.units = kept.iter().map(|&k| channels[k].unit.clone()).collect();
+    table.time_label = "X[s]".to_string();
+    let left_out: Vec<String> = channels
+        .iter()
+        .filter(|c| !same_rate(c))
+        .map(|c| format!("{} ({} Hz)", c.name, c.rate_hz))
+        .collect();
+    if !left_out.is_empty() {
+        table.notes.push(format!(
+            "a Delsys EMGworks export: the {} channel(s) at {fastest} Hz were read; {} slower one(s) left out: {}",
+            kept.len(),
+            left_out.len(),
+            left_out.join(", ")
+        ));
+    }
+    Ok(table)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_label_line_gives_name_rate_points_start_and_unit() {
+        let c = parse_label(
+            Path::new("x.csv"),
+            1,
+            "Label: Mini sensor 10: EMG 10 Sampling frequency: 1.259259e+003 Number of points: 81141 start: 0.000000e+000 Unit: V Domain Unit: s",
+        )
+        .unwrap();
+        assert_eq!(c.name, "Mini sensor 10: EMG 10");
+        assert_eq!(c.rate_hz, 1259.259);
+        assert_eq!(c.points, Some(81141));
+        assert_eq!(c.start_s, 0.0);
+        assert_eq!(c.unit.as_deref(), Some("V"));
+        let gyro = parse_label(
+            Path::new("x.csv"),
+            2,
+            "Label: Mini sensor 10: GYRO.X 10 Sampling frequency: 1.481481e+002 Number of points: 9546 start: 0.000000e+000 Unit: °/s Domain Unit: s",
+        )
+        .unwrap();
+        assert_eq!(gyro.unit.as_deref(), Some("°/s"));
+        let err = parse_label(Path::new("x.csv"), 3, "Label: EMG 1 Unit: V").unwrap_err();
+        assert!(
+            err.to_string().contains("sampling frequency") && err.to_string().contains("line 3")
+        );
+    }
+}
