@@ -129,10 +129,19 @@ impl Table {
             .filter(|(_, l)| coordinate_of_path(l) == Some(label));
         match (paths.next(), paths.next()) {
             (Some((index, _)), None) => Ok(index),
-            _ => Err(self.described(Error::new(format!(
-                "no column '{label}'; the columns are: {}",
-                self.labels.join(", ")
-            )))),
+            _ => {
+                // The same name but for case or surrounding spaces: a mistyped channel.
+                let near = self
+                    .labels
+                    .iter()
+                    .find(|l| l.trim().eq_ignore_ascii_case(label.trim()))
+                    .map(|l| format!(" (did you mean '{l}'?)"))
+                    .unwrap_or_default();
+                Err(self.described(Error::new(format!(
+                    "no column '{label}'{near}; the columns are: {}",
+                    self.labels.join(", ")
+                ))))
+            }
         }
     }
 
@@ -408,6 +417,12 @@ mod tests {
         let err = table().column("c").unwrap_err();
         assert!(err.message.contains("no column 'c'"));
         assert!(err.message.contains("a, b"));
+        assert!(!err.message.contains("did you mean"));
+        let err = table().column("A ").unwrap_err();
+        assert!(
+            err.message.contains("no column 'A ' (did you mean 'a'?)"),
+            "{err}"
+        );
     }
 
     #[test]
