@@ -453,13 +453,7 @@ fn continued_strings(
 
 /// Text in C3D parameters is ASCII in principle; real files carry Latin-1 (`°` as 0xB0).
 fn decode_text(bytes: &[u8]) -> String {
-    match std::str::from_utf8(bytes) {
-        Ok(s) => s.trim_end_matches('\0').to_string(),
-        Err(_) => bytes
-            .iter()
-            .map(|&b| b as char)
-            .collect::<String>()
-            .trim_end_matches('\0')
-            .to_string(),
-    }
+    crate::text::utf8_or_latin1(bytes)
+        .trim_end_matches('\0')
+        .to_string()
 }

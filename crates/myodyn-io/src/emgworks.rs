@@ -105,10 +105,7 @@ fn cells(line: &str) -> Vec<&str> {
 pub(crate) fn read_emgworks(path: &Path, options: &ReadOptions) -> Result<Table> {
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, &e))?;
     // EMGworks, a Windows program, may write its units (°/s) in Latin-1 rather than UTF-8.
-    let text: String = match std::str::from_utf8(&bytes) {
-        Ok(text) => text.to_string(),
-        Err(_) => bytes.iter().map(|&b| char::from(b)).collect(),
-    };
+    let text = crate::text::utf8_or_latin1(&bytes);
     let mut lines = text.lines().enumerate().map(|(i, l)| (i + 1, l));
     let mut channels: Vec<Channel> = Vec::new();
     let header = loop {

@@ -15,6 +15,15 @@ pub struct ReadOptions {
     pub allow_gaps: bool,
 }
 
+/// Text as UTF-8, or as Latin-1 where it is not UTF-8 (C3D parameters and Windows exports
+/// carry `°` as the byte 0xB0).
+pub(crate) fn utf8_or_latin1(bytes: &[u8]) -> String {
+    match std::str::from_utf8(bytes) {
+        Ok(text) => text.to_string(),
+        Err(_) => bytes.iter().map(|&b| char::from(b)).collect(),
+    }
+}
+
 /// One data row: its 1-based line number in the file and its cells (borrowed from the file's
 /// text where the reader can).
 pub(crate) struct Row<'a> {
