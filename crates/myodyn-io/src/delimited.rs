@@ -1,6 +1,7 @@
 //! CSV tables: a header row, then one row per sample. The time column is the first column
 //! named `time` (any case) unless the caller names another. Delsys EMGworks exports, which
-//! start with `Label:` lines, go to their own reader (`emgworks.rs`).
+//! start with `Label:` lines, and Vicon Nexus exports, which start with a section name
+//! (`Devices`), go to their own readers (`emgworks.rs`, `nexus.rs`).
 
 use crate::blocks::Blocks;
 use crate::error::{Error, Result};
@@ -31,6 +32,9 @@ pub fn read_csv(path: &Path, options: &ReadOptions) -> Result<Table> {
     let (header, first_line) = head;
     if crate::emgworks::is_emgworks(&header) {
         return crate::emgworks::read_emgworks(path, options);
+    }
+    if crate::nexus::is_nexus(&header) {
+        return crate::nexus::read_nexus(path, options);
     }
     if header.contains('"') {
         return read_quoted_csv(path, options);

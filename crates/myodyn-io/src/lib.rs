@@ -30,6 +30,7 @@ mod delimited;
 mod emgworks;
 mod error;
 mod memo;
+mod nexus;
 mod powers_of_five;
 pub use memo::{notes_of, read_scope, ReadScope};
 mod sto;

@@ -635,3 +635,102 @@ fn a_delsys_emgworks_export_reads_its_emg_channels() {
     let err = read_table(&cut, &ReadOptions::default()).unwrap_err();
     assert!(err.to_string().contains("say 1000 points"), "{err}");
 }
+
+/// A Vicon Nexus CSV export of a cropped region of data/c3d/gait_emg.c3d
+/// (tests/fixtures/make_nexus_fixture.py, from ezc3d's values, in Nexus's layout: a Devices
+/// section of three devices per force plate and one EMG device, a Trajectories section after
+/// it, CRLF). Its Devices are read with the C3D's clock ((Frame − 1) / 60 + Sub Frame / 1080),
+/// each value ezc3d's, the two plates' `Fx` named by their device; the same samples as the
+/// C3D reader's. A row missing, a file cut within a frame and an export without Devices name
+/// what is wrong.
+#[test]
+fn a_vicon_nexus_export_reads_its_devices_on_the_c3d_clock() {
+    let fixtures = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/fixtures");
+    let path = fixtures.join("nexus_export.csv");
+    let expected: Value =
+        serde_json::from_str(&std::fs::read_to_string(fixtures.join("nexus_export.json")).unwrap())
+            .unwrap();
+    let table = read_table(&path, &ReadOptions::default()).unwrap();
+    let times: Vec<f64> = expected["time_s"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    assert_eq!(table.n_rows(), times.len());
+    for (mine, theirs) in table.time().iter().zip(&times) {
+        assert!((mine - theirs).abs() < 1e-12, "{mine} against {theirs}");
+    }
+    assert_eq!(table.labels().len(), 20);
+    assert_eq!(
+        table.labels()[0],
+        "Imported AMTI OR6 Series Force Plate #1 - Force - Fx"
+    );
+    assert_eq!(table.labels()[12], "RVAS");
+    for (name, values) in expected["values"].as_object().unwrap() {
+        let values: Vec<f64> = values
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
+        assert_eq!(table.column(name).unwrap(), values.as_slice(), "{name}");
+    }
+    assert_eq!(table.units[0].as_deref(), Some("N"));
+    assert_eq!(table.units[19].as_deref(), Some("V"));
+    let note = table.notes.join(" ");
+    assert!(
+        note.contains("18 sub frames per frame at 60 Hz")
+            && note.contains("left out: Trajectories"),
+        "{note}"
+    );
+    // The same samples as the C3D reader gives the capture.
+    let c3d = read_table(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("../../data/c3d/gait_emg.c3d"),
+        &ReadOptions::default(),
+    )
+    .unwrap();
+    let first = (expected["first_frame"].as_u64().unwrap() as usize - 1) * 18;
+    let rows = first..first + table.n_rows();
+    assert_eq!(table.time(), &c3d.time()[rows.clone()]);
+    for name in [
+        "RVAS", "RLAT", "RGAS", "RTIB", "LVAS", "LLAT", "LGAS", "LTIB",
+    ] {
+        assert_eq!(
+            table.column(name).unwrap(),
+            &c3d.column(name).unwrap()[rows.clone()],
+            "{name}"
+        );
+    }
+
+    let text = std::fs::read_to_string(&path).unwrap();
+    let lines: Vec<&str> = text.split("\r\n").collect();
+    // A row missing from the middle.
+    let mut missing = lines.clone();
+    assert!(missing.remove(300).starts_with("47,"));
+    let broken = scratch("nexus_missing_row.csv");
+    std::fs::write(&broken, missing.join("\r\n")).unwrap();
+    let err = read_table(&broken, &ReadOptions::default()).unwrap_err();
+    assert!(
+        err.to_string().contains("line 301") && err.to_string().contains("rows missing"),
+        "{err}"
+    );
+    // Cut within a frame.
+    let cut = scratch("nexus_cut.csv");
+    std::fs::write(&cut, lines[..400].join("\r\n")).unwrap();
+    let err = read_table(&cut, &ReadOptions::default()).unwrap_err();
+    assert!(
+        err.to_string().contains("line 400") && err.to_string().contains("cut short"),
+        "{err}"
+    );
+    // An export of the markers only.
+    let trajectories = lines.iter().position(|l| *l == "Trajectories").unwrap();
+    let markers = scratch("nexus_markers.csv");
+    std::fs::write(&markers, lines[trajectories..].join("\r\n")).unwrap();
+    let err = read_table(&markers, &ReadOptions::default()).unwrap_err();
+    assert!(
+        err.to_string().contains("without a Devices section")
+            && err.to_string().contains("Trajectories"),
+        "{err}"
+    );
+}

@@ -1,0 +1,381 @@
+//! Vicon Nexus CSV exports ("Export ASCII" / "Export CSV"): sections one after another, each
+//! opened by its name on a line of its own (`Devices`, `Joints`, `Model Outputs`, `Segments`,
+//! `Trajectories`), then its rate in Hz on the next line, a row of device (or object) names
+//! written once over the first of their columns, a row `Frame,Sub Frame,` + channel names, a
+//! row of units, the data rows, and a blank line.
+//!
+//! The analog devices (EMG, force plates) are in `Devices`, one row per analog sample: `Frame`
+//! is the camera frame (numbered from 1 over the whole capture, as in the C3D) and `Sub Frame`
+//! the analog sample within it (0 … rate / frame rate − 1). The table holds that section, its
+//! time the C3D reader's: (Frame − 1) / frame rate + Sub Frame / analog rate, so an export of
+//! a cropped region keeps the capture's clock and lines up with the IK of the same trial. The
+//! frame rate is the `Trajectories` section's rate where there is one, else the analog rate
+//! over the number of sub frames a frame holds. A channel is named as in the file where its
+//! name is unique (`EMG1`, `RTIB`), else `device - channel` (two force plates' `Fx`). The
+//! other sections (markers, Plug-in Gait outputs) are left out and named in a note.
+
+use crate::error::{Error, Result};
+use crate::table::{FileLines, Table};
+use crate::text::ReadOptions;
+use std::path::Path;
+
+/// The section names a Nexus export opens with.
+const SECTIONS: [&str; 5] = [
+    "Devices",
+    "Joints",
+    "Model Outputs",
+    "Segments",
+    "Trajectories",
+];
+
+/// A line's name if it opens a section (Nexus may pad the line with commas).
+fn section_name(line: &str) -> Option<&'static str> {
+    let name = line
+        .trim_start_matches('\u{feff}')
+        .trim_end_matches(|c: char| c == ',' || c.is_whitespace())
+        .trim_start();
+    SECTIONS.into_iter().find(|s| *s == name)
+}
+
+/// Whether a file's first line opens a Nexus export section.
+pub(crate) fn is_nexus(first_line: &str) -> bool {
+    section_name(first_line).is_some()
+}
+
+fn cells(line: &str) -> Vec<&str> {
+    line.split(',').map(str::trim).collect()
+}
+
+/// One section as found: its name, the line its name is on, and its lines up to the blank
+/// line that ends it.
+struct Section<'a> {
+    name: &'static str,
+    line: usize,
+    lines: Vec<(usize, &'a str)>,
+}
+
+fn sections(text: &str) -> Vec<Section<'_>> {
+    let mut found: Vec<Section> = Vec::new();
+    let mut open = false;
+    for (i, line) in text.lines().enumerate() {
+        let number = i + 1;
+        let blank = line
+            .trim_matches(|c: char| c == ',' || c.is_whitespace())
+            .is_empty();
+        if blank {
+            open = false;
+            continue;
+        }
+        if !open {
+            if let Some(name) = section_name(line) {
+                found.push(Section {
+                    name,
+                    line: number,
+                    lines: Vec::new(),
+                });
+                open = true;
+                continue;
+            }
+        }
+        match found.last_mut() {
+            Some(section) if open => section.lines.push((number, line)),
+            // Text between sections (or before the first) that opens none is kept where it
+            // is found, so that the Devices section's reader can name it.
+            _ => {
+                found.push(Section {
+                    name: "",
+                    line: number,
+                    lines: vec![(number, line)],
+                });
+                open = true;
+            }
+        }
+    }
+    found
+}
+
+/// The rate on a section's second line.
+fn rate_of(path: &Path, section: &Section) -> Result<f64> {
+    let (number, line) = section.lines.first().copied().ok_or_else(|| {
+        Error::at(
+            path,
+            format!("line {}", section.line + 1),
+            format!(
+                "the '{}' section has no rate line (its rate in Hz under its name)",
+                section.name
+            ),
+        )
+    })?;
+    let first = cells(line).into_iter().next().unwrap_or("");
+    first
+        .parse::<f64>()
+        .ok()
+        .filter(|r| r.is_finite() && *r > 0.0)
+        .ok_or_else(|| {
+            Error::at(
+                path,
+                format!("line {number}"),
+                format!(
+                    "the '{}' section's rate is '{first}', expected its rate in Hz (e.g. 1000)",
+                    section.name
+                ),
+            )
+        })
+}
+
+/// Read the Devices section of a Nexus CSV export (see the module's text).
+pub(crate) fn read_nexus(path: &Path, options: &ReadOptions) -> Result<Table> {
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, &e))?;
+    // Nexus runs on Windows; a unit or a device name may be Latin-1 (µ, °).
+    let text = crate::text::utf8_or_latin1(&bytes);
+    let all = sections(&text);
+    let names: Vec<&str> = all
+        .iter()
+        .map(|s| s.name)
+        .filter(|n| !n.is_empty())
+        .collect();
+    if let Some(stray) = all.iter().find(|s| s.name.is_empty()) {
+        return Err(Error::at(
+            path,
+            format!("line {}", stray.line),
+            format!(
+                "a Vicon Nexus export, but this line opens none of its sections ({}) after a blank line",
+                SECTIONS.join(", ")
+            ),
+        ));
+    }
+    let devices = all.iter().find(|s| s.name == "Devices").ok_or_else(|| {
+        Error::in_file(
+            path,
+            format!(
+                "a Vicon Nexus export without a Devices section (it holds {}): myodyn reads EMG from the analog devices; export the trial with Devices ticked",
+                names.join(", ")
+            ),
+        )
+    })?;
+    let analog_rate = rate_of(path, devices)?;
+    let header_row = |k: usize, what: &str| {
+        devices.lines.get(k).copied().ok_or_else(|| {
+            Error::at(
+                path,
+                format!("line {}", devices.line + k + 1),
+                format!("the Devices section ends before its {what}"),
+            )
+        })
+    };
+    let (_, device_line) = header_row(1, "row of device names")?;
+    let (channel_number, channel_line) = header_row(2, "row 'Frame,Sub Frame,' + channel names")?;
+    let (_, unit_line) = header_row(3, "row of units")?;
+    let mut channels = cells(channel_line);
+    while channels.len() > 2 && channels.last() == Some(&"") {
+        channels.pop();
+    }
+    if channels.len() < 3
+        || !channels[0].eq_ignore_ascii_case("Frame")
+        || !channels[1].eq_ignore_ascii_case("Sub Frame")
+    {
+        return Err(Error::at(
+            path,
+            format!("line {channel_number}"),
+            format!(
+                "expected the Devices section's row 'Frame,Sub Frame,' and its channel names, found '{channel_line}'"
+            ),
+        ));
+    }
+    let width = channels.len();
+    let channels = &channels[2..];
+    if let Some(k) = channels.iter().position(|c| c.is_empty()) {
+        return Err(Error::at(
+            path,
+            format!("line {channel_number}, column {}", k + 3),
+            "a Devices column without a channel name",
+        ));
+    }
+    // A device's name is written over its first column only.
+    let written = cells(device_line);
+    let mut device = String::new();
+    let devices_of: Vec<String> = (2..width)
+        .map(|k| {
+            if let Some(name) = written.get(k).filter(|n| !n.is_empty()) {
+                device = name.to_string();
+            }
+            device.clone()
+        })
+        .collect();
+    let labels: Vec<String> = channels
+        .iter()
+        .zip(&devices_of)
+        .map(|(channel, device)| {
+            let repeated = channels.iter().filter(|c| *c == channel).count() > 1;
+            if repeated && !device.is_empty() {
+                format!("{device} - {channel}")
+            } else {
+                channel.to_string()
+            }
+        })
+        .collect();
+    for (k, label) in labels.iter().enumerate() {
+        if labels[..k].contains(label) {
+            return Err(Error::at(
+                path,
+                format!("line {channel_number}"),
+                format!("channel '{label}' is named twice within one device; rename one in Nexus"),
+            ));
+        }
+    }
+    let units_written = cells(unit_line);
+    let units: Vec<Option<String>> = (2..width)
+        .map(|k| {
+            units_written
+                .get(k)
+                .filter(|u| !u.is_empty())
+                .map(|u| u.to_string())
+        })
+        .collect();
+
+    // The data rows: frame and sub frame counted on, every cell a number.
+    let mut frames_subframes: Vec<(i64, i64, usize)> = Vec::new();
+    let mut columns: Vec<Vec<f64>> = vec![Vec::new(); channels.len()];
+    for &(number, line) in &devices.lines[4..] {
+        let row = cells(line);
+        let whole = |k: usize| -> Result<i64> {
+            let cell = row.get(k).copied().unwrap_or("");
+            cell.parse::<i64>().map_err(|_| {
+                Error::at(
+                    path,
+                    format!(
+                        "line {number}, column '{}'",
+                        if k == 0 { "Frame" } else { "Sub Frame" }
+                    ),
+                    format!("'{cell}' is not a whole number"),
+                )
+            })
+        };
+        let frame = whole(0)?;
+        let subframe = whole(1)?;
+        if row.len() > width && row[width..].iter().any(|c| !c.is_empty()) {
+            return Err(Error::at(
+                path,
+                format!("line {number}"),
+                format!("{} cells where the header names {width}", row.len()),
+            ));
+        }
+        for (j, column) in columns.iter_mut().enumerate() {
+            let cell = row.get(j + 2).copied().unwrap_or("");
+            let value = match cell.parse::<f64>() {
+                Ok(v) if v.is_finite() || (options.allow_gaps && v.is_nan()) => v,
+                _ if cell.is_empty() && options.allow_gaps => f64::NAN,
+                _ => {
+                    let what = if cell.is_empty() {
+                        "an empty cell"
+                    } else {
+                        "not a number"
+                    };
+                    return Err(Error::at(
+                        path,
+                        format!("line {number}, column '{}'", labels[j]),
+                        format!("'{cell}' is {what} (allow_gaps = true reads empty and NaN cells as gaps)"),
+                    ));
+                }
+            };
+            column.push(value);
+        }
+        frames_subframes.push((frame, subframe, number));
+    }
+    let Some(&(first_frame, first_subframe, first_line)) = frames_subframes.first() else {
+        return Err(Error::in_file(path, "the Devices section has no data rows"));
+    };
+
+    // Sub frames per frame: from the Trajectories' rate where exported, else from the rows.
+    let most_subframes = frames_subframes.iter().map(|f| f.1).max().unwrap_or(0) + 1;
+    let frame_rate = match all.iter().find(|s| s.name == "Trajectories") {
+        Some(trajectories) => rate_of(path, trajectories)?,
+        None => analog_rate / most_subframes as f64,
+    };
+    let per_frame = analog_rate / frame_rate;
+    if (per_frame - per_frame.round()).abs() > 1e-9 * per_frame || per_frame.round() < 1.0 {
+        return Err(Error::in_file(
+            path,
+            format!(
+                "the Devices' rate {analog_rate} Hz is not a whole multiple of the frame rate {frame_rate} Hz"
+            ),
+        ));
+    }
+    let per_frame = per_frame.round() as i64;
+    if first_frame < 1 || first_subframe < 0 || first_subframe >= per_frame {
+        return Err(Error::at(
+            path,
+            format!("line {first_line}"),
+            format!(
+                "frame {first_frame}, sub frame {first_subframe}: frames count from 1 and sub frames from 0 to {}",
+                per_frame - 1
+            ),
+        ));
+    }
+    // Nexus exports whole frames; a section that stops within one was cut short.
+    let &(last_frame, last_subframe, last_line) = frames_subframes.last().unwrap_or(&(0, 0, 0));
+    if last_subframe != per_frame - 1 {
+        return Err(Error::at(
+            path,
+            format!("line {last_line}"),
+            format!(
+                "the Devices section ends at sub frame {last_subframe} of frame {last_frame}, where a frame holds {per_frame} (0 to {}): the file cut short?",
+                per_frame - 1
+            ),
+        ));
+    }
+    let first_sample = (first_frame - 1) * per_frame + first_subframe;
+    let mut time = Vec::with_capacity(frames_subframes.len());
+    for (index, &(frame, subframe, number)) in frames_subframes.iter().enumerate() {
+        let sample = first_sample + index as i64;
+        let (expected_frame, expected_subframe) = (sample / per_frame + 1, sample % per_frame);
+        if (frame, subframe) != (expected_frame, expected_subframe) {
+            return Err(Error::at(
+                path,
+                format!("line {number}"),
+                format!(
+                    "frame {frame}, sub frame {subframe} where frame {expected_frame}, sub frame {expected_subframe} comes next ({per_frame} sub frames per frame at {analog_rate} Hz): rows missing or repeated?"
+                ),
+            ));
+        }
+        time.push(sample as f64 / analog_rate);
+    }
+    let lines = frames_subframes.iter().map(|f| f.2).collect();
+    let mut table = Table::new(time, labels, columns).map_err(|e| e.with_path(path))?;
+    table.units = units;
+    table.time_label = "Frame".to_string();
+    table.data_lines = FileLines(Some(std::sync::Arc::new(lines)));
+    let others: Vec<&str> = names.iter().copied().filter(|n| *n != "Devices").collect();
+    let mut device_names: Vec<&str> = Vec::new();
+    for d in &devices_of {
+        if !device_names.contains(&d.as_str()) && !d.is_empty() {
+            device_names.push(d);
+        }
+    }
+    table.notes.push(format!(
+        "a Vicon Nexus export: the Devices section read, {} channel(s) at {analog_rate} Hz of {} device(s) ({}), {per_frame} sub frames per frame at {frame_rate} Hz{}",
+        channels.len(),
+        device_names.len(),
+        device_names.join("; "),
+        if others.is_empty() {
+            String::new()
+        } else {
+            format!("; left out: {}", others.join(", "))
+        }
+    ));
+    Ok(table)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn section_lines_are_known_with_or_without_padding() {
+        assert!(is_nexus("Devices"));
+        assert!(is_nexus("\u{feff}Trajectories,,,"));
+        assert!(is_nexus("Model Outputs\r"));
+        assert!(!is_nexus("Device"));
+        assert!(!is_nexus("time,EMG1"));
+    }
+}
