@@ -246,6 +246,7 @@ pub(crate) fn read_emgworks(path: &Path, options: &ReadOptions) -> Result<Table>
     let mut table = Table::new(time, labels, columns).map_err(|e| e.with_path(path))?;
     table.units = kept.iter().map(|&k| channels[k].unit.clone()).collect();
     table.time_label = "X[s]".to_string();
+    table.source = Some(path.to_path_buf());
     let left_out: Vec<String> = channels
         .iter()
         .filter(|c| !same_rate(c))

@@ -344,6 +344,7 @@ pub(crate) fn read_nexus(path: &Path, options: &ReadOptions) -> Result<Table> {
     let mut table = Table::new(time, labels, columns).map_err(|e| e.with_path(path))?;
     table.units = units;
     table.time_label = "Frame".to_string();
+    table.source = Some(path.to_path_buf());
     table.data_lines = FileLines(Some(std::sync::Arc::new(lines)));
     let others: Vec<&str> = names.iter().copied().filter(|n| *n != "Devices").collect();
     let mut device_names: Vec<&str> = Vec::new();

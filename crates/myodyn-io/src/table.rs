@@ -130,11 +130,38 @@ impl Table {
         match (paths.next(), paths.next()) {
             (Some((index, _)), None) => Ok(index),
             _ => {
-                // The same name but for case or surrounding spaces: a mistyped channel.
+                // The same name but for case or surrounding spaces: a mistyped channel. Or the
+                // name an acquisition system prefixes (Nexus's C3D `Voltage.RTA`, EMGworks'
+                // `Sensor 1: EMG 1`, a device's `… - Fx`), where one label ends with it.
+                let wanted = label.trim();
+                // (And the other way round: `Voltage.RTA` asked of a file that says `RTA`.)
+                let ends_with = |long: &str, short: &str| {
+                    [".", ":", " - ", " "].iter().any(|separator| {
+                        long.len() > short.len() + separator.len()
+                            && long.is_char_boundary(long.len() - short.len())
+                            && long[long.len() - short.len()..].eq_ignore_ascii_case(short)
+                            && long[..long.len() - short.len()].ends_with(separator)
+                    })
+                };
+                let prefixed: Vec<&String> = if wanted.is_empty() {
+                    Vec::new()
+                } else {
+                    self.labels
+                        .iter()
+                        .filter(|l| {
+                            let l = l.trim();
+                            !l.is_empty() && (ends_with(l, wanted) || ends_with(wanted, l))
+                        })
+                        .collect()
+                };
                 let near = self
                     .labels
                     .iter()
-                    .find(|l| l.trim().eq_ignore_ascii_case(label.trim()))
+                    .find(|l| l.trim().eq_ignore_ascii_case(wanted))
+                    .or(match prefixed.as_slice() {
+                        [one] => Some(*one),
+                        _ => None,
+                    })
                     .map(|l| format!(" (did you mean '{l}'?)"))
                     .unwrap_or_default();
                 Err(self.described(Error::new(format!(
@@ -423,6 +450,37 @@ mod tests {
             err.message.contains("no column 'A ' (did you mean 'a'?)"),
             "{err}"
         );
+        let prefixed = Table::new(
+            vec![0.0],
+            vec![
+                "Voltage.RTA".into(),
+                "Voltage.LTA".into(),
+                "Sensor 2: EMG 2".into(),
+            ],
+            vec![vec![0.0], vec![0.0], vec![0.0]],
+        )
+        .unwrap();
+        let err = prefixed.column("rta").unwrap_err();
+        assert!(
+            err.message.contains("(did you mean 'Voltage.RTA'?)"),
+            "{err}"
+        );
+        let err = prefixed.column("EMG 2").unwrap_err();
+        assert!(
+            err.message.contains("(did you mean 'Sensor 2: EMG 2'?)"),
+            "{err}"
+        );
+        // Not after a separator, or two labels end with it: no guess.
+        let err = prefixed.column("TA").unwrap_err();
+        assert!(!err.message.contains("did you mean"), "{err}");
+        let two = Table::new(
+            vec![0.0],
+            vec!["Plate 1 - Fx".into(), "Plate 2 - Fx".into()],
+            vec![vec![0.0], vec![0.0]],
+        )
+        .unwrap();
+        let err = two.column("Fx").unwrap_err();
+        assert!(!err.message.contains("did you mean"), "{err}");
     }
 
     #[test]

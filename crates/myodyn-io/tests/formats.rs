@@ -604,6 +604,13 @@ fn a_delsys_emgworks_export_reads_its_emg_channels() {
         assert_eq!(table.column(name).unwrap(), values.as_slice(), "{name}");
     }
     assert_eq!(table.units, vec![Some("V".to_string()); 2]);
+    let err = table.column("EMG 10").unwrap_err().to_string();
+    assert!(
+        err.contains(
+            "emgworks_export.csv: no column 'EMG 10' (did you mean 'Mini sensor 10: EMG 10'?)"
+        ),
+        "{err}"
+    );
     let rate = expected["rate_hz"].as_f64().unwrap();
     assert_eq!(
         table.n_rows(),
@@ -678,6 +685,14 @@ fn a_vicon_nexus_export_reads_its_devices_on_the_c3d_clock() {
     }
     assert_eq!(table.units[0].as_deref(), Some("N"));
     assert_eq!(table.units[19].as_deref(), Some("V"));
+    // A later stage's lookup names the file and offers the name a prefix hides.
+    let err = table.column("Voltage.RTIB").unwrap_err().to_string();
+    assert!(
+        err.contains("nexus_export.csv: no column 'Voltage.RTIB'"),
+        "{err}"
+    );
+    let err = table.column("Fz").unwrap_err().to_string();
+    assert!(!err.contains("did you mean"), "{err}");
     let note = table.notes.join(" ");
     assert!(
         note.contains("18 sub frames per frame at 60 Hz")
