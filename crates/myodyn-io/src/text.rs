@@ -59,6 +59,7 @@ pub(crate) fn time_index_of(
         None => labels
             .iter()
             .position(|l| l.eq_ignore_ascii_case("time"))
+            .or_else(|| labels.iter().position(|l| seconds_per_unit(l).is_some()))
             .ok_or_else(|| {
                 // One label holding separators: the file is delimited by something else than
                 // this format expects.
@@ -85,6 +86,24 @@ pub(crate) fn time_index_of(
             })?,
     };
     Ok(time_index)
+}
+
+/// Seconds per unit of a time column labelled with its unit, as spreadsheets and acquisition
+/// software export them: `Time (s)`, `time[s]`, `Time_s`, `TIME (ms)`, `time_ms` — `None`
+/// for any other label.
+pub(crate) fn seconds_per_unit(label: &str) -> Option<f64> {
+    let lower = label.trim().to_ascii_lowercase();
+    let rest = lower.strip_prefix("time")?;
+    let rest = rest.trim_start_matches([' ', '_', '-']);
+    let unit = match rest.strip_prefix(['(', '[']) {
+        Some(inner) => inner.strip_suffix([')', ']'])?.trim(),
+        None => rest,
+    };
+    match unit {
+        "s" | "sec" | "secs" | "second" | "seconds" => Some(1.0),
+        "ms" | "msec" | "millisecond" | "milliseconds" => Some(1e-3),
+        _ => None,
+    }
 }
 
 /// A table from rows of cells (the quoted-CSV reader's): each cell parsed, then as
@@ -758,7 +777,17 @@ pub(crate) fn table_from_columns(
             "the file has a header but no data rows",
         ));
     }
-    let time = std::mem::take(&mut parsed.values[time_index]);
+    let mut time = std::mem::take(&mut parsed.values[time_index]);
+    let mut notes = Vec::new();
+    if seconds_per_unit(&labels[time_index]) == Some(1e-3) {
+        // Divided, not multiplied by 1e-3: a whole number of milliseconds gives the double
+        // nearest to its seconds.
+        time.iter_mut().for_each(|t| *t /= 1000.0);
+        notes.push(format!(
+            "time column '{}' is in milliseconds: read as seconds (÷ 1000)",
+            labels[time_index]
+        ));
+    }
     let mut data_labels = Vec::with_capacity(labels.len() - 1);
     let mut columns = Vec::with_capacity(labels.len() - 1);
     let time_label = labels[time_index].clone();
@@ -788,6 +817,7 @@ pub(crate) fn table_from_columns(
         e.with_path(path)
     })?;
     table.time_label = time_label;
+    table.notes.extend(notes);
     table.data_lines = crate::table::FileLines(Some(std::sync::Arc::new(lines)));
     table.source = Some(path.to_path_buf());
     table.name = path

@@ -749,3 +749,56 @@ fn a_vicon_nexus_export_reads_its_devices_on_the_c3d_clock() {
         "{err}"
     );
 }
+
+/// A time column labelled with its unit, as spreadsheets and acquisition software export it:
+/// `Time (s)` and `time_s` are found as the time column; `Time (ms)` is divided by 1000 with
+/// a note (a 2 kHz recording in ms would otherwise read as 2 Hz); a label that only starts
+/// with "time" is not taken.
+#[test]
+fn a_time_column_labelled_with_its_unit_is_read_in_seconds() {
+    let rows = |scale: f64| -> String {
+        (0..5)
+            .map(|k| format!("{},{}\n", k as f64 * 0.5 * scale, k))
+            .collect()
+    };
+    for (label, scale) in [("Time (s)", 1.0), ("time_s", 1.0), ("TIME [sec]", 1.0)] {
+        let path = scratch(&format!(
+            "unit_{}.csv",
+            label.replace([' ', '(', ')', '[', ']'], "")
+        ));
+        std::fs::write(&path, format!("{label},EMG1\n{}", rows(scale))).unwrap();
+        let table = read_table(&path, &ReadOptions::default()).unwrap();
+        assert_eq!(table.time(), &[0.0, 0.5, 1.0, 1.5, 2.0], "{label}");
+        assert!(table.notes.is_empty(), "{label}");
+    }
+    for label in ["Time (ms)", "time_ms"] {
+        let path = scratch(&format!("unit_{}.csv", label.replace([' ', '(', ')'], "")));
+        std::fs::write(&path, format!("{label},EMG1\n{}", rows(1000.0))).unwrap();
+        let table = read_table(&path, &ReadOptions::default()).unwrap();
+        assert_eq!(table.time(), &[0.0, 0.5, 1.0, 1.5, 2.0], "{label}");
+        assert!(table.notes.join(" ").contains("milliseconds"), "{label}");
+        assert_eq!(table.column("EMG1").unwrap(), &[0.0, 1.0, 2.0, 3.0, 4.0]);
+    }
+    // Also when named: the unit still counts.
+    let path = scratch("unit_named.csv");
+    std::fs::write(
+        &path,
+        format!(
+            "Frame,Time (ms),EMG1\n{}",
+            (0..3)
+                .map(|k| format!("{k},{},{k}\n", k * 2))
+                .collect::<String>()
+        ),
+    )
+    .unwrap();
+    let options = ReadOptions {
+        time_column: Some("Time (ms)".into()),
+        ..ReadOptions::default()
+    };
+    let table = read_table(&path, &options).unwrap();
+    assert_eq!(table.time(), &[0.0, 0.002, 0.004]);
+    let path = scratch("unit_timestamp.csv");
+    std::fs::write(&path, format!("timestamp,EMG1\n{}", rows(1.0))).unwrap();
+    let err = read_table(&path, &ReadOptions::default()).unwrap_err();
+    assert!(err.to_string().contains("no column named 'time'"), "{err}");
+}
