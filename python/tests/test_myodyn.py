@@ -103,10 +103,14 @@ def test_read_gives_a_dataframe_and_write_round_trips(tmp_path):
 
 
 def test_bad_input_raises_with_the_librarys_message(tmp_path):
-    semi = tmp_path / "semi.csv"
-    semi.write_text("time;a\n0;1\n0.1;2\n")
-    with pytest.raises(myodyn.MyodynError, match=r"semi\.csv.*separated by ';'"):
+    semi = tmp_path / "semi.sto"
+    semi.write_text("x\nendheader\ntime;a\n0;1\n0.1;2\n")
+    with pytest.raises(myodyn.MyodynError, match=r"semi\.sto.*separated by ';'"):
         myodyn.read(semi)
+    # A CSV separated by semicolons is a spreadsheet's with decimal commas: read.
+    european = tmp_path / "semi.csv"
+    european.write_text("time;a\n0;1,5\n0,1;2\n")
+    assert myodyn.read(european)["a"].tolist() == [1.5, 2.0]
     with pytest.raises(myodyn.MyodynError, match="nope.sto"):
         myodyn.read(tmp_path / "nope.sto")
     with pytest.raises(myodyn.MyodynError, match="bnad_hz"):

@@ -36,8 +36,12 @@ pub fn read_csv(path: &Path, options: &ReadOptions) -> Result<Table> {
     if crate::nexus::is_nexus(&header) {
         return crate::nexus::read_nexus(path, options);
     }
+    // Spreadsheets in locales whose decimal mark is a comma separate cells by semicolons.
+    if header.contains(';') && !header.contains(',') {
+        return read_whole_csv(path, options, Separator::Semicolon);
+    }
     if header.contains('"') {
-        return read_quoted_csv(path, options);
+        return read_whole_csv(path, options, Separator::Comma);
     }
     let labels: Vec<String> = header.split(',').map(|c| c.trim().to_string()).collect();
     let time_index = time_index_of(path, &labels, options)?;
@@ -53,7 +57,7 @@ pub fn read_csv(path: &Path, options: &ReadOptions) -> Result<Table> {
         // A row the plain reader refuses may hold quoted cells (a quote is never part of a
         // number, so every row with one is refused): the csv crate reads those.
         Err(e) => match std::fs::read(path) {
-            Ok(bytes) if bytes.contains(&b'"') => read_quoted_csv(path, options),
+            Ok(bytes) if bytes.contains(&b'"') => read_whole_csv(path, options, Separator::Comma),
             _ => Err(e),
         },
     }
@@ -62,11 +66,24 @@ pub fn read_csv(path: &Path, options: &ReadOptions) -> Result<Table> {
 /// The UTF-8 byte-order mark some spreadsheets start a file with.
 const BOM: &[u8] = b"\xEF\xBB\xBF";
 
-/// A CSV file with quoted cells, read whole by the `csv` crate.
-fn read_quoted_csv(path: &Path, options: &ReadOptions) -> Result<Table> {
+/// How the cells of a file read whole are separated.
+#[derive(Clone, Copy, PartialEq)]
+enum Separator {
+    Comma,
+    /// Semicolons, a comma being the decimal mark (`0,125;-1,5E-03`), as spreadsheets write
+    /// CSV in most of Europe.
+    Semicolon,
+}
+
+/// A CSV file with quoted cells, or separated by semicolons, read whole by the `csv` crate.
+fn read_whole_csv(path: &Path, options: &ReadOptions, separator: Separator) -> Result<Table> {
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, &e))?;
     let bytes = bytes.strip_prefix(BOM).unwrap_or(&bytes);
     let mut reader = csv::ReaderBuilder::new()
+        .delimiter(match separator {
+            Separator::Comma => b',',
+            Separator::Semicolon => b';',
+        })
         .has_headers(false)
         .flexible(true)
         .trim(csv::Trim::All)
@@ -87,9 +104,22 @@ fn read_quoted_csv(path: &Path, options: &ReadOptions) -> Result<Table> {
         .map(|c| String::from_utf8_lossy(c).trim().to_string())
         .collect();
     let mut rows = Vec::new();
+    // The line of a record counted here: the csv crate's record starts at the previous
+    // line's end (its '\n' after a CRLF), so its own line count is one short there. A
+    // record's first byte is the first past the line ends (blank lines are no records).
+    let (mut counted_to, mut line) = (0usize, 1usize);
     for record in records {
         let record = record.map_err(|e| Error::in_file(path, format!("malformed CSV: {e}")))?;
-        let line = record.position().map(|p| p.line() as usize).unwrap_or(0);
+        let mut offset = record.position().map_or(counted_to, |p| p.byte() as usize);
+        offset = offset.clamp(counted_to, bytes.len());
+        while offset < bytes.len() && (bytes[offset] == b'\n' || bytes[offset] == b'\r') {
+            offset += 1;
+        }
+        line += bytes[counted_to..offset]
+            .iter()
+            .filter(|&&b| b == b'\n')
+            .count();
+        counted_to = offset;
         if record.iter().all(|c| c.is_empty()) {
             continue;
         }
@@ -97,11 +127,26 @@ fn read_quoted_csv(path: &Path, options: &ReadOptions) -> Result<Table> {
             line,
             cells: record
                 .iter()
-                .map(|c| std::borrow::Cow::Owned(String::from_utf8_lossy(c).into_owned()))
+                .map(|c| {
+                    let cell = String::from_utf8_lossy(c);
+                    // A decimal comma; a cell with a point as well is left to be refused.
+                    let cell = if separator == Separator::Semicolon && !cell.contains('.') {
+                        cell.replacen(',', ".", 1)
+                    } else {
+                        cell.into_owned()
+                    };
+                    std::borrow::Cow::Owned(cell)
+                })
                 .collect(),
         });
     }
-    build_table(path, labels, rows, options)
+    let mut table = build_table(path, labels, rows, options)?;
+    if separator == Separator::Semicolon {
+        table
+            .notes
+            .push("cells separated by semicolons, with decimal commas (0,5 = 0.5)".to_string());
+    }
+    Ok(table)
 }
 
 /// A table as CSV text (time first; refuses NaN and infinite cells).

@@ -428,11 +428,16 @@ fn no_byte_of_a_c3d_header_or_parameters_panics_the_reader() {
     assert!(mutants > 30_000);
 }
 
-/// A file separated by another delimiter than its extension's says so.
+/// A file separated by another delimiter than its extension's says so (a .csv separated by
+/// semicolons is read: `a_semicolon_csv_with_decimal_commas_is_read`).
 #[test]
 fn a_file_with_the_wrong_delimiter_says_which_it_has() {
     for (name, text, delimiter) in [
-        ("semicolons.csv", "time;a;b\n0;1;2\n0.01;1;2\n", "';'"),
+        (
+            "semicolons.sto",
+            "x\nendheader\ntime;a;b\n0;1;2\n0.01;1;2\n",
+            "';'",
+        ),
         (
             "commas.sto",
             "x\nendheader\ntime,a,b\n0,1,2\n0.01,1,2\n",
@@ -801,4 +806,43 @@ fn a_time_column_labelled_with_its_unit_is_read_in_seconds() {
     std::fs::write(&path, format!("timestamp,EMG1\n{}", rows(1.0))).unwrap();
     let err = read_table(&path, &ReadOptions::default()).unwrap_err();
     assert!(err.to_string().contains("no column named 'time'"), "{err}");
+}
+
+/// A CSV as a spreadsheet writes it where the decimal mark is a comma: cells separated by
+/// semicolons, `0,125` and `-1,5E-03`, CRLF. Each value is `str::parse` of the same number
+/// with a point; the note says how the file was read. A cell with a point and a comma is
+/// refused, naming its line and column.
+#[test]
+fn a_semicolon_csv_with_decimal_commas_is_read() {
+    let values = ["0,125", "-1,5E-03", "2", "1e-4", "-0,0000301"];
+    let text: String = std::iter::once("Time (s);EMG 1;EMG 2\r\n".to_string())
+        .chain(values.iter().enumerate().map(|(k, v)| {
+            format!(
+                "{};{v};{}\r\n",
+                (k as f64 * 0.5).to_string().replace('.', ","),
+                k
+            )
+        }))
+        .collect();
+    let path = scratch("semicolons.csv");
+    std::fs::write(&path, &text).unwrap();
+    let table = read_table(&path, &ReadOptions::default()).unwrap();
+    let expected: Vec<f64> = values
+        .iter()
+        .map(|v| v.replace(',', ".").parse().unwrap())
+        .collect();
+    assert_eq!(table.column("EMG 1").unwrap(), expected.as_slice());
+    assert_eq!(table.time(), &[0.0, 0.5, 1.0, 1.5, 2.0]);
+    assert!(
+        table.notes.join(" ").contains("semicolons"),
+        "{:?}",
+        table.notes
+    );
+    let broken = scratch("semicolons_mixed.csv");
+    std::fs::write(&broken, text.replace("-1,5E-03", "1.000,5")).unwrap();
+    let err = read_table(&broken, &ReadOptions::default()).unwrap_err();
+    assert!(
+        err.to_string().contains("line 3") && err.to_string().contains("EMG 1"),
+        "{err}"
+    );
 }
