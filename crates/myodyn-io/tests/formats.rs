@@ -579,6 +579,25 @@ fn angles_are_degrees_where_opensim_reads_degrees() {
     }
 }
 
+/// A fixture's array of numbers.
+fn numbers(values: &Value) -> Vec<f64> {
+    values
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect()
+}
+
+/// The error of reading these lines joined by CRLF, as a file `name`.
+fn error_of_lines(name: &str, lines: &[&str]) -> String {
+    let path = scratch(name);
+    std::fs::write(&path, lines.join("\r\n")).unwrap();
+    read_table(&path, &ReadOptions::default())
+        .unwrap_err()
+        .to_string()
+}
+
 /// A Delsys EMGworks CSV export (tests/fixtures/make_emgworks_fixture.py, in the layout
 /// EMGworks writes: `Label:` lines, a header pairing X[s] with each channel, the slower
 /// channels' cells empty past their end, Latin-1, CRLF): the two EMG channels at 1259.259 Hz
@@ -600,13 +619,7 @@ fn a_delsys_emgworks_export_reads_its_emg_channels() {
         channels.keys().cloned().collect::<Vec<_>>().as_slice()
     );
     for (name, values) in channels {
-        let values: Vec<f64> = values
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|v| v.as_f64().unwrap())
-            .collect();
-        assert_eq!(table.column(name).unwrap(), values.as_slice(), "{name}");
+        assert_eq!(table.column(name).unwrap(), numbers(values), "{name}");
     }
     assert_eq!(table.units, vec![Some("V".to_string()); 2]);
     let err = table.column("EMG 10").unwrap_err().to_string();
@@ -630,22 +643,17 @@ fn a_delsys_emgworks_export_reads_its_emg_channels() {
     // A row missing from the middle: the next clock cell is not the sample it should be.
     let text = std::fs::read_to_string(&path)
         .unwrap_or_else(|_| String::from_utf8_lossy(&std::fs::read(&path).unwrap()).into_owned());
-    let mut lines: Vec<&str> = text.split("\r\n").collect();
-    let removed = lines.remove(500);
-    assert!(!removed.is_empty());
-    let broken = scratch("emgworks_missing_row.csv");
-    std::fs::write(&broken, lines.join("\r\n")).unwrap();
-    let err = read_table(&broken, &ReadOptions::default()).unwrap_err();
+    let lines: Vec<&str> = text.split("\r\n").collect();
+    let mut missing = lines.clone();
+    assert!(!missing.remove(500).is_empty());
+    let err = error_of_lines("emgworks_missing_row.csv", &missing);
     assert!(
-        err.to_string().contains("line 501") && err.to_string().contains("rows missing"),
+        err.contains("line 501") && err.contains("rows missing"),
         "{err}"
     );
     // Cut short: fewer rows than the Label lines' number of points.
-    let cut = scratch("emgworks_cut.csv");
-    let lines: Vec<&str> = text.split("\r\n").collect();
-    std::fs::write(&cut, lines[..800].join("\r\n")).unwrap();
-    let err = read_table(&cut, &ReadOptions::default()).unwrap_err();
-    assert!(err.to_string().contains("say 1000 points"), "{err}");
+    let err = error_of_lines("emgworks_cut.csv", &lines[..800]);
+    assert!(err.contains("say 1000 points"), "{err}");
 }
 
 /// A Vicon Nexus CSV export of a cropped region of data/c3d/gait_emg.c3d
@@ -663,12 +671,7 @@ fn a_vicon_nexus_export_reads_its_devices_on_the_c3d_clock() {
         serde_json::from_str(&std::fs::read_to_string(fixtures.join("nexus_export.json")).unwrap())
             .unwrap();
     let table = read_table(&path, &ReadOptions::default()).unwrap();
-    let times: Vec<f64> = expected["time_s"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|v| v.as_f64().unwrap())
-        .collect();
+    let times = numbers(&expected["time_s"]);
     assert_eq!(table.n_rows(), times.len());
     for (mine, theirs) in table.time().iter().zip(&times) {
         assert!((mine - theirs).abs() < 1e-12, "{mine} against {theirs}");
@@ -680,13 +683,7 @@ fn a_vicon_nexus_export_reads_its_devices_on_the_c3d_clock() {
     );
     assert_eq!(table.labels()[12], "RVAS");
     for (name, values) in expected["values"].as_object().unwrap() {
-        let values: Vec<f64> = values
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|v| v.as_f64().unwrap())
-            .collect();
-        assert_eq!(table.column(name).unwrap(), values.as_slice(), "{name}");
+        assert_eq!(table.column(name).unwrap(), numbers(values), "{name}");
     }
     assert_eq!(table.units[0].as_deref(), Some("N"));
     assert_eq!(table.units[19].as_deref(), Some("V"));
@@ -728,29 +725,22 @@ fn a_vicon_nexus_export_reads_its_devices_on_the_c3d_clock() {
     // A row missing from the middle.
     let mut missing = lines.clone();
     assert!(missing.remove(300).starts_with("47,"));
-    let broken = scratch("nexus_missing_row.csv");
-    std::fs::write(&broken, missing.join("\r\n")).unwrap();
-    let err = read_table(&broken, &ReadOptions::default()).unwrap_err();
+    let err = error_of_lines("nexus_missing_row.csv", &missing);
     assert!(
-        err.to_string().contains("line 301") && err.to_string().contains("rows missing"),
+        err.contains("line 301") && err.contains("rows missing"),
         "{err}"
     );
     // Cut within a frame.
-    let cut = scratch("nexus_cut.csv");
-    std::fs::write(&cut, lines[..400].join("\r\n")).unwrap();
-    let err = read_table(&cut, &ReadOptions::default()).unwrap_err();
+    let err = error_of_lines("nexus_cut.csv", &lines[..400]);
     assert!(
-        err.to_string().contains("line 400") && err.to_string().contains("cut short"),
+        err.contains("line 400") && err.contains("cut short"),
         "{err}"
     );
     // An export of the markers only.
     let trajectories = lines.iter().position(|l| *l == "Trajectories").unwrap();
-    let markers = scratch("nexus_markers.csv");
-    std::fs::write(&markers, lines[trajectories..].join("\r\n")).unwrap();
-    let err = read_table(&markers, &ReadOptions::default()).unwrap_err();
+    let err = error_of_lines("nexus_markers.csv", &lines[trajectories..]);
     assert!(
-        err.to_string().contains("without a Devices section")
-            && err.to_string().contains("Trajectories"),
+        err.contains("without a Devices section") && err.contains("Trajectories"),
         "{err}"
     );
 }
