@@ -9,7 +9,7 @@ use crate::error::{Error, Result};
 use crate::parameters::variables;
 use crate::trial::{
     channels_for, condition_session, excitation_columns, inputs_of, load_subject, trial_inputs,
-    TrialEmg,
+    unnormalised_envelopes, TrialEmg,
 };
 use myodyn_calibrate::{CalibrationSettings, Variable};
 use myodyn_io::config::CalibrationSection;
@@ -611,6 +611,7 @@ fn emg_trials(
                 excitation_columns(subject, &emg.envelopes).map_err(|e| e.with_path(&emg.file))?;
             }
             let (inputs, mut warnings) = trial_inputs(trial, subject, &emg.envelopes, config)?;
+            warnings.extend(unnormalised_envelopes(config, subject, &trial.name, &emg)?);
             plausible_fibres(subject, &inputs, &trial.name, config)?;
             let duration = emg.envelopes.time()[emg.envelopes.n_rows() - 1] - emg.envelopes.time()[0];
             for m in &subject.muscles {

@@ -553,6 +553,65 @@ impl TrialEmg {
     }
 }
 
+/// The largest excitation an envelope taken as normalised (`normalisation = "none"`) may
+/// reach before it is refused as not normalised: twice full activation. An MVC below the
+/// trial's effort gives a little over 1; volts or µV are orders of magnitude off.
+pub const NORMALISED_PEAK_LIMIT: f64 = 2.0;
+
+/// With `[emg] normalisation = "none"` the envelopes become excitations as they are (0 to 1,
+/// 1 = maximal voluntary activation). A channel that drives a muscle and peaks above
+/// [`NORMALISED_PEAK_LIMIT`] is not normalised (its excitations would all be clamped to 1):
+/// refused, naming file, channel and peak. One above 1 in more than 1 % of its samples, or one
+/// that never reaches 1 % (volts?), is said in a warning.
+pub fn unnormalised_envelopes(
+    config: &Config,
+    subject: &Subject,
+    trial: &str,
+    emg: &TrialEmg,
+) -> Result<Vec<String>> {
+    if config.emg.normalisation != Normalisation::None {
+        return Ok(Vec::new());
+    }
+    let mut used: Vec<&str> = Vec::new();
+    for m in &subject.muscles {
+        for c in &m.channels {
+            if !used.contains(&c.as_str()) && emg.envelopes.index_of(c).is_ok() {
+                used.push(c);
+            }
+        }
+    }
+    let mut warnings = Vec::new();
+    for channel in used {
+        let values = emg.envelopes.column(channel)?;
+        let peak = values
+            .iter()
+            .copied()
+            .filter(|v| v.is_finite())
+            .fold(f64::NEG_INFINITY, f64::max);
+        if peak > NORMALISED_PEAK_LIMIT {
+            return Err(Error::in_file(
+                &emg.file,
+                format!(
+                    "peaks at {peak:.3} in trial '{trial}', but [emg] normalisation = \"none\" takes the envelopes as excitations from 0 to 1 (1 = maximal voluntary activation): it is not normalised (volts? µV?) and every excitation would be clamped to 1 — set normalisation = \"mvc\" with mvc files, or \"session_peak\""
+                ),
+            )
+            .with_location(format!("column '{channel}'")));
+        }
+        let above = values.iter().filter(|v| **v > 1.0).count();
+        if above * 100 > values.len() {
+            warnings.push(format!(
+                "trial {trial}: channel {channel}'s envelope (taken as normalised: normalisation = \"none\") exceeds 1 in {above} of {} samples (peak {peak:.2}): the excitation is clamped to 1 there",
+                values.len()
+            ));
+        } else if peak < 0.01 {
+            warnings.push(format!(
+                "trial {trial}: channel {channel}'s envelope never reaches 0.01 (peak {peak:.3e}) and is taken as normalised (normalisation = \"none\"): if it is in volts, normalise it (normalisation = \"mvc\" or \"session_peak\")"
+            ));
+        }
+    }
+    Ok(warnings)
+}
+
 /// The subject of `[subject]`, with the tendon override applied.
 pub fn load_subject(config: &Config) -> Result<Subject> {
     let section = config.subject.as_ref().ok_or_else(|| {

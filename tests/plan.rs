@@ -498,3 +498,58 @@ fn a_gain_tied_twice_or_a_single_fold_is_refused_by_check() {
         ],
     );
 }
+
+/// `normalisation = "none"` takes envelopes as excitations from 0 to 1. The arm26 example's
+/// excitations in µV (× 10^8 of their 0–1 values, as an unnormalised envelope in another unit
+/// would be) are refused by check, run and calibrate, naming file and column; in volts
+/// (× 0.001: never 1 %) they pass check with a warning.
+#[test]
+fn envelopes_taken_as_normalised_but_not_are_refused_or_said() {
+    let dir = scratch("unnormalised");
+    let scaled = |factor: f64, name: &str| -> PathBuf {
+        let text =
+            std::fs::read_to_string(root().join("data/arm26/arm26_CMC_controls.sto")).unwrap();
+        let mut past_header = false;
+        let lines: Vec<String> = text
+            .lines()
+            .map(|line| {
+                if past_header && !line.starts_with("time") {
+                    let cells: Vec<String> = line
+                        .split('\t')
+                        .enumerate()
+                        .map(|(k, c)| match (k, c.trim().parse::<f64>()) {
+                            (1.., Ok(v)) => format!("{}", v * factor),
+                            _ => c.to_string(),
+                        })
+                        .collect();
+                    return cells.join("\t");
+                }
+                past_header |= line.trim() == "endheader";
+                line.to_string()
+            })
+            .collect();
+        let path = dir.join(name);
+        std::fs::write(&path, lines.join("\n")).unwrap();
+        path
+    };
+    let with_emg = |emg: &Path| {
+        config_copy("arm26_elbow.toml", &dir, |t| {
+            t.replace(
+                &format!("{}/data/arm26/arm26_CMC_controls.sto", root().display()),
+                emg.to_str().unwrap(),
+            )
+        })
+    };
+    let config = with_emg(&scaled(1e8, "controls_uv.sto"));
+    for command in ["run", "calibrate"] {
+        rejected_by_check_and(
+            command,
+            &config,
+            &["controls_uv.sto", "column '", "not normalised"],
+        );
+    }
+    let config = with_emg(&scaled(1e-3, "controls_v.sto"));
+    let (ok, out, err) = myodyn(&["check", config.to_str().unwrap()]);
+    assert!(ok, "{err}");
+    assert!(out.contains("never reaches 0.01"), "{out}");
+}
