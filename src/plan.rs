@@ -446,6 +446,56 @@ fn plausible_fibres(
     Ok(())
 }
 
+/// How far inverse-dynamics moments may exceed what the subject's muscles produce about a
+/// degree of freedom at full activation and optimal length (Σ max_isometric_force × |moment
+/// arm|, flexors and extensors) before they are refused. The shipped trials peak at 0.05
+/// (arm26's shoulder) to 1.35 (running's ankle) of it; moments in N·mm are 1000× theirs.
+const MAX_MOMENT_OVER_CAPACITY: f64 = 20.0;
+
+/// Inverse dynamics that no muscle of the subject could balance: a dof whose moment peaks
+/// beyond [`MAX_MOMENT_OVER_CAPACITY`] times its muscles' largest capacity over the trial.
+fn plausible_moments(
+    subject: &Subject,
+    inputs: &TrialData,
+    trial: &myodyn_io::config::TrialSection,
+    config: &Config,
+) -> Result<()> {
+    for (j, dof) in inputs.dofs.iter().enumerate() {
+        let capacity = (0..inputs.times.len())
+            .map(|f| {
+                subject
+                    .muscles
+                    .iter()
+                    .zip(&inputs.moment_arms[j])
+                    .map(|(m, arms)| m.unit.parameters.max_isometric_force * arms[f].abs())
+                    .sum::<f64>()
+            })
+            .fold(0.0f64, f64::max);
+        let (frame, peak) = inputs.inverse_dynamics[j]
+            .iter()
+            .enumerate()
+            .map(|(f, v)| (f, v.abs()))
+            .fold((0, 0.0f64), |a, b| if b.1 > a.1 { b } else { a });
+        if capacity > 0.0 && peak > MAX_MOMENT_OVER_CAPACITY * capacity {
+            let file = trial
+                .inverse_dynamics
+                .as_deref()
+                .unwrap_or(config.source.as_path());
+            let column = trial.dofs.get(dof).map(String::as_str).unwrap_or(dof);
+            return Err(Error::in_file(
+                file,
+                format!(
+                    "column '{column}' (dof {dof}, trial '{}') reaches {peak:.4e} N·m at t = {} s, {:.0} times the most the subject's muscles produce about it at full activation ({capacity:.1} N·m = Σ max_isometric_force × |moment arm|): moments must be in N·m (N·mm?), for a model of the subject's size",
+                    trial.name,
+                    inputs.times[frame],
+                    peak / capacity
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// Every input a run reads exists, or the error says which myodyn command writes it: the
 /// configuration's own `[simulation]`, another configuration beside it whose `[simulation]`
 /// trials or `[output] dir` hold the file, or the command that writes a file of that name.
@@ -613,6 +663,7 @@ fn emg_trials(
             let (inputs, mut warnings) = trial_inputs(trial, subject, &emg.envelopes, config)?;
             warnings.extend(unnormalised_envelopes(config, subject, &trial.name, &emg)?);
             plausible_fibres(subject, &inputs, &trial.name, config)?;
+            plausible_moments(subject, &inputs, trial, config)?;
             let duration = emg.envelopes.time()[emg.envelopes.n_rows() - 1] - emg.envelopes.time()[0];
             for m in &subject.muscles {
                 if m.activation.delay_s >= duration {
@@ -683,6 +734,7 @@ impl Plan {
                     .map(|(trial, emg)| {
                         let (inputs, mut warnings) = inputs_of(&config, subject, trial)?;
                         plausible_fibres(subject, &inputs, &trial.name, &config)?;
+                        plausible_moments(subject, &inputs, trial, &config)?;
                         let cycles = trial_cycles(&config, trial, &inputs)?;
                         warnings.extend(no_cycle_warning(&config, trial, cycles.as_deref()));
                         Ok(PlannedTrial {

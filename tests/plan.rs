@@ -506,31 +506,8 @@ fn a_gain_tied_twice_or_a_single_fold_is_refused_by_check() {
 #[test]
 fn envelopes_taken_as_normalised_but_not_are_refused_or_said() {
     let dir = scratch("unnormalised");
-    let scaled = |factor: f64, name: &str| -> PathBuf {
-        let text =
-            std::fs::read_to_string(root().join("data/arm26/arm26_CMC_controls.sto")).unwrap();
-        let mut past_header = false;
-        let lines: Vec<String> = text
-            .lines()
-            .map(|line| {
-                if past_header && !line.starts_with("time") {
-                    let cells: Vec<String> = line
-                        .split('\t')
-                        .enumerate()
-                        .map(|(k, c)| match (k, c.trim().parse::<f64>()) {
-                            (1.., Ok(v)) => format!("{}", v * factor),
-                            _ => c.to_string(),
-                        })
-                        .collect();
-                    return cells.join("\t");
-                }
-                past_header |= line.trim() == "endheader";
-                line.to_string()
-            })
-            .collect();
-        let path = dir.join(name);
-        std::fs::write(&path, lines.join("\n")).unwrap();
-        path
+    let scaled = |factor: f64, name: &str| {
+        scaled_copy("data/arm26/arm26_CMC_controls.sto", factor, &dir.join(name))
     };
     let with_emg = |emg: &Path| {
         config_copy("arm26_elbow.toml", &dir, |t| {
@@ -552,4 +529,64 @@ fn envelopes_taken_as_normalised_but_not_are_refused_or_said() {
     let (ok, out, err) = myodyn(&["check", config.to_str().unwrap()]);
     assert!(ok, "{err}");
     assert!(out.contains("never reaches 0.01"), "{out}");
+}
+
+/// A copy of a repository .sto at `to` with every data cell but time multiplied by `factor`.
+fn scaled_copy(from: &str, factor: f64, to: &Path) -> PathBuf {
+    let text = std::fs::read_to_string(root().join(from)).unwrap();
+    let mut past_header = false;
+    let lines: Vec<String> = text
+        .lines()
+        .map(|line| {
+            if past_header && !line.starts_with("time") {
+                let cells: Vec<String> = line
+                    .split('\t')
+                    .enumerate()
+                    .map(|(k, c)| match (k, c.trim().parse::<f64>()) {
+                        (1.., Ok(v)) => format!("{}", v * factor),
+                        _ => c.to_string(),
+                    })
+                    .collect();
+                return cells.join("\t");
+            }
+            past_header |= line.trim() == "endheader";
+            line.to_string()
+        })
+        .collect();
+    std::fs::write(to, lines.join("\n")).unwrap();
+    to.to_path_buf()
+}
+
+/// Inverse dynamics in N·mm (arm26's × 1000): 22 and 55 times what the subject's muscles can
+/// produce about the elbow and shoulder. Refused by check, run and calibrate (EMG-driven) and
+/// by static optimisation, naming file and column.
+#[test]
+fn inverse_dynamics_no_muscle_could_balance_are_refused() {
+    let dir = scratch("moments_nmm");
+    let nmm = scaled_copy(
+        "data/arm26/arm26_InverseDynamics_filtered.sto",
+        1000.0,
+        &dir.join("id_nmm.sto"),
+    );
+    for (example, commands) in [
+        ("arm26_elbow.toml", &["run", "calibrate"][..]),
+        ("arm26_elbow_so.toml", &["run"][..]),
+    ] {
+        let config = config_copy(example, &dir, |t| {
+            t.replace(
+                &format!(
+                    "{}/data/arm26/arm26_InverseDynamics_filtered.sto",
+                    root().display()
+                ),
+                nmm.to_str().unwrap(),
+            )
+        });
+        for command in commands {
+            rejected_by_check_and(
+                command,
+                &config,
+                &["id_nmm.sto", "column 'r_elbow_flex_moment'", "N·mm"],
+            );
+        }
+    }
 }
