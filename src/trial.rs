@@ -962,7 +962,15 @@ pub fn trial_inputs(
         .iter()
         .map(|a| muscle_columns(a, subject, &times))
         .collect::<Result<Vec<_>>>()?;
-    let moment_arm_slopes = table_moment_arm_slopes(trial, &dofs, &moment_arms, &times, config)?;
+    let moment_arm_slopes = table_moment_arm_slopes(
+        trial,
+        subject,
+        &dofs,
+        &moment_arms,
+        &velocity_columns,
+        &times,
+        config,
+    )?;
     Ok((
         TrialData {
             times,
@@ -992,8 +1000,10 @@ const MOVES_RAD: f64 = 0.05;
 /// Unavailable without a kinematics file or where it lacks a dof's column.
 fn table_moment_arm_slopes(
     trial: &TrialSection,
+    subject: &Subject,
     dofs: &[String],
     moment_arms: &[Vec<Vec<f64>>],
+    speeds: &[Vec<f64>],
     times: &[f64],
     config: &Config,
 ) -> Result<MomentArmSlopes> {
@@ -1028,6 +1038,16 @@ fn table_moment_arm_slopes(
     let still: Vec<usize> = (0..dofs.len())
         .filter(|&j| range(&angles[j]) < MOVES_RAD)
         .collect();
+    moment_arm_signs(
+        trial,
+        subject,
+        dofs,
+        moment_arms,
+        speeds,
+        angles,
+        &still,
+        times,
+    )?;
     // Every (muscle, dof it crosses) is fitted on its own, in parallel.
     let fits: Vec<(usize, usize, Option<Fit>)> = (0..muscles)
         .into_par_iter()
@@ -1082,6 +1102,64 @@ fn table_moment_arm_slopes(
         still,
     })
 }
+
+/// Moment-arm tables whose sign contradicts the muscle-tendon lengths (see
+/// [`myodyn_model::geometry::moment_arm_sign_fit`]).
+#[allow(clippy::too_many_arguments)]
+fn moment_arm_signs(
+    trial: &TrialSection,
+    subject: &Subject,
+    dofs: &[String],
+    moment_arms: &[Vec<Vec<f64>>],
+    speeds: &[Vec<f64>],
+    angles: &[Vec<f64>],
+    still: &[usize],
+    times: &[f64],
+) -> Result<()> {
+    let rates: Vec<Vec<f64>> = angles.iter().map(|a| gradient(times, a)).collect();
+    for (i, muscle) in subject.muscles.iter().enumerate() {
+        let crossed: Vec<usize> = (0..dofs.len())
+            .filter(|j| !still.contains(j))
+            .filter(|&j| moment_arms[j][i].iter().any(|r| r.abs() > CROSSES_JOINT_M))
+            .collect();
+        let arms: Vec<&[f64]> = crossed
+            .iter()
+            .map(|&j| moment_arms[j][i].as_slice())
+            .collect();
+        let crossed_rates: Vec<&[f64]> = crossed.iter().map(|&j| rates[j].as_slice()).collect();
+        let Some(fit) =
+            myodyn_model::geometry::moment_arm_sign_fit(&speeds[i], &arms, &crossed_rates)
+        else {
+            continue;
+        };
+        for (&j, (beta, share)) in crossed.iter().zip(fit) {
+            if beta < OPPOSITE_SIGN_BETA && share > SIGN_SHARE {
+                let file = trial
+                    .moment_arms
+                    .get(&dofs[j])
+                    .cloned()
+                    .unwrap_or_else(|| PathBuf::from(&dofs[j]));
+                return Err(Error::in_file(
+                    &file,
+                    format!(
+                        "column '{}' (trial '{}'): these moment arms about {} have the opposite sign of the muscle's length change — its lengthening speed over the trial is {beta:.2} × (−r·dq/dt), where OpenSim's convention r = −∂l/∂q gives +1 (a muscle that shortens as the angle grows has a positive moment arm): negate the file's moment arms, or check that it belongs to this dof and these lengths",
+                        muscle.name(),
+                        trial.name,
+                        dofs[j]
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// A fitted sign coefficient below this is a moment arm of the opposite sign (β = −1); the
+/// shipped trials give 0.6–1.07 on every term with a share above [`SIGN_SHARE`].
+const OPPOSITE_SIGN_BETA: f64 = -0.5;
+/// The least share of the lengthening speed a term must carry for its sign to be judged (a
+/// wrapping artefact's sub-millimetre arm carries 0.001).
+const SIGN_SHARE: f64 = 0.1;
 
 /// Joint angles whose range only makes sense in the other unit than the file's header says: in
 /// radians, no joint angle goes beyond 2π; in degrees, a moving joint goes beyond π.

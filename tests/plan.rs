@@ -590,3 +590,36 @@ fn inverse_dynamics_no_muscle_could_balance_are_refused() {
         }
     }
 }
+
+/// Moment arms of the opposite sign (OpenSim's r = −∂l/∂q negated, as another tool's
+/// convention or a mislabelled export gives them) contradict the muscle-tendon lengths over the
+/// trial: arm26's elbow and walk36's knee, each negated, are refused naming the file and a
+/// muscle's column; OpenSim's own tables fit the lengths with a coefficient of 1.000 (arm26)
+/// and pass (every shipped example passes check).
+#[test]
+fn moment_arms_of_the_opposite_sign_are_refused() {
+    let dir = scratch("moment_arm_sign");
+    for (example, file) in [
+        (
+            "arm26_elbow.toml",
+            "data/arm26/moment_arms_r_elbow_flex.sto",
+        ),
+        (
+            "gait_lowerlimb.toml",
+            "data/gait_lowerlimb/walk36/moment_arms_knee_angle_r.sto",
+        ),
+    ] {
+        let negated = scaled_copy(file, -1.0, &dir.join("negated_arms.sto"));
+        let config = config_copy(example, &dir, |t| {
+            t.replace(
+                &format!("{}/{file}", root().display()),
+                negated.to_str().unwrap(),
+            )
+        });
+        rejected_by_check_and(
+            "run",
+            &config,
+            &["negated_arms.sto", "column '", "opposite sign"],
+        );
+    }
+}

@@ -210,6 +210,47 @@ pub fn fitted_moment_arm_slopes(
     Some((slopes, r_squared))
 }
 
+/// How one muscle's moment-arm tables agree in sign with its lengthening speed. A muscle
+/// lengthens at l̇ = −Σ_j r_j q̇_j over the dofs it crosses (r = −∂l/∂q, OpenSim's convention),
+/// so the least-squares fit l̇ ≈ Σ_j β_j (−r_j q̇_j) over the frames gives β_j = 1 when every dof
+/// it crosses is among `arms` (nearer 0 where an uncompared one moves too), and −1 for a
+/// moment arm of the opposite sign. Returns per dof (β_j, the term's share ‖r_j q̇_j‖ / ‖l̇‖),
+/// or `None` when a term is zero throughout or the terms move together.
+pub fn moment_arm_sign_fit(
+    speed: &[f64],
+    arms: &[&[f64]],
+    angle_rates: &[&[f64]],
+) -> Option<Vec<(f64, f64)>> {
+    let frames = speed.len();
+    let columns = arms.len();
+    if columns == 0
+        || angle_rates.len() != columns
+        || arms.iter().chain(angle_rates).any(|c| c.len() != frames)
+        || frames < 3 * columns
+    {
+        return None;
+    }
+    let norm = |v: &mut dyn Iterator<Item = f64>| v.map(|x| x * x).sum::<f64>().sqrt();
+    let speed_norm = norm(&mut speed.iter().copied());
+    if !(speed_norm > 0.0 && speed_norm.is_finite()) {
+        return None;
+    }
+    let mut design = vec![0.0; frames * columns];
+    let mut shares = Vec::with_capacity(columns);
+    for j in 0..columns {
+        for f in 0..frames {
+            design[j * frames + f] = -arms[j][f] * angle_rates[j][f];
+        }
+        let term = norm(&mut design[j * frames..(j + 1) * frames].iter().copied());
+        if !(term > 0.0 && term.is_finite()) {
+            return None;
+        }
+        shares.push(term / speed_norm);
+    }
+    let coefficients = least_squares(design, speed.to_vec(), columns)?;
+    Some(coefficients.into_iter().zip(shares).collect())
+}
+
 /// Derivative of uniformly or non-uniformly sampled data by second-order central differences
 /// (one-sided at the ends), as `numpy.gradient(y, t)`.
 pub fn gradient(time: &[f64], values: &[f64]) -> Vec<f64> {
@@ -331,6 +372,32 @@ mod tests {
         for i in 1..4 {
             assert!((d[i] - (6.0 * t[i] - 1.0)).abs() < 1e-12);
         }
+    }
+
+    #[test]
+    fn moment_arms_of_a_two_joint_path_fit_its_speed_with_coefficients_of_one() {
+        // l = 0.3 − ∫ r1 dq1 − ∫ r2 dq2 with arms that change with their angles: the speed is
+        // −r1 q̇1 − r2 q̇2 exactly, so β = (1, 1); a negated second table gives β2 = −1.
+        let times: Vec<f64> = (0..400).map(|k| k as f64 * 0.005).collect();
+        let q1: Vec<f64> = times.iter().map(|t| (2.0 * t).sin()).collect();
+        let q2: Vec<f64> = times.iter().map(|t| 0.5 * (3.0 * t).cos()).collect();
+        let r1: Vec<f64> = q1.iter().map(|q| 0.04 + 0.01 * q).collect();
+        let r2: Vec<f64> = q2.iter().map(|q| -0.02 + 0.005 * q * q).collect();
+        let rate1: Vec<f64> = times.iter().map(|t| 2.0 * (2.0 * t).cos()).collect();
+        let rate2: Vec<f64> = times.iter().map(|t| -1.5 * (3.0 * t).sin()).collect();
+        let speed: Vec<f64> = (0..times.len())
+            .map(|f| -r1[f] * rate1[f] - r2[f] * rate2[f])
+            .collect();
+        let fit = moment_arm_sign_fit(&speed, &[&r1, &r2], &[&rate1, &rate2]).unwrap();
+        for (beta, share) in &fit {
+            assert!((beta - 1.0).abs() < 1e-12 && *share > 0.1, "{fit:?}");
+        }
+        let negated: Vec<f64> = r2.iter().map(|r| -r).collect();
+        let fit = moment_arm_sign_fit(&speed, &[&r1, &negated], &[&rate1, &rate2]).unwrap();
+        assert!((fit[0].0 - 1.0).abs() < 1e-12 && (fit[1].0 + 1.0).abs() < 1e-12);
+        // A term that is zero throughout cannot be judged.
+        let zero = vec![0.0; times.len()];
+        assert!(moment_arm_sign_fit(&speed, &[&r1, &zero], &[&rate1, &rate2]).is_none());
     }
 
     #[test]
