@@ -275,6 +275,48 @@ pub fn mvc_peaks(
     Ok(peaks)
 }
 
+/// The largest value a normalised envelope (by MVC, or taken as normalised with
+/// `normalisation = "none"`) may reach before it is refused: ten times the reference. Fast
+/// movements reach 2–3 times an isometric MVC; percent of MVC, mV against V or µV are 100 to
+/// 10⁶ times off.
+pub const NORMALISED_PEAK_LIMIT: f64 = 10.0;
+
+/// "its MVC peak in <files>", for [`refuse_beyond_reference`].
+pub fn mvc_reference(mvc_files: &[std::path::PathBuf]) -> String {
+    let files: Vec<String> = mvc_files.iter().map(|f| f.display().to_string()).collect();
+    format!("its MVC peak in {}", files.join(", "))
+}
+
+/// Normalised EMG far above its reference is a reference in another unit or of another muscle,
+/// not effort: an error naming the EMG file, the channel (of `trial`, when not empty) and the
+/// reference for the first channel beyond [`NORMALISED_PEAK_LIMIT`].
+pub fn refuse_beyond_reference(
+    emg_file: &Path,
+    trial: &str,
+    channels: &[String],
+    exceedances: &[Exceedance],
+    reference: &str,
+) -> Result<()> {
+    let whose = if trial.is_empty() {
+        String::new()
+    } else {
+        format!(" ({trial})")
+    };
+    for (channel, e) in channels.iter().zip(exceedances) {
+        if e.peak > NORMALISED_PEAK_LIMIT {
+            return Err(Error::in_file(
+                emg_file,
+                format!(
+                    "channel '{channel}'{whose} reaches {:.1} times {reference} (at most {NORMALISED_PEAK_LIMIT}; sprinting reaches 2–3 times an isometric MVC): the MVC is in another unit (mV against V?) or of another channel",
+                    e.peak
+                ),
+            )
+            .with_location(format!("column '{channel}'")));
+        }
+    }
+    Ok(())
+}
+
 /// Divide each channel by its peak; the exceedances (samples above 1) per channel.
 pub fn normalise_table(table: &mut Table, peaks: &[f64]) -> Result<Vec<Exceedance>> {
     let labels = table.labels().to_vec();

@@ -577,6 +577,13 @@ fn emg_command(args: EmgArgs) -> Result<String, Error> {
             args.mvc_window,
         )?;
         let exceedances = emg_stage::normalise_table(&mut envelopes, &peaks)?;
+        emg_stage::refuse_beyond_reference(
+            &args.input,
+            "",
+            &channels,
+            &exceedances,
+            &emg_stage::mvc_reference(&args.mvc),
+        )?;
         for (c, e) in channels.iter().zip(&exceedances) {
             if e.samples_above_one > 0 {
                 notes.push_str(&format!(

@@ -505,6 +505,17 @@ pub fn condition_session(config: &Config, channels: Option<&[String]>) -> Result
             Some(peaks) => emg_stage::normalise_table(&mut envelopes, peaks)?,
             None => Vec::new(),
         };
+        let reference = match config.emg.normalisation {
+            Normalisation::Mvc => emg_stage::mvc_reference(&trial.mvc),
+            _ => "its reference peak".to_string(),
+        };
+        emg_stage::refuse_beyond_reference(
+            trial.emg()?,
+            &format!("trial '{}'", trial.name),
+            envelopes.labels(),
+            &exceedances,
+            &reference,
+        )?;
         let window = trial_window(trial, &envelopes, "EMG")?;
         let quality = match input {
             EmgInput::Raw => Some(emg_stage::quality_of(&p.raw, &p.channels)?),
@@ -553,10 +564,7 @@ impl TrialEmg {
     }
 }
 
-/// The largest excitation an envelope taken as normalised (`normalisation = "none"`) may
-/// reach before it is refused as not normalised: twice full activation. An MVC below the
-/// trial's effort gives a little over 1; volts or µV are orders of magnitude off.
-pub const NORMALISED_PEAK_LIMIT: f64 = 2.0;
+pub use emg_stage::NORMALISED_PEAK_LIMIT;
 
 /// With `[emg] normalisation = "none"` the envelopes become excitations as they are (0 to 1,
 /// 1 = maximal voluntary activation). A channel that drives a muscle and peaks above

@@ -623,3 +623,52 @@ fn moment_arms_of_the_opposite_sign_are_refused() {
         );
     }
 }
+
+/// An MVC recorded in another unit (the trial's own channels in kV: × 0.001) leaves the
+/// normalised EMG at a thousand times its MVC: refused by check and run, naming the channel
+/// and the MVC file. The same MVC at full scale passes.
+#[test]
+fn an_mvc_in_another_unit_is_refused() {
+    let dir = scratch("mvc_unit");
+    let trial =
+        myodyn_io::read_table(&root().join("data/c3d/gait_emg.c3d"), &Default::default()).unwrap();
+    let channels = [
+        "RVAS", "RLAT", "RGAS", "RTIB", "LVAS", "LLAT", "LGAS", "LTIB",
+    ];
+    let names: Vec<String> = channels.iter().map(|c| c.to_string()).collect();
+    let mut mvc = trial.select(&names).unwrap();
+    let with_mvc = |file: &Path| {
+        config_copy("gait_c3d_emg.toml", &dir, |t| {
+            t.replace(
+                "normalisation = \"session_peak\"",
+                "normalisation = \"mvc\"",
+            )
+            .replace(
+                "emg = \"",
+                &format!("mvc = [\"{}\"]\nemg = \"", file.display()),
+            )
+        })
+    };
+    let same = dir.join("mvc_volts.csv");
+    myodyn_io::write_table(&same, &mvc).unwrap();
+    let (ok, _, err) = myodyn(&["check", with_mvc(&same).to_str().unwrap()]);
+    assert!(ok, "{err}");
+    for c in channels {
+        mvc.column_mut(c)
+            .unwrap()
+            .iter_mut()
+            .for_each(|v| *v *= 1e-3);
+    }
+    let kilovolts = dir.join("mvc_kilovolts.csv");
+    myodyn_io::write_table(&kilovolts, &mvc).unwrap();
+    rejected_by_check_and(
+        "run",
+        &with_mvc(&kilovolts),
+        &[
+            "gait_emg.c3d",
+            "column 'RVAS'",
+            "mvc_kilovolts.csv",
+            "another unit",
+        ],
+    );
+}
