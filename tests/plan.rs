@@ -625,8 +625,8 @@ fn moment_arms_of_the_opposite_sign_are_refused() {
 }
 
 /// An MVC recorded in another unit (the trial's own channels in kV: × 0.001) leaves the
-/// normalised EMG at a thousand times its MVC: refused by check and run, naming the channel
-/// and the MVC file. The same MVC at full scale passes.
+/// normalised EMG at a thousand times its MVC: refused by check, run and `myodyn emg --mvc`,
+/// naming the channel and the MVC file. The same MVC at full scale passes.
 #[test]
 fn an_mvc_in_another_unit_is_refused() {
     let dir = scratch("mvc_unit");
@@ -671,4 +671,18 @@ fn an_mvc_in_another_unit_is_refused() {
             "another unit",
         ],
     );
+    // `myodyn emg --mvc` refuses it too, and writes nothing.
+    let output = dir.join("envelopes.sto");
+    let (ok, _, err) = myodyn(&[
+        "emg",
+        root().join("data/c3d/gait_emg.c3d").to_str().unwrap(),
+        "--channels",
+        "RVAS,RTIB",
+        "--mvc",
+        kilovolts.to_str().unwrap(),
+        "-o",
+        output.to_str().unwrap(),
+    ]);
+    assert!(!ok && err.contains("1000.0 times its MVC peak"), "{err}");
+    assert!(!output.exists());
 }
