@@ -966,6 +966,16 @@ pub fn trial_inputs(
             speed.interpolate_onto(&times)?.columns().to_vec()
         }
     };
+    if let (Some(v), None) = (&velocities, config.geometry.velocity_lowpass_hz) {
+        speeds_against_lengths(
+            trial,
+            subject,
+            v,
+            &times,
+            &length_columns,
+            &velocity_columns,
+        )?;
+    }
     let moment_arms = arms
         .iter()
         .map(|a| muscle_columns(a, subject, &times))
@@ -1110,6 +1120,60 @@ fn table_moment_arm_slopes(
         still,
     })
 }
+
+/// A speeds file that is not the derivative of the lengths file: fitted over the frames as
+/// speed ≈ β · dl/dt, OpenSim's MuscleAnalysis gives β = 1; cm/s give 100, a negated or
+/// another trial's file −1 or nothing alike.
+fn speeds_against_lengths(
+    trial: &TrialSection,
+    subject: &Subject,
+    speeds_file: &Table,
+    times: &[f64],
+    lengths: &[Vec<f64>],
+    speeds: &[Vec<f64>],
+) -> Result<()> {
+    for (i, muscle) in subject.muscles.iter().enumerate() {
+        let derivative = gradient(times, &lengths[i]);
+        let (mut vd, mut dd, mut vv) = (0.0, 0.0, 0.0);
+        for (v, d) in speeds[i].iter().zip(&derivative) {
+            vd += v * d;
+            dd += d * d;
+            vv += v * v;
+        }
+        // A muscle that hardly changes length (an isometric task) says nothing of the file.
+        let moving = (dd / derivative.len().max(1) as f64).sqrt() > MOVING_SPEED_M_PER_S;
+        if !(moving && vv > 0.0) {
+            continue;
+        }
+        let beta = vd / dd;
+        let correlation = vd / (dd * vv).sqrt();
+        if !(SPEED_SCALE_RANGE.contains(&beta) && correlation > SPEED_CORRELATION) {
+            let file = speeds_file
+                .source
+                .clone()
+                .or_else(|| trial.muscle_tendon_velocities.clone())
+                .unwrap_or_default();
+            return Err(Error::in_file(
+                &file,
+                format!(
+                    "column '{}' (trial '{}') is not the lengthening speed of the muscle-tendon lengths: fitted over the trial it is {beta:.3} × dl/dt (correlation {correlation:.3}), where OpenSim's MuscleAnalysis speeds give 1.00 (0.997–1.08 in the shipped trials): speeds must be in m/s (cm/s?), of the same trial and sign as the lengths; or leave muscle_tendon_velocities out to differentiate the lengths",
+                    muscle.name(),
+                    trial.name
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// RMS lengthening speed below which a muscle's speeds are not judged against its lengths.
+const MOVING_SPEED_M_PER_S: f64 = 0.005;
+/// The scale of speeds against the lengths' derivative that passes (a unit or sign error is
+/// 100, 1000 or −1).
+const SPEED_SCALE_RANGE: std::ops::RangeInclusive<f64> = 0.5..=2.0;
+/// The least correlation of speeds with the lengths' derivative that passes (another trial's
+/// file has none).
+const SPEED_CORRELATION: f64 = 0.5;
 
 /// Moment-arm tables whose sign contradicts the muscle-tendon lengths (see
 /// [`myodyn_model::geometry::moment_arm_sign_fit`]).

@@ -686,3 +686,39 @@ fn an_mvc_in_another_unit_is_refused() {
     assert!(!ok && err.contains("1000.0 times its MVC peak"), "{err}");
     assert!(!output.exists());
 }
+
+/// A speeds file that is not the derivative of the lengths: arm26's in cm/s (× 100) and
+/// walk36's negated are refused by check and run, naming the file and a muscle's column.
+/// OpenSim's MuscleAnalysis speeds fit the lengths' derivative with 1.0001 (arm26) and
+/// 0.997–1.03 (walk36, walk45, run81) and pass.
+#[test]
+fn speeds_that_are_not_the_lengths_derivative_are_refused() {
+    let dir = scratch("speeds");
+    for (example, file, factor) in [
+        (
+            "arm26_elbow.toml",
+            "data/arm26/muscle_tendon_velocities.sto",
+            100.0,
+        ),
+        (
+            "gait_lowerlimb.toml",
+            "data/gait_lowerlimb/walk36/muscle_tendon_velocities.sto",
+            -1.0,
+        ),
+    ] {
+        let wrong = scaled_copy(file, factor, &dir.join("wrong_speeds.sto"));
+        // (The gait example differentiates smoothed lengths instead: here it reads the file.)
+        let config = config_copy(example, &dir, |t| {
+            t.replace(
+                &format!("{}/{file}", root().display()),
+                wrong.to_str().unwrap(),
+            )
+            .replace("velocity_lowpass_hz = 6.0", "")
+        });
+        rejected_by_check_and(
+            "run",
+            &config,
+            &["wrong_speeds.sto", "column '", "not the lengthening speed"],
+        );
+    }
+}
