@@ -2,7 +2,7 @@
 //! the subject, and the geometry and inverse dynamics on the kinematics clock. Everything
 //! here reads input files; nothing writes.
 
-use crate::emg_stage::{self, RATE_TOLERANCE};
+use crate::emg_stage::{self, NORMALISED_PEAK_LIMIT, RATE_TOLERANCE};
 use crate::error::{Error, Result};
 use myodyn_emg::chain::Exceedance;
 use myodyn_emg::quality::ChannelQuality;
@@ -563,8 +563,6 @@ impl TrialEmg {
         out
     }
 }
-
-pub use emg_stage::NORMALISED_PEAK_LIMIT;
 
 /// With `[emg] normalisation = "none"` the envelopes become excitations as they are (0 to 1,
 /// 1 = maximal voluntary activation). A channel that drives a muscle and peaks above

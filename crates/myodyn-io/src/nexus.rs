@@ -293,7 +293,11 @@ pub(crate) fn read_nexus(path: &Path, options: &ReadOptions) -> Result<Table> {
         None => analog_rate / most_subframes as f64,
     };
     let per_frame = analog_rate / frame_rate;
-    if (per_frame - per_frame.round()).abs() > 1e-9 * per_frame || per_frame.round() < 1.0 {
+    // (A frame of more than 10⁵ analog samples is no capture's: 100 Hz cameras and 10 MHz.)
+    if (per_frame - per_frame.round()).abs() > 1e-9 * per_frame
+        || per_frame.round() < 1.0
+        || per_frame > 1e5
+    {
         return Err(Error::in_file(
             path,
             format!(
@@ -302,7 +306,11 @@ pub(crate) fn read_nexus(path: &Path, options: &ReadOptions) -> Result<Table> {
         ));
     }
     let per_frame = per_frame.round() as i64;
-    if first_frame < 1 || first_subframe < 0 || first_subframe >= per_frame {
+    // Frames past 10¹² (four centuries at 100 Hz) are no capture's, and would overflow samples.
+    if !(1..=1_000_000_000_000).contains(&first_frame)
+        || first_subframe < 0
+        || first_subframe >= per_frame
+    {
         return Err(Error::at(
             path,
             format!("line {first_line}"),
