@@ -387,4 +387,36 @@ mod tests {
         assert!(!is_nexus("Device"));
         assert!(!is_nexus("time,EMG1"));
     }
+
+    #[test]
+    fn frames_and_rates_no_capture_has_are_refused_not_overflowed() {
+        let dir = std::env::temp_dir().join(format!("myodyn_nexus_{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        // A Trajectories section at 1 Hz sets the frame rate.
+        let export = |rate: &str, frame: &str| {
+            format!("Devices\n{rate}\n,,EMG\nFrame,Sub Frame,EMG1\n,,V\n{frame},0,0.5\n{frame},1,0.25\n\nTrajectories\n1\n,,M\nFrame,Sub Frame,X\n,,mm\n{frame},,1\n")
+        };
+        for (name, rate, frame, needle) in [
+            (
+                "huge_frame.csv",
+                "2",
+                "9000000000000000000",
+                "frames count from 1",
+            ),
+            ("huge_rate.csv", "1e300", "1", "whole multiple"),
+            ("fine.csv", "2", "3", ""),
+        ] {
+            let path = dir.join(name);
+            std::fs::write(&path, export(rate, frame)).unwrap();
+            match read_nexus(&path, &ReadOptions::default()) {
+                Ok(table) => {
+                    assert!(needle.is_empty(), "{name} read");
+                    // Frame 3 of a 1 Hz camera with 2 Hz analogs: samples 4 and 5 at 2 Hz.
+                    assert_eq!(table.time(), &[2.0, 2.5]);
+                }
+                Err(e) => assert!(!needle.is_empty() && e.to_string().contains(needle), "{e}"),
+            }
+        }
+        std::fs::remove_dir_all(&dir).ok();
+    }
 }
