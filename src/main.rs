@@ -225,7 +225,7 @@ enum NormaliseArg {
 #[derive(Args)]
 #[command(group(clap::ArgGroup::new("envelope").args(["rms_ms", "lowpass"])))]
 struct EmgArgs {
-    /// Raw EMG: C3D, OpenSim .sto/.mot or CSV (a `time` column; Delsys EMGworks and Vicon Nexus exports as they are).
+    /// Raw EMG: C3D, OpenSim .sto/.mot or CSV (a `time` column; Delsys EMGworks and Trigno Discover and Vicon Nexus exports as they are).
     input: PathBuf,
     /// Output table, .sto or .csv by extension: time plus one column per channel.
     #[arg(short, long, required_unless_present = "qa")]

@@ -92,6 +92,29 @@ pub(crate) fn bounded<'a>(
     Ok(())
 }
 
+/// A muscle-tendon length is a path between two attachments: positive. Zero or below is a
+/// broken cell or another quantity's column.
+fn positive_lengths(lengths: &Table, names: &[String]) -> Result<()> {
+    for c in names {
+        let Ok(column) = lengths.column(c) else {
+            continue; // a missing column is reported where it is used
+        };
+        if let Some(row) = column.iter().position(|v| *v <= 0.0) {
+            let path = lengths.source.clone().unwrap_or_default();
+            return Err(Error::in_file(
+                &path,
+                format!(
+                    "a muscle-tendon length of {} m in column '{c}' at t = {} s ({}): a muscle-tendon length is positive",
+                    column[row],
+                    lengths.time()[row],
+                    lengths.row_location(row)
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// The median of `values` (NaN ignored; NaN if none).
 fn median(values: &mut [f64]) -> f64 {
     let finite: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
@@ -891,6 +914,7 @@ pub fn trial_inputs(
         "a muscle-tendon length",
         "m",
     )?;
+    positive_lengths(&lengths, &names)?;
     no_gap(&lengths)?;
     let raw_lengths = lengths.clone();
     if let Some(cutoff) = config.geometry.length_lowpass_hz {
@@ -1154,9 +1178,10 @@ fn speeds_against_lengths(
             return Err(Error::in_file(
                 &file,
                 format!(
-                    "column '{}' (trial '{}') is not the lengthening speed of the muscle-tendon lengths: fitted over the trial it is {beta:.3} × dl/dt (correlation {correlation:.3}), where OpenSim's MuscleAnalysis speeds give 1.00 (0.997–1.08 in the shipped trials): speeds must be in m/s (cm/s?), of the same trial and sign as the lengths; or leave muscle_tendon_velocities out to differentiate the lengths",
+                    "column '{}' (trial '{}') is not the lengthening speed of the muscle-tendon lengths of {}: fitted over the trial it is {beta:.3} × dl/dt (correlation {correlation:.3}), where OpenSim's MuscleAnalysis speeds give 1.00 (0.997–1.08 in the shipped trials): speeds must be in m/s (cm/s?), of the same trial and sign as the lengths, and the lengths smooth; or leave muscle_tendon_velocities out to differentiate the lengths",
                     muscle.name(),
-                    trial.name
+                    trial.name,
+                    shown(trial.muscle_tendon_lengths.as_ref())
                 ),
             ));
         }
@@ -1212,16 +1237,28 @@ fn moment_arm_signs(
                 return Err(Error::in_file(
                     &file,
                     format!(
-                        "column '{}' (trial '{}'): these moment arms about {} have the opposite sign of the muscle's length change — its lengthening speed over the trial is {beta:.2} × (−r·dq/dt), where OpenSim's convention r = −∂l/∂q gives +1 (a muscle that shortens as the angle grows has a positive moment arm): negate the file's moment arms, or check that it belongs to this dof and these lengths",
+                        "column '{}' (trial '{}'): these moment arms about {} have the opposite sign of the muscle's length change — its lengthening speed over the trial (from {}) is {beta:.2} × (−r·dq/dt) with the angles of {}, where OpenSim's convention r = −∂l/∂q gives +1 (a muscle that shortens as the angle grows has a positive moment arm): negate the file's moment arms, or check that it belongs to this dof, these lengths and these angles",
                         muscle.name(),
                         trial.name,
-                        dofs[j]
+                        dofs[j],
+                        [shown(trial.muscle_tendon_lengths.as_ref()), shown(trial.muscle_tendon_velocities.as_ref())]
+                            .iter()
+                            .filter(|f| !f.is_empty())
+                            .cloned()
+                            .collect::<Vec<_>>()
+                            .join(" and "),
+                        shown(trial.kinematics.as_ref()),
                     ),
                 ));
             }
         }
     }
     Ok(())
+}
+
+/// A file of the trial, as an error names it.
+fn shown(path: Option<&PathBuf>) -> String {
+    path.map(|p| p.display().to_string()).unwrap_or_default()
 }
 
 /// A fitted sign coefficient below this is a moment arm of the opposite sign (β = −1); the

@@ -315,6 +315,10 @@ fn mutants_of_the_shipped_files_end_in_a_result_or_an_error_naming_the_input() {
             root().join("tests/fixtures/nexus_export.csv"),
             Target::Table,
         ),
+        (
+            root().join("tests/fixtures/discover_export.csv"),
+            Target::Table,
+        ),
         (root().join("configs/gait_lowerlimb.toml"), Target::Config),
         (root().join("configs/vilimek_elbow.toml"), Target::Config),
         (

@@ -259,6 +259,28 @@ fn fuzz_findings_stay_fixed() {
         ],
     );
 
+    // A muscle-tendon length of −0 (seed 20261218) was blamed on the speeds file: the speeds
+    // check named only it. A length ≤ 0 is refused in the lengths file, naming its line.
+    let dir = scratch("fuzz_length_zero");
+    let source = root().join("data/arm26/muscle_tendon_lengths.sto");
+    let text = std::fs::read_to_string(&source).unwrap();
+    let lengths = dir.join("muscle_tendon_lengths.sto");
+    std::fs::write(&lengths, text.replacen("0.189207729", "-0", 1)).unwrap();
+    let config = config_copy("arm26_elbow_so.toml", &dir, |t| {
+        t.replace(
+            &source.display().to_string(),
+            &lengths.display().to_string(),
+        )
+    });
+    refused(
+        &config,
+        &[
+            "muscle_tendon_lengths.sto",
+            "a muscle-tendon length of -0 m",
+            "line 77",
+        ],
+    );
+
     // Flen = 1 made Thelen's force–velocity curve divide by zero (forces of inf).
     let dir = scratch("fuzz_flen");
     let subject = std::fs::read_to_string(root().join("configs/subjects/arm26.toml")).unwrap();

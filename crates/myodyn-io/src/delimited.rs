@@ -1,7 +1,8 @@
 //! CSV tables: a header row, then one row per sample. The time column is the first column
 //! named `time` (any case) unless the caller names another. Delsys EMGworks exports, which
-//! start with `Label:` lines, and Vicon Nexus exports, which start with a section name
-//! (`Devices`), go to their own readers (`emgworks.rs`, `nexus.rs`).
+//! start with `Label:` lines, Delsys Trigno Discover exports (`Application:, Trigno Discover`)
+//! and Vicon Nexus exports, which start with a section name (`Devices`), go to their own
+//! readers (`emgworks.rs`, `discover.rs`, `nexus.rs`).
 
 use crate::blocks::Blocks;
 use crate::error::{Error, Result};
@@ -35,6 +36,9 @@ pub fn read_csv(path: &Path, options: &ReadOptions) -> Result<Table> {
     }
     if crate::nexus::is_nexus(&header) {
         return crate::nexus::read_nexus(path, options);
+    }
+    if crate::discover::is_discover(&header) {
+        return crate::discover::read_discover(path, options);
     }
     // Spreadsheets in locales whose decimal mark is a comma separate cells by semicolons.
     if header.contains(';') && !header.contains(',') {

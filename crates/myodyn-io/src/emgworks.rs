@@ -16,12 +16,14 @@ use std::path::Path;
 
 /// A channel as its `Label:` line describes it.
 #[derive(Debug, Clone, PartialEq)]
-struct Channel {
-    name: String,
-    rate_hz: f64,
-    points: Option<usize>,
-    start_s: f64,
-    unit: Option<String>,
+pub(crate) struct Channel {
+    pub name: String,
+    pub rate_hz: f64,
+    /// Samples the header says the channel has, where it says.
+    pub points: Option<usize>,
+    /// The first sample's time, where the header says (else the first time cell's).
+    pub start_s: Option<f64>,
+    pub unit: Option<String>,
 }
 
 /// Whether a file's first line is an EMGworks export's (`Label: … Sampling frequency: …`).
@@ -78,10 +80,12 @@ fn parse_label(path: &Path, number: usize, line: &str) -> Result<Channel> {
         ),
     };
     let start_s = match field(line, "start:", &KEYS) {
-        None => 0.0,
-        Some(_) => number_after("start:")
-            .filter(|s| s.is_finite())
-            .ok_or_else(|| bad("a start time"))?,
+        None => Some(0.0),
+        Some(_) => Some(
+            number_after("start:")
+                .filter(|s| s.is_finite())
+                .ok_or_else(|| bad("a start time"))?,
+        ),
     };
     let unit = field(line, "Unit:", &KEYS)
         .filter(|u| !u.is_empty())
@@ -95,7 +99,7 @@ fn parse_label(path: &Path, number: usize, line: &str) -> Result<Channel> {
     })
 }
 
-fn cells(line: &str) -> Vec<&str> {
+pub(crate) fn cells(line: &str) -> Vec<&str> {
     line.split(',')
         .map(|c| c.trim().trim_matches('"'))
         .collect()
@@ -141,24 +145,56 @@ pub(crate) fn read_emgworks(path: &Path, options: &ReadOptions) -> Result<Table>
             ),
         ));
     }
+    let mut table = read_pairs(path, options, &channels, lines, "Delsys EMGworks")?;
+    table.time_label = "X[s]".to_string();
+    Ok(table)
+}
+
+/// Half a unit of the last digit of a number printed in fixed notation (`0.0007941` → 5e-8);
+/// 0 for scientific notation, whose digits are relative.
+fn half_last_digit(cell: &str) -> f64 {
+    if cell.contains(['e', 'E']) {
+        return 0.0;
+    }
+    let decimals = cell
+        .split_once('.')
+        .map_or(0, |(_, fraction)| fraction.len());
+    0.5 * 10f64.powi(-(decimals.min(300) as i32))
+}
+
+/// The channels at the highest rate of a Delsys export whose data rows pair a time cell and a
+/// value cell per channel (channel k in columns 2k and 2k + 1), on one clock start + i / rate
+/// checked against every kept channel's own time cells to the digits they are printed with.
+/// The slower channels are left out and named in a note; `software` names the export in it.
+pub(crate) fn read_pairs<'a>(
+    path: &Path,
+    options: &ReadOptions,
+    channels: &[Channel],
+    lines: impl Iterator<Item = (usize, &'a str)>,
+    software: &str,
+) -> Result<Table> {
     let fastest = channels.iter().map(|c| c.rate_hz).fold(0.0, f64::max);
     let same_rate = |c: &Channel| (c.rate_hz - fastest).abs() <= 1e-9 * fastest;
     let kept: Vec<usize> = (0..channels.len())
         .filter(|&k| same_rate(&channels[k]))
         .collect();
-    let first = &channels[kept[0]];
+    let Some(&first_kept) = kept.first() else {
+        return Err(Error::in_file(path, "an export without channels"));
+    };
+    let first = &channels[first_kept];
     for &k in &kept[1..] {
         let c = &channels[k];
         if c.start_s != first.start_s || c.points != first.points {
             return Err(Error::in_file(
                 path,
                 format!(
-                    "channels '{}' and '{}' run at the same rate but start or end at different times ({} s, {:?} points against {} s, {:?}): export them on one clock",
+                    "channels '{}' and '{}' run at the same rate but start or end at different times ({:?} s, {:?} points against {:?} s, {:?}): export them on one clock",
                     first.name, c.name, first.start_s, first.points, c.start_s, c.points
                 ),
             ));
         }
     }
+    let mut start_s = first.start_s;
     let step = 1.0 / fastest;
     let mut time = Vec::new();
     let mut columns: Vec<Vec<f64>> = vec![Vec::new(); kept.len()];
@@ -185,7 +221,25 @@ pub(crate) fn read_emgworks(path: &Path, options: &ReadOptions) -> Result<Table>
             ));
         }
         let index = time.len();
-        let t = first.start_s + index as f64 * step;
+        if start_s.is_none() {
+            // The clock starts at the first time cell (the header gives no start).
+            let clock = cell(first_kept, 0);
+            start_s = Some(
+                clock
+                    .parse::<f64>()
+                    .ok()
+                    .filter(|t| t.is_finite())
+                    .ok_or_else(|| {
+                        Error::at(
+                            path,
+                            format!("line {number}, channel '{}'", first.name),
+                            format!("time cell '{clock}' is not a number"),
+                        )
+                    })?,
+            );
+        }
+        let start = start_s.unwrap_or(0.0);
+        let t = start + index as f64 * step;
         for (j, &k) in kept.iter().enumerate() {
             let name = &channels[k].name;
             let at = || format!("line {number}, channel '{name}'");
@@ -200,15 +254,15 @@ pub(crate) fn read_emgworks(path: &Path, options: &ReadOptions) -> Result<Table>
                     ),
                 )
             })?;
-            // The clock is printed with about 7 significant digits.
-            if (printed - t).abs() > 1e-6 * t.abs().max(step) + 1e-9 {
+            // The clock is printed with about 7 significant digits (EMGworks) or 7 decimals
+            // (Discover): within a millionth, or half the last printed digit.
+            if (printed - t).abs() > (1e-6 * t.abs().max(step)).max(half_last_digit(clock)) + 1e-9 {
                 return Err(Error::at(
                     path,
                     at(),
                     format!(
-                        "time {printed} s is not sample {} of a {fastest} Hz clock starting at {} s ({t} s): rows missing or repeated?",
-                        index + 1,
-                        first.start_s
+                        "time {printed} s is not sample {} of a {fastest} Hz clock starting at {start} s ({t} s): rows missing or repeated?",
+                        index + 1
                     ),
                 ));
             }
@@ -229,14 +283,17 @@ pub(crate) fn read_emgworks(path: &Path, options: &ReadOptions) -> Result<Table>
         time.push(t);
     }
     if time.is_empty() {
-        return Err(Error::in_file(path, "an EMGworks export without data rows"));
+        return Err(Error::in_file(
+            path,
+            format!("a {software} export without data rows"),
+        ));
     }
     if let Some(points) = first.points {
         if points != time.len() {
             return Err(Error::in_file(
                 path,
                 format!(
-                    "the Label: lines say {points} points at {fastest} Hz, but {} rows hold them (truncated file?)",
+                    "the header says {points} points at {fastest} Hz, but {} rows hold them (truncated file?)",
                     time.len()
                 ),
             ));
@@ -245,7 +302,6 @@ pub(crate) fn read_emgworks(path: &Path, options: &ReadOptions) -> Result<Table>
     let labels = kept.iter().map(|&k| channels[k].name.clone()).collect();
     let mut table = Table::new(time, labels, columns).map_err(|e| e.with_path(path))?;
     table.units = kept.iter().map(|&k| channels[k].unit.clone()).collect();
-    table.time_label = "X[s]".to_string();
     table.source = Some(path.to_path_buf());
     let left_out: Vec<String> = channels
         .iter()
@@ -254,7 +310,7 @@ pub(crate) fn read_emgworks(path: &Path, options: &ReadOptions) -> Result<Table>
         .collect();
     if !left_out.is_empty() {
         table.notes.push(format!(
-            "a Delsys EMGworks export: the {} channel(s) at {fastest} Hz were read; {} slower one(s) left out: {}",
+            "a {software} export: the {} channel(s) at {fastest} Hz were read; {} slower one(s) left out: {}",
             kept.len(),
             left_out.len(),
             left_out.join(", ")
@@ -278,7 +334,7 @@ mod tests {
         assert_eq!(c.name, "Mini sensor 10: EMG 10");
         assert_eq!(c.rate_hz, 1259.259);
         assert_eq!(c.points, Some(81141));
-        assert_eq!(c.start_s, 0.0);
+        assert_eq!(c.start_s, Some(0.0));
         assert_eq!(c.unit.as_deref(), Some("V"));
         let gyro = parse_label(
             Path::new("x.csv"),

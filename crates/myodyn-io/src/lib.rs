@@ -27,6 +27,7 @@ mod c3d;
 mod cells;
 pub mod config;
 mod delimited;
+mod discover;
 mod emgworks;
 mod error;
 mod memo;

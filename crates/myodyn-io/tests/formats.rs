@@ -653,7 +653,7 @@ fn a_delsys_emgworks_export_reads_its_emg_channels() {
     );
     // Cut short: fewer rows than the Label lines' number of points.
     let err = error_of_lines("emgworks_cut.csv", &lines[..800]);
-    assert!(err.contains("say 1000 points"), "{err}");
+    assert!(err.contains("says 1000 points"), "{err}");
 }
 
 /// A Vicon Nexus CSV export of a cropped region of data/c3d/gait_emg.c3d
@@ -835,4 +835,58 @@ fn a_semicolon_csv_with_decimal_commas_is_read() {
         err.to_string().contains("line 3") && err.to_string().contains("EMG 1"),
         "{err}"
     );
+}
+
+/// A Delsys Trigno Discover 2.x CSV export (tests/fixtures/make_discover_fixture.py, in the
+/// layout Discover writes: key lines, sensor names and modes, `… Time Series (s)` / `… (mV)`
+/// pairs, rates and periods, a markers table at the right, ", " separators, CRLF): the two
+/// sensors' `EMG 1` at 1259.2593 Hz are read on one clock, named by their sensor (both are
+/// `EMG 1`), every value and time as Python reads the printed cell; the accelerometers at
+/// 148 Hz are left out in a note. A row missing and a file cut short name what is wrong.
+#[test]
+fn a_delsys_trigno_discover_export_reads_its_emg_channels() {
+    let fixtures = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/fixtures");
+    let path = fixtures.join("discover_export.csv");
+    let expected: Value = serde_json::from_str(
+        &std::fs::read_to_string(fixtures.join("discover_export.json")).unwrap(),
+    )
+    .unwrap();
+    let table = read_table(&path, &ReadOptions::default()).unwrap();
+    let channels = expected["channels"].as_object().unwrap();
+    assert_eq!(
+        table.labels(),
+        channels.keys().cloned().collect::<Vec<_>>().as_slice()
+    );
+    for (name, values) in channels {
+        assert_eq!(table.column(name).unwrap(), numbers(values), "{name}");
+    }
+    for (mine, printed) in table.time().iter().zip(numbers(&expected["times"])) {
+        assert!((mine - printed).abs() <= 5e-8, "{mine} against {printed}");
+    }
+    assert_eq!(table.units, vec![Some("mV".to_string()); 2]);
+    assert_eq!(
+        table.n_rows(),
+        expected["points"].as_u64().unwrap() as usize
+    );
+    let note = table.notes.join(" ");
+    assert!(
+        note.contains("Avanti Sensor 3 (89563): ACC X (148.1481 Hz)"),
+        "{note}"
+    );
+    let err = table.column("EMG 1").unwrap_err().to_string();
+    assert!(
+        err.contains("discover_export.csv: no column 'EMG 1'"),
+        "{err}"
+    );
+    let text = std::fs::read_to_string(&path).unwrap();
+    let lines: Vec<&str> = text.split("\r\n").collect();
+    let mut missing = lines.clone();
+    assert!(!missing.remove(500).is_empty());
+    let err = error_of_lines("discover_missing_row.csv", &missing);
+    assert!(
+        err.contains("line 501") && err.contains("rows missing"),
+        "{err}"
+    );
+    let err = error_of_lines("discover_cut.csv", &lines[..800]);
+    assert!(err.contains("truncated"), "{err}");
 }
