@@ -72,17 +72,35 @@ pub(crate) fn bounded<'a>(
     what: &str,
     unit: &str,
 ) -> Result<()> {
+    refuse_first(
+        table,
+        columns,
+        |v| v.is_nan() || v.abs() > limit,
+        |v| format!("{what} of {v:e} {unit}"),
+        &format!("beyond ±{limit} {unit}, it cannot be a body's"),
+    )
+}
+
+/// The first value of `columns` (in their order, then by row) that is `bad`, as an error naming
+/// the file, the column, the time and the line: "<value text> in column … : <why>".
+fn refuse_first<'a>(
+    table: &Table,
+    columns: impl Iterator<Item = &'a String>,
+    bad: impl Fn(f64) -> bool,
+    value_text: impl Fn(f64) -> String,
+    why: &str,
+) -> Result<()> {
     for c in columns {
         let Ok(column) = table.column(c) else {
             continue; // a missing column is reported where it is used
         };
-        if let Some(row) = column.iter().position(|v| v.is_nan() || v.abs() > limit) {
+        if let Some(row) = column.iter().position(|v| bad(*v)) {
             let path = table.source.clone().unwrap_or_default();
             return Err(Error::in_file(
                 &path,
                 format!(
-                    "{what} of {:e} {unit} in column '{c}' at t = {} s ({}): beyond ±{limit} {unit}, it cannot be a body's",
-                    column[row],
+                    "{} in column '{c}' at t = {} s ({}): {why}",
+                    value_text(column[row]),
                     table.time()[row],
                     table.row_location(row)
                 ),
@@ -95,24 +113,13 @@ pub(crate) fn bounded<'a>(
 /// A muscle-tendon length is a path between two attachments: positive. Zero or below is a
 /// broken cell or another quantity's column.
 fn positive_lengths(lengths: &Table, names: &[String]) -> Result<()> {
-    for c in names {
-        let Ok(column) = lengths.column(c) else {
-            continue; // a missing column is reported where it is used
-        };
-        if let Some(row) = column.iter().position(|v| *v <= 0.0) {
-            let path = lengths.source.clone().unwrap_or_default();
-            return Err(Error::in_file(
-                &path,
-                format!(
-                    "a muscle-tendon length of {} m in column '{c}' at t = {} s ({}): a muscle-tendon length is positive",
-                    column[row],
-                    lengths.time()[row],
-                    lengths.row_location(row)
-                ),
-            ));
-        }
-    }
-    Ok(())
+    refuse_first(
+        lengths,
+        names.iter(),
+        |v| v <= 0.0,
+        |v| format!("a muscle-tendon length of {v} m"),
+        "a muscle-tendon length is positive",
+    )
 }
 
 /// The median of `values` (NaN ignored; NaN if none).

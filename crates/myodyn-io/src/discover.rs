@@ -97,13 +97,7 @@ pub(crate) fn read_discover(path: &Path, options: &ReadOptions) -> Result<Table>
             ));
         }
         let rate_cell = rates.get(2 * k + 1).copied().unwrap_or("");
-        let rate_hz = rate_cell
-            .trim_end_matches("Hz")
-            .trim()
-            .parse::<f64>()
-            .ok()
-            .filter(|r| r.is_finite() && *r > 0.0)
-            .ok_or_else(|| {
+        let rate_hz = crate::text::rate_hz(rate_cell).ok_or_else(|| {
                 Error::at(
                     path,
                     format!("line {rates_line}, column {}", 2 * k + 2),

@@ -107,20 +107,16 @@ fn rate_of(path: &Path, section: &Section) -> Result<f64> {
         )
     })?;
     let first = cells(line).into_iter().next().unwrap_or("");
-    first
-        .parse::<f64>()
-        .ok()
-        .filter(|r| r.is_finite() && *r > 0.0)
-        .ok_or_else(|| {
-            Error::at(
-                path,
-                format!("line {number}"),
-                format!(
-                    "the '{}' section's rate is '{first}', expected its rate in Hz (e.g. 1000)",
-                    section.name
-                ),
-            )
-        })
+    crate::text::rate_hz(first).ok_or_else(|| {
+        Error::at(
+            path,
+            format!("line {number}"),
+            format!(
+                "the '{}' section's rate is '{first}', expected its rate in Hz (e.g. 1000)",
+                section.name
+            ),
+        )
+    })
 }
 
 /// Read the Devices section of a Nexus CSV export (see the module's text).

@@ -15,6 +15,17 @@ pub struct ReadOptions {
     pub allow_gaps: bool,
 }
 
+/// A sampling rate written in a header (`1259.2593`, `1080`, `2148.1481 Hz`): a positive
+/// finite number of Hz, or `None`.
+pub(crate) fn rate_hz(cell: &str) -> Option<f64> {
+    cell.trim()
+        .trim_end_matches("Hz")
+        .trim()
+        .parse::<f64>()
+        .ok()
+        .filter(|r| r.is_finite() && *r > 0.0)
+}
+
 /// Text as UTF-8, or as Latin-1 where it is not UTF-8 (C3D parameters and Windows exports
 /// carry `°` as the byte 0xB0).
 pub(crate) fn utf8_or_latin1(bytes: &[u8]) -> String {

@@ -589,6 +589,28 @@ fn numbers(values: &Value) -> Vec<f64> {
         .collect()
 }
 
+/// A Delsys export fixture read: its path, its table (whose labels and values are checked
+/// against the fixture's JSON: every kept channel, every value as Python reads the cell) and
+/// the JSON.
+fn delsys_export(name: &str) -> (PathBuf, Table, Value) {
+    let fixtures = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/fixtures");
+    let path = fixtures.join(format!("{name}_export.csv"));
+    let expected: Value = serde_json::from_str(
+        &std::fs::read_to_string(fixtures.join(format!("{name}_export.json"))).unwrap(),
+    )
+    .unwrap();
+    let table = read_table(&path, &ReadOptions::default()).unwrap();
+    let channels = expected["channels"].as_object().unwrap();
+    assert_eq!(
+        table.labels(),
+        channels.keys().cloned().collect::<Vec<_>>().as_slice()
+    );
+    for (label, values) in channels {
+        assert_eq!(table.column(label).unwrap(), numbers(values), "{label}");
+    }
+    (path, table, expected)
+}
+
 /// The error of reading these lines joined by CRLF, as a file `name`.
 fn error_of_lines(name: &str, lines: &[&str]) -> String {
     let path = scratch(name);
@@ -606,21 +628,7 @@ fn error_of_lines(name: &str, lines: &[&str]) -> String {
 /// clock cell that is not the sample it should be, and a file cut short, name the line.
 #[test]
 fn a_delsys_emgworks_export_reads_its_emg_channels() {
-    let fixtures = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/fixtures");
-    let path = fixtures.join("emgworks_export.csv");
-    let expected: Value = serde_json::from_str(
-        &std::fs::read_to_string(fixtures.join("emgworks_export.json")).unwrap(),
-    )
-    .unwrap();
-    let table = read_table(&path, &ReadOptions::default()).unwrap();
-    let channels = expected["channels"].as_object().unwrap();
-    assert_eq!(
-        table.labels(),
-        channels.keys().cloned().collect::<Vec<_>>().as_slice()
-    );
-    for (name, values) in channels {
-        assert_eq!(table.column(name).unwrap(), numbers(values), "{name}");
-    }
+    let (path, table, expected) = delsys_export("emgworks");
     assert_eq!(table.units, vec![Some("V".to_string()); 2]);
     let err = table.column("EMG 10").unwrap_err().to_string();
     assert!(
@@ -845,21 +853,7 @@ fn a_semicolon_csv_with_decimal_commas_is_read() {
 /// 148 Hz are left out in a note. A row missing and a file cut short name what is wrong.
 #[test]
 fn a_delsys_trigno_discover_export_reads_its_emg_channels() {
-    let fixtures = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/fixtures");
-    let path = fixtures.join("discover_export.csv");
-    let expected: Value = serde_json::from_str(
-        &std::fs::read_to_string(fixtures.join("discover_export.json")).unwrap(),
-    )
-    .unwrap();
-    let table = read_table(&path, &ReadOptions::default()).unwrap();
-    let channels = expected["channels"].as_object().unwrap();
-    assert_eq!(
-        table.labels(),
-        channels.keys().cloned().collect::<Vec<_>>().as_slice()
-    );
-    for (name, values) in channels {
-        assert_eq!(table.column(name).unwrap(), numbers(values), "{name}");
-    }
+    let (path, table, expected) = delsys_export("discover");
     for (mine, printed) in table.time().iter().zip(numbers(&expected["times"])) {
         assert!((mine - printed).abs() <= 5e-8, "{mine} against {printed}");
     }
