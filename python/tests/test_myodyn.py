@@ -100,6 +100,11 @@ def test_read_gives_a_dataframe_and_write_round_trips(tmp_path):
     # C3D analogs, with their units.
     c3d = myodyn.read(ROOT / "data/c3d/gait_emg.c3d")
     assert "RTIB" in c3d.columns and len(c3d.attrs["units"]) == c3d.shape[1]
+    # A Vicon Nexus CSV export of a cropped region of that capture: the same samples, same clock.
+    nexus = myodyn.read(ROOT / "tests/fixtures/nexus_export.csv")
+    first = nexus.index[0]
+    np.testing.assert_array_equal(nexus["RTIB"].to_numpy(), c3d.loc[first:nexus.index[-1], "RTIB"].to_numpy())
+    assert "Trajectories" in " ".join(nexus.attrs["notes"])
 
 
 def test_bad_input_raises_with_the_librarys_message(tmp_path):
