@@ -275,11 +275,16 @@ pub fn mvc_peaks(
     Ok(peaks)
 }
 
-/// The largest value a normalised envelope (by MVC, or taken as normalised with
-/// `normalisation = "none"`) may reach before it is refused: ten times the reference. Fast
-/// movements reach 2–3 times an isometric MVC; percent of MVC, mV against V or µV are 100 to
-/// 10⁶ times off.
+/// The largest value an envelope taken as normalised (`normalisation = "none"`) may reach
+/// before it is refused: ten times full activation. Fast movements reach 2–3 times an
+/// isometric MVC; percent of MVC (peaks of 20–100), mV against V or µV are far beyond.
 pub const NORMALISED_PEAK_LIMIT: f64 = 10.0;
+
+/// The largest multiple of its MVC peak that EMG normalised here may reach before it is
+/// refused: an MVC in another unit is 100 (percent) to 1000 times off; a weak MVC (a patient
+/// who cannot contract maximally) can leave a trial several times above it, so this is looser
+/// than [`NORMALISED_PEAK_LIMIT`].
+pub const MVC_MULTIPLE_LIMIT: f64 = 50.0;
 
 /// "its MVC peak in <files>", for [`refuse_beyond_reference`].
 pub fn mvc_reference(mvc_files: &[std::path::PathBuf]) -> String {
@@ -289,7 +294,7 @@ pub fn mvc_reference(mvc_files: &[std::path::PathBuf]) -> String {
 
 /// Normalised EMG far above its reference is a reference in another unit or of another muscle,
 /// not effort: an error naming the EMG file, the channel (of `trial`, when not empty) and the
-/// reference for the first channel beyond [`NORMALISED_PEAK_LIMIT`].
+/// reference for the first channel beyond [`MVC_MULTIPLE_LIMIT`] times it.
 pub fn refuse_beyond_reference(
     emg_file: &Path,
     trial: &str,
@@ -303,11 +308,11 @@ pub fn refuse_beyond_reference(
         format!(" ({trial})")
     };
     for (channel, e) in channels.iter().zip(exceedances) {
-        if e.peak > NORMALISED_PEAK_LIMIT {
+        if e.peak > MVC_MULTIPLE_LIMIT {
             return Err(Error::in_file(
                 emg_file,
                 format!(
-                    "channel '{channel}'{whose} reaches {:.1} times {reference} (at most {NORMALISED_PEAK_LIMIT}; sprinting reaches 2–3 times an isometric MVC): the MVC is in another unit (mV against V?) or of another channel",
+                    "channel '{channel}'{whose} reaches {:.1} times {reference} (at most {MVC_MULTIPLE_LIMIT}; sprinting reaches 2–3 times an isometric MVC): the MVC is in another unit (mV against V?) or of another channel",
                     e.peak
                 ),
             )

@@ -485,7 +485,7 @@ fn plausible_moments(
             return Err(Error::in_file(
                 file,
                 format!(
-                    "column '{column}' (dof {dof}, trial '{}') reaches {peak:.4e} N·m at t = {} s, {:.0} times the most the subject's muscles produce about it at full activation ({capacity:.1} N·m = Σ max_isometric_force × |moment arm|): moments must be in N·m (N·mm?), for a model of the subject's size",
+                    "column '{column}' (dof {dof}, trial '{}') reaches {peak:.4e} N·m at t = {} s, {:.0} times the most the subject's muscles produce about it at full activation ({capacity:.1} N·m = Σ max_isometric_force × |moment arm|): moments must be in N·m (N·mm?), for a model of the subject's size, and the subject needs the muscles that produce them",
                     trial.name,
                     inputs.times[frame],
                     peak / capacity
