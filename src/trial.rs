@@ -1099,10 +1099,7 @@ fn table_moment_arm_slopes(
     let fits: Vec<(usize, usize, Option<Fit>)> = (0..muscles)
         .into_par_iter()
         .flat_map_iter(|i| {
-            let crossed: Vec<usize> = (0..dofs.len())
-                .filter(|j| !still.contains(j))
-                .filter(|&j| moment_arms[j][i].iter().any(|r| r.abs() > CROSSES_JOINT_M))
-                .collect();
+            let crossed = moving_dofs_crossed(moment_arms, i, &still);
             let crossed_angles: Vec<&[f64]> =
                 crossed.iter().map(|&j| angles[j].as_slice()).collect();
             crossed
@@ -1148,6 +1145,15 @@ fn table_moment_arm_slopes(
         worst_fit,
         still,
     })
+}
+
+/// The compared dofs muscle `i` crosses (a moment arm beyond [`CROSSES_JOINT_M`] at some frame)
+/// whose angle moves in the trial (not in `still`).
+fn moving_dofs_crossed(moment_arms: &[Vec<Vec<f64>>], i: usize, still: &[usize]) -> Vec<usize> {
+    (0..moment_arms.len())
+        .filter(|j| !still.contains(j))
+        .filter(|&j| moment_arms[j][i].iter().any(|r| r.abs() > CROSSES_JOINT_M))
+        .collect()
 }
 
 /// A speeds file that is not the derivative of the lengths file: fitted over the frames as
@@ -1220,10 +1226,7 @@ fn moment_arm_signs(
 ) -> Result<()> {
     let rates: Vec<Vec<f64>> = angles.iter().map(|a| gradient(times, a)).collect();
     for (i, muscle) in subject.muscles.iter().enumerate() {
-        let crossed: Vec<usize> = (0..dofs.len())
-            .filter(|j| !still.contains(j))
-            .filter(|&j| moment_arms[j][i].iter().any(|r| r.abs() > CROSSES_JOINT_M))
-            .collect();
+        let crossed = moving_dofs_crossed(moment_arms, i, still);
         let arms: Vec<&[f64]> = crossed
             .iter()
             .map(|&j| moment_arms[j][i].as_slice())

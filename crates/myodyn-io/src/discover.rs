@@ -80,8 +80,6 @@ pub(crate) fn read_discover(path: &Path, options: &ReadOptions) -> Result<Table>
     let rates = cells(rates_text);
 
     let mut channels: Vec<Channel> = Vec::new();
-    let mut sensors: Vec<String> = Vec::new();
-    let mut sensor = String::new();
     for k in 0.. {
         let (time_cell, value_cell) = match (names.get(2 * k), names.get(2 * k + 1)) {
             (Some(t), Some(v)) if t.ends_with(TIME_SERIES) => (*t, *v),
@@ -104,12 +102,6 @@ pub(crate) fn read_discover(path: &Path, options: &ReadOptions) -> Result<Table>
                     format!("channel '{name}': rate '{rate_cell}', expected its rate in Hz (e.g. '1259.2593 Hz')"),
                 )
             })?;
-        if let Some(row) = &sensor_row {
-            if let Some(written) = row.get(2 * k).filter(|c| !c.is_empty()) {
-                sensor = written.to_string();
-            }
-        }
-        sensors.push(sensor.clone());
         channels.push(Channel {
             name,
             rate_hz,
@@ -128,24 +120,24 @@ pub(crate) fn read_discover(path: &Path, options: &ReadOptions) -> Result<Table>
         ));
     }
     // A name several sensors share (each sensor's `EMG 1`) is qualified by its sensor.
+    let sensors = crate::text::carried_forward(
+        sensor_row.as_deref().unwrap_or(&[]),
+        (0..channels.len()).map(|k| 2 * k),
+    );
     let as_written: Vec<String> = channels.iter().map(|c| c.name.clone()).collect();
-    for (k, channel) in channels.iter_mut().enumerate() {
-        let shared = as_written.iter().filter(|n| **n == as_written[k]).count() > 1;
-        if shared && !sensors[k].is_empty() {
-            channel.name = format!("{}: {}", sensors[k], as_written[k]);
-        }
-    }
-    if let Some(k) =
-        (0..channels.len()).find(|&k| channels[..k].iter().any(|c| c.name == channels[k].name))
-    {
+    let (names, repeated) = crate::text::qualified_names(&as_written, &sensors, ": ");
+    if let Some(k) = repeated {
         return Err(Error::at(
             path,
             format!("line {names_line}"),
             format!(
                 "channel '{}' is named twice; rename a sensor in Trigno Discover",
-                channels[k].name
+                names[k]
             ),
         ));
+    }
+    for (channel, name) in channels.iter_mut().zip(names) {
+        channel.name = name;
     }
     // 2.x writes each channel's sample period under its rate: no data.
     let mut data_from = names_at + 2;

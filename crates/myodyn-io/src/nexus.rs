@@ -188,36 +188,18 @@ pub(crate) fn read_nexus(path: &Path, options: &ReadOptions) -> Result<Table> {
         ));
     }
     // A device's name is written over its first column only.
-    let written = cells(device_line);
-    let mut device = String::new();
-    let devices_of: Vec<String> = (2..width)
-        .map(|k| {
-            if let Some(name) = written.get(k).filter(|n| !n.is_empty()) {
-                device = name.to_string();
-            }
-            device.clone()
-        })
-        .collect();
-    let labels: Vec<String> = channels
-        .iter()
-        .zip(&devices_of)
-        .map(|(channel, device)| {
-            let repeated = channels.iter().filter(|c| *c == channel).count() > 1;
-            if repeated && !device.is_empty() {
-                format!("{device} - {channel}")
-            } else {
-                channel.to_string()
-            }
-        })
-        .collect();
-    for (k, label) in labels.iter().enumerate() {
-        if labels[..k].contains(label) {
-            return Err(Error::at(
-                path,
-                format!("line {channel_number}"),
-                format!("channel '{label}' is named twice within one device; rename one in Nexus"),
-            ));
-        }
+    let devices_of = crate::text::carried_forward(&cells(device_line), 2..width);
+    let channel_names: Vec<String> = channels.iter().map(|c| c.to_string()).collect();
+    let (labels, repeated) = crate::text::qualified_names(&channel_names, &devices_of, " - ");
+    if let Some(k) = repeated {
+        return Err(Error::at(
+            path,
+            format!("line {channel_number}"),
+            format!(
+                "channel '{}' is named twice within one device; rename one in Nexus",
+                labels[k]
+            ),
+        ));
     }
     let units_written = cells(unit_line);
     let units: Vec<Option<String>> = (2..width)

@@ -15,6 +15,47 @@ pub struct ReadOptions {
     pub allow_gaps: bool,
 }
 
+/// Group names written once over the first of their columns (Nexus's devices, Discover's
+/// sensors), carried to each of `columns`; "" before the first name.
+pub(crate) fn carried_forward(
+    written: &[&str],
+    columns: impl Iterator<Item = usize>,
+) -> Vec<String> {
+    let mut current = String::new();
+    columns
+        .map(|k| {
+            if let Some(name) = written.get(k).filter(|n| !n.is_empty()) {
+                current = name.to_string();
+            }
+            current.clone()
+        })
+        .collect()
+}
+
+/// Channel names as an export's table takes them: a name several channels share is
+/// `<group><separator><name>` (two plates' `Fx`, every sensor's `EMG 1`); the others stay.
+/// Also the index of a name that is still repeated (two channels of one group), if any.
+pub(crate) fn qualified_names(
+    names: &[String],
+    groups: &[String],
+    separator: &str,
+) -> (Vec<String>, Option<usize>) {
+    let qualified: Vec<String> = names
+        .iter()
+        .zip(groups)
+        .map(|(name, group)| {
+            let shared = names.iter().filter(|n| *n == name).count() > 1;
+            if shared && !group.is_empty() {
+                format!("{group}{separator}{name}")
+            } else {
+                name.clone()
+            }
+        })
+        .collect();
+    let repeated = (0..qualified.len()).find(|&k| qualified[..k].contains(&qualified[k]));
+    (qualified, repeated)
+}
+
 /// A sampling rate written in a header (`1259.2593`, `1080`, `2148.1481 Hz`): a positive
 /// finite number of Hz, or `None`.
 pub(crate) fn rate_hz(cell: &str) -> Option<f64> {
