@@ -334,9 +334,10 @@ pub fn normalise_table(table: &mut Table, peaks: &[f64]) -> Result<Vec<Exceedanc
 
 /// Quality figures of the named raw channels.
 pub fn quality_of(table: &Table, channels: &[String]) -> Result<Vec<(String, ChannelQuality)>> {
+    use rayon::prelude::*;
     let rate = table.uniform_rate(RATE_TOLERANCE)?;
     channels
-        .iter()
+        .par_iter()
         .map(|c| Ok((c.clone(), channel_quality(table.column(c)?, rate))))
         .collect()
 }

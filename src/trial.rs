@@ -364,12 +364,17 @@ pub fn resample_uniform(table: &Table, rate_hz: f64) -> Result<Table> {
 pub fn condition_session(config: &Config, channels: Option<&[String]>) -> Result<Vec<TrialEmg>> {
     let settings: ChainSettings = emg_stage::chain_settings(&config.emg);
     let input = config.emg.input;
+    // What a trial needs of its own files is worked out in parallel with the other trials
+    // (the MVC peaks and the raw channels' quality with it); the errors of those steps are
+    // kept and raised in the serial pass below, so the first error is still the one a
+    // trial-by-trial run would meet first.
     struct Processed {
-        raw: Table,
         channels: Vec<String>,
         envelopes: Table,
         rate: f64,
         mvc: Vec<Table>,
+        mvc_peaks: Option<Result<Vec<f64>>>,
+        quality: Option<Result<Vec<(String, ChannelQuality)>>>,
         repaired: Vec<(PathBuf, String, usize)>,
     }
     let interpolate =
@@ -456,12 +461,25 @@ pub fn condition_session(config: &Config, channels: Option<&[String]>) -> Result
                 ));
             }
         }
+        let mvc_peaks = (config.emg.normalisation == Normalisation::Mvc && !mvc.is_empty())
+            .then(|| {
+                emg_stage::mvc_peaks(
+                    trial.emg()?,
+                    &mvc,
+                    &channels,
+                    &settings,
+                    input,
+                    config.emg.mvc_window_s,
+                )
+            });
+        let quality = (input == EmgInput::Raw).then(|| emg_stage::quality_of(&raw, &channels));
         Ok(Processed {
-            raw,
             channels,
             envelopes,
             rate,
             mvc,
+            mvc_peaks,
+            quality,
             repaired,
         })
     })
@@ -503,14 +521,10 @@ pub fn condition_session(config: &Config, channels: Option<&[String]>) -> Result
                         ),
                     ));
                 }
-                Some(emg_stage::mvc_peaks(
-                    trial.emg()?,
-                    &p.mvc,
-                    &p.channels,
-                    &settings,
-                    input,
-                    config.emg.mvc_window_s,
-                )?)
+                Some(
+                    p.mvc_peaks
+                        .expect("worked out with the trial's MVC files")?,
+                )
             }
         };
         let mut envelopes = p.envelopes;
@@ -547,10 +561,7 @@ pub fn condition_session(config: &Config, channels: Option<&[String]>) -> Result
             &reference,
         )?;
         let window = trial_window(trial, &envelopes, "EMG")?;
-        let quality = match input {
-            EmgInput::Raw => Some(emg_stage::quality_of(&p.raw, &p.channels)?),
-            EmgInput::Envelope => None,
-        };
+        let quality = p.quality.transpose()?;
         out.push(TrialEmg {
             trial: trial.name.clone(),
             file: trial.emg()?.clone(),

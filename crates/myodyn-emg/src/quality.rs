@@ -149,6 +149,44 @@ pub fn emg_band(sampling_rate: f64) -> (f64, f64) {
 /// Quantisation steps from a channel's median beyond which a flat top is a converter rail.
 pub const RAIL_STEPS: f64 = 256.0;
 
+/// Whether the maximum and the minimum lie at least [`RAIL_STEPS`] quantisation steps from the
+/// median (the step: the smallest gap between distinct values of `finite`).
+fn extremes_far_from_median(finite: &[f64], min: f64, max: f64) -> (bool, bool) {
+    if finite.is_empty() {
+        return (false, false);
+    }
+    let mut scratch = finite.to_vec();
+    let median = *scratch
+        .select_nth_unstable_by(finite.len() / 2, f64::total_cmp)
+        .1;
+    // The step needs the values sorted. Any two samples' difference bounds it from above
+    // (rounding is monotonic, so no pair's rounded difference is below that of the closest
+    // sorted pair between them): distances already far in steps of that bound are far in
+    // steps, and the sort is left for the rest (a channel of a few counts).
+    let step_bound = finite
+        .windows(2)
+        .map(|w| (w[1] - w[0]).abs())
+        .filter(|d| *d > 0.0)
+        .fold(f64::INFINITY, f64::min);
+    let far = |step: f64, distance: f64| step.is_finite() && distance >= RAIL_STEPS * step;
+    let (top, bottom) = (far(step_bound, max - median), far(step_bound, median - min));
+    if (top && bottom) || !step_bound.is_finite() {
+        return (top, bottom);
+    }
+    scratch.sort_unstable_by(f64::total_cmp);
+    let step = smallest_gap(&scratch);
+    (far(step, max - median), far(step, median - min))
+}
+
+/// The smallest positive difference of neighbours in sorted values (infinite if none).
+fn smallest_gap(sorted: &[f64]) -> f64 {
+    sorted
+        .windows(2)
+        .map(|w| w[1] - w[0])
+        .filter(|d| *d > 0.0)
+        .fold(f64::INFINITY, f64::min)
+}
+
 /// The quality figures of one raw channel.
 pub fn channel_quality(signal: &[f64], sampling_rate: f64) -> ChannelQuality {
     let n = signal.len();
@@ -170,18 +208,7 @@ pub fn channel_quality(signal: &[f64], sampling_rate: f64) -> ChannelQuality {
     // twice apart, or a small signal whose quantised peak repeats a few steps above its median
     // (a force-plate channel of a few counts) is normal signal; the rails of a converter of 9 bits
     // or more are at least 256 steps from mid-scale.
-    let mut sorted = finite.clone();
-    // Equal under total_cmp is the same bits: the unstable sort's order is the stable one's.
-    sorted.sort_unstable_by(f64::total_cmp);
-    let median = sorted.get(sorted.len() / 2).copied().unwrap_or(0.0);
-    let step = sorted
-        .windows(2)
-        .map(|w| w[1] - w[0])
-        .filter(|d| *d > 0.0)
-        .fold(f64::INFINITY, f64::min);
-    let far = |distance: f64| step.is_finite() && distance >= RAIL_STEPS * step;
-    let top = far(max - median);
-    let bottom = far(median - min);
+    let (top, bottom) = extremes_far_from_median(&finite, min, max);
     let flat_top = finite.windows(2).any(|w| {
         (top && w[0] >= max - tolerance && w[1] >= max - tolerance)
             || (bottom && w[0] <= min + tolerance && w[1] <= min + tolerance)
@@ -269,5 +296,75 @@ mod tests {
         // The same burst quantised at full scale, clamped at its rails: clipping again.
         let quantised: Vec<f64> = rail.iter().map(|v| (v / step).round() * step).collect();
         assert!(channel_quality(&quantised, fs).clipped);
+    }
+    #[test]
+    fn the_step_bound_decides_as_the_sorted_values_do() {
+        // The reference: sort, median, smallest gap, as the check was first written.
+        let reference = |finite: &[f64]| {
+            let mut sorted = finite.to_vec();
+            sorted.sort_unstable_by(f64::total_cmp);
+            let (min, max) = (sorted[0], sorted[sorted.len() - 1]);
+            let median = sorted[sorted.len() / 2];
+            let step = smallest_gap(&sorted);
+            let far = |d: f64| step.is_finite() && d >= RAIL_STEPS * step;
+            (far(max - median), far(median - min))
+        };
+        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut uniform = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut decided_by_the_bound = 0;
+        for case in 0..3000 {
+            let n = 1 + case % 97;
+            let counts = [1.0, 3.0, 40.0, 300.0, 5000.0][case % 5];
+            let step = [1e-3, 20.0 / 4096.0, 0.1][case % 3];
+            let signal: Vec<f64> = (0..n)
+                .map(|i| {
+                    let v = counts * (2.0 * uniform() - 1.0);
+                    match case % 4 {
+                        0 => v,                         // unquantised
+                        1 => (v / step).round() * step, // quantised
+                        2 => (v.clamp(-0.5 * counts, 0.5 * counts) / step).round() * step,
+                        _ => {
+                            if i % 7 == 0 {
+                                counts
+                            } else {
+                                (v / step).round() * step * 0.01
+                            }
+                        }
+                    }
+                })
+                .collect();
+            let min = signal.iter().copied().fold(f64::INFINITY, f64::min);
+            let max = signal.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            assert_eq!(
+                extremes_far_from_median(&signal, min, max),
+                reference(&signal),
+                "case {case}"
+            );
+            let bound = signal
+                .windows(2)
+                .map(|w| (w[1] - w[0]).abs())
+                .filter(|d| *d > 0.0)
+                .fold(f64::INFINITY, f64::min);
+            let median = reference_median(&signal);
+            if max - median >= RAIL_STEPS * bound && median - min >= RAIL_STEPS * bound {
+                decided_by_the_bound += 1;
+            }
+        }
+        // Both paths are exercised.
+        assert!(
+            decided_by_the_bound > 300 && decided_by_the_bound < 2700,
+            "{decided_by_the_bound}"
+        );
+    }
+
+    fn reference_median(values: &[f64]) -> f64 {
+        let mut sorted = values.to_vec();
+        sorted.sort_unstable_by(f64::total_cmp);
+        sorted[sorted.len() / 2]
     }
 }

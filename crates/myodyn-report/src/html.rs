@@ -2,6 +2,7 @@
 //! network) that a biomechanist opens after a run.
 
 use crate::{show, Agreement};
+use rayon::prelude::*;
 use std::fmt::Write as _;
 
 /// A named time series.
@@ -1355,8 +1356,14 @@ pub fn render(report: &Report) -> String {
         }
     }
     let static_optimization = report.mode == "static_optimization";
-    for t in &report.trials {
-        out.push_str(&trial_html(t, static_optimization));
+    // Each trial's section (its plots are most of the page's work) is rendered on its own.
+    let sections: Vec<String> = report
+        .trials
+        .par_iter()
+        .map(|t| trial_html(t, static_optimization))
+        .collect();
+    for section in sections {
+        out.push_str(&section);
     }
     out.push_str("<p class=\"note\">Written by myodyn. Numbers in the tables are those of metrics.json and metrics.csv in the same folder.</p></body></html>\n");
     out
