@@ -66,6 +66,23 @@ impl Drop for DeferredSync {
     }
 }
 
+/// Ask the kernel to start writing a deferred file's pages to disk now, without waiting, so
+/// that by the folder's [`DeferredSync::sync`] the disk has been busy while the run went on
+/// computing. Only a hint: the sync still waits for every page and reports its errors.
+fn start_writeback(file: &fs::File) {
+    #[cfg(target_os = "linux")]
+    {
+        use std::os::fd::AsRawFd;
+        // SAFETY: a valid open descriptor; SYNC_FILE_RANGE_WRITE only queues writeback of the
+        // range (0, 0 = the whole file) and returns.
+        unsafe {
+            libc::sync_file_range(file.as_raw_fd(), 0, 0, libc::SYNC_FILE_RANGE_WRITE);
+        }
+    }
+    #[cfg(not(target_os = "linux"))]
+    let _ = file;
+}
+
 /// Write `contents` to `path` atomically (temporary file in the same folder + rename).
 pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<()> {
     write_atomic_with(path, |file| {
@@ -99,7 +116,9 @@ pub fn write_atomic_with(
             std::io::BufWriter::with_capacity(1 << 20, fs::File::create(&temporary).map_err(io)?);
         fill(&mut file)?;
         let file = file.into_inner().map_err(|e| io(e.into_error()))?;
-        if !sync_deferred(path) {
+        if sync_deferred(path) {
+            start_writeback(&file);
+        } else {
             file.sync_all().map_err(io)?;
         }
         fs::rename(&temporary, path).map_err(io)
