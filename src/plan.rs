@@ -640,9 +640,12 @@ fn emg_trials(
 ) -> Result<Vec<PlannedTrial>> {
     let channels = subject.map(|s| channels_for(config, s));
     let session = condition_session(config, channels.as_deref())?;
-    config
+    // Each trial's kinematics, inverse dynamics and checks in parallel; the first error in
+    // the configuration's order is the one raised.
+    use rayon::prelude::*;
+    let planned: Vec<Result<PlannedTrial>> = config
         .trials
-        .iter()
+        .par_iter()
         .zip(session)
         .map(|(trial, emg)| {
             let Some(subject) = subject else {
@@ -687,7 +690,8 @@ fn emg_trials(
                 warnings,
             })
         })
-        .collect()
+        .collect();
+    planned.into_iter().collect()
 }
 
 impl Plan {

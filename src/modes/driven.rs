@@ -42,13 +42,20 @@ fn run_trial(plan: &Plan, k: usize, subject: &Subject) -> Result<TrialOutcome> {
     let inputs = plan.inputs(k);
     let (excitation, clamped) = excitations(subject, emg)?;
     // Activation at the EMG rate over the whole file, then onto the kinematics clock.
-    let activation_on_emg_clock: Vec<Vec<f64>> = subject
+    // The muscles' dynamics side by side (each response the same as alone, several times
+    // faster than one after another: docs/PERFORMANCE.md).
+    let lanes: Vec<(&myodyn_activation::Activation, &[f64])> = subject
         .muscles
-        .par_iter()
+        .iter()
         .zip(&excitation)
-        .map(|(m, e)| {
-            m.activation
-                .simulate(e, rate)
+        .map(|(m, e)| (&m.activation, e.as_slice()))
+        .collect();
+    let activation_on_emg_clock: Vec<Vec<f64>> = myodyn_activation::respond_together(&lanes, rate)
+        .into_iter()
+        .zip(&subject.muscles)
+        .map(|(response, m)| {
+            response
+                .map(|r| m.activation.read(&r))
                 .map_err(|source| Error::Activation {
                     muscle: m.name().to_string(),
                     source,
@@ -243,9 +250,13 @@ impl Driven {
 
 /// Run every trial of `plan` with `subject`, writing nothing.
 pub fn drive(plan: &Plan, subject: &Subject) -> Result<Driven> {
-    let outcomes: Vec<TrialOutcome> = (0..plan.trials.len())
+    // The trials are independent: run in parallel, the first error in order raised.
+    use rayon::prelude::*;
+    let outcomes: Vec<Result<TrialOutcome>> = (0..plan.trials.len())
+        .into_par_iter()
         .map(|k| run_trial(plan, k, subject))
-        .collect::<Result<_>>()?;
+        .collect();
+    let outcomes = outcomes.into_iter().collect::<Result<Vec<_>>>()?;
     Ok(Driven {
         subject_name: subject.name.clone(),
         muscles: subject.muscles.len(),
