@@ -297,6 +297,7 @@ mod tests {
         let quantised: Vec<f64> = rail.iter().map(|v| (v / step).round() * step).collect();
         assert!(channel_quality(&quantised, fs).clipped);
     }
+
     #[test]
     fn the_step_bound_decides_as_the_sorted_values_do() {
         // The reference: sort, median, smallest gap, as the check was first written.
