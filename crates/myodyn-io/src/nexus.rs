@@ -94,6 +94,121 @@ fn sections(text: &str) -> Vec<Section<'_>> {
     found
 }
 
+/// Frame, sub frame and line of each data row, and the channels' columns.
+type DataRows = (Vec<(i64, i64, usize)>, Vec<Vec<f64>>);
+
+thread_local! {
+    /// Whether the block reader may read the Devices rows (tests compare it with the rows
+    /// read one by one).
+    static FAST_ROWS: std::cell::Cell<bool> = const { std::cell::Cell::new(true) };
+}
+
+/// The Devices section's data rows read by the block reader (`text::parse_block`, every
+/// value bit for bit `str::parse`'s), the frame and sub frame of each as
+/// [`rows_one_by_one`] reads them. None wherever that reader refuses a row, or a frame or
+/// sub frame is not a whole number: the rows are then read one by one, whose table or error
+/// it is.
+fn rows_by_blocks(
+    path: &Path,
+    options: &ReadOptions,
+    text: &str,
+    rows: &[(usize, &str)],
+    width: usize,
+) -> Option<DataRows> {
+    let (&(first_number, first), &(_, last)) = (rows.first()?, rows.last()?);
+    // The rows are consecutive lines of `text` (a blank line ends a section).
+    let start = first.as_ptr() as usize - text.as_ptr() as usize;
+    let end = last.as_ptr() as usize - text.as_ptr() as usize + last.len();
+    let labels: Vec<String> = (0..width).map(|k| format!("column {k}")).collect();
+    let format = crate::text::RowFormat {
+        path,
+        labels: &labels,
+        time_index: 0,
+        options,
+        fields: crate::text::Fields::Comma,
+    };
+    let mut out = crate::text::Columns::new(width);
+    crate::text::parse_block(
+        &format,
+        &text.as_bytes()[start..end],
+        first_number,
+        &mut out,
+        &mut Vec::new(),
+    )
+    .ok()?;
+    if out.lines.len() != rows.len() {
+        return None;
+    }
+    let mut frames = Vec::with_capacity(rows.len());
+    for &(number, line) in rows {
+        let mut cells = line.splitn(3, ',').map(str::trim);
+        let frame = cells.next()?.parse::<i64>().ok()?;
+        let subframe = cells.next()?.parse::<i64>().ok()?;
+        frames.push((frame, subframe, number));
+    }
+    let columns = out.values.split_off(2);
+    Some((frames, columns))
+}
+
+/// The Devices section's data rows read one cell at a time, naming what is wrong.
+fn rows_one_by_one(
+    path: &Path,
+    options: &ReadOptions,
+    rows: &[(usize, &str)],
+    width: usize,
+    labels: &[String],
+) -> Result<DataRows> {
+    let mut frames_subframes: Vec<(i64, i64, usize)> = Vec::new();
+    let mut columns: Vec<Vec<f64>> = vec![Vec::new(); width - 2];
+    for &(number, line) in rows {
+        let row = cells(line);
+        let whole = |k: usize| -> Result<i64> {
+            let cell = row.get(k).copied().unwrap_or("");
+            cell.parse::<i64>().map_err(|_| {
+                Error::at(
+                    path,
+                    format!(
+                        "line {number}, column '{}'",
+                        if k == 0 { "Frame" } else { "Sub Frame" }
+                    ),
+                    format!("'{cell}' is not a whole number"),
+                )
+            })
+        };
+        let frame = whole(0)?;
+        let subframe = whole(1)?;
+        if row.len() > width && row[width..].iter().any(|c| !c.is_empty()) {
+            return Err(Error::at(
+                path,
+                format!("line {number}"),
+                format!("{} cells where the header names {width}", row.len()),
+            ));
+        }
+        for (j, column) in columns.iter_mut().enumerate() {
+            let cell = row.get(j + 2).copied().unwrap_or("");
+            let value = match cell.parse::<f64>() {
+                Ok(v) if v.is_finite() || (options.allow_gaps && v.is_nan()) => v,
+                _ if cell.is_empty() && options.allow_gaps => f64::NAN,
+                _ => {
+                    let what = if cell.is_empty() {
+                        "an empty cell"
+                    } else {
+                        "not a number"
+                    };
+                    return Err(Error::at(
+                        path,
+                        format!("line {number}, column '{}'", labels[j]),
+                        format!("'{cell}' is {what} (allow_gaps = true reads empty and NaN cells as gaps)"),
+                    ));
+                }
+            };
+            column.push(value);
+        }
+        frames_subframes.push((frame, subframe, number));
+    }
+    Ok((frames_subframes, columns))
+}
+
 /// The rate on a section's second line.
 fn rate_of(path: &Path, section: &Section) -> Result<f64> {
     let (number, line) = section.lines.first().copied().ok_or_else(|| {
@@ -212,54 +327,16 @@ pub(crate) fn read_nexus(path: &Path, options: &ReadOptions) -> Result<Table> {
         .collect();
 
     // The data rows: frame and sub frame counted on, every cell a number.
-    let mut frames_subframes: Vec<(i64, i64, usize)> = Vec::new();
-    let mut columns: Vec<Vec<f64>> = vec![Vec::new(); channels.len()];
-    for &(number, line) in &devices.lines[4..] {
-        let row = cells(line);
-        let whole = |k: usize| -> Result<i64> {
-            let cell = row.get(k).copied().unwrap_or("");
-            cell.parse::<i64>().map_err(|_| {
-                Error::at(
-                    path,
-                    format!(
-                        "line {number}, column '{}'",
-                        if k == 0 { "Frame" } else { "Sub Frame" }
-                    ),
-                    format!("'{cell}' is not a whole number"),
-                )
-            })
-        };
-        let frame = whole(0)?;
-        let subframe = whole(1)?;
-        if row.len() > width && row[width..].iter().any(|c| !c.is_empty()) {
-            return Err(Error::at(
-                path,
-                format!("line {number}"),
-                format!("{} cells where the header names {width}", row.len()),
-            ));
-        }
-        for (j, column) in columns.iter_mut().enumerate() {
-            let cell = row.get(j + 2).copied().unwrap_or("");
-            let value = match cell.parse::<f64>() {
-                Ok(v) if v.is_finite() || (options.allow_gaps && v.is_nan()) => v,
-                _ if cell.is_empty() && options.allow_gaps => f64::NAN,
-                _ => {
-                    let what = if cell.is_empty() {
-                        "an empty cell"
-                    } else {
-                        "not a number"
-                    };
-                    return Err(Error::at(
-                        path,
-                        format!("line {number}, column '{}'", labels[j]),
-                        format!("'{cell}' is {what} (allow_gaps = true reads empty and NaN cells as gaps)"),
-                    ));
-                }
-            };
-            column.push(value);
-        }
-        frames_subframes.push((frame, subframe, number));
-    }
+    let rows = &devices.lines[4..];
+    let fast = if FAST_ROWS.with(|f| f.get()) {
+        rows_by_blocks(path, options, &text, rows, width)
+    } else {
+        None
+    };
+    let (frames_subframes, columns) = match fast {
+        Some(read) => read,
+        None => rows_one_by_one(path, options, rows, width, &labels)?,
+    };
     let Some(&(first_frame, first_subframe, first_line)) = frames_subframes.first() else {
         return Err(Error::in_file(path, "the Devices section has no data rows"));
     };
@@ -396,5 +473,84 @@ mod tests {
             }
         }
         std::fs::remove_dir_all(&dir).ok();
+    }
+    /// The shipped Nexus export and 1500 mutants of its Devices rows (one to three bytes
+    /// replaced, inserted or deleted; gaps allowed and not), CRLF too: the block reader's
+    /// rows give the table or error the rows read one by one give.
+    #[test]
+    fn devices_rows_read_by_blocks_as_one_by_one() {
+        let fixture = std::fs::read(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../tests/fixtures/nexus_export.csv"
+        ))
+        .unwrap();
+        // As LF; every third mutant goes back to Nexus's CRLF.
+        let text = String::from_utf8(fixture).unwrap().replace("\r\n", "\n");
+        let rows_start = text.match_indices('\n').nth(4).unwrap().0 + 1;
+        let rows_end = text.find("\n\n").unwrap();
+        let charset = b"0123456789.,-+eE \r\n\tNan";
+        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        let dir = std::env::temp_dir().join(format!("myodyn_nexus_rows_{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("export.csv");
+        let (mut by_blocks, mut read) = (0, 0);
+        for mutant in 0..1500 {
+            let mut bytes = text.clone().into_bytes();
+            if mutant % 3 == 1 {
+                bytes = text.replace('\n', "\r\n").into_bytes();
+            }
+            if mutant > 1 {
+                for _ in 0..1 + next() % 3 {
+                    let at = rows_start + (next() as usize) % (rows_end - rows_start);
+                    let byte = charset[(next() as usize) % charset.len()];
+                    match next() % 3 {
+                        0 => bytes[at] = byte,
+                        1 => bytes.insert(at, byte),
+                        _ => {
+                            bytes.remove(at);
+                        }
+                    }
+                }
+            }
+            std::fs::write(&path, &bytes).unwrap();
+            for allow_gaps in [false, true] {
+                let options = ReadOptions {
+                    allow_gaps,
+                    ..ReadOptions::default()
+                };
+                let fast = read_nexus(&path, &options);
+                FAST_ROWS.with(|f| f.set(false));
+                let slow = read_nexus(&path, &options);
+                FAST_ROWS.with(|f| f.set(true));
+                let context = String::from_utf8_lossy(&bytes[rows_start..rows_start + 400]);
+                match (&fast, &slow) {
+                    (Ok(a), Ok(b)) => assert_eq!(a, b, "{context}"),
+                    (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string()),
+                    _ => panic!("{fast:?} against {slow:?}"),
+                }
+                read += usize::from(slow.is_ok());
+                let bytes_text = crate::text::utf8_or_latin1(&bytes);
+                let all = sections(&bytes_text);
+                if let Some(devices) = all.iter().find(|s| s.name == "Devices") {
+                    let width = cells(devices.lines[2].1).len();
+                    let rows = &devices.lines[4..];
+                    by_blocks += usize::from(
+                        rows_by_blocks(&path, &options, &bytes_text, rows, width).is_some(),
+                    );
+                }
+            }
+        }
+        std::fs::remove_dir_all(&dir).ok();
+        // Both paths are exercised.
+        assert!(
+            by_blocks > 1000 && read > 1000,
+            "{by_blocks} by blocks, {read} read"
+        );
     }
 }
