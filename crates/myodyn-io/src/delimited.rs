@@ -55,16 +55,9 @@ pub fn read_csv(path: &Path, options: &ReadOptions) -> Result<Table> {
             .or_else(|_| read_whole_csv(path, options, separator));
     }
     let labels: Vec<String> = header.split(',').map(|c| c.trim().to_string()).collect();
-    let time_index = time_index_of(path, &labels, options)?;
-    let format = RowFormat {
-        path,
-        labels: &labels,
-        time_index,
-        options,
-        fields: Fields::Comma,
-    };
-    match blocks.rows(&format, first_line) {
-        Ok(parsed) => table_from_columns(path, labels, time_index, parsed),
+    time_index_of(path, &labels, options)?;
+    match rows_of(path, options, blocks, labels, first_line) {
+        Ok(table) => Ok(table),
         // A row the plain reader refuses may hold quoted cells (a quote is never part of a
         // number, so every row with one is refused): the csv crate reads those.
         Err(e) => match std::fs::read(path) {
@@ -355,13 +348,7 @@ mod tests {
             format!("time;a;b\n{}", rows(';', '.')),
         ];
         let charset = b"0123456789.,;-+eE \"\r\n\tNa";
-        let mut state = 0x2545_f491_4f6c_dd1d_u64;
-        let mut next = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            state
-        };
+        let mut next = crate::text::tests::xorshift(0x2545_f491_4f6c_dd1d);
         let dir = std::env::temp_dir().join(format!("myodyn_labelled_{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("table.csv");
@@ -370,17 +357,8 @@ mod tests {
             for mutant in 0..400 {
                 let mut text = base.as_bytes().to_vec();
                 if mutant > 0 {
-                    for _ in 0..1 + next() % 3 {
-                        let at = (next() as usize) % text.len();
-                        let byte = charset[(next() as usize) % charset.len()];
-                        match next() % 3 {
-                            0 => text[at] = byte,
-                            1 => text.insert(at, byte),
-                            _ => {
-                                text.remove(at);
-                            }
-                        }
-                    }
+                    let all = 0..text.len();
+                    crate::text::tests::mutate(&mut text, all, charset, &mut next);
                 }
                 std::fs::write(&path, &text).unwrap();
                 for allow_gaps in [false, true] {

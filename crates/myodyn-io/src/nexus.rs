@@ -486,16 +486,18 @@ mod tests {
         .unwrap();
         // As LF; every third mutant goes back to Nexus's CRLF.
         let text = String::from_utf8(fixture).unwrap().replace("\r\n", "\n");
-        let rows_start = text.match_indices('\n').nth(4).unwrap().0 + 1;
-        let rows_end = text.find("\n\n").unwrap();
-        let charset = b"0123456789.,-+eE \r\n\tNan";
-        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
-        let mut next = move || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            state
+        // The bytes of the Devices rows: after the section's five head lines, up to the blank
+        // line.
+        let devices_rows = |bytes: &[u8]| {
+            let start = memchr::memchr_iter(b'\n', bytes).nth(4).unwrap() + 1;
+            let end = (start..bytes.len())
+                .find(|&k| bytes[k] == b'\n' && matches!(bytes.get(k + 1), Some(b'\n' | b'\r')))
+                .unwrap();
+            (start, end)
         };
+        let (rows_start, _) = devices_rows(text.as_bytes());
+        let charset = b"0123456789.,-+eE \r\n\tNan";
+        let mut next = crate::text::tests::xorshift(0x9e37_79b9_7f4a_7c15);
         let dir = std::env::temp_dir().join(format!("myodyn_nexus_rows_{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("export.csv");
@@ -506,17 +508,9 @@ mod tests {
                 bytes = text.replace('\n', "\r\n").into_bytes();
             }
             if mutant > 1 {
-                for _ in 0..1 + next() % 3 {
-                    let at = rows_start + (next() as usize) % (rows_end - rows_start);
-                    let byte = charset[(next() as usize) % charset.len()];
-                    match next() % 3 {
-                        0 => bytes[at] = byte,
-                        1 => bytes.insert(at, byte),
-                        _ => {
-                            bytes.remove(at);
-                        }
-                    }
-                }
+                // Within the Devices rows, wherever CRLF has moved them.
+                let (start, end) = devices_rows(&bytes);
+                crate::text::tests::mutate(&mut bytes, start..end, charset, &mut next);
             }
             std::fs::write(&path, &bytes).unwrap();
             for allow_gaps in [false, true] {

@@ -936,6 +936,35 @@ pub(crate) mod tests {
         }
     }
 
+    /// `bytes` with one to three bytes in `within` replaced, inserted or deleted, each new
+    /// byte one of `charset`.
+    pub(crate) fn mutate(
+        bytes: &mut Vec<u8>,
+        within: std::ops::Range<usize>,
+        charset: &[u8],
+        next: &mut impl FnMut() -> u64,
+    ) {
+        let mut end = within.end;
+        for _ in 0..1 + next() % 3 {
+            if end <= within.start {
+                return;
+            }
+            let at = within.start + (next() as usize) % (end - within.start);
+            let byte = charset[(next() as usize) % charset.len()];
+            match next() % 3 {
+                0 => bytes[at] = byte,
+                1 => {
+                    bytes.insert(at, byte);
+                    end += 1;
+                }
+                _ => {
+                    bytes.remove(at);
+                    end -= 1;
+                }
+            }
+        }
+    }
+
     /// A table text of `rows` rows (time and three columns) after a label row at line 1.
     fn text(rows: usize) -> String {
         (0..rows)
