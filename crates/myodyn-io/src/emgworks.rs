@@ -99,10 +99,17 @@ fn parse_label(path: &Path, number: usize, line: &str) -> Result<Channel> {
     })
 }
 
+/// A line's cells, split at commas (found by `memchr`: these exports' rows hold dozens),
+/// trimmed of white space and quotes.
 pub(crate) fn cells(line: &str) -> Vec<&str> {
-    line.split(',')
-        .map(|c| c.trim().trim_matches('"'))
-        .collect()
+    let mut out = Vec::with_capacity(32);
+    let mut start = 0;
+    for comma in memchr::memchr_iter(b',', line.as_bytes()).chain(std::iter::once(line.len())) {
+        // A comma is one byte of ASCII, so both ends are character boundaries.
+        out.push(line[start..comma].trim().trim_matches('"'));
+        start = comma + 1;
+    }
+    out
 }
 
 /// Read an EMGworks CSV export (see the module's text).
@@ -160,6 +167,38 @@ fn half_last_digit(cell: &str) -> f64 {
         .split_once('.')
         .map_or(0, |(_, fraction)| fraction.len());
     0.5 * 10f64.powi(-(decimals.min(300) as i32))
+}
+
+/// A pair's time cell, sample `index` of the clock (`t` s; `step` s apart from `start` s at
+/// `rate` Hz): a number within a millionth of `t`, or half its last printed digit. The clock is
+/// printed with about 7 significant digits (EMGworks) or 7 decimals (Discover).
+fn check_clock(
+    path: &Path,
+    (clock, index): (&str, usize),
+    (t, start, step, rate): (f64, f64, f64, f64),
+    at: &dyn Fn() -> String,
+) -> Result<()> {
+    let printed: f64 = clock.parse().map_err(|_| {
+        Error::at(
+            path,
+            at(),
+            format!(
+                "time cell '{clock}' is not a number (sample {} at {rate} Hz)",
+                index + 1
+            ),
+        )
+    })?;
+    if (printed - t).abs() > (1e-6 * t.abs().max(step)).max(half_last_digit(clock)) + 1e-9 {
+        return Err(Error::at(
+            path,
+            at(),
+            format!(
+                "time {printed} s is not sample {} of a {rate} Hz clock starting at {start} s ({t} s): rows missing or repeated?",
+                index + 1
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// The channels at the highest rate of a Delsys export whose data rows pair a time cell and a
@@ -240,31 +279,16 @@ pub(crate) fn read_pairs<'a>(
         }
         let start = start_s.unwrap_or(0.0);
         let t = start + index as f64 * step;
+        // The channels of one clock print the same time cell: one that the channel before
+        // printed alike has passed the checks already.
+        let mut checked_clock: Option<&str> = None;
         for (j, &k) in kept.iter().enumerate() {
             let name = &channels[k].name;
             let at = || format!("line {number}, channel '{name}'");
             let clock = cell(k, 0);
-            let printed: f64 = clock.parse().map_err(|_| {
-                Error::at(
-                    path,
-                    at(),
-                    format!(
-                        "time cell '{clock}' is not a number (sample {} at {fastest} Hz)",
-                        index + 1
-                    ),
-                )
-            })?;
-            // The clock is printed with about 7 significant digits (EMGworks) or 7 decimals
-            // (Discover): within a millionth, or half the last printed digit.
-            if (printed - t).abs() > (1e-6 * t.abs().max(step)).max(half_last_digit(clock)) + 1e-9 {
-                return Err(Error::at(
-                    path,
-                    at(),
-                    format!(
-                        "time {printed} s is not sample {} of a {fastest} Hz clock starting at {start} s ({t} s): rows missing or repeated?",
-                        index + 1
-                    ),
-                ));
+            if checked_clock != Some(clock) {
+                check_clock(path, (clock, index), (t, start, step, fastest), &at)?;
+                checked_clock = Some(clock);
             }
             let value = cell(k, 1);
             let parsed = match value.parse::<f64>() {
