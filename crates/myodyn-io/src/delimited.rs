@@ -55,8 +55,8 @@ pub fn read_csv(path: &Path, options: &ReadOptions) -> Result<Table> {
             .or_else(|_| read_whole_csv(path, options, separator));
     }
     let labels: Vec<String> = header.split(',').map(|c| c.trim().to_string()).collect();
-    time_index_of(path, &labels, options)?;
-    match rows_of(path, options, blocks, labels, first_line) {
+    let time_index = time_index_of(path, &labels, options)?;
+    match rows_of(path, options, blocks, (labels, time_index), first_line) {
         Ok(table) => Ok(table),
         // A row the plain reader refuses may hold quoted cells (a quote is never part of a
         // number, so every row with one is refused): the csv crate reads those.
@@ -76,7 +76,7 @@ fn read_labelled(path: &Path, options: &ReadOptions, separator: Separator) -> Re
     let file = std::fs::File::open(path).map_err(|e| Error::io(path, &e))?;
     let length = file.metadata().ok().map(|m| m.len());
     let lone_return = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
-    let source = DecimalComma {
+    let source = RowBytes {
         inner: file,
         separator,
         last_was_return: false,
@@ -105,7 +105,8 @@ fn read_labelled(path: &Path, options: &ReadOptions, separator: Separator) -> Re
     let labels = header_cells(header.trim_end_matches(['\r', '\n']), separator)
         .filter(|_| header_line == 1)
         .ok_or_else(|| Error::in_file(path, "the header is not the first line's cells"))?;
-    let mut table = rows_of(path, options, blocks, labels, data_line)?;
+    let time_index = time_index_of(path, &labels, options)?;
+    let mut table = rows_of(path, options, blocks, (labels, time_index), data_line)?;
     if lone_return.load(std::sync::atomic::Ordering::Relaxed) {
         return Err(Error::in_file(path, "a carriage return within a line"));
     }
@@ -115,15 +116,14 @@ fn read_labelled(path: &Path, options: &ReadOptions, separator: Separator) -> Re
     Ok(table)
 }
 
-/// The rows of a CSV whose labels are read, by the block reader.
+/// The rows of a CSV whose labels (and time column among them) are read, by the block reader.
 fn rows_of<R: std::io::Read + Send>(
     path: &Path,
     options: &ReadOptions,
     mut blocks: Blocks<R>,
-    labels: Vec<String>,
+    (labels, time_index): (Vec<String>, usize),
     first_line: usize,
 ) -> Result<Table> {
-    let time_index = time_index_of(path, &labels, options)?;
     let format = RowFormat {
         path,
         labels: &labels,
@@ -156,14 +156,14 @@ fn header_cells(header: &str, separator: Separator) -> Option<Vec<String>> {
 /// comma), a comma file's as they are. A carriage return not followed by a line feed ends a
 /// record for the csv crate but is blank space to the block reader: `lone_return` records
 /// one, and the block reader's table is then not taken.
-struct DecimalComma<R> {
+struct RowBytes<R> {
     inner: R,
     separator: Separator,
     last_was_return: bool,
     lone_return: std::sync::Arc<std::sync::atomic::AtomicBool>,
 }
 
-impl<R: std::io::Read> std::io::Read for DecimalComma<R> {
+impl<R: std::io::Read> std::io::Read for RowBytes<R> {
     fn read(&mut self, buffer: &mut [u8]) -> std::io::Result<usize> {
         let read = self.inner.read(buffer)?;
         let bytes = &mut buffer[..read];
