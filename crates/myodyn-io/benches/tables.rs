@@ -7,6 +7,14 @@ use myodyn_io::{read_c3d_analogs, read_table, ReadOptions};
 use std::path::PathBuf;
 
 fn tables(c: &mut Criterion) {
+    // malloc set as the `myodyn` command sets it (src/main.rs, `settle_allocator`): one arena
+    // for all threads. Without it the reading threads' arenas hand their freed columns back to
+    // the system after each read, and every read pays for fresh pages again.
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: mallopt only changes malloc's settings; called before the reads start threads.
+    unsafe {
+        libc::mallopt(libc::M_ARENA_MAX, 1);
+    }
     let dir = PathBuf::from(
         std::env::var("MYODYN_BENCH_DIR").unwrap_or_else(|_| "/tmp/myodyn_bench_tables".into()),
     );

@@ -40,6 +40,8 @@ pub(crate) struct FastRows<'a> {
     wide_shapes: Vec<WideShape>,
     /// Where empty and NaN cells are gaps (`allow_gaps`): the time column, which takes none.
     gaps: Option<usize>,
+    /// Whether a row's cells are read eight at a time (AVX-512 F, BW, DQ and VL).
+    eight_at_a_time: bool,
     /// Reads in a row that stopped at once. Past a few (a column of NaN, cells too long)
     /// the rows are left to the row-by-row reader, and only one read in 64 tries again (the
     /// rows may change: NaN only at the start of a recording).
@@ -49,6 +51,11 @@ pub(crate) struct FastRows<'a> {
 /// Whether the vector reader is used where the processor allows (tests compare it with the
 /// row-by-row reader by turning it off).
 pub(crate) static ENABLED: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(true);
+
+/// Whether cells are read eight at a time where the processor allows (tests compare it with
+/// two at a time by turning it off).
+pub(crate) static EIGHT_ENABLED: std::sync::atomic::AtomicBool =
+    std::sync::atomic::AtomicBool::new(true);
 
 impl<'a> FastRows<'a> {
     /// A reader of `text` (whole lines) whose rows hold `n_columns` cells separated by
@@ -88,6 +95,11 @@ impl<'a> FastRows<'a> {
                 // A shape's key decides it wholly: those worked out before stay right.
                 shapes.resize(SHAPE_SLOTS, NO_SHAPE);
                 wide_shapes.resize(WIDE_SHAPE_SLOTS, NO_WIDE_SHAPE);
+                let eight_at_a_time = EIGHT_ENABLED.load(std::sync::atomic::Ordering::Relaxed)
+                    && std::arch::is_x86_feature_detected!("avx512f")
+                    && std::arch::is_x86_feature_detected!("avx512bw")
+                    && std::arch::is_x86_feature_detected!("avx512dq")
+                    && std::arch::is_x86_feature_detected!("avx512vl");
                 return Some(FastRows {
                     text,
                     separator,
@@ -97,6 +109,7 @@ impl<'a> FastRows<'a> {
                     shapes,
                     wide_shapes,
                     gaps,
+                    eight_at_a_time,
                     fruitless: 0,
                 });
             }
@@ -198,6 +211,9 @@ struct Shape {
     low: u64,
     high: u64,
     length: u32,
+    /// The length and the form in one word, for the reader of eight cells at a time, which
+    /// fetches it for eight shapes at once ([`packed_form`]).
+    packed: u64,
     form: Form,
     /// Byte shuffles that put the significand's digits (the point left out), and the
     /// exponent's, at the end of 16 bytes; -128 gives a zero byte.
@@ -209,6 +225,7 @@ const NO_SHAPE: Shape = Shape {
     low: u64::MAX,
     high: u64::MAX,
     length: u32::MAX,
+    packed: PACKED_LENGTH,
     form: NO_FORM,
     significand_shuffle: [-128; 16],
     exponent_shuffle: [-128; 16],
@@ -242,6 +259,39 @@ const NO_WIDE_SHAPE: WideShape = WideShape {
     from_second: [-128; 32],
     zeros: [0; 32],
 };
+
+// The reader of eight cells at a time fetches a shape's fields as 64-bit words from where
+// they are in the table (a slot is a whole number of words, and so is each field's offset),
+// and its two shuffles as 32 bytes at once.
+const _: () = assert!(
+    std::mem::size_of::<Shape>() == 128
+        && std::mem::offset_of!(Shape, low) == 0
+        && std::mem::offset_of!(Shape, high) == 8
+        && std::mem::offset_of!(Shape, packed) % 8 == 0
+        && std::mem::offset_of!(Shape, significand_shuffle) % 8 == 0
+        && std::mem::offset_of!(Shape, exponent_shuffle)
+            == std::mem::offset_of!(Shape, significand_shuffle) + 16
+);
+
+/// [`Shape::packed`]: the digits after the point in bits 0–7, whether the exponent is
+/// negative in bit 8, whether the shape is a plain number in bit 9, the length in bits 16–23
+/// (all ones for a shape of more than 16 bytes, or none), the value's sign in bit 63.
+fn packed_form(form: &Form, length: u32) -> u64 {
+    let length = if length <= 16 {
+        u64::from(length) << 16
+    } else {
+        PACKED_LENGTH
+    };
+    let fraction_digits = (form.fraction_digits as u64).min(0xFF);
+    fraction_digits
+        | u64::from(form.exponent_negative != 0) << 8
+        | u64::from(form.valid) << 9
+        | length
+        | form.sign_bit
+}
+
+/// The length bits of [`Shape::packed`] all set: no cell of up to 16 bytes has the shape.
+const PACKED_LENGTH: u64 = 0xFF << 16;
 
 /// Slots in the tables of shapes (powers of two).
 const SHAPE_SLOTS: usize = 1024;
@@ -372,6 +422,7 @@ fn shape_of(low: u64, high: u64, length: u32) -> Shape {
     let bytes = bytes_of_key(&[low, high], length);
     let Some(layout) = layout_of(&bytes) else {
         shape.form.gap = is_gap(&bytes);
+        shape.packed = packed_form(&shape.form, length);
         return shape;
     };
     // Right-aligned: the last digit in byte 15.
@@ -382,6 +433,7 @@ fn shape_of(low: u64, high: u64, length: u32) -> Shape {
         shape.exponent_shuffle[15 - k] = from as i8;
     }
     shape.form = layout.form();
+    shape.packed = packed_form(&shape.form, length);
     shape
 }
 
@@ -595,7 +647,202 @@ fn tail_ends(
 
 #[cfg(target_arch = "x86_64")]
 mod avx512 {
+    use super::Shape;
+    use crate::text::POWERS_OF_TEN;
     use std::arch::x86_64::*;
+
+    /// Eight cells of a row, side by side: the first starts at `begin` and the k-th ends
+    /// at `ends[k]` (a separator; the next starts after it), each with 16 bytes readable from
+    /// its start. Where each has up to 16 bytes, its shape is in the table and its value is
+    /// Clinger's exact product or quotient, the values are written to `targets[k]` at
+    /// `row` and this is true; otherwise nothing is written and two at a time take these
+    /// cells (working out the shapes not yet in the table, reading by Eisel–Lemire).
+    ///
+    /// Per cell it is what the reader of two at a time does: the same key and slot, the same
+    /// digit sums, the same rounded operation.
+    ///
+    /// # Safety
+    /// The processor must have AVX-512 F, BW, DQ and VL; `ends` holds 8 ends and
+    /// `targets` 8 slots with room at `row`.
+    #[target_feature(enable = "avx512f,avx512bw,avx512dq,avx512vl,avx2,bmi1,bmi2,popcnt")]
+    pub(super) unsafe fn read_eight(
+        shapes: &[Shape],
+        text: &[u8],
+        begin: usize,
+        ends: &[u32],
+        targets: &[*mut f64],
+        row: usize,
+    ) -> bool {
+        // Each cell starts after the end before it; the first at `begin`.
+        let cell_ends = _mm256_loadu_si256(ends.as_ptr() as *const __m256i);
+        let before = _mm256_alignr_epi32::<7>(cell_ends, _mm256_set1_epi32(begin as i32 - 1));
+        let begins = _mm256_add_epi32(before, _mm256_set1_epi32(1));
+        let lengths = _mm256_sub_epi32(cell_ends, begins);
+        if _mm256_cmpgt_epu32_mask(lengths, _mm256_set1_epi32(16)) != 0 {
+            return false;
+        }
+        let mut starts = [0u32; 8];
+        _mm256_storeu_si256(starts.as_mut_ptr() as *mut __m256i, begins);
+        // SAFETY: 16 bytes are readable from every start (the caller's promise).
+        let load =
+            |k: usize| _mm_loadu_si128(text.as_ptr().add(starts[k] as usize) as *const __m128i);
+        let four = |k: usize| {
+            let low = _mm512_castsi128_si512(load(k));
+            let low = _mm512_inserti32x4::<1>(low, load(k + 1));
+            let low = _mm512_inserti32x4::<2>(low, load(k + 2));
+            _mm512_inserti32x4::<3>(low, load(k + 3))
+        };
+        // Cells 0–3 and 4–7, a cell in each 128-bit lane.
+        let bytes = [four(0), four(4)];
+        // Each lane's cell length in every byte of the lane.
+        let length_bytes =
+            _mm512_castsi256_si512(_mm256_mullo_epi32(lengths, _mm256_set1_epi32(0x0101_0101)));
+        let lane_lengths = [
+            _mm512_permutexvar_epi32(
+                _mm512_setr_epi32(0, 0, 0, 0, 1, 1, 1, 1, 2, 2, 2, 2, 3, 3, 3, 3),
+                length_bytes,
+            ),
+            _mm512_permutexvar_epi32(
+                _mm512_setr_epi32(4, 4, 4, 4, 5, 5, 5, 5, 6, 6, 6, 6, 7, 7, 7, 7),
+                length_bytes,
+            ),
+        ];
+        let byte_in_lane = _mm512_set4_epi32(0x0F0E_0D0C, 0x0B0A_0908, 0x0706_0504, 0x0302_0100);
+        let mut keys = [_mm512_setzero_si512(); 2];
+        let mut digits = [_mm512_setzero_si512(); 2];
+        for half in 0..2 {
+            let digit_values = _mm512_sub_epi8(bytes[half], _mm512_set1_epi8(b'0' as i8));
+            let is_digit = _mm512_cmple_epu8_mask(digit_values, _mm512_set1_epi8(9));
+            let inside = _mm512_cmplt_epu8_mask(byte_in_lane, lane_lengths[half]);
+            // The key: every byte that is not a digit, less b'0', within the cell.
+            keys[half] = _mm512_maskz_mov_epi8(!is_digit & inside, digit_values);
+            digits[half] = _mm512_maskz_mov_epi8(is_digit, digit_values);
+        }
+        let even = _mm512_setr_epi64(0, 2, 4, 6, 8, 10, 12, 14);
+        let odd = _mm512_setr_epi64(1, 3, 5, 7, 9, 11, 13, 15);
+        let lows = _mm512_permutex2var_epi64(keys[0], even, keys[1]);
+        let highs = _mm512_permutex2var_epi64(keys[0], odd, keys[1]);
+        let lengths = _mm512_cvtepu32_epi64(lengths);
+        // `slot_of`, eight at a time.
+        let mixed = _mm512_xor_si512(
+            _mm512_xor_si512(lows, _mm512_rol_epi64::<23>(highs)),
+            lengths,
+        );
+        let slots = _mm512_srli_epi64::<54>(_mm512_mullo_epi64(
+            mixed,
+            _mm512_set1_epi64(0x9E37_79B9_7F4A_7C15u64 as i64),
+        ));
+        // A slot's first word, as an index of words in the table.
+        const WORDS: i64 = (std::mem::size_of::<Shape>() / 8) as i64;
+        let firsts = _mm512_mullo_epi64(slots, _mm512_set1_epi64(WORDS));
+        let table = shapes.as_ptr() as *const i64;
+        let word = |offset: usize| _mm512_set1_epi64((offset / 8) as i64);
+        // SAFETY: every slot is below SHAPE_SLOTS, the table's length.
+        let field = |offset: usize| {
+            _mm512_i64gather_epi64::<8>(_mm512_add_epi64(firsts, word(offset)), table)
+        };
+        let held_lows = field(std::mem::offset_of!(Shape, low));
+        let held_highs = field(std::mem::offset_of!(Shape, high));
+        let packed = field(std::mem::offset_of!(Shape, packed));
+        let held_lengths =
+            _mm512_and_si512(_mm512_srli_epi64::<16>(packed), _mm512_set1_epi64(0xFF));
+        let plain = _mm512_test_epi64_mask(packed, _mm512_set1_epi64(1 << 9));
+        let found = _mm512_cmpeq_epi64_mask(held_lows, lows)
+            & _mm512_cmpeq_epi64_mask(held_highs, highs)
+            & _mm512_cmpeq_epi64_mask(held_lengths, lengths)
+            & plain;
+        if found != 0xFF {
+            return false;
+        }
+        // Each lane's shuffles, from its cell's shape: the significand's and the exponent's
+        // side by side in the table, 32 bytes read at once for each cell.
+        let mut slot_words = [0u64; 8];
+        _mm512_storeu_si512(slot_words.as_mut_ptr() as *mut __m512i, firsts);
+        let both = |k: usize| {
+            // SAFETY: a slot of the table and 32 bytes within it.
+            _mm256_loadu_si256(
+                table
+                    .add(slot_words[k] as usize)
+                    .byte_add(std::mem::offset_of!(Shape, significand_shuffle))
+                    as *const __m256i,
+            )
+        };
+        let two = |k: usize| _mm512_inserti64x4::<1>(_mm512_castsi256_si512(both(k)), both(k + 1));
+        let firsts_of_pairs = _mm512_setr_epi64(0, 1, 4, 5, 8, 9, 12, 13);
+        let seconds_of_pairs = _mm512_setr_epi64(2, 3, 6, 7, 10, 11, 14, 15);
+        let four_shuffles = |k: usize| {
+            let (first, second) = (two(k), two(k + 2));
+            [
+                _mm512_permutex2var_epi64(first, firsts_of_pairs, second),
+                _mm512_permutex2var_epi64(first, seconds_of_pairs, second),
+            ]
+        };
+        let shuffles = [four_shuffles(0), four_shuffles(4)];
+        let tens = _mm512_set1_epi16(0x010A);
+        let hundreds = _mm512_set1_epi32(0x0001_0064);
+        let ten_thousands = _mm512_set1_epi32(0x0001_2710);
+        let quadruples =
+            |digits: __m512i| _mm512_madd_epi16(_mm512_maddubs_epi16(digits, tens), hundreds);
+        let mut combined = [_mm512_setzero_si512(); 2];
+        for half in 0..2 {
+            let significand = _mm512_shuffle_epi8(digits[half], shuffles[half][0]);
+            let exponent = _mm512_shuffle_epi8(digits[half], shuffles[half][1]);
+            // Per lane: [significand's high 8, low 8, exponent's high 8, low 8] digits.
+            let halves = _mm512_madd_epi16(
+                _mm512_packus_epi32(quadruples(significand), quadruples(exponent)),
+                ten_thousands,
+            );
+            combined[half] = _mm512_add_epi64(
+                _mm512_mul_epu32(halves, _mm512_set1_epi64(100_000_000)),
+                _mm512_srli_epi64::<32>(halves),
+            );
+        }
+        let significands = _mm512_permutex2var_epi64(combined[0], even, combined[1]);
+        // The exponent's high eight digits are zero (it has at most three).
+        let exponents = _mm512_permutex2var_epi64(combined[0], odd, combined[1]);
+        // `power_of` and `value_of`, eight at a time.
+        let exponent_negative = _mm512_sub_epi64(
+            _mm512_setzero_si512(),
+            _mm512_and_si512(_mm512_srli_epi64::<8>(packed), _mm512_set1_epi64(1)),
+        );
+        let fraction_digits = _mm512_and_si512(packed, _mm512_set1_epi64(0xFF));
+        let power = _mm512_sub_epi64(
+            _mm512_sub_epi64(
+                _mm512_xor_si512(exponents, exponent_negative),
+                exponent_negative,
+            ),
+            fraction_digits,
+        );
+        let exact = _mm512_cmple_epu64_mask(significands, _mm512_set1_epi64(1 << 53))
+            & _mm512_cmple_epu64_mask(
+                _mm512_add_epi64(power, _mm512_set1_epi64(22)),
+                _mm512_set1_epi64(44),
+            );
+        if exact != 0xFF {
+            return false;
+        }
+        let powers = _mm512_i64gather_pd::<8>(
+            _mm512_min_epu64(_mm512_abs_epi64(power), _mm512_set1_epi64(22)),
+            POWERS_OF_TEN.as_ptr(),
+        );
+        let digits = _mm512_cvtepu64_pd(significands);
+        let magnitude = _mm512_mask_blend_pd(
+            _mm512_cmplt_epi64_mask(power, _mm512_setzero_si512()),
+            _mm512_mul_pd(digits, powers),
+            _mm512_div_pd(digits, powers),
+        );
+        let values = _mm512_or_si512(
+            _mm512_castpd_si512(magnitude),
+            _mm512_and_si512(packed, _mm512_set1_epi64(i64::MIN)),
+        );
+        let mut out = [0f64; 8];
+        _mm512_storeu_si512(out.as_mut_ptr() as *mut __m512i, values);
+        for (target, value) in targets[..8].iter().zip(out) {
+            // SAFETY: the caller's slots.
+            target.add(row).write(value);
+        }
+        true
+    }
 
     /// [`super::cell_ends`], 64 bytes at a time: the bytes' offsets where the mask is set are
     /// packed into one register at once, widened and stored sixteen at a time.
@@ -697,6 +944,7 @@ mod avx2 {
             ref mut shapes,
             ref mut wide_shapes,
             gaps,
+            eight_at_a_time,
             ..
         } = *rows;
         let n = n_columns;
@@ -762,6 +1010,27 @@ mod avx2 {
                 };
                 let mut exact = true;
                 let mut k = 0;
+                // Eight at a time where the processor allows, up to the row's last cell (whose
+                // carriage return, if any, is left to the pairs); the pairs take the rest and
+                // any eight not read.
+                if eight_at_a_time {
+                    while k + 8 < n {
+                        let begin = cell(k).0;
+                        if !super::avx512::read_eight(
+                            shapes,
+                            text,
+                            begin,
+                            &row_ends[k..k + 8],
+                            &targets[k..k + 8],
+                            done,
+                        ) {
+                            break;
+                        }
+                        #[cfg(test)]
+                        tests::EIGHT_READ.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                        k += 8;
+                    }
+                }
                 while k < n {
                     let second = if k + 1 < n { k + 1 } else { k };
                     let (a, b) = (cell(k), cell(second));
@@ -1129,6 +1398,84 @@ mod tests {
         cell
     }
 
+    /// Held by the tests that turn the vector reader or its eight at a time off, and by those
+    /// that need them on: the switches are the whole process's.
+    fn switches() -> std::sync::MutexGuard<'static, ()> {
+        static SWITCHES: std::sync::Mutex<()> = std::sync::Mutex::new(());
+        SWITCHES
+            .lock()
+            .unwrap_or_else(|poisoned| poisoned.into_inner())
+    }
+
+    /// Batches of eight cells read eight at a time (counted by tests that check they are).
+    pub(super) static EIGHT_READ: std::sync::atomic::AtomicUsize =
+        std::sync::atomic::AtomicUsize::new(0);
+
+    /// A cell as writers print numbers (`%.9g`, `%e`, fixed, Python's `repr`, padded), now
+    /// and then one of 17 digits (past 16 bytes) or any cell of [`random_cell`]: rows of many
+    /// columns whose cells are mostly plain.
+    fn writer_cell(next: &mut impl FnMut() -> u64) -> String {
+        let magnitude = 10f64.powi((next() % 13) as i32 - 8);
+        let value = ((next() >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * magnitude;
+        match next() % 40 {
+            0 => random_cell(next),
+            1 => format!("{value:.17e}"),
+            2 => format!("{value:e}"),
+            3 => format!("{value}"),
+            4..=17 => format!("{value:.8e}"),
+            18..=25 => format!("{value:.9}"),
+            26..=29 => format!("{:.3}", value * 1e6),
+            30..=33 => format!("{}", (value * 1e9).round()),
+            _ => format!("{value:>14.6e}"),
+        }
+    }
+
+    #[test]
+    fn rows_of_many_columns_read_eight_at_a_time_as_str_parse_reads_them() {
+        use std::sync::atomic::Ordering;
+        for (k, (separator, n_columns, line_end, gaps)) in [
+            (b'\t', 17, "\n", None),
+            (b'\t', 9, "\t\n", None),
+            (b',', 24, "\r\n", None),
+            (b' ', 12, "\n", None),
+            (b' ', 17, " \r\n", None),
+            (b'\t', 17, "\n", Some(0)),
+            (b',', 16, "\n", Some(3)),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let mut next = xorshift(0xE16E_0000_0000_0001 + k as u64);
+            let mut text = String::new();
+            for _ in 0..20_000 {
+                let cells: Vec<String> = (0..n_columns).map(|_| writer_cell(&mut next)).collect();
+                text += &cells.join(&char::from(separator).to_string());
+                text += line_end;
+            }
+            let before = EIGHT_READ.load(Ordering::Relaxed);
+            let (read, stops) = check_reader(text.as_bytes(), separator, n_columns, gaps);
+            if read == usize::MAX {
+                return;
+            }
+            let eights = EIGHT_READ.load(Ordering::Relaxed) - before;
+            eprintln!(
+                "{n_columns} columns by {:?}: {read} rows read, {stops} stops, {eights} eights",
+                char::from(separator)
+            );
+            assert!(read > 2_000, "{read} rows read, {stops} stops");
+            if std::arch::is_x86_feature_detected!("avx512dq")
+                && std::arch::is_x86_feature_detected!("avx512vl")
+                && std::arch::is_x86_feature_detected!("avx512bw")
+                && EIGHT_ENABLED.load(Ordering::Relaxed)
+            {
+                assert!(
+                    eights > read / 8,
+                    "{eights} read eight at a time, {read} rows"
+                );
+            }
+        }
+    }
+
     #[test]
     fn rows_read_as_str_parse_reads_every_cell() {
         // Tabs and an odd count; commas, an even count and Windows line ends; one column
@@ -1182,12 +1529,22 @@ mod tests {
             )),
             Err(e) => Err(e.to_string()),
         };
+        let _switches = switches();
         let vector: Vec<_> = files.iter().map(|f| read(f)).collect();
+        EIGHT_ENABLED.store(false, Ordering::Relaxed);
+        let pairs: Vec<_> = files.iter().map(|f| read(f)).collect();
+        EIGHT_ENABLED.store(true, Ordering::Relaxed);
         ENABLED.store(false, Ordering::Relaxed);
         let scalar: Vec<_> = files.iter().map(|f| read(f)).collect();
         ENABLED.store(true, Ordering::Relaxed);
-        for ((file, vector), scalar) in files.iter().zip(&vector).zip(&scalar) {
+        for (((file, vector), pairs), scalar) in files.iter().zip(&vector).zip(&pairs).zip(&scalar)
+        {
             assert!(vector == scalar, "{} reads differently", file.display());
+            assert!(
+                pairs == scalar,
+                "{} reads differently two at a time",
+                file.display()
+            );
         }
         std::fs::remove_dir_all(&spaced).unwrap();
     }
@@ -1265,6 +1622,7 @@ mod tests {
                         .collect::<Vec<Vec<u64>>>()),
                     Err(e) => Err(e.to_string()),
                 };
+                let _switches = switches();
                 let vector = read();
                 ENABLED.store(false, Ordering::Relaxed);
                 let scalar = read();
@@ -1299,6 +1657,7 @@ mod tests {
             };
             text += &format!("{}.5\t{second}\n", k);
         }
+        let _switches = switches();
         let Some(mut rows) = FastRows::new(text.as_bytes(), b'\t', 2, None) else {
             return;
         };
@@ -1329,6 +1688,7 @@ mod tests {
             (format!("2\t3\t\n{tail}"), 2, 0, 1),
             ("7\n".to_string(), 1, 0, 0),
         ] {
+            let _switches = switches();
             let Some(mut rows) = FastRows::new(text.as_bytes(), b'\t', n_columns, None) else {
                 return;
             };
@@ -1616,6 +1976,7 @@ mod tests {
     ) -> (usize, usize) {
         let expected = expected_rows(bytes, separator, n_columns, gaps);
         let text = String::from_utf8_lossy(bytes);
+        let _switches = switches();
         let Some(mut rows) = FastRows::new(bytes, separator, n_columns, gaps) else {
             eprintln!("no AVX2 here: nothing to check");
             return (usize::MAX, 0);
