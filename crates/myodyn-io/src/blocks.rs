@@ -167,6 +167,17 @@ impl<R: Read> Blocks<R> {
                 continue;
             }
             let (block, rest) = held.split_at(whole);
+            if !sized {
+                // The rows to come, from this block's lines per byte (2 % more: later rows are
+                // a little longer as time gains digits), so that the columns are allocated
+                // once, before any is written, instead of growing.
+                sized = true;
+                if let Some(length) = self.length {
+                    let left = length.saturating_sub(self.dropped + self.start as u64) as f64;
+                    let lines = memchr::memchr_iter(b'\n', block).count() + 1;
+                    out.reserve((1.02 * left * lines as f64 / whole as f64) as usize + 16);
+                }
+            }
             let (reader, at_end, block_bytes) = (&mut self.reader, self.at_end, self.block_bytes);
             let (parsed, next_at_end) = rayon::join(
                 || parse_block(format, block, line, &mut out, &mut scratch),
@@ -185,17 +196,6 @@ impl<R: Read> Blocks<R> {
             line += parsed?;
             let next_at_end = next_at_end.map_err(|e| Error::io(format.path, &e))?;
             let consumed = self.dropped + (self.start + whole) as u64;
-            if !sized {
-                // The rows still to come, from this block's bytes per row (2 % more: later
-                // rows are a little longer as time gains digits), so that the columns are
-                // allocated once instead of doubling.
-                sized = true;
-                if let Some(length) = self.length {
-                    let left = length.saturating_sub(consumed) as f64;
-                    let rows_per_byte = out.lines.len() as f64 / whole as f64;
-                    out.reserve((1.02 * left * rows_per_byte) as usize + 16);
-                }
-            }
             std::mem::swap(&mut self.buffer, &mut spare);
             self.dropped = consumed;
             self.start = 0;
