@@ -134,8 +134,13 @@ impl<'a> FastRows<'a> {
         let next_line = self.line_ends.partition_point(|&end| (end as usize) < from);
         // SAFETY: `new` made this reader only where the processor has the features.
         #[cfg(target_arch = "x86_64")]
-        let (stop, stop_line) =
-            unsafe { avx2::read_rows(self, from, (next, next_line), line, out) };
+        let (stop, stop_line) = unsafe {
+            if self.eight_at_a_time {
+                avx2::read_rows_eight(self, from, (next, next_line), line, out)
+            } else {
+                avx2::read_rows(self, from, (next, next_line), line, out)
+            }
+        };
         #[cfg(not(target_arch = "x86_64"))]
         let (stop, stop_line) = (from, line);
         if stop_line == line {
@@ -662,9 +667,10 @@ mod avx512 {
     /// digit sums, the same rounded operation.
     ///
     /// # Safety
-    /// The processor must have AVX-512 F, BW, DQ and VL; `ends` holds 8 ends and
-    /// `targets` 8 slots with room at `row`.
-    #[target_feature(enable = "avx512f,avx512bw,avx512dq,avx512vl,avx2,bmi1,bmi2,popcnt")]
+    /// The processor must have AVX-512 F, BW, DQ and VL, and the caller be compiled for
+    /// them (this is inlined into it, constants and all); `ends` holds 8 ends and `targets`
+    /// 8 slots with room at `row`.
+    #[inline(always)]
     pub(super) unsafe fn read_eight(
         shapes: &[Shape],
         text: &[u8],
@@ -821,9 +827,15 @@ mod avx512 {
         if exact != 0xFF {
             return false;
         }
-        let powers = _mm512_i64gather_pd::<8>(
-            _mm512_min_epu64(_mm512_abs_epi64(power), _mm512_set1_epi64(22)),
-            POWERS_OF_TEN.as_ptr(),
+        // 10^|power| from the 23 exact powers held in three registers.
+        let index = _mm512_min_epu64(_mm512_abs_epi64(power), _mm512_set1_epi64(22));
+        let table = POWERS_OF_TEN.as_ptr();
+        let powers = _mm512_mask_permutexvar_pd(
+            _mm512_permutex2var_pd(_mm512_loadu_pd(table), index, _mm512_loadu_pd(table.add(8))),
+            _mm512_cmpge_epu64_mask(index, _mm512_set1_epi64(16)),
+            index,
+            // SAFETY: the seven powers 10^16 to 10^22; the mask reads no further.
+            _mm512_maskz_loadu_pd(0x7F, table.add(16)),
         );
         let digits = _mm512_cvtepu64_pd(significands);
         let magnitude = _mm512_mask_blend_pd(
@@ -931,6 +943,34 @@ mod avx2 {
     pub(super) unsafe fn read_rows(
         rows: &mut FastRows<'_>,
         from: usize,
+        next: (usize, usize),
+        first_line: usize,
+        out: &mut Columns,
+    ) -> (usize, usize) {
+        read_rows_with::<false>(rows, from, next, first_line, out)
+    }
+
+    /// [`read_rows`], eight cells at a time where it can (the pairs take the rest).
+    ///
+    /// # Safety
+    /// The processor must have AVX-512 F, BW, DQ and VL, AVX2, BMI1 and BMI2.
+    #[target_feature(enable = "avx512f,avx512bw,avx512dq,avx512vl,avx2,bmi1,bmi2,popcnt")]
+    pub(super) unsafe fn read_rows_eight(
+        rows: &mut FastRows<'_>,
+        from: usize,
+        next: (usize, usize),
+        first_line: usize,
+        out: &mut Columns,
+    ) -> (usize, usize) {
+        read_rows_with::<true>(rows, from, next, first_line, out)
+    }
+
+    /// The loop of [`read_rows`] and [`read_rows_eight`], compiled into each for its
+    /// processor features.
+    #[inline(always)]
+    unsafe fn read_rows_with<const EIGHT: bool>(
+        rows: &mut FastRows<'_>,
+        from: usize,
         (mut next, mut next_line): (usize, usize),
         first_line: usize,
         out: &mut Columns,
@@ -944,7 +984,6 @@ mod avx2 {
             ref mut shapes,
             ref mut wide_shapes,
             gaps,
-            eight_at_a_time,
             ..
         } = *rows;
         let n = n_columns;
@@ -1013,7 +1052,7 @@ mod avx2 {
                 // Eight at a time where the processor allows, up to the row's last cell (whose
                 // carriage return, if any, is left to the pairs); the pairs take the rest and
                 // any eight not read.
-                if eight_at_a_time {
+                if EIGHT {
                     while k + 8 < n {
                         let begin = cell(k).0;
                         if !super::avx512::read_eight(
