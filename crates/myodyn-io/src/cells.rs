@@ -279,7 +279,8 @@ const _: () = assert!(
 );
 
 /// [`Shape::packed`]: the digits after the point in bits 0–7, whether the exponent is
-/// negative in bit 8, whether the shape is a plain number in bit 9, the length in bits 16–23
+/// negative in bit 8, whether the shape is a plain number in bit 9, whether it is a gap (empty
+/// but for spaces, or NaN) in bit 10, the length in bits 16–23
 /// (all ones for a shape of more than 16 bytes, or none), the value's sign in bit 63.
 fn packed_form(form: &Form, length: u32) -> u64 {
     let length = if length <= 16 {
@@ -291,6 +292,7 @@ fn packed_form(form: &Form, length: u32) -> u64 {
     fraction_digits
         | u64::from(form.exponent_negative != 0) << 8
         | u64::from(form.valid) << 9
+        | u64::from(form.gap) << 10
         | length
         | form.sign_bit
 }
@@ -659,9 +661,10 @@ mod avx512 {
     /// Eight cells of a row, side by side: the first starts at `begin` and the k-th ends
     /// at `ends[k]` (a separator; the next starts after it), each with 16 bytes readable from
     /// its start. Where each has up to 16 bytes, its shape is in the table and its value is
-    /// Clinger's exact product or quotient, the values are written to `targets[k]` at
-    /// `row` and this is true; otherwise nothing is written and two at a time take these
-    /// cells (working out the shapes not yet in the table, reading by Eisel–Lemire).
+    /// Clinger's exact product or quotient (or, with `gaps`, it is a gap: NaN), the values
+    /// are written to `targets[k]` at `row` and this is true; otherwise nothing is written
+    /// and two at a time take these cells (working out the shapes not yet in the table,
+    /// reading by Eisel–Lemire).
     ///
     /// Per cell it is what the reader of two at a time does: the same key and slot, the same
     /// digit sums, the same rounded operation.
@@ -678,6 +681,7 @@ mod avx512 {
         ends: &[u32],
         targets: &[*mut f64],
         row: usize,
+        gaps: bool,
     ) -> bool {
         // Each cell starts after the end before it; the first at `begin`.
         let cell_ends = _mm256_loadu_si256(ends.as_ptr() as *const __m256i);
@@ -753,10 +757,15 @@ mod avx512 {
         let held_lengths =
             _mm512_and_si512(_mm512_srli_epi64::<16>(packed), _mm512_set1_epi64(0xFF));
         let plain = _mm512_test_epi64_mask(packed, _mm512_set1_epi64(1 << 9));
+        let gap = if gaps {
+            _mm512_test_epi64_mask(packed, _mm512_set1_epi64(1 << 10))
+        } else {
+            0
+        };
         let found = _mm512_cmpeq_epi64_mask(held_lows, lows)
             & _mm512_cmpeq_epi64_mask(held_highs, highs)
             & _mm512_cmpeq_epi64_mask(held_lengths, lengths)
-            & plain;
+            & (plain | gap);
         if found != 0xFF {
             return false;
         }
@@ -843,9 +852,13 @@ mod avx512 {
             _mm512_mul_pd(digits, powers),
             _mm512_div_pd(digits, powers),
         );
-        let values = _mm512_or_si512(
-            _mm512_castpd_si512(magnitude),
-            _mm512_and_si512(packed, _mm512_set1_epi64(i64::MIN)),
+        let values = _mm512_mask_mov_epi64(
+            _mm512_or_si512(
+                _mm512_castpd_si512(magnitude),
+                _mm512_and_si512(packed, _mm512_set1_epi64(i64::MIN)),
+            ),
+            gap,
+            _mm512_set1_epi64(f64::NAN.to_bits() as i64),
         );
         let mut out = [0f64; 8];
         _mm512_storeu_si512(out.as_mut_ptr() as *mut __m512i, values);
@@ -1062,6 +1075,7 @@ mod avx2 {
                             &row_ends[k..k + 8],
                             &targets[k..k + 8],
                             done,
+                            gaps.is_some(),
                         ) {
                             break;
                         }
@@ -1599,19 +1613,27 @@ mod tests {
         std::fs::create_dir_all(&folder).unwrap();
         let mut next = xorshift(0x6A95_0000_1234_5678);
         let rows = 3000;
-        for (k, (extension, separator, line_end)) in [
-            ("sto", "\t", "\n"),
-            ("sto", "\t", "\t\n"),
-            ("sto", " ", "\n"),
-            ("sto", "   ", " \r\n"),
-            ("csv", ",", "\r\n"),
+        // Five columns (two cells at a time) and seventeen (eight at a time).
+        for (k, (extension, separator, line_end, width)) in [
+            ("sto", "\t", "\n", 5),
+            ("sto", "\t", "\t\n", 5),
+            ("sto", " ", "\n", 5),
+            ("sto", "   ", " \r\n", 5),
+            ("csv", ",", "\r\n", 5),
+            ("sto", "\t", "\n", 17),
+            ("sto", "\t", "\t\n", 17),
+            ("sto", " ", "\n", 17),
+            ("csv", ",", "\r\n", 17),
         ]
         .into_iter()
         .enumerate()
         {
-            let labels = ["time", "a", "b", "c", "d"].join(separator);
+            let labels = std::iter::once("time".to_string())
+                .chain((1..width).map(|c| format!("channel{c}")))
+                .collect::<Vec<_>>()
+                .join(separator);
             let mut text = if extension == "sto" {
-                format!("gaps\nversion=1\nnRows={rows}\nnColumns=5\nendheader\n{labels}\n")
+                format!("gaps\nversion=1\nnRows={rows}\nnColumns={width}\nendheader\n{labels}\n")
             } else {
                 format!("{labels}\n")
             };
@@ -1627,12 +1649,16 @@ mod tests {
                 } else {
                     format!("{}", row as f64 / 2000.0)
                 }];
-                for column in 1..5 {
+                for column in 1..width {
                     cells.push(if column == 2 {
                         "NaN".to_string()
                     } else if next().is_multiple_of(10) {
                         // A blank last cell after a tab ends the line (a cell fewer).
-                        let gaps = if column == 4 { &gaps[..2] } else { gaps };
+                        let gaps = if column == width - 1 {
+                            &gaps[..2]
+                        } else {
+                            gaps
+                        };
                         gaps[(next() % gaps.len() as u64) as usize].to_string()
                     } else {
                         let value = (next() >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
