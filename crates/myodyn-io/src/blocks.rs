@@ -148,7 +148,6 @@ impl<R: Read> Blocks<R> {
         R: Send,
     {
         let mut out = Columns::new(format.labels.len());
-        let mut scratch = Vec::new();
         let mut spare: Vec<u8> = Vec::new();
         let mut line = first_line;
         let mut sized = false;
@@ -180,7 +179,7 @@ impl<R: Read> Blocks<R> {
             }
             let (reader, at_end, block_bytes) = (&mut self.reader, self.at_end, self.block_bytes);
             let (parsed, next_at_end) = rayon::join(
-                || parse_block(format, block, line, &mut out, &mut scratch),
+                || parse_block(format, block, line, &mut out),
                 || -> std::io::Result<bool> {
                     // The next block: the rest of this one's last line, then new bytes.
                     spare.clear();

@@ -26,7 +26,7 @@
 // elsewhere `FastRows::new` gives None and they go unused.
 #![cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
 
-use crate::text::{Columns, POWERS_OF_TEN};
+use crate::text::{Window, POWERS_OF_TEN};
 
 /// The cells of a chunk's rows, read where they are plain numbers.
 pub(crate) struct FastRows<'a> {
@@ -125,7 +125,7 @@ impl<'a> FastRows<'a> {
     /// Read rows from byte `from` (a line's start; its line number `line`) into `out` while
     /// every cell of a row is a plain number: where it stopped (the start of a row it could
     /// not read, or the end of the text) and that row's line number.
-    pub fn read(&mut self, from: usize, line: usize, out: &mut Columns) -> (usize, usize) {
+    pub fn read(&mut self, from: usize, line: usize, out: &mut Window) -> (usize, usize) {
         if self.fruitless > 64 && !self.fruitless.is_multiple_of(64) {
             self.fruitless += 1;
             return (from, line);
@@ -958,7 +958,7 @@ mod avx2 {
         from: usize,
         next: (usize, usize),
         first_line: usize,
-        out: &mut Columns,
+        out: &mut Window,
     ) -> (usize, usize) {
         read_rows_with::<false>(rows, from, next, first_line, out)
     }
@@ -973,7 +973,7 @@ mod avx2 {
         from: usize,
         next: (usize, usize),
         first_line: usize,
-        out: &mut Columns,
+        out: &mut Window,
     ) -> (usize, usize) {
         read_rows_with::<true>(rows, from, next, first_line, out)
     }
@@ -986,7 +986,7 @@ mod avx2 {
         from: usize,
         (mut next, mut next_line): (usize, usize),
         first_line: usize,
-        out: &mut Columns,
+        out: &mut Window,
     ) -> (usize, usize) {
         let FastRows {
             text,
@@ -1006,24 +1006,18 @@ mod avx2 {
         let mut start = from;
         let mut line = first_line;
         loop {
-            // Room for a batch; past the columns' sizing, an eighth more at a time rather than
-            // double (a copy of every column, and twice its memory).
-            let room = BATCH_ROWS.max(out.lines.len() / 8);
-            if out.lines.capacity() - out.lines.len() < BATCH_ROWS {
-                out.lines.reserve_exact(room);
+            // A batch of rows, as many as the window has room for.
+            let batch = BATCH_ROWS.min(out.room());
+            if batch == 0 {
+                break;
             }
-            for column in &mut out.values {
-                if column.capacity() - column.len() < BATCH_ROWS {
-                    column.reserve_exact(room);
-                }
-            }
-            let held = out.lines.len();
+            let (lines, values) = out.next_slots();
             targets.clear();
-            targets.extend(out.values.iter_mut().map(|c| c.as_mut_ptr().add(held)));
+            targets.extend(values);
             targets.push(spill.as_mut_ptr());
             let mut done = 0;
             let mut stopped = false;
-            while done < BATCH_ROWS {
+            while done < batch {
                 // The row: its n-th end is the next line end (so the ends before it are
                 // separators), or OpenSim's trailing tab is, with the line end next.
                 let (Some(&line_end), Some(&nth)) =
@@ -1119,7 +1113,7 @@ mod avx2 {
                     stopped = true;
                     break;
                 }
-                out.lines.as_mut_ptr().add(held + done).write(line);
+                lines.add(done).write(line);
                 done += 1;
                 line += 1;
                 next += n + usize::from(trailing_tab);
@@ -1130,10 +1124,9 @@ mod avx2 {
                     break;
                 }
             }
-            // SAFETY: rows held..held + done of every column were written above, inside the
-            // capacity reserved for the batch.
-            out.lines.set_len(held + done);
-            out.values.iter_mut().for_each(|c| c.set_len(held + done));
+            // SAFETY: `done` rows of every column and their lines were written above, within
+            // the window's room.
+            out.wrote(done);
             if stopped {
                 break;
             }
@@ -1451,6 +1444,25 @@ mod tests {
         cell
     }
 
+    /// What `rows` reads from byte `from` (line number `line`) on, into columns with room for
+    /// every line left, and where it stopped.
+    fn read_rows(
+        rows: &mut FastRows<'_>,
+        from: usize,
+        line: usize,
+    ) -> (crate::text::Columns, (usize, usize)) {
+        let mut out = crate::text::Columns::new(rows.n_columns);
+        let ends_before = rows.line_ends.partition_point(|&end| (end as usize) < from);
+        let room = rows.line_ends.len() - ends_before + 1;
+        let stop = out
+            .fill(vec![(room, rows)], |rows, window| {
+                rows.read(from, line, window)
+            })
+            .pop()
+            .expect("one part");
+        (out, stop)
+    }
+
     /// Held by the tests that turn the vector reader or its eight at a time off, and by those
     /// that need them on: the switches are the whole process's.
     fn switches() -> std::sync::MutexGuard<'static, ()> {
@@ -1728,8 +1740,7 @@ mod tests {
         };
         let (mut start, mut line, mut read) = (0, 0, 0);
         while start < text.len() {
-            let mut out = Columns::new(2);
-            let (stop, stop_line) = rows.read(start, line, &mut out);
+            let (out, (stop, stop_line)) = read_rows(&mut rows, start, line);
             read += out.lines.len();
             // The row it stopped at, as the row-by-row reader would.
             match memchr::memchr(b'\n', &text.as_bytes()[stop..]) {
@@ -1757,8 +1768,7 @@ mod tests {
             let Some(mut rows) = FastRows::new(text.as_bytes(), b'\t', n_columns, None) else {
                 return;
             };
-            let mut out = Columns::new(n_columns);
-            let (stop, line) = rows.read(from, 10, &mut out);
+            let (out, (stop, line)) = read_rows(&mut rows, from, 10);
             assert_eq!(out.lines.len(), rows_read, "{text:?}");
             assert_eq!(line, 10 + rows_read, "{text:?}");
             assert!(stop >= from && stop <= text.len(), "{text:?}");
@@ -2051,9 +2061,8 @@ mod tests {
         let mut read = 0;
         let mut stops = 0;
         while start < bytes.len() {
-            let mut out = Columns::new(n_columns);
             rows.fruitless = 0;
-            let (stop, stop_line) = rows.read(start, line, &mut out);
+            let (out, (stop, stop_line)) = read_rows(&mut rows, start, line);
             for (k, &row_line) in out.lines.iter().enumerate() {
                 assert_eq!(row_line, line + k);
                 let want = expected[row_line].as_ref().unwrap_or_else(|| {

@@ -133,7 +133,6 @@ fn rows_by_blocks(
         &text.as_bytes()[start..end],
         first_number,
         &mut out,
-        &mut Vec::new(),
     )
     .ok()?;
     if out.lines.len() != rows.len() {

@@ -267,11 +267,6 @@ impl Columns {
         }
     }
 
-    fn clear(&mut self) {
-        self.lines.clear();
-        self.values.iter_mut().for_each(Vec::clear);
-    }
-
     pub fn reserve(&mut self, rows: usize) {
         self.lines.reserve(rows);
         self.values.iter_mut().for_each(|v| v.reserve(rows));
@@ -282,11 +277,129 @@ impl Columns {
         self.values.iter_mut().for_each(Vec::shrink_to_fit);
     }
 
-    fn append(&mut self, other: &Columns) {
-        self.lines.extend_from_slice(&other.lines);
-        for (all, more) in self.values.iter_mut().zip(&other.values) {
-            all.extend_from_slice(more);
+    /// Rows written in place after those held: part k (its state `parts[k].1`) gets a
+    /// window of `parts[k].0` rows, side by side in file order, and `parse` fills them (in
+    /// parallel where there are several); then the parts' rows are closed up in order (a part
+    /// may write fewer rows than its window holds: blank lines). Each part's result.
+    pub fn fill<S: Send, T: Send>(
+        &mut self,
+        parts: Vec<(usize, S)>,
+        parse: impl Fn(S, &mut Window) -> T + Sync,
+    ) -> Vec<T> {
+        let held = self.lines.len();
+        let total: usize = parts.iter().map(|(rows, _)| rows).sum();
+        self.reserve(total);
+        let mut windows = Vec::with_capacity(parts.len());
+        let mut states = Vec::with_capacity(parts.len());
+        let mut offset = held;
+        for (capacity, state) in parts {
+            // SAFETY: `offset + capacity` is within the capacity reserved just above, and the
+            // windows do not overlap.
+            windows.push(unsafe {
+                Window {
+                    lines: self.lines.as_mut_ptr().add(offset),
+                    values: self
+                        .values
+                        .iter_mut()
+                        .map(|v| v.as_mut_ptr().add(offset))
+                        .collect(),
+                    start: offset,
+                    len: 0,
+                    capacity,
+                }
+            });
+            states.push(state);
+            offset += capacity;
         }
+        let results: Vec<T> = if windows.len() == 1 {
+            let state = states.pop().expect("one part");
+            vec![parse(state, &mut windows[0])]
+        } else {
+            use rayon::prelude::*;
+            windows
+                .par_iter_mut()
+                .zip(states)
+                .map(|(window, state)| parse(state, window))
+                .collect()
+        };
+        let mut end = held;
+        for window in &windows {
+            if window.start != end {
+                // SAFETY: rows start..start + len were written, and end <= start.
+                unsafe {
+                    let lines = self.lines.as_mut_ptr();
+                    std::ptr::copy(lines.add(window.start), lines.add(end), window.len);
+                    for column in &mut self.values {
+                        let values = column.as_mut_ptr();
+                        std::ptr::copy(values.add(window.start), values.add(end), window.len);
+                    }
+                }
+            }
+            end += window.len;
+        }
+        // SAFETY: rows held..end of every column are written (the parts' rows closed up).
+        unsafe {
+            self.lines.set_len(end);
+            self.values.iter_mut().for_each(|v| v.set_len(end));
+        }
+        results
+    }
+}
+
+/// Room for one part's rows in columns sized beforehand ([`Columns::fill`]): `capacity`
+/// rows from row `start`, written in place (the line number, each label's value).
+pub(crate) struct Window {
+    lines: *mut usize,
+    values: Vec<*mut f64>,
+    start: usize,
+    /// Rows written.
+    len: usize,
+    capacity: usize,
+}
+
+// SAFETY: a window's rows are its own: no other window, and nothing else while it is filled,
+// reaches them.
+unsafe impl Send for Window {}
+
+impl Window {
+    /// Rows it has room for after those.
+    pub fn room(&self) -> usize {
+        self.capacity - self.len
+    }
+
+    /// Where the next row's line number and values go.
+    pub fn next_slots(&self) -> (*mut usize, impl Iterator<Item = *mut f64> + '_) {
+        // SAFETY: within the window, or at its end (where nothing is written: no room).
+        unsafe {
+            (
+                self.lines.add(self.len),
+                self.values.iter().map(|v| v.add(self.len)),
+            )
+        }
+    }
+
+    /// Count `rows` rows written from [`Window::next_slots`] on.
+    ///
+    /// # Safety
+    /// They were written, every value and the line, and there was room for them.
+    pub unsafe fn wrote(&mut self, rows: usize) {
+        debug_assert!(rows <= self.room());
+        self.len += rows;
+    }
+
+    /// Value `column` of the next row (the row counts once [`Window::end_row`] is called).
+    fn set(&mut self, column: usize, value: f64) {
+        assert!(self.len < self.capacity && column < self.values.len());
+        // SAFETY: within the window, checked just above.
+        unsafe { self.values[column].add(self.len).write(value) };
+    }
+
+    /// The next row is complete: its line number.
+    fn end_row(&mut self, line: usize) {
+        assert!(self.len < self.capacity);
+        // SAFETY: within the window, checked just above; its values were set.
+        unsafe { self.lines.add(self.len).write(line) };
+        self.len += 1;
     }
 }
 
@@ -303,30 +416,40 @@ pub(crate) struct RowFormat<'a> {
 /// Blocks above this size are parsed in parallel chunks of whole lines.
 const PARALLEL_FROM_BYTES: usize = 1 << 18;
 
+/// Chunks a block is cut into per thread: more than one, so that a thread that finishes its
+/// chunk early (the other reading the next block meanwhile) takes another instead of waiting.
+const CHUNKS_PER_THREAD: usize = 4;
+
 /// Parse the data rows of `block` (whole lines; its first line is file line `first_line`),
 /// appending them to `out`: the number of newlines in the block. Blank lines are skipped; a
 /// row with another number of cells than the labels, or a cell that is not a number, is an
 /// error naming the line and the column (the first in the file where there are several). A
-/// large block is cut at line ends into one chunk per thread, parsed in parallel (the first
-/// chunk straight into `out`, the others into `scratch`, kept between blocks); the result is
-/// the same as in one piece.
+/// large block is cut at line ends into chunks, a few per thread, parsed in parallel, each
+/// straight into its place in `out` (rows come from lines, so a chunk's lines are room
+/// enough); the result is the same as in one piece.
 pub(crate) fn parse_block(
     format: &RowFormat<'_>,
     block: &[u8],
     first_line: usize,
     out: &mut Columns,
-    scratch: &mut Vec<Columns>,
 ) -> Result<usize> {
     let threads = rayon::current_num_threads().min(16);
+    // Lines of a chunk: its newlines, and a last line without one.
+    let lines_of = |chunk: &[u8], newlines: usize| newlines + usize::from(!chunk.ends_with(b"\n"));
     if block.len() < PARALLEL_FROM_BYTES || threads < 2 {
         let (fast, newlines) = prepare_chunk(format, block);
-        parse_chunk(format, block, first_line, out, fast)?;
+        let parts = vec![(lines_of(block, newlines), fast)];
+        let mut results = out.fill(parts, |fast, window| {
+            parse_chunk(format, block, first_line, window, fast)
+        });
+        results.pop().expect("one part")?;
         return Ok(newlines);
     }
-    // Chunk boundaries just after a newline, and each chunk's first line number.
+    // Chunk boundaries just after a newline.
+    let pieces = threads * CHUNKS_PER_THREAD;
     let mut bounds = vec![0];
-    for k in 1..threads {
-        let mut at = k * block.len() / threads;
+    for k in 1..pieces {
+        let mut at = k * block.len() / pieces;
         while at < block.len() && block[at - 1] != b'\n' {
             at += 1;
         }
@@ -337,33 +460,23 @@ pub(crate) fn parse_block(
     bounds.push(block.len());
     let chunks: Vec<&[u8]> = bounds.windows(2).map(|w| &block[w[0]..w[1]]).collect();
     use rayon::prelude::*;
-    let (fast, newlines): (Vec<_>, Vec<usize>) =
-        chunks.par_iter().map(|c| prepare_chunk(format, c)).unzip();
-    let mut starts = Vec::with_capacity(chunks.len());
-    let mut line = first_line;
-    for n in &newlines {
-        starts.push(line);
-        line += n;
-    }
-    let n_columns = format.labels.len();
-    scratch.resize_with(chunks.len() - 1, || Columns::new(n_columns));
-    scratch.iter_mut().for_each(Columns::clear);
-    let mut targets: Vec<&mut Columns> = Vec::with_capacity(chunks.len());
-    targets.push(&mut *out);
-    targets.extend(scratch.iter_mut());
-    let results: Vec<Result<()>> = chunks
-        .into_par_iter()
-        .zip(fast)
-        .zip(starts)
-        .zip(targets)
-        .map(|(((chunk, fast), start), target)| parse_chunk(format, chunk, start, target, fast))
+    let prepared: Vec<_> = chunks
+        .par_iter()
+        .map(|c| prepare_chunk(format, c))
         .collect();
-    results.into_iter().collect::<Result<Vec<()>>>()?;
-    // The first chunk went straight into `out`; the others follow it in file order.
-    for part in scratch.iter() {
-        out.append(part);
+    // Each chunk's first line number, and its room.
+    let mut parts = Vec::with_capacity(chunks.len());
+    let mut line = first_line;
+    for (chunk, (fast, newlines)) in chunks.iter().zip(prepared) {
+        parts.push((lines_of(chunk, newlines), (*chunk, line, fast)));
+        line += newlines;
     }
-    Ok(newlines.iter().sum())
+    let results = out.fill(parts, |(chunk, start, fast), window| {
+        parse_chunk(format, chunk, start, window, fast)
+    });
+    // The first error in the file.
+    results.into_iter().collect::<Result<Vec<()>>>()?;
+    Ok(line - first_line)
 }
 
 /// The vector reader of a chunk of whole lines, where the processor has one, and the chunk's
@@ -394,7 +507,7 @@ fn parse_chunk(
     format: &RowFormat<'_>,
     text: &[u8],
     first_line: usize,
-    out: &mut Columns,
+    out: &mut Window,
     mut fast: Option<FastRows<'_>>,
 ) -> Result<()> {
     let RowFormat {
@@ -405,13 +518,6 @@ fn parse_chunk(
         fields,
     } = *format;
     let n = labels.len();
-    // A first guess for columns not yet sized (the caller sizes them for the whole file
-    // after the first block): reserving again for every chunk would double columns that are
-    // nearly full, copying them.
-    if out.lines.is_empty() {
-        let estimate = text.len() / (8 * n).max(1);
-        out.reserve(estimate.min(1 << 16));
-    }
     let mut row = vec![0.0; n];
     let mut start = 0;
     let mut line_number = first_line;
@@ -456,15 +562,15 @@ fn parse_chunk(
             _ => line,
         };
         if fast_row(tail, line.len(), separator, &mut row).is_some() {
-            for (column, &value) in out.values.iter_mut().zip(&row) {
-                column.push(value);
+            for (column, &value) in row.iter().enumerate() {
+                out.set(column, value);
             }
-            out.lines.push(this_line);
+            out.end_row(this_line);
             continue;
         }
         let line_number = this_line;
         let mut count = 0;
-        let mut store = |cell: &[u8], out: &mut Columns| -> Result<()> {
+        let mut store = |cell: &[u8], out: &mut Window| -> Result<()> {
             if count < n {
                 let value = match fast_number(cell) {
                     Some(v) => v,
@@ -480,7 +586,7 @@ fn parse_chunk(
                         )
                     })?,
                 };
-                out.values[count].push(value);
+                out.set(count, value);
             }
             count += 1;
             Ok(())
@@ -504,7 +610,7 @@ fn parse_chunk(
                 format!("row has {count} values but there are {n} column labels"),
             ));
         }
-        out.lines.push(line_number);
+        out.end_row(line_number);
     }
     Ok(())
 }
@@ -1140,8 +1246,13 @@ pub(crate) mod tests {
                 };
                 let format = format(&labels, &options, fields);
                 let mut columns = Columns::new(3);
-                let parsed =
-                    parse_chunk(&format, line.as_bytes(), 1, &mut columns, None).map(|_| columns);
+                let parsed = columns
+                    .fill(vec![(1, ())], |(), window| {
+                        parse_chunk(&format, line.as_bytes(), 1, window, None)
+                    })
+                    .pop()
+                    .expect("one part")
+                    .map(|_| columns);
                 // The reference: cells as the general loop cuts them, parsed by str::parse.
                 let cells: Vec<&str> = if separator == "," {
                     line.split(',').map(str::trim).collect()
