@@ -82,19 +82,11 @@ impl<'a> FastRows<'a> {
                 && std::arch::is_x86_feature_detected!("bmi1")
                 && std::arch::is_x86_feature_detected!("bmi2")
             {
-                // This thread's buffers from its last chunk, if any: fresh pages for every
+                // This thread's lists from its last chunk, if any: fresh pages for every
                 // block cost more than the reading.
-                let Spare {
-                    mut ends,
-                    mut line_ends,
-                    mut shapes,
-                    mut wide_shapes,
-                } = SPARE.take();
+                let (mut ends, mut line_ends) = SPARE_ENDS.take();
                 // SAFETY: the processor has the features the function is compiled for.
                 unsafe { cell_ends(text, separator, &mut ends, &mut line_ends) };
-                // A shape's key decides it wholly: those worked out before stay right.
-                shapes.resize(SHAPE_SLOTS, NO_SHAPE);
-                wide_shapes.resize(WIDE_SHAPE_SLOTS, NO_WIDE_SHAPE);
                 let eight_at_a_time = EIGHT_ENABLED.load(std::sync::atomic::Ordering::Relaxed)
                     && std::arch::is_x86_feature_detected!("avx512f")
                     && std::arch::is_x86_feature_detected!("avx512bw")
@@ -106,8 +98,10 @@ impl<'a> FastRows<'a> {
                     n_columns,
                     ends,
                     line_ends,
-                    shapes,
-                    wide_shapes,
+                    // Taken when the rows are read: a block's chunks are all prepared before
+                    // any is read, and one thread reads one chunk at a time.
+                    shapes: Vec::new(),
+                    wide_shapes: Vec::new(),
                     gaps,
                     eight_at_a_time,
                     fruitless: 0,
@@ -129,6 +123,14 @@ impl<'a> FastRows<'a> {
         if self.fruitless > 64 && !self.fruitless.is_multiple_of(64) {
             self.fruitless += 1;
             return (from, line);
+        }
+        if self.shapes.is_empty() {
+            // This thread's tables from its last chunk, if any. A shape's key decides it
+            // wholly: those worked out before stay right.
+            let (mut shapes, mut wide_shapes) = SPARE_SHAPES.take();
+            shapes.resize(SHAPE_SLOTS, NO_SHAPE);
+            wide_shapes.resize(WIDE_SHAPE_SLOTS, NO_WIDE_SHAPE);
+            (self.shapes, self.wide_shapes) = (shapes, wide_shapes);
         }
         let next = self.ends.partition_point(|&end| (end as usize) < from);
         let next_line = self.line_ends.partition_point(|&end| (end as usize) < from);
@@ -152,34 +154,26 @@ impl<'a> FastRows<'a> {
     }
 }
 
-/// The positions and shapes of a thread's last chunk, kept for its next.
-#[derive(Default)]
-struct Spare {
-    ends: Vec<u32>,
-    line_ends: Vec<u32>,
-    shapes: Vec<Shape>,
-    wide_shapes: Vec<WideShape>,
-}
-
 thread_local! {
-    static SPARE: std::cell::Cell<Spare> = const {
-        std::cell::Cell::new(Spare {
-            ends: Vec::new(),
-            line_ends: Vec::new(),
-            shapes: Vec::new(),
-            wide_shapes: Vec::new(),
-        })
-    };
+    /// The positions of a thread's last chunk and the shapes it read, kept for its next.
+    static SPARE_ENDS: std::cell::Cell<(Vec<u32>, Vec<u32>)> =
+        const { std::cell::Cell::new((Vec::new(), Vec::new())) };
+    static SPARE_SHAPES: std::cell::Cell<(Vec<Shape>, Vec<WideShape>)> =
+        const { std::cell::Cell::new((Vec::new(), Vec::new())) };
 }
 
 impl Drop for FastRows<'_> {
     fn drop(&mut self) {
-        SPARE.set(Spare {
-            ends: std::mem::take(&mut self.ends),
-            line_ends: std::mem::take(&mut self.line_ends),
-            shapes: std::mem::take(&mut self.shapes),
-            wide_shapes: std::mem::take(&mut self.wide_shapes),
-        });
+        SPARE_ENDS.set((
+            std::mem::take(&mut self.ends),
+            std::mem::take(&mut self.line_ends),
+        ));
+        if !self.shapes.is_empty() {
+            SPARE_SHAPES.set((
+                std::mem::take(&mut self.shapes),
+                std::mem::take(&mut self.wide_shapes),
+            ));
+        }
     }
 }
 
