@@ -288,7 +288,18 @@ impl Columns {
     ) -> Vec<T> {
         let held = self.lines.len();
         let total: usize = parts.iter().map(|(rows, _)| rows).sum();
-        self.reserve(total);
+        // Past the columns' sizing (a file whose first rows were longer than the rest): an
+        // eighth more at a time rather than double, a copy of every column and twice its
+        // memory. (No-ops where there is room.)
+        let more = total.max(held / 8);
+        if self.lines.capacity() - held < total {
+            self.lines.reserve_exact(more);
+        }
+        for column in &mut self.values {
+            if column.capacity() - held < total {
+                column.reserve_exact(more);
+            }
+        }
         let mut windows = Vec::with_capacity(parts.len());
         let mut states = Vec::with_capacity(parts.len());
         let mut offset = held;
@@ -1205,6 +1216,31 @@ pub(crate) mod tests {
                     "{e}"
                 );
             }
+        }
+    }
+
+    /// A file whose first block has rows three times as long as the rest (the columns, sized
+    /// from it, are too short) and blank lines here and there (fewer rows than a chunk's room):
+    /// read in blocks, on 1 to 3 threads, it gives the one-piece table and line numbers.
+    #[test]
+    fn columns_grown_past_their_sizing_and_rows_closed_up_read_as_in_one_piece() {
+        let mut body = String::new();
+        for k in 0..30_000 {
+            if k < 2_000 {
+                body += &format!("{k}\t{:>30}\t{:>30}\t{:>30}\n", k % 7, "1.5e-3", -k);
+            } else {
+                body += &format!("{k}\t{}\t2.5\t-{k}\n", k % 7);
+            }
+            if k % 997 == 0 {
+                body += "\n  \n";
+            }
+        }
+        let one = parse_on(1, 1 << 30, &body).unwrap();
+        assert_eq!(one.lines.len(), 30_000);
+        for (threads, block_bytes) in [(1, 100_000), (2, 150_000), (3, 400_000), (2, 1 << 30)] {
+            let more = parse_on(threads, block_bytes, &body).unwrap();
+            assert_eq!(one.lines, more.lines, "{threads} threads, {block_bytes}");
+            assert_eq!(one.values, more.values, "{threads} threads, {block_bytes}");
         }
     }
 
