@@ -36,6 +36,7 @@ pub(crate) struct FastRows<'a> {
     /// Where every separator and line end of `text` is, and every line end.
     ends: Vec<u32>,
     line_ends: Vec<u32>,
+    /// The shapes worked out so far: empty until rows are first read (then this thread's).
     shapes: Vec<Shape>,
     wide_shapes: Vec<WideShape>,
     /// Where empty and NaN cells are gaps (`allow_gaps`): the time column, which takes none.
@@ -1440,7 +1441,7 @@ mod tests {
 
     /// What `rows` reads from byte `from` (line number `line`) on, into columns with room for
     /// every line left, and where it stopped.
-    fn read_rows(
+    fn read_from(
         rows: &mut FastRows<'_>,
         from: usize,
         line: usize,
@@ -1734,7 +1735,7 @@ mod tests {
         };
         let (mut start, mut line, mut read) = (0, 0, 0);
         while start < text.len() {
-            let (out, (stop, stop_line)) = read_rows(&mut rows, start, line);
+            let (out, (stop, stop_line)) = read_from(&mut rows, start, line);
             read += out.lines.len();
             // The row it stopped at, as the row-by-row reader would.
             match memchr::memchr(b'\n', &text.as_bytes()[stop..]) {
@@ -1762,7 +1763,7 @@ mod tests {
             let Some(mut rows) = FastRows::new(text.as_bytes(), b'\t', n_columns, None) else {
                 return;
             };
-            let (out, (stop, line)) = read_rows(&mut rows, from, 10);
+            let (out, (stop, line)) = read_from(&mut rows, from, 10);
             assert_eq!(out.lines.len(), rows_read, "{text:?}");
             assert_eq!(line, 10 + rows_read, "{text:?}");
             assert!(stop >= from && stop <= text.len(), "{text:?}");
@@ -2056,7 +2057,7 @@ mod tests {
         let mut stops = 0;
         while start < bytes.len() {
             rows.fruitless = 0;
-            let (out, (stop, stop_line)) = read_rows(&mut rows, start, line);
+            let (out, (stop, stop_line)) = read_from(&mut rows, start, line);
             for (k, &row_line) in out.lines.iter().enumerate() {
                 assert_eq!(row_line, line + k);
                 let want = expected[row_line].as_ref().unwrap_or_else(|| {
