@@ -8,6 +8,12 @@ not connected; myodyn reads it with allow_gaps), the real OpenSim inverse dynami
 
     python3 scripts/bench_tables.py make DIR    # DIR/emg_60s.sto, .csv, _numpy.csv, _pandas.csv, _spaces.sto, _gaps.sto
     python3 scripts/bench_tables.py time DIR    # time the peers (best of 5)
+    python3 scripts/bench_tables.py interleave DIR [ROUNDS]  # myodyn, pandas and numpy by turns
+
+`interleave` times myodyn's reads in the `readtime` example (crates/myodyn-io/examples, built
+by scripts/bench_tables.sh), asked for one read at a time, between one read by pandas and one
+by numpy of the same file: round after round, so that the three are timed in the same minutes
+on a machine whose speed drifts. It prints the median of each and the ratios of the medians.
 """
 import sys
 import time
@@ -84,5 +90,76 @@ def run(d):
         print("ezc3d not installed (pip install ezc3d)")
 
 
+def peers(d):
+    """Each file, and how pandas and numpy read it (None: numpy cannot)."""
+    import pandas as pd
+    tab, runs = "\t", r"\s+"
+    files = []
+    for name, sep, skip in [("emg_60s.sto", tab, 6), ("emg_60s.csv", ",", 0),
+                            ("emg_60s_spaces.sto", runs, 6), ("emg_60s_gaps.sto", tab, 6),
+                            ("emg_60s_numpy.csv", ",", 0), ("emg_60s_pandas.csv", ",", 0)]:
+        path = f"{d}/{name}"
+        delimiter = "," if sep == "," else None
+        files.append((name, path,
+                      lambda p=path, s=sep, k=skip: pd.read_csv(p, sep=s, skiprows=k),
+                      lambda p=path, dl=delimiter, k=skip + 1: np.loadtxt(p, delimiter=dl, skiprows=k)))
+    real = "data/gait_lowerlimb/walk36/id.sto"
+    files.append(("walk36 id.sto (real)", real,
+                  lambda: pd.read_csv(real, sep=tab, skiprows=6),
+                  lambda: np.loadtxt(real, skiprows=7)))
+    try:
+        import ezc3d
+        mega = "data/c3d/mega.c3d"
+        files.append(("mega.c3d (ezc3d)", mega, lambda: ezc3d.c3d(mega)["data"]["analogs"], None))
+    except ImportError:
+        print("ezc3d not installed (pip install ezc3d): mega.c3d left out")
+    return files
+
+
+def interleave(d, rounds=11):
+    import os
+    import subprocess
+    server = subprocess.Popen(["target/release/examples/readtime", "--serve"], stdin=subprocess.PIPE,
+                              stdout=subprocess.PIPE, text=True, env={**os.environ, "MALLOC_ARENA_MAX": "1"})
+
+    def myodyn(path):
+        server.stdin.write(path + "\n")
+        server.stdin.flush()
+        answer = server.stdout.readline().strip()
+        if not answer or answer.startswith("error"):
+            sys.exit(f"readtime: {answer or 'no answer'}")
+        return float(answer)
+
+    def timed(f):
+        start = time.perf_counter()
+        f()
+        return time.perf_counter() - start
+
+    def median(x):
+        return sorted(x)[len(x) // 2] * 1e3
+
+    print(f"{rounds} rounds, each: one read by myodyn, one by pandas, one by numpy.loadtxt; medians (ms)")
+    print("| file | myodyn | pandas | loadtxt | × pandas | × loadtxt |")
+    print("| --- | --- | --- | --- | --- | --- |")
+    for name, path, pandas, loadtxt in peers(d):
+        mine, theirs, numpys = [], [], []
+        # One read each first: the file in the page cache, each reader's code and tables warm.
+        myodyn(path), pandas(), loadtxt and loadtxt()
+        for _ in range(rounds):
+            mine.append(myodyn(path))
+            theirs.append(timed(pandas))
+            if loadtxt:
+                numpys.append(timed(loadtxt))
+        m, p = median(mine), median(theirs)
+        n = f"{median(numpys):.1f}" if numpys else ""
+        xn = f"{median(numpys) / m:.1f}×" if numpys else ""
+        print(f"| {name} | {m:.2f} | {p:.1f} | {n} | {p / m:.1f}× | {xn} |", flush=True)
+    server.stdin.close()
+    server.wait()
+
+
 if __name__ == "__main__":
-    {"make": make, "time": run}[sys.argv[1]](sys.argv[2])
+    if sys.argv[1] == "interleave":
+        interleave(sys.argv[2], *[int(a) for a in sys.argv[3:4]])
+    else:
+        {"make": make, "time": run}[sys.argv[1]](sys.argv[2])

@@ -45,7 +45,10 @@ Config = Union[PathLike, Mapping[str, Any]]
 
 def _frame(table) -> pd.DataFrame:
     time, labels, data, meta = table
-    frame = pd.DataFrame(np.asarray(data), columns=list(labels), index=pd.Index(np.asarray(time), name="time"))
+    # The array is new and only the frame will hold it, so pandas takes it as it is (column after
+    # column, pandas' own layout) instead of copying it.
+    frame = pd.DataFrame(np.asarray(data), columns=list(labels), index=pd.Index(np.asarray(time), name="time"),
+                         copy=False)
     frame.attrs.update(meta)
     return frame
 

@@ -15,7 +15,7 @@ use myodyn_emg::chain::{
     ChainSettings, EmgChain, EnvelopeSettings, GapPolicy, NotchSettings, Offset,
 };
 use myodyn_io::config::Config;
-use numpy::ndarray::{Array2, ArrayD, IxDyn};
+use numpy::ndarray::{Array2, ArrayD, IxDyn, ShapeBuilder};
 use numpy::{IntoPyArray, PyArrayDyn, PyReadonlyArray2, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use pyo3::create_exception;
 use pyo3::prelude::*;
@@ -201,17 +201,14 @@ fn step<'py>(
     run_chain(py, x, rate, settings)
 }
 
-/// A table as (time, labels, data[samples × columns], metadata).
+/// A table as (time, labels, data[samples × columns], metadata). The data are stored a column
+/// after another (Fortran order): each column is one copy, and that is the layout pandas keeps
+/// a frame's floats in, so `pandas.DataFrame` takes them without another.
 fn table_to_python(py: Python<'_>, table: &myodyn_io::Table) -> PyResult<PyObject> {
     let rows = table.n_rows();
     let columns = table.columns();
-    let mut flat = Vec::with_capacity(rows * columns.len());
-    for r in 0..rows {
-        for c in columns {
-            flat.push(c[r]);
-        }
-    }
-    let data = Array2::from_shape_vec((rows, columns.len()), flat).map_err(error)?;
+    let flat = columns.concat();
+    let data = Array2::from_shape_vec((rows, columns.len()).f(), flat).map_err(error)?;
     let meta = PyDict::new_bound(py);
     meta.set_item("name", &table.name)?;
     meta.set_item("time_label", &table.time_label)?;

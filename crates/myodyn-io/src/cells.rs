@@ -1051,17 +1051,25 @@ mod avx2 {
                 };
                 let mut exact = true;
                 let mut k = 0;
-                // Eight at a time where the processor allows, up to the row's last cell (whose
-                // carriage return, if any, is left to the pairs); the pairs take the rest and
+                // Eight at a time where the processor allows, the row's last eight too (their
+                // last end before the carriage return, if any); the pairs take the rest and
                 // any eight not read.
                 if EIGHT {
-                    while k + 8 < n {
+                    while k + 8 <= n {
                         let begin = cell(k).0;
+                        let mut last_eight = [0u32; 8];
+                        let eight_ends = if k + 8 == n && carriage_return == 1 {
+                            last_eight.copy_from_slice(&row_ends[k..]);
+                            last_eight[7] -= 1;
+                            &last_eight
+                        } else {
+                            &row_ends[k..k + 8]
+                        };
                         if !super::avx512::read_eight(
                             shapes,
                             text,
                             begin,
-                            &row_ends[k..k + 8],
+                            eight_ends,
                             &targets[k..k + 8],
                             done,
                             gaps.is_some(),
@@ -1501,6 +1509,8 @@ mod tests {
             (b' ', 17, " \r\n", None),
             (b'\t', 17, "\n", Some(0)),
             (b',', 16, "\n", Some(3)),
+            (b'\t', 8, "\r\n", None),
+            (b'\t', 16, "\t\r\n", Some(0)),
         ]
         .into_iter()
         .enumerate()
