@@ -1546,6 +1546,68 @@ mod tests {
         }
     }
 
+    /// A cell of 17 to 19 significant digits as the writers of labs' scripts print them:
+    /// numpy's `%.18e` (a two-digit signed exponent), the shortest round trip (pandas,
+    /// Python's repr), MATLAB's `%.15g`, now and then one too long to read (past 32 bytes), a
+    /// narrow one, or one whose 32nd byte is a stray letter, sign or point.
+    fn wide_cell(next: &mut impl FnMut() -> u64) -> String {
+        let magnitude = 10f64.powi((next() % 17) as i32 - 10);
+        let value = ((next() >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * magnitude;
+        let printed = format!("{value:.18e}");
+        let (mantissa, exponent) = printed.split_once('e').expect("an exponent");
+        let exponent: i32 = exponent.parse().expect("an exponent");
+        match next() % 16 {
+            0..=6 => format!(
+                "{mantissa}e{}{:02}",
+                if exponent < 0 { '-' } else { '+' },
+                exponent.abs()
+            ),
+            7..=10 => format!("{value:e}"),
+            11 => format!("{value:.15e}"),
+            12 => format!("{value}"),
+            13 => format!("{:.17}", value * 1e3),
+            14 => format!("{value:.9e}"),
+            15 if next().is_multiple_of(2) => {
+                let stray = ["x", "-", ".", "e"][next() as usize % 4];
+                format!("{:>31}{stray}", format!("{value:.16e}"))
+            }
+            _ => format!("{:>26.16e}", value),
+        }
+    }
+
+    #[test]
+    fn wide_cells_as_writers_print_them_read_as_str_parse_reads_them() {
+        for (k, (separator, n_columns, line_end, gaps)) in [
+            (b',', 17, "\n", None),
+            (b'\t', 6, "\r\n", None),
+            (b' ', 9, "\n", None),
+            (b',', 16, "\n", Some(0)),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let mut next = xorshift(0x71DE_0000_0000_0001 + k as u64);
+            let mut text = String::new();
+            for _ in 0..10_000 {
+                let mut cells: Vec<String> = (0..n_columns).map(|_| wide_cell(&mut next)).collect();
+                if gaps.is_some() && next().is_multiple_of(5) {
+                    cells[1 + next() as usize % (n_columns - 1)].clear();
+                }
+                text += &cells.join(&char::from(separator).to_string());
+                text += line_end;
+            }
+            let (read, stops) = check_reader(text.as_bytes(), separator, n_columns, gaps);
+            if read == usize::MAX {
+                return;
+            }
+            eprintln!(
+                "{n_columns} wide columns by {:?}: {read} rows read, {stops} stops",
+                char::from(separator)
+            );
+            assert!(read > 1_000, "{read} rows read, {stops} stops");
+        }
+    }
+
     #[test]
     fn rows_read_as_str_parse_reads_every_cell() {
         // Tabs and an odd count; commas, an even count and Windows line ends; one column
