@@ -211,14 +211,14 @@ struct Shape {
     low: u64,
     high: u64,
     length: u32,
-    /// The length and the form in one word, for the reader of eight cells at a time, which
-    /// fetches it for eight shapes at once ([`packed_form`]).
+    /// The length and the form in one word, for the reader of eight cells at a time
+    /// ([`packed_form`]).
     packed: u64,
-    form: Form,
     /// Byte shuffles that put the significand's digits (the point left out), and the
     /// exponent's, at the end of 16 bytes; -128 gives a zero byte.
     significand_shuffle: [i8; 16],
     exponent_shuffle: [i8; 16],
+    form: Form,
 }
 
 const NO_SHAPE: Shape = Shape {
@@ -260,17 +260,16 @@ const NO_WIDE_SHAPE: WideShape = WideShape {
     zeros: [0; 32],
 };
 
-// The reader of eight cells at a time fetches a shape's fields as 64-bit words from where
-// they are in the table (a slot is a whole number of words, and so is each field's offset),
-// and its two shuffles as 32 bytes at once.
+// The reader of eight cells at a time reads what it needs of a shape from the slot's first 64
+// bytes, one cache line: the key's two words and the packed form as the first 32 bytes, the
+// two shuffles as the next 32.
 const _: () = assert!(
     std::mem::size_of::<Shape>() == 128
         && std::mem::offset_of!(Shape, low) == 0
         && std::mem::offset_of!(Shape, high) == 8
-        && std::mem::offset_of!(Shape, packed) % 8 == 0
-        && std::mem::offset_of!(Shape, significand_shuffle) % 8 == 0
-        && std::mem::offset_of!(Shape, exponent_shuffle)
-            == std::mem::offset_of!(Shape, significand_shuffle) + 16
+        && std::mem::offset_of!(Shape, packed) == 24
+        && std::mem::offset_of!(Shape, significand_shuffle) == 32
+        && std::mem::offset_of!(Shape, exponent_shuffle) == 48
 );
 
 /// [`Shape::packed`]: the digits after the point in bits 0–7, whether the exponent is
@@ -737,18 +736,27 @@ mod avx512 {
             mixed,
             _mm512_set1_epi64(0x9E37_79B9_7F4A_7C15u64 as i64),
         ));
-        // A slot's first word, as an index of words in the table.
-        const WORDS: i64 = (std::mem::size_of::<Shape>() / 8) as i64;
-        let firsts = _mm512_mullo_epi64(slots, _mm512_set1_epi64(WORDS));
-        let table = shapes.as_ptr() as *const i64;
-        let word = |offset: usize| _mm512_set1_epi64((offset / 8) as i64);
+        let mut slot_of_cell = [0u64; 8];
+        _mm512_storeu_si512(slot_of_cell.as_mut_ptr() as *mut __m512i, slots);
         // SAFETY: every slot is below SHAPE_SLOTS, the table's length.
-        let field = |offset: usize| {
-            _mm512_i64gather_epi64::<8>(_mm512_add_epi64(firsts, word(offset)), table)
+        let slot = |k: usize| shapes.as_ptr().add(slot_of_cell[k] as usize) as *const u8;
+        // Each slot's first 32 bytes (low, high, length, packed), two slots to a register
+        // (cells k and k + 2), then the fields of pairs of cells side by side within lanes
+        // and the lanes gathered in the cells' order.
+        let heads = |k: usize| {
+            _mm512_inserti64x4::<1>(
+                _mm512_castsi256_si512(_mm256_load_si256(slot(k) as *const __m256i)),
+                _mm256_load_si256(slot(k + 2) as *const __m256i),
+            )
         };
-        let held_lows = field(std::mem::offset_of!(Shape, low));
-        let held_highs = field(std::mem::offset_of!(Shape, high));
-        let packed = field(std::mem::offset_of!(Shape, packed));
+        let (h0, h1, h4, h5) = (heads(0), heads(1), heads(4), heads(5));
+        // Lanes [low, length] and [high, packed] of cells (0, 1), (2, 3); then (4, 5), (6, 7).
+        let (first_low, first_high) =
+            (_mm512_unpacklo_epi64(h0, h1), _mm512_unpackhi_epi64(h0, h1));
+        let (last_low, last_high) = (_mm512_unpacklo_epi64(h4, h5), _mm512_unpackhi_epi64(h4, h5));
+        let held_lows = _mm512_shuffle_i64x2::<0b10_00_10_00>(first_low, last_low);
+        let held_highs = _mm512_shuffle_i64x2::<0b10_00_10_00>(first_high, last_high);
+        let packed = _mm512_shuffle_i64x2::<0b11_01_11_01>(first_high, last_high);
         let held_lengths =
             _mm512_and_si512(_mm512_srli_epi64::<16>(packed), _mm512_set1_epi64(0xFF));
         let plain = _mm512_test_epi64_mask(packed, _mm512_set1_epi64(1 << 9));
@@ -766,17 +774,8 @@ mod avx512 {
         }
         // Each lane's shuffles, from its cell's shape: the significand's and the exponent's
         // side by side in the table, 32 bytes read at once for each cell.
-        let mut slot_words = [0u64; 8];
-        _mm512_storeu_si512(slot_words.as_mut_ptr() as *mut __m512i, firsts);
-        let both = |k: usize| {
-            // SAFETY: a slot of the table and 32 bytes within it.
-            _mm256_loadu_si256(
-                table
-                    .add(slot_words[k] as usize)
-                    .byte_add(std::mem::offset_of!(Shape, significand_shuffle))
-                    as *const __m256i,
-            )
-        };
+        // SAFETY: a slot of the table and its second 32 bytes.
+        let both = |k: usize| _mm256_load_si256(slot(k).add(32) as *const __m256i);
         let two = |k: usize| _mm512_inserti64x4::<1>(_mm512_castsi256_si512(both(k)), both(k + 1));
         let firsts_of_pairs = _mm512_setr_epi64(0, 1, 4, 5, 8, 9, 12, 13);
         let seconds_of_pairs = _mm512_setr_epi64(2, 3, 6, 7, 10, 11, 14, 15);
