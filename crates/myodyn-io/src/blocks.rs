@@ -188,6 +188,9 @@ impl<R: Read> Blocks<R> {
                         return Ok(true);
                     }
                     let more = block_bytes.max(rest.len() + 1) - rest.len();
+                    // Room for the whole block at once: grown by doubling as it is read, the
+                    // first spare would be copied three or four times over.
+                    spare.reserve(more);
                     let read = reader.take(more as u64).read_to_end(&mut spare)?;
                     Ok(read < more)
                 },
