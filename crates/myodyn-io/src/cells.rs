@@ -1083,7 +1083,9 @@ mod avx2 {
                 while k < n {
                     let second = if k + 1 < n { k + 1 } else { k };
                     let (a, b) = (cell(k), cell(second));
-                    if a.1.max(b.1) <= 16 {
+                    if second == k && a.1 <= 16 {
+                        exact &= read_one(shapes, text, a, targets[k].add(done), gaps.is_some());
+                    } else if a.1.max(b.1) <= 16 {
                         exact &= read_pair(
                             shapes,
                             text,
@@ -1283,6 +1285,60 @@ mod avx2 {
         value_a_slot.write(value_a);
         value_b_slot.write(value_b);
         exact_a & exact_b
+    }
+
+    /// [`read_pair`] for one cell (a row's odd last one), in half a register.
+    #[target_feature(enable = "avx2,bmi1,bmi2,popcnt")]
+    #[inline]
+    unsafe fn read_one(
+        shapes: &mut [Shape],
+        text: &[u8],
+        (start, length): (usize, u32),
+        value_slot: *mut f64,
+        gaps: bool,
+    ) -> bool {
+        let bytes = _mm_loadu_si128(text.as_ptr().add(start) as *const __m128i);
+        let digit_values = _mm_sub_epi8(bytes, _mm_set1_epi8(b'0' as i8));
+        let is_digit = _mm_cmpeq_epi8(_mm_min_epu8(digit_values, _mm_set1_epi8(9)), digit_values);
+        let others = _mm_andnot_si128(is_digit, digit_values);
+        let key = (
+            _bzhi_u64(_mm_cvtsi128_si64(others) as u64, (8 * length).min(64)),
+            _bzhi_u64(
+                _mm_extract_epi64::<1>(others) as u64,
+                (8 * length).saturating_sub(64),
+            ),
+            length,
+        );
+        let shape = &shapes[lookup(shapes, key)];
+        let digits = _mm_and_si128(digit_values, is_digit);
+        // The significand's and the exponent's digits side by side, as in `read_pair`'s
+        // lanes.
+        let arranged = _mm256_shuffle_epi8(
+            _mm256_broadcastsi128_si256(digits),
+            _mm256_loadu2_m128i(
+                shape.exponent_shuffle.as_ptr() as *const __m128i,
+                shape.significand_shuffle.as_ptr() as *const __m128i,
+            ),
+        );
+        let quadruples = _mm256_madd_epi16(
+            _mm256_maddubs_epi16(arranged, _mm256_set1_epi16(0x010A)),
+            _mm256_set1_epi32(0x0001_0064),
+        );
+        // [significand's high 8, low 8 | exponent's high 8, low 8] digits.
+        let halves = _mm256_madd_epi16(
+            _mm256_packus_epi32(
+                quadruples,
+                _mm256_permute2x128_si256::<0x01>(quadruples, quadruples),
+            ),
+            _mm256_set1_epi32(0x0001_2710),
+        );
+        let both = _mm256_extract_epi64::<0>(halves) as u64;
+        let significand = (both & 0xFFFF_FFFF) * 100_000_000 + (both >> 32);
+        let exponent = (_mm256_extract_epi64::<1>(halves) as u64 >> 32) as i32;
+        let (value, exact) = value_of(&shape.form, significand, exponent, gaps);
+        // SAFETY: the caller's slot.
+        value_slot.write(value);
+        exact
     }
 
     /// One cell (start, length; a length over 32 is not read) with 32 bytes readable from
