@@ -147,6 +147,15 @@ impl<R: Read> Blocks<R> {
     where
         R: Send,
     {
+        // On a thread of the pool: each block's join and parallel passes are then handed out
+        // there, and this thread waits once, not once per block.
+        rayon::scope(|_| self.rows_on_a_worker(format, first_line))
+    }
+
+    fn rows_on_a_worker(&mut self, format: &RowFormat<'_>, first_line: usize) -> Result<Columns>
+    where
+        R: Send,
+    {
         let mut out = Columns::new(format.labels.len());
         let mut spare: Vec<u8> = Vec::new();
         let mut line = first_line;
