@@ -70,6 +70,11 @@ impl Format {
             "csv" => Ok(Format::Csv),
             "sto" | "mot" => Ok(Format::Storage),
             "c3d" => Ok(Format::C3d),
+            "" => Err(Error::in_file(
+                path,
+                "the file name has no extension: expected .csv, .sto, .mot or .c3d (the reader \
+                 is chosen by it)",
+            )),
             _ => Err(Error::in_file(
                 path,
                 format!("unknown file type '.{extension}': expected .csv, .sto, .mot or .c3d"),
@@ -82,7 +87,13 @@ impl Format {
 /// Inside a [`ReadScope`] a file read before, unchanged since, is not parsed again (its table
 /// is copied).
 pub fn read_table(path: &Path, options: &ReadOptions) -> Result<Table> {
-    let format = Format::of(path)?;
+    let format = Format::of(path).map_err(|unknown| {
+        // A path that names no file at all is most likely mistyped: say so first.
+        match std::fs::metadata(path) {
+            Err(e) => Error::io(path, &e),
+            Ok(_) => unknown,
+        }
+    })?;
     memo::read_kept(path, options, || match format {
         Format::Csv => read_csv(path, options),
         Format::Storage => read_sto(path, options),

@@ -346,6 +346,22 @@ fn bad_csv_and_c3d_files_are_named() {
         "table.xlsx",
         &["unknown file type"],
     );
+    assert_error(
+        read_text("emg_export", "time,a\n0,1\n"),
+        "emg_export",
+        &["no extension", ".csv, .sto, .mot or .c3d"],
+    );
+    // A mistyped path is reported as missing, whatever its extension.
+    assert_error(
+        read_table(&data("does/not/exist"), &ReadOptions::default()),
+        "exist",
+        &["does not exist"],
+    );
+    assert_error(
+        read_table(&data("does/not/exist.xlsx"), &ReadOptions::default()),
+        "exist.xlsx",
+        &["does not exist"],
+    );
 }
 
 /// A file read again in the same process is not parsed again — unless it changed: a rewritten
