@@ -1571,12 +1571,8 @@ mod tests {
         .enumerate()
         {
             let mut next = xorshift(0xE16E_0000_0000_0001 + k as u64);
-            let mut text = String::new();
-            for _ in 0..20_000 {
-                let cells: Vec<String> = (0..n_columns).map(|_| writer_cell(&mut next)).collect();
-                text += &cells.join(&char::from(separator).to_string());
-                text += line_end;
-            }
+            let lines = (separator, n_columns, line_end, false);
+            let text = table_text(&mut next, writer_cell, lines, 20_000);
             let before = EIGHT_READ.load(Ordering::Relaxed);
             let (read, stops) = check_reader(text.as_bytes(), separator, n_columns, gaps);
             if read == usize::MAX {
@@ -1599,6 +1595,26 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// `rows` lines of cells from `cell`: (separator, cells per line, line end, whether one
+    /// line in five has a cell other than the first left empty).
+    fn table_text<F: FnMut() -> u64>(
+        next: &mut F,
+        cell: fn(&mut F) -> String,
+        (separator, n_columns, line_end, blanks): (u8, usize, &str, bool),
+        rows: usize,
+    ) -> String {
+        let mut text = String::new();
+        for _ in 0..rows {
+            let mut cells: Vec<String> = (0..n_columns).map(|_| cell(next)).collect();
+            if blanks && next().is_multiple_of(5) {
+                cells[1 + next() as usize % (n_columns - 1)].clear();
+            }
+            text += &cells.join(&char::from(separator).to_string());
+            text += line_end;
+        }
+        text
     }
 
     /// A cell of 17 to 19 significant digits as the writers of labs' scripts print them:
@@ -1642,15 +1658,8 @@ mod tests {
         .enumerate()
         {
             let mut next = xorshift(0x71DE_0000_0000_0001 + k as u64);
-            let mut text = String::new();
-            for _ in 0..10_000 {
-                let mut cells: Vec<String> = (0..n_columns).map(|_| wide_cell(&mut next)).collect();
-                if gaps.is_some() && next().is_multiple_of(5) {
-                    cells[1 + next() as usize % (n_columns - 1)].clear();
-                }
-                text += &cells.join(&char::from(separator).to_string());
-                text += line_end;
-            }
+            let lines = (separator, n_columns, line_end, gaps.is_some());
+            let text = table_text(&mut next, wide_cell, lines, 10_000);
             let (read, stops) = check_reader(text.as_bytes(), separator, n_columns, gaps);
             if read == usize::MAX {
                 return;
