@@ -534,8 +534,20 @@ fn eisel_lemire(significand: u64, power: i32) -> Option<f64> {
     let (mut high, mut low) = ((product >> 64) as u64, product as u64);
     // The 9 bits below the double's 53, its rounding bit and the leading-zero bit.
     const BELOW: u64 = u64::MAX >> 55;
-    if high & BELOW == BELOW {
-        // Undecided on the high word: add the product with the power's low word.
+    // Undecided on the high word: add the product with the power's low word.
+    let undecided = high & BELOW == BELOW;
+    if significand >= 100_000_000_000_000_000 {
+        // 18 or 19 digits, as numpy's `%.18e` prints: a double's exact value cut short, whose
+        // bits below the double's are all ones about as often as not. A branch on them would
+        // be mispredicted half the time, so the sum is worked out always and kept by a mask.
+        let next = ((u128::from(normalized) * u128::from(five_low)) >> 64) as u64;
+        let (sum, carry) = low.overflowing_add(next);
+        let keep = u64::from(undecided).wrapping_neg();
+        low = (sum & keep) | (low & !keep);
+        high += u64::from(carry) & keep;
+    } else if undecided {
+        // Up to 17 digits (shortest round trips, `%.17g`): seldom undecided, and the branch
+        // is foreseen; the mask's longer path would cost more than it saves.
         let next = ((u128::from(normalized) * u128::from(five_low)) >> 64) as u64;
         let (sum, carry) = low.overflowing_add(next);
         low = sum;
