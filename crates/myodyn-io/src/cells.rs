@@ -903,10 +903,31 @@ mod avx512 {
             let is_separator = _mm512_cmpeq_epi8_mask(bytes, separators);
             let hits = super::block_ends(is_separator, is_newline, runs, &mut after_blank, 64);
             append(ends, at as u32, hits, offsets);
-            append(line_ends, at as u32, is_newline, offsets);
+            append_few(line_ends, at as u32, is_newline);
             at += 64;
         }
         super::tail_ends(text, at, separator, after_blank == 1, ends, line_ends);
+    }
+
+    /// [`append`] for a mask with few bits set, as a block's line ends are (rows are longer
+    /// than 64 bytes but in narrow tables): the first bit's position is stored whatever the
+    /// count, and only a block of two or more takes the loop.
+    #[inline(always)]
+    fn append_few(list: &mut Vec<u32>, base: u32, mut mask: u64) {
+        if list.capacity() - list.len() < 64 {
+            list.reserve(list.len() / 2 + 64);
+        }
+        let count = mask.count_ones() as usize;
+        let spare = list.spare_capacity_mut();
+        spare[0].write(base + mask.trailing_zeros());
+        if count > 1 {
+            for slot in &mut spare[1..count] {
+                mask &= mask - 1;
+                slot.write(base + mask.trailing_zeros());
+            }
+        }
+        // SAFETY: the first `count` spare slots were written above.
+        unsafe { list.set_len(list.len() + count) };
     }
 
     /// Append `base` plus the position of each bit set in `mask`, the first sixteen stored
