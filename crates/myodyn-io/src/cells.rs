@@ -660,7 +660,7 @@ fn tail_ends(
 
 #[cfg(target_arch = "x86_64")]
 mod avx512 {
-    use super::Shape;
+    use super::{Shape, WideShape};
     use crate::text::POWERS_OF_TEN;
     use std::arch::x86_64::*;
 
@@ -873,6 +873,107 @@ mod avx512 {
             target.add(row).write(value);
         }
         true
+    }
+
+    /// Two cells of up to 32 bytes (start, length) with 32 bytes readable from each start,
+    /// one to each half of a register: what the reader of wide cells does for each, the
+    /// values written to the slots; whether both were read exactly.
+    ///
+    /// # Safety
+    /// As for [`read_eight`]; the slots are the caller's.
+    #[inline(always)]
+    pub(super) unsafe fn read_two_wide(
+        shapes: &mut [WideShape],
+        text: &[u8],
+        cells: [(usize, u32); 2],
+        slots: [*mut f64; 2],
+        gaps: bool,
+    ) -> bool {
+        let load = |k: usize| _mm256_loadu_si256(text.as_ptr().add(cells[k].0) as *const __m256i);
+        let bytes = _mm512_inserti64x4::<1>(_mm512_castsi256_si512(load(0)), load(1));
+        let digit_values = _mm512_sub_epi8(bytes, _mm512_set1_epi8(b'0' as i8));
+        let is_digit = _mm512_cmple_epu8_mask(digit_values, _mm512_set1_epi8(9));
+        // A length over 32 (a cell not read) stays in the key, as in `read_wide`.
+        let lengths = [cells[0].1, cells[1].1];
+        let within = |length: u32| (u64::MAX >> 32) >> (32 - length.min(32));
+        let inside = within(lengths[0]) | within(lengths[1]) << 32;
+        // The keys, bytes past each cell's end zeroed, and each folded to 16 bytes.
+        let key = _mm512_maskz_mov_epi8(!is_digit & inside, digit_values);
+        let folded = _mm512_xor_si512(key, _mm512_shuffle_i64x2::<0b10_11_00_01>(key, key));
+        let mut words = [0u64; 8];
+        _mm512_storeu_si512(words.as_mut_ptr() as *mut __m512i, folded);
+        let keys = [
+            _mm512_castsi512_si256(key),
+            _mm512_extracti64x4_epi64::<1>(key),
+        ];
+        let mut found = [0usize; 2];
+        for k in 0..2 {
+            let mixed = words[4 * k] ^ words[4 * k + 1].rotate_left(29) ^ u64::from(lengths[k]);
+            let slot = (mixed.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 55) as usize
+                & (super::WIDE_SHAPE_SLOTS - 1);
+            let held = _mm256_loadu_si256(shapes[slot].key.as_ptr() as *const __m256i);
+            let same =
+                _mm256_testz_si256(_mm256_xor_si256(held, keys[k]), _mm256_set1_epi8(-1)) == 1;
+            if !same || shapes[slot].length != lengths[k] {
+                let mut key_words = [0u64; 4];
+                _mm256_storeu_si256(key_words.as_mut_ptr() as *mut __m256i, keys[k]);
+                shapes[slot] = super::wide_shape_of(key_words, lengths[k]);
+            }
+            found[k] = slot;
+        }
+        if found[0] == found[1]
+            && (lengths[0] != lengths[1]
+                || _mm256_testz_si256(_mm256_xor_si256(keys[0], keys[1]), keys[0]) == 0
+                || _mm256_testz_si256(_mm256_xor_si256(keys[0], keys[1]), keys[1]) == 0)
+        {
+            // Two shapes in one slot: the second has taken it; one cell at a time.
+            return super::avx2::read_wide(shapes, text, cells[0], slots[0], gaps.then_some(0))
+                & super::avx2::read_wide(shapes, text, cells[1], slots[1], gaps.then_some(0));
+        }
+        let (a, b) = (&shapes[found[0]], &shapes[found[1]]);
+        // A field of each shape, 32 bytes, one to each half.
+        let both = |x: *const u8, y: *const u8| {
+            _mm512_inserti64x4::<1>(
+                _mm512_castsi256_si512(_mm256_loadu_si256(x as *const __m256i)),
+                _mm256_loadu_si256(y as *const __m256i),
+            )
+        };
+        let digits = _mm512_maskz_mov_epi8(is_digit, digit_values);
+        // Each half sees its cell's first 16 bytes in both its lanes, then its last 16.
+        let first = _mm512_shuffle_i64x2::<0b10_10_00_00>(digits, digits);
+        let second = _mm512_shuffle_i64x2::<0b11_11_01_01>(digits, digits);
+        let arranged = _mm512_or_si512(
+            _mm512_shuffle_epi8(
+                first,
+                both(a.from_first.as_ptr().cast(), b.from_first.as_ptr().cast()),
+            ),
+            _mm512_shuffle_epi8(
+                second,
+                both(a.from_second.as_ptr().cast(), b.from_second.as_ptr().cast()),
+            ),
+        );
+        let tens = _mm512_set1_epi16(0x010A);
+        let hundreds = _mm512_set1_epi32(0x0001_0064);
+        let ten_thousands = _mm512_set1_epi32(0x0001_2710);
+        let quadruples = _mm512_madd_epi16(_mm512_maddubs_epi16(arranged, tens), hundreds);
+        let halves = _mm512_madd_epi16(_mm512_packus_epi32(quadruples, quadruples), ten_thousands);
+        _mm512_storeu_si512(words.as_mut_ptr() as *mut __m512i, halves);
+        // Digits past the 19 a u64 holds must be zeros.
+        let nonzero = _mm512_test_epi8_mask(digits, both(a.zeros.as_ptr(), b.zeros.as_ptr()));
+        #[cfg(test)]
+        super::tests::TWO_WIDE_READ.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let mut exact = true;
+        for (k, shape) in [a, b].into_iter().enumerate() {
+            let (low, high) = (words[4 * k], words[4 * k + 2]);
+            let significand = (high & 0xFFFF_FFFF) * 10_000_000_000_000_000
+                + (low & 0xFFFF_FFFF) * 100_000_000
+                + (low >> 32);
+            let (value, read) =
+                super::wide_value_of(&shape.form, significand, (high >> 32) as i32, gaps);
+            slots[k].write(value);
+            exact &= read & ((nonzero >> (32 * k)) & 0xFFFF_FFFF == 0);
+        }
+        exact
     }
 
     /// [`super::cell_ends`], 64 bytes at a time: the bytes' offsets where the mask is set are
@@ -1127,6 +1228,14 @@ mod avx2 {
                             targets[k + 1].add(done),
                             gaps.is_some(),
                         );
+                    } else if EIGHT {
+                        exact &= super::avx512::read_two_wide(
+                            wide_shapes,
+                            text,
+                            [a, b],
+                            [targets[k].add(done), targets[k + 1].add(done)],
+                            gaps.is_some(),
+                        );
                     } else {
                         exact &= read_wide(wide_shapes, text, a, targets[k].add(done), gaps)
                             & read_wide(wide_shapes, text, b, targets[k + 1].add(done), gaps);
@@ -1378,7 +1487,7 @@ mod avx2 {
     /// its start, written to the slot; whether it was read exactly.
     #[target_feature(enable = "avx2,bmi1,bmi2,popcnt")]
     #[inline]
-    unsafe fn read_wide(
+    pub(super) unsafe fn read_wide(
         shapes: &mut [WideShape],
         text: &[u8],
         (start, length): (usize, u32),
@@ -1563,6 +1672,9 @@ mod tests {
             .unwrap_or_else(|poisoned| poisoned.into_inner())
     }
 
+    /// Pairs of wide cells read two to a register (counted by tests that check they are).
+    pub(super) static TWO_WIDE_READ: std::sync::atomic::AtomicUsize =
+        std::sync::atomic::AtomicUsize::new(0);
     /// Batches of eight cells read eight at a time (counted by tests that check they are).
     pub(super) static EIGHT_READ: std::sync::atomic::AtomicUsize =
         std::sync::atomic::AtomicUsize::new(0);
@@ -1681,6 +1793,7 @@ mod tests {
 
     #[test]
     fn wide_cells_as_writers_print_them_read_as_str_parse_reads_them() {
+        use std::sync::atomic::Ordering;
         for (k, (separator, n_columns, line_end, gaps)) in [
             (b',', 17, "\n", None),
             (b'\t', 6, "\r\n", None),
@@ -1693,15 +1806,27 @@ mod tests {
             let mut next = xorshift(0x71DE_0000_0000_0001 + k as u64);
             let lines = (separator, n_columns, line_end, gaps.is_some());
             let text = table_text(&mut next, wide_cell, lines, 10_000);
+            let before = TWO_WIDE_READ.load(Ordering::Relaxed);
             let (read, stops) = check_reader(text.as_bytes(), separator, n_columns, gaps);
             if read == usize::MAX {
                 return;
             }
+            let pairs = TWO_WIDE_READ.load(Ordering::Relaxed) - before;
             eprintln!(
-                "{n_columns} wide columns by {:?}: {read} rows read, {stops} stops",
+                "{n_columns} wide columns by {:?}: {read} rows read, {stops} stops, {pairs} pairs",
                 char::from(separator)
             );
             assert!(read > 1_000, "{read} rows read, {stops} stops");
+            if std::arch::is_x86_feature_detected!("avx512dq")
+                && std::arch::is_x86_feature_detected!("avx512vl")
+                && std::arch::is_x86_feature_detected!("avx512bw")
+                && EIGHT_ENABLED.load(Ordering::Relaxed)
+            {
+                assert!(
+                    pairs > read,
+                    "{pairs} pairs read two to a register, {read} rows"
+                );
+            }
         }
     }
 
