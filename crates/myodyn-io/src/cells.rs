@@ -927,8 +927,8 @@ mod avx512 {
                 || _mm256_testz_si256(_mm256_xor_si256(keys[0], keys[1]), keys[1]) == 0)
         {
             // Two shapes in one slot: the second has taken it; one cell at a time.
-            return super::avx2::read_wide(shapes, text, cells[0], slots[0], gaps.then_some(0))
-                & super::avx2::read_wide(shapes, text, cells[1], slots[1], gaps.then_some(0));
+            return super::avx2::read_wide(shapes, text, cells[0], slots[0], gaps)
+                & super::avx2::read_wide(shapes, text, cells[1], slots[1], gaps);
         }
         let (a, b) = (&shapes[found[0]], &shapes[found[1]]);
         // A field of each shape, 32 bytes, one to each half.
@@ -1237,6 +1237,7 @@ mod avx2 {
                             gaps.is_some(),
                         );
                     } else {
+                        let gaps = gaps.is_some();
                         exact &= read_wide(wide_shapes, text, a, targets[k].add(done), gaps)
                             & read_wide(wide_shapes, text, b, targets[k + 1].add(done), gaps);
                     }
@@ -1492,7 +1493,7 @@ mod avx2 {
         text: &[u8],
         (start, length): (usize, u32),
         value_slot: *mut f64,
-        gaps: Option<usize>,
+        gaps: bool,
     ) -> bool {
         let bytes = _mm256_loadu_si256(text.as_ptr().add(start) as *const __m256i);
         let digit_values = _mm256_sub_epi8(bytes, _mm256_set1_epi8(b'0' as i8));
@@ -1553,12 +1554,7 @@ mod avx2 {
         let significand = (high & 0xFFFF_FFFF) * 10_000_000_000_000_000
             + (low & 0xFFFF_FFFF) * 100_000_000
             + (low >> 32);
-        let (value, exact) = wide_value_of(
-            &shape.form,
-            significand,
-            (high >> 32) as i32,
-            gaps.is_some(),
-        );
+        let (value, exact) = wide_value_of(&shape.form, significand, (high >> 32) as i32, gaps);
         let zeros = _mm256_testz_si256(
             digits,
             _mm256_loadu_si256(shape.zeros.as_ptr() as *const __m256i),
