@@ -11,6 +11,10 @@ use std::path::Path;
 /// Data bytes read at a time (a line longer than this is read whole all the same).
 const BLOCK_BYTES: usize = 4 << 20;
 
+/// Data bytes of the first block: the first is read before any parsing can start, so a small
+/// one lets the rest of a file of a few megabytes be read while it is parsed.
+const FIRST_BLOCK_BYTES: usize = 1 << 20;
+
 /// Head bytes read at a time: headers are a few lines.
 const HEAD_BYTES: usize = 64 << 10;
 
@@ -160,7 +164,7 @@ impl<R: Read> Blocks<R> {
         let mut spare: Vec<u8> = Vec::new();
         let mut line = first_line;
         let mut sized = false;
-        self.fill(format.path, self.block_bytes)?;
+        self.fill(format.path, FIRST_BLOCK_BYTES.min(self.block_bytes))?;
         while self.buffer.len() > self.start {
             let held = &self.buffer[self.start..];
             let whole = if self.at_end {
