@@ -921,10 +921,9 @@ mod avx512 {
             }
             found[k] = slot;
         }
+        let keys_differ = _mm256_xor_si256(keys[0], keys[1]);
         if found[0] == found[1]
-            && (lengths[0] != lengths[1]
-                || _mm256_testz_si256(_mm256_xor_si256(keys[0], keys[1]), keys[0]) == 0
-                || _mm256_testz_si256(_mm256_xor_si256(keys[0], keys[1]), keys[1]) == 0)
+            && (lengths[0] != lengths[1] || _mm256_testz_si256(keys_differ, keys_differ) == 0)
         {
             // Two shapes in one slot: the second has taken it; one cell at a time.
             return super::avx2::read_wide(shapes, text, cells[0], slots[0], gaps)
