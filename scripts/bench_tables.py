@@ -119,7 +119,11 @@ def peers(d):
 def interleave(d, rounds=11):
     import os
     import subprocess
-    server = subprocess.Popen(["target/release/examples/readtime", "--serve"], stdin=subprocess.PIPE,
+    readtime = "target/release/examples/readtime"
+    if not os.path.exists(readtime):
+        sys.exit(f"{readtime} not found: build it first with "
+                 "`cargo build --release -p myodyn-io --example readtime` (scripts/bench_tables.sh does)")
+    server = subprocess.Popen([readtime, "--serve"], stdin=subprocess.PIPE,
                               stdout=subprocess.PIPE, text=True, env={**os.environ, "MALLOC_ARENA_MAX": "1"})
 
     def myodyn(path):
