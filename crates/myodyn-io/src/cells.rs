@@ -960,7 +960,7 @@ mod avx512 {
         // Digits past the 19 a u64 holds must be zeros.
         let nonzero = _mm512_test_epi8_mask(digits, both(a.zeros.as_ptr(), b.zeros.as_ptr()));
         #[cfg(test)]
-        super::tests::TWO_WIDE_READ.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        super::tests::TWO_WIDE_READ.with(|count| count.set(count.get() + 1));
         let mut exact = true;
         for (k, shape) in [a, b].into_iter().enumerate() {
             let (low, high) = (words[4 * k], words[4 * k + 2]);
@@ -1209,7 +1209,7 @@ mod avx2 {
                             break;
                         }
                         #[cfg(test)]
-                        tests::EIGHT_READ.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                        tests::EIGHT_READ.with(|count| count.set(count.get() + 1));
                         k += 8;
                     }
                 }
@@ -1667,12 +1667,13 @@ mod tests {
             .unwrap_or_else(|poisoned| poisoned.into_inner())
     }
 
-    /// Pairs of wide cells read two to a register (counted by tests that check they are).
-    pub(super) static TWO_WIDE_READ: std::sync::atomic::AtomicUsize =
-        std::sync::atomic::AtomicUsize::new(0);
-    /// Batches of eight cells read eight at a time (counted by tests that check they are).
-    pub(super) static EIGHT_READ: std::sync::atomic::AtomicUsize =
-        std::sync::atomic::AtomicUsize::new(0);
+    thread_local! {
+        /// Pairs of wide cells read two to a register, and batches of eight cells read eight
+        /// at a time, on this thread (counted by tests that check they are: per thread, so
+        /// that other tests reading tables meanwhile do not add to the count).
+        pub(super) static TWO_WIDE_READ: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+        pub(super) static EIGHT_READ: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+    }
 
     /// A cell as writers print numbers (`%.9g`, `%e`, fixed, Python's `repr`, padded), now
     /// and then one of 17 digits (past 16 bytes) or any cell of [`random_cell`]: rows of many
@@ -1695,7 +1696,6 @@ mod tests {
 
     #[test]
     fn rows_of_many_columns_read_eight_at_a_time_as_str_parse_reads_them() {
-        use std::sync::atomic::Ordering;
         for (k, (separator, n_columns, line_end, gaps)) in [
             (b'\t', 17, "\n", None),
             (b'\t', 9, "\t\n", None),
@@ -1713,28 +1713,50 @@ mod tests {
             let mut next = xorshift(0xE16E_0000_0000_0001 + k as u64);
             let lines = (separator, n_columns, line_end, false);
             let text = table_text(&mut next, writer_cell, lines, 20_000);
-            let before = EIGHT_READ.load(Ordering::Relaxed);
-            let (read, stops) = check_reader(text.as_bytes(), separator, n_columns, gaps);
-            if read == usize::MAX {
+            let Some((read, eights)) =
+                check_counted(&text, separator, n_columns, gaps, &EIGHT_READ, 2_000)
+            else {
                 return;
-            }
-            let eights = EIGHT_READ.load(Ordering::Relaxed) - before;
-            eprintln!(
-                "{n_columns} columns by {:?}: {read} rows read, {stops} stops, {eights} eights",
-                char::from(separator)
-            );
-            assert!(read > 2_000, "{read} rows read, {stops} stops");
-            if std::arch::is_x86_feature_detected!("avx512dq")
-                && std::arch::is_x86_feature_detected!("avx512vl")
-                && std::arch::is_x86_feature_detected!("avx512bw")
-                && EIGHT_ENABLED.load(Ordering::Relaxed)
-            {
+            };
+            if avx512_reader_on() {
                 assert!(
                     eights > read / 8,
                     "{eights} read eight at a time, {read} rows"
                 );
             }
         }
+    }
+
+    /// [`check_reader`] on `text`, which must give more than `least` rows: the rows read and
+    /// how far `counter` went meanwhile; None where there is no vector reader to check.
+    fn check_counted(
+        text: &str,
+        separator: u8,
+        n_columns: usize,
+        gaps: Option<usize>,
+        counter: &'static std::thread::LocalKey<std::cell::Cell<usize>>,
+        least: usize,
+    ) -> Option<(usize, usize)> {
+        let before = counter.get();
+        let (read, stops) = check_reader(text.as_bytes(), separator, n_columns, gaps);
+        if read == usize::MAX {
+            return None;
+        }
+        let counted = counter.get() - before;
+        eprintln!(
+            "{n_columns} columns by {:?}: {read} rows read, {stops} stops, {counted} counted",
+            char::from(separator)
+        );
+        assert!(read > least, "{read} rows read, {stops} stops");
+        Some((read, counted))
+    }
+
+    /// Whether the AVX-512 reader (eight cells, two wide cells to a register) runs here.
+    fn avx512_reader_on() -> bool {
+        std::arch::is_x86_feature_detected!("avx512dq")
+            && std::arch::is_x86_feature_detected!("avx512vl")
+            && std::arch::is_x86_feature_detected!("avx512bw")
+            && EIGHT_ENABLED.load(std::sync::atomic::Ordering::Relaxed)
     }
 
     /// `rows` lines of cells from `cell`: (separator, cells per line, line end, whether one
@@ -1788,7 +1810,6 @@ mod tests {
 
     #[test]
     fn wide_cells_as_writers_print_them_read_as_str_parse_reads_them() {
-        use std::sync::atomic::Ordering;
         for (k, (separator, n_columns, line_end, gaps)) in [
             (b',', 17, "\n", None),
             (b'\t', 6, "\r\n", None),
@@ -1801,22 +1822,12 @@ mod tests {
             let mut next = xorshift(0x71DE_0000_0000_0001 + k as u64);
             let lines = (separator, n_columns, line_end, gaps.is_some());
             let text = table_text(&mut next, wide_cell, lines, 10_000);
-            let before = TWO_WIDE_READ.load(Ordering::Relaxed);
-            let (read, stops) = check_reader(text.as_bytes(), separator, n_columns, gaps);
-            if read == usize::MAX {
+            let Some((read, pairs)) =
+                check_counted(&text, separator, n_columns, gaps, &TWO_WIDE_READ, 1_000)
+            else {
                 return;
-            }
-            let pairs = TWO_WIDE_READ.load(Ordering::Relaxed) - before;
-            eprintln!(
-                "{n_columns} wide columns by {:?}: {read} rows read, {stops} stops, {pairs} pairs",
-                char::from(separator)
-            );
-            assert!(read > 1_000, "{read} rows read, {stops} stops");
-            if std::arch::is_x86_feature_detected!("avx512dq")
-                && std::arch::is_x86_feature_detected!("avx512vl")
-                && std::arch::is_x86_feature_detected!("avx512bw")
-                && EIGHT_ENABLED.load(Ordering::Relaxed)
-            {
+            };
+            if avx512_reader_on() {
                 assert!(
                     pairs > read,
                     "{pairs} pairs read two to a register, {read} rows"
