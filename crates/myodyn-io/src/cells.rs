@@ -307,6 +307,19 @@ fn slot_of(low: u64, high: u64, length: u32) -> usize {
     (mixed.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 54) as usize & (SHAPE_SLOTS - 1)
 }
 
+/// The slot of a wide shape: its 32-byte key folded to two words (`low` and `high`), and its
+/// length.
+fn wide_slot_of(low: u64, high: u64, length: u32) -> usize {
+    let mixed = low ^ high.rotate_left(29) ^ u64::from(length);
+    (mixed.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 55) as usize & (WIDE_SHAPE_SLOTS - 1)
+}
+
+/// A wide cell's significand from its digit sums: `low` holds its last 16 digits as two
+/// eight-digit halves (high half first), `high`'s low half the digits before those.
+fn wide_significand(low: u64, high: u64) -> u64 {
+    (high & 0xFFFF_FFFF) * 10_000_000_000_000_000 + (low & 0xFFFF_FFFF) * 100_000_000 + (low >> 32)
+}
+
 /// Where a plain number's parts are in a cell.
 struct Layout {
     negative: bool,
@@ -906,21 +919,10 @@ mod avx512 {
             _mm512_castsi512_si256(key),
             _mm512_extracti64x4_epi64::<1>(key),
         ];
-        let mut found = [0usize; 2];
-        for k in 0..2 {
-            let mixed = words[4 * k] ^ words[4 * k + 1].rotate_left(29) ^ u64::from(lengths[k]);
-            let slot = (mixed.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 55) as usize
-                & (super::WIDE_SHAPE_SLOTS - 1);
-            let held = _mm256_loadu_si256(shapes[slot].key.as_ptr() as *const __m256i);
-            let same =
-                _mm256_testz_si256(_mm256_xor_si256(held, keys[k]), _mm256_set1_epi8(-1)) == 1;
-            if !same || shapes[slot].length != lengths[k] {
-                let mut key_words = [0u64; 4];
-                _mm256_storeu_si256(key_words.as_mut_ptr() as *mut __m256i, keys[k]);
-                shapes[slot] = super::wide_shape_of(key_words, lengths[k]);
-            }
-            found[k] = slot;
-        }
+        let found: [usize; 2] = std::array::from_fn(|k| {
+            let folded = (words[4 * k], words[4 * k + 1]);
+            super::avx2::wide_lookup(shapes, keys[k], folded, lengths[k])
+        });
         let keys_differ = _mm256_xor_si256(keys[0], keys[1]);
         if found[0] == found[1]
             && (lengths[0] != lengths[1] || _mm256_testz_si256(keys_differ, keys_differ) == 0)
@@ -964,9 +966,7 @@ mod avx512 {
         let mut exact = true;
         for (k, shape) in [a, b].into_iter().enumerate() {
             let (low, high) = (words[4 * k], words[4 * k + 2]);
-            let significand = (high & 0xFFFF_FFFF) * 10_000_000_000_000_000
-                + (low & 0xFFFF_FFFF) * 100_000_000
-                + (low >> 32);
+            let significand = super::wide_significand(low, high);
             let (value, read) =
                 super::wide_value_of(&shape.form, significand, (high >> 32) as i32, gaps);
             slots[k].write(value);
@@ -1365,19 +1365,12 @@ mod avx2 {
         );
         // Digits become 0, every other byte its value less b'0' (never 0).
         let others = _mm256_andnot_si256(is_digit, digit_values);
-        let key = |low: u64, high: u64, length: u32| {
-            (
-                _bzhi_u64(low, (8 * length).min(64)),
-                _bzhi_u64(high, (8 * length).saturating_sub(64)),
-                length,
-            )
-        };
-        let key_a = key(
+        let key_a = key_of(
             _mm256_extract_epi64::<0>(others) as u64,
             _mm256_extract_epi64::<1>(others) as u64,
             length_a,
         );
-        let key_b = key(
+        let key_b = key_of(
             _mm256_extract_epi64::<2>(others) as u64,
             _mm256_extract_epi64::<3>(others) as u64,
             length_b,
@@ -1443,12 +1436,9 @@ mod avx2 {
         let digit_values = _mm_sub_epi8(bytes, _mm_set1_epi8(b'0' as i8));
         let is_digit = _mm_cmpeq_epi8(_mm_min_epu8(digit_values, _mm_set1_epi8(9)), digit_values);
         let others = _mm_andnot_si128(is_digit, digit_values);
-        let key = (
-            _bzhi_u64(_mm_cvtsi128_si64(others) as u64, (8 * length).min(64)),
-            _bzhi_u64(
-                _mm_extract_epi64::<1>(others) as u64,
-                (8 * length).saturating_sub(64),
-            ),
+        let key = key_of(
+            _mm_cvtsi128_si64(others) as u64,
+            _mm_extract_epi64::<1>(others) as u64,
             length,
         );
         let shape = &shapes[lookup(shapes, key)];
@@ -1514,19 +1504,11 @@ mod avx2 {
             _mm256_castsi256_si128(key),
             _mm256_extracti128_si256::<1>(key),
         );
-        let mixed = _mm_cvtsi128_si64(folded) as u64
-            ^ (_mm_extract_epi64::<1>(folded) as u64).rotate_left(29)
-            ^ u64::from(length);
-        let slot =
-            (mixed.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 55) as usize & (WIDE_SHAPE_SLOTS - 1);
-        let held = _mm256_loadu_si256(shapes[slot].key.as_ptr() as *const __m256i);
-        let same = _mm256_testz_si256(_mm256_xor_si256(held, key), _mm256_set1_epi8(-1)) == 1;
-        if !same || shapes[slot].length != length {
-            let mut words = [0u64; 4];
-            _mm256_storeu_si256(words.as_mut_ptr() as *mut __m256i, key);
-            shapes[slot] = wide_shape_of(words, length);
-        }
-        let shape = &shapes[slot];
+        let folded = (
+            _mm_cvtsi128_si64(folded) as u64,
+            _mm_extract_epi64::<1>(folded) as u64,
+        );
+        let shape = &shapes[wide_lookup(shapes, key, folded, length)];
         let digits = _mm256_and_si256(digit_values, is_digit);
         // Both halves see the first 16 bytes, then the last 16.
         let first = _mm256_permute2x128_si256::<0x00>(digits, digits);
@@ -1550,9 +1532,7 @@ mod avx2 {
         let halves = _mm256_madd_epi16(_mm256_packus_epi32(quadruples, quadruples), ten_thousands);
         let low = _mm256_extract_epi64::<0>(halves) as u64;
         let high = _mm256_extract_epi64::<2>(halves) as u64;
-        let significand = (high & 0xFFFF_FFFF) * 10_000_000_000_000_000
-            + (low & 0xFFFF_FFFF) * 100_000_000
-            + (low >> 32);
+        let significand = wide_significand(low, high);
         let (value, exact) = wide_value_of(&shape.form, significand, (high >> 32) as i32, gaps);
         let zeros = _mm256_testz_si256(
             digits,
@@ -1561,6 +1541,39 @@ mod avx2 {
         // SAFETY: the caller's slot.
         value_slot.write(value);
         exact & (zeros == 1)
+    }
+
+    /// The slot of the wide shape with this key (32 bytes, and folded to two words),
+    /// worked out there if it is not yet.
+    #[target_feature(enable = "avx2")]
+    #[inline]
+    pub(super) unsafe fn wide_lookup(
+        shapes: &mut [WideShape],
+        key: __m256i,
+        (low, high): (u64, u64),
+        length: u32,
+    ) -> usize {
+        let slot = wide_slot_of(low, high, length);
+        let held = _mm256_loadu_si256(shapes[slot].key.as_ptr() as *const __m256i);
+        let same = _mm256_testz_si256(_mm256_xor_si256(held, key), _mm256_set1_epi8(-1)) == 1;
+        if !same || shapes[slot].length != length {
+            let mut words = [0u64; 4];
+            _mm256_storeu_si256(words.as_mut_ptr() as *mut __m256i, key);
+            shapes[slot] = wide_shape_of(words, length);
+        }
+        slot
+    }
+
+    /// A cell's key from its first 16 bytes as two words (digits 0, every other byte its
+    /// value less b'0'): the bytes past its `length` cleared.
+    #[target_feature(enable = "bmi2")]
+    #[inline]
+    unsafe fn key_of(low: u64, high: u64, length: u32) -> (u64, u64, u32) {
+        (
+            _bzhi_u64(low, (8 * length).min(64)),
+            _bzhi_u64(high, (8 * length).saturating_sub(64)),
+            length,
+        )
     }
 
     /// The slot of the shape with this key, worked out there if it is not yet.
