@@ -715,13 +715,85 @@ mod avx512 {
     pub(super) unsafe fn read_eight(
         shapes: &[Shape],
         text: &[u8],
-        (begins, lengths): (__m256i, __m256i),
+        cells: (__m256i, __m256i),
         targets: &[*mut f64],
         row: usize,
         gaps: bool,
     ) -> bool {
-        if _mm256_cmpgt_epu32_mask(lengths, _mm256_set1_epi32(16)) != 0 {
+        let Some(keys) = eight_keys(text, cells) else {
             return false;
+        };
+        let slots = eight_slots(&keys);
+        let held = eight_held(shapes, &slots, &keys, gaps);
+        if held.found != 0xFF {
+            return false;
+        }
+        let Some(magnitudes) = eight_values(shapes, &slots, &keys, &held) else {
+            return false;
+        };
+        write_eight(magnitudes, held.packed, held.gap, targets, row);
+        true
+    }
+
+    /// [`read_eight`] of two batches of eight cells (a row's cells `k..k + 16`), each step
+    /// taken for both before the next: the two chains of loads and operations then run side
+    /// by side instead of one after the other. Writes all sixteen values or none.
+    ///
+    /// # Safety
+    /// As for [`read_eight`]; `targets` holds 16 slots.
+    #[inline(always)]
+    pub(super) unsafe fn read_sixteen(
+        shapes: &[Shape],
+        text: &[u8],
+        cells: [(__m256i, __m256i); 2],
+        targets: &[*mut f64],
+        row: usize,
+        gaps: bool,
+    ) -> bool {
+        let (Some(first), Some(second)) = (eight_keys(text, cells[0]), eight_keys(text, cells[1]))
+        else {
+            return false;
+        };
+        let slots = [eight_slots(&first), eight_slots(&second)];
+        let held = [
+            eight_held(shapes, &slots[0], &first, gaps),
+            eight_held(shapes, &slots[1], &second, gaps),
+        ];
+        if held[0].found & held[1].found != 0xFF {
+            return false;
+        }
+        let (Some(first_values), Some(second_values)) = (
+            eight_values(shapes, &slots[0], &first, &held[0]),
+            eight_values(shapes, &slots[1], &second, &held[1]),
+        ) else {
+            return false;
+        };
+        write_eight(first_values, held[0].packed, held[0].gap, targets, row);
+        write_eight(
+            second_values,
+            held[1].packed,
+            held[1].gap,
+            &targets[8..],
+            row,
+        );
+        true
+    }
+
+    /// Eight cells' keys (the bytes that are not digits, two words each), lengths and digits.
+    struct EightKeys {
+        lows: __m512i,
+        highs: __m512i,
+        lengths: __m512i,
+        /// Each cell's digits (less b'0'; other bytes 0), cells 0–3 and 4–7, a cell to a
+        /// 128-bit lane.
+        digits: [__m512i; 2],
+    }
+
+    /// The keys of eight cells of up to 16 bytes each, or None where one is longer.
+    #[inline(always)]
+    unsafe fn eight_keys(text: &[u8], (begins, lengths): (__m256i, __m256i)) -> Option<EightKeys> {
+        if _mm256_cmpgt_epu32_mask(lengths, _mm256_set1_epi32(16)) != 0 {
+            return None;
         }
         let mut starts = [0u32; 8];
         _mm256_storeu_si256(starts.as_mut_ptr() as *mut __m256i, begins);
@@ -762,13 +834,20 @@ mod avx512 {
         }
         let even = _mm512_setr_epi64(0, 2, 4, 6, 8, 10, 12, 14);
         let odd = _mm512_setr_epi64(1, 3, 5, 7, 9, 11, 13, 15);
-        let lows = _mm512_permutex2var_epi64(keys[0], even, keys[1]);
-        let highs = _mm512_permutex2var_epi64(keys[0], odd, keys[1]);
-        let lengths = _mm512_cvtepu32_epi64(lengths);
-        // `slot_of`, eight at a time.
+        Some(EightKeys {
+            lows: _mm512_permutex2var_epi64(keys[0], even, keys[1]),
+            highs: _mm512_permutex2var_epi64(keys[0], odd, keys[1]),
+            lengths: _mm512_cvtepu32_epi64(lengths),
+            digits,
+        })
+    }
+
+    /// `slot_of` of eight keys.
+    #[inline(always)]
+    unsafe fn eight_slots(keys: &EightKeys) -> [u64; 8] {
         let mixed = _mm512_xor_si512(
-            _mm512_xor_si512(lows, _mm512_rol_epi64::<23>(highs)),
-            lengths,
+            _mm512_xor_si512(keys.lows, _mm512_rol_epi64::<23>(keys.highs)),
+            keys.lengths,
         );
         let slots = _mm512_srli_epi64::<54>(_mm512_mullo_epi64(
             mixed,
@@ -776,8 +855,28 @@ mod avx512 {
         ));
         let mut slot_of_cell = [0u64; 8];
         _mm512_storeu_si512(slot_of_cell.as_mut_ptr() as *mut __m512i, slots);
+        slot_of_cell
+    }
+
+    /// What the table holds at eight cells' slots.
+    struct EightHeld {
+        /// The cells whose shape is held and is a number (or a gap, where gaps are allowed).
+        found: __mmask8,
+        /// The shapes' packed forms.
+        packed: __m512i,
+        gap: __mmask8,
+    }
+
+    /// The shapes held at eight cells' slots compared with the cells' keys and lengths.
+    #[inline(always)]
+    unsafe fn eight_held(
+        shapes: &[Shape],
+        slots: &[u64; 8],
+        keys: &EightKeys,
+        gaps: bool,
+    ) -> EightHeld {
         // SAFETY: every slot is below SHAPE_SLOTS, the table's length.
-        let slot = |k: usize| shapes.as_ptr().add(slot_of_cell[k] as usize) as *const u8;
+        let slot = |k: usize| shapes.as_ptr().add(slots[k] as usize) as *const u8;
         // Each slot's first 32 bytes (low, high, length, packed), two slots to a register
         // (cells k and k + 2), then the fields of pairs of cells side by side within lanes
         // and the lanes gathered in the cells' order.
@@ -803,13 +902,24 @@ mod avx512 {
         } else {
             0
         };
-        let found = _mm512_cmpeq_epi64_mask(held_lows, lows)
-            & _mm512_cmpeq_epi64_mask(held_highs, highs)
-            & _mm512_cmpeq_epi64_mask(held_lengths, lengths)
+        let found = _mm512_cmpeq_epi64_mask(held_lows, keys.lows)
+            & _mm512_cmpeq_epi64_mask(held_highs, keys.highs)
+            & _mm512_cmpeq_epi64_mask(held_lengths, keys.lengths)
             & (plain | gap);
-        if found != 0xFF {
-            return false;
-        }
+        EightHeld { found, packed, gap }
+    }
+
+    /// The magnitudes of eight cells whose shapes are all held, where each is Clinger's
+    /// exact product or quotient; else None.
+    #[inline(always)]
+    unsafe fn eight_values(
+        shapes: &[Shape],
+        slots: &[u64; 8],
+        keys: &EightKeys,
+        held: &EightHeld,
+    ) -> Option<__m512i> {
+        // SAFETY: every slot is below SHAPE_SLOTS, the table's length.
+        let slot = |k: usize| shapes.as_ptr().add(slots[k] as usize) as *const u8;
         // Each lane's shuffles, from its cell's shape: the significand's and the exponent's
         // side by side in the table, 32 bytes read at once for each cell.
         // SAFETY: a slot of the table and its second 32 bytes.
@@ -832,8 +942,8 @@ mod avx512 {
             |digits: __m512i| _mm512_madd_epi16(_mm512_maddubs_epi16(digits, tens), hundreds);
         let mut combined = [_mm512_setzero_si512(); 2];
         for half in 0..2 {
-            let significand = _mm512_shuffle_epi8(digits[half], shuffles[half][0]);
-            let exponent = _mm512_shuffle_epi8(digits[half], shuffles[half][1]);
+            let significand = _mm512_shuffle_epi8(keys.digits[half], shuffles[half][0]);
+            let exponent = _mm512_shuffle_epi8(keys.digits[half], shuffles[half][1]);
             // Per lane: [significand's high 8, low 8, exponent's high 8, low 8] digits.
             let halves = _mm512_madd_epi16(
                 _mm512_packus_epi32(quadruples(significand), quadruples(exponent)),
@@ -844,18 +954,20 @@ mod avx512 {
                 _mm512_srli_epi64::<32>(halves),
             );
         }
+        let even = _mm512_setr_epi64(0, 2, 4, 6, 8, 10, 12, 14);
+        let odd = _mm512_setr_epi64(1, 3, 5, 7, 9, 11, 13, 15);
         let significands = _mm512_permutex2var_epi64(combined[0], even, combined[1]);
         // The exponent's high eight digits are zero (it has at most three).
         let exponents = _mm512_permutex2var_epi64(combined[0], odd, combined[1]);
         // `power_of` and `value_of`, eight at a time.
-        let power = powers_of(exponents, packed);
+        let power = powers_of(exponents, held.packed);
         let exact = _mm512_cmple_epu64_mask(significands, _mm512_set1_epi64(1 << 53))
             & _mm512_cmple_epu64_mask(
                 _mm512_add_epi64(power, _mm512_set1_epi64(22)),
                 _mm512_set1_epi64(44),
             );
         if exact != 0xFF {
-            return false;
+            return None;
         }
         // 10^|power| from the 23 exact powers held in three registers.
         let index = _mm512_min_epu64(_mm512_abs_epi64(power), _mm512_set1_epi64(22));
@@ -873,8 +985,7 @@ mod avx512 {
             _mm512_mul_pd(digits, powers),
             _mm512_div_pd(digits, powers),
         );
-        write_eight(_mm512_castpd_si512(magnitude), packed, gap, targets, row);
-        true
+        Some(_mm512_castpd_si512(magnitude))
     }
 
     /// Where each of eight cells starts (after the end before it; the first at `begin`) and
@@ -1576,7 +1687,9 @@ mod avx2 {
                 // last end before the carriage return, if any); the pairs take the rest and
                 // any eight not read.
                 if EIGHT {
-                    while k + 8 <= n {
+                    // Where eight cells from `k` start and their lengths, for the readers of
+                    // eight (the row's last eight end before the carriage return, if any).
+                    let eight_at = |k: usize| {
                         let begin = cell(k).0;
                         let mut last_eight = [0u32; 8];
                         let eight_ends = if k + 8 == n && carriage_return == 1 {
@@ -1586,8 +1699,27 @@ mod avx2 {
                         } else {
                             &row_ends[k..k + 8]
                         };
-                        // Where the eight start and their lengths, for both readers.
-                        let eight = super::avx512::starts_and_lengths(begin, eight_ends);
+                        super::avx512::starts_and_lengths(begin, eight_ends)
+                    };
+                    while k + 8 <= n {
+                        let eight = eight_at(k);
+                        if k + 16 <= n
+                            && super::avx512::read_sixteen(
+                                shapes,
+                                text,
+                                [eight, eight_at(k + 8)],
+                                &targets[k..k + 16],
+                                done,
+                                gaps.is_some(),
+                            )
+                        {
+                            #[cfg(test)]
+                            tests::EIGHT_READ.with(|count| count.set(count.get() + 2));
+                            #[cfg(test)]
+                            tests::SIXTEEN_READ.with(|count| count.set(count.get() + 1));
+                            k += 16;
+                            continue;
+                        }
                         if super::avx512::read_eight(
                             shapes,
                             text,
@@ -2088,6 +2220,8 @@ mod tests {
         /// that other tests reading tables meanwhile do not add to the count).
         pub(super) static TWO_WIDE_READ: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
         pub(super) static EIGHT_READ: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+        /// Of those, the pairs of batches read side by side (`read_sixteen`).
+        pub(super) static SIXTEEN_READ: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
         pub(super) static EIGHT_WIDE_READ: std::cell::Cell<usize> =
             const { std::cell::Cell::new(0) };
     }
@@ -2130,15 +2264,24 @@ mod tests {
             let mut next = xorshift(0xE16E_0000_0000_0001 + k as u64);
             let lines = (separator, n_columns, line_end, false);
             let text = table_text(&mut next, writer_cell, lines, 20_000);
+            let sixteens_before = SIXTEEN_READ.get();
             let Some((read, eights)) =
                 check_counted(&text, separator, n_columns, gaps, &EIGHT_READ, 2_000)
             else {
                 return;
             };
+            let sixteens = SIXTEEN_READ.get() - sixteens_before;
+            eprintln!("{sixteens} read sixteen at a time");
             if avx512_reader_on() {
                 assert!(
                     eights > read / 8,
                     "{eights} read eight at a time, {read} rows"
+                );
+                // Rows of 16 cells or more: their first sixteen side by side.
+                assert_eq!(
+                    sixteens > read / 8,
+                    n_columns >= 16,
+                    "{sixteens} read sixteen at a time, {read} rows of {n_columns}"
                 );
             }
         }
