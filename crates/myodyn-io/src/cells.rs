@@ -1397,6 +1397,24 @@ mod avx512 {
         (high, low)
     }
 
+    /// The first of the 32 powers q whose 5^q [`eisel_lemire_eight`] picks from registers:
+    /// numbers printed with 17 to 19 digits and decimal exponents from about -18 to 13.
+    pub(super) const WINDOW_FIRST_POWER: i32 = -36;
+
+    /// 5^q's high words and low words for the 32 powers from [`WINDOW_FIRST_POWER`].
+    static WINDOW_OF_FIVE: [[i64; 32]; 2] = {
+        use crate::powers_of_five::{POWERS_OF_FIVE, SMALLEST_POWER};
+        let mut window = [[0i64; 32]; 2];
+        let mut k = 0;
+        while k < 32 {
+            let [high, low] = POWERS_OF_FIVE[(WINDOW_FIRST_POWER - SMALLEST_POWER) as usize + k];
+            window[0][k] = high as i64;
+            window[1][k] = low as i64;
+            k += 1;
+        }
+        window
+    };
+
     /// [`super::eisel_lemire`] in each lane: the lanes' doubles' bits (of `significands` ×
     /// 10^`powers`, correctly rounded), and the mask of the lanes read (where the scalar
     /// function gives Some; the other lanes' bits mean nothing). Branch for branch the
@@ -1428,14 +1446,37 @@ mod avx512 {
         );
         let table = POWERS_OF_FIVE.as_ptr() as *const i64;
         let word = _mm512_slli_epi64::<1>(row);
-        let five_high = _mm512_i64gather_epi64::<8>(word, table);
+        // Where every lane's power is within the window (the powers most numbers are printed
+        // with), its words are picked from registers: a gather waits longer.
+        let windowed = within(
+            i64::from(WINDOW_FIRST_POWER),
+            i64::from(WINDOW_FIRST_POWER) + 31,
+        ) == 0xFF;
+        let in_window = _mm512_sub_epi64(powers, _mm512_set1_epi64(i64::from(WINDOW_FIRST_POWER)));
+        let pick = |words: &[i64; 32]| {
+            let at = |k: usize| _mm512_loadu_si512(words.as_ptr().add(8 * k) as *const __m512i);
+            _mm512_mask_blend_epi64(
+                _mm512_test_epi64_mask(in_window, _mm512_set1_epi64(16)),
+                _mm512_permutex2var_epi64(at(0), in_window, at(1)),
+                _mm512_permutex2var_epi64(at(2), in_window, at(3)),
+            )
+        };
+        let five_high = if windowed {
+            pick(&WINDOW_OF_FIVE[0])
+        } else {
+            _mm512_i64gather_epi64::<8>(word, table)
+        };
         let (mut high, mut low) = product_words(normalized, five_high);
         // Undecided on the high word: add the product with the power's low word. Seldom for
         // up to 17 digits; for 19 (numpy's `%.18e`) in about half the lanes.
         let below = _mm512_set1_epi64((u64::MAX >> 55) as i64);
         let undecided = _mm512_cmpeq_epi64_mask(_mm512_and_si512(high, below), below);
         if undecided != 0 {
-            let five_low = _mm512_i64gather_epi64::<8>(_mm512_add_epi64(word, one), table);
+            let five_low = if windowed {
+                pick(&WINDOW_OF_FIVE[1])
+            } else {
+                _mm512_i64gather_epi64::<8>(_mm512_add_epi64(word, one), table)
+            };
             let next = product_words(normalized, five_low).0;
             let sum = _mm512_add_epi64(low, next);
             let carry = _mm512_cmplt_epu64_mask(sum, low);
@@ -2877,6 +2918,20 @@ mod tests {
             cases.push((significand, (next() % 700) as i32 - 360));
             let significand = next() % 10_000_000_000_000_000_000;
             cases.push((significand, (next() % 60) as i32 - 40));
+        }
+        // Eight lanes at a time within the window of powers picked from registers, at its ends
+        // too, and with one lane just past either end (the table's words then).
+        let window = avx512::WINDOW_FIRST_POWER;
+        for k in 0..200_000 {
+            let significand = next() % 10_000_000_000_000_000_000;
+            let power = match k % 64 {
+                0 => window,
+                1 => window + 31,
+                7 if k % 128 == 7 => window - 1,
+                7 => window + 32,
+                _ => window + (next() % 32) as i32,
+            };
+            cases.push((significand, power));
         }
         // Ties: u × 5^power with 54 bits, u odd, is halfway between two doubles; shifted left
         // it stays so; one either side is not.
