@@ -1066,7 +1066,9 @@ mod avx512 {
         let mut words = [0u64; 8];
         _mm512_storeu_si512(words.as_mut_ptr() as *mut __m512i, halves);
         let mut exact = zeros;
-        for (k, slot) in found.into_iter().enumerate() {
+        // A row's odd last cell comes as both cells of the pair: its value is worked out once.
+        let distinct = if cells[0] == cells[1] { 1 } else { 2 };
+        for (k, slot) in found.into_iter().enumerate().take(distinct) {
             let (low, high) = (words[4 * k], words[4 * k + 2]);
             let significand = super::wide_significand(low, high);
             let (value, read) =
