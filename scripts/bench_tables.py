@@ -6,7 +6,7 @@ two writers labs' Python scripts use, numpy.savetxt (%.18e, 19 digits) and panda
 files and MATLAB's save -ascii separate cells), the .sto with channel 4 NaN throughout (a sensor
 not connected; myodyn reads it with allow_gaps), the real OpenSim inverse dynamics of data/gait_lowerlimb/walk36/id.sto, and ezc3d on data/c3d/mega.c3d.
 
-    python3 scripts/bench_tables.py make DIR    # DIR/emg_60s.sto, .csv, _numpy.csv, _pandas.csv, _spaces.sto, _gaps.sto
+    python3 scripts/bench_tables.py make DIR    # DIR/emg_60s.sto, .csv, _numpy.csv, _pandas.csv, _spaces.sto, _gaps.sto, _emgworks.csv
     python3 scripts/bench_tables.py time DIR    # time the peers (best of 5)
     python3 scripts/bench_tables.py interleave DIR [ROUNDS]  # myodyn, pandas and numpy by turns
 
@@ -49,6 +49,37 @@ def make(d):
                comments="")
     import pandas as pd
     pd.DataFrame(table, columns=["time", *labels]).to_csv(f"{d}/emg_60s_pandas.csv", index=False)
+    emgworks(d, rng)
+
+
+# A Delsys EMGworks export as EMGworks writes one (tests/fixtures/make_emgworks_fixture.py):
+# 16 Trigno EMG channels at 1259.259259 Hz and 4 accelerometer axes at 148.148148 Hz, 60 s, each
+# channel with its own X[s] column, the slower channels' cells empty past their end.
+EMGWORKS_LABEL_LINES = 20
+
+
+def emgworks(d, rng):
+    seconds = 60.0
+    channels = [(f"Mini sensor {k + 1}: EMG {k + 1}", 1259.259259, "V") for k in range(16)]
+    channels += [(f"Mini sensor {k + 1}: ACC.X {k + 1}", 148.148148, "g") for k in range(4)]
+    assert len(channels) == EMGWORKS_LABEL_LINES
+    width = 2 * len(channels)
+    columns = []
+    for name, rate, unit in channels:
+        points = int(seconds * rate)
+        scale = 1e-4 if "EMG" in name else 1.0
+        columns.append([f"{k / rate:.7g}" for k in range(points)])
+        columns.append([f"{v:.7g}" for v in scale * rng.standard_normal(points)])
+    rows = max(len(c) for c in columns)
+    pad = "," * (width - 1)
+    with open(f"{d}/emg_60s_emgworks.csv", "w") as f:
+        for (name, rate, unit), values in zip(channels, columns[1::2]):
+            f.write(f"Label: {name} Sampling frequency: {rate:.6e}".replace("e+0", "e+00") + f" Number of points: {len(values)} "
+                    f"start: 0.000000e+000 Unit: {unit} Domain Unit: s{pad}\n")
+        f.write(f"Start Trigger Method: None{pad}\nStop Trigger Method: None{pad}\n {pad}\n")
+        f.write(",".join(c for name, _, _ in channels for c in ("X[s]", name)) + "\n")
+        for i in range(rows):
+            f.write(",".join(c[i] if i < len(c) else "" for c in columns) + "\n")
 
 
 def best(f, k=5):
@@ -103,6 +134,10 @@ def peers(d):
         files.append((name, path,
                       lambda p=path, s=sep, k=skip: pd.read_csv(p, sep=s, skiprows=k),
                       lambda p=path, dl=delimiter, k=skip + 1: np.loadtxt(p, delimiter=dl, skiprows=k)))
+    # numpy.loadtxt cannot read the empty cells of the slower channels.
+    delsys = f"{d}/emg_60s_emgworks.csv"
+    files.append(("emg_60s_emgworks.csv (Delsys)", delsys,
+                  lambda: pd.read_csv(delsys, skiprows=EMGWORKS_LABEL_LINES + 3), None))
     real = "data/gait_lowerlimb/walk36/id.sto"
     files.append(("walk36 id.sto (real)", real,
                   lambda: pd.read_csv(real, sep=tab, skiprows=6),

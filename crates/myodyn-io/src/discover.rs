@@ -151,7 +151,8 @@ pub(crate) fn read_discover(path: &Path, options: &ReadOptions) -> Result<Table>
         path,
         options,
         &channels,
-        lines[data_from.min(lines.len())..].iter().copied(),
+        // Its rows may carry an events table to their right: read one by one.
+        (lines[data_from.min(lines.len())..].iter().copied(), None),
         "Delsys Trigno Discover",
     )?;
     table.time_label = format!("{} {TIME_SERIES}", channels[0].name);

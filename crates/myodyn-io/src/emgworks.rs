@@ -152,7 +152,20 @@ pub(crate) fn read_emgworks(path: &Path, options: &ReadOptions) -> Result<Table>
             ),
         ));
     }
-    let mut table = read_pairs(path, options, &channels, lines, "Delsys EMGworks")?;
+    // The data rows' text, after the header row's line end, for the block reader.
+    let after_header = header.as_ptr() as usize - text.as_ptr() as usize + header.len();
+    let rest = &text[after_header..];
+    let rows = rest
+        .strip_prefix("\r\n")
+        .or_else(|| rest.strip_prefix('\n'))
+        .unwrap_or(rest);
+    let mut table = read_pairs(
+        path,
+        options,
+        &channels,
+        (lines, Some((rows, header_line + 1))),
+        "Delsys EMGworks",
+    )?;
     table.time_label = "X[s]".to_string();
     Ok(table)
 }
@@ -205,11 +218,17 @@ fn check_clock(
 /// value cell per channel (channel k in columns 2k and 2k + 1), on one clock start + i / rate
 /// checked against every kept channel's own time cells to the digits they are printed with.
 /// The slower channels are left out and named in a note; `software` names the export in it.
+/// The rows come as (numbered) lines and, where every line has one cell per column, as the
+/// text of those lines and the first one's number: then they are read by the block reader
+/// ([`pairs_by_blocks`]) where it can.
 pub(crate) fn read_pairs<'a>(
     path: &Path,
     options: &ReadOptions,
     channels: &[Channel],
-    lines: impl Iterator<Item = (usize, &'a str)>,
+    (lines, rows_text): (
+        impl Iterator<Item = (usize, &'a str)>,
+        Option<(&str, usize)>,
+    ),
     software: &str,
 ) -> Result<Table> {
     let fastest = channels.iter().map(|c| c.rate_hz).fold(0.0, f64::max);
@@ -235,6 +254,25 @@ pub(crate) fn read_pairs<'a>(
     }
     let mut start_s = first.start_s;
     let step = 1.0 / fastest;
+    let fast = rows_text
+        .filter(|_| FAST_PAIRS.with(|f| f.get()))
+        .and_then(|rows| {
+            let clock = Clock {
+                start_s,
+                step,
+                width: 2 * channels.len(),
+            };
+            pairs_by_blocks(path, options, &kept, clock, rows)
+        });
+    if let Some((time, columns)) = fast {
+        return pairs_table(
+            path,
+            (channels, &kept, fastest),
+            first.points,
+            (time, columns),
+            software,
+        );
+    }
     let mut time = Vec::new();
     let mut columns: Vec<Vec<f64>> = vec![Vec::new(); kept.len()];
     let mut ended_at: Option<usize> = None;
@@ -306,13 +344,104 @@ pub(crate) fn read_pairs<'a>(
         }
         time.push(t);
     }
+    pairs_table(
+        path,
+        (channels, &kept, fastest),
+        first.points,
+        (time, columns),
+        software,
+    )
+}
+
+thread_local! {
+    /// Whether the block reader may read the data rows (tests compare it with the rows read
+    /// one by one).
+    static FAST_PAIRS: std::cell::Cell<bool> = const { std::cell::Cell::new(true) };
+}
+
+/// The clock of [`pairs_by_blocks`]: its start where the header gives one (else the first
+/// time cell's), the step between samples, and the cells in a row.
+struct Clock {
+    start_s: Option<f64>,
+    step: f64,
+    width: usize,
+}
+
+/// The kept channels' clock and values from the data rows' text (its first line numbered as
+/// given) read by the block reader (`text::parse_block`, every value bit for bit
+/// `str::parse`'s), as the rows read one by one give them. None wherever that reader refuses
+/// a row, a value is not a number (or a gap where gaps are allowed), or a time cell is off
+/// the clock by more than a millionth of its time (or of a step), plus a nanosecond: the
+/// rows read one by one check those cells against half their last printed digit, which needs
+/// their text, and give the table or the error. That tolerance is never below this one, so
+/// every row that passes here passes there.
+fn pairs_by_blocks(
+    path: &Path,
+    options: &ReadOptions,
+    kept: &[usize],
+    clock: Clock,
+    (rows, first_line): (&str, usize),
+) -> Option<(Vec<f64>, Vec<Vec<f64>>)> {
+    let labels: Vec<String> = (0..clock.width).map(|k| format!("column {k}")).collect();
+    // The slower channels' cells are empty past their end: gaps to the block reader, and left
+    // out. The kept channels' values are checked below against the caller's options.
+    let with_gaps = ReadOptions {
+        allow_gaps: true,
+        ..options.clone()
+    };
+    let format = crate::text::RowFormat {
+        path,
+        labels: &labels,
+        time_index: 2 * kept[0],
+        options: &with_gaps,
+        fields: crate::text::Fields::Comma,
+    };
+    let mut out = crate::text::Columns::new(clock.width);
+    crate::text::parse_block(&format, rows.as_bytes(), first_line, &mut out).ok()?;
+    let first_time = *out.values[2 * kept[0]].first()?;
+    let start = match clock.start_s {
+        Some(start) => start,
+        None => Some(first_time).filter(|t| t.is_finite())?,
+    };
+    let step = clock.step;
+    let time: Vec<f64> = (0..out.lines.len())
+        .map(|index| start + index as f64 * step)
+        .collect();
+    let mut columns = Vec::with_capacity(kept.len());
+    for &k in kept {
+        let on_clock = out.values[2 * k]
+            .iter()
+            .zip(&time)
+            .all(|(printed, t)| (printed - t).abs() <= 1e-6 * t.abs().max(step) + 1e-9);
+        let values = std::mem::take(&mut out.values[2 * k + 1]);
+        let numbers = values
+            .iter()
+            .all(|v| v.is_finite() || (options.allow_gaps && v.is_nan()));
+        if !(on_clock && numbers) {
+            return None;
+        }
+        columns.push(values);
+    }
+    Some((time, columns))
+}
+
+/// The table of the kept channels (those at the `fastest` rate) from their clock and values,
+/// checked against the header's points; the others named in a note.
+fn pairs_table(
+    path: &Path,
+    (channels, kept, fastest): (&[Channel], &[usize], f64),
+    points: Option<usize>,
+    (time, columns): (Vec<f64>, Vec<Vec<f64>>),
+    software: &str,
+) -> Result<Table> {
+    let same_rate = |c: &Channel| (c.rate_hz - fastest).abs() <= 1e-9 * fastest;
     if time.is_empty() {
         return Err(Error::in_file(
             path,
             format!("a {software} export without data rows"),
         ));
     }
-    if let Some(points) = first.points {
+    if let Some(points) = points {
         if points != time.len() {
             return Err(Error::in_file(
                 path,
@@ -346,6 +475,137 @@ pub(crate) fn read_pairs<'a>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn data_rows_read_by_blocks_as_one_by_one() {
+        let fixture = std::fs::read(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../tests/fixtures/emgworks_export.csv"
+        ))
+        .unwrap();
+        // The data rows: from the line after the header row (`X[s],…`) to the end.
+        fn rows_start(bytes: &[u8]) -> usize {
+            let header = memchr::memmem::find(bytes, b"\nX[s],").unwrap() + 1;
+            header + memchr::memchr(b'\n', &bytes[header..]).unwrap() + 1
+        }
+        let charset = b"0123456789.,-+eE \r\n\tNan\"";
+        let mut next = crate::text::tests::xorshift(0x5eed_de15_0000_0001);
+        let dir = std::env::temp_dir().join(format!("myodyn_emgworks_rows_{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("export.csv");
+        // Cell `column` of data row `row` (0-based) replaced by `cell`.
+        fn edit(bytes: &mut Vec<u8>, row: usize, column: usize, cell: &str) {
+            let mut at = rows_start(bytes);
+            for _ in 0..row {
+                at += memchr::memchr(b'\n', &bytes[at..]).unwrap() + 1;
+            }
+            for _ in 0..column {
+                at += memchr::memchr(b',', &bytes[at..]).unwrap() + 1;
+            }
+            let end = at
+                + bytes[at..]
+                    .iter()
+                    .position(|b| matches!(b, b',' | b'\r' | b'\n'))
+                    .unwrap();
+            bytes.splice(at..end, cell.bytes());
+        }
+        // Edits the mutants seldom make: a kept channel's value (column 1 or 7) or time
+        // (column 6) empty or not a finite number, a slower channel's cell (column 3) not a
+        // number at all, before and after the slower channels end (row 118), a blank line,
+        // no line end at the end.
+        type Edit = Box<dyn Fn(&mut Vec<u8>)>;
+        let mut edits: Vec<Edit> = Vec::new();
+        for row in [5, 600] {
+            for (column, cell) in [
+                (1, ""),
+                (7, "NaN"),
+                (1, "-nan"),
+                (7, "inf"),
+                (1, "-Infinity"),
+                (6, ""),
+                (6, "NaN"),
+                (0, "inf"),
+                (3, "abc"),
+                (3, "1e999"),
+            ] {
+                edits.push(Box::new(move |b: &mut Vec<u8>| edit(b, row, column, cell)));
+            }
+        }
+        edits.push(Box::new(|b: &mut Vec<u8>| {
+            let at = rows_start(b) + 40 * 120;
+            let at = at + memchr::memchr(b'\n', &b[at..]).unwrap() + 1;
+            b.splice(at..at, ",,,,,,,,,,,,,\n".bytes());
+        }));
+        edits.push(Box::new(|b: &mut Vec<u8>| {
+            b.pop();
+        }));
+        let (mut by_blocks, mut read) = (0, 0);
+        for mutant in 0..1500 + 3 * edits.len() {
+            let mut bytes = fixture.clone();
+            if mutant % 3 == 1 {
+                // EMGworks on Windows: CRLF.
+                bytes = String::from_utf8_lossy(&fixture)
+                    .replace('\n', "\r\n")
+                    .into_bytes();
+            }
+            if mutant >= 1500 {
+                edits[(mutant - 1500) / 3](&mut bytes);
+            } else if mutant > 1 {
+                let start = rows_start(&bytes);
+                let end = bytes.len();
+                crate::text::tests::mutate(&mut bytes, start..end, charset, &mut next);
+            }
+            std::fs::write(&path, &bytes).unwrap();
+            for allow_gaps in [false, true] {
+                let options = ReadOptions {
+                    allow_gaps,
+                    ..ReadOptions::default()
+                };
+                let fast = read_emgworks(&path, &options);
+                FAST_PAIRS.with(|f| f.set(false));
+                let slow = read_emgworks(&path, &options);
+                FAST_PAIRS.with(|f| f.set(true));
+                let start = rows_start(&bytes);
+                let context = String::from_utf8_lossy(&bytes[start..start + 300]);
+                match (&fast, &slow) {
+                    // Debug prints every value exactly (NaN as NaN).
+                    (Ok(a), Ok(b)) => assert_eq!(format!("{a:?}"), format!("{b:?}"), "{context}"),
+                    (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string()),
+                    _ => panic!("{fast:?} against {slow:?}\n{context}"),
+                }
+                read += usize::from(slow.is_ok());
+                // Whether the block reader gave the table, as read_pairs asks it.
+                let text = crate::text::utf8_or_latin1(&bytes);
+                let channels: Vec<Channel> = text
+                    .lines()
+                    .enumerate()
+                    .take_while(|(_, l)| l.starts_with("Label:"))
+                    .map(|(i, l)| {
+                        let content = l.trim_end_matches(',');
+                        parse_label(&path, i + 1, content).unwrap()
+                    })
+                    .collect();
+                let kept: Vec<usize> = (0..channels.len())
+                    .filter(|&k| channels[k].rate_hz > 1000.0)
+                    .collect();
+                let clock = Clock {
+                    start_s: Some(0.0),
+                    step: 1.0 / channels[kept[0]].rate_hz,
+                    width: 2 * channels.len(),
+                };
+                let start = rows_start(text.as_bytes());
+                let rows = (&text[start..], 1);
+                by_blocks +=
+                    usize::from(pairs_by_blocks(&path, &options, &kept, clock, rows).is_some());
+            }
+        }
+        std::fs::remove_dir_all(&dir).ok();
+        // Both paths are exercised.
+        assert!(
+            by_blocks > 400 && read > 700,
+            "{by_blocks} by blocks, {read} read"
+        );
+    }
 
     #[test]
     fn a_label_line_gives_name_rate_points_start_and_unit() {

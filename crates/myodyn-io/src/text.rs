@@ -68,11 +68,11 @@ pub(crate) fn rate_hz(cell: &str) -> Option<f64> {
 }
 
 /// Text as UTF-8, or as Latin-1 where it is not UTF-8 (C3D parameters and Windows exports
-/// carry `°` as the byte 0xB0).
-pub(crate) fn utf8_or_latin1(bytes: &[u8]) -> String {
+/// carry `°` as the byte 0xB0): borrowed where it is UTF-8 (a file's text is not copied).
+pub(crate) fn utf8_or_latin1(bytes: &[u8]) -> std::borrow::Cow<'_, str> {
     match std::str::from_utf8(bytes) {
-        Ok(text) => text.to_string(),
-        Err(_) => bytes.iter().map(|&b| char::from(b)).collect(),
+        Ok(text) => std::borrow::Cow::Borrowed(text),
+        Err(_) => std::borrow::Cow::Owned(bytes.iter().map(|&b| char::from(b)).collect()),
     }
 }
 
