@@ -6,7 +6,7 @@ two writers labs' Python scripts use, numpy.savetxt (%.18e, 19 digits) and panda
 files and MATLAB's save -ascii separate cells), the .sto with channel 4 NaN throughout (a sensor
 not connected; myodyn reads it with allow_gaps), the real OpenSim inverse dynamics of data/gait_lowerlimb/walk36/id.sto, and ezc3d on data/c3d/mega.c3d.
 
-    python3 scripts/bench_tables.py make DIR    # DIR/emg_60s.sto, .csv, _numpy.csv, _pandas.csv, _spaces.sto, _gaps.sto, _emgworks.csv
+    python3 scripts/bench_tables.py make DIR    # DIR/emg_60s.sto, .csv, _numpy.csv, _pandas.csv, _spaces.sto, _gaps.sto, _emgworks.csv, _discover.csv
     python3 scripts/bench_tables.py time DIR    # time the peers (best of 5)
     python3 scripts/bench_tables.py interleave DIR [ROUNDS]  # myodyn, pandas and numpy by turns
 
@@ -50,12 +50,52 @@ def make(d):
     import pandas as pd
     pd.DataFrame(table, columns=["time", *labels]).to_csv(f"{d}/emg_60s_pandas.csv", index=False)
     emgworks(d, rng)
+    discover(d, rng)
 
 
 # A Delsys EMGworks export as EMGworks writes one (tests/fixtures/make_emgworks_fixture.py):
 # 16 Trigno EMG channels at 1259.259259 Hz and 4 accelerometer axes at 148.148148 Hz, 60 s, each
 # channel with its own X[s] column, the slower channels' cells empty past their end.
 EMGWORKS_LABEL_LINES = 20
+
+
+# A Delsys Trigno Discover 2.x export (tests/fixtures/make_discover_fixture.py): 8 Avanti sensors,
+# each an EMG at 1259.2593 Hz in mV and an accelerometer axis at 148.1481 Hz, 60 s, cells separated
+# by ", ", times and values with 7 decimals, a markers table right of the first two rows.
+DISCOVER_HEAD_LINES = 8
+
+
+def discover(d, rng):
+    seconds, emg_rate, acc_rate = 60.0, 1259.2593, 148.1481
+    sensors = [f"Avanti Sensor {k + 1} ({75923 + k})" for k in range(8)]
+    channels = []  # (name, unit, rate, times, values)
+    for _ in sensors:
+        for name, unit, rate, scale in [("EMG 1", "mV", emg_rate, 1e-2), ("ACC X", "G", acc_rate, 1.0)]:
+            points = int(seconds * rate)
+            channels.append((name, unit, rate, [f"{k / rate:.7f}" for k in range(points)],
+                             [f"{v:.7f}" for v in scale * rng.standard_normal(points)]))
+    head = [
+        "Application:, Trigno Discover (2.1.0.7)",
+        "Date/Time:, 2026/12/17 10:30:00",
+        f"Collection Length (seconds):, {len(channels[0][3]) / emg_rate:.4f}",
+        ", , , , ".join(sensors) + ", , , ",
+        ", , , , ".join("sensor mode: 65" for _ in sensors) + ", , , ",
+        ", ".join(f"{c[0]} Time Series (s), {c[0]} ({c[1]})" for c in channels),
+        ", " + ", , ".join(f"{c[2]:.4f} Hz" for c in channels),
+        ", " + ", , ".join(f"{1 / c[2]:.6f} s" for c in channels) + ", , Type, Name, Label, Time (s), , Pair",
+    ]
+    assert len(head) == DISCOVER_HEAD_LINES
+    markers = [("General", "Start", "Start", "0.1000000"), ("General", "End", "End", "0.7000000")]
+    with open(f"{d}/emg_60s_discover.csv", "w", newline="\r\n") as f:
+        f.write("\n".join(head) + "\n")
+        for i in range(len(channels[0][3])):
+            cells = []
+            for c in channels:
+                cells += [c[3][i], c[4][i]] if i < len(c[3]) else ["", ""]
+            row = ", ".join(cells)
+            if i < len(markers):
+                row += ", , " + ", ".join(markers[i]) + ", , "
+            f.write(row + "\n")
 
 
 def emgworks(d, rng):
@@ -138,6 +178,11 @@ def peers(d):
     delsys = f"{d}/emg_60s_emgworks.csv"
     files.append(("emg_60s_emgworks.csv (Delsys)", delsys,
                   lambda: pd.read_csv(delsys, skiprows=EMGWORKS_LABEL_LINES + 3), None))
+    trigno = f"{d}/emg_60s_discover.csv"
+    files.append(("emg_60s_discover.csv (Delsys)", trigno,
+                  # the column names as its header; the rows of rates and periods skipped
+                  lambda: pd.read_csv(trigno, skiprows=[0, 1, 2, 3, 4, 6, 7], usecols=range(32),
+                                      skipinitialspace=True), None))
     real = "data/gait_lowerlimb/walk36/id.sto"
     files.append(("walk36 id.sto (real)", real,
                   lambda: pd.read_csv(real, sep=tab, skiprows=6),

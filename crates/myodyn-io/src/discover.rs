@@ -151,8 +151,10 @@ pub(crate) fn read_discover(path: &Path, options: &ReadOptions) -> Result<Table>
         path,
         options,
         &channels,
-        // Its rows may carry an events table to their right: read one by one.
-        (lines[data_from.min(lines.len())..].iter().copied(), None),
+        (
+            lines[data_from.min(lines.len())..].iter().copied(),
+            Some(&text),
+        ),
         "Delsys Trigno Discover",
     )?;
     table.time_label = format!("{} {TIME_SERIES}", channels[0].name);
@@ -182,6 +184,24 @@ pub(crate) fn read_discover(path: &Path, options: &ReadOptions) -> Result<Table>
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn data_rows_read_by_blocks_as_one_by_one() {
+        // The data rows: after the row of sample periods (`, 0.000794 s, …`).
+        fn rows_start(bytes: &[u8]) -> usize {
+            let periods = memchr::memmem::find(bytes, b"\n, 0.000794 s").unwrap() + 1;
+            periods + memchr::memchr(b'\n', &bytes[periods..]).unwrap() + 1
+        }
+        // Sensor 1's EMG in columns 0 and 1, sensor 3's in 4 and 5; ACC X's values in 3. Its
+        // first two rows carry the markers table: read one by one, the rest by blocks.
+        crate::emgworks::tests::check_rows_by_blocks(
+            "discover_export.csv",
+            read_discover,
+            rows_start,
+            ((4, 5), 3),
+            400,
+        );
+    }
 
     #[test]
     fn a_column_name_gives_channel_and_unit() {

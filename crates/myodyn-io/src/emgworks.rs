@@ -152,18 +152,11 @@ pub(crate) fn read_emgworks(path: &Path, options: &ReadOptions) -> Result<Table>
             ),
         ));
     }
-    // The data rows' text, after the header row's line end, for the block reader.
-    let after_header = header.as_ptr() as usize - text.as_ptr() as usize + header.len();
-    let rest = &text[after_header..];
-    let rows = rest
-        .strip_prefix("\r\n")
-        .or_else(|| rest.strip_prefix('\n'))
-        .unwrap_or(rest);
     let mut table = read_pairs(
         path,
         options,
         &channels,
-        (lines, Some((rows, header_line + 1))),
+        (lines, Some(&text)),
         "Delsys EMGworks",
     )?;
     table.time_label = "X[s]".to_string();
@@ -218,17 +211,14 @@ fn check_clock(
 /// value cell per channel (channel k in columns 2k and 2k + 1), on one clock start + i / rate
 /// checked against every kept channel's own time cells to the digits they are printed with.
 /// The slower channels are left out and named in a note; `software` names the export in it.
-/// The rows come as (numbered) lines and, where every line has one cell per column, as the
-/// text of those lines and the first one's number: then they are read by the block reader
-/// ([`pairs_by_blocks`]) where it can.
+/// The rows come as (numbered) lines, slices of `text` where it is given: then from the first
+/// row of just the channels' cells on they are read by the block reader ([`pairs_by_blocks`])
+/// where it can.
 pub(crate) fn read_pairs<'a>(
     path: &Path,
     options: &ReadOptions,
     channels: &[Channel],
-    (lines, rows_text): (
-        impl Iterator<Item = (usize, &'a str)>,
-        Option<(&str, usize)>,
-    ),
+    (lines, text): (impl Iterator<Item = (usize, &'a str)>, Option<&'a str>),
     software: &str,
 ) -> Result<Table> {
     let fastest = channels.iter().map(|c| c.rate_hz).fold(0.0, f64::max);
@@ -254,29 +244,39 @@ pub(crate) fn read_pairs<'a>(
     }
     let mut start_s = first.start_s;
     let step = 1.0 / fastest;
-    let fast = rows_text
-        .filter(|_| FAST_PAIRS.with(|f| f.get()))
-        .and_then(|rows| {
+    let mut time = Vec::new();
+    let mut columns: Vec<Vec<f64>> = vec![Vec::new(); kept.len()];
+    let width = 2 * channels.len();
+    // Tried once, at the first row of just the channels' cells (a Discover export's first
+    // rows may carry a markers table to their right).
+    let mut by_blocks = text.filter(|_| FAST_PAIRS.with(|f| f.get()));
+    let mut ended_at: Option<usize> = None;
+    for (number, line) in lines {
+        if let Some(text) = by_blocks.filter(|_| {
+            ended_at.is_none() && memchr::memchr_iter(b',', line.as_bytes()).count() + 1 == width
+        }) {
+            by_blocks = None;
+            // The lines are slices of the text: the rows from this one on.
+            let from = line.as_ptr() as usize - text.as_ptr() as usize;
             let clock = Clock {
                 start_s,
                 step,
-                width: 2 * channels.len(),
+                width,
+                first_index: time.len(),
             };
-            pairs_by_blocks(path, options, &kept, clock, rows)
-        });
-    if let Some((time, columns)) = fast {
-        return pairs_table(
-            path,
-            (channels, &kept, fastest),
-            first.points,
-            (time, columns),
-            software,
-        );
-    }
-    let mut time = Vec::new();
-    let mut columns: Vec<Vec<f64>> = vec![Vec::new(); kept.len()];
-    let mut ended_at: Option<usize> = None;
-    for (number, line) in lines {
+            let rows = (&text[from..], number);
+            if let Some((more_time, more_columns)) =
+                pairs_by_blocks(path, options, &kept, clock, rows)
+            {
+                time.extend(more_time);
+                for (column, more) in columns.iter_mut().zip(more_columns) {
+                    column.extend(more);
+                }
+                #[cfg(test)]
+                BY_BLOCKS.with(|count| count.set(count.get() + 1));
+                break;
+            }
+        }
         let row = cells(line);
         if row.iter().all(|c| c.is_empty()) {
             continue;
@@ -359,22 +359,30 @@ thread_local! {
     static FAST_PAIRS: std::cell::Cell<bool> = const { std::cell::Cell::new(true) };
 }
 
-/// The clock of [`pairs_by_blocks`]: its start where the header gives one (else the first
-/// time cell's), the step between samples, and the cells in a row.
+#[cfg(test)]
+thread_local! {
+    /// Reads whose rows the block reader gave (tests check that it is exercised).
+    static BY_BLOCKS: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+}
+
+/// The clock of [`pairs_by_blocks`]: its start where known (from the header or an earlier
+/// row; else the first time cell's), the step between samples, the cells in a row, and the
+/// sample index of the first row.
 struct Clock {
     start_s: Option<f64>,
     step: f64,
     width: usize,
+    first_index: usize,
 }
 
-/// The kept channels' clock and values from the data rows' text (its first line numbered as
-/// given) read by the block reader (`text::parse_block`, every value bit for bit
+/// The kept channels' clock and values from the rows' text (to the end; its first line
+/// numbered as given) read by the block reader (`text::parse_block`, every value bit for bit
 /// `str::parse`'s), as the rows read one by one give them. None wherever that reader refuses
 /// a row, a value is not a number (or a gap where gaps are allowed), or a time cell is off
-/// the clock by more than a millionth of its time (or of a step), plus a nanosecond: the
-/// rows read one by one check those cells against half their last printed digit, which needs
-/// their text, and give the table or the error. That tolerance is never below this one, so
-/// every row that passes here passes there.
+/// the clock by more than a millionth of its time (or of a step) plus a nanosecond, and by
+/// more than half its last printed digit: the rows read one by one then give the error. The
+/// first test is on the parsed numbers and implies the second (whose tolerance is never
+/// below it), which needs the cell's text and is made only where the first fails.
 fn pairs_by_blocks(
     path: &Path,
     options: &ReadOptions,
@@ -404,23 +412,48 @@ fn pairs_by_blocks(
         None => Some(first_time).filter(|t| t.is_finite())?,
     };
     let step = clock.step;
-    let time: Vec<f64> = (0..out.lines.len())
+    let first = clock.first_index;
+    let time: Vec<f64> = (first..first + out.lines.len())
         .map(|index| start + index as f64 * step)
         .collect();
+    // (row, channel) of the time cells further off the clock than a millionth.
+    let mut off_clock: Vec<(usize, usize)> = Vec::new();
     let mut columns = Vec::with_capacity(kept.len());
     for &k in kept {
-        let on_clock = out.values[2 * k]
-            .iter()
-            .zip(&time)
-            .all(|(printed, t)| (printed - t).abs() <= 1e-6 * t.abs().max(step) + 1e-9);
+        let clock_cells = &out.values[2 * k];
+        off_clock.extend(
+            clock_cells
+                .iter()
+                .zip(&time)
+                .enumerate()
+                // NaN (an empty cell) is off the clock too.
+                .filter(|(_, (printed, t))| {
+                    let within = (*printed - *t).abs() <= 1e-6 * t.abs().max(step) + 1e-9;
+                    !within
+                })
+                .map(|(row, _)| (row, k)),
+        );
         let values = std::mem::take(&mut out.values[2 * k + 1]);
         let numbers = values
             .iter()
             .all(|v| v.is_finite() || (options.allow_gaps && v.is_nan()));
-        if !(on_clock && numbers) {
+        if !numbers {
             return None;
         }
         columns.push(values);
+    }
+    // Those are checked on their text as the rows read one by one check them (a clock printed
+    // with 7 decimals, as Discover prints it, is 5e-8 s off in its first rows): their lines
+    // found in order, line numbers as the block reader counts them.
+    off_clock.sort_unstable();
+    let mut lines = rows.lines().zip(first_line..).peekable();
+    for (row, k) in off_clock {
+        let number = out.lines[row];
+        while lines.next_if(|&(_, n)| n < number).is_some() {}
+        let (line, _) = lines.peek().copied().filter(|&(_, n)| n == number)?;
+        let cell = cells(line).get(2 * k).copied().unwrap_or("");
+        let sample = (time[row], start, step, 1.0 / step);
+        check_clock(path, (cell, first + row), sample, &String::new).ok()?;
     }
     Some((time, columns))
 }
@@ -473,80 +506,94 @@ fn pairs_table(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
-    #[test]
-    fn data_rows_read_by_blocks_as_one_by_one() {
-        let fixture = std::fs::read(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../../tests/fixtures/emgworks_export.csv"
-        ))
+    /// Cell `column` of data row `row` (0-based; the data rows from byte `rows_start`)
+    /// replaced by `cell`.
+    fn edit(bytes: &mut Vec<u8>, rows_start: usize, (row, column): (usize, usize), cell: &str) {
+        let mut at = rows_start;
+        for _ in 0..row {
+            at += memchr::memchr(b'\n', &bytes[at..]).unwrap() + 1;
+        }
+        for _ in 0..column {
+            at += memchr::memchr(b',', &bytes[at..]).unwrap() + 1;
+        }
+        let end = at
+            + bytes[at..]
+                .iter()
+                .position(|b| matches!(b, b',' | b'\r' | b'\n'))
+                .unwrap();
+        bytes.splice(at..end, cell.bytes());
+    }
+
+    /// A Delsys export (`fixture`, its data rows from the byte `rows_start` gives, a kept
+    /// channel's time and value in `kept_columns`, a slower channel's value in `slow_column`)
+    /// read by `read` with the block reader and without: the fixture, 1500 mutants of its
+    /// rows (LF and CRLF) and edits the mutants seldom make (a kept value or time empty or
+    /// not a finite number, a slower channel's cell not a number, before and after the slower
+    /// channels end, a blank line, no last line end), gaps allowed and not. Each gives the
+    /// same table (Debug: every value exact, NaN as NaN) or the same error both ways, and
+    /// the block reader gives the table for more than `least` of them.
+    pub(crate) fn check_rows_by_blocks(
+        fixture: &str,
+        read: fn(&Path, &ReadOptions) -> Result<Table>,
+        rows_start: fn(&[u8]) -> usize,
+        (kept_columns, slow_column): ((usize, usize), usize),
+        least: usize,
+    ) {
+        let name = fixture;
+        let fixture = std::fs::read(
+            Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("../../tests/fixtures")
+                .join(name),
+        )
         .unwrap();
-        // The data rows: from the line after the header row (`X[s],…`) to the end.
-        fn rows_start(bytes: &[u8]) -> usize {
-            let header = memchr::memmem::find(bytes, b"\nX[s],").unwrap() + 1;
-            header + memchr::memchr(b'\n', &bytes[header..]).unwrap() + 1
-        }
-        let charset = b"0123456789.,-+eE \r\n\tNan\"";
-        let mut next = crate::text::tests::xorshift(0x5eed_de15_0000_0001);
-        let dir = std::env::temp_dir().join(format!("myodyn_emgworks_rows_{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let path = dir.join("export.csv");
-        // Cell `column` of data row `row` (0-based) replaced by `cell`.
-        fn edit(bytes: &mut Vec<u8>, row: usize, column: usize, cell: &str) {
-            let mut at = rows_start(bytes);
-            for _ in 0..row {
-                at += memchr::memchr(b'\n', &bytes[at..]).unwrap() + 1;
-            }
-            for _ in 0..column {
-                at += memchr::memchr(b',', &bytes[at..]).unwrap() + 1;
-            }
-            let end = at
-                + bytes[at..]
-                    .iter()
-                    .position(|b| matches!(b, b',' | b'\r' | b'\n'))
-                    .unwrap();
-            bytes.splice(at..end, cell.bytes());
-        }
-        // Edits the mutants seldom make: a kept channel's value (column 1 or 7) or time
-        // (column 6) empty or not a finite number, a slower channel's cell (column 3) not a
-        // number at all, before and after the slower channels end (row 118), a blank line,
-        // no line end at the end.
+        let lf = String::from_utf8_lossy(&fixture).replace("\r\n", "\n");
+        let (time, value) = kept_columns;
         type Edit = Box<dyn Fn(&mut Vec<u8>)>;
         let mut edits: Vec<Edit> = Vec::new();
         for row in [5, 600] {
             for (column, cell) in [
-                (1, ""),
-                (7, "NaN"),
-                (1, "-nan"),
-                (7, "inf"),
-                (1, "-Infinity"),
-                (6, ""),
-                (6, "NaN"),
+                (value, ""),
+                (value, "NaN"),
+                (value, "-nan"),
+                (value, "inf"),
+                (value, "-Infinity"),
+                (time, ""),
+                (time, "NaN"),
                 (0, "inf"),
-                (3, "abc"),
-                (3, "1e999"),
+                (slow_column, "abc"),
+                (slow_column, "1e999"),
             ] {
-                edits.push(Box::new(move |b: &mut Vec<u8>| edit(b, row, column, cell)));
+                edits.push(Box::new(move |b: &mut Vec<u8>| {
+                    edit(b, rows_start(b), (row, column), cell)
+                }));
             }
         }
-        edits.push(Box::new(|b: &mut Vec<u8>| {
-            let at = rows_start(b) + 40 * 120;
+        edits.push(Box::new(move |b: &mut Vec<u8>| {
+            let at = rows_start(b) + 4800;
             let at = at + memchr::memchr(b'\n', &b[at..]).unwrap() + 1;
             b.splice(at..at, ",,,,,,,,,,,,,\n".bytes());
         }));
         edits.push(Box::new(|b: &mut Vec<u8>| {
             b.pop();
         }));
-        let (mut by_blocks, mut read) = (0, 0);
+        let charset = b"0123456789.,-+eE \r\n\tNan\"";
+        let mut next = crate::text::tests::xorshift(0x5eed_de15_0000_0001);
+        let dir = std::env::temp_dir().join(format!(
+            "myodyn_pairs_{}_{}",
+            fixture.len(),
+            std::process::id()
+        ));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("export.csv");
+        let (mut by_blocks, mut read_ok) = (0, 0);
         for mutant in 0..1500 + 3 * edits.len() {
-            let mut bytes = fixture.clone();
+            let mut bytes = lf.clone().into_bytes();
             if mutant % 3 == 1 {
-                // EMGworks on Windows: CRLF.
-                bytes = String::from_utf8_lossy(&fixture)
-                    .replace('\n', "\r\n")
-                    .into_bytes();
+                // Delsys's programs run on Windows: CRLF.
+                bytes = lf.replace('\n', "\r\n").into_bytes();
             }
             if mutant >= 1500 {
                 edits[(mutant - 1500) / 3](&mut bytes);
@@ -561,49 +608,45 @@ mod tests {
                     allow_gaps,
                     ..ReadOptions::default()
                 };
-                let fast = read_emgworks(&path, &options);
+                let before = BY_BLOCKS.with(|count| count.get());
+                let fast = read(&path, &options);
+                by_blocks += BY_BLOCKS.with(|count| count.get()) - before;
                 FAST_PAIRS.with(|f| f.set(false));
-                let slow = read_emgworks(&path, &options);
+                let slow = read(&path, &options);
                 FAST_PAIRS.with(|f| f.set(true));
                 let start = rows_start(&bytes);
                 let context = String::from_utf8_lossy(&bytes[start..start + 300]);
                 match (&fast, &slow) {
-                    // Debug prints every value exactly (NaN as NaN).
                     (Ok(a), Ok(b)) => assert_eq!(format!("{a:?}"), format!("{b:?}"), "{context}"),
-                    (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string()),
+                    (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string(), "{context}"),
                     _ => panic!("{fast:?} against {slow:?}\n{context}"),
                 }
-                read += usize::from(slow.is_ok());
-                // Whether the block reader gave the table, as read_pairs asks it.
-                let text = crate::text::utf8_or_latin1(&bytes);
-                let channels: Vec<Channel> = text
-                    .lines()
-                    .enumerate()
-                    .take_while(|(_, l)| l.starts_with("Label:"))
-                    .map(|(i, l)| {
-                        let content = l.trim_end_matches(',');
-                        parse_label(&path, i + 1, content).unwrap()
-                    })
-                    .collect();
-                let kept: Vec<usize> = (0..channels.len())
-                    .filter(|&k| channels[k].rate_hz > 1000.0)
-                    .collect();
-                let clock = Clock {
-                    start_s: Some(0.0),
-                    step: 1.0 / channels[kept[0]].rate_hz,
-                    width: 2 * channels.len(),
-                };
-                let start = rows_start(text.as_bytes());
-                let rows = (&text[start..], 1);
-                by_blocks +=
-                    usize::from(pairs_by_blocks(&path, &options, &kept, clock, rows).is_some());
+                read_ok += usize::from(slow.is_ok());
             }
         }
         std::fs::remove_dir_all(&dir).ok();
+        eprintln!("{name}: {by_blocks} by blocks, {read_ok} read");
         // Both paths are exercised.
         assert!(
-            by_blocks > 400 && read > 700,
-            "{by_blocks} by blocks, {read} read"
+            by_blocks > least && read_ok > least,
+            "{by_blocks} by blocks, {read_ok} read"
+        );
+    }
+
+    #[test]
+    fn data_rows_read_by_blocks_as_one_by_one() {
+        // The data rows: from the line after the header row (`X[s],…`).
+        fn rows_start(bytes: &[u8]) -> usize {
+            let header = memchr::memmem::find(bytes, b"\nX[s],").unwrap() + 1;
+            header + memchr::memchr(b'\n', &bytes[header..]).unwrap() + 1
+        }
+        // EMG 10 in columns 0 and 1, EMG 11 in 6 and 7; ACC.X 10's values in 3.
+        check_rows_by_blocks(
+            "emgworks_export.csv",
+            read_emgworks,
+            rows_start,
+            ((6, 7), 3),
+            400,
         );
     }
 
