@@ -1790,6 +1790,27 @@ mod avx2 {
                         k += 8;
                     }
                 }
+                // Three to seven cells left of a row of eight or more: the row's last eight
+                // at once, over cells already read (the same values again), rather than in
+                // pairs (measured: faster from three cells on).
+                if EIGHT && k + 8 > n && k + 3 <= n && n >= 8 {
+                    let last = n - 8;
+                    let mut last_eight = [0u32; 8];
+                    last_eight.copy_from_slice(&row_ends[last..]);
+                    last_eight[7] -= carriage_return as u32;
+                    if super::avx512::read_eight(
+                        shapes,
+                        text,
+                        super::avx512::starts_and_lengths(cell(last).0, &last_eight),
+                        &targets[last..last + 8],
+                        done,
+                        gaps.is_some(),
+                    ) {
+                        #[cfg(test)]
+                        tests::TAIL_READ.with(|count| count.set(count.get() + 1));
+                        k = n;
+                    }
+                }
                 while k < n {
                     let second = if k + 1 < n { k + 1 } else { k };
                     let (a, b) = (cell(k), cell(second));
@@ -2263,8 +2284,10 @@ mod tests {
         /// that other tests reading tables meanwhile do not add to the count).
         pub(super) static TWO_WIDE_READ: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
         pub(super) static EIGHT_READ: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
-        /// Of those, the pairs of batches read side by side (`read_sixteen`).
+        /// Of those, the pairs of batches read side by side (`read_sixteen`), and the rows'
+        /// last eight read over cells already read.
         pub(super) static SIXTEEN_READ: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+        pub(super) static TAIL_READ: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
         pub(super) static EIGHT_WIDE_READ: std::cell::Cell<usize> =
             const { std::cell::Cell::new(0) };
     }
@@ -2300,6 +2323,10 @@ mod tests {
             (b',', 16, "\n", Some(3)),
             (b'\t', 8, "\r\n", None),
             (b'\t', 16, "\t\r\n", Some(0)),
+            (b',', 22, "\r\n", None),
+            (b'\t', 11, "\t\n", Some(0)),
+            (b' ', 13, "\n", Some(0)),
+            (b'\t', 10, "\n", None),
         ]
         .into_iter()
         .enumerate()
@@ -2307,14 +2334,15 @@ mod tests {
             let mut next = xorshift(0xE16E_0000_0000_0001 + k as u64);
             let lines = (separator, n_columns, line_end, false);
             let text = table_text(&mut next, writer_cell, lines, 20_000);
-            let sixteens_before = SIXTEEN_READ.get();
+            let (sixteens_before, tails_before) = (SIXTEEN_READ.get(), TAIL_READ.get());
             let Some((read, eights)) =
                 check_counted(&text, separator, n_columns, gaps, &EIGHT_READ, 2_000)
             else {
                 return;
             };
             let sixteens = SIXTEEN_READ.get() - sixteens_before;
-            eprintln!("{sixteens} read sixteen at a time");
+            let tails = TAIL_READ.get() - tails_before;
+            eprintln!("{sixteens} read sixteen at a time, {tails} last eights over cells read");
             if avx512_reader_on() {
                 assert!(
                     eights > read / 8,
@@ -2325,6 +2353,12 @@ mod tests {
                     sixteens > read / 8,
                     n_columns >= 16,
                     "{sixteens} read sixteen at a time, {read} rows of {n_columns}"
+                );
+                // Rows of 8 or more with 3 to 7 cells past their last whole eight.
+                assert_eq!(
+                    tails > read / 8,
+                    n_columns > 8 && n_columns % 8 >= 3,
+                    "{tails} last eights read over, {read} rows of {n_columns}"
                 );
             }
         }
