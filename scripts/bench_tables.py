@@ -6,7 +6,7 @@ two writers labs' Python scripts use, numpy.savetxt (%.18e, 19 digits) and panda
 files and MATLAB's save -ascii separate cells), the .sto with channel 4 NaN throughout (a sensor
 not connected; myodyn reads it with allow_gaps), the real OpenSim inverse dynamics of data/gait_lowerlimb/walk36/id.sto, and ezc3d on data/c3d/mega.c3d.
 
-    python3 scripts/bench_tables.py make DIR    # DIR/emg_60s.sto, .csv, _numpy.csv, _pandas.csv, _spaces.sto, _gaps.sto, _emgworks.csv, _discover.csv
+    python3 scripts/bench_tables.py make DIR    # DIR/emg_60s.sto, .csv, _numpy.csv, _pandas.csv, _spaces.sto, _gaps.sto, _emgworks.csv, _discover.csv, _nexus.csv
     python3 scripts/bench_tables.py time DIR    # time the peers (best of 5)
     python3 scripts/bench_tables.py interleave DIR [ROUNDS]  # myodyn, pandas and numpy by turns
 
@@ -51,12 +51,45 @@ def make(d):
     pd.DataFrame(table, columns=["time", *labels]).to_csv(f"{d}/emg_60s_pandas.csv", index=False)
     emgworks(d, rng)
     discover(d, rng)
+    nexus(d, rng)
 
 
 # A Delsys EMGworks export as EMGworks writes one (tests/fixtures/make_emgworks_fixture.py):
 # 16 Trigno EMG channels at 1259.259259 Hz and 4 accelerometer axes at 148.148148 Hz, 60 s, each
 # channel with its own X[s] column, the slower channels' cells empty past their end.
 EMGWORKS_LABEL_LINES = 20
+
+
+# A Vicon Nexus "Export CSV" (tests/fixtures/make_nexus_fixture.py): a Devices section of two force
+# plates (Fx..Mz) and 8 EMG at 1080 Hz (18 sub frames of a 60 Hz frame), 60 s, each value an ADC
+# count times 2^-12 printed by Python's repr as Nexus prints them (-0.01220703125), then a
+# Trajectories section of 40 markers at 60 Hz.
+NEXUS_DEVICE_ROWS = 64800
+
+
+def nexus(d, rng):
+    names = [f"{f}{a}" for _ in range(2) for f in "FM" for a in "xyz"]
+    names += [f"EMG{k + 1}" for k in range(8)]
+    devices = []
+    for plate in (1, 2):
+        for kind in ("Force", "Moment"):
+            devices += [f"Imported AMTI OR6 Series Force Plate #{plate} - {kind}", "", ""]
+    devices += ["Imported Delsys Trigno EMG 1.2 #1 - EMG"] + [""] * 7
+    units = ["N"] * 3 + ["Nmm"] * 3 + ["N"] * 3 + ["Nmm"] * 3 + ["V"] * 8
+    counts = rng.integers(-4096, 4096, size=(NEXUS_DEVICE_ROWS, len(names)))
+    lines = ["Devices", "1080", ",," + ",".join(devices), "Frame,Sub Frame," + ",".join(names),
+             ",," + ",".join(units)]
+    for i in range(NEXUS_DEVICE_ROWS):
+        frame, sub = divmod(i, 18)
+        lines.append(f"{frame + 1},{sub}," + ",".join(repr(float(c) / 4096.0) for c in counts[i]))
+    markers = [f"M{k:02d}" for k in range(40)]
+    lines += ["", "Trajectories", "60", ",," + ",".join(f"Subject:{m},," for m in markers).rstrip(","),
+              "Frame,Sub Frame," + ",".join("X,Y,Z" for _ in markers), ",," + ",".join("mm,mm,mm" for _ in markers)]
+    positions = 1000.0 * rng.standard_normal((NEXUS_DEVICE_ROWS // 18, 3 * len(markers)))
+    for f in range(NEXUS_DEVICE_ROWS // 18):
+        lines.append(f"{f + 1}," + "," + ",".join(f"{v:.5f}" for v in positions[f]))
+    with open(f"{d}/emg_60s_nexus.csv", "w", newline="\r\n") as out:
+        out.write("\n".join(lines) + "\n")
 
 
 # A Delsys Trigno Discover 2.x export (tests/fixtures/make_discover_fixture.py): 8 Avanti sensors,
@@ -178,6 +211,9 @@ def peers(d):
     delsys = f"{d}/emg_60s_emgworks.csv"
     files.append(("emg_60s_emgworks.csv (Delsys)", delsys,
                   lambda: pd.read_csv(delsys, skiprows=EMGWORKS_LABEL_LINES + 3), None))
+    vicon = f"{d}/emg_60s_nexus.csv"
+    files.append(("emg_60s_nexus.csv (Vicon)", vicon,
+                  lambda: pd.read_csv(vicon, skiprows=[0, 1, 2, 4], nrows=NEXUS_DEVICE_ROWS), None))
     trigno = f"{d}/emg_60s_discover.csv"
     files.append(("emg_60s_discover.csv (Delsys)", trigno,
                   # the column names as its header; the rows of rates and periods skipped

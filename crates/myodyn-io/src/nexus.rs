@@ -140,13 +140,40 @@ fn rows_by_blocks(
     }
     let mut frames = Vec::with_capacity(rows.len());
     for &(number, line) in rows {
-        let mut cells = line.splitn(3, ',').map(str::trim);
-        let frame = cells.next()?.parse::<i64>().ok()?;
-        let subframe = cells.next()?.parse::<i64>().ok()?;
+        let (frame, subframe) = match plain_frame(line.as_bytes()) {
+            Some(both) => both,
+            None => {
+                let mut cells = line.splitn(3, ',').map(str::trim);
+                let frame = cells.next()?.parse::<i64>().ok()?;
+                let subframe = cells.next()?.parse::<i64>().ok()?;
+                (frame, subframe)
+            }
+        };
         frames.push((frame, subframe, number));
     }
     let columns = out.values.split_off(2);
     Some((frames, columns))
+}
+
+/// A row's frame and sub frame where both are written plainly (up to 18 digits, a `-` at
+/// most, each followed by a comma): what `str::parse::<i64>` gives them. None for any other
+/// text, which is then parsed so (a sign, spaces around, no comma after).
+fn plain_frame(line: &[u8]) -> Option<(i64, i64)> {
+    let mut at = 0;
+    let mut whole = || {
+        let negative = line.get(at) == Some(&b'-');
+        at += usize::from(negative);
+        let digits = line[at..].iter().take_while(|b| b.is_ascii_digit()).count();
+        if digits == 0 || digits > 18 || line.get(at + digits) != Some(&b',') {
+            return None;
+        }
+        let magnitude = line[at..at + digits]
+            .iter()
+            .fold(0i64, |n, b| 10 * n + i64::from(b - b'0'));
+        at += digits + 1;
+        Some(if negative { -magnitude } else { magnitude })
+    };
+    Some((whole()?, whole()?))
 }
 
 /// The Devices section's data rows read one cell at a time, naming what is wrong.
