@@ -42,7 +42,10 @@ fn name_and_unit(cell: &str) -> (String, Option<String>) {
 pub(crate) fn read_discover(path: &Path, options: &ReadOptions) -> Result<Table> {
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, &e))?;
     let text = crate::text::utf8_or_latin1(&bytes);
-    let lines: Vec<(usize, &str)> = text.lines().enumerate().map(|(i, l)| (i + 1, l)).collect();
+    let lines: Vec<(usize, &str)> = crate::text::lines(&text)
+        .enumerate()
+        .map(|(i, l)| (i + 1, l))
+        .collect();
     // The column names are within the first lines; the data follow.
     let Some(names_at) = lines
         .iter()

@@ -117,7 +117,9 @@ pub(crate) fn read_emgworks(path: &Path, options: &ReadOptions) -> Result<Table>
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, &e))?;
     // EMGworks, a Windows program, may write its units (°/s) in Latin-1 rather than UTF-8.
     let text = crate::text::utf8_or_latin1(&bytes);
-    let mut lines = text.lines().enumerate().map(|(i, l)| (i + 1, l));
+    let mut lines = crate::text::lines(&text)
+        .enumerate()
+        .map(|(i, l)| (i + 1, l));
     let mut channels: Vec<Channel> = Vec::new();
     let header = loop {
         let Some((number, line)) = lines.next() else {
@@ -446,7 +448,7 @@ fn pairs_by_blocks(
     // with 7 decimals, as Discover prints it, is 5e-8 s off in its first rows): their lines
     // found in order, line numbers as the block reader counts them.
     off_clock.sort_unstable();
-    let mut lines = rows.lines().zip(first_line..).peekable();
+    let mut lines = crate::text::lines(rows).zip(first_line..).peekable();
     for (row, k) in off_clock {
         let number = out.lines[row];
         while lines.next_if(|&(_, n)| n < number).is_some() {}

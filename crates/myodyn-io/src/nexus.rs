@@ -57,7 +57,7 @@ struct Section<'a> {
 fn sections(text: &str) -> Vec<Section<'_>> {
     let mut found: Vec<Section> = Vec::new();
     let mut open = false;
-    for (i, line) in text.lines().enumerate() {
+    for (i, line) in crate::text::lines(text).enumerate() {
         let number = i + 1;
         let blank = line
             .trim_matches(|c: char| c == ',' || c.is_whitespace())
@@ -139,7 +139,14 @@ fn rows_by_blocks(
         return None;
     }
     let mut frames = Vec::with_capacity(rows.len());
-    for &(number, line) in rows {
+    for (k, &(number, line)) in rows.iter().enumerate() {
+        // The lines' first bytes are far apart and long out of the cache: asked for ahead.
+        #[cfg(target_arch = "x86_64")]
+        if let Some((_, ahead)) = rows.get(k + 16) {
+            use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+            // SAFETY: a prefetch only hints; it reads nothing the program sees.
+            unsafe { _mm_prefetch::<_MM_HINT_T0>(ahead.as_ptr() as *const i8) };
+        }
         let (frame, subframe) = match plain_frame(line.as_bytes()) {
             Some(both) => both,
             None => {

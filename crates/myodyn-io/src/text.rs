@@ -76,6 +76,45 @@ pub(crate) fn utf8_or_latin1(bytes: &[u8]) -> std::borrow::Cow<'_, str> {
     }
 }
 
+/// The lines of `text` as `str::lines` gives them (split at `\n`, a `\r` before it left
+/// out), found by `memchr`: several times faster on a file of long lines.
+pub(crate) fn lines(text: &str) -> Lines<'_> {
+    Lines {
+        text,
+        ends: memchr::memchr_iter(b'\n', text.as_bytes()),
+        start: 0,
+    }
+}
+
+/// The iterator of [`lines`].
+pub(crate) struct Lines<'a> {
+    text: &'a str,
+    ends: memchr::Memchr<'a>,
+    start: usize,
+}
+
+impl<'a> Iterator for Lines<'a> {
+    type Item = &'a str;
+
+    fn next(&mut self) -> Option<&'a str> {
+        let line = match self.ends.next() {
+            Some(end) => {
+                let line = &self.text[self.start..end];
+                self.start = end + 1;
+                line.strip_suffix('\r').unwrap_or(line)
+            }
+            // The last line has no line end; a text ending with one has no line after it.
+            None if self.start < self.text.len() => {
+                let line = &self.text[self.start..];
+                self.start = self.text.len();
+                line
+            }
+            None => return None,
+        };
+        Some(line)
+    }
+}
+
 /// One data row: its 1-based line number in the file and its cells (borrowed from the file's
 /// text where the reader can).
 pub(crate) struct Row<'a> {
@@ -1079,6 +1118,22 @@ pub(crate) mod tests {
                     end -= 1;
                 }
             }
+        }
+    }
+
+    #[test]
+    fn lines_are_those_of_str_lines() {
+        let mut next = xorshift(0x11e5_0000_0000_0001);
+        let alphabet = ["a", "bc", "\n", "\r", "\r\n", "\n\n", " ", "é"];
+        for _ in 0..20_000 {
+            let text: String = (0..next() % 12)
+                .map(|_| alphabet[(next() % alphabet.len() as u64) as usize])
+                .collect();
+            assert_eq!(
+                lines(&text).collect::<Vec<_>>(),
+                text.lines().collect::<Vec<_>>(),
+                "{text:?}"
+            );
         }
     }
 
