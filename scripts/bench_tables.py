@@ -4,7 +4,10 @@ table written as OpenSim .sto and as CSV (9 significant digits, as OpenSim write
 two writers labs' Python scripts use, numpy.savetxt (%.18e, 19 digits) and pandas.to_csv
 (shortest round trip, up to 17 digits), the .sto again with spaces for tabs (as SIMM-era .mot
 files and MATLAB's save -ascii separate cells), the .sto with channel 4 NaN throughout (a sensor
-not connected; myodyn reads it with allow_gaps), the real OpenSim inverse dynamics of data/gait_lowerlimb/walk36/id.sto, and ezc3d on data/c3d/mega.c3d.
+not connected; myodyn reads it with allow_gaps), three acquisition systems' CSV exports of 60 s
+in their layouts (Delsys EMGworks and Trigno Discover, Vicon Nexus; pandas.read_csv of their
+numbers, numpy.loadtxt cannot read their empty cells), the real OpenSim inverse dynamics of
+data/gait_lowerlimb/walk36/id.sto, and ezc3d on data/c3d/mega.c3d.
 
     python3 scripts/bench_tables.py make DIR    # DIR/emg_60s.sto, .csv, _numpy.csv, _pandas.csv, _spaces.sto, _gaps.sto, _emgworks.csv, _discover.csv, _nexus.csv
     python3 scripts/bench_tables.py time DIR    # time the peers (best of 5)

@@ -5,7 +5,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 dir=/tmp/myodyn_bench_tables
-[ -f "$dir/emg_60s_gaps.sto" ] || python3 scripts/bench_tables.py make "$dir"
+[ -f "$dir/emg_60s_nexus.csv" ] || python3 scripts/bench_tables.py make "$dir"
 ls -la "$dir"
 MYODYN_BENCH_DIR=$dir cargo bench -p myodyn-io --bench tables -- --noplot 2>&1 | grep -E "^read/|time:"
 echo "one thread:"

@@ -1,7 +1,8 @@
 //! Reading text tables and C3D analogs, for `scripts/bench_tables.sh` (the peers — pandas,
 //! numpy.loadtxt, ezc3d — are timed on the same files in the same run by
 //! scripts/bench_tables.py). Files: $MYODYN_BENCH_DIR/emg_60s.sto, .csv, _numpy.csv,
-//! _pandas.csv, _spaces.sto and _gaps.sto, and data/c3d/mega.c3d.
+//! _pandas.csv, _spaces.sto and _gaps.sto, the acquisition systems' exports _emgworks.csv,
+//! _discover.csv (Delsys) and _nexus.csv (Vicon), and data/c3d/mega.c3d.
 use criterion::{criterion_group, criterion_main, Criterion};
 use myodyn_io::{read_c3d_analogs, read_table, ReadOptions};
 use std::path::PathBuf;
@@ -27,6 +28,9 @@ fn tables(c: &mut Criterion) {
         "emg_60s_pandas.csv",
         "emg_60s_spaces.sto",
         "emg_60s_gaps.sto",
+        "emg_60s_emgworks.csv",
+        "emg_60s_discover.csv",
+        "emg_60s_nexus.csv",
     ] {
         let path = dir.join(name);
         if !path.exists() {
