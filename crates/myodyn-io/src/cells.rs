@@ -779,6 +779,44 @@ mod avx512 {
         true
     }
 
+    // The helpers below are functions, not closures: a closure does not take the target
+    // features of the function it is inlined into, so where the crate is built without
+    // AVX-512 (a portable build) its intrinsics would be calls. Inlined, they are not.
+
+    /// The 16 bytes from each of four cells' starts, a cell to each 128-bit lane.
+    ///
+    /// # Safety
+    /// 16 bytes readable from each start.
+    #[inline(always)]
+    unsafe fn four_cells(text: &[u8], starts: &[u32]) -> __m512i {
+        let load = |k: usize| text.as_ptr().add(starts[k] as usize) as *const __m128i;
+        let low = _mm512_castsi128_si512(_mm_loadu_si128(load(0)));
+        let low = _mm512_inserti32x4::<1>(low, _mm_loadu_si128(load(1)));
+        let low = _mm512_inserti32x4::<2>(low, _mm_loadu_si128(load(2)));
+        _mm512_inserti32x4::<3>(low, _mm_loadu_si128(load(3)))
+    }
+
+    /// 32 bytes from `low` and from `high`, one to each half of a register.
+    ///
+    /// # Safety
+    /// 32 bytes readable from each.
+    #[inline(always)]
+    unsafe fn halves_from(low: *const u8, high: *const u8) -> __m512i {
+        _mm512_inserti64x4::<1>(
+            _mm512_castsi256_si512(_mm256_loadu_si256(low as *const __m256i)),
+            _mm256_loadu_si256(high as *const __m256i),
+        )
+    }
+
+    /// Each 32-bit lane's four digit bytes weighed into a number (as 1000, 100, 10, 1).
+    #[inline(always)]
+    unsafe fn quadruples(digits: __m512i) -> __m512i {
+        _mm512_madd_epi16(
+            _mm512_maddubs_epi16(digits, _mm512_set1_epi16(0x010A)),
+            _mm512_set1_epi32(0x0001_0064),
+        )
+    }
+
     /// Eight cells' keys (the bytes that are not digits, two words each), lengths and digits.
     struct EightKeys {
         lows: __m512i,
@@ -797,17 +835,12 @@ mod avx512 {
         }
         let mut starts = [0u32; 8];
         _mm256_storeu_si256(starts.as_mut_ptr() as *mut __m256i, begins);
-        // SAFETY: 16 bytes are readable from every start (the caller's promise).
-        let load =
-            |k: usize| _mm_loadu_si128(text.as_ptr().add(starts[k] as usize) as *const __m128i);
-        let four = |k: usize| {
-            let low = _mm512_castsi128_si512(load(k));
-            let low = _mm512_inserti32x4::<1>(low, load(k + 1));
-            let low = _mm512_inserti32x4::<2>(low, load(k + 2));
-            _mm512_inserti32x4::<3>(low, load(k + 3))
-        };
         // Cells 0–3 and 4–7, a cell in each 128-bit lane.
-        let bytes = [four(0), four(4)];
+        // SAFETY: 16 bytes are readable from every start (the caller's promise).
+        let bytes = [
+            four_cells(text, &starts[..4]),
+            four_cells(text, &starts[4..]),
+        ];
         // Each lane's cell length in every byte of the lane.
         let length_bytes =
             _mm512_castsi256_si512(_mm256_mullo_epi32(lengths, _mm256_set1_epi32(0x0101_0101)));
@@ -880,13 +913,12 @@ mod avx512 {
         // Each slot's first 32 bytes (low, high, length, packed), two slots to a register
         // (cells k and k + 2), then the fields of pairs of cells side by side within lanes
         // and the lanes gathered in the cells' order.
-        let heads = |k: usize| {
-            _mm512_inserti64x4::<1>(
-                _mm512_castsi256_si512(_mm256_load_si256(slot(k) as *const __m256i)),
-                _mm256_load_si256(slot(k + 2) as *const __m256i),
-            )
-        };
-        let (h0, h1, h4, h5) = (heads(0), heads(1), heads(4), heads(5));
+        let (h0, h1, h4, h5) = (
+            halves_from(slot(0), slot(2)),
+            halves_from(slot(1), slot(3)),
+            halves_from(slot(4), slot(6)),
+            halves_from(slot(5), slot(7)),
+        );
         // Lanes [low, length] and [high, packed] of cells (0, 1), (2, 3); then (4, 5), (6, 7).
         let (first_low, first_high) =
             (_mm512_unpacklo_epi64(h0, h1), _mm512_unpackhi_epi64(h0, h1));
@@ -923,23 +955,25 @@ mod avx512 {
         // Each lane's shuffles, from its cell's shape: the significand's and the exponent's
         // side by side in the table, 32 bytes read at once for each cell.
         // SAFETY: a slot of the table and its second 32 bytes.
-        let both = |k: usize| _mm256_load_si256(slot(k).add(32) as *const __m256i);
-        let two = |k: usize| _mm512_inserti64x4::<1>(_mm512_castsi256_si512(both(k)), both(k + 1));
         let firsts_of_pairs = _mm512_setr_epi64(0, 1, 4, 5, 8, 9, 12, 13);
         let seconds_of_pairs = _mm512_setr_epi64(2, 3, 6, 7, 10, 11, 14, 15);
-        let four_shuffles = |k: usize| {
-            let (first, second) = (two(k), two(k + 2));
+        let (two_0, two_2, two_4, two_6) = (
+            halves_from(slot(0).add(32), slot(1).add(32)),
+            halves_from(slot(2).add(32), slot(3).add(32)),
+            halves_from(slot(4).add(32), slot(5).add(32)),
+            halves_from(slot(6).add(32), slot(7).add(32)),
+        );
+        let shuffles = [
             [
-                _mm512_permutex2var_epi64(first, firsts_of_pairs, second),
-                _mm512_permutex2var_epi64(first, seconds_of_pairs, second),
-            ]
-        };
-        let shuffles = [four_shuffles(0), four_shuffles(4)];
-        let tens = _mm512_set1_epi16(0x010A);
-        let hundreds = _mm512_set1_epi32(0x0001_0064);
+                _mm512_permutex2var_epi64(two_0, firsts_of_pairs, two_2),
+                _mm512_permutex2var_epi64(two_0, seconds_of_pairs, two_2),
+            ],
+            [
+                _mm512_permutex2var_epi64(two_4, firsts_of_pairs, two_6),
+                _mm512_permutex2var_epi64(two_4, seconds_of_pairs, two_6),
+            ],
+        ];
         let ten_thousands = _mm512_set1_epi32(0x0001_2710);
-        let quadruples =
-            |digits: __m512i| _mm512_madd_epi16(_mm512_maddubs_epi16(digits, tens), hundreds);
         let mut combined = [_mm512_setzero_si512(); 2];
         for half in 0..2 {
             let significand = _mm512_shuffle_epi8(keys.digits[half], shuffles[half][0]);
@@ -989,14 +1023,23 @@ mod avx512 {
     }
 
     /// Where each of eight cells starts (after the end before it; the first at `begin`) and
-    /// its length, from its end (`ends`: 8 of them); for [`read_eight`] and
+    /// its length, from its end (`ends`: 8 of them), the last one's `last_short` bytes
+    /// shorter (a carriage return before the line end); for [`read_eight`] and
     /// [`read_eight_wide`], which take the same eight cells in turn.
     #[inline(always)]
-    pub(super) unsafe fn starts_and_lengths(begin: usize, ends: &[u32]) -> (__m256i, __m256i) {
-        let cell_ends = _mm256_loadu_si256(ends.as_ptr() as *const __m256i);
+    pub(super) unsafe fn starts_and_lengths(
+        begin: usize,
+        ends: &[u32],
+        last_short: u32,
+    ) -> (__m256i, __m256i) {
+        let cell_ends = _mm256_loadu_si256(ends[..8].as_ptr() as *const __m256i);
         let before = _mm256_alignr_epi32::<7>(cell_ends, _mm256_set1_epi32(begin as i32 - 1));
         let begins = _mm256_add_epi32(before, _mm256_set1_epi32(1));
-        (begins, _mm256_sub_epi32(cell_ends, begins))
+        let shorter = _mm256_maskz_set1_epi32(0b1000_0000, last_short as i32);
+        (
+            begins,
+            _mm256_sub_epi32(_mm256_sub_epi32(cell_ends, begins), shorter),
+        )
     }
 
     /// [`super::power_of`] in each lane: of the exponents' digits and the packed forms.
@@ -1107,8 +1150,7 @@ mod avx512 {
     /// The bytes and keys of two cells (start, length) with 32 bytes readable from each start.
     #[inline(always)]
     unsafe fn two_wide_keys(text: &[u8], cells: [(usize, u32); 2]) -> TwoWide {
-        let load = |k: usize| _mm256_loadu_si256(text.as_ptr().add(cells[k].0) as *const __m256i);
-        let bytes = _mm512_inserti64x4::<1>(_mm512_castsi256_si512(load(0)), load(1));
+        let bytes = halves_from(text.as_ptr().add(cells[0].0), text.as_ptr().add(cells[1].0));
         let digit_values = _mm512_sub_epi8(bytes, _mm512_set1_epi8(b'0' as i8));
         let is_digit = _mm512_cmple_epu8_mask(digit_values, _mm512_set1_epi8(9));
         // A length over 32 (a cell not read) stays in the key, as in `read_wide`.
@@ -1168,34 +1210,25 @@ mod avx512 {
         found: [usize; 2],
     ) -> (__m512i, bool) {
         let (a, b) = (&shapes[found[0]], &shapes[found[1]]);
-        // A field of each shape, 32 bytes, one to each half.
-        let both = |x: *const u8, y: *const u8| {
-            _mm512_inserti64x4::<1>(
-                _mm512_castsi256_si512(_mm256_loadu_si256(x as *const __m256i)),
-                _mm256_loadu_si256(y as *const __m256i),
-            )
-        };
         let digits = _mm512_maskz_mov_epi8(two.is_digit, two.digit_values);
         // Each half sees its cell's first 16 bytes in both its lanes, then its last 16.
         let first = _mm512_shuffle_i64x2::<0b10_10_00_00>(digits, digits);
         let second = _mm512_shuffle_i64x2::<0b11_11_01_01>(digits, digits);
-        let arranged = _mm512_or_si512(
-            _mm512_shuffle_epi8(
-                first,
-                both(a.from_first.as_ptr().cast(), b.from_first.as_ptr().cast()),
-            ),
-            _mm512_shuffle_epi8(
-                second,
-                both(a.from_second.as_ptr().cast(), b.from_second.as_ptr().cast()),
-            ),
+        // A field of each shape, 32 bytes, one to each half.
+        let (from_first, from_second) = (
+            halves_from(a.from_first.as_ptr().cast(), b.from_first.as_ptr().cast()),
+            halves_from(a.from_second.as_ptr().cast(), b.from_second.as_ptr().cast()),
         );
-        let tens = _mm512_set1_epi16(0x010A);
-        let hundreds = _mm512_set1_epi32(0x0001_0064);
+        let arranged = _mm512_or_si512(
+            _mm512_shuffle_epi8(first, from_first),
+            _mm512_shuffle_epi8(second, from_second),
+        );
         let ten_thousands = _mm512_set1_epi32(0x0001_2710);
-        let quadruples = _mm512_madd_epi16(_mm512_maddubs_epi16(arranged, tens), hundreds);
-        let halves = _mm512_madd_epi16(_mm512_packus_epi32(quadruples, quadruples), ten_thousands);
+        let sums = quadruples(arranged);
+        let halves = _mm512_madd_epi16(_mm512_packus_epi32(sums, sums), ten_thousands);
         // Digits past the 19 a u64 holds must be zeros.
-        let nonzero = _mm512_test_epi8_mask(digits, both(a.zeros.as_ptr(), b.zeros.as_ptr()));
+        let nonzero =
+            _mm512_test_epi8_mask(digits, halves_from(a.zeros.as_ptr(), b.zeros.as_ptr()));
         (halves, nonzero == 0)
     }
 
@@ -1399,6 +1432,24 @@ mod avx512 {
         (high, low)
     }
 
+    /// The lanes whose power is within `low..=high`.
+    #[inline(always)]
+    unsafe fn within(powers: __m512i, low: i32, high: i32) -> __mmask8 {
+        _mm512_cmpge_epi64_mask(powers, _mm512_set1_epi64(i64::from(low)))
+            & _mm512_cmple_epi64_mask(powers, _mm512_set1_epi64(i64::from(high)))
+    }
+
+    /// Each lane's word `index` (0 to 31) of `words`, from four registers.
+    #[inline(always)]
+    unsafe fn picked(words: &[i64; 32], index: __m512i) -> __m512i {
+        let at = |k: usize| words.as_ptr().add(8 * k) as *const __m512i;
+        _mm512_mask_blend_epi64(
+            _mm512_test_epi64_mask(index, _mm512_set1_epi64(16)),
+            _mm512_permutex2var_epi64(_mm512_loadu_si512(at(0)), index, _mm512_loadu_si512(at(1))),
+            _mm512_permutex2var_epi64(_mm512_loadu_si512(at(2)), index, _mm512_loadu_si512(at(3))),
+        )
+    }
+
     /// The first of the 32 powers q whose 5^q [`eisel_lemire_eight`] picks from registers:
     /// numbers printed with 17 to 19 digits and decimal exponents from about -18 to 13.
     pub(super) const WINDOW_FIRST_POWER: i32 = -36;
@@ -1431,12 +1482,8 @@ mod avx512 {
     ) -> (__m512i, __mmask8) {
         use crate::powers_of_five::{LARGEST_POWER, POWERS_OF_FIVE, SMALLEST_POWER};
         let one = _mm512_set1_epi64(1);
-        let within = |low: i64, high: i64| {
-            _mm512_cmpge_epi64_mask(powers, _mm512_set1_epi64(low))
-                & _mm512_cmple_epi64_mask(powers, _mm512_set1_epi64(high))
-        };
         let zero = _mm512_cmpeq_epi64_mask(significands, _mm512_setzero_si512());
-        let in_table = within(i64::from(SMALLEST_POWER), i64::from(LARGEST_POWER));
+        let in_table = within(powers, SMALLEST_POWER, LARGEST_POWER);
         let leading_zeros = _mm512_lzcnt_epi64(significands);
         let normalized = _mm512_sllv_epi64(significands, leading_zeros);
         // Word 2i is 5^q's high word and 2i + 1 its low, i = q - SMALLEST_POWER (a power
@@ -1450,21 +1497,10 @@ mod avx512 {
         let word = _mm512_slli_epi64::<1>(row);
         // Where every lane's power is within the window (the powers most numbers are printed
         // with), its words are picked from registers: a gather waits longer.
-        let windowed = within(
-            i64::from(WINDOW_FIRST_POWER),
-            i64::from(WINDOW_FIRST_POWER) + 31,
-        ) == 0xFF;
+        let windowed = within(powers, WINDOW_FIRST_POWER, WINDOW_FIRST_POWER + 31) == 0xFF;
         let in_window = _mm512_sub_epi64(powers, _mm512_set1_epi64(i64::from(WINDOW_FIRST_POWER)));
-        let pick = |words: &[i64; 32]| {
-            let at = |k: usize| _mm512_loadu_si512(words.as_ptr().add(8 * k) as *const __m512i);
-            _mm512_mask_blend_epi64(
-                _mm512_test_epi64_mask(in_window, _mm512_set1_epi64(16)),
-                _mm512_permutex2var_epi64(at(0), in_window, at(1)),
-                _mm512_permutex2var_epi64(at(2), in_window, at(3)),
-            )
-        };
         let five_high = if windowed {
-            pick(&WINDOW_OF_FIVE[0])
+            picked(&WINDOW_OF_FIVE[0], in_window)
         } else {
             _mm512_i64gather_epi64::<8>(word, table)
         };
@@ -1475,7 +1511,7 @@ mod avx512 {
         let undecided = _mm512_cmpeq_epi64_mask(_mm512_and_si512(high, below), below);
         if undecided != 0 {
             let five_low = if windowed {
-                pick(&WINDOW_OF_FIVE[1])
+                picked(&WINDOW_OF_FIVE[1], in_window)
             } else {
                 _mm512_i64gather_epi64::<8>(_mm512_add_epi64(word, one), table)
             };
@@ -1485,7 +1521,7 @@ mod avx512 {
             low = _mm512_mask_mov_epi64(low, undecided, sum);
             high = _mm512_mask_add_epi64(high, undecided & carry, high, one);
         }
-        let unsure = _mm512_cmpeq_epi64_mask(low, _mm512_set1_epi64(-1)) & !within(-27, 55);
+        let unsure = _mm512_cmpeq_epi64_mask(low, _mm512_set1_epi64(-1)) & !within(powers, -27, 55);
         let upper_bit = _mm512_srli_epi64::<63>(high);
         let shift = _mm512_add_epi64(upper_bit, _mm512_set1_epi64(9));
         let mut mantissa = _mm512_srlv_epi64(high, shift);
@@ -1500,7 +1536,7 @@ mod avx512 {
         );
         let subnormal = _mm512_cmple_epi64_mask(biased_exponent, _mm512_setzero_si512());
         let tie = _mm512_cmple_epu64_mask(low, one)
-            & within(-4, 23)
+            & within(powers, -4, 23)
             & _mm512_cmpeq_epi64_mask(_mm512_and_si512(mantissa, _mm512_set1_epi64(3)), one)
             & _mm512_cmpeq_epi64_mask(_mm512_sllv_epi64(mantissa, shift), high);
         mantissa = _mm512_mask_and_epi64(mantissa, tie, mantissa, _mm512_set1_epi64(!1));
@@ -1732,25 +1768,35 @@ mod avx2 {
                 if EIGHT {
                     // Where eight cells from `k` start and their lengths, for the readers of
                     // eight (the row's last eight end before the carriage return, if any).
-                    let eight_at = |k: usize| {
-                        let begin = cell(k).0;
-                        let mut last_eight = [0u32; 8];
-                        let eight_ends = if k + 8 == n && carriage_return == 1 {
-                            last_eight.copy_from_slice(&row_ends[k..]);
-                            last_eight[7] -= 1;
-                            &last_eight
+                    // Where eight cells from `k` start and their lengths, for the readers of
+                    // eight (the row's last eight end before the carriage return, if any).
+                    // Called here, not in a closure: a closure would not take this function's
+                    // target features, and its vector steps would be calls in a portable build.
+                    let last_short = |k: usize| {
+                        if k + 8 == n {
+                            carriage_return as u32
                         } else {
-                            &row_ends[k..k + 8]
-                        };
-                        super::avx512::starts_and_lengths(begin, eight_ends)
+                            0
+                        }
                     };
                     while k + 8 <= n {
-                        let eight = eight_at(k);
+                        let eight = super::avx512::starts_and_lengths(
+                            cell(k).0,
+                            &row_ends[k..],
+                            last_short(k),
+                        );
                         if k + 16 <= n
                             && super::avx512::read_sixteen(
                                 shapes,
                                 text,
-                                [eight, eight_at(k + 8)],
+                                [
+                                    eight,
+                                    super::avx512::starts_and_lengths(
+                                        cell(k + 8).0,
+                                        &row_ends[k + 8..],
+                                        last_short(k + 8),
+                                    ),
+                                ],
                                 &targets[k..k + 16],
                                 done,
                                 gaps.is_some(),
@@ -1795,13 +1841,12 @@ mod avx2 {
                 // pairs (measured: faster from three cells on).
                 if EIGHT && k + 8 > n && k + 3 <= n && n >= 8 {
                     let last = n - 8;
-                    let mut last_eight = [0u32; 8];
-                    last_eight.copy_from_slice(&row_ends[last..]);
-                    last_eight[7] -= carriage_return as u32;
+                    let cells = &row_ends[last..];
+                    let short = carriage_return as u32;
                     if super::avx512::read_eight(
                         shapes,
                         text,
-                        super::avx512::starts_and_lengths(cell(last).0, &last_eight),
+                        super::avx512::starts_and_lengths(cell(last).0, cells, short),
                         &targets[last..last + 8],
                         done,
                         gaps.is_some(),
