@@ -114,19 +114,49 @@ pub(crate) fn cells(line: &str) -> Vec<&str> {
 
 /// Read an EMGworks CSV export (see the module's text).
 pub(crate) fn read_emgworks(path: &Path, options: &ReadOptions) -> Result<Table> {
+    if FAST_PAIRS.with(|f| f.get()) {
+        if let Some(table) = emgworks_by_blocks(path, options) {
+            return Ok(table);
+        }
+    }
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, &e))?;
     // EMGworks, a Windows program, may write its units (°/s) in Latin-1 rather than UTF-8.
     let text = crate::text::utf8_or_latin1(&bytes);
     let mut lines = crate::text::lines(&text)
         .enumerate()
         .map(|(i, l)| (i + 1, l));
+    let Some((channels, _)) = emgworks_head(path, &mut lines)? else {
+        return Err(no_header(path));
+    };
+    let mut table = read_pairs(
+        path,
+        options,
+        &channels,
+        (lines, Some(&text)),
+        "Delsys EMGworks",
+    )?;
+    table.time_label = "X[s]".to_string();
+    Ok(table)
+}
+
+fn no_header(path: &Path) -> Error {
+    Error::in_file(
+        path,
+        "an EMGworks export without its header row (X[s], then each channel's name)",
+    )
+}
+
+/// The channels of the `Label:` lines and the header row's line number, from an export's
+/// first lines (numbered from 1; the header row the last taken), its header checked against
+/// them; None where the lines end before the header row.
+fn emgworks_head<'a>(
+    path: &Path,
+    lines: &mut impl Iterator<Item = (usize, &'a str)>,
+) -> Result<Option<(Vec<Channel>, usize)>> {
     let mut channels: Vec<Channel> = Vec::new();
-    let header = loop {
+    let (header_line, header) = loop {
         let Some((number, line)) = lines.next() else {
-            return Err(Error::in_file(
-                path,
-                "an EMGworks export without its header row (X[s], then each channel's name)",
-            ));
+            return Ok(None);
         };
         let line = line.trim_start_matches('\u{feff}');
         let content = line.trim_end_matches(|c: char| c == ',' || c.is_whitespace());
@@ -137,7 +167,6 @@ pub(crate) fn read_emgworks(path: &Path, options: &ReadOptions) -> Result<Table>
         }
         // Trigger lines ("Start Trigger Method: None") and blank lines carry no data.
     };
-    let (header_line, header) = header;
     let names = cells(header);
     let expected: Vec<&str> = channels
         .iter()
@@ -154,15 +183,65 @@ pub(crate) fn read_emgworks(path: &Path, options: &ReadOptions) -> Result<Table>
             ),
         ));
     }
-    let mut table = read_pairs(
+    Ok(Some((channels, header_line)))
+}
+
+/// An EMGworks export read a block at a time, as .sto and CSV files are (the next block read
+/// while this one is parsed; the text never held whole): the head, then every row by the
+/// block reader. None wherever anything is not as [`read_pairs`] would read it without a
+/// word — a row that reader refuses, a value not a number, a time cell off the clock by more
+/// than a millionth (whose text this does not keep), an error in the head or the rows — and
+/// the export is then read whole as before, whose table or error it is.
+fn emgworks_by_blocks(path: &Path, options: &ReadOptions) -> Option<Table> {
+    let mut blocks = crate::blocks::Blocks::open(path).ok()?;
+    let (channels, header_line) = blocks
+        .head(path, |bytes, at_end| {
+            // Decoded as the whole text would be: the rows after these lines, read as
+            // numbers below, are ASCII wherever this path gives the table.
+            let text = crate::text::utf8_or_latin1(bytes);
+            let mut lines = crate::text::lines(&text)
+                .enumerate()
+                .map(|(i, l)| (i + 1, l));
+            match emgworks_head(path, &mut lines)? {
+                Some((channels, header_line)) => {
+                    // Through the header row's line end (Latin-1 keeps every byte one
+                    // character, so its lines are the bytes' lines).
+                    let used = memchr::memchr_iter(b'\n', bytes)
+                        .nth(header_line - 1)
+                        .map_or(bytes.len(), |end| end + 1);
+                    Ok(Some(((channels, header_line), used)))
+                }
+                None if at_end => Err(no_header(path)),
+                None => Ok(None),
+            }
+        })
+        .ok()?;
+    let (kept, fastest) = kept_channels(path, &channels).ok()?;
+    let first = &channels[kept[0]];
+    let width = 2 * channels.len();
+    let labels = column_labels(width);
+    let with_gaps = gaps_allowed(options);
+    let format = pairs_format(path, &labels, &kept, &with_gaps);
+    let out = blocks.rows(&format, header_line + 1).ok()?;
+    let clock = Clock {
+        start_s: first.start_s,
+        step: 1.0 / fastest,
+        width,
+        first_index: 0,
+    };
+    let pairs = checked_pairs(path, options, &kept, clock, out, None)?;
+    let mut table = pairs_table(
         path,
-        options,
-        &channels,
-        (lines, Some(&text)),
+        (&channels, &kept, fastest),
+        first.points,
+        pairs,
         "Delsys EMGworks",
-    )?;
+    )
+    .ok()?;
     table.time_label = "X[s]".to_string();
-    Ok(table)
+    #[cfg(test)]
+    BY_BLOCKS.with(|count| count.set(count.get() + 1));
+    Some(table)
 }
 
 /// Half a unit of the last digit of a number printed in fixed notation (`0.0007941` → 5e-8);
@@ -223,27 +302,9 @@ pub(crate) fn read_pairs<'a>(
     (lines, text): (impl Iterator<Item = (usize, &'a str)>, Option<&'a str>),
     software: &str,
 ) -> Result<Table> {
-    let fastest = channels.iter().map(|c| c.rate_hz).fold(0.0, f64::max);
-    let same_rate = |c: &Channel| (c.rate_hz - fastest).abs() <= 1e-9 * fastest;
-    let kept: Vec<usize> = (0..channels.len())
-        .filter(|&k| same_rate(&channels[k]))
-        .collect();
-    let Some(&first_kept) = kept.first() else {
-        return Err(Error::in_file(path, "an export without channels"));
-    };
+    let (kept, fastest) = kept_channels(path, channels)?;
+    let first_kept = kept[0];
     let first = &channels[first_kept];
-    for &k in &kept[1..] {
-        let c = &channels[k];
-        if c.start_s != first.start_s || c.points != first.points {
-            return Err(Error::in_file(
-                path,
-                format!(
-                    "channels '{}' and '{}' run at the same rate but start or end at different times ({:?} s, {:?} points against {:?} s, {:?}): export them on one clock",
-                    first.name, c.name, first.start_s, first.points, c.start_s, c.points
-                ),
-            ));
-        }
-    }
     let mut start_s = first.start_s;
     let step = 1.0 / fastest;
     let mut time = Vec::new();
@@ -367,6 +428,65 @@ thread_local! {
     static BY_BLOCKS: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
 }
 
+/// The channels at the highest rate (their indexes) and that rate, checked to start and end
+/// together.
+fn kept_channels(path: &Path, channels: &[Channel]) -> Result<(Vec<usize>, f64)> {
+    let fastest = channels.iter().map(|c| c.rate_hz).fold(0.0, f64::max);
+    let same_rate = |c: &Channel| (c.rate_hz - fastest).abs() <= 1e-9 * fastest;
+    let kept: Vec<usize> = (0..channels.len())
+        .filter(|&k| same_rate(&channels[k]))
+        .collect();
+    let Some(&first_kept) = kept.first() else {
+        return Err(Error::in_file(path, "an export without channels"));
+    };
+    let first = &channels[first_kept];
+    for &k in &kept[1..] {
+        let c = &channels[k];
+        if c.start_s != first.start_s || c.points != first.points {
+            return Err(Error::in_file(
+                path,
+                format!(
+                    "channels '{}' and '{}' run at the same rate but start or end at different times ({:?} s, {:?} points against {:?} s, {:?}): export them on one clock",
+                    first.name, c.name, first.start_s, first.points, c.start_s, c.points
+                ),
+            ));
+        }
+    }
+    Ok((kept, fastest))
+}
+
+/// Labels of the block reader's columns (its errors are not shown: they send the rows to
+/// the reader of one row at a time).
+fn column_labels(width: usize) -> Vec<String> {
+    (0..width).map(|k| format!("column {k}")).collect()
+}
+
+/// The caller's options with gaps allowed: the slower channels' cells are empty past their
+/// end, gaps to the block reader, and left out; the kept channels' values are checked after
+/// against the caller's options.
+fn gaps_allowed(options: &ReadOptions) -> ReadOptions {
+    ReadOptions {
+        allow_gaps: true,
+        ..options.clone()
+    }
+}
+
+/// The block reader's format of a Delsys export's rows.
+fn pairs_format<'a>(
+    path: &'a Path,
+    labels: &'a [String],
+    kept: &[usize],
+    with_gaps: &'a ReadOptions,
+) -> crate::text::RowFormat<'a> {
+    crate::text::RowFormat {
+        path,
+        labels,
+        time_index: 2 * kept[0],
+        options: with_gaps,
+        fields: crate::text::Fields::Comma,
+    }
+}
+
 /// The clock of [`pairs_by_blocks`]: its start where known (from the header or an earlier
 /// row; else the first time cell's), the step between samples, the cells in a row, and the
 /// sample index of the first row.
@@ -392,22 +512,26 @@ fn pairs_by_blocks(
     clock: Clock,
     (rows, first_line): (&str, usize),
 ) -> Option<(Vec<f64>, Vec<Vec<f64>>)> {
-    let labels: Vec<String> = (0..clock.width).map(|k| format!("column {k}")).collect();
-    // The slower channels' cells are empty past their end: gaps to the block reader, and left
-    // out. The kept channels' values are checked below against the caller's options.
-    let with_gaps = ReadOptions {
-        allow_gaps: true,
-        ..options.clone()
-    };
-    let format = crate::text::RowFormat {
-        path,
-        labels: &labels,
-        time_index: 2 * kept[0],
-        options: &with_gaps,
-        fields: crate::text::Fields::Comma,
-    };
+    let labels = column_labels(clock.width);
+    let with_gaps = gaps_allowed(options);
+    let format = pairs_format(path, &labels, kept, &with_gaps);
     let mut out = crate::text::Columns::new(clock.width);
     crate::text::parse_block(&format, rows.as_bytes(), first_line, &mut out).ok()?;
+    checked_pairs(path, options, kept, clock, out, Some((rows, first_line)))
+}
+
+/// The kept channels' clock and values from the block reader's columns of all the rows, as
+/// [`pairs_by_blocks`] checks them; a time cell off the clock by more than a millionth is
+/// checked on its text where the rows' text (and its first line's number) is given, else it
+/// gives None.
+fn checked_pairs(
+    path: &Path,
+    options: &ReadOptions,
+    kept: &[usize],
+    clock: Clock,
+    mut out: crate::text::Columns,
+    text: Option<(&str, usize)>,
+) -> Option<(Vec<f64>, Vec<Vec<f64>>)> {
     let first_time = *out.values[2 * kept[0]].first()?;
     let start = match clock.start_s {
         Some(start) => start,
@@ -447,6 +571,10 @@ fn pairs_by_blocks(
     // Those are checked on their text as the rows read one by one check them (a clock printed
     // with 7 decimals, as Discover prints it, is 5e-8 s off in its first rows): their lines
     // found in order, line numbers as the block reader counts them.
+    if off_clock.is_empty() {
+        return Some((time, columns));
+    }
+    let (rows, first_line) = text?;
     off_clock.sort_unstable();
     let mut lines = crate::text::lines(rows).zip(first_line..).peekable();
     for (row, k) in off_clock {
@@ -633,6 +761,37 @@ pub(crate) mod tests {
             by_blocks > least && read_ok > least,
             "{by_blocks} by blocks, {read_ok} read"
         );
+    }
+
+    #[test]
+    fn an_export_read_a_block_at_a_time_as_read_whole() {
+        let fixture = std::fs::read(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../tests/fixtures/emgworks_export.csv"
+        ))
+        .unwrap();
+        let dir = std::env::temp_dir().join(format!("myodyn_emgworks_{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("export.csv");
+        let lf = String::from_utf8_lossy(&fixture).replace("\r\n", "\n");
+        // As written (Latin-1, LF), as UTF-8 with CRLF, and with a byte-order mark.
+        let crlf = lf.replace('\n', "\r\n").into_bytes();
+        let marked = [b"\xEF\xBB\xBF".as_slice(), lf.as_bytes()].concat();
+        for bytes in [fixture.clone(), crlf, marked] {
+            std::fs::write(&path, &bytes).unwrap();
+            for allow_gaps in [false, true] {
+                let options = ReadOptions {
+                    allow_gaps,
+                    ..ReadOptions::default()
+                };
+                let by_blocks = emgworks_by_blocks(&path, &options).expect("read by blocks");
+                FAST_PAIRS.with(|f| f.set(false));
+                let whole = read_emgworks(&path, &options).unwrap();
+                FAST_PAIRS.with(|f| f.set(true));
+                assert_eq!(format!("{by_blocks:?}"), format!("{whole:?}"));
+            }
+        }
+        std::fs::remove_dir_all(&dir).ok();
     }
 
     #[test]
