@@ -170,14 +170,14 @@ fn plain_frame(line: &[u8]) -> Option<(i64, i64)> {
     let mut whole = || {
         let negative = line.get(at) == Some(&b'-');
         at += usize::from(negative);
-        let digits = line[at..].iter().take_while(|b| b.is_ascii_digit()).count();
-        if digits == 0 || digits > 18 || line.get(at + digits) != Some(&b',') {
+        let (magnitude, end) = crate::text::digit_run(line, at, 0);
+        let digits = end - at;
+        if digits == 0 || digits > 18 || line.get(end) != Some(&b',') {
             return None;
         }
-        let magnitude = line[at..at + digits]
-            .iter()
-            .fold(0i64, |n, b| 10 * n + i64::from(b - b'0'));
-        at += digits + 1;
+        at = end + 1;
+        // Below 10^18: exact, and within i64.
+        let magnitude = magnitude as i64;
         Some(if negative { -magnitude } else { magnitude })
     };
     Some((whole()?, whole()?))

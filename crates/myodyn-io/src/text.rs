@@ -740,7 +740,7 @@ fn leading_digits(bytes: &[u8]) -> (u64, usize) {
 /// A run of digits from `bytes[at..]` appended to `significand` (wrapping: a run too long to
 /// be exact is refused by its caller by its count): the new significand and the end of the run.
 #[inline(always)]
-fn digit_run(bytes: &[u8], mut at: usize, mut significand: u64) -> (u64, usize) {
+pub(crate) fn digit_run(bytes: &[u8], mut at: usize, mut significand: u64) -> (u64, usize) {
     loop {
         let (value, count) = leading_digits(&bytes[at..]);
         significand = significand
