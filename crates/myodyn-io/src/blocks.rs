@@ -32,6 +32,8 @@ pub(crate) struct Blocks<R> {
     dropped: u64,
     /// Data bytes read at a time.
     block_bytes: usize,
+    /// The rows the head says follow (a .sto's `nRows`, a Delsys export's points), if any.
+    rows_said: Option<usize>,
 }
 
 impl Blocks<std::fs::File> {
@@ -53,7 +55,15 @@ impl<R: Read> Blocks<R> {
             length,
             dropped: 0,
             block_bytes: BLOCK_BYTES,
+            rows_said: None,
         }
+    }
+
+    /// The rows the head says follow: the columns are sized to them where the first block's
+    /// bytes per row do not say otherwise (the head may be stale, and a row count is no
+    /// reason to allocate more than the text can hold).
+    pub fn rows_said(&mut self, rows: Option<usize>) {
+        self.rows_said = rows;
     }
 
     /// Read data in blocks of `bytes` (tests: many blocks from a small text).
@@ -187,7 +197,14 @@ impl<R: Read> Blocks<R> {
                 if let Some(length) = self.length {
                     let left = length.saturating_sub(self.dropped + self.start as u64) as f64;
                     let lines = memchr::memchr_iter(b'\n', block).count() + 1;
-                    out.reserve((1.02 * left * lines as f64 / whole as f64) as usize + 16);
+                    let estimate = (1.02 * left * lines as f64 / whole as f64) as usize + 16;
+                    // A Delsys export's first rows hold its slower channels' cells too, so
+                    // the estimate is short, and short columns are copied as they grow.
+                    let rows = self
+                        .rows_said
+                        .filter(|&said| said / 2 <= estimate && said <= 2 * estimate)
+                        .unwrap_or(estimate);
+                    out.reserve(rows);
                 }
             }
             let (reader, at_end, block_bytes) = (&mut self.reader, self.at_end, self.block_bytes);

@@ -21,6 +21,10 @@ use std::path::Path;
 
 const TIME_SERIES: &str = "Time Series (s)";
 
+/// Lines that may hold the head: the row of column names within the first 40, then the rows
+/// of rates and of sample periods.
+const HEAD_LINES: usize = 43;
+
 /// Whether a file's first line is a Trigno Discover export's.
 pub(crate) fn is_discover(first_line: &str) -> bool {
     let line = first_line.trim_start_matches('\u{feff}').trim_start();
@@ -42,14 +46,13 @@ fn name_and_unit(cell: &str) -> (String, Option<String>) {
 pub(crate) fn read_discover(path: &Path, options: &ReadOptions) -> Result<Table> {
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, &e))?;
     let text = crate::text::utf8_or_latin1(&bytes);
-    let lines: Vec<(usize, &str)> = crate::text::lines(&text)
-        .enumerate()
-        .map(|(i, l)| (i + 1, l))
-        .collect();
-    // The column names are within the first lines; the data follow.
+    let numbered = || crate::text::lines(&text).enumerate().map(|(i, l)| (i + 1, l));
+    // The head's lines: the column names are within the first 40, then the rates and the
+    // periods; the data follow.
+    let lines: Vec<(usize, &str)> = numbered().take(HEAD_LINES).collect();
     let Some(names_at) = lines
         .iter()
-        .take(40)
+        .take(HEAD_LINES - 3)
         .position(|(_, l)| cells(l).iter().any(|c| c.ends_with(TIME_SERIES)))
     else {
         let hint = if text.lines().take(10).any(|l| l.contains(';')) {
@@ -154,10 +157,7 @@ pub(crate) fn read_discover(path: &Path, options: &ReadOptions) -> Result<Table>
         path,
         options,
         &channels,
-        (
-            lines[data_from.min(lines.len())..].iter().copied(),
-            Some(&text),
-        ),
+        (numbered().skip(data_from), Some(&text)),
         "Delsys Trigno Discover",
     )?;
     table.time_label = format!("{} {TIME_SERIES}", channels[0].name);

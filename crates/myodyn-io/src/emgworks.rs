@@ -222,6 +222,7 @@ fn emgworks_by_blocks(path: &Path, options: &ReadOptions) -> Option<Table> {
     let labels = column_labels(width);
     let with_gaps = gaps_allowed(options);
     let format = pairs_format(path, &labels, &kept, &with_gaps);
+    blocks.rows_said(first.points);
     let out = blocks.rows(&format, header_line + 1).ok()?;
     let clock = Clock {
         start_s: first.start_s,
@@ -545,24 +546,26 @@ fn checked_pairs(
     // (row, channel) of the time cells further off the clock than a millionth.
     let mut off_clock: Vec<(usize, usize)> = Vec::new();
     let mut columns = Vec::with_capacity(kept.len());
+    // NaN (an empty cell) is off the clock too.
+    let within = |printed: f64, t: f64| (printed - t).abs() <= 1e-6 * t.abs().max(step) + 1e-9;
+    let number = |v: f64| v.is_finite() || (options.allow_gaps && v.is_nan());
     for &k in kept {
         let clock_cells = &out.values[2 * k];
-        off_clock.extend(
-            clock_cells
-                .iter()
-                .zip(&time)
-                .enumerate()
-                // NaN (an empty cell) is off the clock too.
-                .filter(|(_, (printed, t))| {
-                    let within = (*printed - *t).abs() <= 1e-6 * t.abs().max(step) + 1e-9;
-                    !within
-                })
-                .map(|(row, _)| (row, k)),
-        );
+        // 64 rows at a time without a branch per cell, so that the loop is vectorised; the
+        // cells off the clock are looked for only where there are some.
+        for (at, (printed, times)) in clock_cells.chunks(64).zip(time.chunks(64)).enumerate() {
+            let all_within = (printed.iter().zip(times))
+                .fold(true, |all, (&printed, &t)| all & within(printed, t));
+            if !all_within {
+                off_clock.extend(
+                    (printed.iter().zip(times).enumerate())
+                        .filter(|(_, (&printed, &t))| !within(printed, t))
+                        .map(|(row, _)| (64 * at + row, k)),
+                );
+            }
+        }
         let values = std::mem::take(&mut out.values[2 * k + 1]);
-        let numbers = values
-            .iter()
-            .all(|v| v.is_finite() || (options.allow_gaps && v.is_nan()));
+        let numbers = values.iter().fold(true, |all, &v| all & number(v));
         if !numbers {
             return None;
         }
@@ -577,11 +580,16 @@ fn checked_pairs(
     let (rows, first_line) = text?;
     off_clock.sort_unstable();
     let mut lines = crate::text::lines(rows).zip(first_line..).peekable();
+    // The cells of the row last split: a row's channels are off the clock together.
+    let mut split: (usize, Vec<&str>) = (usize::MAX, Vec::new());
     for (row, k) in off_clock {
         let number = out.lines[row];
-        while lines.next_if(|&(_, n)| n < number).is_some() {}
-        let (line, _) = lines.peek().copied().filter(|&(_, n)| n == number)?;
-        let cell = cells(line).get(2 * k).copied().unwrap_or("");
+        if split.0 != row {
+            while lines.next_if(|&(_, n)| n < number).is_some() {}
+            let (line, _) = lines.peek().copied().filter(|&(_, n)| n == number)?;
+            split = (row, cells(line));
+        }
+        let cell = split.1.get(2 * k).copied().unwrap_or("");
         let sample = (time[row], start, step, 1.0 / step);
         check_clock(path, (cell, first + row), sample, &String::new).ok()?;
     }

@@ -108,6 +108,7 @@ fn read_blocks(
         time_index,
         first_line,
     } = blocks.head(path, |text, at_end| head_of(path, text, at_end, options))?;
+    blocks.rows_said(header.n_rows);
     let parsed = blocks.rows(
         &RowFormat {
             path,

@@ -207,10 +207,8 @@ pub(crate) fn build_table(
 ) -> Result<Table> {
     let time_index = time_index_of(path, &labels, options)?;
     let n_columns = labels.len();
-    let mut parsed = Columns {
-        lines: Vec::with_capacity(rows.len()),
-        values: vec![Vec::with_capacity(rows.len()); n_columns],
-    };
+    let mut parsed = Columns::new(n_columns);
+    parsed.reserve(rows.len());
     for row in &rows {
         if row.cells.len() != n_columns {
             return Err(Error::at(
@@ -296,6 +294,9 @@ pub(crate) enum Fields {
 pub(crate) struct Columns {
     pub lines: Vec<usize>,
     pub values: Vec<Vec<f64>>,
+    /// Times the columns had to grow past their sizing (tests).
+    #[cfg(test)]
+    pub grown: usize,
 }
 
 impl Columns {
@@ -303,6 +304,8 @@ impl Columns {
         Columns {
             lines: Vec::new(),
             values: vec![Vec::new(); n_columns],
+            #[cfg(test)]
+            grown: 0,
         }
     }
 
@@ -333,6 +336,10 @@ impl Columns {
         let more = total.max(held / 8);
         if self.lines.capacity() - held < total {
             self.lines.reserve_exact(more);
+            #[cfg(test)]
+            {
+                self.grown += 1;
+            }
         }
         for column in &mut self.values {
             if column.capacity() - held < total {
@@ -1183,6 +1190,42 @@ pub(crate) mod tests {
                     .in_blocks_of(block_bytes)
                     .rows(&format, 2)
             })
+    }
+
+    #[test]
+    fn columns_sized_to_the_rows_said_do_not_grow() {
+        // As in a Delsys export: the first rows hold the slower channels' cells too, so the
+        // first block's bytes per row say too few rows.
+        let mut text = String::new();
+        for row in 0..3000 {
+            let t = row as f64 * 0.001;
+            if row < 300 {
+                text.push_str(&format!("{t}\t0.123456789\t-0.98765432\t1.23456789e-05\n"));
+            } else {
+                text.push_str(&format!("{t}\t0.12345\t-0.9876\t1.2345e-05\n"));
+            }
+        }
+        let labels = labels();
+        let options = ReadOptions::default();
+        let format = format(&labels, &options, Fields::Storage);
+        let read = |said: Option<usize>| {
+            let mut blocks = crate::blocks::Blocks::new(text.as_bytes(), Some(text.len() as u64))
+                .in_blocks_of(4096);
+            blocks.rows_said(said);
+            blocks.rows(&format, 2).unwrap()
+        };
+        let unsaid = read(None);
+        assert!(
+            unsaid.grown > 0,
+            "the test's first block is not a short estimate"
+        );
+        let said = read(Some(3000));
+        assert_eq!(said.grown, 0);
+        assert_eq!(format!("{:?}", said.values), format!("{:?}", unsaid.values));
+        // A count far from what the text holds (a stale or made-up header) is not taken.
+        let stale = read(Some(3_000_000));
+        assert!(stale.grown > 0);
+        assert_eq!(stale.lines, said.lines);
     }
 
     #[test]
