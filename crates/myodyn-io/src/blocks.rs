@@ -34,6 +34,9 @@ pub(crate) struct Blocks<R> {
     block_bytes: usize,
     /// The rows the head says follow (a .sto's `nRows`, a Delsys export's points), if any.
     rows_said: Option<usize>,
+    /// The first block of rows, where kept.
+    first_block: Option<Vec<u8>>,
+    keep_first_block: bool,
 }
 
 impl Blocks<std::fs::File> {
@@ -56,7 +59,21 @@ impl<R: Read> Blocks<R> {
             dropped: 0,
             block_bytes: BLOCK_BYTES,
             rows_said: None,
+            first_block: None,
+            keep_first_block: false,
         }
+    }
+
+    /// Keep a copy of the first block of rows that [`Blocks::rows`] parses: a Delsys export's
+    /// time cells off the clock by more than a millionth, printed with 7 decimals in its
+    /// first rows, are checked on their text.
+    pub fn keep_first_block(&mut self) {
+        self.keep_first_block = true;
+    }
+
+    /// The first block of rows kept (whole lines), where it is text.
+    pub fn first_block(&self) -> Option<&str> {
+        std::str::from_utf8(self.first_block.as_deref()?).ok()
     }
 
     /// The rows the head says follow: the columns are sized to them where the first block's
@@ -174,6 +191,7 @@ impl<R: Read> Blocks<R> {
         let mut spare: Vec<u8> = Vec::new();
         let mut line = first_line;
         let mut sized = false;
+        let mut first_block = None;
         self.fill(format.path, FIRST_BLOCK_BYTES.min(self.block_bytes))?;
         while self.buffer.len() > self.start {
             let held = &self.buffer[self.start..];
@@ -189,6 +207,9 @@ impl<R: Read> Blocks<R> {
                 continue;
             }
             let (block, rest) = held.split_at(whole);
+            if !sized && self.keep_first_block {
+                first_block = Some(block.to_vec());
+            }
             if !sized {
                 // The rows to come, from this block's lines per byte (2 % more: later rows are
                 // a little longer as time gains digits), so that the columns are allocated
@@ -234,6 +255,7 @@ impl<R: Read> Blocks<R> {
             self.at_end = next_at_end;
         }
         out.shrink_to_fit();
+        self.first_block = first_block;
         Ok(out)
     }
 }

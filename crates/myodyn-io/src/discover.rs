@@ -13,13 +13,18 @@
 //! named in a note. A channel is named as Discover names it (`EMG 1`) where that is unique,
 //! else by its sensor too (`Avanti Sensor 3 (89563): EMG 1`); units come from the names.
 
-use crate::emgworks::{cells, read_pairs, Channel};
+use crate::emgworks::{
+    cells, checked_pairs, column_labels, gaps_allowed, pairs_format, read_pairs, Channel, PairRows,
+};
 use crate::error::{Error, Result};
 use crate::table::Table;
 use crate::text::ReadOptions;
 use std::path::Path;
 
 const TIME_SERIES: &str = "Time Series (s)";
+
+/// The export's name in notes and errors.
+const SOFTWARE: &str = "Delsys Trigno Discover";
 
 /// Lines that may hold the head: the row of column names within the first 40, then the rows
 /// of rates and of sample periods.
@@ -42,14 +47,17 @@ fn name_and_unit(cell: &str) -> (String, Option<String>) {
     }
 }
 
-/// Read a Trigno Discover CSV export (see the module's text).
-pub(crate) fn read_discover(path: &Path, options: &ReadOptions) -> Result<Table> {
-    let bytes = std::fs::read(path).map_err(|e| Error::io(path, &e))?;
-    let text = crate::text::utf8_or_latin1(&bytes);
-    let numbered = || crate::text::lines(&text).enumerate().map(|(i, l)| (i + 1, l));
-    // The head's lines: the column names are within the first 40, then the rates and the
-    // periods; the data follow.
-    let lines: Vec<(usize, &str)> = numbered().take(HEAD_LINES).collect();
+/// What a Discover export's head says: its channels (named), the index among its lines of
+/// the first data row, and the collection length where given.
+struct Head {
+    channels: Vec<Channel>,
+    data_from: usize,
+    length_s: Option<f64>,
+}
+
+/// The head of an export from its first lines (numbered; `text` is the file's beginning).
+fn read_head(path: &Path, text: &str, lines: &[(usize, &str)]) -> Result<Head> {
+    // The column names are within the first 40 lines.
     let Some(names_at) = lines
         .iter()
         .take(HEAD_LINES - 3)
@@ -153,14 +161,6 @@ pub(crate) fn read_discover(path: &Path, options: &ReadOptions) -> Result<Table>
     {
         data_from += 1;
     }
-    let mut table = read_pairs(
-        path,
-        options,
-        &channels,
-        (numbered().skip(data_from), Some(&text)),
-        "Delsys Trigno Discover",
-    )?;
-    table.time_label = format!("{} {TIME_SERIES}", channels[0].name);
     // The collection length gives the fastest channels' samples: fewer rows is a cut file.
     let length_s = lines.iter().take(names_at).find_map(|(_, l)| {
         let row = cells(l);
@@ -168,8 +168,45 @@ pub(crate) fn read_discover(path: &Path, options: &ReadOptions) -> Result<Table>
             .then(|| row.get(1).and_then(|c| c.parse::<f64>().ok()))
             .flatten()
     });
-    let fastest = channels.iter().map(|c| c.rate_hz).fold(0.0, f64::max);
-    if let Some(length_s) = length_s.filter(|l| l.is_finite() && *l > 0.0) {
+    Ok(Head {
+        channels,
+        data_from,
+        length_s,
+    })
+}
+
+/// Read a Trigno Discover CSV export (see the module's text).
+pub(crate) fn read_discover(path: &Path, options: &ReadOptions) -> Result<Table> {
+    if crate::emgworks::fast_pairs() {
+        if let Some(table) = discover_by_blocks(path, options) {
+            return Ok(table);
+        }
+    }
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, &e))?;
+    let text = crate::text::utf8_or_latin1(&bytes);
+    let numbered = || {
+        crate::text::lines(&text)
+            .enumerate()
+            .map(|(i, l)| (i + 1, l))
+    };
+    let lines: Vec<(usize, &str)> = numbered().take(HEAD_LINES).collect();
+    let head = read_head(path, &text, &lines)?;
+    let mut table = read_pairs(
+        path,
+        options,
+        &head.channels,
+        (numbered().skip(head.data_from), Some(&text)),
+        SOFTWARE,
+    )?;
+    finish(path, &head, &mut table)?;
+    Ok(table)
+}
+
+/// The table's time label, and its rows checked against the collection length.
+fn finish(path: &Path, head: &Head, table: &mut Table) -> Result<()> {
+    table.time_label = format!("{} {TIME_SERIES}", head.channels[0].name);
+    let fastest = fastest_rate(&head.channels);
+    if let Some(length_s) = head.length_s.filter(|l| l.is_finite() && *l > 0.0) {
         let expected = (length_s * fastest).round();
         if (table.n_rows() as f64) + 1.0 < expected {
             return Err(Error::in_file(
@@ -181,7 +218,83 @@ pub(crate) fn read_discover(path: &Path, options: &ReadOptions) -> Result<Table>
             ));
         }
     }
-    Ok(table)
+    Ok(())
+}
+
+fn fastest_rate(channels: &[Channel]) -> f64 {
+    channels.iter().map(|c| c.rate_hz).fold(0.0, f64::max)
+}
+
+/// An export read a block at a time (the text never held whole): the head and the rows
+/// before the first of just the channels' cells (those carrying a markers table) read one
+/// by one, then the rest by the block reader, as [`read_pairs`] reads them from the whole
+/// text. None wherever anything is not as that reads it without a word — a row the block
+/// reader refuses, a value not a number, a time cell off the clock by more than a millionth
+/// past the first block (whose text is kept), an error — and the export is then read whole,
+/// whose table or error it is.
+fn discover_by_blocks(path: &Path, options: &ReadOptions) -> Option<Table> {
+    let mut blocks = crate::blocks::Blocks::open(path).ok()?;
+    // Any error here sends the export to be read whole, which gives its own.
+    let read_whole = || Error::in_file(path, "read whole");
+    let (head, before_blocks, first_block_line) = blocks
+        .head(path, |bytes, at_end| {
+            let text = crate::text::utf8_or_latin1(bytes);
+            let lines: Vec<(usize, &str)> = (crate::text::lines(&text).enumerate())
+                .map(|(i, l)| (i + 1, l))
+                .collect();
+            if !at_end && lines.len() <= HEAD_LINES {
+                return Ok(None);
+            }
+            let head = read_head(path, &text, &lines[..lines.len().min(HEAD_LINES)])?;
+            let width = 2 * head.channels.len();
+            let wide = |line: &str| memchr::memchr_iter(b',', line.as_bytes()).count() + 1;
+            let Some(first) =
+                (lines.iter().skip(head.data_from)).position(|&(_, l)| wide(l) == width)
+            else {
+                // Read on to the first row of just the channels' cells; an export without
+                // one is read whole.
+                return if at_end { Err(read_whole()) } else { Ok(None) };
+            };
+            let first = head.data_from + first;
+            let before: Vec<(usize, String)> = (lines[head.data_from..first].iter())
+                .map(|&(number, line)| (number, line.to_string()))
+                .collect();
+            let number = lines[first].0;
+            // Through the line end before that row (Latin-1 keeps every byte one character,
+            // so its lines are the bytes' lines).
+            let used = match number - 1 {
+                0 => 0,
+                ends => {
+                    let end = memchr::memchr_iter(b'\n', bytes).nth(ends - 1);
+                    end.ok_or_else(read_whole)? + 1
+                }
+            };
+            Ok(Some(((head, before, number), used)))
+        })
+        .ok()?;
+    let mut rows = PairRows::new(path, options, &head.channels).ok()?;
+    for (number, line) in &before_blocks {
+        rows.push(*number, line).ok()?;
+    }
+    let labels = column_labels(rows.width());
+    let with_gaps = gaps_allowed(options);
+    let format = pairs_format(path, &labels, rows.kept(), &with_gaps);
+    // The collection length says the rows to come.
+    let fastest = fastest_rate(&head.channels);
+    blocks.rows_said(head.length_s.map(|l| (l * fastest).round() as usize));
+    blocks.keep_first_block();
+    let out = blocks.rows(&format, first_block_line).ok()?;
+    let first_block = blocks.first_block().map(|text| (text, first_block_line));
+    let pairs = checked_pairs(path, options, rows.kept(), rows.clock(), out, first_block)?;
+    rows.extend(pairs);
+    let mut table = rows.table(SOFTWARE).ok()?;
+    finish(path, &head, &mut table).ok()?;
+    #[cfg(test)]
+    {
+        crate::emgworks::BY_BLOCKS.with(|count| count.set(count.get() + 1));
+        crate::emgworks::STREAMED.with(|count| count.set(count.get() + 1));
+    }
+    Some(table)
 }
 
 #[cfg(test)]
@@ -204,6 +317,64 @@ mod tests {
             ((4, 5), 3),
             400,
         );
+    }
+
+    #[test]
+    fn a_long_export_read_a_block_at_a_time_as_read_whole() {
+        use crate::emgworks::{tests::one_by_one, STREAMED};
+        let fixture = std::fs::read(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../tests/fixtures/discover_export.csv"
+        ))
+        .unwrap();
+        let fixture = String::from_utf8_lossy(&fixture).replace("\r\n", "\n");
+        // The head and the two rows with the markers table, then 2.4 MB of rows (the first
+        // block is 1 MB): 7-decimal clocks, off by more than a millionth in the first rows.
+        let (rate, rows) = (1259.2593, 40_000);
+        let mut text: String = fixture.lines().take(10).map(|l| format!("{l}\n")).collect();
+        text = text.replace(
+            "Collection Length (seconds):, 0.7941",
+            &format!("Collection Length (seconds):, {:.4}", rows as f64 / rate),
+        );
+        for row in 2..rows {
+            let t = row as f64 / rate;
+            let (a, b) = ((row * 7919 % 20001) as f64, (row * 104729 % 30011) as f64);
+            let (a, b) = (a * 1e-7 - 0.001, 0.0015 - b * 1e-7);
+            text.push_str(&format!("{t:.7}, {a:.7}, , , {t:.7}, {b:.7}, , \n"));
+        }
+        let dir = std::env::temp_dir().join(format!("myodyn_discover_{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("export.csv");
+        let options = ReadOptions::default();
+        let late_row = format!("{:.7}, ", 30_000.0 / rate);
+        for edited in [false, true] {
+            let text = if edited {
+                // A time cell past the first block off the clock: the same error both ways.
+                text.replacen(&late_row, "23.8000000, ", 1)
+            } else {
+                text.clone()
+            };
+            std::fs::write(&path, &text).unwrap();
+            let before = STREAMED.with(|count| count.get());
+            let fast = read_discover(&path, &options);
+            let streamed = STREAMED.with(|count| count.get()) - before;
+            let whole = one_by_one(|| read_discover(&path, &options));
+            match (&fast, &whole) {
+                (Ok(a), Ok(b)) => {
+                    assert_eq!(format!("{a:?}"), format!("{b:?}"));
+                    assert_eq!(a.n_rows(), rows);
+                    assert_eq!(streamed, 1);
+                }
+                (Err(a), Err(b)) => {
+                    assert!(edited, "{a}");
+                    assert_eq!(a.to_string(), b.to_string());
+                    assert!(a.to_string().contains("line 30009"), "{a}");
+                    assert_eq!(streamed, 0);
+                }
+                _ => panic!("{fast:?} against {whole:?}"),
+            }
+        }
+        std::fs::remove_dir_all(&dir).ok();
     }
 
     #[test]

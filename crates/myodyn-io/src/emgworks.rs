@@ -114,7 +114,7 @@ pub(crate) fn cells(line: &str) -> Vec<&str> {
 
 /// Read an EMGworks CSV export (see the module's text).
 pub(crate) fn read_emgworks(path: &Path, options: &ReadOptions) -> Result<Table> {
-    if FAST_PAIRS.with(|f| f.get()) {
+    if fast_pairs() {
         if let Some(table) = emgworks_by_blocks(path, options) {
             return Ok(table);
         }
@@ -216,32 +216,23 @@ fn emgworks_by_blocks(path: &Path, options: &ReadOptions) -> Option<Table> {
             }
         })
         .ok()?;
-    let (kept, fastest) = kept_channels(path, &channels).ok()?;
-    let first = &channels[kept[0]];
-    let width = 2 * channels.len();
-    let labels = column_labels(width);
+    let mut rows = PairRows::new(path, options, &channels).ok()?;
+    let labels = column_labels(rows.width());
     let with_gaps = gaps_allowed(options);
-    let format = pairs_format(path, &labels, &kept, &with_gaps);
-    blocks.rows_said(first.points);
+    let format = pairs_format(path, &labels, &rows.kept, &with_gaps);
+    blocks.rows_said(channels[rows.kept[0]].points);
+    blocks.keep_first_block();
     let out = blocks.rows(&format, header_line + 1).ok()?;
-    let clock = Clock {
-        start_s: first.start_s,
-        step: 1.0 / fastest,
-        width,
-        first_index: 0,
-    };
-    let pairs = checked_pairs(path, options, &kept, clock, out, None)?;
-    let mut table = pairs_table(
-        path,
-        (&channels, &kept, fastest),
-        first.points,
-        pairs,
-        "Delsys EMGworks",
-    )
-    .ok()?;
+    let first_block = blocks.first_block().map(|text| (text, header_line + 1));
+    let pairs = checked_pairs(path, options, &rows.kept, rows.clock(), out, first_block)?;
+    rows.extend(pairs);
+    let mut table = rows.table("Delsys EMGworks").ok()?;
     table.time_label = "X[s]".to_string();
     #[cfg(test)]
-    BY_BLOCKS.with(|count| count.set(count.get() + 1));
+    {
+        BY_BLOCKS.with(|count| count.set(count.get() + 1));
+        STREAMED.with(|count| count.set(count.get() + 1));
+    }
     Some(table)
 }
 
@@ -303,89 +294,145 @@ pub(crate) fn read_pairs<'a>(
     (lines, text): (impl Iterator<Item = (usize, &'a str)>, Option<&'a str>),
     software: &str,
 ) -> Result<Table> {
-    let (kept, fastest) = kept_channels(path, channels)?;
-    let first_kept = kept[0];
-    let first = &channels[first_kept];
-    let mut start_s = first.start_s;
-    let step = 1.0 / fastest;
-    let mut time = Vec::new();
-    let mut columns: Vec<Vec<f64>> = vec![Vec::new(); kept.len()];
-    let width = 2 * channels.len();
+    let mut rows = PairRows::new(path, options, channels)?;
     // Tried once, at the first row of just the channels' cells (a Discover export's first
     // rows may carry a markers table to their right).
-    let mut by_blocks = text.filter(|_| FAST_PAIRS.with(|f| f.get()));
-    let mut ended_at: Option<usize> = None;
+    let mut by_blocks = text.filter(|_| fast_pairs());
     for (number, line) in lines {
-        if let Some(text) = by_blocks.filter(|_| {
-            ended_at.is_none() && memchr::memchr_iter(b',', line.as_bytes()).count() + 1 == width
-        }) {
+        if let Some(text) = by_blocks.filter(|_| rows.at_block_row(line)) {
             by_blocks = None;
             // The lines are slices of the text: the rows from this one on.
             let from = line.as_ptr() as usize - text.as_ptr() as usize;
-            let clock = Clock {
-                start_s,
-                step,
-                width,
-                first_index: time.len(),
-            };
-            let rows = (&text[from..], number);
-            if let Some((more_time, more_columns)) =
-                pairs_by_blocks(path, options, &kept, clock, rows)
+            let block_rows = (&text[from..], number);
+            if let Some(more) = pairs_by_blocks(path, options, &rows.kept, rows.clock(), block_rows)
             {
-                time.extend(more_time);
-                for (column, more) in columns.iter_mut().zip(more_columns) {
-                    column.extend(more);
-                }
+                rows.extend(more);
                 #[cfg(test)]
                 BY_BLOCKS.with(|count| count.set(count.get() + 1));
                 break;
             }
         }
+        rows.push(number, line)?;
+    }
+    rows.table(software)
+}
+
+/// The rows of a Delsys export read one at a time, as [`read_pairs`] reads them: the kept
+/// channels (those at the `fastest` rate), their clock's start (the header's, else the first
+/// time cell's), the times and values so far, and the line where the kept channels' cells
+/// ended (past their last point; none may follow).
+pub(crate) struct PairRows<'a> {
+    path: &'a Path,
+    options: &'a ReadOptions,
+    channels: &'a [Channel],
+    kept: Vec<usize>,
+    fastest: f64,
+    start_s: Option<f64>,
+    time: Vec<f64>,
+    columns: Vec<Vec<f64>>,
+    ended_at: Option<usize>,
+}
+
+impl<'a> PairRows<'a> {
+    /// The kept channels' indexes.
+    pub fn kept(&self) -> &[usize] {
+        &self.kept
+    }
+
+    pub fn new(path: &'a Path, options: &'a ReadOptions, channels: &'a [Channel]) -> Result<Self> {
+        let (kept, fastest) = kept_channels(path, channels)?;
+        Ok(PairRows {
+            path,
+            options,
+            channels,
+            start_s: channels[kept[0]].start_s,
+            columns: vec![Vec::new(); kept.len()],
+            kept,
+            fastest,
+            time: Vec::new(),
+            ended_at: None,
+        })
+    }
+
+    /// Cells in a row: a time and a value per channel.
+    pub fn width(&self) -> usize {
+        2 * self.channels.len()
+    }
+
+    /// Whether the block reader may take the rows from `line` on: the kept channels' cells
+    /// have not ended, and the line holds just the channels' cells.
+    pub fn at_block_row(&self, line: &str) -> bool {
+        self.ended_at.is_none()
+            && memchr::memchr_iter(b',', line.as_bytes()).count() + 1 == self.width()
+    }
+
+    /// The clock of the rows to come.
+    pub fn clock(&self) -> Clock {
+        Clock {
+            start_s: self.start_s,
+            step: 1.0 / self.fastest,
+            width: self.width(),
+            first_index: self.time.len(),
+        }
+    }
+
+    /// The times and values of the rows that follow those read.
+    pub fn extend(&mut self, (time, columns): (Vec<f64>, Vec<Vec<f64>>)) {
+        self.time.extend(time);
+        for (column, more) in self.columns.iter_mut().zip(columns) {
+            column.extend(more);
+        }
+    }
+
+    /// Line `number`'s row.
+    pub fn push(&mut self, number: usize, line: &str) -> Result<()> {
+        let (path, options, fastest) = (self.path, self.options, self.fastest);
         let row = cells(line);
         if row.iter().all(|c| c.is_empty()) {
-            continue;
+            return Ok(());
         }
         let cell = |k: usize, offset: usize| row.get(2 * k + offset).copied().unwrap_or("");
         // Past the fastest channels' last point their cells are empty too.
-        if kept
-            .iter()
-            .all(|&k| cell(k, 0).is_empty() && cell(k, 1).is_empty())
-        {
-            ended_at.get_or_insert(number);
-            continue;
+        if (self.kept.iter()).all(|&k| cell(k, 0).is_empty() && cell(k, 1).is_empty()) {
+            self.ended_at.get_or_insert(number);
+            return Ok(());
         }
-        if let Some(end) = ended_at {
+        if let Some(end) = self.ended_at {
             return Err(Error::at(
                 path,
                 format!("line {number}"),
                 format!("the channels at {fastest} Hz have values again after their cells ended at line {end}"),
             ));
         }
-        let index = time.len();
-        if start_s.is_none() {
-            // The clock starts at the first time cell (the header gives no start).
-            let clock = cell(first_kept, 0);
-            start_s = Some(
-                clock
-                    .parse::<f64>()
-                    .ok()
+        let first_kept = self.kept[0];
+        let index = self.time.len();
+        let start = match self.start_s {
+            Some(start) => start,
+            None => {
+                // The clock starts at the first time cell (the header gives no start).
+                let clock = cell(first_kept, 0);
+                let start = (clock.parse::<f64>().ok())
                     .filter(|t| t.is_finite())
                     .ok_or_else(|| {
                         Error::at(
                             path,
-                            format!("line {number}, channel '{}'", first.name),
+                            format!(
+                                "line {number}, channel '{}'",
+                                self.channels[first_kept].name
+                            ),
                             format!("time cell '{clock}' is not a number"),
                         )
-                    })?,
-            );
-        }
-        let start = start_s.unwrap_or(0.0);
+                    })?;
+                *self.start_s.insert(start)
+            }
+        };
+        let step = 1.0 / fastest;
         let t = start + index as f64 * step;
         // The channels of one clock print the same time cell: one that the channel before
         // printed alike has passed the checks already.
         let mut checked_clock: Option<&str> = None;
-        for (j, &k) in kept.iter().enumerate() {
-            let name = &channels[k].name;
+        for (j, &k) in self.kept.iter().enumerate() {
+            let name = &self.channels[k].name;
             let at = || format!("line {number}, channel '{name}'");
             let clock = cell(k, 0);
             if checked_clock != Some(clock) {
@@ -404,17 +451,23 @@ pub(crate) fn read_pairs<'a>(
                     ))
                 }
             };
-            columns[j].push(parsed);
+            self.columns[j].push(parsed);
         }
-        time.push(t);
+        self.time.push(t);
+        Ok(())
     }
-    pairs_table(
-        path,
-        (channels, &kept, fastest),
-        first.points,
-        (time, columns),
-        software,
-    )
+
+    /// The table of the rows read ([`pairs_table`]); `software` names the export.
+    pub fn table(self, software: &str) -> Result<Table> {
+        let first = &self.channels[self.kept[0]];
+        pairs_table(
+            self.path,
+            (self.channels, &self.kept, self.fastest),
+            first.points,
+            (self.time, self.columns),
+            software,
+        )
+    }
 }
 
 thread_local! {
@@ -423,10 +476,17 @@ thread_local! {
     static FAST_PAIRS: std::cell::Cell<bool> = const { std::cell::Cell::new(true) };
 }
 
+/// Whether the block reader may read the data rows.
+pub(crate) fn fast_pairs() -> bool {
+    FAST_PAIRS.with(|f| f.get())
+}
+
 #[cfg(test)]
 thread_local! {
     /// Reads whose rows the block reader gave (tests check that it is exercised).
-    static BY_BLOCKS: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+    pub(crate) static BY_BLOCKS: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+    /// Of those, the reads a block at a time, the text never held whole.
+    pub(crate) static STREAMED: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
 }
 
 /// The channels at the highest rate (their indexes) and that rate, checked to start and end
@@ -458,14 +518,14 @@ fn kept_channels(path: &Path, channels: &[Channel]) -> Result<(Vec<usize>, f64)>
 
 /// Labels of the block reader's columns (its errors are not shown: they send the rows to
 /// the reader of one row at a time).
-fn column_labels(width: usize) -> Vec<String> {
+pub(crate) fn column_labels(width: usize) -> Vec<String> {
     (0..width).map(|k| format!("column {k}")).collect()
 }
 
 /// The caller's options with gaps allowed: the slower channels' cells are empty past their
 /// end, gaps to the block reader, and left out; the kept channels' values are checked after
 /// against the caller's options.
-fn gaps_allowed(options: &ReadOptions) -> ReadOptions {
+pub(crate) fn gaps_allowed(options: &ReadOptions) -> ReadOptions {
     ReadOptions {
         allow_gaps: true,
         ..options.clone()
@@ -473,7 +533,7 @@ fn gaps_allowed(options: &ReadOptions) -> ReadOptions {
 }
 
 /// The block reader's format of a Delsys export's rows.
-fn pairs_format<'a>(
+pub(crate) fn pairs_format<'a>(
     path: &'a Path,
     labels: &'a [String],
     kept: &[usize],
@@ -491,7 +551,7 @@ fn pairs_format<'a>(
 /// The clock of [`pairs_by_blocks`]: its start where known (from the header or an earlier
 /// row; else the first time cell's), the step between samples, the cells in a row, and the
 /// sample index of the first row.
-struct Clock {
+pub(crate) struct Clock {
     start_s: Option<f64>,
     step: f64,
     width: usize,
@@ -525,7 +585,7 @@ fn pairs_by_blocks(
 /// [`pairs_by_blocks`] checks them; a time cell off the clock by more than a millionth is
 /// checked on its text where the rows' text (and its first line's number) is given, else it
 /// gives None.
-fn checked_pairs(
+pub(crate) fn checked_pairs(
     path: &Path,
     options: &ReadOptions,
     kept: &[usize],
@@ -598,7 +658,7 @@ fn checked_pairs(
 
 /// The table of the kept channels (those at the `fastest` rate) from their clock and values,
 /// checked against the header's points; the others named in a note.
-fn pairs_table(
+pub(crate) fn pairs_table(
     path: &Path,
     (channels, kept, fastest): (&[Channel], &[usize], f64),
     points: Option<usize>,
@@ -665,6 +725,14 @@ pub(crate) mod tests {
         bytes.splice(at..end, cell.bytes());
     }
 
+    /// `read` with the rows read one by one, not by the block reader.
+    pub(crate) fn one_by_one<T>(read: impl FnOnce() -> T) -> T {
+        FAST_PAIRS.with(|f| f.set(false));
+        let out = read();
+        FAST_PAIRS.with(|f| f.set(true));
+        out
+    }
+
     /// A Delsys export (`fixture`, its data rows from the byte `rows_start` gives, a kept
     /// channel's time and value in `kept_columns`, a slower channel's value in `slow_column`)
     /// read by `read` with the block reader and without: the fixture, 1500 mutants of its
@@ -726,7 +794,7 @@ pub(crate) mod tests {
         ));
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("export.csv");
-        let (mut by_blocks, mut read_ok) = (0, 0);
+        let (mut by_blocks, mut streamed, mut read_ok) = (0, 0, 0);
         for mutant in 0..1500 + 3 * edits.len() {
             let mut bytes = lf.clone().into_bytes();
             if mutant % 3 == 1 {
@@ -746,9 +814,10 @@ pub(crate) mod tests {
                     allow_gaps,
                     ..ReadOptions::default()
                 };
-                let before = BY_BLOCKS.with(|count| count.get());
+                let before = (BY_BLOCKS.with(|c| c.get()), STREAMED.with(|c| c.get()));
                 let fast = read(&path, &options);
-                by_blocks += BY_BLOCKS.with(|count| count.get()) - before;
+                by_blocks += BY_BLOCKS.with(|count| count.get()) - before.0;
+                streamed += STREAMED.with(|count| count.get()) - before.1;
                 FAST_PAIRS.with(|f| f.set(false));
                 let slow = read(&path, &options);
                 FAST_PAIRS.with(|f| f.set(true));
@@ -763,11 +832,11 @@ pub(crate) mod tests {
             }
         }
         std::fs::remove_dir_all(&dir).ok();
-        eprintln!("{name}: {by_blocks} by blocks, {read_ok} read");
-        // Both paths are exercised.
+        eprintln!("{name}: {by_blocks} by blocks ({streamed} a block at a time), {read_ok} read");
+        // Both paths are exercised, and the reads a block at a time.
         assert!(
-            by_blocks > least && read_ok > least,
-            "{by_blocks} by blocks, {read_ok} read"
+            by_blocks > least && streamed > least && read_ok > least,
+            "{by_blocks} by blocks ({streamed} a block at a time), {read_ok} read"
         );
     }
 
