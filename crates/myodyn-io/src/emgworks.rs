@@ -378,6 +378,13 @@ impl<'a> PairRows<'a> {
 
     /// The times and values of the rows that follow those read.
     pub fn extend(&mut self, (time, columns): (Vec<f64>, Vec<Vec<f64>>)) {
+        // Taken as they are where no row was read before them (an EMGworks export's rows,
+        // all by blocks): not copied.
+        if self.time.is_empty() {
+            self.time = time;
+            self.columns = columns;
+            return;
+        }
         self.time.extend(time);
         for (column, more) in self.columns.iter_mut().zip(columns) {
             column.extend(more);
