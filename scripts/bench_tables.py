@@ -261,9 +261,11 @@ def interleave(d, rounds=11):
     def median(x):
         return sorted(x)[len(x) // 2] * 1e3
 
-    print(f"{rounds} rounds, each: one read by myodyn, one by pandas, one by numpy.loadtxt; medians (ms)")
-    print("| file | myodyn | pandas | loadtxt | × pandas | × loadtxt |")
-    print("| --- | --- | --- | --- | --- | --- |")
+    print(f"{rounds} rounds, each: one read by myodyn, one by pandas, one by numpy.loadtxt; medians (ms), "
+          "their ratios, and the medians of the rounds' own ratios (reads a second apart: the machine's "
+          "slower minutes cancel)")
+    print("| file | myodyn | pandas | loadtxt | × pandas | × loadtxt | × pandas, by round | × loadtxt, by round |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
     for name, path, pandas, loadtxt in peers(d):
         mine, theirs, numpys = [], [], []
         # One read each first: the file in the page cache, each reader's code and tables warm.
@@ -276,7 +278,10 @@ def interleave(d, rounds=11):
         m, p = median(mine), median(theirs)
         n = f"{median(numpys):.1f}" if numpys else ""
         xn = f"{median(numpys) / m:.1f}×" if numpys else ""
-        print(f"| {name} | {m:.2f} | {p:.1f} | {n} | {p / m:.1f}× | {xn} |", flush=True)
+        by_round = median([b / a for a, b in zip(mine, theirs)]) / 1e3
+        xn_round = f"{median([b / a for a, b in zip(mine, numpys)]) / 1e3:.1f}×" if numpys else ""
+        print(f"| {name} | {m:.2f} | {p:.1f} | {n} | {p / m:.1f}× | {xn} | {by_round:.1f}× | {xn_round} |",
+              flush=True)
     server.stdin.close()
     server.wait()
 
