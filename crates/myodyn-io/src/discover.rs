@@ -7,10 +7,10 @@
 //! time cell, the slower channels' cells empty past their end, and columns to the right (a
 //! markers table) that are not channels.
 //!
-//! Read as EMGworks exports are (`emgworks::read_pairs`): the channels at the highest rate
-//! (the EMG: ~1259 to ~4370 Hz against the IMU's ~148 Hz) on one clock from the first time
-//! cell, checked against each kept channel's own time cells; the slower channels left out and
-//! named in a note. A channel is named as Discover names it (`EMG 1`) where that is unique,
+//! Read as EMGworks exports are (`emgworks::read_pairs`; a block at a time where the rows
+//! allow it, `discover_by_blocks`): the channels at the highest rate (the EMG: ~1259 to
+//! ~4370 Hz against the IMU's ~148 Hz) on one clock from the first time cell, checked against
+//! each kept channel's own time cells; the slower channels left out and named in a note. A channel is named as Discover names it (`EMG 1`) where that is unique,
 //! else by its sensor too (`Avanti Sensor 3 (89563): EMG 1`); units come from the names.
 
 use crate::emgworks::{
