@@ -223,7 +223,7 @@ impl<R: Read> Blocks<R> {
                     // the estimate is short, and short columns are copied as they grow.
                     let rows = self
                         .rows_said
-                        .filter(|&said| said / 2 <= estimate && said <= 2 * estimate)
+                        .filter(|&said| estimate / 2 <= said && said <= 2 * estimate)
                         .unwrap_or(estimate);
                     out.reserve(rows);
                 }

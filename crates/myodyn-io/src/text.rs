@@ -1222,10 +1222,13 @@ pub(crate) mod tests {
         let said = read(Some(3000));
         assert_eq!(said.grown, 0);
         assert_eq!(format!("{:?}", said.values), format!("{:?}", unsaid.values));
-        // A count far from what the text holds (a stale or made-up header) is not taken.
-        let stale = read(Some(3_000_000));
-        assert!(stale.grown > 0);
-        assert_eq!(stale.lines, said.lines);
+        // A count far from what the text holds (a stale or made-up header) is not taken:
+        // the columns are sized as without it.
+        for far in [3, 300, 30_000, 3_000_000] {
+            let stale = read(Some(far));
+            assert_eq!(stale.grown, unsaid.grown, "{far} rows said");
+            assert_eq!(stale.lines, said.lines);
+        }
     }
 
     #[test]
