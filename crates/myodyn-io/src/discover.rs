@@ -13,9 +13,7 @@
 //! each kept channel's own time cells; the slower channels left out and named in a note. A channel is named as Discover names it (`EMG 1`) where that is unique,
 //! else by its sensor too (`Avanti Sensor 3 (89563): EMG 1`); units come from the names.
 
-use crate::emgworks::{
-    cells, checked_pairs, column_labels, gaps_allowed, pairs_format, read_pairs, Channel, PairRows,
-};
+use crate::emgworks::{cells, fastest_rate, read_pairs, Channel, PairRows};
 use crate::error::{Error, Result};
 use crate::table::Table;
 use crate::text::ReadOptions;
@@ -221,10 +219,6 @@ fn finish(path: &Path, head: &Head, table: &mut Table) -> Result<()> {
     Ok(())
 }
 
-fn fastest_rate(channels: &[Channel]) -> f64 {
-    channels.iter().map(|c| c.rate_hz).fold(0.0, f64::max)
-}
-
 /// An export read a block at a time (the text never held whole): the head and the rows
 /// before the first of just the channels' cells (those carrying a markers table) read one
 /// by one, then the rest by the block reader, as [`read_pairs`] reads them from the whole
@@ -276,24 +270,12 @@ fn discover_by_blocks(path: &Path, options: &ReadOptions) -> Option<Table> {
     for (number, line) in &before_blocks {
         rows.push(*number, line).ok()?;
     }
-    let labels = column_labels(rows.width());
-    let with_gaps = gaps_allowed(options);
-    let format = pairs_format(path, &labels, rows.kept(), &with_gaps);
     // The collection length says the rows to come.
     let fastest = fastest_rate(&head.channels);
-    blocks.rows_said(head.length_s.map(|l| (l * fastest).round() as usize));
-    blocks.keep_first_block();
-    let out = blocks.rows(&format, first_block_line).ok()?;
-    let first_block = blocks.first_block().map(|text| (text, first_block_line));
-    let pairs = checked_pairs(path, options, rows.kept(), rows.clock(), out, first_block)?;
-    rows.extend(pairs);
+    let rows_said = head.length_s.map(|l| (l * fastest).round() as usize);
+    rows.rest_by_blocks(&mut blocks, first_block_line, rows_said)?;
     let mut table = rows.table(SOFTWARE).ok()?;
     finish(path, &head, &mut table).ok()?;
-    #[cfg(test)]
-    {
-        crate::emgworks::BY_BLOCKS.with(|count| count.set(count.get() + 1));
-        crate::emgworks::STREAMED.with(|count| count.set(count.get() + 1));
-    }
     Some(table)
 }
 

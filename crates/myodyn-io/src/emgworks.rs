@@ -217,22 +217,10 @@ fn emgworks_by_blocks(path: &Path, options: &ReadOptions) -> Option<Table> {
         })
         .ok()?;
     let mut rows = PairRows::new(path, options, &channels).ok()?;
-    let labels = column_labels(rows.width());
-    let with_gaps = gaps_allowed(options);
-    let format = pairs_format(path, &labels, &rows.kept, &with_gaps);
-    blocks.rows_said(channels[rows.kept[0]].points);
-    blocks.keep_first_block();
-    let out = blocks.rows(&format, header_line + 1).ok()?;
-    let first_block = blocks.first_block().map(|text| (text, header_line + 1));
-    let pairs = checked_pairs(path, options, &rows.kept, rows.clock(), out, first_block)?;
-    rows.extend(pairs);
+    let points = channels[rows.kept[0]].points;
+    rows.rest_by_blocks(&mut blocks, header_line + 1, points)?;
     let mut table = rows.table("Delsys EMGworks").ok()?;
     table.time_label = "X[s]".to_string();
-    #[cfg(test)]
-    {
-        BY_BLOCKS.with(|count| count.set(count.get() + 1));
-        STREAMED.with(|count| count.set(count.get() + 1));
-    }
     Some(table)
 }
 
@@ -334,11 +322,6 @@ pub(crate) struct PairRows<'a> {
 }
 
 impl<'a> PairRows<'a> {
-    /// The kept channels' indexes.
-    pub fn kept(&self) -> &[usize] {
-        &self.kept
-    }
-
     pub fn new(path: &'a Path, options: &'a ReadOptions, channels: &'a [Channel]) -> Result<Self> {
         let (kept, fastest) = kept_channels(path, channels)?;
         Ok(PairRows {
@@ -355,7 +338,7 @@ impl<'a> PairRows<'a> {
     }
 
     /// Cells in a row: a time and a value per channel.
-    pub fn width(&self) -> usize {
+    fn width(&self) -> usize {
         2 * self.channels.len()
     }
 
@@ -367,7 +350,7 @@ impl<'a> PairRows<'a> {
     }
 
     /// The clock of the rows to come.
-    pub fn clock(&self) -> Clock {
+    fn clock(&self) -> Clock {
         Clock {
             start_s: self.start_s,
             step: 1.0 / self.fastest,
@@ -376,8 +359,36 @@ impl<'a> PairRows<'a> {
         }
     }
 
+    /// The rows from here to the end of `blocks` (their first line is file line
+    /// `first_line`; `rows_said` of them, the head says, if it does) by the block reader, as
+    /// [`pairs_by_blocks`] checks them; the first block's text is kept for the time cells
+    /// off the clock by more than a millionth (none past it). None where that gives None.
+    pub fn rest_by_blocks(
+        &mut self,
+        blocks: &mut crate::blocks::Blocks<std::fs::File>,
+        first_line: usize,
+        rows_said: Option<usize>,
+    ) -> Option<()> {
+        let labels = column_labels(self.width());
+        let with_gaps = gaps_allowed(self.options);
+        let format = pairs_format(self.path, &labels, &self.kept, &with_gaps);
+        blocks.rows_said(rows_said);
+        blocks.keep_first_block();
+        let out = blocks.rows(&format, first_line).ok()?;
+        let first_block = blocks.first_block().map(|text| (text, first_line));
+        let (path, options) = (self.path, self.options);
+        let pairs = checked_pairs(path, options, &self.kept, self.clock(), out, first_block)?;
+        self.extend(pairs);
+        #[cfg(test)]
+        {
+            BY_BLOCKS.with(|count| count.set(count.get() + 1));
+            STREAMED.with(|count| count.set(count.get() + 1));
+        }
+        Some(())
+    }
+
     /// The times and values of the rows that follow those read.
-    pub fn extend(&mut self, (time, columns): (Vec<f64>, Vec<Vec<f64>>)) {
+    fn extend(&mut self, (time, columns): (Vec<f64>, Vec<Vec<f64>>)) {
         // Taken as they are where no row was read before them (an EMGworks export's rows,
         // all by blocks): not copied.
         if self.time.is_empty() {
@@ -496,10 +507,15 @@ thread_local! {
     pub(crate) static STREAMED: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
 }
 
+/// The highest of the channels' rates.
+pub(crate) fn fastest_rate(channels: &[Channel]) -> f64 {
+    channels.iter().map(|c| c.rate_hz).fold(0.0, f64::max)
+}
+
 /// The channels at the highest rate (their indexes) and that rate, checked to start and end
 /// together.
 fn kept_channels(path: &Path, channels: &[Channel]) -> Result<(Vec<usize>, f64)> {
-    let fastest = channels.iter().map(|c| c.rate_hz).fold(0.0, f64::max);
+    let fastest = fastest_rate(channels);
     let same_rate = |c: &Channel| (c.rate_hz - fastest).abs() <= 1e-9 * fastest;
     let kept: Vec<usize> = (0..channels.len())
         .filter(|&k| same_rate(&channels[k]))
@@ -525,14 +541,14 @@ fn kept_channels(path: &Path, channels: &[Channel]) -> Result<(Vec<usize>, f64)>
 
 /// Labels of the block reader's columns (its errors are not shown: they send the rows to
 /// the reader of one row at a time).
-pub(crate) fn column_labels(width: usize) -> Vec<String> {
+fn column_labels(width: usize) -> Vec<String> {
     (0..width).map(|k| format!("column {k}")).collect()
 }
 
 /// The caller's options with gaps allowed: the slower channels' cells are empty past their
 /// end, gaps to the block reader, and left out; the kept channels' values are checked after
 /// against the caller's options.
-pub(crate) fn gaps_allowed(options: &ReadOptions) -> ReadOptions {
+fn gaps_allowed(options: &ReadOptions) -> ReadOptions {
     ReadOptions {
         allow_gaps: true,
         ..options.clone()
@@ -540,7 +556,7 @@ pub(crate) fn gaps_allowed(options: &ReadOptions) -> ReadOptions {
 }
 
 /// The block reader's format of a Delsys export's rows.
-pub(crate) fn pairs_format<'a>(
+fn pairs_format<'a>(
     path: &'a Path,
     labels: &'a [String],
     kept: &[usize],
@@ -558,7 +574,7 @@ pub(crate) fn pairs_format<'a>(
 /// The clock of [`pairs_by_blocks`]: its start where known (from the header or an earlier
 /// row; else the first time cell's), the step between samples, the cells in a row, and the
 /// sample index of the first row.
-pub(crate) struct Clock {
+struct Clock {
     start_s: Option<f64>,
     step: f64,
     width: usize,
@@ -592,7 +608,7 @@ fn pairs_by_blocks(
 /// [`pairs_by_blocks`] checks them; a time cell off the clock by more than a millionth is
 /// checked on its text where the rows' text (and its first line's number) is given, else it
 /// gives None.
-pub(crate) fn checked_pairs(
+fn checked_pairs(
     path: &Path,
     options: &ReadOptions,
     kept: &[usize],
@@ -665,7 +681,7 @@ pub(crate) fn checked_pairs(
 
 /// The table of the kept channels (those at the `fastest` rate) from their clock and values,
 /// checked against the header's points; the others named in a note.
-pub(crate) fn pairs_table(
+fn pairs_table(
     path: &Path,
     (channels, kept, fastest): (&[Channel], &[usize], f64),
     points: Option<usize>,
@@ -825,9 +841,7 @@ pub(crate) mod tests {
                 let fast = read(&path, &options);
                 by_blocks += BY_BLOCKS.with(|count| count.get()) - before.0;
                 streamed += STREAMED.with(|count| count.get()) - before.1;
-                FAST_PAIRS.with(|f| f.set(false));
-                let slow = read(&path, &options);
-                FAST_PAIRS.with(|f| f.set(true));
+                let slow = one_by_one(|| read(&path, &options));
                 let start = rows_start(&bytes);
                 let context = String::from_utf8_lossy(&bytes[start..start + 300]);
                 match (&fast, &slow) {
@@ -869,9 +883,7 @@ pub(crate) mod tests {
                     ..ReadOptions::default()
                 };
                 let by_blocks = emgworks_by_blocks(&path, &options).expect("read by blocks");
-                FAST_PAIRS.with(|f| f.set(false));
-                let whole = read_emgworks(&path, &options).unwrap();
-                FAST_PAIRS.with(|f| f.set(true));
+                let whole = one_by_one(|| read_emgworks(&path, &options)).unwrap();
                 assert_eq!(format!("{by_blocks:?}"), format!("{whole:?}"));
             }
         }
